@@ -1,0 +1,603 @@
+"""Typed scenario configs, presets for each seed's task, and YAML in/out.
+
+A :class:`Scenario` nests one dataclass per component. It is plain data: the
+station, controllers and environments read it and never mutate it. YAML goes
+through ``pydrake.common.yaml`` so unknown keys fail loudly.
+
+Units are SI throughout: metres, kilograms, seconds, radians, newtons, pascals.
+"""
+
+
+import copy
+import dataclasses
+import math
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from precise_insert.configs.controllers import ControllerConfig
+from precise_insert.configs.estimation import EstimationConfig
+from precise_insert.models_sdf.geometry import (
+    HOLE_STYLES,
+    PEG_SHAPES,
+    ContactProperties,
+    HoleGeometry,
+    PegGeometry,
+)
+
+ROBOT_KINDS = ("stage", "arm")
+POSE_ERROR_DISTRIBUTIONS = ("uniform", "normal")
+DEFAULT_SCENARIO = "micro_peg"
+
+__all__ = [
+    "ContactProperties",
+    "ControllerConfig",
+    "DEFAULT_SCENARIO",
+    "EstimationConfig",
+    "HoleGeometry",
+    "InitialPoseError",
+    "PegGeometry",
+    "PRESETS",
+    "PoseErrorConfig",
+    "RobotConfig",
+    "Scenario",
+    "apply_overrides",
+    "load_scenario",
+    "make_scenario",
+    "preset_names",
+    "sample_initial_pose_error",
+    "save_scenario",
+    "scenario_from_yaml",
+    "scenario_to_yaml",
+]
+
+
+@dataclass
+class RobotConfig:
+    """The robot carrying the part and where the hole sits.
+
+    Attributes:
+        kind: "stage" (6-axis micro-assembly stage, position-controlled through
+            implicit PD actuators) or "arm" (7-DOF torque-controlled arm).
+        hole_position: p_WH, the hole frame origin (centre of the hole's top
+            face) in world, m, [x, y, z].
+        standoff: gap between the peg tip and the hole's top face at the
+            start, along the hole axis, m.
+        stage_kp_linear: stage PD stiffness of x, y, z, N/m.
+        stage_kd_linear: stage PD damping of x, y, z, N·s/m.
+        stage_kp_angular: stage PD stiffness of rx, ry, rz, N·m/rad.
+        stage_kd_angular: stage PD damping of rx, ry, rz, N·m·s/rad.
+    """
+
+    kind: str = "stage"
+    hole_position: list[float] = field(default_factory=lambda: [0.0, 0.0, 0.0])
+    standoff: float = 0.2e-3
+    stage_kp_linear: float = 2.0e5
+    stage_kd_linear: float = 2.0e3
+    stage_kp_angular: float = 50.0
+    stage_kd_angular: float = 0.5
+
+
+@dataclass
+class PoseErrorConfig:
+    """Distribution of the part's initial pose error relative to the hole.
+
+    Attributes:
+        distribution: "uniform" (each value is a half width) or "normal"
+            (each value is a standard deviation).
+        position_xy: lateral position error, per axis x and y, m.
+        tilt: tilt error about x and about y, rad.
+        yaw: rotation error about the hole axis, rad.
+    """
+
+    distribution: str = "uniform"
+    position_xy: float = 0.0
+    tilt: float = 0.0
+    yaw: float = 0.0
+
+
+@dataclass
+class Scenario:
+    """One insertion task: parts, contact, robot, errors, timing and seed.
+
+    Attributes:
+        name: preset name or a user label.
+        description: one line saying which paper task this models.
+        peg: geometry of the inserted part.
+        hole: geometry of the receiving part.
+        contact: hydroelastic and friction properties.
+        robot: robot kind, hole placement and stage gains.
+        pose_error: initial pose error distribution.
+        controller: controller selection and gains.
+        estimation: wrench source, sensor model and observer.
+        time_step: plant (SAP) discrete step, s.
+        control_period: controller update period, s; an integer multiple of
+            ``time_step``.
+        duration: default simulated time of one insertion attempt, s.
+        insertion_depth: depth of the peg tip below the hole's top face that
+            counts as inserted, m.
+        seed: seed of every random draw made for this scenario.
+    """
+
+    name: str = DEFAULT_SCENARIO
+    description: str = ""
+    peg: PegGeometry = field(default_factory=PegGeometry)
+    hole: HoleGeometry = field(default_factory=HoleGeometry)
+    contact: ContactProperties = field(default_factory=ContactProperties)
+    robot: RobotConfig = field(default_factory=RobotConfig)
+    pose_error: PoseErrorConfig = field(default_factory=PoseErrorConfig)
+    controller: ControllerConfig = field(default_factory=ControllerConfig)
+    estimation: EstimationConfig = field(default_factory=EstimationConfig)
+    time_step: float = 1e-3
+    control_period: float = 1e-3
+    duration: float = 2.0
+    insertion_depth: float = 2e-3
+    seed: int = 0
+
+    def validate(self) -> "Scenario":
+        """Check every field; raise ValueError naming the field and value.
+
+        Returns:
+            self, so that ``make_scenario(...).validate()`` chains.
+        """
+        _validate_peg(self.peg)
+        _validate_hole(self.hole, self.peg)
+        _validate_contact(self.contact)
+        _validate_robot(self.robot)
+        _validate_pose_error(self.pose_error)
+        self.controller.validate()
+        self.estimation.validate()
+        _positive("time_step", self.time_step)
+        _positive("control_period", self.control_period)
+        _positive("duration", self.duration)
+        _positive("insertion_depth", self.insertion_depth)
+        ratio = self.control_period / self.time_step
+        if abs(ratio - round(ratio)) > 1e-9 * max(1.0, ratio) or round(ratio) < 1:
+            raise ValueError(
+                f"time_step {self.time_step!r} s must divide control_period "
+                f"{self.control_period!r} s an integer number of times"
+            )
+        if self.insertion_depth > self.hole.depth:
+            raise ValueError(
+                f"insertion_depth {self.insertion_depth!r} m exceeds hole.depth "
+                f"{self.hole.depth!r} m"
+            )
+        if isinstance(self.seed, bool) or not isinstance(self.seed, int) or self.seed < 0:
+            raise ValueError(f"seed must be a non-negative integer, got {self.seed!r}")
+        return self
+
+    @property
+    def steps_per_control(self) -> int:
+        """Number of plant steps per controller update."""
+        return int(round(self.control_period / self.time_step))
+
+
+# ---------------------------------------------------------------- validation
+
+
+def _finite(name: str, value: float) -> None:
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        raise TypeError(f"{name} must be a number, got {value!r}")
+    if not math.isfinite(value):
+        raise ValueError(f"{name} must be finite, got {value!r}")
+
+
+def _positive(name: str, value: float) -> None:
+    _finite(name, value)
+    if value <= 0:
+        raise ValueError(f"{name} must be > 0, got {value!r}")
+
+
+def _non_negative(name: str, value: float) -> None:
+    _finite(name, value)
+    if value < 0:
+        raise ValueError(f"{name} must be >= 0, got {value!r}")
+
+
+def _validate_peg(peg: PegGeometry) -> None:
+    if peg.shape not in PEG_SHAPES:
+        raise ValueError(f"peg.shape must be one of {PEG_SHAPES}, got {peg.shape!r}")
+    _positive("peg.radius", peg.radius)
+    _positive("peg.length", peg.length)
+    _positive("peg.mass", peg.mass)
+    _non_negative("peg.chamfer", peg.chamfer)
+    if peg.chamfer >= peg.radius:
+        raise ValueError(f"peg.chamfer {peg.chamfer!r} m must be < peg.radius {peg.radius!r} m")
+    if peg.chamfer >= peg.length:
+        raise ValueError(f"peg.chamfer {peg.chamfer!r} m must be < peg.length {peg.length!r} m")
+    if isinstance(peg.num_pins, bool) or not isinstance(peg.num_pins, int) or peg.num_pins < 1:
+        raise ValueError(f"peg.num_pins must be an integer >= 1, got {peg.num_pins!r}")
+    if peg.num_pins > 1:
+        _positive("peg.pitch", peg.pitch)
+
+
+def _validate_hole(hole: HoleGeometry, peg: PegGeometry) -> None:
+    if hole.style not in HOLE_STYLES:
+        raise ValueError(f"hole.style must be one of {HOLE_STYLES}, got {hole.style!r}")
+    _finite("hole.clearance", hole.clearance)
+    if hole.clearance <= 0 and not hole.interference:
+        raise ValueError(
+            f"hole.clearance must be > 0 unless hole.interference is true, "
+            f"got {hole.clearance!r} m"
+        )
+    if hole.clearance <= -peg.radius:
+        raise ValueError(f"hole.clearance {hole.clearance!r} m removes the whole hole")
+    _positive("hole.depth", hole.depth)
+    _non_negative("hole.chamfer", hole.chamfer)
+    _positive("hole.outer_half_width", hole.outer_half_width)
+    if isinstance(hole.num_sides, bool) or not isinstance(hole.num_sides, int):
+        raise ValueError(f"hole.num_sides must be an integer, got {hole.num_sides!r}")
+    if hole.num_sides < 8:
+        raise ValueError(f"hole.num_sides must be >= 8, got {hole.num_sides!r}")
+    if hole.chamfer >= hole.depth:
+        raise ValueError(f"hole.chamfer {hole.chamfer!r} m must be < hole.depth {hole.depth!r} m")
+    hole_radius = peg.radius + hole.clearance
+    mouth = hole_radius + hole.chamfer
+    if peg.num_pins > 1 and peg.pitch <= 2.0 * mouth:
+        raise ValueError(
+            f"peg.pitch {peg.pitch!r} m makes neighbouring holes overlap: it must exceed "
+            f"2·(radius + clearance + hole chamfer) = {2.0 * mouth!r} m"
+        )
+    half_extent = mouth + 0.5 * (peg.num_pins - 1) * peg.pitch
+    if hole.outer_half_width <= half_extent * (math.sqrt(2.0) if peg.shape == "square" else 1):
+        raise ValueError(
+            f"hole.outer_half_width {hole.outer_half_width!r} m leaves no material around "
+            f"the hole pattern (half extent {half_extent!r} m)"
+        )
+
+
+def _validate_contact(contact: ContactProperties) -> None:
+    _positive("contact.peg_hydroelastic_modulus", contact.peg_hydroelastic_modulus)
+    _non_negative("contact.hunt_crossley_dissipation", contact.hunt_crossley_dissipation)
+    _non_negative("contact.mu_static", contact.mu_static)
+    _non_negative("contact.mu_dynamic", contact.mu_dynamic)
+    if contact.mu_dynamic > contact.mu_static:
+        raise ValueError(
+            f"contact.mu_dynamic {contact.mu_dynamic!r} must be <= contact.mu_static "
+            f"{contact.mu_static!r}"
+        )
+    _positive("contact.peg_resolution_hint", contact.peg_resolution_hint)
+    _non_negative("contact.hydroelastic_margin", contact.hydroelastic_margin)
+    _non_negative("contact.relaxation_time", contact.relaxation_time)
+
+
+def _validate_robot(robot: RobotConfig) -> None:
+    if robot.kind not in ROBOT_KINDS:
+        raise ValueError(f"robot.kind must be one of {ROBOT_KINDS}, got {robot.kind!r}")
+    if len(robot.hole_position) != 3:
+        raise ValueError(
+            f"robot.hole_position must have 3 entries [x, y, z], got {robot.hole_position!r}"
+        )
+    for i, value in enumerate(robot.hole_position):
+        _finite(f"robot.hole_position[{i}]", value)
+    _non_negative("robot.standoff", robot.standoff)
+    for name in ("stage_kp_linear", "stage_kd_linear", "stage_kp_angular", "stage_kd_angular"):
+        _positive(f"robot.{name}", getattr(robot, name))
+
+
+def _validate_pose_error(error: PoseErrorConfig) -> None:
+    if error.distribution not in POSE_ERROR_DISTRIBUTIONS:
+        raise ValueError(
+            f"pose_error.distribution must be one of {POSE_ERROR_DISTRIBUTIONS}, "
+            f"got {error.distribution!r}"
+        )
+    _non_negative("pose_error.position_xy", error.position_xy)
+    _non_negative("pose_error.tilt", error.tilt)
+    _non_negative("pose_error.yaw", error.yaw)
+    if error.tilt >= math.pi / 4:
+        raise ValueError(f"pose_error.tilt must be < pi/4 rad, got {error.tilt!r}")
+
+
+# ---------------------------------------------------------------- pose error
+
+
+@dataclass(frozen=True)
+class InitialPoseError:
+    """One draw of the part's initial pose error relative to the hole frame H.
+
+    Attributes:
+        p_xy: lateral offset of the peg axis from the hole axis in H, m, (2,).
+        tilt_xy: tilt about H's x and y axes, rad, (2,).
+        yaw: rotation about the hole axis, rad.
+    """
+
+    p_xy: tuple[float, float] = (0.0, 0.0)
+    tilt_xy: tuple[float, float] = (0.0, 0.0)
+    yaw: float = 0.0
+
+
+def sample_initial_pose_error(
+    config: PoseErrorConfig, rng: np.random.Generator
+) -> InitialPoseError:
+    """Draw an initial pose error from ``config`` with the caller's generator.
+
+    Args:
+        config: the distribution.
+        rng: a seeded numpy generator; five values are drawn in a fixed order
+            (x, y, tilt x, tilt y, yaw) whatever the distribution.
+    """
+    if not isinstance(rng, np.random.Generator):
+        raise TypeError(f"rng must be a numpy.random.Generator, got {type(rng).__name__}")
+    scales = np.array(
+        [config.position_xy, config.position_xy, config.tilt, config.tilt, config.yaw]
+    )
+    if config.distribution == "uniform":
+        draw = rng.uniform(-1.0, 1.0, size=5) * scales
+    else:
+        draw = rng.standard_normal(5) * scales
+    return InitialPoseError(
+        p_xy=(float(draw[0]), float(draw[1])),
+        tilt_xy=(float(draw[2]), float(draw[3])),
+        yaw=float(draw[4]),
+    )
+
+
+# ---------------------------------------------------------------- presets
+
+
+def _micro_peg() -> Scenario:
+    # Seed 000, Table I: Ø5.990 mm plastic peg, 4 mm high; the paper's
+    # clearance is diametral (peg 2 and peg 3 into hole 2 give 10 and 8 µm for
+    # Ø5.990 and Ø5.992), so 10 µm there is 5 µm radial here. Alignment leaves
+    # ≤ 50 µm and ≤ 1°. Chamfers of 0.1 mm are typical of turned plastic parts.
+    return Scenario(
+        name="micro_peg",
+        description="seed 000: round plastic peg Ø5.990 mm into Ø6.000 mm hole on a 6-axis stage",
+        peg=PegGeometry(shape="round", radius=2.995e-3, length=4e-3, chamfer=0.1e-3, mass=2e-3),
+        hole=HoleGeometry(
+            style="plate", clearance=5e-6, depth=3e-3, chamfer=0.1e-3, outer_half_width=6e-3
+        ),
+        robot=RobotConfig(kind="stage", standoff=0.2e-3),
+        pose_error=PoseErrorConfig(distribution="uniform", position_xy=50e-6, tilt=math.radians(1)),
+        duration=1.5,
+        insertion_depth=2e-3,
+    )
+
+
+def _pin_header() -> Scenario:
+    # Seed 001: 4 pins Ø0.88 mm into Ø0.90 mm PCB holes (10 µm radial), 2.54 mm
+    # pitch, 1.6 mm PCB. Header pins carry a pointed tip; 0.1 mm chamfer here.
+    return Scenario(
+        name="pin_header",
+        description="seed 001: 4-pin header (Ø0.88 mm pins) into a PCB with Ø0.90 mm holes",
+        peg=PegGeometry(
+            shape="round", radius=0.44e-3, length=3e-3, chamfer=0.1e-3, mass=1e-3,
+            num_pins=4, pitch=2.54e-3,
+        ),
+        hole=HoleGeometry(
+            style="pcb", clearance=10e-6, depth=1.6e-3, chamfer=0.05e-3, outer_half_width=6e-3,
+            num_sides=48,
+        ),
+        contact=ContactProperties(peg_resolution_hint=0.1e-3),
+        robot=RobotConfig(kind="stage", standoff=0.2e-3),
+        pose_error=PoseErrorConfig(distribution="uniform", position_xy=30e-6, tilt=math.radians(0.5)),
+        duration=1.5,
+        insertion_depth=1.0e-3,
+    )
+
+
+def _triode() -> Scenario:
+    # Seed 001's second task: a 3-pin triode at 2.54 mm pitch.
+    scenario = _pin_header()
+    scenario.name = "triode"
+    scenario.description = "seed 001: 3-pin triode (2.54 mm pitch) into a PCB"
+    scenario.peg.num_pins = 3
+    return scenario
+
+
+def _frame_insert() -> Scenario:
+    # Seed 002: object into a frame with 3 mm tolerance (1.5 mm per side); the
+    # goal noise σ = 15 mm belongs to the environment, not to the part pose.
+    return Scenario(
+        name="frame_insert",
+        description="seed 002: square object into a frame, 3 mm tolerance, 7-DOF arm",
+        peg=PegGeometry(shape="square", radius=10e-3, length=60e-3, chamfer=1e-3, mass=0.1),
+        hole=HoleGeometry(
+            style="frame", clearance=1.5e-3, depth=15e-3, chamfer=1e-3, outer_half_width=25e-3
+        ),
+        contact=ContactProperties(peg_resolution_hint=5e-3, peg_hydroelastic_modulus=1e8),
+        robot=RobotConfig(kind="arm", hole_position=[0.5, 0.0, 0.1], standoff=5e-3),
+        pose_error=PoseErrorConfig(distribution="uniform", position_xy=0.5e-3, tilt=math.radians(1)),
+        duration=3.0,
+        insertion_depth=10e-3,
+    )
+
+
+def _peg_skill() -> Scenario:
+    # Seed 003: Ø39 mm peg into a Ø40 mm hole (0.5 mm radial); success at 20 mm.
+    return Scenario(
+        name="peg_skill",
+        description="seed 003: Ø39 mm peg into a Ø40 mm hole with a 7-DOF arm",
+        peg=PegGeometry(shape="round", radius=19.5e-3, length=60e-3, chamfer=1e-3, mass=0.2),
+        hole=HoleGeometry(
+            style="plate", clearance=0.5e-3, depth=25e-3, chamfer=1e-3, outer_half_width=40e-3
+        ),
+        contact=ContactProperties(peg_resolution_hint=4e-3, peg_hydroelastic_modulus=1e8),
+        robot=RobotConfig(kind="arm", hole_position=[0.5, 0.0, 0.1], standoff=5e-3),
+        pose_error=PoseErrorConfig(distribution="uniform", position_xy=0.3e-3, tilt=math.radians(1)),
+        duration=3.0,
+        insertion_depth=20e-3,
+    )
+
+
+def _shaft_bearing() -> Scenario:
+    # Seed 004: eBike motor shaft into a ball bearing's bore; a tight fit with
+    # friction that needs > 10 N of push. Ø12 mm shaft, 20 µm radial clearance.
+    return Scenario(
+        name="shaft_bearing",
+        description="seed 004: motor shaft into a ball-bearing bore with a 7-DOF arm",
+        peg=PegGeometry(shape="round", radius=6e-3, length=50e-3, chamfer=0.5e-3, mass=0.15),
+        hole=HoleGeometry(
+            style="bearing", clearance=20e-6, depth=8e-3, chamfer=0.3e-3, outer_half_width=14e-3
+        ),
+        contact=ContactProperties(mu_static=0.4, mu_dynamic=0.4, peg_resolution_hint=0.6e-3),
+        robot=RobotConfig(kind="arm", hole_position=[0.5, 0.0, 0.1], standoff=2e-3),
+        pose_error=PoseErrorConfig(distribution="uniform", position_xy=0.1e-3, tilt=math.radians(1)),
+        duration=3.0,
+        insertion_depth=6e-3,
+    )
+
+
+def _round_peg_20um() -> Scenario:
+    # The simulation benchmark's reference scene: 5 mm radius, 20 µm radial.
+    return Scenario(
+        name="round_peg_20um",
+        description="benchmark: Ø10 mm round peg, 20 µm radial clearance, 6-axis stage",
+        peg=PegGeometry(shape="round", radius=5e-3, length=10e-3, chamfer=0.2e-3, mass=5e-3),
+        hole=HoleGeometry(
+            style="plate", clearance=20e-6, depth=5e-3, chamfer=0.2e-3, outer_half_width=10e-3
+        ),
+        robot=RobotConfig(kind="stage", standoff=0.2e-3),
+        pose_error=PoseErrorConfig(distribution="uniform", position_xy=50e-6, tilt=math.radians(0.5)),
+        duration=1.5,
+        insertion_depth=3e-3,
+    )
+
+
+PRESETS: dict[str, Callable[[], Scenario]] = {
+    "micro_peg": _micro_peg,
+    "pin_header": _pin_header,
+    "triode": _triode,
+    "frame_insert": _frame_insert,
+    "peg_skill": _peg_skill,
+    "shaft_bearing": _shaft_bearing,
+    "round_peg_20um": _round_peg_20um,
+}
+
+
+def preset_names() -> list[str]:
+    """Names accepted by :func:`make_scenario`."""
+    return list(PRESETS)
+
+
+def make_scenario(name: str = DEFAULT_SCENARIO, *, seed: int | None = None) -> Scenario:
+    """Return a fresh, validated copy of the preset ``name``.
+
+    Raises:
+        ValueError: the preset is unknown.
+    """
+    if name not in PRESETS:
+        raise ValueError(f"unknown scenario preset {name!r}; choose one of {preset_names()}")
+    scenario = PRESETS[name]()
+    if seed is not None:
+        scenario.seed = seed
+    return scenario.validate()
+
+
+# ---------------------------------------------------------------- YAML
+
+
+def scenario_to_yaml(scenario: Scenario) -> str:
+    """Serialise ``scenario`` to YAML text (every field written)."""
+    from pydrake.common.yaml import yaml_dump_typed
+
+    return yaml_dump_typed(scenario)
+
+
+def scenario_from_yaml(text: str, *, defaults: Scenario | None = None) -> Scenario:
+    """Parse YAML text over ``defaults`` (a preset, or ``Scenario()``).
+
+    A top-level ``preset: NAME`` key is not supported; pass the preset as
+    ``defaults`` instead. Unknown keys raise ValueError naming them.
+    """
+    from pydrake.common.yaml import yaml_load_typed
+
+    base = copy.deepcopy(defaults) if defaults is not None else Scenario()
+    try:
+        scenario = yaml_load_typed(schema=Scenario, data=text, defaults=base)
+    except RuntimeError as err:  # pydrake reports unknown keys as RuntimeError
+        raise ValueError(f"scenario YAML: {err}") from None
+    return scenario.validate()
+
+
+def load_scenario(path: str | Path, *, defaults: Scenario | None = None) -> Scenario:
+    """Read a scenario YAML file; errors name the file."""
+    path = Path(path)
+    if not path.is_file():
+        raise ValueError(f"scenario file {str(path)!r} does not exist")
+    try:
+        return scenario_from_yaml(path.read_text(), defaults=defaults)
+    except (ValueError, TypeError) as err:
+        raise ValueError(f"{path}: {err}") from None
+
+
+def save_scenario(scenario: Scenario, path: str | Path) -> None:
+    """Write ``scenario`` as YAML atomically (temp file, then rename)."""
+    path = Path(path)
+    tmp = path.with_name(path.name + ".tmp")
+    tmp.write_text(scenario_to_yaml(scenario))
+    tmp.replace(path)
+
+
+def apply_overrides(scenario: Scenario, assignments: Sequence[str]) -> Scenario:
+    """Return a copy of ``scenario`` with ``dotted.key=value`` assignments applied.
+
+    Values are parsed as YAML scalars or flow sequences (``robot.hole_position=[0.5,0,0.1]``)
+    and type-checked against the field's current type.
+
+    Raises:
+        ValueError: malformed assignment, unknown key or bad value (named).
+    """
+    import yaml
+
+    result = copy.deepcopy(scenario)
+    for assignment in assignments:
+        key, sep, raw = assignment.partition("=")
+        if not sep or not key:
+            raise ValueError(f"--set expects dotted.key=value, got {assignment!r}")
+        *parents, leaf = key.strip().split(".")
+        target = result
+        for part in parents:
+            if not dataclasses.is_dataclass(target) or not hasattr(target, part):
+                raise ValueError(f"unknown scenario key {key!r}")
+            target = getattr(target, part)
+        if not dataclasses.is_dataclass(target) or leaf not in {
+            f.name for f in dataclasses.fields(target)
+        }:
+            raise ValueError(f"unknown scenario key {key!r}")
+        try:
+            value = yaml.safe_load(raw)
+        except yaml.YAMLError:
+            raise ValueError(f"cannot parse value {raw!r} for {key!r}") from None
+        if isinstance(value, str):
+            value = _maybe_float(value)
+        setattr(target, leaf, _coerce(key, getattr(target, leaf), value))
+    return result.validate()
+
+
+def _maybe_float(text: str) -> object:
+    # YAML 1.1 reads "2e-5" as a string; numbers without a dot are still numbers here.
+    try:
+        return float(text)
+    except ValueError:
+        return text
+
+
+def _coerce(key: str, current: object, value: object) -> object:
+    if dataclasses.is_dataclass(current):
+        raise ValueError(f"{key!r} is a group; set one of its fields instead")
+    if isinstance(current, bool):
+        if not isinstance(value, bool):
+            raise ValueError(f"{key} expects true/false, got {value!r}")
+        return value
+    if isinstance(current, int):
+        if isinstance(value, bool) or not isinstance(value, int):
+            raise ValueError(f"{key} expects an integer, got {value!r}")
+        return value
+    if isinstance(current, float):
+        if isinstance(value, bool) or not isinstance(value, (int, float)):
+            raise ValueError(f"{key} expects a number, got {value!r}")
+        return float(value)
+    if isinstance(current, str):
+        if not isinstance(value, str):
+            raise ValueError(f"{key} expects a string, got {value!r}")
+        return value
+    if isinstance(current, list):
+        if not isinstance(value, list) or not all(
+            isinstance(v, (int, float)) and not isinstance(v, bool) for v in value
+        ):
+            raise ValueError(f"{key} expects a list of numbers, got {value!r}")
+        return [float(v) for v in value]
+    raise ValueError(f"{key} cannot be set from the command line")
