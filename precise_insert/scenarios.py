@@ -7,7 +7,6 @@ through ``pydrake.common.yaml`` so unknown keys fail loudly.
 Units are SI throughout: metres, kilograms, seconds, radians, newtons, pascals.
 """
 
-
 import copy
 import dataclasses
 import math
@@ -61,8 +60,10 @@ class RobotConfig:
     Attributes:
         kind: "stage" (6-axis micro-assembly stage, position-controlled through
             implicit PD actuators) or "arm" (7-DOF torque-controlled arm).
-        hole_position: p_WH, the hole frame origin (centre of the hole's top
-            face) in world, m, [x, y, z].
+        hole_position: for the arm, p_WH, the hole frame origin (centre of
+            the hole's top face) in world, m, [x, y, z]; for the stage, the
+            offset of H from the point ``standoff`` below the part tip at
+            q = 0, m (zero centres the hole under the tool mid-travel).
         standoff: gap between the peg tip and the hole's top face at the
             start, along the hole axis, m.
         stage_kp_linear: stage PD stiffness of x, y, z, N/m.
@@ -219,8 +220,7 @@ def _validate_hole(hole: HoleGeometry, peg: PegGeometry) -> None:
     _finite("hole.clearance", hole.clearance)
     if hole.clearance <= 0 and not hole.interference:
         raise ValueError(
-            f"hole.clearance must be > 0 unless hole.interference is true, "
-            f"got {hole.clearance!r} m"
+            f"hole.clearance must be > 0 unless hole.interference is true, got {hole.clearance!r} m"
         )
     if hole.clearance <= -peg.radius:
         raise ValueError(f"hole.clearance {hole.clearance!r} m removes the whole hole")
@@ -363,16 +363,27 @@ def _pin_header() -> Scenario:
         name="pin_header",
         description="seed 001: 4-pin header (Ø0.88 mm pins) into a PCB with Ø0.90 mm holes",
         peg=PegGeometry(
-            shape="round", radius=0.44e-3, length=3e-3, chamfer=0.1e-3, mass=1e-3,
-            num_pins=4, pitch=2.54e-3,
+            shape="round",
+            radius=0.44e-3,
+            length=3e-3,
+            chamfer=0.1e-3,
+            mass=1e-3,
+            num_pins=4,
+            pitch=2.54e-3,
         ),
         hole=HoleGeometry(
-            style="pcb", clearance=10e-6, depth=1.6e-3, chamfer=0.05e-3, outer_half_width=6e-3,
+            style="pcb",
+            clearance=10e-6,
+            depth=1.6e-3,
+            chamfer=0.05e-3,
+            outer_half_width=6e-3,
             num_sides=48,
         ),
         contact=ContactProperties(peg_resolution_hint=0.1e-3),
         robot=RobotConfig(kind="stage", standoff=0.2e-3),
-        pose_error=PoseErrorConfig(distribution="uniform", position_xy=30e-6, tilt=math.radians(0.5)),
+        pose_error=PoseErrorConfig(
+            distribution="uniform", position_xy=30e-6, tilt=math.radians(0.5)
+        ),
         duration=1.5,
         insertion_depth=1.0e-3,
     )
@@ -399,7 +410,9 @@ def _frame_insert() -> Scenario:
         ),
         contact=ContactProperties(peg_resolution_hint=5e-3, peg_hydroelastic_modulus=1e8),
         robot=RobotConfig(kind="arm", hole_position=[0.5, 0.0, 0.1], standoff=5e-3),
-        pose_error=PoseErrorConfig(distribution="uniform", position_xy=0.5e-3, tilt=math.radians(1)),
+        pose_error=PoseErrorConfig(
+            distribution="uniform", position_xy=0.5e-3, tilt=math.radians(1)
+        ),
         duration=3.0,
         insertion_depth=10e-3,
     )
@@ -416,7 +429,9 @@ def _peg_skill() -> Scenario:
         ),
         contact=ContactProperties(peg_resolution_hint=4e-3, peg_hydroelastic_modulus=1e8),
         robot=RobotConfig(kind="arm", hole_position=[0.5, 0.0, 0.1], standoff=5e-3),
-        pose_error=PoseErrorConfig(distribution="uniform", position_xy=0.3e-3, tilt=math.radians(1)),
+        pose_error=PoseErrorConfig(
+            distribution="uniform", position_xy=0.3e-3, tilt=math.radians(1)
+        ),
         duration=3.0,
         insertion_depth=20e-3,
     )
@@ -434,7 +449,9 @@ def _shaft_bearing() -> Scenario:
         ),
         contact=ContactProperties(mu_static=0.4, mu_dynamic=0.4, peg_resolution_hint=0.6e-3),
         robot=RobotConfig(kind="arm", hole_position=[0.5, 0.0, 0.1], standoff=2e-3),
-        pose_error=PoseErrorConfig(distribution="uniform", position_xy=0.1e-3, tilt=math.radians(1)),
+        pose_error=PoseErrorConfig(
+            distribution="uniform", position_xy=0.1e-3, tilt=math.radians(1)
+        ),
         duration=3.0,
         insertion_depth=6e-3,
     )
@@ -450,7 +467,9 @@ def _round_peg_20um() -> Scenario:
             style="plate", clearance=20e-6, depth=5e-3, chamfer=0.2e-3, outer_half_width=10e-3
         ),
         robot=RobotConfig(kind="stage", standoff=0.2e-3),
-        pose_error=PoseErrorConfig(distribution="uniform", position_xy=50e-6, tilt=math.radians(0.5)),
+        pose_error=PoseErrorConfig(
+            distribution="uniform", position_xy=50e-6, tilt=math.radians(0.5)
+        ),
         duration=1.5,
         insertion_depth=3e-3,
     )

@@ -1,26 +1,224 @@
-"""Sensor and observer configs (filled in by the estimation layer)."""
+"""Sensor, filter and observer configs for the estimation layer.
 
+Plain dataclasses with ``validate()``; nothing here imports the rest of the
+package. Units are SI: N, N·m, s, Hz, rad/s.
 
-from dataclasses import dataclass
+Defaults and where they come from:
+
+- F/T sensor (seeds 000 and 001, ATI Nano43): force range ±18 N, force
+  resolution 1/128 N; seed 003 adds Gaussian noise with σ = 0.2 N to simulated
+  forces. The torque channels are not specified in the seeds; the defaults
+  (±0.25 N·m range, 1/4000 N·m resolution, σ = 2e-3 N·m) are assumptions of
+  the same relative size as the force channels of a Nano43-class sensor.
+- Butterworth low-pass (seeds 000, 001 name the filter, not its parameters):
+  order 2, cut-off 50 Hz at 1 kHz sampling is an assumption (group delay at DC
+  ≈ 4.5 ms, well below the 10 ms lag budget of issue 4).
+- Observers (seed 004: EKF-based contact-wrench observer at 1 kHz): 1 ms
+  period; gains chosen so that the 63 % rise time of a force step is ≈ 5 ms.
+"""
+
+import math
+from dataclasses import dataclass, field
 
 WRENCH_SOURCES = ("true", "sensed", "estimated")
+_SENSOR_SWITCHES = (
+    "saturation_enabled",
+    "quantization_enabled",
+    "noise_enabled",
+    "bias_enabled",
+    "drift_enabled",
+    "latency_enabled",
+)
+
+
+def _check_number(name: str, value: object) -> float:
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        raise TypeError(f"{name} must be a number, got {value!r}")
+    if not math.isfinite(value):
+        raise ValueError(f"{name} must be finite, got {value!r}")
+    return float(value)
+
+
+def _check_positive(name: str, value: object) -> None:
+    if _check_number(name, value) <= 0:
+        raise ValueError(f"{name} must be > 0, got {value!r}")
+
+
+def _check_non_negative(name: str, value: object) -> None:
+    if _check_number(name, value) < 0:
+        raise ValueError(f"{name} must be >= 0, got {value!r}")
+
+
+def _check_bool(name: str, value: object) -> None:
+    if not isinstance(value, bool):
+        raise TypeError(f"{name} must be true or false, got {value!r}")
+
+
+@dataclass
+class SensorConfig:
+    """Six-axis force/torque sensor model (Drake order: torque then force).
+
+    Attributes:
+        period: sample period, s (1 kHz default).
+        force_range: saturation limit of each force channel, ±N (seed 000: 18).
+        torque_range: saturation limit of each torque channel, ±N·m (assumed).
+        force_resolution: quantisation step of the force channels, N (1/128).
+        torque_resolution: quantisation step of the torque channels, N·m.
+        force_noise_std: white Gaussian noise σ per force channel, N (seed 003).
+        torque_noise_std: white Gaussian noise σ per torque channel, N·m.
+        bias: constant offset added to the wrench, 6 values, Drake order
+            [τx, τy, τz, fx, fy, fz], N·m and N.
+        drift_force_std: random-walk intensity of the force drift, N/√s (the
+            drift's σ after t seconds is ``drift_force_std·√t``).
+        drift_torque_std: random-walk intensity of the torque drift, N·m/√s.
+        latency: delay of the measurement, s; rounded to a whole number of
+            sample periods.
+        saturation_enabled, quantization_enabled, noise_enabled, bias_enabled,
+        drift_enabled, latency_enabled: switch each effect on or off.
+    """
+
+    period: float = 1e-3
+    force_range: float = 18.0
+    torque_range: float = 0.25
+    force_resolution: float = 1.0 / 128.0
+    torque_resolution: float = 1.0 / 4000.0
+    force_noise_std: float = 0.2
+    torque_noise_std: float = 2e-3
+    bias: list[float] = field(default_factory=lambda: [0.0] * 6)
+    drift_force_std: float = 0.01
+    drift_torque_std: float = 1e-4
+    latency: float = 1e-3
+    saturation_enabled: bool = True
+    quantization_enabled: bool = True
+    noise_enabled: bool = True
+    bias_enabled: bool = True
+    drift_enabled: bool = True
+    latency_enabled: bool = True
+
+    def validate(self, prefix: str = "estimation.sensor") -> None:
+        """Raise ValueError/TypeError naming the dotted field and its value."""
+        _check_positive(f"{prefix}.period", self.period)
+        for name in ("force_range", "torque_range", "force_resolution", "torque_resolution"):
+            _check_positive(f"{prefix}.{name}", getattr(self, name))
+        for name in ("force_noise_std", "torque_noise_std", "drift_force_std",
+                     "drift_torque_std", "latency"):
+            _check_non_negative(f"{prefix}.{name}", getattr(self, name))
+        if not isinstance(self.bias, (list, tuple)) or len(self.bias) != 6:
+            raise ValueError(f"{prefix}.bias must have 6 entries, got {self.bias!r}")
+        for i, value in enumerate(self.bias):
+            _check_number(f"{prefix}.bias[{i}]", value)
+        for name in _SENSOR_SWITCHES:
+            _check_bool(f"{prefix}.{name}", getattr(self, name))
+
+    @property
+    def latency_steps(self) -> int:
+        """Latency in whole sample periods (0 when latency is switched off)."""
+        if not self.latency_enabled:
+            return 0
+        return int(round(self.latency / self.period))
+
+
+@dataclass
+class LowpassConfig:
+    """Causal digital Butterworth low-pass filter.
+
+    Attributes:
+        order: filter order (1 to 12).
+        cutoff_hz: -3 dB cut-off frequency, Hz; must lie below the Nyquist
+            frequency 1/(2·period).
+        period: sample period, s.
+    """
+
+    order: int = 2
+    cutoff_hz: float = 50.0
+    period: float = 1e-3
+
+    def validate(self, prefix: str = "estimation.lowpass") -> None:
+        """Raise ValueError/TypeError naming the dotted field and its value."""
+        if isinstance(self.order, bool) or not isinstance(self.order, int):
+            raise TypeError(f"{prefix}.order must be an integer, got {self.order!r}")
+        if not 1 <= self.order <= 12:
+            raise ValueError(f"{prefix}.order must be in [1, 12], got {self.order!r}")
+        _check_positive(f"{prefix}.period", self.period)
+        _check_positive(f"{prefix}.cutoff_hz", self.cutoff_hz)
+        nyquist = 0.5 / self.period
+        if self.cutoff_hz >= nyquist:
+            raise ValueError(
+                f"{prefix}.cutoff_hz must be below the Nyquist frequency {nyquist!r} Hz "
+                f"(period {self.period!r} s), got {self.cutoff_hz!r}"
+            )
+
+
+@dataclass
+class ObserverConfig:
+    """Momentum observer and EKF contact-wrench observer (seed 004).
+
+    The EKF state is x = [p; τ_ext] (generalised momentum, N·m·s or N·s, and
+    external joint torque, N·m or N), with τ_ext a random walk.
+
+    Attributes:
+        period: update period, s (seed 004: 1 kHz).
+        momentum_gain: K_O of the first-order momentum observer, 1/s; the
+            estimate's time constant is 1/K_O.
+        ekf_momentum_process_std: σ of the momentum model error per √s,
+            N·m·s/√s (per-step variance ``std²·period``).
+        ekf_torque_process_std: random-walk intensity of τ_ext, N·m/√s
+            (per-step variance ``std²·period``); larger is faster and noisier.
+        ekf_measurement_std: σ of the momentum "measurement" M(q)·v, N·m·s.
+        ekf_initial_torque_std: prior σ of τ_ext at start, N·m.
+        pinv_damping: λ of the damped pseudo-inverse that maps τ_ext to the
+            wrench, F = (J·Jᵀ + λ²·I)⁻¹·J·τ_ext, in the units of J (m for the
+            translational rows); bounds the wrench near singularities.
+    """
+
+    period: float = 1e-3
+    momentum_gain: float = 200.0
+    ekf_momentum_process_std: float = 1e-3
+    ekf_torque_process_std: float = 6.0
+    ekf_measurement_std: float = 2e-3
+    ekf_initial_torque_std: float = 10.0
+    pinv_damping: float = 1e-3
+
+    def validate(self, prefix: str = "estimation.observer") -> None:
+        """Raise ValueError/TypeError naming the dotted field and its value."""
+        _check_positive(f"{prefix}.period", self.period)
+        _check_positive(f"{prefix}.momentum_gain", self.momentum_gain)
+        if self.momentum_gain * self.period >= 1.0:
+            raise ValueError(
+                f"{prefix}.momentum_gain·period must be < 1 for a stable discrete observer, "
+                f"got {self.momentum_gain!r}·{self.period!r}"
+            )
+        _check_non_negative(f"{prefix}.ekf_momentum_process_std", self.ekf_momentum_process_std)
+        _check_positive(f"{prefix}.ekf_torque_process_std", self.ekf_torque_process_std)
+        _check_positive(f"{prefix}.ekf_measurement_std", self.ekf_measurement_std)
+        _check_positive(f"{prefix}.ekf_initial_torque_std", self.ekf_initial_torque_std)
+        _check_non_negative(f"{prefix}.pinv_damping", self.pinv_damping)
 
 
 @dataclass
 class EstimationConfig:
-    """Which wrench controllers and learners see.
+    """Which wrench controllers and learners see, and how it is produced.
 
     Attributes:
         wrench_source: "true" (plant's contact wrench), "sensed" (F/T sensor
             model) or "estimated" (EKF observer, arm only).
+        sensor: the F/T sensor model.
+        lowpass: the Butterworth filter applied to the sensed wrench.
+        observer: the momentum and EKF observers.
     """
 
     wrench_source: str = "true"
+    sensor: SensorConfig = field(default_factory=SensorConfig)
+    lowpass: LowpassConfig = field(default_factory=LowpassConfig)
+    observer: ObserverConfig = field(default_factory=ObserverConfig)
 
     def validate(self) -> None:
-        """Raise ValueError naming the field on an impossible value."""
+        """Raise ValueError/TypeError naming the dotted field and its value."""
         if self.wrench_source not in WRENCH_SOURCES:
             raise ValueError(
                 f"estimation.wrench_source must be one of {WRENCH_SOURCES}, "
                 f"got {self.wrench_source!r}"
             )
+        self.sensor.validate("estimation.sensor")
+        self.lowpass.validate("estimation.lowpass")
+        self.observer.validate("estimation.observer")

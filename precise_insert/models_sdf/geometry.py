@@ -6,7 +6,6 @@ files). They hold data only: no Drake imports, no validation side effects.
 All lengths are in metres, masses in kilograms, moduli in pascals.
 """
 
-
 from dataclasses import dataclass
 
 PEG_SHAPES = ("round", "square")

@@ -1,0 +1,1 @@
+"""Subcommands of the ``precise-insert`` CLI (one module each)."""

@@ -1,0 +1,150 @@
+"""Shared machinery of the torque-level arm controllers (impedance, hybrid).
+
+A subclass supplies ``_task_torque(context, terms, q, v) -> (n,)``; this base
+adds posture (null space), Coriolis and gravity terms, limits and allocation,
+and keeps the last command (and the saturation flag) as discrete state,
+updated once per control period. The output port reads that state: a
+zero-order hold with one control period of latency, like a real controller.
+"""
+
+import numpy as np
+from pydrake.common.value import AbstractValue
+from pydrake.math import RigidTransform
+from pydrake.multibody.plant import MultibodyPlant
+from pydrake.multibody.tree import Frame, ModelInstanceIndex
+from pydrake.systems.framework import BasicVector, LeafSystem
+
+from precise_insert.controllers._arm_model import ArmModel, ArmTerms
+from precise_insert.controllers.allocation import TorqueAllocator
+from precise_insert.controllers.limits import torque_bounds
+
+
+def _vector(name: str, value, size: int) -> np.ndarray:
+    v = np.asarray(value, dtype=float)
+    if v.shape != (size,) or not np.all(np.isfinite(v)):
+        raise ValueError(f"{name} must be {size} finite values, got {value!r}")
+    return v
+
+
+class ArmTorqueController(LeafSystem):
+    """Base LeafSystem; see subclasses for the port table.
+
+    Args:
+        plant: finalized MultibodyPlant holding the robot (its own context is
+            used for J, M, C v and gravity).
+        frame_E: controlled frame.
+        model_instance: robot instance (None: whole plant).
+        control_period: s, > 0.
+        gains: ImpedanceGains or HybridGains (validated).
+        q_posture: (n,) null-space posture, rad; None = plant default.
+        prefix: dotted config name used in error messages.
+    """
+
+    def __init__(
+        self,
+        *,
+        plant: MultibodyPlant,
+        frame_E: Frame,
+        model_instance: ModelInstanceIndex | None,
+        control_period: float,
+        gains,
+        q_posture: np.ndarray | None,
+        prefix: str,
+    ) -> None:
+        super().__init__()
+        if not (isinstance(control_period, (int, float)) and control_period > 0):
+            raise ValueError(f"control_period must be > 0 s, got {control_period!r}")
+        gains.validate(prefix)
+        self._prefix = prefix
+        self._gains = gains
+        self._h = float(control_period)
+        self._arm = ArmModel(plant, frame_E, model_instance)
+        n = self._n = self._arm.nv
+        self._q_posture = (
+            self._arm.default_positions()
+            if q_posture is None
+            else _vector("q_posture", q_posture, n)
+        )
+        limit = (
+            np.asarray(gains.torque_limit, dtype=float)
+            if len(gains.torque_limit)
+            else self._arm.effort_limits()
+        )
+        if limit.shape != (n,):
+            raise ValueError(f"{prefix}.torque_limit must have {n} entries, got {gains.torque_limit!r}")
+        self._limit = limit
+        self._allocator = TorqueAllocator(n) if gains.allocation == "qp" else None
+
+        self._state_port = self.DeclareVectorInputPort("robot_state_measured", 2 * n)
+        self._X_des_port = self.DeclareAbstractInputPort(
+            "X_WE_desired", AbstractValue.Make(RigidTransform())
+        )
+        self._V_des_port = self.DeclareVectorInputPort("V_WE_desired", 6)
+        q0 = self._arm.default_positions()
+        tau0 = np.clip(-self._arm.terms(q0, np.zeros(n)).tau_g, -limit, limit)
+        self._tau_index = self.DeclareDiscreteState(BasicVector(tau0))
+        self._sat_index = self.DeclareDiscreteState(1)
+        self.DeclarePeriodicDiscreteUpdateEvent(self._h, 0.0, self._update)
+        self.DeclareStateOutputPort("arm_torque_commanded", self._tau_index)
+        self.DeclareStateOutputPort("torque_saturated", self._sat_index)
+
+    # ------------------------------------------------------------------ helpers
+    @property
+    def num_joints(self) -> int:
+        """Number of robot joints n."""
+        return self._n
+
+    @property
+    def arm_model(self) -> ArmModel:
+        """The kinematics/dynamics helper (private plant context)."""
+        return self._arm
+
+    def _read_state(self, context) -> tuple[np.ndarray, np.ndarray]:
+        x = self._state_port.Eval(context)
+        return x[: self._n], x[self._n :]
+
+    def _read_V_des(self, context) -> np.ndarray:
+        return self._V_des_port.Eval(context) if self._V_des_port.HasValue(context) else np.zeros(6)
+
+    def _posture_torque(self, terms: ArmTerms, q: np.ndarray, v: np.ndarray) -> np.ndarray:
+        g = self._gains
+        tau0 = -g.nullspace_stiffness * (q - self._q_posture) - g.nullspace_damping * v
+        return terms.nullspace_projector() @ tau0
+
+    def _task_torque(self, context, terms: ArmTerms, q, v) -> np.ndarray:  # pragma: no cover
+        raise NotImplementedError
+
+    def _extra_update(self, context, discrete_state, terms, q, v, saturated) -> None:
+        """Hook for subclasses with more state (the hybrid integrator)."""
+
+    # ------------------------------------------------------------------ update
+    def compute_torque(self, context) -> tuple[np.ndarray, bool, ArmTerms, np.ndarray, np.ndarray]:
+        """Desired torque from the inputs and the previous command in ``context``.
+
+        Returns:
+            (u (n,) N·m within the limits, saturated, terms, q, v).
+        """
+        q, v = self._read_state(context)
+        terms = self._arm.terms(q, v)
+        u_des = (
+            self._task_torque(context, terms, q, v)
+            + self._posture_torque(terms, q, v)
+            + terms.Cv
+            - terms.tau_g
+        )
+        if not np.all(np.isfinite(u_des)):
+            raise RuntimeError(f"{self._prefix}: non-finite torque {u_des!r} at q={q!r}")
+        tau_prev = context.get_discrete_state(self._tau_index).get_value()
+        lo, hi = torque_bounds(self._limit, tau_prev, self._gains.torque_rate_limit, self._h)
+        if np.all(u_des >= lo) and np.all(u_des <= hi):
+            return u_des, False, terms, q, v
+        if self._allocator is None:
+            return np.clip(u_des, lo, hi), True, terms, q, v
+        u, saturated = self._allocator.solve(u_des, terms.J_bar, lo, hi, tau_prev)
+        return u, saturated, terms, q, v
+
+    def _update(self, context, discrete_state) -> None:
+        u, saturated, terms, q, v = self.compute_torque(context)
+        discrete_state.get_mutable_vector(self._tau_index).SetFromVector(u)
+        discrete_state.get_mutable_vector(self._sat_index).SetFromVector([float(saturated)])
+        self._extra_update(context, discrete_state, terms, q, v, saturated)

@@ -1,0 +1,123 @@
+"""Admittance (position-based impedance) for the 6-axis micro stage.
+
+A virtual mass–spring–damper per stage joint (x, y, z in m; rx, ry, rz in rad):
+
+    M ẍ + D ẋ + K (x − x_desired) = f_ext
+
+integrated semi-implicitly once per control period, with the speed clamped to
+``max_speed`` and the command quantised to the stage resolution (seed 000:
+1 µm, 0.02°). f_ext is the contact wrench on the part mapped to the stage
+joints as [f_x, f_y, f_z, τ_x, τ_y, τ_z] (forces in W; torques about Eo in
+W: the stage's rotation axes pass near the part, so moment arms are
+neglected, a documented approximation).
+"""
+
+import numpy as np
+from pydrake.systems.framework import BasicVector, DiagramBuilder, LeafSystem
+
+from precise_insert.configs.controllers import AdmittanceGains
+from precise_insert.controllers.limits import MAX_DAMPING_H_OVER_I, MAX_OMEGA_H
+
+
+def quantize(x: np.ndarray, resolution: np.ndarray) -> np.ndarray:
+    """Round each joint command to its resolution (same units as x)."""
+    return np.round(x / resolution) * resolution
+
+
+def admittance_step(
+    x: np.ndarray, xd: np.ndarray, f_ext: np.ndarray, x_des: np.ndarray,
+    gains: AdmittanceGains, h: float,
+) -> tuple[np.ndarray, np.ndarray]:
+    """One semi-implicit Euler step of the virtual dynamics.
+
+    Args:
+        x: (6,) virtual position, m / rad.
+        xd: (6,) virtual velocity, m/s / rad/s.
+        f_ext: (6,) external joint-space force [f; τ], N / N·m.
+        x_des: (6,) desired stage position.
+        gains: AdmittanceGains.
+        h: period, s.
+
+    Returns:
+        (x_next, xd_next), each (6,).
+    """
+    M, K, D = (np.asarray(getattr(gains, n), dtype=float) for n in ("mass", "stiffness", "damping"))
+    acc = (f_ext - D * xd - K * (x - x_des)) / M
+    vmax = np.asarray(gains.max_speed, dtype=float)
+    xd_next = np.clip(xd + h * acc, -vmax, vmax)
+    return x + h * xd_next, xd_next
+
+
+class StageAdmittanceController(LeafSystem):
+    """Stage admittance: measured contact wrench → commanded stage position.
+
+    .. pydrake_system::
+
+        name: StageAdmittanceController
+        input_ports:
+        - F_E_W_measured
+        - stage_position_desired (optional)
+        output_ports:
+        - stage_position_commanded
+
+    ``F_E_W_measured``: 6, contact spatial force on the part about Eo in W,
+    Drake order [τ; f] (N·m, N). ``stage_position_desired``: 6 joint targets
+    (m, rad); unconnected = ``q0``. ``stage_position_commanded``: 6, the
+    quantised virtual position, held over each period. State (Context): the
+    virtual position and velocity, and the held command.
+
+    Args:
+        gains: AdmittanceGains.
+        control_period: s.
+        q0: (6,) initial stage position, m / rad.
+
+    Raises:
+        ValueError: bad gains or q0, or ω·h / d·h/m above the discrete bound.
+    """
+
+    def __init__(self, *, gains: AdmittanceGains, control_period: float, q0) -> None:
+        super().__init__()
+        gains.validate()
+        if not (isinstance(control_period, (int, float)) and control_period > 0):
+            raise ValueError(f"control_period must be > 0 s, got {control_period!r}")
+        q0 = np.asarray(q0, dtype=float)
+        if q0.shape != (6,) or not np.all(np.isfinite(q0)):
+            raise ValueError(f"q0 must be 6 finite values, got {q0!r}")
+        M = np.asarray(gains.mass)
+        omega_h = float(np.max(np.sqrt(np.asarray(gains.stiffness) / M)) * control_period)
+        dhm = float(np.max(np.asarray(gains.damping) / M) * control_period)
+        if omega_h > MAX_OMEGA_H:
+            raise ValueError(f"controller.admittance.stiffness violates the discrete-time bound: "
+                             f"ω·h = {omega_h:.3g} > {MAX_OMEGA_H}")
+        if dhm > MAX_DAMPING_H_OVER_I:
+            raise ValueError(f"controller.admittance.damping violates the discrete-time bound: "
+                             f"d·h/m = {dhm:.3g} > {MAX_DAMPING_H_OVER_I}")
+        self.discrete_bound = {"omega_h": omega_h, "damping_h_over_inertia": dhm}
+        self._gains, self._h, self._q0 = gains, float(control_period), q0
+        self._res = np.asarray(gains.resolution, dtype=float)
+        self._F_port = self.DeclareVectorInputPort("F_E_W_measured", 6)
+        self._des_port = self.DeclareVectorInputPort("stage_position_desired", 6)
+        self._x_index = self.DeclareDiscreteState(BasicVector(np.concatenate([q0, np.zeros(6)])))
+        self._out_index = self.DeclareDiscreteState(BasicVector(quantize(q0, self._res)))
+        self.DeclarePeriodicDiscreteUpdateEvent(self._h, 0.0, self._update)
+        self.DeclareStateOutputPort("stage_position_commanded", self._out_index)
+
+    def _update(self, context, discrete_state) -> None:
+        s = context.get_discrete_state(self._x_index).get_value()
+        F = self._F_port.Eval(context)
+        f_ext = np.concatenate([F[3:], F[:3]])
+        x_des = self._des_port.Eval(context) if self._des_port.HasValue(context) else self._q0
+        x, xd = admittance_step(s[:6], s[6:], f_ext, x_des, self._gains, self._h)
+        if not (np.all(np.isfinite(x)) and np.all(np.isfinite(xd))):
+            raise RuntimeError(f"admittance state became non-finite: {x!r}")
+        discrete_state.get_mutable_vector(self._x_index).SetFromVector(np.concatenate([x, xd]))
+        discrete_state.get_mutable_vector(self._out_index).SetFromVector(quantize(x, self._res))
+
+
+def add_stage_admittance_controller(
+    *, builder: DiagramBuilder, gains: AdmittanceGains, control_period: float, q0
+) -> StageAdmittanceController:
+    """Add a :class:`StageAdmittanceController` to ``builder`` (ports unconnected)."""
+    return builder.AddSystem(
+        StageAdmittanceController(gains=gains, control_period=control_period, q0=q0)
+    )

@@ -1,0 +1,123 @@
+"""Nominal controller and decaying blend (seed 002, eqs 7–8).
+
+    a_ct = P_t + clip(P_gc − P_t)                     (eq 8)
+    a′_t = (1 − λ_t) a_t + λ_t a_ct,  λ_t = max(0, (T − t)/T)   (eq 7)
+
+P_t is the measured position of E, P_gc the assumed goal, a_t the residual
+(learned) action, a′_t the reference sent to the impedance controller. The
+paper works in the object frame; here every position is in W (pass a goal
+guess in W). t counts from the start of the episode in seconds, sampled at the
+control period, so λ falls from 1 to 0 over the horizon T.
+"""
+
+import numpy as np
+from pydrake.common.value import AbstractValue
+from pydrake.math import RigidTransform, RotationMatrix
+from pydrake.systems.framework import BasicVector, DiagramBuilder, LeafSystem
+
+from precise_insert.configs.controllers import BlendConfig
+
+
+def nominal_action(p_t: np.ndarray, p_goal: np.ndarray, clip: np.ndarray) -> np.ndarray:
+    """Eq 8: P_t + clip(P_gc − P_t, −clip, clip); all (3,), m."""
+    clip = np.asarray(clip, dtype=float)
+    return p_t + np.clip(p_goal - p_t, -clip, clip)
+
+
+def blend_weight(t: float, horizon: float) -> float:
+    """λ_t = max(0, (T − t)/T) (eq 7), t and T in s."""
+    if horizon <= 0:
+        raise ValueError(f"horizon must be > 0 s, got {horizon!r}")
+    return max(0.0, (horizon - t) / horizon)
+
+
+def blended_action(a_t: np.ndarray, a_ct: np.ndarray, t: float, horizon: float) -> np.ndarray:
+    """Eq 7: (1 − λ_t) a_t + λ_t a_ct."""
+    lam = blend_weight(t, horizon)
+    return (1.0 - lam) * np.asarray(a_t, dtype=float) + lam * np.asarray(a_ct, dtype=float)
+
+
+class DecayingBlend(LeafSystem):
+    """Nominal controller + decaying blend as a Drake system.
+
+    .. pydrake_system::
+
+        name: DecayingBlend
+        input_ports:
+        - X_WE_measured
+        - residual_desired (optional)
+        output_ports:
+        - X_WE_desired
+        - blend_weight_commanded
+
+    ``X_WE_measured``: abstract RigidTransform (P_t = its translation, m).
+    ``residual_desired``: 3, the residual action a_t, a position in W, m;
+    unconnected = a_ct (the blend then returns the nominal action).
+    ``X_WE_desired``: abstract RigidTransform with translation a′_t and the
+    fixed rotation ``R_WD``. ``blend_weight_commanded``: 1, λ_t. Both are
+    held in the Context's discrete state, updated every control period.
+
+    Args:
+        config: BlendConfig (goal_guess must be set, or pass ``p_goal``).
+        control_period: s.
+        R_WD: desired orientation of E.
+        p_goal: (3,) goal guess P_gc in W, m; overrides ``config.goal_guess``.
+        t0: episode start time, s.
+    """
+
+    def __init__(
+        self,
+        *,
+        config: BlendConfig,
+        control_period: float,
+        R_WD: RotationMatrix,
+        p_goal=None,
+        t0: float = 0.0,
+    ) -> None:
+        super().__init__()
+        config.validate()
+        goal = config.goal_guess if p_goal is None else p_goal
+        goal = np.asarray(goal, dtype=float)
+        if goal.shape != (3,) or not np.all(np.isfinite(goal)):
+            raise ValueError(f"p_goal must be 3 finite values (m), got {goal!r}")
+        if not control_period > 0:
+            raise ValueError(f"control_period must be > 0 s, got {control_period!r}")
+        self._cfg, self._goal, self._R, self._t0 = config, goal, R_WD, float(t0)
+        self._X_port = self.DeclareAbstractInputPort(
+            "X_WE_measured", AbstractValue.Make(RigidTransform())
+        )
+        self._a_port = self.DeclareVectorInputPort("residual_desired", 3)
+        self._p_index = self.DeclareDiscreteState(BasicVector(goal.copy()))
+        self._lam_index = self.DeclareDiscreteState(BasicVector([1.0]))
+        self.DeclarePeriodicDiscreteUpdateEvent(control_period, 0.0, self._update)
+        self.DeclareAbstractOutputPort(
+            "X_WE_desired", lambda: AbstractValue.Make(RigidTransform()), self._calc_X_WE_desired,
+            prerequisites_of_calc={self.discrete_state_ticket(self._p_index)},
+        )
+        self.DeclareStateOutputPort("blend_weight_commanded", self._lam_index)
+
+    def _update(self, context, discrete_state) -> None:
+        p_t = self._X_port.Eval(context).translation()
+        a_ct = nominal_action(p_t, self._goal, self._cfg.clip)
+        a_t = self._a_port.Eval(context) if self._a_port.HasValue(context) else a_ct
+        t = context.get_time() - self._t0
+        discrete_state.get_mutable_vector(self._p_index).SetFromVector(
+            blended_action(a_t, a_ct, t, self._cfg.horizon)
+        )
+        discrete_state.get_mutable_vector(self._lam_index).SetFromVector(
+            [blend_weight(t, self._cfg.horizon)]
+        )
+
+    def _calc_X_WE_desired(self, context, output) -> None:
+        p = context.get_discrete_state(self._p_index).get_value()
+        output.set_value(RigidTransform(self._R, p))
+
+
+def add_decaying_blend(
+    *, builder: DiagramBuilder, config: BlendConfig, control_period: float, R_WD: RotationMatrix,
+    p_goal=None, t0: float = 0.0,
+) -> DecayingBlend:
+    """Add a :class:`DecayingBlend` to ``builder`` (ports unconnected)."""
+    return builder.AddSystem(
+        DecayingBlend(config=config, control_period=control_period, R_WD=R_WD, p_goal=p_goal, t0=t0)
+    )

@@ -1,0 +1,153 @@
+"""Cartesian impedance control of a torque-controlled arm (seed 002, eq 5).
+
+    u = −Jᵀ (S e + D (V_WE − V_WE_desired) − F_E_W_desired) + N(q) τ₀ + C(q, v) v − τ_g(q)
+
+with e = [orientation error by quaternion difference; p_WE − p_WE_desired] in
+W (Drake order, rotation first), S, D 6×6 symmetric positive definite, τ₀ a
+joint posture spring-damper and N = I − Jᵀ J̄ᵀ its dynamically consistent
+null-space projector. τ_g is Drake's generalized gravity force (it appears on
+the right of M v̇ + C v = τ_g + u), so −τ_g is eq 5's G(q). The paper writes
+S·(a′ − P) inside −Jᵀ(…); the sign that makes a spring is e = P − a′, which
+is what this module uses. Without a damping matrix, D comes from a damping
+ratio ζ and the task-space inertia Λ(q) by modal design: with Sφ = ω²Λφ,
+ΦᵀΛΦ = I, D = ΛΦ diag(2ζω) ΦᵀΛ, so each task-space mode has ratio ζ.
+"""
+
+import numpy as np
+import scipy.linalg
+from pydrake.multibody.plant import MultibodyPlant
+from pydrake.multibody.tree import Frame, ModelInstanceIndex
+from pydrake.systems.framework import DiagramBuilder
+
+from precise_insert.configs.controllers import ImpedanceGains, check_spd
+from precise_insert.controllers._arm_base import ArmTorqueController
+from precise_insert.controllers._arm_model import ArmTerms
+from precise_insert.controllers.limits import check_discrete_bound, pose_error
+
+
+def modal_damping(S: np.ndarray, Lambda: np.ndarray, zeta: float) -> np.ndarray:
+    """Damping giving every mode of Λ ẍ + D ẋ + S x = 0 the ratio ζ.
+
+    Args:
+        S: (k, k) SPD stiffness.
+        Lambda: (k, k) SPD inertia.
+        zeta: damping ratio ≥ 0.
+
+    Returns:
+        (k, k) SPD damping D = ΛΦ diag(2ζω) ΦᵀΛ.
+    """
+    w2, Phi = scipy.linalg.eigh(S, Lambda)
+    D = Lambda @ Phi @ np.diag(2.0 * zeta * np.sqrt(np.maximum(w2, 0.0))) @ Phi.T @ Lambda
+    return 0.5 * (D + D.T)
+
+
+class CartesianImpedanceController(ArmTorqueController):
+    """Cartesian impedance controller with posture, limits and OSQP allocation.
+
+    .. pydrake_system::
+
+        name: CartesianImpedanceController
+        input_ports:
+        - robot_state_measured
+        - X_WE_desired
+        - V_WE_desired (optional)
+        - F_E_W_desired (optional)
+        output_ports:
+        - arm_torque_commanded
+        - torque_saturated
+
+    Ports: ``robot_state_measured`` (2n: q rad, v rad/s of the robot
+    instance); ``X_WE_desired`` (abstract RigidTransform, pose of E in W);
+    ``V_WE_desired`` (6, spatial velocity of E in W, Drake order [ω; v],
+    zero when unconnected); ``F_E_W_desired`` (6, feed-forward spatial force
+    the robot applies to E at Eo, expressed in W, Drake order [τ; f], N·m and
+    N, zero when unconnected); ``arm_torque_commanded`` (n, N·m, one per robot
+    velocity, held over each control period); ``torque_saturated`` (1: 1.0
+    when a torque or rate limit was active at the last update).
+
+    Dynamics come from the ``plant`` passed in (give the station's plant, so
+    the welded part is included), evaluated on a private context.
+
+    Args:
+        plant: finalized plant with the robot.
+        frame_E: controlled frame.
+        gains: ImpedanceGains.
+        control_period: s.
+        model_instance: robot instance (None: the whole plant).
+        q_posture: (n,) null-space posture, rad (None: plant default).
+
+    Raises:
+        ValueError: S or D not SPD, ζ < 0, limits mis-sized, or gains that
+            violate ω·h ≪ 1 / d·h/I ≪ 1 at the plant's default configuration.
+    """
+
+    def __init__(
+        self,
+        *,
+        plant: MultibodyPlant,
+        frame_E: Frame,
+        gains: ImpedanceGains,
+        control_period: float,
+        model_instance: ModelInstanceIndex | None = None,
+        q_posture: np.ndarray | None = None,
+        prefix: str = "controller.impedance",
+    ) -> None:
+        super().__init__(
+            plant=plant, frame_E=frame_E, model_instance=model_instance,
+            control_period=control_period, gains=gains, q_posture=q_posture, prefix=prefix,
+        )
+        self.set_name("cartesian_impedance_controller")
+        self._S = check_spd(f"{prefix}.stiffness", gains.stiffness, 6)
+        self._D = check_spd(f"{prefix}.damping", gains.damping, 6) if len(gains.damping) else None
+        self._F_ff_port = self.DeclareVectorInputPort("F_E_W_desired", 6)
+        terms = self.arm_model.terms(self.arm_model.default_positions(), np.zeros(self.num_joints))
+        self.discrete_bound = self.check_gains(terms)
+
+    def damping_matrix(self, terms: ArmTerms) -> np.ndarray:
+        """(6, 6) task damping D at the state of ``terms``, Drake order."""
+        if self._D is not None:
+            return self._D
+        return modal_damping(self._S, terms.Lambda, self._gains.damping_ratio)
+
+    def check_gains(self, terms: ArmTerms) -> dict:
+        """Discrete-time bound of the joint-space gains at ``terms``' state."""
+        g, J, n = self._gains, terms.J, self.num_joints
+        K = J.T @ self._S @ J + g.nullspace_stiffness * np.eye(n)
+        D = J.T @ self.damping_matrix(terms) @ J + g.nullspace_damping * np.eye(n)
+        return check_discrete_bound(f"{self._prefix}.stiffness", terms.M, K, D, self._h)
+
+    def task_wrench(self, context, terms: ArmTerms) -> np.ndarray:
+        """(6,) spatial force on E at Eo in W, Drake order, from the impedance law, N·m / N."""
+        X_des = self._X_des_port.Eval(context)
+        e = pose_error(terms.X_WE, X_des)
+        F = -self._S @ e - self.damping_matrix(terms) @ (terms.V_WE - self._read_V_des(context))
+        if self._F_ff_port.HasValue(context):
+            F = F + self._F_ff_port.Eval(context)
+        return F
+
+    def _task_torque(self, context, terms, q, v) -> np.ndarray:
+        return terms.J.T @ self.task_wrench(context, terms)
+
+
+def add_cartesian_impedance_controller(
+    *,
+    builder: DiagramBuilder,
+    plant: MultibodyPlant,
+    frame_E: Frame,
+    gains: ImpedanceGains,
+    control_period: float,
+    model_instance: ModelInstanceIndex | None = None,
+    q_posture: np.ndarray | None = None,
+) -> CartesianImpedanceController:
+    """Add a :class:`CartesianImpedanceController` to ``builder`` (ports unconnected).
+
+    Returns:
+        The controller; connect ``robot_state_measured``, ``X_WE_desired`` and
+        ``arm_torque_commanded`` to the station.
+    """
+    return builder.AddSystem(
+        CartesianImpedanceController(
+            plant=plant, frame_E=frame_E, gains=gains, control_period=control_period,
+            model_instance=model_instance, q_posture=q_posture,
+        )
+    )

@@ -1,0 +1,88 @@
+"""Torque limits, orientation error and the discrete-time bound on shipped gains."""
+
+import numpy as np
+from pydrake.math import RigidTransform, RotationMatrix
+
+#: ω·h above this is rejected (ω: highest closed-loop frequency, h: control period).
+MAX_OMEGA_H = 0.3
+#: d·h/I above this is rejected (explicit actuation; Drake integrates it explicitly).
+MAX_DAMPING_H_OVER_I = 0.5
+
+
+def orientation_error(R_WE: RotationMatrix, R_WD: RotationMatrix) -> np.ndarray:
+    """Rotation vector taking the desired orientation D to the measured E, in W.
+
+    Quaternion difference: q_err = q_WE ⊗ q_WD⁻¹ (shortest path, w ≥ 0);
+    returns 2·vec(q_err), equal to θ·axis to second order.
+
+    Returns:
+        (3,) rad, expressed in W.
+    """
+    quat = (R_WE @ R_WD.inverse()).ToQuaternion()
+    w, xyz = quat.w(), np.array([quat.x(), quat.y(), quat.z()])
+    return 2.0 * xyz if w >= 0 else -2.0 * xyz
+
+
+def pose_error(X_WE: RigidTransform, X_WD: RigidTransform) -> np.ndarray:
+    """(6,) pose error of E from the desired pose D, Drake order [rot (rad); p_WE − p_WD (m)], in W."""
+    return np.concatenate(
+        [orientation_error(X_WE.rotation(), X_WD.rotation()), X_WE.translation() - X_WD.translation()]
+    )
+
+
+def torque_bounds(
+    limit: np.ndarray, tau_prev: np.ndarray, rate_limit: float, period: float
+) -> tuple[np.ndarray, np.ndarray]:
+    """Box on the next torque from magnitude and rate limits.
+
+    Args:
+        limit: (n,) |u| bound, N·m (inf = none).
+        tau_prev: (n,) previous command, N·m.
+        rate_limit: |du/dt| bound, N·m/s (0 = none).
+        period: control period, s.
+
+    Returns:
+        (lower, upper), each (n,), N·m; lower ≤ upper always.
+    """
+    lo, hi = -limit.copy(), limit.copy()
+    if rate_limit > 0:
+        step = rate_limit * period
+        lo = np.maximum(lo, np.minimum(tau_prev - step, hi))
+        hi = np.minimum(hi, np.maximum(tau_prev + step, lo))
+    return lo, hi
+
+
+def check_discrete_bound(
+    name: str, M: np.ndarray, K_joint: np.ndarray, D_joint: np.ndarray, period: float
+) -> dict:
+    """Raise ValueError if joint-space gains violate ω·h ≪ 1 or d·h/I ≪ 1.
+
+    ω² are the eigenvalues of M⁻¹K and d/I those of M⁻¹D (DESIGN.md: Drake
+    treats actuation explicitly, so a controller with damping d on inertia I
+    at step h diverges once d·h/I is large).
+
+    Args:
+        name: gain name for the message (e.g. "controller.impedance.stiffness").
+        M: (n, n) mass matrix, kg·m².
+        K_joint: (n, n) joint-space stiffness JᵀSJ (+ posture), N·m/rad.
+        D_joint: (n, n) joint-space damping, N·m·s/rad.
+        period: control period h, s.
+
+    Returns:
+        {"omega_h": max ω·h, "damping_h_over_inertia": max d·h/I}.
+    """
+    w2 = np.linalg.eigvals(np.linalg.solve(M, K_joint)).real
+    d = np.linalg.eigvals(np.linalg.solve(M, D_joint)).real
+    omega_h = float(np.sqrt(max(w2.max(), 0.0)) * period)
+    dhi = float(max(d.max(), 0.0) * period)
+    if omega_h > MAX_OMEGA_H:
+        raise ValueError(
+            f"{name} violates the discrete-time bound: ω·h = {omega_h:.3g} > {MAX_OMEGA_H} "
+            f"at control period {period!r} s"
+        )
+    if dhi > MAX_DAMPING_H_OVER_I:
+        raise ValueError(
+            f"{name} damping violates the discrete-time bound: d·h/I = {dhi:.3g} > "
+            f"{MAX_DAMPING_H_OVER_I} at control period {period!r} s"
+        )
+    return {"omega_h": omega_h, "damping_h_over_inertia": dhi}

@@ -1,0 +1,159 @@
+"""Six-axis force/torque sensor model as a discrete Drake system."""
+
+import copy
+
+import numpy as np
+from pydrake.systems.framework import BasicVector, Context, DiscreteValues, LeafSystem
+
+from precise_insert.configs.estimation import SensorConfig
+from precise_insert.estimation._common import (
+    STREAM_SENSOR_DRIFT,
+    STREAM_SENSOR_NOISE,
+    check_seed,
+    standard_normal,
+)
+
+_ENTRY = 13  # one delay-line entry: 6 wrench values, 6 saturation flags, invalid-input flag
+
+
+class FTSensorModel(LeafSystem):
+    """Samples a wrench like a real F/T sensor: bias, drift, noise, range, ADC, delay.
+
+    .. pydrake_system::
+
+        name: FTSensorModel
+        input_ports:
+        - wrench_sensor_true
+        output_ports:
+        - wrench_sensor_measured
+        - sensor_status_measured
+
+    ``wrench_sensor_true`` is the ideal 6-vector wrench in the sensor frame,
+    Drake order [τx, τy, τz, fx, fy, fz] (N·m, N), e.g. the station's
+    ``wrench_sensor_measured``. Every ``config.period`` the sensor takes one
+    sample k of its input u_k and forms
+
+        y_k = Q(sat(u_k + b + d_k + n_k)),   d_{k+1} = d_k + σ_d·√h·w_k,
+
+    with b the constant bias, d the random-walk drift, n white Gaussian noise,
+    sat the range clip (torque channels ±torque_range, force channels
+    ±force_range) and Q rounding to the resolution. The sample appears on
+    ``wrench_sensor_measured`` ``latency_steps`` periods later (zero-order hold
+    in between). ``sensor_status_measured`` is a 7-vector: entries 0-5 are 1.0
+    where that channel of the output sample was clipped by the range, entry 6
+    is 1.0 when the input was not finite (the sensor then repeats its previous
+    raw sample rather than emitting NaN).
+
+    Random draws are a function of (seed, step index) only, so the same seed
+    gives the same output bitwise. State (all in the Context's discrete state):
+    group 0 the delay line, group 1 the drift, group 2 the step counter and
+    group 3 the last valid raw input.
+    """
+
+    def __init__(self, config: SensorConfig | None = None, *, seed: int = 0) -> None:
+        """Build the sensor.
+
+        Args:
+            config: sensor parameters; validated, copied, never mutated.
+            seed: seed of the noise and drift streams.
+        """
+        super().__init__()
+        config = copy.deepcopy(config) if config is not None else SensorConfig()
+        if not isinstance(config, SensorConfig):
+            raise TypeError(f"config must be a SensorConfig, got {type(config).__name__}")
+        config.validate("sensor")
+        self._config = config
+        self._seed = check_seed(seed)
+        h = config.period
+        self._range = np.array([config.torque_range] * 3 + [config.force_range] * 3)
+        self._resolution = np.array(
+            [config.torque_resolution] * 3 + [config.force_resolution] * 3
+        )
+        self._noise_std = np.array([config.torque_noise_std] * 3 + [config.force_noise_std] * 3)
+        self._drift_step_std = np.sqrt(h) * np.array(
+            [config.drift_torque_std] * 3 + [config.drift_force_std] * 3
+        )
+        self._bias = np.asarray(config.bias, dtype=float)
+        self._delay = config.latency_steps
+
+        self._input = self.DeclareVectorInputPort("wrench_sensor_true", 6)
+        self._buffer_index = self.DeclareDiscreteState((self._delay + 1) * _ENTRY)
+        self._drift_index = self.DeclareDiscreteState(6)
+        self._step_index = self.DeclareDiscreteState(1)
+        self._last_input_index = self.DeclareDiscreteState(6)
+        self.DeclarePeriodicDiscreteUpdateEvent(h, 0.0, self._update)
+        self._measured = self.DeclareVectorOutputPort(
+            "wrench_sensor_measured", 6, self._calc_wrench_sensor_measured,
+            {self.xd_ticket()},
+        )
+        self._status = self.DeclareVectorOutputPort(
+            "sensor_status_measured", 7, self._calc_sensor_status_measured,
+            {self.xd_ticket()},
+        )
+
+    @property
+    def config(self) -> SensorConfig:
+        """A copy of the sensor parameters."""
+        return copy.deepcopy(self._config)
+
+    @property
+    def delay_steps(self) -> int:
+        """Latency in sample periods."""
+        return self._delay
+
+    def sample(
+        self, raw: np.ndarray, drift: np.ndarray, step: int
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """One sensor sample from a raw wrench (pure function of its arguments).
+
+        Args:
+            raw: (6,) true wrench, Drake order, N·m and N.
+            drift: (6,) current drift, N·m and N.
+            step: sample index (selects the noise draw).
+
+        Returns:
+            (y, flags): (6,) sample and (6,) saturation flags (1.0 where clipped).
+        """
+        c = self._config
+        y = np.array(raw, dtype=float)
+        if c.bias_enabled:
+            y += self._bias
+        if c.drift_enabled:
+            y += drift
+        if c.noise_enabled:
+            y += self._noise_std * standard_normal(self._seed, STREAM_SENSOR_NOISE, step, 6)
+        flags = np.zeros(6)
+        if c.saturation_enabled:
+            flags = (np.abs(y) > self._range).astype(float)
+            y = np.clip(y, -self._range, self._range)
+        if c.quantization_enabled:
+            y = np.round(y / self._resolution) * self._resolution
+        return y, flags
+
+    def _update(self, context: Context, discrete_state: DiscreteValues) -> None:
+        raw = np.array(self._input.Eval(context), dtype=float)
+        step = int(context.get_discrete_state(self._step_index).GetAtIndex(0))
+        drift = context.get_discrete_state(self._drift_index).CopyToVector()
+        invalid = not np.all(np.isfinite(raw))
+        if invalid:
+            raw = context.get_discrete_state(self._last_input_index).CopyToVector()
+        else:
+            discrete_state.get_mutable_vector(self._last_input_index).SetFromVector(raw)
+        y, flags = self.sample(raw, drift, step)
+        buffer = context.get_discrete_state(self._buffer_index).CopyToVector()
+        buffer = np.concatenate([buffer[_ENTRY:], y, flags, [float(invalid)]])
+        discrete_state.get_mutable_vector(self._buffer_index).SetFromVector(buffer)
+        if self._config.drift_enabled:
+            drift = drift + self._drift_step_std * standard_normal(
+                self._seed, STREAM_SENSOR_DRIFT, step, 6
+            )
+            discrete_state.get_mutable_vector(self._drift_index).SetFromVector(drift)
+        discrete_state.get_mutable_vector(self._step_index).SetAtIndex(0, step + 1)
+
+    def _calc_wrench_sensor_measured(self, context: Context, output: BasicVector) -> None:
+        buffer = context.get_discrete_state(self._buffer_index).get_value()
+        output.SetFromVector(buffer[:6])
+
+    def _calc_sensor_status_measured(self, context: Context, output: BasicVector) -> None:
+        buffer = context.get_discrete_state(self._buffer_index).get_value()
+        output.SetFromVector(buffer[6:_ENTRY])

@@ -1,0 +1,1 @@
+"""Generators of parametric part models (pegs, pin headers, holes) into a cache."""

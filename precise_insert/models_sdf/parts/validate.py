@@ -1,0 +1,95 @@
+"""Input checks of the part generators (ValueError/TypeError naming the field)."""
+
+import math
+
+from precise_insert.models_sdf.geometry import (
+    HOLE_STYLES,
+    PEG_SHAPES,
+    ContactProperties,
+    HoleGeometry,
+    PegGeometry,
+)
+
+
+def _number(name: str, value: object) -> float:
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        raise TypeError(f"{name} must be a number, got {value!r}")
+    if not math.isfinite(value):
+        raise ValueError(f"{name} must be finite, got {value!r}")
+    return float(value)
+
+
+def _positive(name: str, value: object) -> None:
+    if _number(name, value) <= 0:
+        raise ValueError(f"{name} must be > 0, got {value!r}")
+
+
+def _non_negative(name: str, value: object) -> None:
+    if _number(name, value) < 0:
+        raise ValueError(f"{name} must be >= 0, got {value!r}")
+
+
+def _instance(name: str, value: object, kind: type) -> None:
+    if not isinstance(value, kind):
+        raise TypeError(f"{name} must be a {kind.__name__}, got {type(value).__name__}")
+
+
+def check_peg(peg: PegGeometry, name: str = "geometry") -> None:
+    """Raise if ``peg`` cannot be modelled."""
+    _instance(name, peg, PegGeometry)
+    if peg.shape not in PEG_SHAPES:
+        raise ValueError(f"{name}.shape must be one of {PEG_SHAPES}, got {peg.shape!r}")
+    for field in ("radius", "length", "mass"):
+        _positive(f"{name}.{field}", getattr(peg, field))
+    _non_negative(f"{name}.chamfer", peg.chamfer)
+    if peg.chamfer >= min(peg.radius, peg.length):
+        raise ValueError(
+            f"{name}.chamfer {peg.chamfer!r} m must be < radius {peg.radius!r} m and < length "
+            f"{peg.length!r} m"
+        )
+    if isinstance(peg.num_pins, bool) or not isinstance(peg.num_pins, int) or peg.num_pins < 1:
+        raise ValueError(f"{name}.num_pins must be an integer >= 1, got {peg.num_pins!r}")
+    if peg.num_pins > 1:
+        _positive(f"{name}.pitch", peg.pitch)
+        if peg.pitch <= 2.0 * peg.radius:
+            raise ValueError(
+                f"{name}.pitch {peg.pitch!r} m must exceed the pin diameter {2 * peg.radius!r} m"
+            )
+
+
+def check_contact(contact: ContactProperties) -> None:
+    """Raise if ``contact`` holds an impossible value."""
+    _instance("contact", contact, ContactProperties)
+    _positive("contact.peg_hydroelastic_modulus", contact.peg_hydroelastic_modulus)
+    _positive("contact.peg_resolution_hint", contact.peg_resolution_hint)
+    for field in ("hunt_crossley_dissipation", "mu_static", "mu_dynamic",
+                  "hydroelastic_margin", "relaxation_time"):
+        _non_negative(f"contact.{field}", getattr(contact, field))
+    if contact.mu_dynamic > contact.mu_static:
+        raise ValueError(
+            f"contact.mu_dynamic {contact.mu_dynamic!r} must be <= contact.mu_static "
+            f"{contact.mu_static!r}"
+        )
+
+
+def check_hole(hole: HoleGeometry, peg: PegGeometry) -> None:
+    """Raise if ``hole`` cannot receive ``peg``."""
+    _instance("hole", hole, HoleGeometry)
+    if hole.style not in HOLE_STYLES:
+        raise ValueError(f"hole.style must be one of {HOLE_STYLES}, got {hole.style!r}")
+    if not isinstance(hole.interference, bool):
+        raise TypeError(f"hole.interference must be a bool, got {hole.interference!r}")
+    clearance = _number("hole.clearance", hole.clearance)
+    if clearance <= 0 and not hole.interference:
+        raise ValueError(
+            f"hole.clearance must be > 0 unless hole.interference is True, got {hole.clearance!r} m"
+        )
+    if clearance <= -peg.radius:
+        raise ValueError(f"hole.clearance {hole.clearance!r} m removes the whole hole")
+    _positive("hole.depth", hole.depth)
+    _non_negative("hole.chamfer", hole.chamfer)
+    _positive("hole.outer_half_width", hole.outer_half_width)
+    if isinstance(hole.num_sides, bool) or not isinstance(hole.num_sides, int) or hole.num_sides < 8:
+        raise ValueError(f"hole.num_sides must be an integer >= 8, got {hole.num_sides!r}")
+    if hole.chamfer >= hole.depth:
+        raise ValueError(f"hole.chamfer {hole.chamfer!r} m must be < hole.depth {hole.depth!r} m")

@@ -1,0 +1,305 @@
+"""The built-in insertion strategy for the stage and a runner that records it.
+
+``StageForceGuidedInsertion`` is the simplest strategy that inserts a part
+with a stiff position-controlled stage: it steps the stage's joint targets
+down under an integral force law on the tared F/T reading (pushing with
+``push_force``), and lets the lateral force and the moment about the tip shift
+and tilt the targets (an admittance), so the chamfer guides the part in. It
+stops pushing once the part is ``insertion_depth`` deep.
+
+``run_insertion`` builds station + strategy, simulates, and returns what
+happened with the trajectory of X_HE, so that benchmarks can measure travel
+and penetration geometrically.
+"""
+
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+from pydrake.math import RigidTransform
+from pydrake.systems.analysis import Simulator
+from pydrake.systems.framework import BasicVector, DiagramBuilder, EventStatus, LeafSystem
+
+from precise_insert.scenarios import Scenario
+from precise_insert.station import StationHandles, add_insertion_station
+
+
+@dataclass
+class StageStrategyGains:
+    """Gains of :class:`StageForceGuidedInsertion`.
+
+    Attributes:
+        push_force: axial force the strategy pushes with once in contact, N.
+        axial_gain: integral force gain of the z target, m/(N·s).
+        max_speed: largest z target speed, m/s.
+        lateral_gain: admittance of the x/y targets to lateral force, m/(N·s).
+        tilt_gain: admittance of the rx/ry targets to the moment about the
+            tip, rad/(N·m·s).
+        force_limit: contact force magnitude that aborts the attempt, N.
+    """
+
+    push_force: float = 1.0
+    axial_gain: float = 5e-3
+    max_speed: float = 5e-3
+    lateral_gain: float = 2e-3
+    tilt_gain: float = 2.0
+    force_limit: float = 30.0
+
+    def validate(self) -> None:
+        for name in ("push_force", "axial_gain", "max_speed", "force_limit"):
+            value = getattr(self, name)
+            if not np.isfinite(value) or value <= 0:
+                raise ValueError(f"strategy.{name} must be > 0, got {value!r}")
+        for name in ("lateral_gain", "tilt_gain"):
+            value = getattr(self, name)
+            if not np.isfinite(value) or value < 0:
+                raise ValueError(f"strategy.{name} must be >= 0, got {value!r}")
+
+
+class StageForceGuidedInsertion(LeafSystem):
+    """Force-guided joint-target steps for the 6-axis stage.
+
+    .. pydrake_system::
+
+        name: StageForceGuidedInsertion
+        input_ports:
+        - wrench_sensor_measured
+        - X_WE
+        output_ports:
+        - stage_position_commanded
+
+    State (discrete, in the Context): joint targets q_cmd (6), the tare
+    wrench (6) taken at the first update, and a "tared" flag (1).
+
+    Args:
+        q0: initial joint targets (m, rad), (6,).
+        X_WH: hole pose in W.
+        X_SE: pose of the part frame E in the sensor frame S.
+        insertion_depth: depth at which pushing stops, m.
+        period: update period, s.
+        gains: StageStrategyGains.
+    """
+
+    def __init__(
+        self,
+        *,
+        q0: np.ndarray,
+        X_WH: RigidTransform,
+        X_SE: RigidTransform,
+        insertion_depth: float,
+        period: float,
+        gains: StageStrategyGains,
+    ):
+        super().__init__()
+        gains.validate()
+        self._gains = gains
+        self._X_WH = X_WH
+        self._p_SE = X_SE.translation()
+        self._depth = insertion_depth
+        self._period = period
+        initial = np.concatenate([np.asarray(q0, float), np.zeros(6), [0.0]])
+        self._state = self.DeclareDiscreteState(BasicVector(initial))
+        self.DeclareVectorInputPort("wrench_sensor_measured", 6)
+        self.DeclareAbstractInputPort("X_WE", _rigid_transform_value())
+        self.DeclarePeriodicDiscreteUpdateEvent(period, 0.0, self._update)
+        self.DeclareVectorOutputPort(
+            "stage_position_commanded", 6, self._calc_command, {self.xd_ticket()}
+        )
+
+    def _calc_command(self, context, output):
+        output.SetFromVector(context.get_discrete_state(self._state).value()[:6])
+
+    def _update(self, context, discrete_state):
+        x = context.get_discrete_state(self._state).value().copy()
+        wrench = self.get_input_port(0).Eval(context)
+        if x[12] == 0.0:  # tare on the first sample: the part hangs free
+            x[6:12] = wrench
+            x[12] = 1.0
+        q_cmd, tare = x[:6], x[6:12]
+        # Contact wrench on the part, about So, in S (≈ W for the stage).
+        delta = wrench - tare
+        torque_S, force_S = delta[:3], delta[3:]
+        torque_tip = torque_S - np.cross(self._p_SE, force_S)
+        X_WE = self.get_input_port(1).Eval(context)
+        depth = -(self._X_WH.inverse() @ X_WE).translation()[2]
+        g, h = self._gains, self._period
+        push = 0.0 if depth >= self._depth else g.push_force
+        dz = -np.clip(g.axial_gain * (push - force_S[2]), -g.max_speed, g.max_speed) * h
+        q_cmd[2] += dz
+        q_cmd[0] += g.lateral_gain * force_S[0] * h
+        q_cmd[1] += g.lateral_gain * force_S[1] * h
+        q_cmd[3] += g.tilt_gain * torque_tip[0] * h
+        q_cmd[4] += g.tilt_gain * torque_tip[1] * h
+        x[:6] = q_cmd
+        discrete_state.set_value(self._state, x)
+
+
+def _rigid_transform_value():
+    from pydrake.common.value import AbstractValue
+
+    return AbstractValue.Make(RigidTransform())
+
+
+@dataclass
+class InsertionRun:
+    """Outcome and trajectory of one insertion attempt.
+
+    Attributes:
+        scenario: preset name.
+        inserted: the tip reached ``insertion_depth``.
+        depth_m: final depth of the tip below the hole's top face, m.
+        max_contact_force_N: largest |f| of the true contact force, N.
+        sim_time_s, wall_time_s, real_time_factor: timing of the simulation.
+        termination: "inserted", "force_limit", "time_limit" or "non_finite".
+        t: sample times, s, (N,).
+        X_HE: poses of E in H at the samples, (N, 4, 4).
+        F_E_W: true contact wrench on the part, Drake order, (N, 6).
+    """
+
+    scenario: str
+    inserted: bool
+    depth_m: float
+    max_contact_force_N: float
+    sim_time_s: float
+    wall_time_s: float
+    real_time_factor: float
+    termination: str
+    t: np.ndarray = field(repr=False)
+    X_HE: np.ndarray = field(repr=False)
+    F_E_W: np.ndarray = field(repr=False)
+
+    def summary(self) -> dict:
+        """The JSON-ready scalar fields."""
+        return {
+            "scenario": self.scenario,
+            "inserted": self.inserted,
+            "depth_m": self.depth_m,
+            "max_contact_force_N": self.max_contact_force_N,
+            "sim_time_s": self.sim_time_s,
+            "wall_time_s": self.wall_time_s,
+            "real_time_factor": self.real_time_factor,
+            "termination": self.termination,
+        }
+
+
+def build_demo_diagram(
+    scenario: Scenario,
+    *,
+    seed: int | None = None,
+    meshcat=None,
+    gains: StageStrategyGains | None = None,
+):
+    """Station + built-in strategy in one diagram.
+
+    Returns:
+        (diagram, handles, strategy) where strategy is the LeafSystem driving it.
+    """
+    builder = DiagramBuilder()
+    h = add_insertion_station(builder=builder, scenario=scenario, seed=seed, meshcat=meshcat)
+    if h.robot_kind != "stage":
+        strategy = _add_arm_strategy(builder, h, scenario)
+    else:
+        strategy = builder.AddSystem(
+            StageForceGuidedInsertion(
+                q0=h.q0,
+                X_WH=h.X_WH,
+                X_SE=h.X_SE,
+                insertion_depth=scenario.insertion_depth,
+                period=scenario.control_period,
+                gains=gains or StageStrategyGains(),
+            )
+        )
+        builder.Connect(h.ports["wrench_sensor_measured"], strategy.get_input_port(0))
+        builder.Connect(h.ports["X_WE"], strategy.get_input_port(1))
+        builder.Connect(strategy.get_output_port(), h.ports["stage_position_commanded"])
+    diagram = builder.Build()
+    return diagram, h, strategy
+
+
+def _add_arm_strategy(builder, h: StationHandles, scenario: Scenario):
+    raise NotImplementedError(
+        f"scenario {scenario.name!r} uses the arm; its built-in strategy needs the "
+        "Cartesian impedance controller (precise_insert.controllers)"
+    )
+
+
+def run_insertion(
+    scenario: Scenario,
+    *,
+    seed: int | None = None,
+    duration: float | None = None,
+    meshcat=None,
+    gains: StageStrategyGains | None = None,
+    stop_when_inserted: bool = True,
+    settle_time: float = 0.1,
+) -> InsertionRun:
+    """Simulate one insertion with the built-in strategy and record it.
+
+    Args:
+        scenario: validated scenario.
+        seed: initial-pose seed (default: scenario.seed).
+        duration: simulated time limit, s (default: scenario.duration).
+        meshcat: optional Meshcat for visualisation/recording.
+        gains: stage strategy gains.
+        stop_when_inserted: end the run ``settle_time`` after the depth is reached.
+        settle_time: s.
+    """
+    diagram, h, _ = build_demo_diagram(scenario, seed=seed, meshcat=meshcat, gains=gains)
+    duration = scenario.duration if duration is None else duration
+    if not np.isfinite(duration) or duration <= 0:
+        raise ValueError(f"duration must be > 0, got {duration!r}")
+    simulator = Simulator(diagram)
+    root = simulator.get_mutable_context()
+    X_WE_port = h.ports["X_WE"]
+    F_port = h.ports["F_E_W_true"]
+    X_HW = h.X_WH.inverse()
+    log_t, log_X, log_F = [], [], []
+    state = {"inserted_at": None, "reason": "time_limit"}
+
+    def monitor(context):
+        t = context.get_time()
+        X_HE = X_HW @ X_WE_port.Eval(X_WE_port.get_system().GetMyContextFromRoot(context))
+        F = F_port.Eval(F_port.get_system().GetMyContextFromRoot(context))
+        if not (np.all(np.isfinite(F)) and np.all(np.isfinite(X_HE.GetAsMatrix4()))):
+            state["reason"] = "non_finite"
+            return EventStatus.ReachedTermination(diagram, "non-finite state")
+        log_t.append(t)
+        log_X.append(X_HE.GetAsMatrix4())
+        log_F.append(F.copy())
+        if np.linalg.norm(F[3:]) > (gains or StageStrategyGains()).force_limit:
+            state["reason"] = "force_limit"
+            return EventStatus.ReachedTermination(diagram, "force limit")
+        if state["inserted_at"] is None and -X_HE.translation()[2] >= scenario.insertion_depth:
+            state["inserted_at"] = t
+        if stop_when_inserted and state["inserted_at"] is not None:
+            if t - state["inserted_at"] >= settle_time:
+                state["reason"] = "inserted"
+                return EventStatus.ReachedTermination(diagram, "inserted")
+        return EventStatus.Succeeded()
+
+    simulator.set_monitor(monitor)
+    simulator.Initialize()
+    start = time.perf_counter()
+    simulator.AdvanceTo(duration)
+    wall = time.perf_counter() - start
+    t_end = root.get_time()
+    X = np.array(log_X) if log_X else np.zeros((0, 4, 4))
+    F = np.array(log_F) if log_F else np.zeros((0, 6))
+    depth = float(-X[-1, 2, 3]) if len(X) else 0.0
+    inserted = state["inserted_at"] is not None
+    if state["reason"] == "time_limit" and inserted:
+        state["reason"] = "inserted"
+    return InsertionRun(
+        scenario=scenario.name,
+        inserted=inserted,
+        depth_m=depth,
+        max_contact_force_N=float(np.max(np.linalg.norm(F[:, 3:], axis=1))) if len(F) else 0.0,
+        sim_time_s=float(t_end),
+        wall_time_s=float(wall),
+        real_time_factor=float(t_end / wall) if wall > 0 else float("inf"),
+        termination=state["reason"],
+        t=np.array(log_t),
+        X_HE=X,
+        F_E_W=F,
+    )
+

@@ -1,0 +1,104 @@
+"""Skills of seed 003 on a kinematic peg model: references, monitors, sequencer."""
+
+import math
+
+import numpy as np
+from pydrake.math import RigidTransform
+
+from precise_insert.configs.controllers import SkillConfig
+from precise_insert.controllers.skills import (
+    Approach,
+    Pivot,
+    SkillObservation,
+    SkillSpec,
+    Slide,
+    hole_found,
+    run_skill_sequence,
+)
+
+H = 1e-3
+K_ENV = 1e4  # N/m, surface stiffness of the kinematic model
+HOLE_R = 2e-3  # m, hole radius of the kinematic model
+P_WH = np.array([0.0, 0.0, 0.0])
+
+
+class KinematicPeg:
+    """Tip follows the reference; a surface at z = 0 with a hole of radius HOLE_R at P_WH."""
+
+    def __init__(self, p0):
+        self.t = 0.0
+        self.X = RigidTransform(np.asarray(p0, dtype=float))
+
+    def observe(self, F=np.zeros(6)):
+        return SkillObservation(self.t, self.X, F, P_WH, P_WH + [1e-3, 0.0, 0.0])
+
+    def advance(self, X_ref):
+        self.t += H
+        p = X_ref.translation().copy()
+        F = np.zeros(6)
+        r = np.hypot(*(p[:2] - P_WH[:2]))
+        inside = r < HOLE_R
+        if self.X.translation()[2] < 0 and r >= HOLE_R:  # walls keep a dipped tip in the hole
+            p[:2] = P_WH[:2] + (p[:2] - P_WH[:2]) * (0.999 * HOLE_R / r)
+            inside = True
+        if not inside and p[2] < 0:
+            F[5] = -K_ENV * p[2]
+            p[2] = 0.0
+        self.X = RigidTransform(X_ref.rotation(), p)
+        return self.observe(F)
+
+
+def test_approach_stops_at_contact_force():
+    cfg = SkillConfig(contact_force=5.0, approach_speed=10e-3)
+    peg = KinematicPeg([0.01, 0.0, 5e-3])
+    reports = run_skill_sequence([SkillSpec("approach")], cfg, peg.advance, peg.observe())
+    assert reports[0].outcome == "done", reports
+    t_expect = (5e-3 + 5.0 / K_ENV) / 10e-3
+    assert abs(reports[0].t_end - t_expect) < 2 * H, f"contact at {reports[0].t_end} s, want {t_expect}"
+
+
+def test_slide_direction_tilt_and_force_law_on_fixed_inputs():
+    cfg = SkillConfig(slide_angle=math.radians(30), slide_speed=4e-3, contact_force=5.0,
+                      pd_factor=5e-4)
+    slide = Slide(cfg)
+    start = SkillObservation(0.0, RigidTransform([0.01, 0.0, 0.0]), np.zeros(6), P_WH, P_WH)
+    slide.start(start)
+    # Ideal hole along −x from the start; ω = 30° rotates that about +z.
+    assert np.allclose(slide.direction[:2], [math.cos(math.pi + math.pi / 6),
+                                             math.sin(math.pi + math.pi / 6)])
+    F = np.array([0, 0, 0, 0, 0, 7.0])  # 2 N above the reference
+    X = slide.reference(SkillObservation(0.1, start.X_WE, F, P_WH, P_WH))
+    assert np.allclose(X.translation()[:2], [0.01, 0.0] + 0.1 * 4e-3 * slide.direction[:2])
+    assert math.isclose(X.translation()[2], 5e-4 * 2.0 * 0.1), "z reference ignores the force law"
+    z_E = X.rotation().matrix()[:, 2]
+    assert math.isclose(math.degrees(math.acos(z_E[2])), 15.0, abs_tol=1e-9)
+    assert z_E[:2] @ slide.direction[:2] > 0, "peg does not lean into the sliding direction"
+
+
+def test_monitors_fire_at_their_conditions():
+    cfg = SkillConfig()
+    at = lambda p, F=np.zeros(6), t=0.0: SkillObservation(t, RigidTransform(p), F, P_WH, P_WH)  # noqa: E731
+    assert hole_found(at([2.4e-3, 0, -2.1e-3]), cfg)
+    assert not hole_found(at([2.6e-3, 0, -2.1e-3]), cfg), "found outside 2.5 mm"
+    assert not hole_found(at([0, 0, -1.9e-3]), cfg), "found before a 2 mm dip"
+    slide = Slide(cfg)
+    slide.start(at([0.01, 0, 0]))
+    assert slide.monitor(at([0.01, 0, 0], t=3.49)) == "running"
+    assert slide.monitor(at([0.01, 0, 0], t=3.5)) == "timeout"
+    assert slide.monitor(at([0.01, 0, 0], F=np.array([0, 0, 0, 0, 0, 51.0]))) == "force_limit"
+    pivot = Pivot(SkillConfig(pivot_angle=math.radians(4), pivot_speed=math.radians(8)))
+    pivot.start(at([0, 0, 0]))
+    assert pivot.monitor(at([0, 0, 0], t=0.49)) == "running"
+    assert pivot.monitor(at([0, 0, 0], t=0.5)) == "done"
+
+
+def test_sequence_finds_and_inserts_on_kinematic_model():
+    cfg = SkillConfig(contact_force=5.0, slide_speed=5e-3, pd_factor=1e-3)
+    peg = KinematicPeg([6e-3, 0.0, 2e-3])
+    seq = [SkillSpec("approach"), SkillSpec("slide"),
+           SkillSpec("pivot", {"pivot_angle": -math.radians(15.0), "pivot_speed": 1.0}),
+           SkillSpec("push", {"push_speed": 10e-3})]
+    reports = run_skill_sequence(seq, cfg, peg.advance, peg.observe())
+    outcomes = [r.outcome for r in reports]
+    assert outcomes == ["done", "found", "done", "success"], reports
+    assert P_WH[2] - reports[-1].p_WE_end[2] >= 20e-3, "success reported before 20 mm depth"
