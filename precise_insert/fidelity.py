@@ -118,7 +118,9 @@ def _surface_grid(peg: PegGeometry, n_around: int, n_profile: int):
     return pin.ravel(), S.ravel(), P.ravel()
 
 
-def peg_surface_points(peg: PegGeometry, *, n_around: int = 128, n_profile: int = 200) -> np.ndarray:
+def peg_surface_points(
+    peg: PegGeometry, *, n_around: int = 128, n_profile: int = 200
+) -> np.ndarray:
     """Sample the true surface of the peg (all pins) in its frame E.
 
     Args:

@@ -432,7 +432,7 @@ def _peg_skill() -> Scenario:
         pose_error=PoseErrorConfig(
             distribution="uniform", position_xy=0.3e-3, tilt=math.radians(1)
         ),
-        duration=3.0,
+        duration=5.0,
         insertion_depth=20e-3,
     )
 

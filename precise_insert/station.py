@@ -335,7 +335,7 @@ def _add_ports(builder: DiagramBuilder, h: StationHandles, sensor_joint: JointIn
         ports["arm_torque_commanded"] = plant.get_actuation_input_port(h.robot_instance)
     ports["robot_state_measured"] = plant.get_state_output_port(h.robot_instance)
 
-    sensor = builder.AddSystem(_SensorWrench(sensor_joint))
+    sensor = builder.AddSystem(_SensorWrench(sensor_joint, _R_S_PART[kind]))
     builder.Connect(plant.get_reaction_forces_output_port(), sensor.get_input_port())
     ports["wrench_sensor_measured"] = sensor.get_output_port()
 
@@ -374,18 +374,22 @@ class _SensorWrench(LeafSystem):
 
     Output (6): the wrench the part exerts on the sensor, about So, expressed
     in S, [τ (N·m); f (N)]. Drake reports the force on the child (the part)
-    at the joint frame on the child, which coincides with S; we negate it.
+    at the joint's child frame Jc (which coincides with So) expressed in Jc;
+    we negate it and re-express it in S with R_SJc.
     """
 
-    def __init__(self, joint_index: JointIndex):
+    def __init__(self, joint_index: JointIndex, R_SJc: RotationMatrix):
         super().__init__()
         self._joint = int(joint_index)
+        self._R_SJc = R_SJc.matrix()
         self.DeclareAbstractInputPort("reaction_forces", _abstract_spatial_forces())
         self.DeclareVectorOutputPort("wrench_sensor_measured", 6, self._calc_wrench)
 
     def _calc_wrench(self, context, output):
         forces = self.get_input_port().Eval(context)
-        output.SetFromVector(-forces[self._joint].get_coeffs())
+        F_Jc = forces[self._joint].get_coeffs()
+        R = self._R_SJc
+        output.SetFromVector(-np.concatenate([R @ F_Jc[:3], R @ F_Jc[3:]]))
 
 
 class _PartKinematics(LeafSystem):

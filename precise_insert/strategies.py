@@ -188,11 +188,14 @@ def build_demo_diagram(
     seed: int | None = None,
     meshcat=None,
     gains: StageStrategyGains | None = None,
+    log: bool = True,
 ):
-    """Station + built-in strategy in one diagram.
+    """Station + built-in strategy in one diagram, with loggers.
 
     Returns:
-        (diagram, handles, strategy) where strategy is the LeafSystem driving it.
+        (diagram, handles, strategy, loggers): strategy is the LeafSystem that
+        sets the targets; loggers maps "plant_state" and "F_E_W_true" to
+        VectorLogSinks sampling every plant step (empty if ``log`` is False).
     """
     builder = DiagramBuilder()
     h = add_insertion_station(builder=builder, scenario=scenario, seed=seed, meshcat=meshcat)
@@ -212,15 +215,142 @@ def build_demo_diagram(
         builder.Connect(h.ports["wrench_sensor_measured"], strategy.get_input_port(0))
         builder.Connect(h.ports["X_WE"], strategy.get_input_port(1))
         builder.Connect(strategy.get_output_port(), h.ports["stage_position_commanded"])
+    loggers = {}
+    if log:
+        from pydrake.systems.primitives import LogVectorOutput
+
+        period = scenario.time_step
+        loggers["plant_state"] = LogVectorOutput(h.plant.get_state_output_port(), builder, period)
+        loggers["F_E_W_true"] = LogVectorOutput(h.ports["F_E_W_true"], builder, period)
     diagram = builder.Build()
-    return diagram, h, strategy
+    return diagram, h, strategy, loggers
+
+
+class ArmDescentTarget(LeafSystem):
+    """Desired part pose for the arm: straight down the hole axis.
+
+    Output ``X_WE_desired`` (abstract RigidTransform): E aligned with H, on
+    the hole axis, at height z(t) in H; ``V_WE_desired`` (6, Drake order
+    [ω; v], rad/s and m/s): the target's velocity, fed forward so that the
+    impedance damping does not drag it back. z(t) starts at ``z0``, ramps up
+    to ``fast_speed``, slows to ``slow_speed`` within ``slow_zone`` of the
+    hole's top face (a gentle first contact for an arm with large reflected
+    inertia) and stops at ``z_end``. The controller's compliance lets the
+    chamfer correct a lateral error; the spring's stretch bounds the push.
+
+    Args:
+        X_WH: hole pose in W.
+        z0: start height of the tip above the hole's top face, m.
+        z_end: lowest target height (negative = below the top face), m.
+        fast_speed: approach speed, m/s.
+        slow_speed: speed near and in the hole, m/s.
+        slow_zone: height above the top face where slowing ends, m.
+        ramp_time: time to reach ``fast_speed`` from rest, s.
+    """
+
+    def __init__(
+        self,
+        *,
+        X_WH: RigidTransform,
+        z0: float,
+        z_end: float,
+        fast_speed: float,
+        slow_speed: float,
+        slow_zone: float,
+        ramp_time: float = 0.2,
+    ):
+        super().__init__()
+        for name, value in (
+            ("fast_speed", fast_speed),
+            ("slow_speed", slow_speed),
+            ("ramp_time", ramp_time),
+        ):
+            if not np.isfinite(value) or value <= 0:
+                raise ValueError(f"{name} must be > 0, got {value!r}")
+        if not z_end < z0:
+            raise ValueError(f"z_end {z_end!r} m must lie below z0 {z0!r} m")
+        self._X_WH = X_WH
+        self._t, self._z, self._v = _descent_profile(
+            z0, z_end, fast_speed, slow_speed, slow_zone, ramp_time
+        )
+        self.DeclareAbstractOutputPort(
+            "X_WE_desired", _rigid_transform_value, self._calc_X_WE_desired
+        )
+        self.DeclareVectorOutputPort("V_WE_desired", 6, self._calc_V_WE_desired)
+
+    def _calc_X_WE_desired(self, context, output):
+        z = np.interp(context.get_time(), self._t, self._z)
+        output.set_value(self._X_WH @ RigidTransform([0.0, 0.0, z]))
+
+    def _calc_V_WE_desired(self, context, output):
+        vz = np.interp(context.get_time(), self._t, self._v, right=0.0)
+        v_W = self._X_WH.rotation() @ np.array([0.0, 0.0, vz])
+        output.SetFromVector(np.concatenate([np.zeros(3), v_W]))
+
+
+def _descent_profile(z0, z_end, fast, slow, zone, ramp, dt=1e-3):
+    """Tabulate z(t) (m) and dz/dt (m/s) of ArmDescentTarget's descent:
+    speed changes at the ramp's acceleration; slow within ``zone`` of the top
+    face (first contact with the chamfer), fast above and below it."""
+    accel = fast / ramp
+    brake_height = zone + (fast * fast - slow * slow) / (2 * accel)
+    t, z, v = [0.0], [z0], [0.0]
+    speed = 0.0
+    while z[-1] > z_end:
+        cruise = fast if (z[-1] > brake_height or z[-1] < -zone) else slow
+        step = accel * dt
+        speed = min(cruise, speed + step) if speed < cruise else max(cruise, speed - step)
+        t.append(t[-1] + dt)
+        z.append(max(z_end, z[-1] - speed * dt))
+        v.append(-speed if z[-1] > z_end else 0.0)
+    return np.array(t), np.array(z), np.array(v)
 
 
 def _add_arm_strategy(builder, h: StationHandles, scenario: Scenario):
-    raise NotImplementedError(
-        f"scenario {scenario.name!r} uses the arm; its built-in strategy needs the "
-        "Cartesian impedance controller (precise_insert.controllers)"
+    from precise_insert.controllers.impedance import add_cartesian_impedance_controller
+
+    gains = scenario.controller.impedance
+    controller = add_cartesian_impedance_controller(
+        builder=builder,
+        plant=h.plant,
+        frame_E=h.frame_E,
+        gains=gains,
+        control_period=scenario.control_period,
+        model_instance=h.robot_instance,
+        q_posture=h.q0,
     )
+    # Overdrive: the spring's stretch below the goal sets the axial push
+    # (S_z · overdrive) once the part bottoms out or jams.
+    k_z = float(gains.stiffness[5][5])
+    overdrive = ARM_PUSH_FORCE / k_z
+    target = builder.AddSystem(
+        ArmDescentTarget(
+            X_WH=h.X_WH,
+            z0=scenario.robot.standoff,
+            z_end=-(scenario.insertion_depth + overdrive),
+            fast_speed=ARM_APPROACH_SPEED,
+            slow_speed=ARM_INSERTION_SPEED,
+            slow_zone=1e-3,
+        )
+    )
+    builder.Connect(
+        h.ports["robot_state_measured"], controller.GetInputPort("robot_state_measured")
+    )
+    builder.Connect(target.GetOutputPort("X_WE_desired"), controller.GetInputPort("X_WE_desired"))
+    builder.Connect(target.GetOutputPort("V_WE_desired"), controller.GetInputPort("V_WE_desired"))
+    builder.Connect(
+        controller.GetOutputPort("arm_torque_commanded"), h.ports["arm_torque_commanded"]
+    )
+    return target
+
+
+#: Axial push of the arm strategy once the part stops, N.
+ARM_PUSH_FORCE = 5.0
+#: Approach and in-hole speeds of the arm strategy's target, m/s.
+ARM_APPROACH_SPEED = 0.01
+ARM_INSERTION_SPEED = 0.004
+#: The monitor checks depth and force every this many plant steps.
+MONITOR_STRIDE = 10
 
 
 def run_insertion(
@@ -235,6 +365,10 @@ def run_insertion(
 ) -> InsertionRun:
     """Simulate one insertion with the built-in strategy and record it.
 
+    The trajectory is logged at every plant step; the monitor that ends the
+    run (inserted, force limit, non-finite state) looks every
+    ``MONITOR_STRIDE`` steps, so a run ends at most that many steps late.
+
     Args:
         scenario: validated scenario.
         seed: initial-pose seed (default: scenario.seed).
@@ -244,31 +378,29 @@ def run_insertion(
         stop_when_inserted: end the run ``settle_time`` after the depth is reached.
         settle_time: s.
     """
-    diagram, h, _ = build_demo_diagram(scenario, seed=seed, meshcat=meshcat, gains=gains)
     duration = scenario.duration if duration is None else duration
     if not np.isfinite(duration) or duration <= 0:
         raise ValueError(f"duration must be > 0, got {duration!r}")
+    force_limit = (gains or StageStrategyGains()).force_limit
+    diagram, h, _, loggers = build_demo_diagram(scenario, seed=seed, meshcat=meshcat, gains=gains)
     simulator = Simulator(diagram)
-    root = simulator.get_mutable_context()
-    X_WE_port = h.ports["X_WE"]
-    F_port = h.ports["F_E_W_true"]
+    X_WE_port, F_port = h.ports["X_WE"], h.ports["F_E_W_true"]
     X_HW = h.X_WH.inverse()
-    log_t, log_X, log_F = [], [], []
-    state = {"inserted_at": None, "reason": "time_limit"}
+    state = {"inserted_at": None, "reason": "time_limit", "calls": 0}
 
     def monitor(context):
-        t = context.get_time()
+        state["calls"] += 1
+        if state["calls"] % MONITOR_STRIDE:
+            return EventStatus.Succeeded()
         X_HE = X_HW @ X_WE_port.Eval(X_WE_port.get_system().GetMyContextFromRoot(context))
         F = F_port.Eval(F_port.get_system().GetMyContextFromRoot(context))
-        if not (np.all(np.isfinite(F)) and np.all(np.isfinite(X_HE.GetAsMatrix4()))):
+        if not (np.all(np.isfinite(F)) and np.all(np.isfinite(X_HE.translation()))):
             state["reason"] = "non_finite"
             return EventStatus.ReachedTermination(diagram, "non-finite state")
-        log_t.append(t)
-        log_X.append(X_HE.GetAsMatrix4())
-        log_F.append(F.copy())
-        if np.linalg.norm(F[3:]) > (gains or StageStrategyGains()).force_limit:
+        if np.linalg.norm(F[3:]) > force_limit:
             state["reason"] = "force_limit"
             return EventStatus.ReachedTermination(diagram, "force limit")
+        t = context.get_time()
         if state["inserted_at"] is None and -X_HE.translation()[2] >= scenario.insertion_depth:
             state["inserted_at"] = t
         if stop_when_inserted and state["inserted_at"] is not None:
@@ -282,24 +414,37 @@ def run_insertion(
     start = time.perf_counter()
     simulator.AdvanceTo(duration)
     wall = time.perf_counter() - start
+    root = simulator.get_context()
     t_end = root.get_time()
-    X = np.array(log_X) if log_X else np.zeros((0, 4, 4))
-    F = np.array(log_F) if log_F else np.zeros((0, 6))
-    depth = float(-X[-1, 2, 3]) if len(X) else 0.0
+    t, X_HE = _part_trajectory(h, loggers["plant_state"].FindLog(root))
+    F = loggers["F_E_W_true"].FindLog(root).data().T
     inserted = state["inserted_at"] is not None
     if state["reason"] == "time_limit" and inserted:
         state["reason"] = "inserted"
     return InsertionRun(
         scenario=scenario.name,
         inserted=inserted,
-        depth_m=depth,
+        depth_m=float(-X_HE[-1, 2, 3]) if len(X_HE) else 0.0,
         max_contact_force_N=float(np.max(np.linalg.norm(F[:, 3:], axis=1))) if len(F) else 0.0,
         sim_time_s=float(t_end),
         wall_time_s=float(wall),
         real_time_factor=float(t_end / wall) if wall > 0 else float("inf"),
         termination=state["reason"],
-        t=np.array(log_t),
-        X_HE=X,
+        t=t,
+        X_HE=X_HE,
         F_E_W=F,
     )
 
+
+def _part_trajectory(h: StationHandles, log) -> tuple[np.ndarray, np.ndarray]:
+    """Times (N,) and X_HE (N, 4, 4) from a log of the full plant state."""
+    plant = h.plant
+    context = plant.CreateDefaultContext()
+    nq = plant.num_positions()
+    X_HW = h.X_WH.inverse()
+    samples = log.data()
+    X_HE = np.empty((samples.shape[1], 4, 4))
+    for k in range(samples.shape[1]):
+        plant.SetPositions(context, samples[:nq, k])
+        X_HE[k] = (X_HW @ h.frame_E.CalcPoseInWorld(context)).GetAsMatrix4()
+    return log.sample_times().copy(), X_HE

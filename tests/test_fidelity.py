@@ -22,8 +22,9 @@ def _peg(chamfer=0.2e-3, shape="round", **kw):
 
 
 def _hole(chamfer=0.2e-3, **kw):
-    return HoleGeometry(style="plate", clearance=CLEAR, depth=5e-3, chamfer=chamfer,
-                        outer_half_width=10e-3, **kw)
+    return HoleGeometry(
+        style="plate", clearance=CLEAR, depth=5e-3, chamfer=chamfer, outer_half_width=10e-3, **kw
+    )
 
 
 def _pose(x=0.0, y=0.0, z=0.0, tilt_y=0.0):
@@ -138,10 +139,18 @@ def test_small_tilt_within_clearance_does_not_penetrate():
 def test_square_peg_shift_and_pin_header():
     sq = max_penetration(_pose(x=CLEAR + 3e-6, z=-2e-3), _peg(shape="square"), _hole())
     assert sq.max_penetration_m == pytest.approx(3e-6, abs=1e-9), sq.max_penetration_m
-    pins = PegGeometry(shape="round", radius=0.44e-3, length=3e-3, chamfer=0.1e-3, mass=1e-3,
-                       num_pins=4, pitch=2.54e-3)
-    pcb = HoleGeometry(style="pcb", clearance=10e-6, depth=1.6e-3, chamfer=0.05e-3,
-                       outer_half_width=6e-3)
+    pins = PegGeometry(
+        shape="round",
+        radius=0.44e-3,
+        length=3e-3,
+        chamfer=0.1e-3,
+        mass=1e-3,
+        num_pins=4,
+        pitch=2.54e-3,
+    )
+    pcb = HoleGeometry(
+        style="pcb", clearance=10e-6, depth=1.6e-3, chamfer=0.05e-3, outer_half_width=6e-3
+    )
     aligned = max_penetration(_pose(z=-1e-3), pins, pcb)
     assert aligned.max_penetration_m == 0.0, aligned.max_penetration_m
     shifted = max_penetration(_pose(y=10e-6 + 2e-6, z=-1e-3), pins, pcb)

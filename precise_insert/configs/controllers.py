@@ -144,8 +144,8 @@ class HybridGains:
     force_selection: list[float] = field(default_factory=lambda: [0, 0, 0, 0, 0, 1])
     force_reference: float = -15.0
     force_kp: float = 0.5
-    force_ki: float = 20.0
-    force_damping: float = 40.0
+    force_ki: float = 5.0
+    force_damping: float = 200.0
     force_limit: float = 60.0
     integrator_limit: float = 10.0
     back_calculation: float = 20.0
@@ -168,10 +168,20 @@ class HybridGains:
                 f"got {self.force_selection!r}"
             )
         if not math.isfinite(self.force_reference):
-            raise ValueError(f"{prefix}.force_reference must be finite, got {self.force_reference!r}")
-        for name in ("force_kp", "force_ki", "force_damping", "back_calculation", "damping_ratio",
-                     "residual_torque_limit", "nullspace_stiffness", "nullspace_damping",
-                     "torque_rate_limit"):
+            raise ValueError(
+                f"{prefix}.force_reference must be finite, got {self.force_reference!r}"
+            )
+        for name in (
+            "force_kp",
+            "force_ki",
+            "force_damping",
+            "back_calculation",
+            "damping_ratio",
+            "residual_torque_limit",
+            "nullspace_stiffness",
+            "nullspace_damping",
+            "torque_rate_limit",
+        ):
             _nonneg(f"{prefix}.{name}", getattr(self, name))
         _positive(f"{prefix}.force_limit", self.force_limit)
         _positive(f"{prefix}.integrator_limit", self.integrator_limit)
@@ -240,8 +250,9 @@ class BlendConfig:
         """Raise ValueError naming the field on an impossible value."""
         g = np.asarray(self.goal_guess, dtype=float)
         if len(self.goal_guess) and (g.shape != (3,) or not np.all(np.isfinite(g))):
-            raise ValueError(f"{prefix}.goal_guess must be empty or 3 finite values, "
-                             f"got {self.goal_guess!r}")
+            raise ValueError(
+                f"{prefix}.goal_guess must be empty or 3 finite values, got {self.goal_guess!r}"
+            )
         c = np.asarray(self.clip, dtype=float)
         if c.shape != (3,) or not np.all(np.isfinite(c)) or np.any(c <= 0):
             raise ValueError(f"{prefix}.clip must be 3 finite values > 0, got {self.clip!r}")
@@ -333,8 +344,16 @@ class SkillConfig:
             v = getattr(self, name)
             if not isinstance(v, (int, float)) or not (lo - 1e-12 <= v <= hi + 1e-12):
                 raise ValueError(f"{prefix}.{name} must be in [{lo}, {hi}], got {v!r}")
-        for name in ("approach_speed", "pivot_speed", "push_speed", "timeout", "force_threshold",
-                     "found_radius", "found_depth", "success_depth"):
+        for name in (
+            "approach_speed",
+            "pivot_speed",
+            "push_speed",
+            "timeout",
+            "force_threshold",
+            "found_radius",
+            "found_depth",
+            "success_depth",
+        ):
             _positive(f"{prefix}.{name}", getattr(self, name))
         for name in ("slide_tilt", "pivot_angle"):
             v = getattr(self, name)

@@ -100,8 +100,13 @@ class SensorConfig:
         _check_positive(f"{prefix}.period", self.period)
         for name in ("force_range", "torque_range", "force_resolution", "torque_resolution"):
             _check_positive(f"{prefix}.{name}", getattr(self, name))
-        for name in ("force_noise_std", "torque_noise_std", "drift_force_std",
-                     "drift_torque_std", "latency"):
+        for name in (
+            "force_noise_std",
+            "torque_noise_std",
+            "drift_force_std",
+            "drift_torque_std",
+            "latency",
+        ):
             _check_non_negative(f"{prefix}.{name}", getattr(self, name))
         if not isinstance(self.bias, (list, tuple)) or len(self.bias) != 6:
             raise ValueError(f"{prefix}.bias must have 6 entries, got {self.bias!r}")
@@ -165,7 +170,6 @@ class ObserverConfig:
         ekf_torque_process_std: random-walk intensity of τ_ext, N·m/√s
             (per-step variance ``std²·period``); larger is faster and noisier.
         ekf_measurement_std: σ of the momentum "measurement" M(q)·v, N·m·s.
-        ekf_initial_torque_std: prior σ of τ_ext at start, N·m.
         pinv_damping: λ of the damped pseudo-inverse that maps τ_ext to the
             wrench, F = (J·Jᵀ + λ²·I)⁻¹·J·τ_ext, in the units of J (m for the
             translational rows); bounds the wrench near singularities.
@@ -176,7 +180,6 @@ class ObserverConfig:
     ekf_momentum_process_std: float = 1e-3
     ekf_torque_process_std: float = 6.0
     ekf_measurement_std: float = 2e-3
-    ekf_initial_torque_std: float = 10.0
     pinv_damping: float = 1e-3
 
     def validate(self, prefix: str = "estimation.observer") -> None:
@@ -191,7 +194,6 @@ class ObserverConfig:
         _check_non_negative(f"{prefix}.ekf_momentum_process_std", self.ekf_momentum_process_std)
         _check_positive(f"{prefix}.ekf_torque_process_std", self.ekf_torque_process_std)
         _check_positive(f"{prefix}.ekf_measurement_std", self.ekf_measurement_std)
-        _check_positive(f"{prefix}.ekf_initial_torque_std", self.ekf_initial_torque_std)
         _check_non_negative(f"{prefix}.pinv_damping", self.pinv_damping)
 
 

@@ -71,7 +71,9 @@ class ArmTorqueController(LeafSystem):
             else self._arm.effort_limits()
         )
         if limit.shape != (n,):
-            raise ValueError(f"{prefix}.torque_limit must have {n} entries, got {gains.torque_limit!r}")
+            raise ValueError(
+                f"{prefix}.torque_limit must have {n} entries, got {gains.torque_limit!r}"
+            )
         self._limit = limit
         self._allocator = TorqueAllocator(n) if gains.allocation == "qp" else None
 

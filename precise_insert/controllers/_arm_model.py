@@ -83,8 +83,9 @@ class ArmModel:
                 dtype=int,
             )
         if self.nq != self.nv:
-            raise ValueError(f"robot must have nq == nv (no quaternion joints), got "
-                             f"nq={self.nq}, nv={self.nv}")
+            raise ValueError(
+                f"robot must have nq == nv (no quaternion joints), got nq={self.nq}, nv={self.nv}"
+            )
         if self.nv < 6:
             raise ValueError(f"Cartesian control needs >= 6 robot DOFs, got nv={self.nv}")
 
@@ -135,7 +136,10 @@ class ArmModel:
         tau_g = plant.CalcGravityGeneralizedForces(ctx)[idx]
         M_inv_Jt = np.linalg.solve(M, J.T)
         Lambda_inv = J @ M_inv_Jt
-        if np.linalg.matrix_rank(Lambda_inv, tol=_RANK_TOL * max(1.0, np.abs(Lambda_inv).max())) < 6:
+        if (
+            np.linalg.matrix_rank(Lambda_inv, tol=_RANK_TOL * max(1.0, np.abs(Lambda_inv).max()))
+            < 6
+        ):
             raise ValueError(f"Jacobian of frame {self.frame_E.name()!r} is singular at q={q!r}")
         Lambda = np.linalg.inv(Lambda_inv)
         Lambda = 0.5 * (Lambda + Lambda.T)

@@ -25,8 +25,12 @@ def quantize(x: np.ndarray, resolution: np.ndarray) -> np.ndarray:
 
 
 def admittance_step(
-    x: np.ndarray, xd: np.ndarray, f_ext: np.ndarray, x_des: np.ndarray,
-    gains: AdmittanceGains, h: float,
+    x: np.ndarray,
+    xd: np.ndarray,
+    f_ext: np.ndarray,
+    x_des: np.ndarray,
+    gains: AdmittanceGains,
+    h: float,
 ) -> tuple[np.ndarray, np.ndarray]:
     """One semi-implicit Euler step of the virtual dynamics.
 
@@ -87,11 +91,15 @@ class StageAdmittanceController(LeafSystem):
         omega_h = float(np.max(np.sqrt(np.asarray(gains.stiffness) / M)) * control_period)
         dhm = float(np.max(np.asarray(gains.damping) / M) * control_period)
         if omega_h > MAX_OMEGA_H:
-            raise ValueError(f"controller.admittance.stiffness violates the discrete-time bound: "
-                             f"ω·h = {omega_h:.3g} > {MAX_OMEGA_H}")
+            raise ValueError(
+                f"controller.admittance.stiffness violates the discrete-time bound: "
+                f"ω·h = {omega_h:.3g} > {MAX_OMEGA_H}"
+            )
         if dhm > MAX_DAMPING_H_OVER_I:
-            raise ValueError(f"controller.admittance.damping violates the discrete-time bound: "
-                             f"d·h/m = {dhm:.3g} > {MAX_DAMPING_H_OVER_I}")
+            raise ValueError(
+                f"controller.admittance.damping violates the discrete-time bound: "
+                f"d·h/m = {dhm:.3g} > {MAX_DAMPING_H_OVER_I}"
+            )
         self.discrete_bound = {"omega_h": omega_h, "damping_h_over_inertia": dhm}
         self._gains, self._h, self._q0 = gains, float(control_period), q0
         self._res = np.asarray(gains.resolution, dtype=float)

@@ -52,8 +52,15 @@ class TorqueAllocator:
         pattern.sort_indices()
         self._solver = osqp.OSQP()
         self._solver.setup(
-            P=pattern, q=np.zeros(n), A=sp.identity(n, format="csc"), l=-np.ones(n),
-            u=np.ones(n), eps_abs=eps, eps_rel=eps, polishing=True, verbose=False,
+            P=pattern,
+            q=np.zeros(n),
+            A=sp.identity(n, format="csc"),
+            l=-np.ones(n),
+            u=np.ones(n),
+            eps_abs=eps,
+            eps_rel=eps,
+            polishing=True,
+            verbose=False,
             max_iter=4000,
         )
 

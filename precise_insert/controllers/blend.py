@@ -91,7 +91,9 @@ class DecayingBlend(LeafSystem):
         self._lam_index = self.DeclareDiscreteState(BasicVector([1.0]))
         self.DeclarePeriodicDiscreteUpdateEvent(control_period, 0.0, self._update)
         self.DeclareAbstractOutputPort(
-            "X_WE_desired", lambda: AbstractValue.Make(RigidTransform()), self._calc_X_WE_desired,
+            "X_WE_desired",
+            lambda: AbstractValue.Make(RigidTransform()),
+            self._calc_X_WE_desired,
             prerequisites_of_calc={self.discrete_state_ticket(self._p_index)},
         )
         self.DeclareStateOutputPort("blend_weight_commanded", self._lam_index)
@@ -114,8 +116,13 @@ class DecayingBlend(LeafSystem):
 
 
 def add_decaying_blend(
-    *, builder: DiagramBuilder, config: BlendConfig, control_period: float, R_WD: RotationMatrix,
-    p_goal=None, t0: float = 0.0,
+    *,
+    builder: DiagramBuilder,
+    config: BlendConfig,
+    control_period: float,
+    R_WD: RotationMatrix,
+    p_goal=None,
+    t0: float = 0.0,
 ) -> DecayingBlend:
     """Add a :class:`DecayingBlend` to ``builder`` (ports unconnected)."""
     return builder.AddSystem(

@@ -18,8 +18,8 @@ the tool further once it is at the limit.
 """
 
 import numpy as np
-from pydrake.math import RigidTransform, RotationMatrix
 from pydrake.common.eigen_geometry import AngleAxis
+from pydrake.math import RigidTransform, RotationMatrix
 from pydrake.multibody.plant import MultibodyPlant
 from pydrake.multibody.tree import Frame, ModelInstanceIndex
 from pydrake.systems.framework import DiagramBuilder
@@ -98,8 +98,13 @@ class HybridForceImpedanceController(ArmTorqueController):
         prefix: str = "controller.hybrid",
     ) -> None:
         super().__init__(
-            plant=plant, frame_E=frame_E, model_instance=model_instance,
-            control_period=control_period, gains=gains, q_posture=q_posture, prefix=prefix,
+            plant=plant,
+            frame_E=frame_E,
+            model_instance=model_instance,
+            control_period=control_period,
+            gains=gains,
+            q_posture=q_posture,
+            prefix=prefix,
         )
         self.set_name("hybrid_force_impedance_controller")
         self._sel = np.asarray(gains.force_selection, dtype=float)
@@ -136,9 +141,7 @@ class HybridForceImpedanceController(ArmTorqueController):
         e_f = (self._f_ref - f_app) * self._sel
         V_E = R_EW @ terms.V_WE
         integral = context.get_discrete_state(self._xi_index).get_value()
-        f_unsat = (
-            self._f_ref + g.force_kp * e_f + integral - g.force_damping * V_E
-        ) * self._sel
+        f_unsat = (self._f_ref + g.force_kp * e_f + integral - g.force_damping * V_E) * self._sel
         f_sat = np.clip(f_unsat, -g.force_limit, g.force_limit)
         in_contact = bool(np.any(np.abs(f_app) > CONTACT_THRESHOLD))
         return f_unsat, f_sat, e_f, in_contact
@@ -201,7 +204,11 @@ def add_hybrid_force_impedance_controller(
     """Add a :class:`HybridForceImpedanceController` to ``builder`` (ports unconnected)."""
     return builder.AddSystem(
         HybridForceImpedanceController(
-            plant=plant, frame_E=frame_E, gains=gains, control_period=control_period,
-            model_instance=model_instance, q_posture=q_posture,
+            plant=plant,
+            frame_E=frame_E,
+            gains=gains,
+            control_period=control_period,
+            model_instance=model_instance,
+            q_posture=q_posture,
         )
     )

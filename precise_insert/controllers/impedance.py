@@ -93,8 +93,13 @@ class CartesianImpedanceController(ArmTorqueController):
         prefix: str = "controller.impedance",
     ) -> None:
         super().__init__(
-            plant=plant, frame_E=frame_E, model_instance=model_instance,
-            control_period=control_period, gains=gains, q_posture=q_posture, prefix=prefix,
+            plant=plant,
+            frame_E=frame_E,
+            model_instance=model_instance,
+            control_period=control_period,
+            gains=gains,
+            q_posture=q_posture,
+            prefix=prefix,
         )
         self.set_name("cartesian_impedance_controller")
         self._S = check_spd(f"{prefix}.stiffness", gains.stiffness, 6)
@@ -147,7 +152,11 @@ def add_cartesian_impedance_controller(
     """
     return builder.AddSystem(
         CartesianImpedanceController(
-            plant=plant, frame_E=frame_E, gains=gains, control_period=control_period,
-            model_instance=model_instance, q_posture=q_posture,
+            plant=plant,
+            frame_E=frame_E,
+            gains=gains,
+            control_period=control_period,
+            model_instance=model_instance,
+            q_posture=q_posture,
         )
     )

@@ -24,9 +24,12 @@ def orientation_error(R_WE: RotationMatrix, R_WD: RotationMatrix) -> np.ndarray:
 
 
 def pose_error(X_WE: RigidTransform, X_WD: RigidTransform) -> np.ndarray:
-    """(6,) pose error of E from the desired pose D, Drake order [rot (rad); p_WE − p_WD (m)], in W."""
+    """(6,) pose error of E from D in W, Drake order [rot (rad); p_WE − p_WD (m)]."""
     return np.concatenate(
-        [orientation_error(X_WE.rotation(), X_WD.rotation()), X_WE.translation() - X_WD.translation()]
+        [
+            orientation_error(X_WE.rotation(), X_WD.rotation()),
+            X_WE.translation() - X_WD.translation(),
+        ]
     )
 
 

@@ -246,8 +246,9 @@ def run_skill_sequence(
         while outcome == "running":
             obs = advance(skill.reference(obs))
             outcome = skill.monitor(obs)
-        reports.append(SkillReport(skill.name, outcome, skill.t0, obs.t,
-                                   obs.X_WE.translation().tolist()))
+        reports.append(
+            SkillReport(skill.name, outcome, skill.t0, obs.t, obs.X_WE.translation().tolist())
+        )
         if outcome in stop_on:
             break
     return reports

@@ -1,0 +1,12 @@
+"""Contact-wrench estimation: F/T sensor model, Butterworth filter, observers.
+
+Modules (import them directly; this package imports nothing at load time):
+
+- :mod:`.ft_sensor`: :class:`FTSensorModel` (range, resolution, noise, bias,
+  drift, latency; seeded).
+- :mod:`.lowpass`: :class:`ButterworthLowpass` (scipy design, causal SOS).
+- :mod:`.observers`: :class:`MomentumObserver`, :class:`EkfContactWrenchObserver`.
+- :mod:`.dynamics`: the rigid-body terms and the damped pseudo-inverse of Jᵀ.
+- :mod:`.plant_effects`: joint friction and measurement noise for validation.
+- :mod:`.validation`: the phased arm run scored against ``F_E_W_true``.
+"""

@@ -86,9 +86,11 @@ def check_covariance(matrix: object, size: int, name: str, *, definite: bool) ->
     eigenvalues = np.linalg.eigvalsh(array)
     smallest = float(eigenvalues.min())
     if definite and smallest <= 0:
-        raise ValueError(f"{name} must be positive definite (min eigenvalue {smallest!r}), "
-                         f"got {matrix!r}")
+        raise ValueError(
+            f"{name} must be positive definite (min eigenvalue {smallest!r}), got {matrix!r}"
+        )
     if not definite and smallest < -1e-12 * scale:
-        raise ValueError(f"{name} must be positive semi-definite (min eigenvalue {smallest!r}), "
-                         f"got {matrix!r}")
+        raise ValueError(
+            f"{name} must be positive semi-definite (min eigenvalue {smallest!r}), got {matrix!r}"
+        )
     return array

@@ -169,7 +169,9 @@ def _same_plant(frame: Frame, plant: MultibodyPlant) -> bool:
     return mine.name() == frame.name() and mine.model_instance() == frame.model_instance()
 
 
-def process_covariance(momentum_std: float, torque_std: float, nv: int, period: float) -> np.ndarray:
+def process_covariance(
+    momentum_std: float, torque_std: float, nv: int, period: float
+) -> np.ndarray:
     """Per-step process covariance of the [p; τ_ext] random-walk model.
 
     Args:

@@ -66,9 +66,7 @@ class FTSensorModel(LeafSystem):
         self._seed = check_seed(seed)
         h = config.period
         self._range = np.array([config.torque_range] * 3 + [config.force_range] * 3)
-        self._resolution = np.array(
-            [config.torque_resolution] * 3 + [config.force_resolution] * 3
-        )
+        self._resolution = np.array([config.torque_resolution] * 3 + [config.force_resolution] * 3)
         self._noise_std = np.array([config.torque_noise_std] * 3 + [config.force_noise_std] * 3)
         self._drift_step_std = np.sqrt(h) * np.array(
             [config.drift_torque_std] * 3 + [config.drift_force_std] * 3
@@ -83,11 +81,15 @@ class FTSensorModel(LeafSystem):
         self._last_input_index = self.DeclareDiscreteState(6)
         self.DeclarePeriodicDiscreteUpdateEvent(h, 0.0, self._update)
         self._measured = self.DeclareVectorOutputPort(
-            "wrench_sensor_measured", 6, self._calc_wrench_sensor_measured,
+            "wrench_sensor_measured",
+            6,
+            self._calc_wrench_sensor_measured,
             {self.xd_ticket()},
         )
         self._status = self.DeclareVectorOutputPort(
-            "sensor_status_measured", 7, self._calc_sensor_status_measured,
+            "sensor_status_measured",
+            7,
+            self._calc_sensor_status_measured,
             {self.xd_ticket()},
         )
 

@@ -20,6 +20,7 @@ the event in entry 1. It never emits NaN.
 import copy
 
 import numpy as np
+import scipy.linalg
 from filterpy.kalman import ExtendedKalmanFilter
 from pydrake.multibody.plant import MultibodyPlant
 from pydrake.multibody.tree import Frame, ModelInstanceIndex
@@ -52,7 +53,9 @@ class _ContactObserver(LeafSystem):
         config.validate("observer")
         self._config = config
         self._terms = RigidBodyTerms(
-            plant=plant, frame_E=frame_E, robot_instance=robot_instance,
+            plant=plant,
+            frame_E=frame_E,
+            robot_instance=robot_instance,
             pinv_damping=config.pinv_damping,
         )
         nq, nv = self._terms.nq, self._terms.nv
@@ -67,9 +70,7 @@ class _ContactObserver(LeafSystem):
         self._declare_filter_state()
         self.DeclarePeriodicDiscreteUpdateEvent(config.period, 0.0, self._update)
         ticket = {self.xd_ticket()}
-        self.DeclareVectorOutputPort(
-            "tau_ext_estimated", nv, self._calc_tau_ext_estimated, ticket
-        )
+        self.DeclareVectorOutputPort("tau_ext_estimated", nv, self._calc_tau_ext_estimated, ticket)
         self.DeclareVectorOutputPort("F_E_W_estimated", 6, self._calc_F_E_W_estimated, ticket)
         self.DeclareVectorOutputPort(
             "observer_status_estimated", 3, self._calc_observer_status_estimated, ticket
@@ -83,7 +84,9 @@ class _ContactObserver(LeafSystem):
     def _initialize(self, ds: DiscreteValues, p: np.ndarray) -> None:
         raise NotImplementedError
 
-    def _correct(self, ctx: Context, ds: DiscreteValues, p: np.ndarray, u: np.ndarray) -> np.ndarray:
+    def _correct(
+        self, ctx: Context, ds: DiscreteValues, p: np.ndarray, u: np.ndarray
+    ) -> np.ndarray:
         raise NotImplementedError
 
     def _predict_only(self, ctx: Context, ds: DiscreteValues, u: np.ndarray) -> None:
@@ -135,14 +138,16 @@ class _ContactObserver(LeafSystem):
         ds.get_mutable_vector(self._status_index).SetFromVector([0.0, status[1], 1.0])
 
     def _reject(
-        self, ctx: Context, ds: DiscreteValues, status: np.ndarray, u_prev: np.ndarray,
+        self,
+        ctx: Context,
+        ds: DiscreteValues,
+        status: np.ndarray,
+        u_prev: np.ndarray,
         initialised: bool,
     ) -> None:
         if initialised:
             self._predict_only(ctx, ds, u_prev)
-        ds.get_mutable_vector(self._status_index).SetFromVector(
-            [1.0, status[1] + 1.0, status[2]]
-        )
+        ds.get_mutable_vector(self._status_index).SetFromVector([1.0, status[1] + 1.0, status[2]])
 
     def _calc_tau_ext_estimated(self, ctx: Context, output: BasicVector) -> None:
         output.SetFromVector(ctx.get_discrete_state(self._tau_index).get_value())
@@ -189,9 +194,7 @@ class MomentumObserver(_ContactObserver):
         robot_instance: ModelInstanceIndex | None = None,
     ) -> None:
         """See the class docstring; ``config.momentum_gain`` is K_O in 1/s."""
-        super().__init__(
-            plant=plant, frame_E=frame_E, config=config, robot_instance=robot_instance
-        )
+        super().__init__(plant=plant, frame_E=frame_E, config=config, robot_instance=robot_instance)
 
     def _declare_filter_state(self) -> None:
         self._p_hat_index = self.DeclareDiscreteState(self._nv)
@@ -199,7 +202,9 @@ class MomentumObserver(_ContactObserver):
     def _initialize(self, ds: DiscreteValues, p: np.ndarray) -> None:
         ds.get_mutable_vector(self._p_hat_index).SetFromVector(p)
 
-    def _correct(self, ctx: Context, ds: DiscreteValues, p: np.ndarray, u: np.ndarray) -> np.ndarray:
+    def _correct(
+        self, ctx: Context, ds: DiscreteValues, p: np.ndarray, u: np.ndarray
+    ) -> np.ndarray:
         self._predict_only(ctx, ds, u)
         p_hat = ds.get_vector(self._p_hat_index).CopyToVector()
         return self._config.momentum_gain * (p - p_hat)
@@ -238,6 +243,12 @@ class EkfContactWrenchObserver(_ContactObserver):
     ``ExtendedKalmanFilter`` does the predict/update; its mean and covariance
     are restored from the Context before, and written back after, each step.
 
+    Start: at the first valid measurement x = [M(q)·v; 0] and P is the
+    filter's steady-state posterior covariance (discrete algebraic Riccati
+    equation), so the gain starts at its steady value instead of the large
+    transient gain of a vague prior, which turned velocity noise into a
+    start-up spike of tens of newtons on the arm.
+
     Noise: Q = diag(σ_p²·h·I, σ_τ²·h·I), R = σ_z²·I from the config unless
     ``process_covariance``/``measurement_covariance`` are given (checked for
     symmetry and (semi-)definiteness). Extra outputs: the covariance of τ_ext
@@ -267,9 +278,7 @@ class EkfContactWrenchObserver(_ContactObserver):
         """
         self._Q_override = process_covariance
         self._R_override = measurement_covariance
-        super().__init__(
-            plant=plant, frame_E=frame_E, config=config, robot_instance=robot_instance
-        )
+        super().__init__(plant=plant, frame_E=frame_E, config=config, robot_instance=robot_instance)
         nv, h = self._nv, self._config.period
         eye = np.eye(nv)
         self._ekf = ExtendedKalmanFilter(dim_x=2 * nv, dim_z=nv)
@@ -278,12 +287,17 @@ class EkfContactWrenchObserver(_ContactObserver):
         self._ekf.Q = self._Q
         self._ekf.R = self._R
         self._H = np.hstack([eye, np.zeros((nv, nv))])
+        self._P0 = _steady_state_posterior(self._ekf.F, self._H, self._Q, self._R)
         self.DeclareVectorOutputPort(
-            "tau_ext_covariance_estimated", nv * nv, self._calc_tau_ext_covariance_estimated,
+            "tau_ext_covariance_estimated",
+            nv * nv,
+            self._calc_tau_ext_covariance_estimated,
             {self.xd_ticket()},
         )
         self.DeclareVectorOutputPort(
-            "F_E_W_covariance_estimated", 36, self._calc_F_E_W_covariance_estimated,
+            "F_E_W_covariance_estimated",
+            36,
+            self._calc_F_E_W_covariance_estimated,
             {self.xd_ticket()},
         )
 
@@ -319,15 +333,13 @@ class EkfContactWrenchObserver(_ContactObserver):
         ds.get_mutable_vector(self._P_index).SetFromVector(P.ravel())
 
     def _initialize(self, ds: DiscreteValues, p: np.ndarray) -> None:
-        nv, c = self._nv, self._config
-        x = np.concatenate([p, np.zeros(nv)])
-        P = np.diag(
-            np.concatenate([np.diag(self._R), np.full(nv, c.ekf_initial_torque_std**2)])
-        )
+        x = np.concatenate([p, np.zeros(self._nv)])
         ds.get_mutable_vector(self._x_index).SetFromVector(x)
-        ds.get_mutable_vector(self._P_index).SetFromVector(P.ravel())
+        ds.get_mutable_vector(self._P_index).SetFromVector(self._P0.ravel())
 
-    def _correct(self, ctx: Context, ds: DiscreteValues, p: np.ndarray, u: np.ndarray) -> np.ndarray:
+    def _correct(
+        self, ctx: Context, ds: DiscreteValues, p: np.ndarray, u: np.ndarray
+    ) -> np.ndarray:
         self._restore(ctx)
         self._ekf.predict(u.reshape(-1, 1))
         H = self._H
@@ -353,3 +365,13 @@ class EkfContactWrenchObserver(_ContactObserver):
 
     def _calc_F_E_W_covariance_estimated(self, ctx: Context, output: BasicVector) -> None:
         output.SetFromVector(ctx.get_discrete_state(self._wrench_cov_index).get_value())
+
+
+def _steady_state_posterior(
+    F: np.ndarray, H: np.ndarray, Q: np.ndarray, R: np.ndarray
+) -> np.ndarray:
+    """Steady-state posterior covariance of the Kalman filter (F, H, Q, R)."""
+    prior = scipy.linalg.solve_discrete_are(F.T, H.T, Q, R)
+    gain = prior @ H.T @ np.linalg.inv(H @ prior @ H.T + R)
+    posterior = (np.eye(F.shape[0]) - gain @ H) @ prior
+    return 0.5 * (posterior + posterior.T)

@@ -16,7 +16,9 @@ def fmt(value: float) -> str:
     return f"{float(value):.17g}"
 
 
-def pose(xyz: Sequence[float], rpy: Sequence[float] = (0.0, 0.0, 0.0), relative_to: str = "") -> str:
+def pose(
+    xyz: Sequence[float], rpy: Sequence[float] = (0.0, 0.0, 0.0), relative_to: str = ""
+) -> str:
     """An SDF ``<pose>`` element, metres and radians (roll, pitch, yaw)."""
     attr = f' relative_to="{relative_to}"' if relative_to else ""
     values = " ".join(fmt(v) for v in (*xyz, *rpy))
@@ -58,7 +60,9 @@ def inertial(mass: float, I_BBcm: np.ndarray, p_BoBcm: Sequence[float] = (0.0, 0
     )
 
 
-def visual(name: str, geometry: str, xyz=(0.0, 0.0, 0.0), rpy=(0.0, 0.0, 0.0), rgba=(0.7, 0.7, 0.7, 1.0)) -> str:
+def visual(
+    name: str, geometry: str, xyz=(0.0, 0.0, 0.0), rpy=(0.0, 0.0, 0.0), rgba=(0.7, 0.7, 0.7, 1.0)
+) -> str:
     """An SDF ``<visual>`` with the given ``<geometry>`` inner text."""
     color = " ".join(fmt(c) for c in rgba)
     return (

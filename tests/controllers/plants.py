@@ -31,7 +31,8 @@ def add_gantry(plant: MultibodyPlant, effort_limit: float = 200.0):
     for i in range(6):
         trans = i < 3
         body = plant.AddRigidBody(
-            f"link{i}", instance,
+            f"link{i}",
+            instance,
             _inertia(LINK_MASS, 0.01) if trans else _inertia(ROT_MASS, ROT_INERTIA),
         )
         cls = PrismaticJoint if trans else RevoluteJoint
@@ -70,7 +71,9 @@ class ContactWrenchOnBody(LeafSystem):
         super().__init__()
         self._plant, self._body, self._frame = plant, body_index, frame_E
         self._ctx = plant.CreateDefaultContext()
-        self._cr = self.DeclareAbstractInputPort("contact_results", AbstractValue.Make(ContactResults()))
+        self._cr = self.DeclareAbstractInputPort(
+            "contact_results", AbstractValue.Make(ContactResults())
+        )
         self._x = self.DeclareVectorInputPort("state", plant.num_multibody_states())
         self.DeclareVectorOutputPort("F_E_W", 6, self._calc)
 
@@ -106,7 +109,9 @@ def make_gantry_over_table(
     instance, frame_E = add_gantry(plant)
     plant.set_contact_model(ContactModel.kPoint)
     friction = CoulombFriction(mu, mu)
-    plant.RegisterCollisionGeometry(frame_E.body(), RigidTransform(), Sphere(radius), "tip", friction)
+    plant.RegisterCollisionGeometry(
+        frame_E.body(), RigidTransform(), Sphere(radius), "tip", friction
+    )
     X_WT = HalfSpace.MakePose(np.array([0.0, 0.0, 1.0]), np.array([0.0, 0.0, -(gap + radius)]))
     plant.RegisterCollisionGeometry(plant.world_body(), X_WT, HalfSpace(), "table", friction)
     plant.Finalize()

@@ -24,15 +24,23 @@ H = 1e-3
 def _build(gains, X_des=None, gap=5e-3, mu=0.3):
     builder, plant, instance, frame_E, wrench = make_gantry_over_table(H, gap=gap, mu=mu)
     ctrl = add_hybrid_force_impedance_controller(
-        builder=builder, plant=plant, frame_E=frame_E, gains=gains, control_period=H,
+        builder=builder,
+        plant=plant,
+        frame_E=frame_E,
+        gains=gains,
+        control_period=H,
         model_instance=instance,
     )
     X_des = X_des or RigidTransform([1e-3, -1e-3, 0.0])
     src = builder.AddSystem(ConstantValueSource(AbstractValue.Make(X_des)))
-    builder.Connect(plant.get_state_output_port(instance), ctrl.GetInputPort("robot_state_measured"))
+    builder.Connect(
+        plant.get_state_output_port(instance), ctrl.GetInputPort("robot_state_measured")
+    )
     builder.Connect(src.get_output_port(), ctrl.GetInputPort("X_WE_desired"))
     builder.Connect(wrench.get_output_port(), ctrl.GetInputPort("F_E_W_measured"))
-    builder.Connect(ctrl.GetOutputPort("arm_torque_commanded"), plant.get_actuation_input_port(instance))
+    builder.Connect(
+        ctrl.GetOutputPort("arm_torque_commanded"), plant.get_actuation_input_port(instance)
+    )
     f_log = builder.AddSystem(VectorLogSink(6, H))
     builder.Connect(wrench.get_output_port(), f_log.get_input_port())
     x_log = builder.AddSystem(VectorLogSink(12, H))
@@ -81,7 +89,11 @@ def test_no_windup_after_contact_loss():
     free_idx = np.flatnonzero(free)
     assert len(free_idx) > 20, f"contact was lost for only {len(free_idx)} samples"
     first = free_idx[0]
-    run = free_idx[: np.argmax(np.diff(free_idx) > 1) + 1] if np.any(np.diff(free_idx) > 1) else free_idx
+    run = (
+        free_idx[: np.argmax(np.diff(free_idx) > 1) + 1]
+        if np.any(np.diff(free_idx) > 1)
+        else free_idx
+    )
     assert np.all(np.abs(xi[run[1:]]) <= np.abs(xi[first]) + 1e-12), (
         f"integral action grew out of contact: max {np.abs(xi[run]).max()} N"
     )
@@ -122,5 +134,10 @@ def test_residual_torque_is_clipped_to_3_nm():
 def test_bad_hybrid_gains(kwargs, needle):
     builder, plant, instance, frame_E, _ = make_gantry_over_table(H)
     with pytest.raises(ValueError, match=needle):
-        HybridForceImpedanceController(plant=plant, frame_E=frame_E, gains=HybridGains(**kwargs),
-                                       control_period=H, model_instance=instance)
+        HybridForceImpedanceController(
+            plant=plant,
+            frame_E=frame_E,
+            gains=HybridGains(**kwargs),
+            control_period=H,
+            model_instance=instance,
+        )

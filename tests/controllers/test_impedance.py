@@ -5,11 +5,10 @@ import math
 import numpy as np
 import pytest
 from plants import make_gantry_diagram, z_mass
+from pydrake.common.value import AbstractValue
 from pydrake.math import RigidTransform, RollPitchYaw, RotationMatrix
 from pydrake.systems.analysis import Simulator
-from pydrake.systems.framework import LeafSystem
 from pydrake.systems.primitives import ConstantValueSource, VectorLogSink
-from pydrake.common.value import AbstractValue
 
 from precise_insert.configs.controllers import ImpedanceGains
 from precise_insert.controllers.impedance import (
@@ -29,13 +28,21 @@ def _run(gains, X_des, t_end, effort_limit=200.0, q0=None):
     builder, plant, _, instance, frame_E = make_gantry_diagram(H, effort_limit)
     plant.Finalize()
     ctrl = add_cartesian_impedance_controller(
-        builder=builder, plant=plant, frame_E=frame_E, gains=gains, control_period=H,
+        builder=builder,
+        plant=plant,
+        frame_E=frame_E,
+        gains=gains,
+        control_period=H,
         model_instance=instance,
     )
     src = builder.AddSystem(ConstantValueSource(AbstractValue.Make(X_des)))
-    builder.Connect(plant.get_state_output_port(instance), ctrl.GetInputPort("robot_state_measured"))
+    builder.Connect(
+        plant.get_state_output_port(instance), ctrl.GetInputPort("robot_state_measured")
+    )
     builder.Connect(src.get_output_port(), ctrl.GetInputPort("X_WE_desired"))
-    builder.Connect(ctrl.GetOutputPort("arm_torque_commanded"), plant.get_actuation_input_port(instance))
+    builder.Connect(
+        ctrl.GetOutputPort("arm_torque_commanded"), plant.get_actuation_input_port(instance)
+    )
     log_x = builder.AddSystem(VectorLogSink(12, H))
     builder.Connect(plant.get_state_output_port(instance), log_x.get_input_port())
     log_u = builder.AddSystem(VectorLogSink(6, H))
@@ -43,7 +50,9 @@ def _run(gains, X_des, t_end, effort_limit=200.0, q0=None):
     diagram = builder.Build()
     sim = Simulator(diagram)
     if q0 is not None:
-        plant.SetPositions(plant.GetMyMutableContextFromRoot(sim.get_mutable_context()), instance, q0)
+        plant.SetPositions(
+            plant.GetMyMutableContextFromRoot(sim.get_mutable_context()), instance, q0
+        )
     sim.AdvanceTo(t_end)
     ctx = sim.get_context()
     return log_x.FindLog(ctx), log_u.FindLog(ctx), ctrl
@@ -51,8 +60,13 @@ def _run(gains, X_des, t_end, effort_limit=200.0, q0=None):
 
 def test_free_space_step_matches_design_frequency_and_damping():
     zeta, k = 0.4, 400.0
-    gains = ImpedanceGains(stiffness=_diag(30.0, k), damping_ratio=zeta, nullspace_stiffness=0.0,
-                           nullspace_damping=0.0, allocation="clip")
+    gains = ImpedanceGains(
+        stiffness=_diag(30.0, k),
+        damping_ratio=zeta,
+        nullspace_stiffness=0.0,
+        nullspace_damping=0.0,
+        allocation="clip",
+    )
     step = 5e-3
     xlog, _, _ = _run(gains, RigidTransform([0.0, 0.0, step]), 2.0)
     t, z = xlog.sample_times(), xlog.data()[2]
@@ -84,8 +98,12 @@ def test_orientation_and_lateral_step_converge_with_gravity():
 
 def test_torque_limits_never_exceeded():
     limit = 5.0
-    gains = ImpedanceGains(stiffness=_diag(30.0, 600.0), torque_limit=[limit] * 6,
-                           torque_rate_limit=2000.0, allocation="qp")
+    gains = ImpedanceGains(
+        stiffness=_diag(30.0, 600.0),
+        torque_limit=[limit] * 6,
+        torque_rate_limit=2000.0,
+        allocation="qp",
+    )
     xlog, ulog, _ = _run(gains, RigidTransform([0.05, 0.0, 0.05]), 0.3)
     u = ulog.data()
     assert np.max(np.abs(u)) <= limit + 1e-9, f"torque {np.max(np.abs(u))} exceeds {limit}"
@@ -102,9 +120,14 @@ def test_modal_damping_gives_requested_ratio():
     S = B @ B.T + 6 * np.eye(6)
     D = modal_damping(S, Lam, 0.7)
     import control
+
     sys_ = control.ss(
-        np.block([[np.zeros((6, 6)), np.eye(6)], [-np.linalg.solve(Lam, S), -np.linalg.solve(Lam, D)]]),
-        np.zeros((12, 1)), np.zeros((1, 12)), 0,
+        np.block(
+            [[np.zeros((6, 6)), np.eye(6)], [-np.linalg.solve(Lam, S), -np.linalg.solve(Lam, D)]]
+        ),
+        np.zeros((12, 1)),
+        np.zeros((1, 12)),
+        0,
     )
     _, zetas, _ = control.damp(sys_, doprint=False)
     assert np.allclose(zetas, 0.7, atol=1e-6), f"damping ratios {zetas}"
@@ -127,7 +150,10 @@ def test_bad_gains_raise_value_error_naming_field(kwargs, needle):
     plant.Finalize()
     with pytest.raises(ValueError, match=needle):
         CartesianImpedanceController(
-            plant=plant, frame_E=frame_E, gains=ImpedanceGains(**kwargs), control_period=H,
+            plant=plant,
+            frame_E=frame_E,
+            gains=ImpedanceGains(**kwargs),
+            control_period=H,
             model_instance=instance,
         )
 
@@ -135,8 +161,13 @@ def test_bad_gains_raise_value_error_naming_field(kwargs, needle):
 def test_missized_state_port_is_rejected():
     builder, plant, _, instance, frame_E = make_gantry_diagram(H)
     plant.Finalize()
-    ctrl = CartesianImpedanceController(plant=plant, frame_E=frame_E, gains=ImpedanceGains(),
-                                        control_period=H, model_instance=instance)
+    ctrl = CartesianImpedanceController(
+        plant=plant,
+        frame_E=frame_E,
+        gains=ImpedanceGains(),
+        control_period=H,
+        model_instance=instance,
+    )
     ctx = ctrl.CreateDefaultContext()
     with pytest.raises((ValueError, RuntimeError)):
         ctrl.GetInputPort("robot_state_measured").FixValue(ctx, np.zeros(5))

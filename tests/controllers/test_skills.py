@@ -7,7 +7,6 @@ from pydrake.math import RigidTransform
 
 from precise_insert.configs.controllers import SkillConfig
 from precise_insert.controllers.skills import (
-    Approach,
     Pivot,
     SkillObservation,
     SkillSpec,
@@ -29,7 +28,8 @@ class KinematicPeg:
         self.t = 0.0
         self.X = RigidTransform(np.asarray(p0, dtype=float))
 
-    def observe(self, F=np.zeros(6)):
+    def observe(self, F=None):
+        F = np.zeros(6) if F is None else F
         return SkillObservation(self.t, self.X, F, P_WH, P_WH + [1e-3, 0.0, 0.0])
 
     def advance(self, X_ref):
@@ -54,18 +54,22 @@ def test_approach_stops_at_contact_force():
     reports = run_skill_sequence([SkillSpec("approach")], cfg, peg.advance, peg.observe())
     assert reports[0].outcome == "done", reports
     t_expect = (5e-3 + 5.0 / K_ENV) / 10e-3
-    assert abs(reports[0].t_end - t_expect) < 2 * H, f"contact at {reports[0].t_end} s, want {t_expect}"
+    assert abs(reports[0].t_end - t_expect) < 2 * H, (
+        f"contact at {reports[0].t_end} s, want {t_expect}"
+    )
 
 
 def test_slide_direction_tilt_and_force_law_on_fixed_inputs():
-    cfg = SkillConfig(slide_angle=math.radians(30), slide_speed=4e-3, contact_force=5.0,
-                      pd_factor=5e-4)
+    cfg = SkillConfig(
+        slide_angle=math.radians(30), slide_speed=4e-3, contact_force=5.0, pd_factor=5e-4
+    )
     slide = Slide(cfg)
     start = SkillObservation(0.0, RigidTransform([0.01, 0.0, 0.0]), np.zeros(6), P_WH, P_WH)
     slide.start(start)
     # Ideal hole along −x from the start; ω = 30° rotates that about +z.
-    assert np.allclose(slide.direction[:2], [math.cos(math.pi + math.pi / 6),
-                                             math.sin(math.pi + math.pi / 6)])
+    assert np.allclose(
+        slide.direction[:2], [math.cos(math.pi + math.pi / 6), math.sin(math.pi + math.pi / 6)]
+    )
     F = np.array([0, 0, 0, 0, 0, 7.0])  # 2 N above the reference
     X = slide.reference(SkillObservation(0.1, start.X_WE, F, P_WH, P_WH))
     assert np.allclose(X.translation()[:2], [0.01, 0.0] + 0.1 * 4e-3 * slide.direction[:2])
@@ -77,7 +81,11 @@ def test_slide_direction_tilt_and_force_law_on_fixed_inputs():
 
 def test_monitors_fire_at_their_conditions():
     cfg = SkillConfig()
-    at = lambda p, F=np.zeros(6), t=0.0: SkillObservation(t, RigidTransform(p), F, P_WH, P_WH)  # noqa: E731
+
+    def at(p, F=None, t=0.0):
+        F = np.zeros(6) if F is None else F
+        return SkillObservation(t, RigidTransform(p), F, P_WH, P_WH)
+
     assert hole_found(at([2.4e-3, 0, -2.1e-3]), cfg)
     assert not hole_found(at([2.6e-3, 0, -2.1e-3]), cfg), "found outside 2.5 mm"
     assert not hole_found(at([0, 0, -1.9e-3]), cfg), "found before a 2 mm dip"
@@ -95,9 +103,12 @@ def test_monitors_fire_at_their_conditions():
 def test_sequence_finds_and_inserts_on_kinematic_model():
     cfg = SkillConfig(contact_force=5.0, slide_speed=5e-3, pd_factor=1e-3)
     peg = KinematicPeg([6e-3, 0.0, 2e-3])
-    seq = [SkillSpec("approach"), SkillSpec("slide"),
-           SkillSpec("pivot", {"pivot_angle": -math.radians(15.0), "pivot_speed": 1.0}),
-           SkillSpec("push", {"push_speed": 10e-3})]
+    seq = [
+        SkillSpec("approach"),
+        SkillSpec("slide"),
+        SkillSpec("pivot", {"pivot_angle": -math.radians(15.0), "pivot_speed": 1.0}),
+        SkillSpec("push", {"push_speed": 10e-3}),
+    ]
     reports = run_skill_sequence(seq, cfg, peg.advance, peg.observe())
     outcomes = [r.outcome for r in reports]
     assert outcomes == ["done", "found", "done", "success"], reports

@@ -30,13 +30,17 @@ H = 1e-3
 def _admittance_sim(F, t_end, gains=None):
     gains = gains or AdmittanceGains()
     builder = DiagramBuilder()
-    adm = builder.AddSystem(StageAdmittanceController(gains=gains, control_period=H, q0=np.zeros(6)))
+    adm = builder.AddSystem(
+        StageAdmittanceController(gains=gains, control_period=H, q0=np.zeros(6))
+    )
     src = builder.AddSystem(ConstantVectorSource(np.asarray(F, dtype=float)))
     builder.Connect(src.get_output_port(), adm.GetInputPort("F_E_W_measured"))
     diagram = builder.Build()
     sim = Simulator(diagram)
     sim.AdvanceTo(t_end)
-    return adm.GetOutputPort("stage_position_commanded").Eval(adm.GetMyContextFromRoot(sim.get_context()))
+    return adm.GetOutputPort("stage_position_commanded").Eval(
+        adm.GetMyContextFromRoot(sim.get_context())
+    )
 
 
 def test_admittance_settles_at_force_over_stiffness_on_resolution_grid():
@@ -57,8 +61,9 @@ def test_admittance_speed_limit():
 
 def test_admittance_rejects_gains_beyond_discrete_bound():
     with pytest.raises(ValueError, match="admittance.stiffness"):
-        StageAdmittanceController(gains=AdmittanceGains(stiffness=[1e6] * 6), control_period=H,
-                                  q0=np.zeros(6))
+        StageAdmittanceController(
+            gains=AdmittanceGains(stiffness=[1e6] * 6), control_period=H, q0=np.zeros(6)
+        )
     with pytest.raises(ValueError, match="admittance.mass"):
         AdmittanceGains(mass=[0, 1, 1, 1, 1, 1]).validate()
 

@@ -45,9 +45,7 @@ def add_plant(builder: DiagramBuilder, kind: str, time_step: float = 1e-3):
     text = _SLIDER_SDF if kind == "slider" else _PENDULUM_SDF
     instance = Parser(plant).AddModelsFromString(text, "sdf")[0]
     plant.Finalize()
-    frame_E = (
-        plant.GetFrameByName("slider") if kind == "slider" else plant.GetFrameByName("tip")
-    )
+    frame_E = plant.GetFrameByName("slider") if kind == "slider" else plant.GetFrameByName("tip")
     return plant, instance, frame_E
 
 
@@ -61,7 +59,8 @@ class TipForce(LeafSystem):
         self._F = SpatialForce(np.asarray(F_W, dtype=float))
         self._t_on = t_on
         self.DeclareAbstractOutputPort(
-            "spatial_forces", lambda: AbstractValue.Make([ExternallyAppliedSpatialForce()]),
+            "spatial_forces",
+            lambda: AbstractValue.Make([ExternallyAppliedSpatialForce()]),
             self._calc,
         )
 
@@ -69,7 +68,9 @@ class TipForce(LeafSystem):
         force = ExternallyAppliedSpatialForce()
         force.body_index = self._body_index
         force.p_BoBq_B = self._p
-        force.F_Bq_W = self._F if context.get_time() >= self._t_on - 1e-12 else SpatialForce(np.zeros(6))
+        force.F_Bq_W = (
+            self._F if context.get_time() >= self._t_on - 1e-12 else SpatialForce(np.zeros(6))
+        )
         output.set_value([force])
 
 

@@ -10,8 +10,12 @@ from precise_insert.configs.estimation import SensorConfig
 from precise_insert.estimation.ft_sensor import FTSensorModel
 
 _OFF = dict(
-    saturation_enabled=False, quantization_enabled=False, noise_enabled=False,
-    bias_enabled=False, drift_enabled=False, latency_enabled=False,
+    saturation_enabled=False,
+    quantization_enabled=False,
+    noise_enabled=False,
+    bias_enabled=False,
+    drift_enabled=False,
+    latency_enabled=False,
 )
 
 

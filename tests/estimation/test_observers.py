@@ -32,7 +32,9 @@ def _rise_time(t, y, final, t0):
 def slider_run():
     # Gravity-compensated slider; a +5 N force along z steps on at 0.1 s.
     simulator, plant, frame_E, systems, logs = build_observed(
-        "slider", actuation=[SLIDER_MASS * G], observers=[_momentum, _ekf],
+        "slider",
+        actuation=[SLIDER_MASS * G],
+        observers=[_momentum, _ekf],
         force=(np.array([0, 0, 0, 0, 0, F_Z]), T_STEP),
     )
     simulator.AdvanceTo(0.3)
@@ -73,16 +75,20 @@ def test_double_pendulum_free_swing_and_tip_force():
     # damping all matter); a constant tip force switches on at 0.5 s.
     F_W = np.array([0.0, 0.0, 0.0, 3.0, 0.0, -2.0])
     simulator, plant, frame_E, systems, logs = build_observed(
-        "pendulum", actuation=[0.0, 0.0], observers=[_momentum, _ekf],
-        force=(F_W, 0.5), q0=[0.8, -0.5],
+        "pendulum",
+        actuation=[0.0, 0.0],
+        observers=[_momentum, _ekf],
+        force=(F_W, 0.5),
+        q0=[0.8, -0.5],
     )
     simulator.AdvanceTo(1.0)
     ctx = simulator.get_context()
     t = logs["state"].FindLog(ctx).sample_times()
     x = logs["state"].FindLog(ctx).data()
     terms = RigidBodyTerms(plant=plant, frame_E=frame_E)
-    truth = np.array([terms.jacobian(x[:2, k]).T @ F_W if t[k] >= 0.5 else np.zeros(2)
-                      for k in range(len(t))]).T
+    truth = np.array(
+        [terms.jacobian(x[:2, k]).T @ F_W if t[k] >= 0.5 else np.zeros(2) for k in range(len(t))]
+    ).T
     speed = np.abs(x[2:]).max()
     assert speed > 1.0, f"pendulum barely moves ({speed} rad/s); the test would prove nothing"
     for index in (0, 1):
@@ -99,8 +105,11 @@ def test_double_pendulum_free_swing_and_tip_force():
 @pytest.mark.parametrize("make", [_momentum, _ekf])
 def test_nan_measurement_holds_estimate_and_flags(make):
     simulator, plant, frame_E, systems, logs = build_observed(
-        "slider", actuation=[SLIDER_MASS * G], observers=[make],
-        force=(np.array([0, 0, 0, 0, 0, F_Z]), 0.05), corrupt=(0.15, 0.16),
+        "slider",
+        actuation=[SLIDER_MASS * G],
+        observers=[make],
+        force=(np.array([0, 0, 0, 0, 0, F_Z]), 0.05),
+        corrupt=(0.15, 0.16),
     )
     simulator.AdvanceTo(0.3)
     ctx = simulator.get_context()
@@ -129,7 +138,9 @@ def test_mass_matrix_derivative_matches_finite_difference():
     plant.SetPositions(ctx, q)
     plant.SetVelocities(ctx, v)
     expected_beta = (
-        plant.CalcGravityGeneralizedForces(ctx) + mdot @ v - plant.CalcBiasTerm(ctx)
+        plant.CalcGravityGeneralizedForces(ctx)
+        + mdot @ v
+        - plant.CalcBiasTerm(ctx)
         - np.array([0.2, 0.05]) * v
     )
     p, beta = terms.momentum_terms(q, v)
@@ -153,9 +164,7 @@ def test_bad_inputs_raise_naming_the_field():
     with pytest.raises(ValueError, match="observer.momentum_gain"):
         MomentumObserver(plant=plant, frame_E=frame_E, config=ObserverConfig(momentum_gain=-1.0))
     with pytest.raises(ValueError, match="observer.momentum_gain·period"):
-        MomentumObserver(
-            plant=plant, frame_E=frame_E, config=ObserverConfig(momentum_gain=2000.0)
-        )
+        MomentumObserver(plant=plant, frame_E=frame_E, config=ObserverConfig(momentum_gain=2000.0))
     other_builder = DiagramBuilder()
     other_plant, _, other_frame = add_plant(other_builder, "pendulum")
     with pytest.raises(ValueError, match="frame_E 'tip'"):

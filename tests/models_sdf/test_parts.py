@@ -6,7 +6,6 @@ import math
 
 import numpy as np
 import pytest
-from pydrake.geometry import Role, SceneGraph
 from pydrake.multibody.parsing import Parser
 from pydrake.multibody.plant import AddMultibodyPlantSceneGraph
 from pydrake.systems.framework import DiagramBuilder
@@ -35,15 +34,14 @@ def _scene(scenario, cache_dir):
 
 def _signed_distance(plant, scene_graph, diagram, context, p_WQ, model):
     """Smallest signed distance from p_WQ to the proximity geometries of one model."""
-    query = scene_graph.get_query_output_port().Eval(
-        scene_graph.GetMyContextFromRoot(context)
-    )
+    query = scene_graph.get_query_output_port().Eval(scene_graph.GetMyContextFromRoot(context))
     inspector = query.inspector()
     ids = set()
     for body_index in plant.GetBodyIndices(model):
         ids.update(plant.GetCollisionGeometriesForBody(plant.get_body(body_index)))
     results = [
-        r for r in query.ComputeSignedDistanceToPoint(np.asarray(p_WQ, dtype=float))
+        r
+        for r in query.ComputeSignedDistanceToPoint(np.asarray(p_WQ, dtype=float))
         if r.id_G in ids
     ]
     assert results, f"no distance results at {p_WQ} (geometry unsupported?)"
@@ -155,21 +153,43 @@ def test_peg_top_and_pin_row(cache_dir):
     inspector = scene_graph.model_inspector()
     body = plant.GetBodyByName("peg", peg)
     xs = sorted(
-        {round(inspector.GetPoseInFrame(g).translation()[0], 9)
-         for g in plant.GetCollisionGeometriesForBody(body)
-         if inspector.GetName(g).endswith("shaft")}
+        {
+            round(inspector.GetPoseInFrame(g).translation()[0], 9)
+            for g in plant.GetCollisionGeometriesForBody(body)
+            if inspector.GetName(g).endswith("shaft")
+        }
     )
     np.testing.assert_allclose(xs, (np.arange(4) - 1.5) * 2.54e-3, atol=1e-9)
 
 
 CHANGES = {
-    "peg": {"shape": "square", "radius": 2.9e-3, "length": 5e-3, "chamfer": 0.05e-3,
-            "mass": 3e-3, "num_pins": 2, "pitch": 7e-3},
-    "contact": {"peg_hydroelastic_modulus": 1e8, "hunt_crossley_dissipation": 2.0,
-                "mu_static": 0.5, "mu_dynamic": 0.2, "peg_resolution_hint": 0.4e-3,
-                "hydroelastic_margin": 1e-5, "relaxation_time": 1e-3},
-    "hole": {"style": "bearing", "clearance": 6e-6, "depth": 2.5e-3, "chamfer": 0.2e-3,
-             "outer_half_width": 7e-3, "num_sides": 32, "interference": True},
+    "peg": {
+        "shape": "square",
+        "radius": 2.9e-3,
+        "length": 5e-3,
+        "chamfer": 0.05e-3,
+        "mass": 3e-3,
+        "num_pins": 2,
+        "pitch": 7e-3,
+    },
+    "contact": {
+        "peg_hydroelastic_modulus": 1e8,
+        "hunt_crossley_dissipation": 2.0,
+        "mu_static": 0.5,
+        "mu_dynamic": 0.2,
+        "peg_resolution_hint": 0.4e-3,
+        "hydroelastic_margin": 1e-5,
+        "relaxation_time": 1e-3,
+    },
+    "hole": {
+        "style": "bearing",
+        "clearance": 6e-6,
+        "depth": 2.5e-3,
+        "chamfer": 0.2e-3,
+        "outer_half_width": 7e-3,
+        "num_sides": 32,
+        "interference": True,
+    },
 }
 
 
@@ -193,11 +213,17 @@ def test_cache_key_changes_with_each_parameter(group, field, tmp_path):
     changed.validate()
     paths = []
     for scenario in (base, changed):
-        paths.append((
-            write_peg(geometry=scenario.peg, contact=scenario.contact, cache_dir=tmp_path),
-            write_hole(peg=scenario.peg, hole=scenario.hole, contact=scenario.contact,
-                       cache_dir=tmp_path),
-        ))
+        paths.append(
+            (
+                write_peg(geometry=scenario.peg, contact=scenario.contact, cache_dir=tmp_path),
+                write_hole(
+                    peg=scenario.peg,
+                    hole=scenario.hole,
+                    contact=scenario.contact,
+                    cache_dir=tmp_path,
+                ),
+            )
+        )
     assert paths[0][1] != paths[1][1], f"hole cache key ignores {group}.{field}"
     if group != "hole":
         assert paths[0][0] != paths[1][0], f"peg cache key ignores {group}.{field}"
@@ -209,8 +235,9 @@ def test_cache_reuse_atomic_and_env(tmp_path, monkeypatch):
     scenario = make_scenario("micro_peg")
     first = write_peg(geometry=scenario.peg, contact=scenario.contact, cache_dir=tmp_path)
     mtime = first.stat().st_mtime_ns
-    again = write_peg(geometry=copy.deepcopy(scenario.peg), contact=scenario.contact,
-                      cache_dir=str(tmp_path))
+    again = write_peg(
+        geometry=copy.deepcopy(scenario.peg), contact=scenario.contact, cache_dir=str(tmp_path)
+    )
     assert again == first and again.stat().st_mtime_ns == mtime, "same parameters must reuse"
     assert not list(tmp_path.glob(".*")), "temporary directories left behind"
     monkeypatch.setenv("PRECISE_INSERT_CACHE", str(tmp_path / "env"))
@@ -227,19 +254,33 @@ def test_bad_inputs_name_the_field(tmp_path):
     with pytest.raises(ValueError, match=r"hole\.clearance"):
         write_hole(peg=scenario.peg, hole=hole, contact=scenario.contact, cache_dir=tmp_path)
     with pytest.raises(ValueError, match=r"geometry\.radius.*-0\.001"):
-        write_peg(geometry=dataclasses.replace(scenario.peg, radius=-1e-3),
-                  contact=scenario.contact, cache_dir=tmp_path)
+        write_peg(
+            geometry=dataclasses.replace(scenario.peg, radius=-1e-3),
+            contact=scenario.contact,
+            cache_dir=tmp_path,
+        )
     with pytest.raises(ValueError, match=r"contact\.mu_dynamic"):
-        write_peg(geometry=scenario.peg, cache_dir=tmp_path,
-                  contact=dataclasses.replace(scenario.contact, mu_dynamic=0.9))
+        write_peg(
+            geometry=scenario.peg,
+            cache_dir=tmp_path,
+            contact=dataclasses.replace(scenario.contact, mu_dynamic=0.9),
+        )
     with pytest.raises(TypeError, match=r"geometry"):
         write_peg(geometry=scenario.hole, contact=scenario.contact, cache_dir=tmp_path)
     with pytest.raises(ValueError, match=r"hole\.style.*'cardboard'"):
-        write_hole(peg=scenario.peg, contact=scenario.contact, cache_dir=tmp_path,
-                   hole=dataclasses.replace(scenario.hole, style="cardboard"))
+        write_hole(
+            peg=scenario.peg,
+            contact=scenario.contact,
+            cache_dir=tmp_path,
+            hole=dataclasses.replace(scenario.hole, style="cardboard"),
+        )
     with pytest.raises(ValueError, match=r"outer_half_width"):
-        write_hole(peg=scenario.peg, contact=scenario.contact, cache_dir=tmp_path,
-                   hole=dataclasses.replace(scenario.hole, outer_half_width=3.1e-3))
+        write_hole(
+            peg=scenario.peg,
+            contact=scenario.contact,
+            cache_dir=tmp_path,
+            hole=dataclasses.replace(scenario.hole, outer_half_width=3.1e-3),
+        )
     assert not list(tmp_path.iterdir()), "a rejected call must write nothing"
 
 
@@ -254,7 +295,9 @@ def test_interference_fit_allowed_when_asked(cache_dir):
 
 @pytest.mark.parametrize("name", ["pin_header", "frame_insert", "micro_peg"])
 def test_body_material_has_no_gaps(name, cache_dir):
-    """Every point of the body outside the hole mouths lies inside some rigid geometry."""
+    """Every point of the body outside the hole mouths lies inside some rigid geometry
+    (the square body of a pin row or a square hole; the inscribed disc of a single round hole's
+    n-gon body)."""
     scenario = make_scenario(name)
     diagram, plant, scene_graph, context, peg, hole = _scene(scenario, cache_dir)
     W, depth = scenario.hole.outer_half_width, scenario.hole.depth
@@ -266,6 +309,9 @@ def test_body_material_has_no_gaps(name, cache_dir):
     while checked < 60:
         p = rng.uniform([-W, -W, -depth], [W, W, 0.0]) * 0.999
         if np.min(np.hypot(p[0] - centres, p[1])) <= mouth:
+            continue
+        round_body = scenario.peg.num_pins == 1 and scenario.peg.shape == "round"
+        if round_body and math.hypot(p[0], p[1]) >= W:  # a single round hole: n-gon body
             continue
         d = _signed_distance(plant, scene_graph, diagram, context, p, hole)
         assert d <= 0.0, f"{name}: point {p} in the body is {d} m outside all geometry"

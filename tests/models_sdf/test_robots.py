@@ -128,7 +128,9 @@ def test_arm_fk_matches_dh_chain(arm, seed):
     X_WS = plant.GetFrameByName("ft_sensor", model).CalcPoseInWorld(context)
     p_FS_W = X_WS.translation() - X_WF.translation()
     np.testing.assert_allclose(
-        p_FS_W, 0.03 * X_WF.rotation().matrix()[:, 2], atol=1e-12,
+        p_FS_W,
+        0.03 * X_WF.rotation().matrix()[:, 2],
+        atol=1e-12,
         err_msg="ft_sensor must sit 0.03 m beyond the flange along the flange z",
     )
 
@@ -183,7 +185,9 @@ def test_stage_names_drives_limits(stage):
         assert actuator.effort_limit() > 0
     assert types == ["prismatic"] * 3 + ["revolute"] * 3, f"joint types {types}"
     np.testing.assert_allclose(plant.GetPositionUpperLimits(), [0.01] * 3 + [math.radians(10)] * 3)
-    np.testing.assert_allclose(plant.GetPositionLowerLimits(), [-0.01] * 3 + [-math.radians(10)] * 3)
+    np.testing.assert_allclose(
+        plant.GetPositionLowerLimits(), [-0.01] * 3 + [-math.radians(10)] * 3
+    )
     for body_index in plant.GetBodyIndices(model):
         body = plant.get_body(body_index)
         assert not plant.GetCollisionGeometriesForBody(body), f"{body.name()} has collision"
@@ -218,7 +222,7 @@ def test_stage_fk_translates_one_to_one_and_rotates_about_sensor(stage):
 
 
 def test_joint_index_count_matches_names(stage, arm):
-    for (plant, model), names in ((stage, STAGE_JOINTS), (arm, ARM_JOINTS)):
+    for (plant, _model), names in ((stage, STAGE_JOINTS), (arm, ARM_JOINTS)):
         got = [plant.get_joint(JointIndex(i)).name() for i in range(plant.num_joints())]
         for name in names:
             assert name in got, f"{name} missing from {got}"

@@ -10,7 +10,11 @@ the hole. Its wall is one convex piece per side (OBJ, declared convex), each a
 sector between two planes through the hole axis with a 45° entry chamfer cut
 off its inner top corner (a corner cut keeps the piece convex). The sectors
 of one hole together cover a square about its axis; boxes fill the rest of
-the square body of half width ``hole.outer_half_width``.
+the square body of half width ``hole.outer_half_width`` (used for a pin row).
+A single hole is instead one closed rigid surface mesh (the bore revolved as
+an n-gon in an n-gon body of inscribed radius ``outer_half_width``; a square
+hole in a square plate): measured 1.5× faster than the convex pieces with the
+same outcome (tools/compare_hole_models.py).
 The ``style`` changes colours and the density used for the (approximate) mass;
 the body is meant to be welded.
 """
@@ -36,10 +40,18 @@ from precise_insert.models_sdf.sdf_text import (
 )
 
 DENSITY = {"plate": 2700.0, "pcb": 1850.0, "bearing": 7850.0, "frame": 2700.0}  # kg/m³
-WALL_RGBA = {"plate": (0.75, 0.75, 0.78, 1), "pcb": (0.8, 0.6, 0.2, 1),
-             "bearing": (0.55, 0.57, 0.6, 1), "frame": (0.55, 0.4, 0.25, 1)}
-BODY_RGBA = {"plate": (0.7, 0.7, 0.73, 1), "pcb": (0.1, 0.45, 0.2, 1),
-             "bearing": (0.35, 0.35, 0.38, 1), "frame": (0.6, 0.45, 0.3, 1)}
+WALL_RGBA = {
+    "plate": (0.75, 0.75, 0.78, 1),
+    "pcb": (0.8, 0.6, 0.2, 1),
+    "bearing": (0.55, 0.57, 0.6, 1),
+    "frame": (0.55, 0.4, 0.25, 1),
+}
+BODY_RGBA = {
+    "plate": (0.7, 0.7, 0.73, 1),
+    "pcb": (0.1, 0.45, 0.2, 1),
+    "bearing": (0.35, 0.35, 0.38, 1),
+    "frame": (0.6, 0.45, 0.3, 1),
+}
 MARGIN = 0.05  # relative gap between the mouth and the filler boxes
 
 
@@ -125,18 +137,73 @@ def _filler_boxes(layout: HoleLayout, hole: HoleGeometry) -> list[tuple[tuple, t
     return boxes
 
 
-def hole_sdf(peg: PegGeometry, hole: HoleGeometry,
-             contact: ContactProperties) -> tuple[str, dict[str, str]]:
-    """SDF text of the hole part and the mesh files it references (name → text)."""
+def lathe_mesh(layout: HoleLayout, hole: HoleGeometry) -> tuple[np.ndarray, np.ndarray]:
+    """One closed surface: the n-gon bore with its chamfer in an n-gon body of
+    inscribed radius ``hole.outer_half_width`` (n = 4: a square hole in a square
+    plate), as (V m (k, 3), F (m, 3) outward triangles)."""
+    n, beta = layout.sides, layout.half_angle
+    R, ch, d, W = layout.inscribed, hole.chamfer, hole.depth, hole.outer_half_width
+    profile = [(W, 0.0), (W, -d), (R, -d)]
+    profile += [(R, -ch), (R + ch, 0.0)] if ch > 0 else [(R, 0.0)]
+    angles = layout.normals + beta
+    scale = 1.0 / math.cos(beta)
+    V = np.array(
+        [
+            (dist * scale * math.cos(a), dist * scale * math.sin(a), z)
+            for dist, z in profile
+            for a in angles
+        ]
+    )
+    m, F = len(profile), []
+    for i in range(m):
+        for k in range(n):
+            a, b = i * n + k, i * n + (k + 1) % n
+            c, e = ((i + 1) % m) * n + (k + 1) % n, ((i + 1) % m) * n + k
+            F += [(a, b, c), (a, c, e)]
+    F = np.array(F)
+    if meshes.mass_properties(V, F)[0] < 0:
+        F = F[:, ::-1]
+    return V, F
+
+
+def _single_mesh_items(layout, hole, props, files) -> list[str]:
+    files["hole_body.obj"] = meshes.obj_text(*lathe_mesh(layout, hole))
+    mesh = "<mesh><uri>hole_body.obj</uri></mesh>"
+    return [
+        visual("body_visual", mesh, rgba=WALL_RGBA[hole.style]),
+        f'<collision name="body"><geometry>{mesh}</geometry>{props}</collision>',
+    ]
+
+
+def hole_sdf(
+    peg: PegGeometry,
+    hole: HoleGeometry,
+    contact: ContactProperties,
+    single_mesh: bool | None = None,
+) -> tuple[str, dict[str, str]]:
+    """SDF text of the hole part and the mesh files it references (name → text).
+
+    ``single_mesh`` None picks the default (one mesh for a single hole, convex
+    pieces for a pin row); True is only valid for a single hole.
+    """
     layout = HoleLayout(peg, hole)
     props = rigid_properties(contact)
     wall_rgba, body_rgba = WALL_RGBA[hole.style], BODY_RGBA[hole.style]
     items, files = [], {}
-    for j, x0 in enumerate(layout.centres_x):
+    pieces = peg.num_pins > 1 if single_mesh is None else not single_mesh
+    if not pieces:
+        if peg.num_pins > 1:
+            raise ValueError(f"a single mesh models one hole, got peg.num_pins {peg.num_pins!r}")
+        items = _single_mesh_items(layout, hole, props, files)
+    for j, x0 in enumerate(layout.centres_x if pieces else []):
         for k, normal in enumerate(layout.normals):
             V, F = meshes.wall_sector(
-                inner=layout.inscribed, outer=float(layout.outer[k]), depth=hole.depth,
-                chamfer=hole.chamfer, centre=float(normal), half_angle=layout.half_angle,
+                inner=layout.inscribed,
+                outer=float(layout.outer[k]),
+                depth=hole.depth,
+                chamfer=hole.chamfer,
+                centre=float(normal),
+                half_angle=layout.half_angle,
                 x0=float(x0),
             )
             name = f"hole{j}_wall{k}"
@@ -144,11 +211,12 @@ def hole_sdf(peg: PegGeometry, hole: HoleGeometry,
             mesh = f"<mesh><uri>{name}.obj</uri><drake:declare_convex/></mesh>"
             items.append(visual(name + "_visual", mesh, rgba=wall_rgba))
             items.append(f'<collision name="{name}"><geometry>{mesh}</geometry>{props}</collision>')
-    for i, (centre, size) in enumerate(_filler_boxes(layout, hole)):
+    for i, (centre, size) in enumerate(_filler_boxes(layout, hole) if pieces else []):
         box = box_geometry(size)
         items.append(visual(f"body{i}_visual", box, centre, rgba=body_rgba))
-        items.append(f'<collision name="body{i}">{pose(centre)}<geometry>{box}</geometry>'
-                     f"{props}</collision>")
+        items.append(
+            f'<collision name="body{i}">{pose(centre)}<geometry>{box}</geometry>{props}</collision>'
+        )
     W, d = hole.outer_half_width, hole.depth
     hole_area = layout.sides * layout.inscribed**2 * math.tan(layout.half_angle)
     mass = DENSITY[hole.style] * d * ((2 * W) ** 2 - len(layout.centres_x) * hole_area)
@@ -162,8 +230,13 @@ def hole_sdf(peg: PegGeometry, hole: HoleGeometry,
     return text, files
 
 
-def write_hole(*, peg: PegGeometry, hole: HoleGeometry, contact: ContactProperties,
-               cache_dir: str | os.PathLike | None = None) -> Path:
+def write_hole(
+    *,
+    peg: PegGeometry,
+    hole: HoleGeometry,
+    contact: ContactProperties,
+    cache_dir: str | os.PathLike | None = None,
+) -> Path:
     """Write the hole part into the cache and return the path of its SDF.
 
     Args:

@@ -36,18 +36,29 @@ def regular_polygon(circumradius: float, n: int, z: float, phase: float) -> np.n
     )
 
 
-def frustum(r_bottom: float, r_top: float, z_bottom: float, z_top: float, n: int,
-            phase: float = 0.0) -> tuple[np.ndarray, np.ndarray]:
+def frustum(
+    r_bottom: float, r_top: float, z_bottom: float, z_top: float, n: int, phase: float = 0.0
+) -> tuple[np.ndarray, np.ndarray]:
     """Regular n-gon frustum; radii are circumradii (vertex distances), m."""
-    points = np.vstack([
-        regular_polygon(r_bottom, n, z_bottom, phase),
-        regular_polygon(r_top, n, z_top, phase),
-    ])
+    points = np.vstack(
+        [
+            regular_polygon(r_bottom, n, z_bottom, phase),
+            regular_polygon(r_top, n, z_top, phase),
+        ]
+    )
     return convex_hull(points)
 
 
-def wall_sector(*, inner: float, outer: float, depth: float, chamfer: float, centre: float,
-                half_angle: float, x0: float = 0.0) -> tuple[np.ndarray, np.ndarray]:
+def wall_sector(
+    *,
+    inner: float,
+    outer: float,
+    depth: float,
+    chamfer: float,
+    centre: float,
+    half_angle: float,
+    x0: float = 0.0,
+) -> tuple[np.ndarray, np.ndarray]:
     """One convex wall piece of a polygonal hole whose top face is at z = 0.
 
     The piece spans the angles ``centre ± half_angle`` about the hole axis (at
@@ -89,8 +100,10 @@ def mass_properties(V: np.ndarray, F: np.ndarray) -> tuple[float, np.ndarray, np
     centroid = (vol[:, None] * (a + b + c) / 4.0).sum(axis=0) / volume
     s = a + b + c
     outer = (
-        np.einsum("ni,nj->nij", a, a) + np.einsum("ni,nj->nij", b, b)
-        + np.einsum("ni,nj->nij", c, c) + np.einsum("ni,nj->nij", s, s)
+        np.einsum("ni,nj->nij", a, a)
+        + np.einsum("ni,nj->nij", b, b)
+        + np.einsum("ni,nj->nij", c, c)
+        + np.einsum("ni,nj->nij", s, s)
     )
     S = (vol[:, None, None] * outer).sum(axis=0) / 20.0
     return volume, centroid, S

@@ -120,19 +120,28 @@ def peg_sdf(geometry: PegGeometry, contact: ContactProperties) -> tuple[str, dic
     body, files = [], {}
     for k, x in enumerate(pin_x_positions(geometry)):
         body.append(visual(f"pin{k}_shaft_visual", shaft, (x, 0, z_shaft), rgba=PIN_RGBA))
-        body.append(f'<collision name="pin{k}_shaft">{pose((x, 0, z_shaft))}'
-                    f"<geometry>{shaft}</geometry>{props}</collision>")
+        body.append(
+            f'<collision name="pin{k}_shaft">{pose((x, 0, z_shaft))}'
+            f"<geometry>{shaft}</geometry>{props}</collision>"
+        )
         if geometry.chamfer > 0:
             mesh_name = f"pin{k}_chamfer.obj"
             files[mesh_name] = meshes.obj_text(*_chamfer_mesh(geometry, contact, x))
             mesh = f"<mesh><uri>{mesh_name}</uri><drake:declare_convex/></mesh>"
             body.append(visual(f"pin{k}_chamfer_visual", mesh, rgba=PIN_RGBA))
-            body.append(f'<collision name="pin{k}_chamfer"><geometry>{mesh}</geometry>'
-                        f"{props}</collision>")
+            body.append(
+                f'<collision name="pin{k}_chamfer"><geometry>{mesh}</geometry>{props}</collision>'
+            )
     if geometry.num_pins > 1:
         size = (geometry.num_pins * geometry.pitch, HEADER_DEPTH, HEADER_HEIGHT)
-        body.append(visual("header_visual", box_geometry(size),
-                           (0, 0, geometry.length + 0.5 * HEADER_HEIGHT), rgba=HEADER_RGBA))
+        body.append(
+            visual(
+                "header_visual",
+                box_geometry(size),
+                (0, 0, geometry.length + 0.5 * HEADER_HEIGHT),
+                rgba=HEADER_RGBA,
+            )
+        )
     text = (
         f'{SDF_HEADER}<model name="peg">\n<link name="peg">{inertial(mass, I_com, com)}\n'
         + "\n".join(body)
@@ -142,8 +151,9 @@ def peg_sdf(geometry: PegGeometry, contact: ContactProperties) -> tuple[str, dic
     return text, files
 
 
-def write_peg(*, geometry: PegGeometry, contact: ContactProperties,
-              cache_dir: str | os.PathLike | None = None) -> Path:
+def write_peg(
+    *, geometry: PegGeometry, contact: ContactProperties, cache_dir: str | os.PathLike | None = None
+) -> Path:
     """Write the peg model into the cache and return the path of its SDF.
 
     Args:

@@ -62,8 +62,13 @@ def check_contact(contact: ContactProperties) -> None:
     _instance("contact", contact, ContactProperties)
     _positive("contact.peg_hydroelastic_modulus", contact.peg_hydroelastic_modulus)
     _positive("contact.peg_resolution_hint", contact.peg_resolution_hint)
-    for field in ("hunt_crossley_dissipation", "mu_static", "mu_dynamic",
-                  "hydroelastic_margin", "relaxation_time"):
+    for field in (
+        "hunt_crossley_dissipation",
+        "mu_static",
+        "mu_dynamic",
+        "hydroelastic_margin",
+        "relaxation_time",
+    ):
         _non_negative(f"contact.{field}", getattr(contact, field))
     if contact.mu_dynamic > contact.mu_static:
         raise ValueError(
@@ -89,7 +94,11 @@ def check_hole(hole: HoleGeometry, peg: PegGeometry) -> None:
     _positive("hole.depth", hole.depth)
     _non_negative("hole.chamfer", hole.chamfer)
     _positive("hole.outer_half_width", hole.outer_half_width)
-    if isinstance(hole.num_sides, bool) or not isinstance(hole.num_sides, int) or hole.num_sides < 8:
+    if (
+        isinstance(hole.num_sides, bool)
+        or not isinstance(hole.num_sides, int)
+        or hole.num_sides < 8
+    ):
         raise ValueError(f"hole.num_sides must be an integer >= 8, got {hole.num_sides!r}")
     if hole.chamfer >= hole.depth:
         raise ValueError(f"hole.chamfer {hole.chamfer!r} m must be < hole.depth {hole.depth!r} m")

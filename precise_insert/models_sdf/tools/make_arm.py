@@ -43,8 +43,15 @@ Q_LOWER = (-2.8973, -1.7628, -2.8973, -3.0718, -2.8973, -0.0175, -2.8973)  # rad
 Q_UPPER = (2.8973, 1.7628, 2.8973, -0.0698, 2.8973, 3.7525, 2.8973)  # rad
 VELOCITY_LIMIT = (2.175, 2.175, 2.175, 2.175, 2.61, 2.61, 2.61)  # rad/s
 EFFORT_LIMIT = (87.0, 87.0, 87.0, 87.0, 12.0, 12.0, 12.0)  # N·m
-REFLECTED_INERTIA = (0.605721456, 0.605721456, 0.462474144, 0.462474144,
-                     0.205544064, 0.205544064, 0.205544064)  # kg·m²
+REFLECTED_INERTIA = (
+    0.605721456,
+    0.605721456,
+    0.462474144,
+    0.462474144,
+    0.205544064,
+    0.205544064,
+    0.205544064,
+)  # kg·m²
 GEAR_RATIO = 100.0
 JOINT_DAMPING = 0.1  # N·m·s/rad
 
@@ -60,8 +67,17 @@ LINK_COM = (
     (0.010517, -0.004252, 0.061597),
 )
 # Cylinder (radius, length) standing in for each link's mass distribution, m.
-LINK_CYLINDER = ((0.06, 0.2), (0.06, 0.12), (0.06, 0.2), (0.06, 0.2), (0.055, 0.25), (0.05, 0.1), (0.04, 0.1))
+LINK_CYLINDER = (
+    (0.06, 0.2),
+    (0.06, 0.12),
+    (0.06, 0.2),
+    (0.06, 0.2),
+    (0.055, 0.25),
+    (0.05, 0.1),
+    (0.04, 0.1),
+)
 BASE_MASS = 2.8  # kg, arm_link0 (welded to W by the station)
+BASE_RGBA = (0.25, 0.25, 0.28, 1)
 
 
 def dh_pose(i: int) -> tuple[tuple[float, float, float], tuple[float, float, float]]:
@@ -79,8 +95,12 @@ def _link(i: int) -> str:
     color = (0.95, 0.95, 0.95, 1) if i % 2 else (0.25, 0.25, 0.28, 1)
     extra = ""
     if i == 7:  # the sensor stack between flange and ft_sensor
-        extra = visual("sensor_stack_visual", cylinder_geometry(0.035, SENSOR_OFFSET),
-                       (0, 0, FLANGE_D + 0.5 * SENSOR_OFFSET), rgba=(0.1, 0.1, 0.1, 1))
+        extra = visual(
+            "sensor_stack_visual",
+            cylinder_geometry(0.035, SENSOR_OFFSET),
+            (0, 0, FLANGE_D + 0.5 * SENSOR_OFFSET),
+            rgba=(0.1, 0.1, 0.1, 1),
+        )
     return (
         f'<link name="{name}">{pose(xyz, rpy, relative_to=f"arm_link{i - 1}")}'
         f"{inertial(mass, cylinder_inertia(mass, radius, length), com)}"
@@ -110,8 +130,8 @@ def arm_sdf() -> str:
         SDF_HEADER,
         '<model name="arm7">\n',
         f'<link name="arm_link0">{inertial(BASE_MASS, base_inertia, (-0.04, 0, 0.05))}'
-        f"{visual('arm_link0_visual', cylinder_geometry(0.08, 0.14), (0, 0, 0.07), rgba=(0.25, 0.25, 0.28, 1))}"
-        "</link>\n",
+        + visual("arm_link0_visual", cylinder_geometry(0.08, 0.14), (0, 0, 0.07), rgba=BASE_RGBA)
+        + "</link>\n",
     ]
     for i in range(1, 8):
         parts.append(_link(i))

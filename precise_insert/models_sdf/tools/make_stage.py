@@ -47,11 +47,51 @@ ROTARY_DAMPING = 1e-3  # N·m·s/rad
 # name, parent, joint type, axis, link origin in base (m), mass (kg), visual box (m)
 _LINKS = (
     ("stage_x_link", "stage_base", "prismatic", (1, 0, 0), (0, 0, 0.02), 0.30, (0.10, 0.10, 0.01)),
-    ("stage_y_link", "stage_x_link", "prismatic", (0, 1, 0), (0, 0, 0.03), 0.25, (0.09, 0.09, 0.01)),
-    ("stage_z_link", "stage_y_link", "prismatic", (0, 0, 1), (0, 0, 0.04), 0.20, (0.06, 0.06, 0.01)),
-    ("stage_rx_link", "stage_z_link", "revolute", (1, 0, 0), (0, 0, SENSOR_HEIGHT), 0.06, (0.04, 0.04, 0.006)),
-    ("stage_ry_link", "stage_rx_link", "revolute", (0, 1, 0), (0, 0, SENSOR_HEIGHT), 0.05, (0.035, 0.035, 0.006)),
-    ("stage_rz_link", "stage_ry_link", "revolute", (0, 0, 1), (0, 0, SENSOR_HEIGHT), 0.04, (0.03, 0.03, 0.006)),
+    (
+        "stage_y_link",
+        "stage_x_link",
+        "prismatic",
+        (0, 1, 0),
+        (0, 0, 0.03),
+        0.25,
+        (0.09, 0.09, 0.01),
+    ),
+    (
+        "stage_z_link",
+        "stage_y_link",
+        "prismatic",
+        (0, 0, 1),
+        (0, 0, 0.04),
+        0.20,
+        (0.06, 0.06, 0.01),
+    ),
+    (
+        "stage_rx_link",
+        "stage_z_link",
+        "revolute",
+        (1, 0, 0),
+        (0, 0, SENSOR_HEIGHT),
+        0.06,
+        (0.04, 0.04, 0.006),
+    ),
+    (
+        "stage_ry_link",
+        "stage_rx_link",
+        "revolute",
+        (0, 1, 0),
+        (0, 0, SENSOR_HEIGHT),
+        0.05,
+        (0.035, 0.035, 0.006),
+    ),
+    (
+        "stage_rz_link",
+        "stage_ry_link",
+        "revolute",
+        (0, 0, 1),
+        (0, 0, SENSOR_HEIGHT),
+        0.04,
+        (0.03, 0.03, 0.006),
+    ),
 )
 
 
@@ -88,8 +128,8 @@ def stage_sdf() -> str:
     base_size = (0.12, 0.12, 0.02)
     parts.append(
         f'<link name="stage_base">{inertial(2.0, box_inertia(2.0, base_size), (0, 0, 0.01))}'
-        f"{visual('stage_base_visual', box_geometry(base_size), (0, 0, 0.01), rgba=(0.3, 0.3, 0.3, 1))}"
-        "</link>\n"
+        + visual("stage_base_visual", box_geometry(base_size), (0, 0, 0.01), rgba=(0.3,) * 3 + (1,))
+        + "</link>\n"
     )
     for name, parent, kind, axis, origin, mass, size in _LINKS:
         rgba = (0.6, 0.6, 0.65, 1) if kind == "prismatic" else (0.2, 0.4, 0.8, 1)

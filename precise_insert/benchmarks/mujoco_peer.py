@@ -1,0 +1,471 @@
+"""MuJoCo peer of the simulation benchmark: the same stage scene, strategy and probe.
+
+The scene is built from an MJCF string written here:
+
+- the 6-axis stage with the masses, inertias, joint damping and reflected
+  rotor inertia (``armature`` = rotor inertia · gear ratio²) read from the
+  shipped ``micro_stage.sdf``; its rotary axes pass through the sensor frame
+  S, as in the SDF; position actuators with the scenario's PD gains
+  (``kp``, ``kv``, force range = the SDF effort limits) and the same static
+  gravity feed-forward on z that the Drake station applies;
+- the peg: a cylinder plus a convex frustum for its tip chamfer (the same
+  sides as the Drake peg's chamfer mesh), mass and inertia from
+  :func:`precise_insert.models_sdf.parts.peg.peg_mass_properties`;
+- the hole: a ring of ``hole.num_sides`` boxes whose inner faces form the
+  polygon of inscribed radius R = peg radius + clearance, a second ring set
+  back by the entry chamfer above it, and a ring of boxes tilted 45° whose
+  inner faces are the chamfer.
+
+The strategy is the integral-force law of
+:class:`precise_insert.strategies.StageForceGuidedInsertion` and the probe is
+:class:`precise_insert.benchmarks.sim.LateralProbe`, re-stated step by step
+(:func:`strategy_step`, :func:`probe_command`) for a plain MuJoCo loop. The
+controller sees the sensor of the previous step and its command acts on the
+next one, as with Drake's simultaneous discrete updates. The integrator is
+``implicitfast`` in every setting so that the actuators' damping is implicit,
+like Drake's PD actuators.
+
+Settings: ``default`` (MuJoCo's contact defaults) and ``stiff`` (elliptic
+cones, impratio 10, 10 noslip iterations, solref 0.002 s).
+"""
+
+import math
+import time
+import xml.etree.ElementTree as ET
+from dataclasses import dataclass
+
+import numpy as np
+
+from precise_insert.benchmarks.sim import ProbeConfig, Trial, measure
+from precise_insert.scenarios import Scenario, sample_initial_pose_error
+
+SETTINGS = {
+    "default": {"option": "", "solref": None},
+    "stiff": {
+        "option": 'cone="elliptic" impratio="10" noslip_iterations="10"',
+        "solref": "0.002 1",
+    },
+}
+STAGE_JOINTS = ("stage_x", "stage_y", "stage_z", "stage_rx", "stage_ry", "stage_rz")
+WALL_THICKNESS = 2e-3  # m, radial thickness of the hole's box ring
+
+
+# ---------------------------------------------------------------- stage data
+
+
+@dataclass(frozen=True)
+class StageJoint:
+    """One stage joint and the link it moves (from micro_stage.sdf; SI units)."""
+
+    name: str
+    kind: str  # "slide" or "hinge"
+    axis: tuple[float, float, float]
+    mass: float
+    inertia: tuple[float, float, float]
+    damping: float
+    armature: float
+    effort: float
+
+
+def stage_joints() -> list[StageJoint]:
+    """Read the stage's joints and links from the shipped SDF."""
+    from precise_insert.models_sdf import PACKAGE_DIR
+
+    root = ET.parse(PACKAGE_DIR / "robots" / "micro_stage.sdf").getroot()
+    model = root.find("model")
+    links = {link.get("name"): link for link in model.findall("link")}
+    ns = "{http://drake.mit.edu}"
+    joints = []
+    for name in STAGE_JOINTS:
+        joint = model.find(f"joint[@name='{name}']")
+        link = links[joint.find("child").text]
+        inertia = link.find("inertial/inertia")
+        rotor = float(joint.find(f"{ns}rotor_inertia").text)
+        gear = float(joint.find(f"{ns}gear_ratio").text)
+        axis = joint.find("axis")
+        joints.append(
+            StageJoint(
+                name=name,
+                kind="slide" if joint.get("type") == "prismatic" else "hinge",
+                axis=tuple(float(v) for v in axis.find("xyz").text.split()),
+                mass=float(link.find("inertial/mass").text),
+                inertia=tuple(float(inertia.find(k).text) for k in ("ixx", "iyy", "izz")),
+                damping=float(axis.find("dynamics/damping").text),
+                armature=rotor * gear * gear,
+                effort=float(axis.find("limit/effort").text),
+            )
+        )
+    return joints
+
+
+# ---------------------------------------------------------------- MJCF
+
+
+def _v(values) -> str:
+    return " ".join(f"{float(v):.17g}" for v in values)
+
+
+def _box(name: str, size, pos, angle: float, tilt: float = 0.0) -> str:
+    """A box with half sizes ``size``, rotated by ``angle`` about z then ``tilt`` about its y."""
+    # quaternion of Rz(angle)·Ry(tilt)
+    qz = np.array([math.cos(angle / 2), 0.0, 0.0, math.sin(angle / 2)])
+    qy = np.array([math.cos(tilt / 2), 0.0, math.sin(tilt / 2), 0.0])
+    w1, x1, y1, z1 = qz
+    w2, x2, y2, z2 = qy
+    quat = (
+        w1 * w2 - x1 * x2 - y1 * y2 - z1 * z2,
+        w1 * x2 + x1 * w2 + y1 * z2 - z1 * y2,
+        w1 * y2 - x1 * z2 + y1 * w2 + z1 * x2,
+        w1 * z2 + x1 * y2 - y1 * x2 + z1 * w2,
+    )
+    return (
+        f'<geom name="{name}" type="box" size="{_v(size)}" pos="{_v(pos)}" '
+        f'quat="{_v(quat)}" class="part"/>'
+    )
+
+
+def hole_geoms(scenario: Scenario) -> list[str]:
+    """Boxes of the hole part (frame H = world, top face at z = 0), MJCF text."""
+    peg, hole = scenario.peg, scenario.hole
+    if peg.shape != "round" or peg.num_pins != 1:
+        raise ValueError(
+            f"the MuJoCo peer builds single round pegs, got {peg.shape!r} × {peg.num_pins}"
+        )
+    n, R, c, D, T = (
+        hole.num_sides,
+        peg.radius + hole.clearance,
+        hole.chamfer,
+        hole.depth,
+        WALL_THICKNESS,
+    )
+    geoms = []
+    for k in range(n):
+        a = 2.0 * math.pi * k / n
+        u = np.array([math.cos(a), math.sin(a), 0.0])
+        w = (R + T + c) * math.tan(math.pi / n) * 1.02  # covers the polygon edge
+        depth_main = D - c
+        geoms.append(
+            _box(
+                f"wall{k}",
+                (0.5 * T, w, 0.5 * depth_main),
+                u * (R + 0.5 * T) + [0, 0, -c - 0.5 * depth_main],
+                a,
+            )
+        )
+        if c > 0:
+            geoms.append(
+                _box(f"top{k}", (0.5 * T, w, 0.5 * c), u * (R + c + 0.5 * T) + [0, 0, -0.5 * c], a)
+            )
+            t_c = 0.5 * c  # thickness of the chamfer box, into the material
+            centre = u * (R + 0.5 * c) + [0, 0, -0.5 * c]
+            normal = (u + [0, 0, -1.0]) / math.sqrt(2.0)  # into the material
+            geoms.append(
+                _box(
+                    f"chamfer{k}",
+                    (0.5 * t_c, w, 0.5 * math.sqrt(2.0) * c),
+                    centre + normal * 0.5 * t_c,
+                    a,
+                    tilt=math.pi / 4,
+                )
+            )
+    return geoms
+
+
+def peg_body(scenario: Scenario) -> str:
+    """The peg body (frame E at the tip centre), its geoms and the sensor site S."""
+    from precise_insert.models_sdf.parts import meshes
+    from precise_insert.models_sdf.parts.peg import frustum_sides, peg_mass_properties
+
+    peg = scenario.peg
+    mass, com, I = peg_mass_properties(peg, scenario.contact)
+    r, c, L = peg.radius, peg.chamfer, peg.length
+    parts = [
+        f'<inertial pos="{_v(com)}" mass="{mass:.17g}" '
+        f'fullinertia="{_v([I[0, 0], I[1, 1], I[2, 2], I[0, 1], I[0, 2], I[1, 2]])}"/>',
+        f'<geom name="peg_shaft" type="cylinder" size="{r:.17g} {0.5 * (L - c):.17g}" '
+        f'pos="0 0 {c + 0.5 * (L - c):.17g}" class="part"/>',
+        f'<site name="S" pos="0 0 {L:.17g}"/>',
+    ]
+    if c > 0:
+        parts.append('<geom name="peg_chamfer" type="mesh" mesh="chamfer" class="part"/>')
+    return f'<body name="peg" pos="0 0 {-L:.17g}">' + "".join(parts) + "</body>", (
+        meshes.frustum(r - c, r, 0.0, c, frustum_sides(peg, scenario.contact))[0] if c > 0 else None
+    )
+
+
+def mjcf(scenario: Scenario, setting: str) -> str:
+    """The MJCF text of the scene for one contact ``setting``."""
+    if setting not in SETTINGS:
+        raise ValueError(f"setting must be one of {list(SETTINGS)}, got {setting!r}")
+    config, robot, contact = SETTINGS[setting], scenario.robot, scenario.contact
+    peg_xml, chamfer_vertices = peg_body(scenario)
+    body = peg_xml
+    actuators = []
+    for j in reversed(stage_joints()):
+        kp, kd = (
+            (robot.stage_kp_linear, robot.stage_kd_linear)
+            if j.kind == "slide"
+            else (robot.stage_kp_angular, robot.stage_kd_angular)
+        )
+        body = (
+            f'<body name="{j.name}_link"><inertial pos="0 0 0" mass="{j.mass:.17g}" '
+            f'diaginertia="{_v(j.inertia)}"/><joint name="{j.name}" type="{j.kind}" '
+            f'axis="{_v(j.axis)}" damping="{j.damping:.17g}" armature="{j.armature:.17g}" '
+            f'limited="false"/>{body}</body>'
+        )
+        actuators.insert(
+            0,
+            f'<position name="{j.name}" joint="{j.name}" kp="{kp:.17g}" '
+            f'kv="{kd:.17g}" forcelimited="true" '
+            f'forcerange="{-j.effort:.17g} {j.effort:.17g}"/>',
+        )
+    solref = f'solref="{config["solref"]}"' if config["solref"] else ""
+    mesh = (
+        f'<asset><mesh name="chamfer" vertex="{_v(np.ravel(chamfer_vertices))}"/></asset>'
+        if chamfer_vertices is not None
+        else ""
+    )
+    return (
+        f'<mujoco model="round_peg_{setting}">'
+        f'<option timestep="{scenario.time_step:.17g}" integrator="implicitfast" '
+        f"{config['option']}/>"
+        f'<default><default class="part"><geom friction="{contact.mu_static:.17g} 0.005 0.0001" '
+        f'condim="3" {solref}/></default></default>{mesh}'
+        f'<worldbody><body name="hole">{"".join(hole_geoms(scenario))}</body>'
+        # S at q = 0 sits at (0, 0, L): E at the hole frame's origin
+        f'<body name="stage" pos="0 0 {scenario.peg.length:.17g}">{body}</body></worldbody>'
+        f"<actuator>{''.join(actuators)}</actuator>"
+        f'<sensor><force name="f_S" site="S"/><torque name="tau_S" site="S"/></sensor>'
+        "</mujoco>"
+    )
+
+
+# ---------------------------------------------------------------- start pose
+
+
+def initial_q(scenario: Scenario, seed: int | None = None) -> np.ndarray:
+    """Stage joint positions (m, rad), (6,), of the station's start pose for this chain.
+
+    Same draw and the same rule as the Drake station: R_HE = Rx·Ry·Rz(yaw),
+    p_HE = (x, y, standoff + half extent · sin(tilt)); with S at (0, 0, L)
+    at q = 0 and the rotary axes through S.
+    """
+    rng = np.random.default_rng(scenario.seed if seed is None else seed)
+    error = sample_initial_pose_error(scenario.pose_error, rng)
+    rx, ry = error.tilt_xy
+    R = _rot_x(rx) @ _rot_y(ry) @ _rot_z(error.yaw)
+    lift = scenario.peg.radius * math.sin(math.hypot(rx, ry))
+    p_HE = np.array([error.p_xy[0], error.p_xy[1], scenario.robot.standoff + lift])
+    p_HS = p_HE + R @ np.array([0.0, 0.0, scenario.peg.length])
+    q = np.zeros(6)
+    q[:3] = p_HS - np.array([0.0, 0.0, scenario.peg.length])
+    q[3:] = [rx, ry, error.yaw]
+    return q
+
+
+def _rot_x(a):
+    c, s = math.cos(a), math.sin(a)
+    return np.array([[1, 0, 0], [0, c, -s], [0, s, c]])
+
+
+def _rot_y(a):
+    c, s = math.cos(a), math.sin(a)
+    return np.array([[c, 0, s], [0, 1, 0], [-s, 0, c]])
+
+
+def _rot_z(a):
+    c, s = math.cos(a), math.sin(a)
+    return np.array([[c, -s, 0], [s, c, 0], [0, 0, 1]])
+
+
+# ---------------------------------------------------------------- control law
+
+
+def strategy_step(q_cmd, tare, wrench, depth, *, p_SE, insertion_depth, gains, period):
+    """One update of StageForceGuidedInsertion's law; returns the new q_cmd (6,).
+
+    Args:
+        q_cmd: joint targets (m, rad), (6,).
+        tare: sensor reading at the first update, (6,), [τ; f] (N·m, N).
+        wrench: sensor reading: wrench the part exerts on S, about So, in S, (6,).
+        depth: tip depth below the hole's top face, m.
+        p_SE: position of Eo in S, m, (3,).
+        insertion_depth: depth at which pushing stops, m.
+        gains: a StageStrategyGains.
+        period: update period, s.
+    """
+    q = np.array(q_cmd, dtype=float)
+    delta = np.asarray(wrench) - np.asarray(tare)
+    torque_S, force_S = delta[:3], delta[3:]
+    torque_tip = torque_S - _cross(p_SE, force_S)
+    push = 0.0 if depth >= insertion_depth else gains.push_force
+    q[2] -= (
+        np.clip(gains.axial_gain * (push - force_S[2]), -gains.max_speed, gains.max_speed) * period
+    )
+    q[0] += gains.lateral_gain * force_S[0] * period
+    q[1] += gains.lateral_gain * force_S[1] * period
+    q[3] += gains.tilt_gain * torque_tip[0] * period
+    q[4] += gains.tilt_gain * torque_tip[1] * period
+    return q
+
+
+def _cross(a, b) -> np.ndarray:
+    # np.cross costs ~40 µs per call on 3-vectors; this loop runs it every step
+    return np.array(
+        [a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]]
+    )
+
+
+def probe_command(frozen, t, t_switch, *, travel, ramp_time):
+    """The LateralProbe's command after it took over at ``t_switch`` (s)."""
+    q = np.array(frozen, dtype=float)
+    q[0] += travel * (1.0 if ramp_time <= 0 else min(1.0, (t - t_switch) / ramp_time))
+    return q
+
+
+# ---------------------------------------------------------------- simulation
+
+
+def _sensor_wrench(model, data) -> np.ndarray:
+    """Wrench the part exerts on the sensor, about So, in S, [τ; f] (Drake's convention).
+
+    MuJoCo's force/torque sensors give the force the parent exerts on the
+    site's body (the peg), in the site frame; the part exerts the opposite.
+    """
+    f = data.sensor("f_S").data
+    tau = data.sensor("tau_S").data
+    return -np.concatenate([tau, f])
+
+
+def _X_HE(data, body_id: int) -> np.ndarray:
+    X = np.eye(4)
+    X[:3, :3] = data.xmat[body_id].reshape(3, 3)
+    X[:3, 3] = data.xpos[body_id]
+    return X
+
+
+def run_trial(
+    scenario: Scenario,
+    *,
+    setting: str = "default",
+    seed: int | None = None,
+    probe: ProbeConfig | None = None,
+    duration: float | None = None,
+    force_limit: float = 30.0,
+) -> Trial:
+    """The benchmark trial (insertion, then lateral probe) in MuJoCo."""
+    import mujoco
+
+    from precise_insert.strategies import StageStrategyGains
+
+    probe = (probe or ProbeConfig()).validate()
+    duration = scenario.duration if duration is None else float(duration)
+    start = time.perf_counter()
+    model = mujoco.MjModel.from_xml_string(mjcf(scenario, setting))
+    data = mujoco.MjData(model)
+    q0 = initial_q(scenario, seed)
+    data.qpos[:] = q0
+    data.ctrl[:] = q0
+    z_dof = model.joint("stage_z").dofadr[0]
+    body_z = model.body("stage_z_link").id
+    data.qfrc_applied[z_dof] = -model.opt.gravity[2] * model.body_subtreemass[body_z]
+    mujoco.mj_forward(model, data)
+    build = time.perf_counter() - start
+    peg_id = model.body("peg").id
+    gains, h = StageStrategyGains(), float(model.opt.timestep)
+    p_SE = np.array([0.0, 0.0, -scenario.peg.length])
+    q_cmd, tare = q0.copy(), _sensor_wrench(model, data).copy()
+    log_X, log_F, log_t = [], [], []
+    t_inserted = t_switch = probe_index = None
+    frozen, reason, inserted = None, "probed", False
+    travel = probe.travel_factor * scenario.hole.clearance
+    end_probe = probe.ramp_time + probe.hold_time
+    start = time.perf_counter()
+    while True:
+        t = float(data.time)
+        X_HE = _X_HE(data, peg_id)
+        F = _contact_wrench(model, data, peg_id)
+        if not (np.all(np.isfinite(X_HE)) and np.all(np.isfinite(data.qpos))):
+            reason = "non_finite"
+            break
+        log_t.append(t)
+        log_X.append(X_HE)
+        log_F.append(F)
+        depth = -X_HE[2, 3]
+        inserted |= depth >= scenario.insertion_depth
+        if frozen is None:
+            if t_inserted is None and depth >= scenario.insertion_depth:
+                t_inserted = t
+            if t_inserted is not None and t - t_inserted >= probe.settle_time:
+                frozen, t_switch, probe_index = q_cmd.copy(), t, len(log_t) - 1
+            elif np.linalg.norm(F[3:]) > force_limit:
+                reason = "force_limit"
+                break
+            elif t >= duration:
+                reason = "time_limit"
+                break
+        if frozen is not None:
+            if t >= t_switch + end_probe:
+                break
+            data.ctrl[:] = probe_command(
+                frozen, t, t_switch, travel=travel, ramp_time=probe.ramp_time
+            )
+        else:
+            data.ctrl[:] = q_cmd
+        mujoco.mj_step(model, data)
+        if frozen is None:  # sensor of the state just stepped from
+            q_cmd = strategy_step(
+                q_cmd,
+                tare,
+                _sensor_wrench(model, data),
+                depth,
+                p_SE=p_SE,
+                insertion_depth=scenario.insertion_depth,
+                gains=gains,
+                period=h,
+            )
+    wall = time.perf_counter() - start
+    return Trial(
+        inserted=bool(inserted),
+        termination=reason,
+        t=np.array(log_t),
+        X_HE=np.array(log_X).reshape(-1, 4, 4),
+        F_E_W=np.array(log_F).reshape(-1, 6),
+        probe_index=probe_index,
+        sim_time_s=float(data.time),
+        wall_time_s=wall,
+        build_time_s=build,
+    )
+
+
+def _contact_wrench(model, data, peg_id: int) -> np.ndarray:
+    """Net contact spatial force on the peg about Eo in W, [τ; f] (N·m, N), (6,)."""
+    import mujoco
+
+    total = np.zeros(6)
+    p_E = data.xpos[peg_id]
+    local = np.zeros(6)
+    for i in range(data.ncon):
+        con = data.contact[i]
+        b1, b2 = model.geom_bodyid[con.geom1], model.geom_bodyid[con.geom2]
+        if peg_id not in (b1, b2):
+            continue
+        mujoco.mj_contactForce(model, data, i, local)
+        frame = con.frame.reshape(3, 3)  # rows: normal, tangent1, tangent2 in W
+        f_W = frame.T @ local[:3]  # force on geom2 (by geom1)... sign below
+        f_on_peg = f_W if b2 == peg_id else -f_W
+        total[3:] += f_on_peg
+        total[:3] += _cross(con.pos - p_E, f_on_peg)
+    return total
+
+
+def bench_rows(scenario: Scenario, *, probe: ProbeConfig | None = None) -> list[dict]:
+    """Rows with ``engine: "mujoco"`` for every contact setting."""
+    rows = []
+    for setting in SETTINGS:
+        trial = run_trial(scenario, setting=setting, probe=probe)
+        row = measure(scenario, trial, name=f"{scenario.name}/mujoco_{setting}", engine="mujoco")
+        # the peg's shaft is an exact cylinder primitive; only the chamfer is faceted
+        row["facet_error_m"] = 0.0
+        rows.append(row)
+    return rows

@@ -1,0 +1,119 @@
+"""Effects added to the simulated plant so that the observers have real work to do.
+
+- :class:`JointFriction`: viscous + smoothed Coulomb friction on every joint,
+  applied through the plant's ``applied_generalized_force`` input. The
+  observers' model does not contain it, so it shows up in τ_ext exactly as
+  unmodelled friction does on a real arm.
+- :class:`AdditiveNoise`: seeded white Gaussian noise on a vector signal,
+  sampled and held at a period (joint-torque and joint-velocity measurement
+  noise).
+"""
+
+import numpy as np
+from pydrake.systems.framework import BasicVector, Context, LeafSystem
+
+from precise_insert.estimation._common import (
+    STREAM_ADDITIVE_NOISE,
+    as_vector,
+    check_period,
+    check_seed,
+    standard_normal,
+)
+
+
+class JointFriction(LeafSystem):
+    """Joint friction τ_f = −(b·v + f_c·tanh(v / v_s)), per joint.
+
+    .. pydrake_system::
+
+        name: JointFriction
+        input_ports:
+        - robot_state_true
+        output_ports:
+        - friction_torque_true
+
+    The tanh makes the Coulomb term smooth: below |v| ≈ v_s it acts like a
+    viscous damper of slope f_c/v_s. Check (b + f_c/v_s)·h/I ≪ 1 for the
+    plant's step h and the smallest joint inertia I (Drake applies this force
+    explicitly). Stateless: the output is a function of the input only.
+    """
+
+    def __init__(
+        self, *, num_positions: int, viscous, coulomb, stribeck_velocity: float = 0.01
+    ) -> None:
+        """Build the friction model.
+
+        Args:
+            num_positions: nq; the input is [q; v] with nv = len(viscous).
+            viscous: b per joint, (nv,) or scalar, N·m·s/rad.
+            coulomb: f_c per joint, (nv,) or scalar, N·m.
+            stribeck_velocity: v_s, rad/s, > 0.
+        """
+        super().__init__()
+        nv = np.size(viscous) if np.ndim(viscous) else np.size(coulomb)
+        self._b = as_vector(viscous, nv, "viscous")
+        self._fc = as_vector(coulomb, nv, "coulomb")
+        if np.any(self._b < 0) or np.any(self._fc < 0):
+            raise ValueError(f"friction must be >= 0, got viscous {viscous!r}, coulomb {coulomb!r}")
+        self._vs = check_period(stribeck_velocity, "stribeck_velocity")
+        self._nq = int(num_positions)
+        self._nv = nv
+        self.DeclareVectorInputPort("robot_state_true", self._nq + nv)
+        self.DeclareVectorOutputPort("friction_torque_true", nv, self._calc_friction_torque_true)
+
+    def torque(self, v: np.ndarray) -> np.ndarray:
+        """(nv,) friction torque, N·m, at joint velocities v (rad/s)."""
+        return -(self._b * v + self._fc * np.tanh(v / self._vs))
+
+    def _calc_friction_torque_true(self, context: Context, output: BasicVector) -> None:
+        x = self.get_input_port().Eval(context)
+        output.SetFromVector(self.torque(np.asarray(x[self._nq :])))
+
+
+class AdditiveNoise(LeafSystem):
+    """y(t) = u(t) + σ ⊙ n_k with k = ⌊t / period⌋ and n_k ~ N(0, I).
+
+    .. pydrake_system::
+
+        name: AdditiveNoise
+        input_ports:
+        - <name>_true
+        output_ports:
+        - <name>_measured
+
+    Direct feedthrough without delay: the noise sample changes every period
+    and is a function of (seed, k) only, so the same seed gives the same
+    signal bitwise and the system needs no state.
+    """
+
+    def __init__(
+        self, *, std, period: float, seed: int, stream: int = 0, name: str = "signal"
+    ) -> None:
+        """Build the noise source.
+
+        Args:
+            std: σ per channel, (size,), in the signal's unit; zeros allowed.
+            period: noise sample period, s.
+            seed: seed of the draws.
+            stream: index that makes two noise sources with one seed independent.
+            name: quantity name of the ports.
+        """
+        super().__init__()
+        std = np.asarray(std, dtype=float)
+        if std.ndim != 1 or std.size == 0:
+            raise ValueError(f"std must be a non-empty vector, got {std!r}")
+        self._std = as_vector(std, std.size, "std")
+        if np.any(self._std < 0):
+            raise ValueError(f"std must be >= 0, got {std!r}")
+        self._seed = check_seed(seed)
+        self._stream = 1000 * STREAM_ADDITIVE_NOISE + check_seed(stream, "stream")
+        self._period = check_period(period)
+        self._size = self._std.size
+        self._input = self.DeclareVectorInputPort(f"{name}_true", self._size)
+        self.DeclareVectorOutputPort(f"{name}_measured", self._size, self._calc_measured)
+
+    def _calc_measured(self, context: Context, output: BasicVector) -> None:
+        step = int(np.floor(context.get_time() / self._period + 1e-6))
+        u = np.asarray(self._input.Eval(context), dtype=float)
+        noise = self._std * standard_normal(self._seed, self._stream, step, self._size)
+        output.SetFromVector(u + noise)

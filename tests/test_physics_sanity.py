@@ -1,0 +1,187 @@
+"""Physical sanity battery: outcomes a real rigid peg and hole would show.
+
+Small, fast scenes derived from ``round_peg_20um`` (5 mm radius, 20 µm radial
+clearance, 0.2 mm chamfers) with a shorter peg and hole and a coarser peg
+mesh, started from exact poses. Each case checks a physical outcome (inserted
+or not, final depth, travel, force), with geometry measured against the true
+parts by :mod:`precise_insert.fidelity`.
+"""
+
+import math
+
+import numpy as np
+import pytest
+
+from precise_insert.benchmarks.sim import ProbeConfig, run_trial
+from precise_insert.fidelity import max_penetration
+from precise_insert.scenarios import InitialPoseError, apply_overrides, make_scenario
+from precise_insert.strategies import StageStrategyGains
+
+CLEARANCE = 20e-6
+VERTICAL_PUSH = StageStrategyGains(lateral_gain=0.0, tilt_gain=0.0)  # no admittance
+NO_PROBE = ProbeConfig(travel_factor=0.0, settle_time=0.02, ramp_time=0.0, hold_time=0.0)
+
+
+def _scene(*sets: str):
+    base = [
+        "peg.length=5e-3",
+        "hole.depth=3e-3",
+        "insertion_depth=1.5e-3",
+        "contact.peg_resolution_hint=1e-3",
+    ]
+    return apply_overrides(make_scenario("round_peg_20um"), [*base, *sets])
+
+
+def _start(x=0.0, tilt_y=0.0):
+    return InitialPoseError(p_xy=(x, 0.0), tilt_xy=(0.0, tilt_y), yaw=0.0)
+
+
+def _final_depth(trial) -> float:
+    return float(-trial.X_HE[-1, 2, 3])
+
+
+def _stalled(trial, window: float = 0.1, tol: float = 5e-6) -> bool:
+    """Depth changed by less than ``tol`` m over the last ``window`` s."""
+    recent = trial.t >= trial.t[-1] - window
+    z = trial.X_HE[recent, 2, 3]
+    return bool(z.max() - z.min() < tol)
+
+
+def test_sharp_peg_offset_beyond_clearance_stays_on_rim():
+    scenario = _scene("peg.chamfer=0", "hole.chamfer=0")
+    trial = run_trial(
+        scenario,
+        start=_start(x=CLEARANCE + 100e-6),
+        gains=VERTICAL_PUSH,
+        probe=NO_PROBE,
+        duration=0.3,
+    )
+    depth = _final_depth(trial)
+    pen = max_penetration(trial.X_HE, scenario.peg, scenario.hole).max_penetration_m
+    assert not trial.inserted, "a sharp peg 100 µm beyond the clearance slid into the hole"
+    assert depth < 30e-6, f"peg sank {depth * 1e6:.1f} µm below the rim (softness, not physics)"
+    assert pen < 30e-6, f"peg penetrates the rim by {pen * 1e6:.1f} µm"
+    push = np.abs(trial.F_E_W[-20:, 5]).mean()
+    assert push == pytest.approx(VERTICAL_PUSH.push_force, rel=0.2), (
+        f"the rim should carry the 1 N push at the end, carries {push:.3f} N"
+    )
+
+
+def test_chamfered_peg_within_chamfer_inserts():
+    # 150 µm offset: inside the 0.2 mm + 0.2 mm chamfers; the admittance lets them guide.
+    scenario = _scene()
+    trial = run_trial(scenario, start=_start(x=150e-6), probe=NO_PROBE, duration=0.6)
+    assert trial.inserted, (
+        f"chamfered peg 150 µm off the axis did not insert (depth {_final_depth(trial) * 1e3:.3f}"
+        f" mm, {trial.termination})"
+    )
+
+
+def test_aligned_peg_with_clearance_inserts_under_vertical_push():
+    scenario = _scene()
+    trial = run_trial(scenario, start=_start(), gains=VERTICAL_PUSH, probe=NO_PROBE, duration=0.6)
+    assert trial.inserted, f"aligned peg did not insert: depth {_final_depth(trial)} m"
+    pen = max_penetration(trial.X_HE, scenario.peg, scenario.hole).max_penetration_m
+    assert pen < 0.25 * CLEARANCE, f"an aligned insertion penetrated {pen * 1e6:.2f} µm"
+
+
+def test_peg_tilted_beyond_jamming_angle_jams():
+    # A rigidly held peg tilted by θ fits into a hole of diametral clearance
+    # 2c only to depth l ≈ 2c/θ (two-point contact); beyond it the wall's
+    # normal forces and friction (μ = 0.3) take the push. θ = 2° gives
+    # l ≈ 1.15 mm < the 1.5 mm insertion depth.
+    theta = math.radians(2.0)
+    scenario = _scene()
+    trial = run_trial(
+        scenario, start=_start(tilt_y=theta), gains=VERTICAL_PUSH, probe=NO_PROBE, duration=0.6
+    )
+    l_jam = 2 * CLEARANCE / math.tan(theta)
+    depth = _final_depth(trial)
+    assert not trial.inserted, f"peg tilted 2° inserted to {depth * 1e3:.3f} mm"
+    assert depth < l_jam + 0.3e-3, (
+        f"peg tilted 2° went {depth * 1e3:.3f} mm deep, two-point contact at {l_jam * 1e3:.2f} mm"
+    )
+    assert depth > 0.3e-3, f"peg tilted 2° should enter the chamfer, depth {depth * 1e3:.3f} mm"
+    assert _stalled(trial), "tilted peg still moving at the end: not jammed"
+
+
+def test_lateral_travel_bounded_by_clearance():
+    scenario = _scene()
+    trial = run_trial(scenario, start=_start(), probe=ProbeConfig(settle_time=0.02), duration=0.6)
+    assert trial.probe_index is not None, f"no probe phase ({trial.termination})"
+    x = trial.X_HE[trial.probe_index :, 0, 3]
+    pen = max_penetration(trial.X_HE, scenario.peg, scenario.hole).max_penetration_m
+    assert x.max() > 0.8 * CLEARANCE, f"probe moved only {x.max() * 1e6:.1f} µm toward the wall"
+    assert x.max() <= CLEARANCE + pen + 3e-6, (
+        f"travel {x.max() * 1e6:.1f} µm exceeds clearance 20 µm + penetration {pen * 1e6:.1f} µm"
+    )
+    assert x.max() < 2 * CLEARANCE, f"travel {x.max() * 1e6:.1f} µm: the wall barely stops it"
+
+
+def test_oversize_peg_rejected_without_flag_and_jams_with_it():
+    with pytest.raises(ValueError, match="hole.clearance"):
+        _scene("hole.clearance=-10e-6")
+    scenario = _scene("hole.interference=true", "hole.clearance=-10e-6")
+    trial = run_trial(scenario, start=_start(), gains=VERTICAL_PUSH, probe=NO_PROBE, duration=0.4)
+    depth = _final_depth(trial)
+    assert not trial.inserted, f"a 10 µm oversize peg inserted freely ({depth * 1e3:.3f} mm)"
+    # It stops where the chamfers bring the full peg radius to the (narrower)
+    # bore: at 0.4 mm, plus what the compliant peg's squeeze lets it go on
+    # (≈0.1 mm measured at 5e8 Pa and a 1 N push).
+    mouth = scenario.hole.chamfer + scenario.peg.chamfer
+    assert mouth - 50e-6 < depth < mouth + 0.25e-3, (
+        f"oversize peg stopped at {depth * 1e3:.3f} mm; the chamfers meet the bore at "
+        f"{mouth * 1e3:.2f} mm"
+    )
+    assert _stalled(trial), "oversize peg still moving at the end: not jammed"
+
+
+def test_peg_resting_on_plate_feels_its_weight():
+    """A free peg dropped on the plate off the hole: F_E_W_true carries m·g within 2%."""
+    from pydrake.math import RigidTransform
+    from pydrake.multibody.parsing import Parser
+    from pydrake.multibody.plant import AddMultibodyPlant, MultibodyPlantConfig
+    from pydrake.systems.analysis import Simulator
+    from pydrake.systems.framework import DiagramBuilder
+
+    from precise_insert import models_sdf
+    from precise_insert.station import _ContactWrenchOnPart
+
+    scenario = _scene("hole.outer_half_width=20e-3")
+    builder = DiagramBuilder()
+    plant, _ = AddMultibodyPlant(
+        MultibodyPlantConfig(
+            time_step=1e-3,
+            discrete_contact_approximation="sap",
+            contact_model="hydroelastic_with_fallback",
+            contact_surface_representation="polygon",
+        ),
+        builder,
+    )
+    parser = Parser(plant)
+    (peg,) = parser.AddModels(
+        file_name=str(models_sdf.write_peg(geometry=scenario.peg, contact=scenario.contact))
+    )
+    (hole,) = parser.AddModels(
+        file_name=str(
+            models_sdf.write_hole(peg=scenario.peg, hole=scenario.hole, contact=scenario.contact)
+        )
+    )
+    plant.WeldFrames(plant.world_frame(), plant.GetFrameByName("hole_part", hole))
+    plant.Finalize()
+    body = plant.GetBodyByName("peg", peg)
+    truth = builder.AddSystem(_ContactWrenchOnPart(plant, body.index()))
+    builder.Connect(plant.get_contact_results_output_port(), truth.GetInputPort("contact_results"))
+    builder.Connect(plant.get_body_poses_output_port(), truth.GetInputPort("body_poses"))
+    diagram = builder.Build()
+    simulator = Simulator(diagram)
+    context = plant.GetMyMutableContextFromRoot(simulator.get_mutable_context())
+    # wholly on the plate: axis 12 mm from the hole axis, tip 5 µm above the top face
+    plant.SetFreeBodyPose(context, body, RigidTransform([12e-3, 0.0, 5e-6]))
+    simulator.AdvanceTo(0.15)
+    F = truth.get_output_port().Eval(truth.GetMyContextFromRoot(simulator.get_context()))
+    weight = scenario.peg.mass * -plant.gravity_field().gravity_vector()[2]
+    assert F[5] == pytest.approx(weight, rel=0.02), (
+        f"resting peg: contact force {F[5]:.6f} N, weight m·g = {weight:.6f} N"
+    )
+    assert np.linalg.norm(F[3:5]) < 0.02 * weight, f"lateral force {F[3:5]} on a resting peg"
