@@ -349,9 +349,12 @@ def _micro_peg() -> Scenario:
         hole=HoleGeometry(
             style="plate", clearance=5e-6, depth=3e-3, chamfer=0.1e-3, outer_half_width=6e-3
         ),
+        # 0.2 mm edges put the peg's facet error at 1.6 µm, a third of the
+        # clearance; the 0.5 mm default (10 µm) would be wider than the gap.
+        contact=ContactProperties(peg_resolution_hint=0.2e-3),
         robot=RobotConfig(kind="stage", standoff=0.2e-3),
         pose_error=PoseErrorConfig(distribution="uniform", position_xy=50e-6, tilt=math.radians(1)),
-        duration=1.5,
+        duration=2.0,
         insertion_depth=2e-3,
     )
 
@@ -466,6 +469,10 @@ def _round_peg_20um() -> Scenario:
         hole=HoleGeometry(
             style="plate", clearance=20e-6, depth=5e-3, chamfer=0.2e-3, outer_half_width=10e-3
         ),
+        # Measured (BENCHMARKS.md, sweep): a stiff peg (5 GPa) with a 10 µm
+        # hydroelastic margin keeps penetration at 0 and travel at 1.02 ×
+        # clearance; the 0.5 GPa default penetrated 13 µm.
+        contact=ContactProperties(peg_hydroelastic_modulus=5e9, hydroelastic_margin=1e-5),
         robot=RobotConfig(kind="stage", standoff=0.2e-3),
         pose_error=PoseErrorConfig(
             distribution="uniform", position_xy=50e-6, tilt=math.radians(0.5)

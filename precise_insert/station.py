@@ -89,6 +89,7 @@ def add_insertion_station(
     scenario: Scenario,
     seed: int | None = None,
     meshcat: Meshcat | None = None,
+    initial_pose_error: InitialPoseError | None = None,
 ) -> StationHandles:
     """Add the station's plant, scene graph and port adapters to ``builder``.
 
@@ -97,6 +98,8 @@ def add_insertion_station(
         scenario: a validated Scenario (not mutated).
         seed: seed of the initial pose error draw; defaults to ``scenario.seed``.
         meshcat: if given, adds default visualisation (illustration + contact).
+        initial_pose_error: an exact start error that replaces the draw (for
+            tests and benchmarks that need a given start pose).
 
     Returns:
         StationHandles; ``ports`` maps the names of docs/ARCHITECTURE.md to the
@@ -107,8 +110,15 @@ def add_insertion_station(
     scenario.validate()
     if seed is not None and (isinstance(seed, bool) or not isinstance(seed, int) or seed < 0):
         raise ValueError(f"seed must be a non-negative integer, got {seed!r}")
-    rng = np.random.default_rng(scenario.seed if seed is None else seed)
-    pose_error = sample_initial_pose_error(scenario.pose_error, rng)
+    if initial_pose_error is None:
+        rng = np.random.default_rng(scenario.seed if seed is None else seed)
+        pose_error = sample_initial_pose_error(scenario.pose_error, rng)
+    elif isinstance(initial_pose_error, InitialPoseError):
+        pose_error = initial_pose_error
+    else:
+        raise TypeError(
+            f"initial_pose_error must be an InitialPoseError, got {initial_pose_error!r}"
+        )
 
     plant, scene_graph = AddMultibodyPlant(_plant_config(scenario), builder)
     parser = Parser(plant)
@@ -162,7 +172,11 @@ def add_insertion_station(
 
 
 def make_insertion_station(
-    scenario: Scenario, *, meshcat: Meshcat | None = None, seed: int | None = None
+    scenario: Scenario,
+    *,
+    meshcat: Meshcat | None = None,
+    seed: int | None = None,
+    initial_pose_error: InitialPoseError | None = None,
 ) -> Diagram:
     """Build the station as a Diagram with the ports of docs/ARCHITECTURE.md.
 
@@ -171,7 +185,13 @@ def make_insertion_station(
     sampled initial pose, so ``station.CreateDefaultContext()`` starts there.
     """
     builder = DiagramBuilder()
-    handles = add_insertion_station(builder=builder, scenario=scenario, seed=seed, meshcat=meshcat)
+    handles = add_insertion_station(
+        builder=builder,
+        scenario=scenario,
+        seed=seed,
+        meshcat=meshcat,
+        initial_pose_error=initial_pose_error,
+    )
     for name, port in handles.ports.items():
         if isinstance(port, InputPort):
             builder.ExportInput(port, name)
@@ -349,7 +369,7 @@ def _add_ports(builder: DiagramBuilder, h: StationHandles, sensor_joint: JointIn
     ports["V_WE"] = kin.GetOutputPort("V_WE")
     ports["X_WH"] = kin.GetOutputPort("X_WH")
 
-    truth = builder.AddSystem(_ContactWrenchOnPart(plant, body))
+    truth = builder.AddSystem(ContactWrenchOnPart(plant, body))
     builder.Connect(plant.get_contact_results_output_port(), truth.GetInputPort("contact_results"))
     builder.Connect(plant.get_body_poses_output_port(), truth.GetInputPort("body_poses"))
     ports["F_E_W_true"] = truth.get_output_port()
@@ -420,7 +440,7 @@ class _PartKinematics(LeafSystem):
         output.set_value(self._X_WH)
 
 
-class _ContactWrenchOnPart(LeafSystem):
+class ContactWrenchOnPart(LeafSystem):
     """Net contact spatial force on the part, about Eo, expressed in W.
 
     Output (6): [τ (N·m); f (N)], summed over hydroelastic surfaces and
@@ -485,6 +505,7 @@ def _abstract_velocities():
 
 __all__ = [
     "ARM_JOINTS",
+    "ContactWrenchOnPart",
     "STAGE_JOINTS",
     "StationHandles",
     "add_insertion_station",

@@ -20,7 +20,7 @@ from pydrake.math import RigidTransform
 from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import BasicVector, DiagramBuilder, EventStatus, LeafSystem
 
-from precise_insert.scenarios import Scenario
+from precise_insert.scenarios import InitialPoseError, Scenario
 from precise_insert.station import StationHandles, add_insertion_station
 
 
@@ -42,7 +42,7 @@ class StageStrategyGains:
     axial_gain: float = 5e-3
     max_speed: float = 5e-3
     lateral_gain: float = 2e-3
-    tilt_gain: float = 2.0
+    tilt_gain: float = 15.0
     force_limit: float = 30.0
 
     def validate(self) -> None:
@@ -189,6 +189,7 @@ def build_demo_diagram(
     meshcat=None,
     gains: StageStrategyGains | None = None,
     log: bool = True,
+    initial_pose_error: InitialPoseError | None = None,
 ):
     """Station + built-in strategy in one diagram, with loggers.
 
@@ -198,7 +199,13 @@ def build_demo_diagram(
         VectorLogSinks sampling every plant step (empty if ``log`` is False).
     """
     builder = DiagramBuilder()
-    h = add_insertion_station(builder=builder, scenario=scenario, seed=seed, meshcat=meshcat)
+    h = add_insertion_station(
+        builder=builder,
+        scenario=scenario,
+        seed=seed,
+        meshcat=meshcat,
+        initial_pose_error=initial_pose_error,
+    )
     if h.robot_kind != "stage":
         strategy = _add_arm_strategy(builder, h, scenario)
     else:
@@ -362,6 +369,7 @@ def run_insertion(
     gains: StageStrategyGains | None = None,
     stop_when_inserted: bool = True,
     settle_time: float = 0.1,
+    initial_pose_error: InitialPoseError | None = None,
 ) -> InsertionRun:
     """Simulate one insertion with the built-in strategy and record it.
 
@@ -377,12 +385,15 @@ def run_insertion(
         gains: stage strategy gains.
         stop_when_inserted: end the run ``settle_time`` after the depth is reached.
         settle_time: s.
+        initial_pose_error: exact start error replacing the seeded draw.
     """
     duration = scenario.duration if duration is None else duration
     if not np.isfinite(duration) or duration <= 0:
         raise ValueError(f"duration must be > 0, got {duration!r}")
     force_limit = (gains or StageStrategyGains()).force_limit
-    diagram, h, _, loggers = build_demo_diagram(scenario, seed=seed, meshcat=meshcat, gains=gains)
+    diagram, h, _, loggers = build_demo_diagram(
+        scenario, seed=seed, meshcat=meshcat, gains=gains, initial_pose_error=initial_pose_error
+    )
     simulator = Simulator(diagram)
     X_WE_port, F_port = h.ports["X_WE"], h.ports["F_E_W_true"]
     X_HW = h.X_WH.inverse()

@@ -344,6 +344,26 @@ def _X_HE(data, body_id: int) -> np.ndarray:
     return X
 
 
+def make_model(scenario: Scenario, *, setting: str = "default", seed: int | None = None):
+    """Model and data at the start pose, holding it: (model, data, q0 (6,)).
+
+    The actuators' targets are q0 and the z joint carries the static weight
+    of everything it moves (the Drake station's gravity feed-forward).
+    """
+    import mujoco
+
+    model = mujoco.MjModel.from_xml_string(mjcf(scenario, setting))
+    data = mujoco.MjData(model)
+    q0 = initial_q(scenario, seed)
+    data.qpos[:] = q0
+    data.ctrl[:] = q0
+    z_dof = model.joint("stage_z").dofadr[0]
+    body_z = model.body("stage_z_link").id
+    data.qfrc_applied[z_dof] = -model.opt.gravity[2] * model.body_subtreemass[body_z]
+    mujoco.mj_forward(model, data)
+    return model, data, q0
+
+
 def run_trial(
     scenario: Scenario,
     *,
@@ -361,15 +381,7 @@ def run_trial(
     probe = (probe or ProbeConfig()).validate()
     duration = scenario.duration if duration is None else float(duration)
     start = time.perf_counter()
-    model = mujoco.MjModel.from_xml_string(mjcf(scenario, setting))
-    data = mujoco.MjData(model)
-    q0 = initial_q(scenario, seed)
-    data.qpos[:] = q0
-    data.ctrl[:] = q0
-    z_dof = model.joint("stage_z").dofadr[0]
-    body_z = model.body("stage_z_link").id
-    data.qfrc_applied[z_dof] = -model.opt.gravity[2] * model.body_subtreemass[body_z]
-    mujoco.mj_forward(model, data)
+    model, data, q0 = make_model(scenario, setting=setting, seed=seed)
     build = time.perf_counter() - start
     peg_id = model.body("peg").id
     gains, h = StageStrategyGains(), float(model.opt.timestep)

@@ -441,13 +441,17 @@ def machine_info() -> dict:
         nproc = len(os.sched_getaffinity(0))
     except AttributeError:
         nproc = os.cpu_count()
-    import pydrake
+    from importlib.metadata import PackageNotFoundError, version
 
+    try:
+        drake_version = version("drake")
+    except PackageNotFoundError:
+        drake_version = "unknown"
     info = {
         "nproc": nproc,
         "cpu_model": model,
         "python": platform.python_version(),
-        "drake": getattr(pydrake, "__version__", "unknown"),
+        "drake": drake_version,
     }
     try:
         import mujoco

@@ -71,6 +71,12 @@ class ImpedanceGains:
         damping: D, 6x6 SPD in the same order (N·m·s/rad, N·s/m); empty
             means "from ``damping_ratio`` and the task-space inertia Λ(q)".
         damping_ratio: ζ used when ``damping`` is empty, >= 0.
+        damping_refresh_tolerance: the modal damping (``damping`` empty) is
+            recomputed once any robot joint has moved more than this since it
+            was last computed, rad (revolute) or m (prismatic); it is cached
+            in the controller's Context in between. 0 recomputes it at every
+            update. At the default 1e-3 the cached D differs from the exact
+            one by well under 1 % on the shipped arm (tests/controllers).
         nullspace_stiffness: joint-space posture stiffness projected into
             the null space of J, N·m/rad.
         nullspace_damping: joint-space posture damping, N·m·s/rad.
@@ -86,6 +92,7 @@ class ImpedanceGains:
     )
     damping: list[list[float]] = field(default_factory=list)
     damping_ratio: float = 1.0
+    damping_refresh_tolerance: float = 1e-3
     nullspace_stiffness: float = 5.0
     nullspace_damping: float = 1.0
     torque_limit: list[float] = field(default_factory=list)
@@ -98,6 +105,7 @@ class ImpedanceGains:
         if len(self.damping):
             check_spd(f"{prefix}.damping", self.damping, 6)
         _nonneg(f"{prefix}.damping_ratio", self.damping_ratio)
+        _nonneg(f"{prefix}.damping_refresh_tolerance", self.damping_refresh_tolerance)
         _nonneg(f"{prefix}.nullspace_stiffness", self.nullspace_stiffness)
         _nonneg(f"{prefix}.nullspace_damping", self.nullspace_damping)
         _limits(f"{prefix}.torque_limit", self.torque_limit)
@@ -132,6 +140,9 @@ class HybridGains:
         stiffness: diagonal tool-frame stiffness, Drake order; default
             4 N·m/rad rotational, 250 N/m in x/y, 0 in z (seed 004).
         damping_ratio: ζ for the impedance axes, from the task inertia.
+        damping_refresh_tolerance: joint motion (rad or m) after which the
+            modal damping is recomputed; cached in the Context in between; 0 =
+            every update (see ImpedanceGains).
         residual_torque_limit: bound of the feed-forward torques, N·m (±3).
         tilt_limit: maximum angle between E's z axis and world +z, rad (π/4).
         nullspace_stiffness: posture stiffness, N·m/rad.
@@ -151,6 +162,7 @@ class HybridGains:
     back_calculation: float = 20.0
     stiffness: list[float] = field(default_factory=lambda: [4.0, 4.0, 4.0, 250.0, 250.0, 0.0])
     damping_ratio: float = 1.0
+    damping_refresh_tolerance: float = 1e-3
     residual_torque_limit: float = 3.0
     tilt_limit: float = math.pi / 4
     nullspace_stiffness: float = 5.0
@@ -177,6 +189,7 @@ class HybridGains:
             "force_damping",
             "back_calculation",
             "damping_ratio",
+            "damping_refresh_tolerance",
             "residual_torque_limit",
             "nullspace_stiffness",
             "nullspace_damping",

@@ -1,5 +1,7 @@
 """Torque limits, orientation error and the discrete-time bound on shipped gains."""
 
+import math
+
 import numpy as np
 from pydrake.math import RigidTransform, RotationMatrix
 
@@ -31,6 +33,40 @@ def pose_error(X_WE: RigidTransform, X_WD: RigidTransform) -> np.ndarray:
             X_WE.translation() - X_WD.translation(),
         ]
     )
+
+
+#: Below this value of 1 + trace(R_err) = 4 w² (error angle above ~151°) the
+#: fast path hands over to Drake's quaternion conversion.
+_FAST_TRACE_MIN = 0.25
+
+
+def pose_error_matrix(T_WE: np.ndarray, T_WD: np.ndarray) -> np.ndarray:
+    """:func:`pose_error` from 4×4 homogeneous matrices, without Drake objects.
+
+    Same quaternion-difference error: with R = R_WE R_WDᵀ and w = ½√(1 + tr R)
+    ≥ 0, 2·vec(q) = [R₂₁ − R₁₂, R₀₂ − R₂₀, R₁₀ − R₀₁] / (2w). Small-matrix
+    arithmetic runs on Python floats (cheaper than numpy on 3×3 data); near
+    180° (1 + tr R < 0.25) it defers to Drake's conversion.
+
+    Args:
+        T_WE: (4, 4) pose of E in W (``RigidTransform.GetAsMatrix4()``).
+        T_WD: (4, 4) desired pose of E in W.
+
+    Returns:
+        (6,) Drake order [rot (rad); p_WE − p_WD (m)], in W.
+    """
+    R = T_WE[:3, :3] @ T_WD[:3, :3].T
+    r0, r1, r2, r3, r4, r5, r6, r7, r8 = R.ravel().tolist()
+    s = 1.0 + r0 + r4 + r8
+    p = (T_WE[:3, 3] - T_WD[:3, 3]).tolist()
+    if s < _FAST_TRACE_MIN:
+        rot = orientation_error(
+            RotationMatrix(T_WE[:3, :3]), RotationMatrix(T_WD[:3, :3])
+        ).tolist()
+    else:
+        k = 1.0 / math.sqrt(s)
+        rot = [(r7 - r5) * k, (r2 - r6) * k, (r3 - r1) * k]
+    return np.array(rot + p)
 
 
 def torque_bounds(

@@ -1,0 +1,361 @@
+"""Environment configs: one dataclass per environment, each with ``validate()``.
+
+An env config is not nested in :class:`~precise_insert.scenarios.Scenario`: it
+names a scenario preset (``scenario``) and holds ``dotted.key=value``
+overrides (``scenario_overrides``, the syntax of ``--set``) applied on top of
+it. Units are SI: m, N, N·m, s, Hz. ``validate()`` raises ValueError or
+TypeError naming the dotted field and quoting the bad value; it never mutates
+the config.
+"""
+
+import math
+from dataclasses import dataclass, field
+
+BASE_POLICIES = ("blend", "gmr", "hybrid")
+SKILL_ACTION_SETS = ("slide2", "slide4")
+OBSERVATION_WRENCH_AXES = ("all", "force", "xy")
+
+_DEFAULT_SCENARIO = {"blend": "frame_insert", "gmr": "pin_header", "hybrid": "shaft_bearing"}
+
+
+def _number(name: str, value: object) -> float:
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        raise TypeError(f"{name} must be a number, got {value!r}")
+    if not math.isfinite(value):
+        raise ValueError(f"{name} must be finite, got {value!r}")
+    return float(value)
+
+
+def _positive(name: str, value: object) -> None:
+    if _number(name, value) <= 0:
+        raise ValueError(f"{name} must be > 0, got {value!r}")
+
+
+def _non_negative(name: str, value: object) -> None:
+    if _number(name, value) < 0:
+        raise ValueError(f"{name} must be >= 0, got {value!r}")
+
+
+def _int_at_least(name: str, value: object, low: int) -> None:
+    if isinstance(value, bool) or not isinstance(value, int):
+        raise TypeError(f"{name} must be an integer, got {value!r}")
+    if value < low:
+        raise ValueError(f"{name} must be >= {low}, got {value!r}")
+
+
+def _vector(name: str, value: object, size: int, *, positive: bool = False) -> None:
+    if not isinstance(value, (list, tuple)) or len(value) != size:
+        raise ValueError(f"{name} must have {size} entries, got {value!r}")
+    for i, v in enumerate(value):
+        (_positive if positive else _non_negative)(f"{name}[{i}]", v)
+
+
+def _overrides(name: str, value: object) -> None:
+    if not isinstance(value, (list, tuple)) or not all(isinstance(v, str) for v in value):
+        raise TypeError(f"{name} must be a list of 'dotted.key=value' strings, got {value!r}")
+
+
+def _seed(name: str, value: object) -> None:
+    if isinstance(value, bool) or not isinstance(value, int) or value < 0:
+        raise ValueError(f"{name} must be a non-negative integer, got {value!r}")
+
+
+@dataclass
+class ObservationConfig:
+    """What an :class:`~precise_insert.envs.InsertionEnv` observation holds.
+
+    Every entry is divided by its scale, so values of order 1 are typical;
+    the observation space is the box ``[-clip, clip]``.
+
+    Attributes:
+        wrench: include the contact wrench on the part (source:
+            ``scenario.estimation.wrench_source``), expressed in W.
+        wrench_axes: which wrench entries: "all" [τx, τy, τz, fx, fy, fz],
+            "force" [fx, fy, fz], or "xy" [fx, fy, τx, τy] (seed 004's
+            state, here expressed in W; for the vertical insertion W ≈ E up
+            to the flip of z).
+        pose_error: include P_gc − P_t, assumed goal minus tip position, in W.
+        depth: include the depth of the tip below the hole's top face.
+        history: number of stacked observations (the newest last), >= 1.
+        force_scale: N per unit of observation.
+        torque_scale: N·m per unit.
+        position_scale: m per unit (pose error and depth).
+        clip: bound of the observation box after scaling.
+    """
+
+    wrench: bool = True
+    wrench_axes: str = "all"
+    pose_error: bool = True
+    depth: bool = True
+    history: int = 1
+    force_scale: float = 10.0
+    torque_scale: float = 1.0
+    position_scale: float = 0.05
+    clip: float = 10.0
+
+    def validate(self, prefix: str = "observation") -> "ObservationConfig":
+        """Raise ValueError/TypeError naming the field; returns self."""
+        for name in ("wrench", "pose_error", "depth"):
+            if not isinstance(getattr(self, name), bool):
+                raise TypeError(f"{prefix}.{name} must be true or false, got {getattr(self, name)!r}")
+        if self.wrench_axes not in OBSERVATION_WRENCH_AXES:
+            raise ValueError(
+                f"{prefix}.wrench_axes must be one of {OBSERVATION_WRENCH_AXES}, "
+                f"got {self.wrench_axes!r}"
+            )
+        if not (self.wrench or self.pose_error or self.depth):
+            raise ValueError(f"{prefix} selects nothing: enable wrench, pose_error or depth")
+        _int_at_least(f"{prefix}.history", self.history, 1)
+        for name in ("force_scale", "torque_scale", "position_scale", "clip"):
+            _positive(f"{prefix}.{name}", getattr(self, name))
+        return self
+
+
+@dataclass
+class TerminationConfig:
+    """When an episode ends (checked at every policy step).
+
+    Attributes:
+        force_limit: |f| of the contact force on the part above which the
+            episode terminates with reason "force_limit", N.
+        workspace_radius: lateral distance of the tip from the hole axis
+            above which it terminates with "left_workspace", m.
+        workspace_height: height of the tip above the hole's top face above
+            which it terminates with "left_workspace", m.
+        jam_steps: consecutive policy steps without ``jam_progress`` of
+            depth while in contact (|f| > ``jam_force``) that terminate with
+            "jammed"; 0 disables the check.
+        jam_progress: depth gain that counts as progress, m.
+        jam_force: contact force magnitude that counts as pressing, N.
+    """
+
+    force_limit: float = 50.0
+    workspace_radius: float = 0.05
+    workspace_height: float = 0.05
+    jam_steps: int = 0
+    jam_progress: float = 1e-5
+    jam_force: float = 1.0
+
+    def validate(self, prefix: str = "termination") -> "TerminationConfig":
+        """Raise ValueError/TypeError naming the field; returns self."""
+        for name in ("force_limit", "workspace_radius", "workspace_height", "jam_force"):
+            _positive(f"{prefix}.{name}", getattr(self, name))
+        _int_at_least(f"{prefix}.jam_steps", self.jam_steps, 0)
+        _non_negative(f"{prefix}.jam_progress", self.jam_progress)
+        return self
+
+
+@dataclass
+class InsertionEnvConfig:
+    """Continuous residual environment over one of three base policies.
+
+    Attributes:
+        base_policy: "blend" (seed 002: nominal controller + decaying blend
+            over the Cartesian impedance controller; arm), "gmr" (seed 001:
+            a fitted GMM/GMR policy of stage steps; stage) or "hybrid"
+            (seed 004: constant −15 N along the tool axis + hybrid
+            force/impedance controller, residual tool torques; arm).
+        scenario: scenario preset; empty = the base policy's task
+            (frame_insert, pin_header, shaft_bearing).
+        scenario_overrides: ``dotted.key=value`` assignments on the preset.
+        policy_hz: policy rate, Hz; the 1 kHz controller runs underneath.
+        max_episode_steps: policy steps before the "time_limit" truncation.
+        residual_limit: physical value of action +1 per action entry:
+            blend: 3 entries, m (position residual in W);
+            gmr: 3 entries, m (stage step increment [dx, dy, dz]);
+            hybrid: 2 entries, N·m (tool torques [τx, τy]); empty = the
+            base policy's default (10 mm; [20, 20, 40] µm; the controller's
+            residual_torque_limit).
+        goal_noise_std: σ of the Gaussian error of the assumed goal P_gc
+            per W axis [x, y, z], m, drawn on every reset (seed 002: 15 mm on
+            each axis; default for "hybrid" and "gmr" is zero).
+        gmr_policy_path: .npz file written by ``GmrPolicy.save`` (for "gmr";
+            or pass the policy object to the env constructor).
+        gmr_step_limit: bound of each GMR base step [dx, dy, dz], m.
+        observation: the observation layout.
+        termination: termination thresholds.
+        success_reward: reward of the step that inserts (seed 002: +100).
+        step_reward: reward of every other step (seed 002: −1).
+        seed: default seed of the env's generator (used when reset gets none).
+    """
+
+    base_policy: str = "blend"
+    scenario: str = ""
+    scenario_overrides: list[str] = field(default_factory=list)
+    policy_hz: float = 15.0
+    max_episode_steps: int = 100
+    residual_limit: list[float] = field(default_factory=list)
+    goal_noise_std: list[float] | None = None
+    gmr_policy_path: str = ""
+    gmr_step_limit: list[float] = field(default_factory=lambda: [20e-6, 20e-6, 40e-6])
+    observation: ObservationConfig = field(default_factory=ObservationConfig)
+    termination: TerminationConfig = field(default_factory=TerminationConfig)
+    success_reward: float = 100.0
+    step_reward: float = -1.0
+    seed: int = 0
+
+    @property
+    def scenario_name(self) -> str:
+        """The preset used: ``scenario`` or the base policy's default task."""
+        return self.scenario or _DEFAULT_SCENARIO.get(self.base_policy, "")
+
+    @property
+    def action_size(self) -> int:
+        """Number of action entries: 2 for "hybrid", else 3."""
+        return 2 if self.base_policy == "hybrid" else 3
+
+    def resolved_goal_noise(self) -> list[float]:
+        """σ per axis, m: ``goal_noise_std`` or the base policy's default."""
+        if self.goal_noise_std is not None:
+            return list(self.goal_noise_std)
+        return [0.015] * 3 if self.base_policy == "blend" else [0.0] * 3
+
+    def validate(self, prefix: str = "env") -> "InsertionEnvConfig":
+        """Raise ValueError/TypeError naming the field; returns self."""
+        if self.base_policy not in BASE_POLICIES:
+            raise ValueError(
+                f"{prefix}.base_policy must be one of {BASE_POLICIES}, got {self.base_policy!r}"
+            )
+        if not isinstance(self.scenario, str):
+            raise TypeError(f"{prefix}.scenario must be a preset name, got {self.scenario!r}")
+        _overrides(f"{prefix}.scenario_overrides", self.scenario_overrides)
+        _positive(f"{prefix}.policy_hz", self.policy_hz)
+        _int_at_least(f"{prefix}.max_episode_steps", self.max_episode_steps, 1)
+        if len(self.residual_limit):
+            _vector(f"{prefix}.residual_limit", self.residual_limit, self.action_size, positive=True)
+        if self.goal_noise_std is not None:
+            _vector(f"{prefix}.goal_noise_std", self.goal_noise_std, 3)
+        if not isinstance(self.gmr_policy_path, str):
+            raise TypeError(f"{prefix}.gmr_policy_path must be a string, got {self.gmr_policy_path!r}")
+        _vector(f"{prefix}.gmr_step_limit", self.gmr_step_limit, 3, positive=True)
+        self.observation.validate(f"{prefix}.observation")
+        self.termination.validate(f"{prefix}.termination")
+        _number(f"{prefix}.success_reward", self.success_reward)
+        _number(f"{prefix}.step_reward", self.step_reward)
+        _seed(f"{prefix}.seed", self.seed)
+        return self
+
+
+@dataclass
+class DiscreteEnvConfig:
+    """Seed 000's five-action environment on the micro stage.
+
+    The state s = [F_x, F_y, F_z, M_x, M_y, M_z, P_z] (contact wrench on the
+    part in W, N and N·m; P_z the depth of the tip below the hole's top
+    face, m) is rescaled linearly: s_scaled = s / state_scale.
+
+    Attributes:
+        scenario: scenario preset (seed 000: micro_peg).
+        scenario_overrides: ``dotted.key=value`` assignments on the preset.
+        policy_hz: action rate, Hz (one stage step per action).
+        max_episode_steps: actions before the "time_limit" truncation.
+        modulate: scale the insertion step by K = e^r (r: last reward).
+        state_scale: divisor of each state entry (7 values, SI).
+        inserted_force: F_z that ends an inserted episode, N (seed 000: 0.8).
+        require_bottom_force: end "inserted" only once F_z exceeds
+            ``inserted_force`` at depth (seed 000's wording, for a blind
+            hole); False ends at ``insertion_depth`` (the shipped holes are
+            through holes, which have no bottom to press on).
+        force_limit: |f| that terminates with "force_limit", N.
+        jam_steps: consecutive actions without depth progress while
+            |f| > ``jam_force`` that terminate with "jammed" (0: off).
+        jam_force: N.
+        seed: default seed.
+    """
+
+    scenario: str = "micro_peg"
+    scenario_overrides: list[str] = field(default_factory=list)
+    policy_hz: float = 10.0
+    max_episode_steps: int = 60
+    modulate: bool = True
+    state_scale: list[float] = field(
+        default_factory=lambda: [0.5, 0.5, 2.0, 2e-3, 2e-3, 2e-3, 3e-3]
+    )
+    inserted_force: float = 0.8
+    require_bottom_force: bool = False
+    force_limit: float = 10.0
+    jam_steps: int = 10
+    jam_force: float = 2.0
+    seed: int = 0
+
+    def validate(self, prefix: str = "env") -> "DiscreteEnvConfig":
+        """Raise ValueError/TypeError naming the field; returns self."""
+        if not isinstance(self.scenario, str) or not self.scenario:
+            raise ValueError(f"{prefix}.scenario must be a preset name, got {self.scenario!r}")
+        _overrides(f"{prefix}.scenario_overrides", self.scenario_overrides)
+        _positive(f"{prefix}.policy_hz", self.policy_hz)
+        _int_at_least(f"{prefix}.max_episode_steps", self.max_episode_steps, 1)
+        for name in ("modulate", "require_bottom_force"):
+            if not isinstance(getattr(self, name), bool):
+                raise TypeError(f"{prefix}.{name} must be true or false, got {getattr(self, name)!r}")
+        _vector(f"{prefix}.state_scale", self.state_scale, 7, positive=True)
+        for name in ("inserted_force", "force_limit", "jam_force"):
+            _positive(f"{prefix}.{name}", getattr(self, name))
+        _int_at_least(f"{prefix}.jam_steps", self.jam_steps, 0)
+        _seed(f"{prefix}.seed", self.seed)
+        return self
+
+
+@dataclass
+class SkillEnvConfig:
+    """Seed 003's skill-parameter environment (one step = one slide skill).
+
+    Attributes:
+        scenario: scenario preset (seed 003: peg_skill, arm).
+        scenario_overrides: ``dotted.key=value`` assignments on the preset.
+        action_set: "slide2" [ω, v_xy] or "slide4" [ω, v_xy, k, F_z]; each
+            action entry in [−1, 1] maps linearly onto the SkillConfig range
+            (ω ∈ [−π/4, π/4] rad, v_xy ∈ [2.5, 10] mm/s, k ∈ [1e-4, 1e-3]
+            m/(N·s), F_z ∈ [1, 20] N).
+        max_skills: slides per episode before the "time_limit" truncation
+            (seed 003: N = 15).
+        hole_offset: half width of the uniform draw of the true hole
+            position around the ideal one, per axis x and y, m (±10 mm).
+        sample_period: spacing of the force/position samples of the
+            observation history, s; the history holds the samples at lags
+            0, 4, 8, 12, 16 sample periods (seed 003 eq 5).
+        join_after_found: once the slide finds the hole, run the push skill
+            and terminate "inserted" on success or "jammed" if it stops
+            short; False terminates "inserted" as soon as the hole is found.
+        force_scale: N per unit of the observed forces.
+        position_scale: m per unit of the observed positions (relative to
+            the ideal hole position).
+        seed: default seed.
+    """
+
+    scenario: str = "peg_skill"
+    scenario_overrides: list[str] = field(default_factory=list)
+    action_set: str = "slide2"
+    max_skills: int = 15
+    hole_offset: float = 10e-3
+    sample_period: float = 0.01
+    join_after_found: bool = False
+    force_scale: float = 20.0
+    position_scale: float = 0.02
+    seed: int = 0
+
+    @property
+    def action_size(self) -> int:
+        """2 for "slide2", 4 for "slide4"."""
+        return 2 if self.action_set == "slide2" else 4
+
+    def validate(self, prefix: str = "env") -> "SkillEnvConfig":
+        """Raise ValueError/TypeError naming the field; returns self."""
+        if not isinstance(self.scenario, str) or not self.scenario:
+            raise ValueError(f"{prefix}.scenario must be a preset name, got {self.scenario!r}")
+        _overrides(f"{prefix}.scenario_overrides", self.scenario_overrides)
+        if self.action_set not in SKILL_ACTION_SETS:
+            raise ValueError(
+                f"{prefix}.action_set must be one of {SKILL_ACTION_SETS}, got {self.action_set!r}"
+            )
+        _int_at_least(f"{prefix}.max_skills", self.max_skills, 1)
+        _non_negative(f"{prefix}.hole_offset", self.hole_offset)
+        _positive(f"{prefix}.sample_period", self.sample_period)
+        if not isinstance(self.join_after_found, bool):
+            raise TypeError(
+                f"{prefix}.join_after_found must be true or false, got {self.join_after_found!r}"
+            )
+        for name in ("force_scale", "position_scale"):
+            _positive(f"{prefix}.{name}", getattr(self, name))
+        _seed(f"{prefix}.seed", self.seed)
+        return self

@@ -1,0 +1,236 @@
+"""Shared core of the environments: one station diagram and one Simulator per env.
+
+:class:`StationSim` owns the diagram (station + controller + wrench source),
+one :class:`Simulator` reused across episodes, and a saved default context.
+``reset(q0)`` restores that context (time, state, parameters), puts the robot
+at ``q0`` and lets the env reset controller states; it does not rebuild the
+diagram (building costs ~0.3 s, a reset ~1 ms). ``advance(dt)`` runs
+``AdvanceTo`` over the 1 kHz controller and turns a RuntimeError of the
+simulator into a failure message for a "simulator_failure" truncation.
+
+Commands reach the diagram through exported input ports whose values are
+fixed in the Context before each ``advance`` (zero-order hold over one policy
+period), so no Python runs between controller ticks except the controllers.
+"""
+
+import copy
+import math
+from collections.abc import Callable
+from dataclasses import dataclass, field
+
+import numpy as np
+from pydrake.math import RigidTransform
+from pydrake.systems.analysis import Simulator
+from pydrake.systems.framework import Context, DiagramBuilder, InputPort
+
+from precise_insert.envs.wrench import WrenchSource, add_wrench_source, reset_wrench_source
+from precise_insert.scenarios import (
+    InitialPoseError,
+    Scenario,
+    apply_overrides,
+    make_scenario,
+    sample_initial_pose_error,
+)
+from precise_insert.station import StationHandles, add_insertion_station
+
+# The station's start-pose helpers are private there; see the report for a
+# request to make them public.
+from precise_insert.station import _initial_X_HE, _solve_initial_q  # noqa: E402
+
+
+def load_env_scenario(name: str, overrides: list[str], field_name: str = "env.scenario") -> Scenario:
+    """The preset ``name`` with ``dotted.key=value`` overrides, validated.
+
+    Raises:
+        ValueError: unknown preset (naming ``field_name``) or a bad override.
+    """
+    if not isinstance(name, str) or not name:
+        raise ValueError(f"{field_name} must be a preset name, got {name!r}")
+    scenario = make_scenario(name)
+    if overrides:
+        scenario = apply_overrides(scenario, list(overrides))
+    return scenario
+
+
+@dataclass
+class StationSim:
+    """A built station diagram with its simulator, ready for repeated episodes.
+
+    Attributes:
+        scenario: the scenario (a private copy).
+        handles: StationHandles of the station inside the diagram.
+        diagram: the built Diagram.
+        simulator: the one Simulator of this env.
+        controller: the controller LeafSystem.
+        wrench: the wrench source (its port is F_E_W, about Eo, in W).
+        inputs: exported command input ports by name.
+        reset_hooks: callables (root_context, q0) run on every reset after
+            the robot state is set, e.g. to start a controller's state at q0.
+    """
+
+    scenario: Scenario
+    handles: StationHandles
+    diagram: object
+    simulator: Simulator
+    controller: object
+    wrench: WrenchSource
+    inputs: dict[str, InputPort]
+    reset_hooks: list[Callable[[Context, np.ndarray], None]] = field(default_factory=list)
+
+    def __post_init__(self) -> None:
+        self._default = self.simulator.get_context().Clone()
+        plant = self.handles.plant
+        self._plant_ctx_of = plant.GetMyMutableContextFromRoot
+        self._X_HW = self.handles.X_WH.inverse()
+
+    # ------------------------------------------------------------- episodes
+    @property
+    def context(self) -> Context:
+        """The simulator's root context."""
+        return self.simulator.get_context()
+
+    @property
+    def time(self) -> float:
+        """Simulated time of the current episode, s."""
+        return self.context.get_time()
+
+    def sample_q0(self, rng: np.random.Generator, X_HE: RigidTransform | None = None):
+        """Robot start configuration for a fresh pose-error draw (or a given X_HE).
+
+        Args:
+            rng: the env's generator; five values are drawn (see
+                ``sample_initial_pose_error``) unless ``X_HE`` is given.
+            X_HE: explicit start pose of E in H (then nothing is drawn).
+
+        Returns:
+            (q0 (nq_robot,), the InitialPoseError or None).
+        """
+        error: InitialPoseError | None = None
+        if X_HE is None:
+            error = sample_initial_pose_error(self.scenario.pose_error, rng)
+            X_HE = _initial_X_HE(self.scenario, error)
+        h = self.handles
+        q0 = _solve_initial_q(h.plant, h.robot_instance, h.robot_kind, h.frame_E, h.X_WH @ X_HE)
+        return np.asarray(q0, dtype=float), error
+
+    def reset(self, q0: np.ndarray) -> None:
+        """Restore the default context, put the robot at rest at ``q0``, initialise."""
+        ctx = self.context
+        ctx.SetTimeStateAndParametersFrom(self._default)
+        h = self.handles
+        plant_ctx = self._plant_ctx_of(ctx)
+        h.plant.SetPositions(plant_ctx, h.robot_instance, q0)
+        h.plant.SetVelocities(plant_ctx, h.robot_instance, np.zeros(h.plant.num_velocities(h.robot_instance)))
+        for hook in self.reset_hooks:
+            hook(ctx, q0)
+        if self.wrench.kind == "sensed":
+            reading = h.ports["wrench_sensor_measured"].Eval(
+                h.ports["wrench_sensor_measured"].get_system().GetMyContextFromRoot(ctx)
+            )
+            reset_wrench_source(self.wrench, ctx, reading)
+        self.simulator.Initialize()
+
+    def fix(self, name: str, value) -> None:
+        """Fix the exported input ``name`` to ``value`` (vector or abstract)."""
+        self.inputs[name].FixValue(self.context, value)
+
+    def advance(self, duration: float) -> str | None:
+        """Advance by ``duration`` s; returns None, or the failure message."""
+        target = self.time + duration
+        try:
+            self.simulator.AdvanceTo(target)
+        except RuntimeError as err:
+            text = str(err).strip().splitlines()
+            return text[0] if text else type(err).__name__
+        return None
+
+    # ------------------------------------------------------------- readings
+    def eval(self, port):
+        """Evaluate an output port of a subsystem in the current context."""
+        return port.Eval(port.get_system().GetMyContextFromRoot(self.context))
+
+    def X_WE(self) -> RigidTransform:
+        """Measured pose of the part frame E in W."""
+        return self.eval(self.handles.ports["X_WE"])
+
+    def X_HE(self) -> RigidTransform:
+        """Pose of E in the hole frame H."""
+        return self._X_HW @ self.X_WE()
+
+    def F_true(self) -> np.ndarray:
+        """(6,) true contact wrench on the part about Eo in W, Drake order, N·m / N."""
+        return np.array(self.eval(self.handles.ports["F_E_W_true"]), dtype=float)
+
+    def F_observed(self) -> np.ndarray:
+        """(6,) contact wrench from the scenario's wrench source, about Eo in W."""
+        return np.array(self.eval(self.wrench.port), dtype=float)
+
+    def depth(self) -> float:
+        """Depth of the tip below the hole's top face, m (−p_HE.z)."""
+        return float(-self.X_HE().translation()[2])
+
+
+def build_station_sim(
+    *,
+    scenario: Scenario,
+    add_controller: Callable[[DiagramBuilder, StationHandles, Scenario], tuple],
+) -> StationSim:
+    """Build station + controller + wrench source into one diagram with a Simulator.
+
+    Args:
+        scenario: validated Scenario (copied; not mutated).
+        add_controller: ``f(builder, handles, scenario) -> (controller,
+            inputs, connect_wrench, reset_hooks)``; ``inputs`` maps export
+            names to controller input ports to export, ``connect_wrench`` is
+            an input port to feed with the wrench source (or None), and
+            ``reset_hooks`` run on every reset.
+    """
+    scenario = copy.deepcopy(scenario).validate()
+    builder = DiagramBuilder()
+    handles = add_insertion_station(builder=builder, scenario=scenario)
+    controller, inputs, wrench_input, hooks = add_controller(builder, handles, scenario)
+    torque = None
+    if handles.robot_kind == "arm":
+        torque = controller.GetOutputPort("arm_torque_commanded")
+    wrench = add_wrench_source(
+        builder=builder, station=handles, scenario=scenario, torque_port=torque
+    )
+    if wrench_input is not None:
+        builder.Connect(wrench.port, wrench_input)
+    exported = {name: builder.ExportInput(port, name) for name, port in inputs.items()}
+    diagram = builder.Build()
+    diagram.set_name(f"env[{scenario.name}]")
+    exported_ports = {name: diagram.get_input_port(index) for name, index in exported.items()}
+    simulator = Simulator(diagram)
+    simulator.set_publish_every_time_step(False)
+    return StationSim(
+        scenario=scenario,
+        handles=handles,
+        diagram=diagram,
+        simulator=simulator,
+        controller=controller,
+        wrench=wrench,
+        inputs=exported_ports,
+        reset_hooks=list(hooks),
+    )
+
+
+def policy_period(policy_hz: float, scenario: Scenario, field_name: str) -> float:
+    """1/policy_hz rounded to a whole number of control periods, s.
+
+    15 Hz over a 1 ms controller gives 67 ms (14.93 Hz): the policy acts on
+    controller ticks, so its period is a multiple of the control period.
+    """
+    ratio = 1.0 / (policy_hz * scenario.control_period)
+    if round(ratio) < 1:
+        raise ValueError(
+            f"{field_name} {policy_hz!r} Hz is faster than the controller "
+            f"({1.0 / scenario.control_period!r} Hz)"
+        )
+    return round(ratio) * scenario.control_period
+
+
+def lateral_distance(X_HE: RigidTransform) -> float:
+    """Distance of the tip from the hole axis in H's xy plane, m."""
+    p = X_HE.translation()
+    return math.hypot(p[0], p[1])

@@ -1,0 +1,87 @@
+"""Controller wiring for the environments (the ``add_controller`` of ``build_station_sim``).
+
+Each function adds one controller of ``precise_insert.controllers`` to the
+builder, connects it to the station, and names the controller inputs that
+the env drives by fixing exported input ports (held over a policy period).
+"""
+
+import numpy as np
+from pydrake.systems.framework import Context, DiagramBuilder
+
+from precise_insert.scenarios import Scenario
+from precise_insert.station import StationHandles
+
+
+def _connect_arm(builder: DiagramBuilder, h: StationHandles, ctrl) -> None:
+    builder.Connect(h.ports["robot_state_measured"], ctrl.GetInputPort("robot_state_measured"))
+    builder.Connect(ctrl.GetOutputPort("arm_torque_commanded"), h.ports["arm_torque_commanded"])
+
+
+def _require(h: StationHandles, kind: str, what: str) -> None:
+    if h.robot_kind != kind:
+        raise ValueError(f"{what} needs a scenario with robot.kind {kind!r}, got {h.robot_kind!r}")
+
+
+def add_impedance(builder: DiagramBuilder, h: StationHandles, scenario: Scenario):
+    """Cartesian impedance (seed 002 eq 5); the env drives ``X_WE_desired``."""
+    from precise_insert.controllers.impedance import add_cartesian_impedance_controller
+
+    _require(h, "arm", "the impedance controller")
+    ctrl = add_cartesian_impedance_controller(
+        builder=builder,
+        plant=h.plant,
+        frame_E=h.frame_E,
+        gains=scenario.controller.impedance,
+        control_period=scenario.control_period,
+        model_instance=h.robot_instance,
+        q_posture=h.q0,
+    )
+    _connect_arm(builder, h, ctrl)
+    return ctrl, {"X_WE_desired": ctrl.GetInputPort("X_WE_desired")}, None, []
+
+
+def add_hybrid(builder: DiagramBuilder, h: StationHandles, scenario: Scenario):
+    """Hybrid force/impedance (seed 004); the env drives ``X_WE_desired`` and ``F_E_E_desired``."""
+    from precise_insert.controllers.hybrid import add_hybrid_force_impedance_controller
+
+    _require(h, "arm", "the hybrid controller")
+    ctrl = add_hybrid_force_impedance_controller(
+        builder=builder,
+        plant=h.plant,
+        frame_E=h.frame_E,
+        gains=scenario.controller.hybrid,
+        control_period=scenario.control_period,
+        model_instance=h.robot_instance,
+        q_posture=h.q0,
+    )
+    _connect_arm(builder, h, ctrl)
+    inputs = {
+        "X_WE_desired": ctrl.GetInputPort("X_WE_desired"),
+        "F_E_E_desired": ctrl.GetInputPort("F_E_E_desired"),
+    }
+    return ctrl, inputs, ctrl.GetInputPort("F_E_W_measured"), []
+
+
+def add_admittance(builder: DiagramBuilder, h: StationHandles, scenario: Scenario):
+    """Stage admittance; the env drives ``stage_position_desired`` (6 joint targets)."""
+    from precise_insert.controllers.admittance import add_stage_admittance_controller, quantize
+
+    _require(h, "stage", "the stage admittance controller")
+    gains = scenario.controller.admittance
+    ctrl = add_stage_admittance_controller(
+        builder=builder, gains=gains, control_period=scenario.control_period, q0=h.q0
+    )
+    builder.Connect(
+        ctrl.GetOutputPort("stage_position_commanded"), h.ports["stage_position_commanded"]
+    )
+    resolution = np.asarray(gains.resolution, dtype=float)
+
+    def start_at(root: Context, q0: np.ndarray) -> None:
+        # Groups 0 (virtual position and velocity) and 1 (held command), in
+        # declaration order of StageAdmittanceController.
+        ctx = ctrl.GetMyMutableContextFromRoot(root)
+        ctx.SetDiscreteState(0, np.concatenate([q0, np.zeros(6)]))
+        ctx.SetDiscreteState(1, quantize(q0, resolution))
+
+    inputs = {"stage_position_desired": ctrl.GetInputPort("stage_position_desired")}
+    return ctrl, inputs, ctrl.GetInputPort("F_E_W_measured"), [start_at]

@@ -1,0 +1,165 @@
+"""Base policies of :class:`~precise_insert.envs.InsertionEnv` (the residual's partner).
+
+Each base policy wires its controller, samples its episode quantities on
+reset (the assumed goal P_gc), gives the base action at the current state and
+applies base + residual by fixing the controller inputs for one policy period.
+
+- :class:`BlendBase` (seed 002): a′ = (1 − λ_t)·a_t + λ_t·a_ct with the
+  nominal a_ct = P_t + clip(P_gc − P_t) (eqs 7–8, ``controllers.blend``) and
+  the learner's a_t = P_t + residual, a position in W; the blend is formed at
+  the policy rate (15 Hz, as in the paper) and sent to the Cartesian
+  impedance controller as ``X_WE_desired`` with E aligned to H. The base
+  action reported is a_ct − P_t in units of the residual limit.
+- :class:`GmrBase` (seed 001): the stage target moves by a_in + residual per
+  step, a_in = Π(s) from a fitted :class:`~precise_insert.learning.gmm_gmr.GmrPolicy`
+  with s = [f_x, f_y, f_z], the force of the observed contact wrench on the
+  part in W (N), and a = [d_x, d_y, d_z], the stage target increment (m);
+  the stage admittance controller tracks the target compliantly.
+- :class:`HybridBase` (seed 004): the hybrid controller pushes with its
+  constant force reference (−15 N along the tool axis) and holds x/y and the
+  orientation at P_gc; the residual is the tool torque [τx, τy] (N·m) fed
+  forward on ``F_E_E_desired``. The base action is zero.
+"""
+
+import numpy as np
+from pydrake.math import RigidTransform
+
+from precise_insert.configs.envs import InsertionEnvConfig
+from precise_insert.envs import _wiring
+from precise_insert.envs._core import StationSim
+
+
+class _Base:
+    """Shared goal bookkeeping: P_g (true insertion goal) and P_gc (assumed)."""
+
+    add_controller = None
+
+    def __init__(self, cfg: InsertionEnvConfig, scenario, limit: np.ndarray) -> None:
+        self.limit = np.asarray(limit, dtype=float)
+        self._noise = np.asarray(cfg.resolved_goal_noise(), dtype=float)
+        self._depth = scenario.insertion_depth
+        self.p_goal = np.zeros(3)
+        self.p_goal_assumed = np.zeros(3)
+
+    def reset(self, sim: StationSim, rng: np.random.Generator, q0: np.ndarray) -> None:
+        """Draw the assumed goal (3 normal draws, always) and fix the initial commands."""
+        X_WH = sim.handles.X_WH
+        self.p_goal = X_WH @ np.array([0.0, 0.0, -self._depth])
+        self.p_goal_assumed = self.p_goal + self._noise * rng.standard_normal(3)
+
+    def base_action(self, sim: StationSim) -> np.ndarray:  # pragma: no cover - abstract
+        """Base action at the current state, physical units."""
+        raise NotImplementedError
+
+    def apply(self, sim: StationSim, base: np.ndarray, residual: np.ndarray) -> None:  # pragma: no cover
+        """Fix the controller inputs for base + residual (physical units)."""
+        raise NotImplementedError
+
+    def normalised(self, base: np.ndarray) -> np.ndarray:
+        """Base action in units of the residual limit (float32)."""
+        return (np.asarray(base, dtype=float) / self.limit).astype(np.float32)
+
+
+class BlendBase(_Base):
+    """Seed 002's decaying nominal controller over Cartesian impedance (arm)."""
+
+    add_controller = staticmethod(_wiring.add_impedance)
+
+    def __init__(self, cfg: InsertionEnvConfig, scenario) -> None:
+        self._blend = scenario.controller.blend.validate()
+        limit = cfg.residual_limit or list(self._blend.clip)
+        super().__init__(cfg, scenario, limit)
+
+    def reset(self, sim, rng, q0):
+        super().reset(sim, rng, q0)
+        sim.fix("X_WE_desired", RigidTransform(sim.handles.X_WH.rotation(), sim.X_WE().translation()))
+
+    def base_action(self, sim):
+        from precise_insert.controllers.blend import nominal_action
+
+        p_t = sim.X_WE().translation()
+        return nominal_action(p_t, self.p_goal_assumed, self._blend.clip) - p_t
+
+    def apply(self, sim, base, residual):
+        from precise_insert.controllers.blend import blended_action
+
+        p_t = sim.X_WE().translation()
+        a_ct = p_t + base
+        a_t = p_t + residual * self.limit
+        p_des = blended_action(a_t, a_ct, sim.time, self._blend.horizon)
+        sim.fix("X_WE_desired", RigidTransform(sim.handles.X_WH.rotation(), p_des))
+
+
+class HybridBase(_Base):
+    """Seed 004's constant force + hybrid force/impedance controller (arm)."""
+
+    add_controller = staticmethod(_wiring.add_hybrid)
+
+    def __init__(self, cfg: InsertionEnvConfig, scenario) -> None:
+        gains = scenario.controller.hybrid
+        limit = cfg.residual_limit or [gains.residual_torque_limit] * 2
+        super().__init__(cfg, scenario, limit)
+
+    def reset(self, sim, rng, q0):
+        super().reset(sim, rng, q0)
+        X_WH = sim.handles.X_WH
+        sim.fix("X_WE_desired", RigidTransform(X_WH.rotation(), self.p_goal_assumed))
+        sim.fix("F_E_E_desired", np.zeros(6))
+
+    def base_action(self, sim):
+        return np.zeros(2)
+
+    def apply(self, sim, base, residual):
+        tau = base + residual * self.limit
+        sim.fix("F_E_E_desired", np.array([tau[0], tau[1], 0.0, 0.0, 0.0, 0.0]))
+
+
+class GmrBase(_Base):
+    """Seed 001's GMM/GMR initial policy of stage steps over the stage admittance."""
+
+    add_controller = staticmethod(_wiring.add_admittance)
+
+    def __init__(self, cfg: InsertionEnvConfig, scenario, policy) -> None:
+        from precise_insert.learning.gmm_gmr import GmrPolicy
+
+        if policy is None:
+            if not cfg.gmr_policy_path:
+                raise ValueError(
+                    "env.gmr_policy_path must name a GmrPolicy .npz file (or pass gmr_policy=) "
+                    "for base_policy 'gmr', got ''"
+                )
+            policy = GmrPolicy.load(cfg.gmr_policy_path)
+        if not isinstance(policy, GmrPolicy):
+            raise TypeError(f"gmr_policy must be a GmrPolicy, got {type(policy).__name__}")
+        if policy.dim_s != 3 or policy.dim_a != 3:
+            raise ValueError(
+                f"gmr_policy must map s = [f_x, f_y, f_z] to a = [d_x, d_y, d_z]; got "
+                f"dim_s = {policy.dim_s}, dim_a = {policy.dim_a}"
+            )
+        self._policy = policy
+        self._step_limit = np.asarray(cfg.gmr_step_limit, dtype=float)
+        limit = cfg.residual_limit or list(cfg.gmr_step_limit)
+        super().__init__(cfg, scenario, limit)
+        self._target = np.zeros(6)
+
+    def reset(self, sim, rng, q0):
+        super().reset(sim, rng, q0)
+        self._target = np.array(q0, dtype=float)
+        sim.fix("stage_position_desired", self._target)
+
+    def base_action(self, sim):
+        a = self._policy(sim.F_observed()[3:])
+        return np.clip(a, -self._step_limit, self._step_limit)
+
+    def apply(self, sim, base, residual):
+        self._target[:3] += base + residual * self.limit
+        sim.fix("stage_position_desired", self._target)
+
+
+def make_base(cfg: InsertionEnvConfig, scenario, gmr_policy=None) -> _Base:
+    """The base policy object named by ``cfg.base_policy``."""
+    if cfg.base_policy == "blend":
+        return BlendBase(cfg, scenario)
+    if cfg.base_policy == "hybrid":
+        return HybridBase(cfg, scenario)
+    return GmrBase(cfg, scenario, gmr_policy)

@@ -1,0 +1,95 @@
+"""Episode bookkeeping shared by the environments: reasons, jam detection, checks.
+
+Terminations (``info["termination_reason"]``): "inserted", "force_limit",
+"left_workspace", "jammed". Truncations (``info["truncation_reason"]``):
+"time_limit", "simulator_failure".
+"""
+
+import math
+
+import numpy as np
+from pydrake.math import RigidTransform
+
+TERMINATION_REASONS = ("inserted", "force_limit", "left_workspace", "jammed")
+TRUNCATION_REASONS = ("time_limit", "simulator_failure")
+
+
+class JamDetector:
+    """Counts consecutive steps without depth progress while pressing.
+
+    Args:
+        steps: count that means "jammed"; 0 disables the detector.
+        progress: depth gain that resets the count, m.
+        force: contact force magnitude that counts as pressing, N.
+    """
+
+    def __init__(self, steps: int, progress: float, force: float) -> None:
+        self._steps, self._progress, self._force = steps, progress, force
+        self._best = -math.inf
+        self._count = 0
+
+    def reset(self, depth: float) -> None:
+        """Start a new episode at ``depth`` (m)."""
+        self._best, self._count = depth, 0
+
+    def update(self, depth: float, force: float) -> bool:
+        """Record one step; True once jammed."""
+        if self._steps == 0:
+            return False
+        if depth > self._best + self._progress:
+            self._best, self._count = depth, 0
+        elif force > self._force:
+            self._count += 1
+        else:
+            self._count = 0
+        return self._count >= self._steps
+
+
+def check_termination(
+    *,
+    X_HE: RigidTransform,
+    F_true: np.ndarray,
+    insertion_depth: float,
+    force_limit: float,
+    workspace_radius: float,
+    workspace_height: float,
+    jammed: bool,
+) -> str | None:
+    """The termination reason after a step, or None.
+
+    Order: force_limit, inserted, left_workspace, jammed (a violation wins
+    over success in the same step).
+
+    Args:
+        X_HE: pose of E in the hole frame.
+        F_true: (6,) true contact wrench on the part, Drake order (N·m, N).
+        insertion_depth: depth counted as inserted, m.
+        force_limit: N.
+        workspace_radius: m, lateral distance from the hole axis.
+        workspace_height: m, height above the hole's top face.
+        jammed: the jam detector's verdict.
+    """
+    p = X_HE.translation()
+    if float(np.linalg.norm(F_true[3:])) > force_limit:
+        return "force_limit"
+    if -p[2] >= insertion_depth:
+        return "inserted"
+    if math.hypot(p[0], p[1]) > workspace_radius or p[2] > workspace_height:
+        return "left_workspace"
+    if jammed:
+        return "jammed"
+    return None
+
+
+def check_action(action, size: int) -> np.ndarray:
+    """A finite (size,) float action clipped to [−1, 1].
+
+    Raises:
+        ValueError: wrong shape or a non-finite entry (quoting the action).
+    """
+    a = np.asarray(action, dtype=float).reshape(-1)
+    if a.shape != (size,):
+        raise ValueError(f"action must have {size} entries, got {action!r}")
+    if not np.all(np.isfinite(a)):
+        raise ValueError(f"action must be finite, got {action!r}")
+    return np.clip(a, -1.0, 1.0)

@@ -1,0 +1,192 @@
+"""Wrench sources for environments: true, sensed (F/T model + Butterworth), estimated (EKF).
+
+``add_wrench_source`` returns an output port carrying the contact spatial
+force on the part, about Eo, expressed in W, Drake order [τ; f] (N·m, N), for
+the scenario's ``estimation.wrench_source``:
+
+- "true": the station's ``F_E_W_true``;
+- "sensed": ``wrench_sensor_measured`` → :class:`FTSensorModel` →
+  :class:`ButterworthLowpass` → :class:`SensedContactWrench` (re-expressed in
+  W, shifted to Eo, the part's weight removed analytically);
+- "estimated": :class:`EkfContactWrenchObserver` on the robot state and the
+  controller's commanded torque (arm only).
+"""
+
+from dataclasses import dataclass
+
+import numpy as np
+from pydrake.common.value import AbstractValue
+from pydrake.math import RigidTransform
+from pydrake.systems.framework import BasicVector, Context, DiagramBuilder, LeafSystem, OutputPort
+
+
+class SensedContactWrench(LeafSystem):
+    """Contact wrench on the part from a sensor reading, quasi-statically.
+
+    .. pydrake_system::
+
+        name: SensedContactWrench
+        input_ports:
+        - wrench_sensor_estimated
+        - X_WE
+        output_ports:
+        - F_E_W_estimated
+
+    ``wrench_sensor_estimated`` (6): the (filtered) wrench the part exerts on
+    the sensor, about So, expressed in S, Drake order [τ; f] (N·m, N).
+    ``X_WE``: abstract RigidTransform, the measured part pose.
+    ``F_E_W_estimated`` (6): the contact spatial force on the part about Eo,
+    expressed in W. With the part at rest (its inertia neglected), the sensor,
+    gravity and contact wrenches on the part balance, so
+
+        f_c = R_WS f_r − m g,
+        τ_c = R_WS τ_r + (p_WSo − p_WEo) × R_WS f_r − (p_WCm − p_WEo) × m g.
+
+    Args:
+        X_SE: pose of E in S (the grasp).
+        mass: part mass, kg.
+        p_ECm: part centre of mass in E, m, (3,).
+        gravity_W: gravity acceleration in W, m/s², (3,).
+    """
+
+    def __init__(
+        self, *, X_SE: RigidTransform, mass: float, p_ECm: np.ndarray, gravity_W: np.ndarray
+    ) -> None:
+        super().__init__()
+        if not (np.isfinite(mass) and mass > 0):
+            raise ValueError(f"mass must be > 0 kg, got {mass!r}")
+        self._X_ES = X_SE.inverse()
+        self._weight = float(mass) * np.asarray(gravity_W, dtype=float)
+        self._p_ECm = np.asarray(p_ECm, dtype=float)
+        self._reading = self.DeclareVectorInputPort("wrench_sensor_estimated", 6)
+        self._pose = self.DeclareAbstractInputPort("X_WE", AbstractValue.Make(RigidTransform()))
+        self.DeclareVectorOutputPort("F_E_W_estimated", 6, self._calc_F_E_W_estimated)
+
+    def contact_wrench(self, reading_S: np.ndarray, X_WE: RigidTransform) -> np.ndarray:
+        """(6,) contact wrench about Eo in W from a (6,) reading in S (see class docstring)."""
+        X_WS = X_WE @ self._X_ES
+        R_WS = X_WS.rotation().matrix()
+        tau_r, f_r = R_WS @ reading_S[:3], R_WS @ reading_S[3:]
+        p_WEo = X_WE.translation()
+        p_EoSo = X_WS.translation() - p_WEo
+        p_EoCm = X_WE.rotation().matrix() @ self._p_ECm
+        force = f_r - self._weight
+        torque = tau_r + np.cross(p_EoSo, f_r) - np.cross(p_EoCm, self._weight)
+        return np.concatenate([torque, force])
+
+    def _calc_F_E_W_estimated(self, context: Context, output: BasicVector) -> None:
+        reading = np.asarray(self._reading.Eval(context), dtype=float)
+        output.SetFromVector(self.contact_wrench(reading, self._pose.Eval(context)))
+
+
+@dataclass
+class WrenchSource:
+    """The systems behind one wrench source.
+
+    Attributes:
+        kind: "true", "sensed" or "estimated".
+        port: output port of F_E_W (6, about Eo, in W, Drake order).
+        sensor: the FTSensorModel ("sensed" only).
+        lowpass: the ButterworthLowpass ("sensed" only).
+        observer: the EKF observer ("estimated" only).
+    """
+
+    kind: str
+    port: OutputPort
+    sensor: object = None
+    lowpass: object = None
+    observer: object = None
+
+
+def add_wrench_source(
+    *,
+    builder: DiagramBuilder,
+    station,
+    scenario,
+    torque_port: OutputPort | None = None,
+) -> WrenchSource:
+    """Add the systems of ``scenario.estimation.wrench_source`` and return its port.
+
+    Args:
+        builder: the builder holding the station.
+        station: StationHandles.
+        scenario: the Scenario (estimation config, seed).
+        torque_port: the controller's ``arm_torque_commanded`` (needed by "estimated").
+
+    Raises:
+        ValueError: "estimated" on the stage or without ``torque_port``.
+    """
+    est = scenario.estimation
+    kind = est.wrench_source
+    if kind == "true":
+        return WrenchSource(kind, station.ports["F_E_W_true"])
+    if kind == "sensed":
+        from precise_insert.estimation.ft_sensor import FTSensorModel
+        from precise_insert.estimation.lowpass import ButterworthLowpass
+
+        plant = station.plant
+        sensor = builder.AddSystem(FTSensorModel(est.sensor, seed=scenario.seed))
+        lowpass = builder.AddSystem(ButterworthLowpass(est.lowpass, size=6))
+        body = station.frame_E.body()
+        ctx = plant.CreateDefaultContext()
+        convert = builder.AddSystem(
+            SensedContactWrench(
+                X_SE=station.X_SE,
+                mass=body.get_mass(ctx),
+                p_ECm=body.CalcCenterOfMassInBodyFrame(ctx),
+                gravity_W=plant.gravity_field().gravity_vector(),
+            )
+        )
+        builder.Connect(station.ports["wrench_sensor_measured"], sensor.get_input_port())
+        builder.Connect(sensor.GetOutputPort("wrench_sensor_measured"), lowpass.get_input_port())
+        builder.Connect(lowpass.get_output_port(), convert.GetInputPort("wrench_sensor_estimated"))
+        builder.Connect(station.ports["X_WE"], convert.GetInputPort("X_WE"))
+        return WrenchSource(kind, convert.get_output_port(), sensor=sensor, lowpass=lowpass)
+    if station.robot_kind != "arm":
+        raise ValueError(
+            f"estimation.wrench_source 'estimated' needs an arm (EKF on joint torques), "
+            f"got robot.kind {station.robot_kind!r}"
+        )
+    if torque_port is None:
+        raise ValueError("estimation.wrench_source 'estimated' needs the controller's torque port")
+    from precise_insert.estimation.observers import EkfContactWrenchObserver
+
+    observer = builder.AddSystem(
+        EkfContactWrenchObserver(
+            plant=station.plant,
+            frame_E=station.frame_E,
+            config=est.observer,
+            robot_instance=station.robot_instance,
+        )
+    )
+    builder.Connect(
+        station.ports["robot_state_measured"], observer.GetInputPort("robot_state_measured")
+    )
+    builder.Connect(torque_port, observer.GetInputPort("joint_torque_measured"))
+    return WrenchSource(kind, observer.GetOutputPort("F_E_W_estimated"), observer=observer)
+
+
+def reset_wrench_source(source: WrenchSource, root_context: Context, reading_S: np.ndarray) -> None:
+    """Start the sensor chain in the steady state of a constant ideal reading.
+
+    Without this the Butterworth filter starts from zero while the untared
+    sensor reads the part's weight, a start-up transient that looks like a
+    contact. The sensor's delay line (Context group 0, documented in
+    FTSensorModel) is filled with the reading; the filter gets its
+    ``set_steady_state``. No-op for the other sources (the EKF initialises
+    itself on its first sample).
+
+    Args:
+        source: what :func:`add_wrench_source` returned.
+        root_context: the diagram's context.
+        reading_S: (6,) ideal sensor reading at the initial state, S frame.
+    """
+    if source.kind != "sensed":
+        return
+    reading = np.asarray(reading_S, dtype=float)
+    sensor_ctx = source.sensor.GetMyMutableContextFromRoot(root_context)
+    size = sensor_ctx.get_discrete_state(0).size()
+    entry = np.concatenate([reading, np.zeros(7)])
+    sensor_ctx.SetDiscreteState(0, np.tile(entry, size // entry.size))
+    sensor_ctx.SetDiscreteState(3, reading)
+    source.lowpass.set_steady_state(source.lowpass.GetMyMutableContextFromRoot(root_context), reading)
