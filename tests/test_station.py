@@ -99,3 +99,19 @@ def test_bad_inputs_raise():
         make_insertion_station("micro_peg")
     with pytest.raises(ValueError, match="seed"):
         make_insertion_station(make_scenario("micro_peg"), seed=-1)
+
+
+def test_package_import_is_light():
+    import subprocess
+    import sys
+
+    code = (
+        "import sys, precise_insert; "
+        "heavy = [m for m in ('pydrake', 'torch', 'gymnasium') if m in sys.modules]; "
+        "print(','.join(heavy))"
+    )
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    assert out.stdout.strip() == "", f"import precise_insert pulled in {out.stdout.strip()}"
+    import precise_insert
+
+    assert precise_insert.make_scenario("micro_peg").name == "micro_peg"

@@ -5,6 +5,13 @@ adds posture (null space), Coriolis and gravity terms, limits and allocation,
 and keeps the last command (and the saturation flag) as discrete state,
 updated once per control period. The output port reads that state: a
 zero-order hold with one control period of latency, like a real controller.
+
+Cost per update: one evaluation of the arm's terms (J, M, C v, τ_g, Λ, J̄:
+:class:`ArmModel`), the null-space term applied as τ₀ − Jᵀ(J̄ᵀ τ₀) without
+forming the projector, OSQP only when the unconstrained torque leaves the
+limit box, and a modal damping matrix that is cached in the Context (a
+discrete state group [q at which D was computed; D row-major]) and refreshed
+once the robot moved more than ``gains.damping_refresh_tolerance``.
 """
 
 import numpy as np
@@ -17,6 +24,8 @@ from pydrake.systems.framework import BasicVector, LeafSystem
 from precise_insert.controllers._arm_model import ArmModel, ArmTerms
 from precise_insert.controllers.allocation import TorqueAllocator
 from precise_insert.controllers.limits import torque_bounds
+
+_CACHE_KEY = "damping_cache"
 
 
 def _vector(name: str, value, size: int) -> np.ndarray:
@@ -76,6 +85,8 @@ class ArmTorqueController(LeafSystem):
             )
         self._limit = limit
         self._allocator = TorqueAllocator(n) if gains.allocation == "qp" else None
+        self._damping_tol = float(gains.damping_refresh_tolerance)
+        self._cache_index = None
 
         self._state_port = self.DeclareVectorInputPort("robot_state_measured", 2 * n)
         self._X_des_port = self.DeclareAbstractInputPort(
@@ -101,6 +112,30 @@ class ArmTorqueController(LeafSystem):
         """The kinematics/dynamics helper (private plant context)."""
         return self._arm
 
+    def _declare_damping_cache(self) -> None:
+        """Subclasses with a state-dependent (modal) damping call this once."""
+        if self._damping_tol > 0:
+            # NaN q: the first update always computes D.
+            self._cache_index = self.DeclareDiscreteState(
+                BasicVector(np.full(self._n + 36, np.nan))
+            )
+
+    def _cached_damping(self, context, terms: ArmTerms, compute) -> np.ndarray:
+        """(6, 6) damping: from the Context's cache while the robot stays within tolerance.
+
+        ``compute(terms)`` gives the exact matrix; a freshly computed one is
+        left in ``terms.extras`` for ``_update`` to store.
+        """
+        if self._cache_index is None or terms.q is None:
+            return compute(terms)
+        n = self._n
+        cache = context.get_discrete_state(self._cache_index).get_value()
+        if np.abs(terms.q - cache[:n]).max() <= self._damping_tol:  # False while NaN
+            return cache[n:].reshape(6, 6)
+        D = compute(terms)
+        terms.extras[_CACHE_KEY] = np.concatenate([terms.q, D.ravel()])
+        return D
+
     def _read_state(self, context) -> tuple[np.ndarray, np.ndarray]:
         x = self._state_port.Eval(context)
         return x[: self._n], x[self._n :]
@@ -111,7 +146,7 @@ class ArmTorqueController(LeafSystem):
     def _posture_torque(self, terms: ArmTerms, q: np.ndarray, v: np.ndarray) -> np.ndarray:
         g = self._gains
         tau0 = -g.nullspace_stiffness * (q - self._q_posture) - g.nullspace_damping * v
-        return terms.nullspace_projector() @ tau0
+        return terms.project_nullspace(tau0)
 
     def _task_torque(self, context, terms: ArmTerms, q, v) -> np.ndarray:  # pragma: no cover
         raise NotImplementedError
@@ -126,19 +161,21 @@ class ArmTorqueController(LeafSystem):
         Returns:
             (u (n,) N·m within the limits, saturated, terms, q, v).
         """
-        q, v = self._read_state(context)
-        terms = self._arm.terms(q, v)
+        x = self._state_port.Eval(context)
+        n = self._n
+        q, v = x[:n], x[n:]
+        terms = self._arm.terms_from_state(x)
         u_des = (
             self._task_torque(context, terms, q, v)
             + self._posture_torque(terms, q, v)
             + terms.Cv
             - terms.tau_g
         )
-        if not np.all(np.isfinite(u_des)):
+        if not np.isfinite(u_des).all():
             raise RuntimeError(f"{self._prefix}: non-finite torque {u_des!r} at q={q!r}")
         tau_prev = context.get_discrete_state(self._tau_index).get_value()
         lo, hi = torque_bounds(self._limit, tau_prev, self._gains.torque_rate_limit, self._h)
-        if np.all(u_des >= lo) and np.all(u_des <= hi):
+        if ((u_des >= lo) & (u_des <= hi)).all():
             return u_des, False, terms, q, v
         if self._allocator is None:
             return np.clip(u_des, lo, hi), True, terms, q, v
@@ -148,5 +185,8 @@ class ArmTorqueController(LeafSystem):
     def _update(self, context, discrete_state) -> None:
         u, saturated, terms, q, v = self.compute_torque(context)
         discrete_state.get_mutable_vector(self._tau_index).SetFromVector(u)
-        discrete_state.get_mutable_vector(self._sat_index).SetFromVector([float(saturated)])
+        discrete_state.get_mutable_vector(self._sat_index).SetAtIndex(0, float(saturated))
+        fresh = terms.extras.get(_CACHE_KEY)
+        if fresh is not None:
+            discrete_state.get_mutable_vector(self._cache_index).SetFromVector(fresh)
         self._extra_update(context, discrete_state, terms, q, v, saturated)

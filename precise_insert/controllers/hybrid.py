@@ -17,6 +17,8 @@ The tilt limit clamps the desired orientation to a cone of half-angle
 the tool further once it is at the limit.
 """
 
+import math
+
 import numpy as np
 from pydrake.common.eigen_geometry import AngleAxis
 from pydrake.math import RigidTransform, RotationMatrix
@@ -27,7 +29,7 @@ from pydrake.systems.framework import DiagramBuilder
 from precise_insert.configs.controllers import HybridGains
 from precise_insert.controllers._arm_base import ArmTorqueController
 from precise_insert.controllers.impedance import modal_damping
-from precise_insert.controllers.limits import check_discrete_bound, pose_error
+from precise_insert.controllers.limits import check_discrete_bound, pose_error_matrix
 
 CONTACT_THRESHOLD = 0.5  # N; |f_app| below this counts as "no contact"
 
@@ -37,6 +39,16 @@ def _block(R: np.ndarray) -> np.ndarray:
     out[:3, :3] = R
     out[3:, 3:] = R
     return out
+
+
+def _to_E(a_W: np.ndarray, R_WE: np.ndarray) -> np.ndarray:
+    """(6,) spatial vector re-expressed from W in E: blockdiag(R_EW, R_EW) a_W."""
+    return (a_W.reshape(2, 3) @ R_WE).ravel()
+
+
+def _to_W(a_E: np.ndarray, R_WE: np.ndarray) -> np.ndarray:
+    """(6,) spatial vector re-expressed from E in W: blockdiag(R_WE, R_WE) a_E."""
+    return (a_E.reshape(2, 3) @ R_WE.T).ravel()
 
 
 def tilt_angle(R_WE: RotationMatrix) -> float:
@@ -116,14 +128,20 @@ class HybridForceImpedanceController(ArmTorqueController):
         self._ff_port = self.DeclareVectorInputPort("F_E_E_desired", 6)
         self._xi_index = self.DeclareDiscreteState(6)
         self.DeclareStateOutputPort("force_integral_estimated", self._xi_index)
+        self._declare_damping_cache()
+        self._free = 1.0 - self._sel
+        self._cos_tilt_limit = math.cos(gains.tilt_limit)
         terms = self.arm_model.terms(self.arm_model.default_positions(), np.zeros(self.num_joints))
         self.discrete_bound = self._check_gains(terms)
 
-    def _damping_E(self, terms) -> np.ndarray:
-        Rb = _block(terms.X_WE.rotation().matrix().T)
+    def _modal_damping_E(self, terms) -> np.ndarray:
+        """(6, 6) modal damping of the impedance axes in E, from Λ_E = R_b Λ R_bᵀ."""
+        Rb = _block(terms.T_WE[:3, :3].T)
         Lambda_E = Rb @ terms.Lambda @ Rb.T
-        D = modal_damping(self._K, Lambda_E, self._gains.damping_ratio)
-        return D + np.diag(self._sel * self._gains.force_damping)
+        return modal_damping(self._K, Lambda_E, self._gains.damping_ratio)
+
+    def _damping_E(self, terms) -> np.ndarray:
+        return self._modal_damping_E(terms) + np.diag(self._sel * self._gains.force_damping)
 
     def _check_gains(self, terms) -> dict:
         g, J, n = self._gains, terms.J, self.num_joints
@@ -134,50 +152,64 @@ class HybridForceImpedanceController(ArmTorqueController):
         return check_discrete_bound(f"{self._prefix}.stiffness", terms.M, K, D, self._h)
 
     def _force_terms(self, context, terms):
-        """(f_unsat, f_sat, e_f, in_contact) on the force axes, N, in E."""
-        g = self._gains
-        R_EW = _block(terms.X_WE.rotation().matrix().T)
-        f_app = -(R_EW @ self._F_port.Eval(context)) * self._sel
-        e_f = (self._f_ref - f_app) * self._sel
-        V_E = R_EW @ terms.V_WE
+        """(f_unsat, f_sat, e_f, in_contact) on the force axes, N, in E.
+
+        Computed once per update and kept in ``terms.extras``.
+        """
+        cached = terms.extras.get("force")
+        if cached is not None:
+            return cached
+        g, sel, R = self._gains, self._sel, terms.T_WE[:3, :3]
+        f_app = -_to_E(self._F_port.Eval(context), R) * sel
+        e_f = (self._f_ref - f_app) * sel
+        V_E = _to_E(terms.V_WE, R)
         integral = context.get_discrete_state(self._xi_index).get_value()
-        f_unsat = (self._f_ref + g.force_kp * e_f + integral - g.force_damping * V_E) * self._sel
+        f_unsat = (self._f_ref + g.force_kp * e_f + integral - g.force_damping * V_E) * sel
         f_sat = np.clip(f_unsat, -g.force_limit, g.force_limit)
-        in_contact = bool(np.any(np.abs(f_app) > CONTACT_THRESHOLD))
-        return f_unsat, f_sat, e_f, in_contact
+        in_contact = bool((np.abs(f_app) > CONTACT_THRESHOLD).any())
+        terms.extras["force"] = out = (f_unsat, f_sat, e_f, in_contact)
+        return out
+
+    def _desired_T_WD(self, context) -> np.ndarray:
+        X_des = self._X_des_port.Eval(context)
+        T = X_des.GetAsMatrix4()
+        if T[2, 2] >= self._cos_tilt_limit:  # tilt = arccos(R_zz) within the limit
+            return T
+        return clamp_tilt(X_des, self._gains.tilt_limit).GetAsMatrix4()
 
     def task_wrench_E(self, context, terms) -> np.ndarray:
         """(6,) wrench the robot applies on E, expressed in E, Drake order, N·m / N."""
-        g = self._gains
-        R_WE = terms.X_WE.rotation()
-        X_des = clamp_tilt(self._X_des_port.Eval(context), g.tilt_limit)
-        R_EW = _block(R_WE.matrix().T)
-        e_E = R_EW @ pose_error(terms.X_WE, X_des)
-        V_E = R_EW @ (terms.V_WE - self._read_V_des(context))
-        imp = (-self._K @ e_E - self._damping_E(terms) @ V_E) * (1.0 - self._sel)
-        _, f_sat, _, _ = self._force_terms(context, terms)
-        ff = np.zeros(6)
+        g, R = self._gains, terms.T_WE[:3, :3]
+        e_E = _to_E(pose_error_matrix(terms.T_WE, self._desired_T_WD(context)), R)
+        V = terms.V_WE
+        if self._V_des_port.HasValue(context):
+            V = V - self._V_des_port.Eval(context)
+        V_E = _to_E(V, R)
+        # The force-damping diagonal of _damping_E only acts on force axes, masked here.
+        D = self._cached_damping(context, terms, self._modal_damping_E)
+        F = (-(self._K @ e_E) - D @ V_E) * self._free + self._force_terms(context, terms)[1]
         if self._ff_port.HasValue(context):
             ff = np.array(self._ff_port.Eval(context), dtype=float)
             ff[:3] = np.clip(ff[:3], -g.residual_torque_limit, g.residual_torque_limit)
-            if tilt_angle(R_WE) >= g.tilt_limit:
-                ff[:3] = self._drop_tilting_torque(R_WE, ff[:3])
-        return imp + f_sat + ff
+            if R[2, 2] <= self._cos_tilt_limit:  # at or beyond the tilt limit
+                ff[:3] = self._drop_tilting_torque(R, ff[:3])
+            F = F + ff
+        return F
 
     @staticmethod
-    def _drop_tilting_torque(R_WE: RotationMatrix, tau_E: np.ndarray) -> np.ndarray:
-        z = R_WE.matrix()[:, 2]
+    def _drop_tilting_torque(R_WE, tau_E: np.ndarray) -> np.ndarray:
+        R = R_WE.matrix() if isinstance(R_WE, RotationMatrix) else np.asarray(R_WE)
+        z = R[:, 2]
         axis_W = np.cross([0.0, 0.0, 1.0], z)  # rotating about it increases the tilt
         norm = np.linalg.norm(axis_W)
         if norm < 1e-12:
             return tau_E
-        axis_E = R_WE.matrix().T @ (axis_W / norm)
+        axis_E = R.T @ (axis_W / norm)
         along = float(tau_E @ axis_E)
         return tau_E - max(along, 0.0) * axis_E
 
     def _task_torque(self, context, terms, q, v) -> np.ndarray:
-        Rb = _block(terms.X_WE.rotation().matrix())
-        return terms.J.T @ (Rb @ self.task_wrench_E(context, terms))
+        return terms.J.T @ _to_W(self.task_wrench_E(context, terms), terms.T_WE[:3, :3])
 
     def _extra_update(self, context, discrete_state, terms, q, v, saturated) -> None:
         g, h = self._gains, self._h

@@ -14,30 +14,41 @@ ratio ζ and the task-space inertia Λ(q) by modal design: with Sφ = ω²Λφ,
 """
 
 import numpy as np
-import scipy.linalg
 from pydrake.multibody.plant import MultibodyPlant
 from pydrake.multibody.tree import Frame, ModelInstanceIndex
 from pydrake.systems.framework import DiagramBuilder
+from scipy.linalg import lapack
 
 from precise_insert.configs.controllers import ImpedanceGains, check_spd
 from precise_insert.controllers._arm_base import ArmTorqueController
 from precise_insert.controllers._arm_model import ArmTerms
-from precise_insert.controllers.limits import check_discrete_bound, pose_error
+from precise_insert.controllers.limits import check_discrete_bound, pose_error_matrix
 
 
 def modal_damping(S: np.ndarray, Lambda: np.ndarray, zeta: float) -> np.ndarray:
     """Damping giving every mode of Λ ẍ + D ẋ + S x = 0 the ratio ζ.
 
+    The generalized symmetric eigenproblem S φ = ω² Λ φ (ΦᵀΛΦ = I) is solved
+    by LAPACK ``dsygvd`` directly (what ``scipy.linalg.eigh(S, Λ)`` wraps,
+    without its per-call checks); S may be singular (zero-stiffness axes get
+    zero damping).
+
     Args:
-        S: (k, k) SPD stiffness.
+        S: (k, k) symmetric positive semi-definite stiffness.
         Lambda: (k, k) SPD inertia.
         zeta: damping ratio ≥ 0.
 
     Returns:
-        (k, k) SPD damping D = ΛΦ diag(2ζω) ΦᵀΛ.
+        (k, k) symmetric PSD damping D = ΛΦ diag(2ζω) ΦᵀΛ.
+
+    Raises:
+        ValueError: Λ is not positive definite.
     """
-    w2, Phi = scipy.linalg.eigh(S, Lambda)
-    D = Lambda @ Phi @ np.diag(2.0 * zeta * np.sqrt(np.maximum(w2, 0.0))) @ Phi.T @ Lambda
+    w2, Phi, info = lapack.dsygvd(S, Lambda)
+    if info != 0:
+        raise ValueError(f"task-space inertia must be positive definite, got {Lambda!r}")
+    LP = Lambda @ Phi
+    D = (LP * (2.0 * zeta * np.sqrt(np.maximum(w2, 0.0)))) @ LP.T
     return 0.5 * (D + D.T)
 
 
@@ -105,6 +116,8 @@ class CartesianImpedanceController(ArmTorqueController):
         self._S = check_spd(f"{prefix}.stiffness", gains.stiffness, 6)
         self._D = check_spd(f"{prefix}.damping", gains.damping, 6) if len(gains.damping) else None
         self._F_ff_port = self.DeclareVectorInputPort("F_E_W_desired", 6)
+        if self._D is None:
+            self._declare_damping_cache()
         terms = self.arm_model.terms(self.arm_model.default_positions(), np.zeros(self.num_joints))
         self.discrete_bound = self.check_gains(terms)
 
@@ -123,9 +136,15 @@ class CartesianImpedanceController(ArmTorqueController):
 
     def task_wrench(self, context, terms: ArmTerms) -> np.ndarray:
         """(6,) spatial force on E at Eo in W, Drake order, from the impedance law, N·m / N."""
-        X_des = self._X_des_port.Eval(context)
-        e = pose_error(terms.X_WE, X_des)
-        F = -self._S @ e - self.damping_matrix(terms) @ (terms.V_WE - self._read_V_des(context))
+        T_WD = self._X_des_port.Eval(context).GetAsMatrix4()
+        e = pose_error_matrix(terms.T_WE, T_WD)
+        D = self._D if self._D is not None else self._cached_damping(
+            context, terms, self.damping_matrix
+        )
+        V = terms.V_WE
+        if self._V_des_port.HasValue(context):
+            V = V - self._V_des_port.Eval(context)
+        F = -(self._S @ e) - D @ V
         if self._F_ff_port.HasValue(context):
             F = F + self._F_ff_port.Eval(context)
         return F

@@ -33,9 +33,9 @@ from precise_insert.scenarios import (
 )
 from precise_insert.station import StationHandles, add_insertion_station
 
-# The station's start-pose helpers are private there; see the report for a
-# request to make them public.
-from precise_insert.station import _initial_X_HE, _solve_initial_q  # noqa: E402
+# The station's start-pose helpers are private there (a public helper is
+# requested from the station's owner).
+from precise_insert.station import _arm_q_for, _initial_X_HE, _xyz_euler  # noqa: E402
 
 
 def load_env_scenario(name: str, overrides: list[str], field_name: str = "env.scenario") -> Scenario:
@@ -110,25 +110,47 @@ class StationSim:
             error = sample_initial_pose_error(self.scenario.pose_error, rng)
             X_HE = _initial_X_HE(self.scenario, error)
         h = self.handles
-        q0 = _solve_initial_q(h.plant, h.robot_instance, h.robot_kind, h.frame_E, h.X_WH @ X_HE)
+        X_WE = h.X_WH @ X_HE
+        if h.robot_kind == "stage":
+            q0 = self._stage_q(X_WE)
+        else:
+            q0 = _arm_q_for(h.plant, h.robot_instance, h.frame_E, X_WE)
         return np.asarray(q0, dtype=float), error
 
+    def _stage_q(self, X_WE: RigidTransform) -> np.ndarray:
+        """Stage joints putting E at X_WE: rotary joints from R_WE = R_WE(0)·Rx·Ry·Rz,
+        then the prismatic joints (along W's axes) shift E onto p_WE."""
+        h = self.handles
+        plant, robot = h.plant, h.robot_instance
+        ctx = plant.CreateDefaultContext()
+        q = np.zeros(6)
+        plant.SetPositions(ctx, robot, q)
+        R0 = h.frame_E.CalcPoseInWorld(ctx).rotation()
+        q[3:] = _xyz_euler((R0.inverse() @ X_WE.rotation()).matrix())
+        plant.SetPositions(ctx, robot, q)
+        q[:3] = X_WE.translation() - h.frame_E.CalcPoseInWorld(ctx).translation()
+        plant.SetPositions(ctx, robot, q)
+        if not h.frame_E.CalcPoseInWorld(ctx).IsNearlyEqualTo(X_WE, 1e-9):
+            raise RuntimeError("stage start pose could not be reached (rotary axes coupling)")
+        return q
+
     def reset(self, q0: np.ndarray) -> None:
-        """Restore the default context, put the robot at rest at ``q0``, initialise."""
+        """Restore the default context and put the robot at rest at ``q0``.
+
+        Fix the command inputs, then call ``simulator.Initialize()``.
+        """
         ctx = self.context
         ctx.SetTimeStateAndParametersFrom(self._default)
         h = self.handles
         plant_ctx = self._plant_ctx_of(ctx)
         h.plant.SetPositions(plant_ctx, h.robot_instance, q0)
-        h.plant.SetVelocities(plant_ctx, h.robot_instance, np.zeros(h.plant.num_velocities(h.robot_instance)))
+        nv = h.plant.num_velocities(h.robot_instance)
+        h.plant.SetVelocities(plant_ctx, h.robot_instance, np.zeros(nv))
         for hook in self.reset_hooks:
             hook(ctx, q0)
         if self.wrench.kind == "sensed":
-            reading = h.ports["wrench_sensor_measured"].Eval(
-                h.ports["wrench_sensor_measured"].get_system().GetMyContextFromRoot(ctx)
-            )
-            reset_wrench_source(self.wrench, ctx, reading)
-        self.simulator.Initialize()
+            reading = self.eval(h.ports["wrench_sensor_measured"])
+            reset_wrench_source(self.wrench, ctx, np.array(reading, dtype=float))
 
     def fix(self, name: str, value) -> None:
         """Fix the exported input ``name`` to ``value`` (vector or abstract)."""
@@ -202,7 +224,6 @@ def build_station_sim(
     diagram.set_name(f"env[{scenario.name}]")
     exported_ports = {name: diagram.get_input_port(index) for name, index in exported.items()}
     simulator = Simulator(diagram)
-    simulator.set_publish_every_time_step(False)
     return StationSim(
         scenario=scenario,
         handles=handles,

@@ -1,0 +1,155 @@
+"""DiscreteInsertionEnv: seed 000's five stage actions with optional K = e^r modulation.
+
+One step = one action of :class:`~precise_insert.controllers.discrete_actions.DiscreteActionSet`
+(an increment of the stage targets [x, y, z, rx, ry]), tracked for one
+policy period by the stage admittance controller. With modulation on, the
+insertion step d_z is scaled by K = clip(e^r) with r the reward of the
+previous step.
+
+State (seed 000): s = [F_x, F_y, F_z, M_x, M_y, M_z, P_z] — the contact
+wrench on the part (``scenario.estimation.wrench_source``) in W, N and N·m,
+and the depth of the tip below the hole's top face, m — rescaled linearly by
+``config.state_scale`` and returned as float32 in [−10, 10].
+
+Reward: seed 000 eq 8, ``learning.rewards.log_ratio_force_reward`` of the
+radial force √(F_x² + F_y²) of the observed wrench.
+
+Terminations: "inserted" at ``insertion_depth`` (with
+``require_bottom_force`` only once F_z exceeds 0.8 N there, the paper's
+criterion), "force_limit" on |f| of the true contact force above
+``force_limit``, "jammed" after ``jam_steps`` pressing steps without depth
+progress; truncations "time_limit" and "simulator_failure".
+"""
+
+import copy
+
+import gymnasium as gym
+import numpy as np
+
+from precise_insert.configs.envs import DiscreteEnvConfig
+from precise_insert.controllers.discrete_actions import NUM_ACTIONS, DiscreteActionSet
+from precise_insert.envs import _wiring
+from precise_insert.envs._core import build_station_sim, load_env_scenario, policy_period
+from precise_insert.envs.episode import JamDetector
+from precise_insert.learning.rewards import log_ratio_force_reward
+
+_OBS_CLIP = 10.0
+
+
+class DiscreteInsertionEnv(gym.Env):
+    """Seed 000's discrete-action insertion on the micro stage (see module docstring).
+
+    Args:
+        config: DiscreteEnvConfig (copied, validated).
+        render_mode: only None is supported.
+    """
+
+    metadata = {"render_modes": []}
+
+    def __init__(self, config: DiscreteEnvConfig | None = None, *, render_mode=None) -> None:
+        super().__init__()
+        if config is not None and not isinstance(config, DiscreteEnvConfig):
+            raise TypeError(f"config must be a DiscreteEnvConfig, got {type(config).__name__}")
+        if render_mode is not None:
+            raise ValueError(f"render_mode must be None, got {render_mode!r}")
+        cfg = copy.deepcopy(config) if config is not None else DiscreteEnvConfig()
+        self.config = cfg.validate()
+        scenario = load_env_scenario(cfg.scenario, cfg.scenario_overrides)
+        self.scenario = scenario
+        discrete = copy.deepcopy(scenario.controller.discrete)
+        discrete.modulate = cfg.modulate
+        self.actions = DiscreteActionSet(discrete)
+        self._sim = build_station_sim(scenario=scenario, add_controller=_wiring.add_admittance)
+        self.policy_period = policy_period(cfg.policy_hz, scenario, "env.policy_hz")
+        self._scale = np.asarray(cfg.state_scale, dtype=float)
+        self._jam = JamDetector(cfg.jam_steps, 1e-6, cfg.jam_force)
+        self.observation_space = gym.spaces.Box(-_OBS_CLIP, _OBS_CLIP, (7,), np.float32)
+        self.action_space = gym.spaces.Discrete(NUM_ACTIONS)
+        self._target = np.zeros(6)
+        self._last_reward: float | None = None
+        self._last_obs = np.zeros(7, np.float32)
+        self._steps = 0
+        self._needs_reset = True
+        self.np_random, _ = gym.utils.seeding.np_random(cfg.seed)
+
+    @property
+    def sim(self):
+        """The StationSim behind this env."""
+        return self._sim
+
+    def reset(self, *, seed: int | None = None, options: dict | None = None):
+        """Restore the start state with a fresh pose-error draw."""
+        super().reset(seed=seed)
+        sim = self._sim
+        q0, _ = sim.sample_q0(self.np_random)
+        sim.reset(q0)
+        self._target = q0.copy()
+        sim.fix("stage_position_desired", self._target)
+        sim.simulator.Initialize()
+        self._steps, self._last_reward, self._needs_reset = 0, None, False
+        state = self._state()
+        self._jam.reset(state[6])
+        self._last_obs = self._scaled(state)
+        return self._last_obs, {"state": state, "modulation": 1.0}
+
+    def step(self, action):
+        """Apply one of the five actions for one policy period."""
+        if self._needs_reset:
+            raise RuntimeError(
+                "DiscreteInsertionEnv.step called before reset() or after the episode ended"
+            )
+        if isinstance(action, np.ndarray) and action.shape == ():
+            action = action.item()
+        if not self.action_space.contains(np.int64(action)) or isinstance(action, bool):
+            raise ValueError(f"action must be an int in [0, {NUM_ACTIONS}), got {action!r}")
+        index = int(action)
+        modulation = self.actions.modulation(self._last_reward)
+        self._target += self.actions.stage_delta(index, self._last_reward)
+        sim = self._sim
+        sim.fix("stage_position_desired", self._target)
+        failure = sim.advance(self.policy_period)
+        self._steps += 1
+        info = {"modulation": modulation}
+        if failure is not None:
+            self._needs_reset = True
+            info.update(truncation_reason="simulator_failure", error=failure, is_success=False)
+            return self._last_obs, -1.0, False, True, info
+        state = self._state()
+        reward = float(log_ratio_force_reward(np.hypot(state[0], state[1])))
+        self._last_reward = reward
+        force = float(np.linalg.norm(sim.F_true()[3:]))
+        reason = self._termination(state, force)
+        terminated = reason is not None
+        truncated = not terminated and self._steps >= self.config.max_episode_steps
+        self._last_obs = self._scaled(state)
+        info.update(state=state, contact_force=force, is_success=reason == "inserted")
+        if terminated:
+            info["termination_reason"] = reason
+        if truncated:
+            info["truncation_reason"] = "time_limit"
+        self._needs_reset = terminated or truncated
+        return self._last_obs, reward, terminated, truncated, info
+
+    # ----------------------------------------------------------------- helpers
+    def _state(self) -> np.ndarray:
+        """s = [F_x, F_y, F_z, M_x, M_y, M_z, P_z] (N, N·m, m)."""
+        F = self._sim.F_observed()
+        return np.concatenate([F[3:], F[:3], [self._sim.depth()]])
+
+    def _scaled(self, state: np.ndarray) -> np.ndarray:
+        s = state / self._scale
+        if not np.all(np.isfinite(s)):
+            raise FloatingPointError(f"non-finite state {state!r}")
+        return np.clip(s, -_OBS_CLIP, _OBS_CLIP).astype(np.float32)
+
+    def _termination(self, state: np.ndarray, force: float) -> str | None:
+        cfg = self.config
+        depth = state[6]
+        if force > cfg.force_limit:
+            return "force_limit"
+        if depth >= self.scenario.insertion_depth:
+            if not cfg.require_bottom_force or state[2] > cfg.inserted_force:
+                return "inserted"
+        if self._jam.update(depth, force):
+            return "jammed"
+        return None

@@ -1,0 +1,168 @@
+"""InsertionEnv: continuous residual actions over a base policy (seeds 001, 002, 004).
+
+One step = one policy period (default 15 Hz → 67 ms, i.e. 67 ticks of the
+1 kHz controller). The action in [−1, 1]ⁿ is scaled by
+``config.residual_limit`` and added to the base policy's action (see
+:mod:`precise_insert.envs.base_policies`).
+
+Observation (float32, each frame scaled by ``config.observation``, the
+newest frame last when ``history`` > 1): the contact wrench on the part from
+``scenario.estimation.wrench_source`` (true, sensed or EKF-estimated), in W;
+the pose error P_gc − P_t to the *assumed* goal, in W; the depth of the tip.
+
+Reward: seed 002's sparse reward, ``step_reward`` per step and
+``success_reward`` on the inserting step (``learning.rewards.sparse_reward``).
+
+Info: ``base_action`` — the base action at the returned state, in action
+units (residual learners add it; physical units in ``base_action_si``);
+``base_action_applied`` — the one used for the step just taken;
+``depth`` (m), ``contact_force`` (|f| of the true contact force, N),
+``is_success``, and ``termination_reason`` / ``truncation_reason`` when the
+episode ends (see :mod:`precise_insert.envs.episode`).
+"""
+
+import copy
+
+import gymnasium as gym
+import numpy as np
+
+from precise_insert.configs.envs import InsertionEnvConfig
+from precise_insert.envs._core import build_station_sim, load_env_scenario, policy_period
+from precise_insert.envs.base_policies import make_base
+from precise_insert.envs.episode import JamDetector, check_action, check_termination
+from precise_insert.envs.observation import History, frame_size, observation_frame
+from precise_insert.learning.rewards import SparseRewardParams, sparse_reward
+
+
+class InsertionEnv(gym.Env):
+    """Residual insertion environment over a Drake station (see module docstring).
+
+    Args:
+        config: InsertionEnvConfig (copied, validated).
+        gmr_policy: a fitted GmrPolicy for ``base_policy="gmr"`` (else
+            ``config.gmr_policy_path`` is loaded).
+        render_mode: only None is supported.
+    """
+
+    metadata = {"render_modes": []}
+
+    def __init__(
+        self, config: InsertionEnvConfig | None = None, *, gmr_policy=None, render_mode=None
+    ) -> None:
+        super().__init__()
+        if config is not None and not isinstance(config, InsertionEnvConfig):
+            raise TypeError(f"config must be an InsertionEnvConfig, got {type(config).__name__}")
+        if render_mode is not None:
+            raise ValueError(f"render_mode must be None, got {render_mode!r}")
+        cfg = copy.deepcopy(config) if config is not None else InsertionEnvConfig()
+        self.config = cfg.validate()
+        scenario = load_env_scenario(cfg.scenario_name, cfg.scenario_overrides)
+        self.scenario = scenario
+        self._base = make_base(cfg, scenario, gmr_policy)
+        self._sim = build_station_sim(scenario=scenario, add_controller=self._base.add_controller)
+        self.policy_period = policy_period(cfg.policy_hz, scenario, "env.policy_hz")
+        self._reward = SparseRewardParams(step=cfg.step_reward, success=cfg.success_reward)
+        self._reward.validate()
+        term = cfg.termination
+        self._jam = JamDetector(term.jam_steps, term.jam_progress, term.jam_force)
+        obs = cfg.observation
+        self._history = History(obs.history)
+        size = frame_size(obs) * obs.history
+        self.observation_space = gym.spaces.Box(-obs.clip, obs.clip, (size,), np.float32)
+        self.action_space = gym.spaces.Box(-1.0, 1.0, (cfg.action_size,), np.float32)
+        self._steps = 0
+        self._needs_reset = True
+        self._last_obs = np.zeros(size, np.float32)
+        self.np_random, _ = gym.utils.seeding.np_random(cfg.seed)
+
+    @property
+    def sim(self):
+        """The StationSim (diagram, simulator, handles) behind this env."""
+        return self._sim
+
+    # ----------------------------------------------------------------- API
+    def reset(self, *, seed: int | None = None, options: dict | None = None):
+        """Restore the start state, draw a new pose error and assumed goal.
+
+        Returns:
+            (observation, info) with ``info["base_action"]``.
+        """
+        super().reset(seed=seed)
+        rng = self.np_random
+        sim = self._sim
+        q0, _ = sim.sample_q0(rng)
+        sim.reset(q0)
+        self._base.reset(sim, rng, q0)
+        sim.simulator.Initialize()
+        self._steps = 0
+        self._needs_reset = False
+        depth = sim.depth()
+        self._jam.reset(depth)
+        obs = self._history.reset(self._frame(depth))
+        self._last_obs = obs
+        base = self._base.base_action(sim)
+        info = {
+            "base_action": self._base.normalised(base),
+            "base_action_si": base,
+            "depth": depth,
+            "goal_assumed": self._base.p_goal_assumed.copy(),
+        }
+        self._pending_base = base
+        return obs, info
+
+    def step(self, action):
+        """Apply base + residual for one policy period; see the module docstring."""
+        if self._needs_reset:
+            raise RuntimeError("InsertionEnv.step called before reset() or after the episode ended")
+        residual = check_action(action, self.action_space.shape[0])
+        sim, base = self._sim, self._pending_base
+        self._base.apply(sim, base, residual)
+        failure = sim.advance(self.policy_period)
+        self._steps += 1
+        info = {"base_action_applied": self._base.normalised(base)}
+        if failure is not None:
+            self._needs_reset = True
+            info.update(truncation_reason="simulator_failure", error=failure, is_success=False)
+            info["base_action"] = np.zeros(self.action_space.shape, np.float32)
+            return self._last_obs, float(self._reward.step), False, True, info
+        X_HE, F_true = sim.X_HE(), sim.F_true()
+        depth = float(-X_HE.translation()[2])
+        force = float(np.linalg.norm(F_true[3:]))
+        term = self.config.termination
+        reason = check_termination(
+            X_HE=X_HE,
+            F_true=F_true,
+            insertion_depth=self.scenario.insertion_depth,
+            force_limit=term.force_limit,
+            workspace_radius=term.workspace_radius,
+            workspace_height=term.workspace_height,
+            jammed=self._jam.update(depth, force),
+        )
+        success = reason == "inserted"
+        reward = float(sparse_reward(success, self._reward))
+        terminated = reason is not None
+        truncated = not terminated and self._steps >= self.config.max_episode_steps
+        obs = self._history.push(self._frame(depth))
+        self._last_obs = obs
+        next_base = self._base.base_action(sim)
+        self._pending_base = next_base
+        info.update(
+            base_action=self._base.normalised(next_base),
+            base_action_si=next_base,
+            depth=depth,
+            contact_force=force,
+            is_success=success,
+        )
+        if terminated:
+            info["termination_reason"] = reason
+        if truncated:
+            info["truncation_reason"] = "time_limit"
+        self._needs_reset = terminated or truncated
+        return obs, reward, terminated, truncated, info
+
+    # ----------------------------------------------------------------- helpers
+    def _frame(self, depth: float) -> np.ndarray:
+        cfg = self.config.observation
+        wrench = self._sim.F_observed() if cfg.wrench else np.zeros(6)
+        error = self._base.p_goal_assumed - self._sim.X_WE().translation()
+        return observation_frame(cfg, wrench, error, depth)
