@@ -145,7 +145,7 @@ def add_insertion_station(
     frame_E = plant.GetBodyByName("peg", peg).body_frame()
     context = plant.CreateDefaultContext()
     X_SE = plant.CalcRelativeTransform(context, frame_S, frame_E)
-    X_WE0 = X_WH @ _initial_X_HE(scenario, pose_error)
+    X_WE0 = X_WH @ initial_X_HE(scenario, pose_error)
     q0 = _solve_initial_q(plant, robot, kind, frame_E, X_WE0)
     plant.SetDefaultPositions(robot, q0)
 
@@ -250,9 +250,13 @@ def _set_stage_gains(plant: MultibodyPlant, robot: ModelInstanceIndex, scenario:
         actuator.set_controller_gains(PdControllerGains(p=kp, d=kd))
 
 
-def _initial_X_HE(scenario: Scenario, error: InitialPoseError) -> RigidTransform:
-    """Start pose of E in H: lateral offset, tilt, and a standoff that keeps the
-    lowest point of the tilted tip above the hole's top face."""
+def initial_X_HE(scenario: Scenario, error: InitialPoseError) -> RigidTransform:
+    """Start pose of E in H for a pose-error draw.
+
+    R_HE = Rx(tilt x)·Ry(tilt y)·Rz(yaw); p_HEo = (x, y, standoff + h·sin|tilt|)
+    with h the part's half extent, so the lowest point of the tilted tip stays
+    above the hole's top face.
+    """
     R_HE = (
         RotationMatrix.MakeXRotation(error.tilt_xy[0])
         @ RotationMatrix.MakeYRotation(error.tilt_xy[1])
@@ -264,6 +268,21 @@ def _initial_X_HE(scenario: Scenario, error: InitialPoseError) -> RigidTransform
     tilt = math.hypot(*error.tilt_xy)
     lift = half_extent * math.sin(tilt)
     return RigidTransform(R_HE, [error.p_xy[0], error.p_xy[1], scenario.robot.standoff + lift])
+
+
+def robot_positions_for(handles: StationHandles, X_WE: RigidTransform) -> np.ndarray:
+    """Robot joint positions that put the part frame E at ``X_WE``.
+
+    Stage: exact (rotary joints, then the prismatic ones along W). Arm:
+    inverse kinematics from the home configuration. Independent of the
+    plant's default positions.
+
+    Raises:
+        RuntimeError: the pose is out of reach.
+    """
+    return _solve_initial_q(
+        handles.plant, handles.robot_instance, handles.robot_kind, handles.frame_E, X_WE
+    )
 
 
 def _solve_initial_q(
@@ -283,11 +302,11 @@ def _stage_q_for(plant, robot, frame_E, X_WE_desired) -> np.ndarray:
     # R_WE = Rx(rx)·Ry(ry)·Rz(rz); the prismatic joints (along W's axes) then
     # shift E onto the desired position exactly.
     context = plant.CreateDefaultContext()
+    q = np.zeros(6)
+    plant.SetPositions(context, robot, q)  # the default may already be q0
     R0 = plant.CalcRelativeTransform(context, plant.world_frame(), frame_E).rotation()
     R_rel = R0.inverse() @ X_WE_desired.rotation()
-    rx, ry, rz = _xyz_euler(R_rel.matrix())
-    q = np.zeros(6)
-    q[3:] = [rx, ry, rz]
+    q[3:] = _xyz_euler(R_rel.matrix())
     plant.SetPositions(context, robot, q)
     p_now = plant.CalcRelativeTransform(context, plant.world_frame(), frame_E).translation()
     q[:3] = X_WE_desired.translation() - p_now
@@ -509,5 +528,7 @@ __all__ = [
     "STAGE_JOINTS",
     "StationHandles",
     "add_insertion_station",
+    "initial_X_HE",
     "make_insertion_station",
+    "robot_positions_for",
 ]

@@ -51,7 +51,7 @@ def test_sharp_peg_offset_beyond_clearance_stays_on_rim():
     scenario = _scene("peg.chamfer=0", "hole.chamfer=0")
     trial = run_trial(
         scenario,
-        start=_start(x=CLEARANCE + 100e-6),
+        initial_pose_error=_start(x=CLEARANCE + 100e-6),
         gains=VERTICAL_PUSH,
         probe=NO_PROBE,
         duration=0.3,
@@ -70,7 +70,7 @@ def test_sharp_peg_offset_beyond_clearance_stays_on_rim():
 def test_chamfered_peg_within_chamfer_inserts():
     # 150 µm offset: inside the 0.2 mm + 0.2 mm chamfers; the admittance lets them guide.
     scenario = _scene()
-    trial = run_trial(scenario, start=_start(x=150e-6), probe=NO_PROBE, duration=1.0)
+    trial = run_trial(scenario, initial_pose_error=_start(x=150e-6), probe=NO_PROBE, duration=1.0)
     assert trial.inserted, (
         f"chamfered peg 150 µm off the axis did not insert (depth {_final_depth(trial) * 1e3:.3f}"
         f" mm, {trial.termination})"
@@ -79,7 +79,9 @@ def test_chamfered_peg_within_chamfer_inserts():
 
 def test_aligned_peg_with_clearance_inserts_under_vertical_push():
     scenario = _scene()
-    trial = run_trial(scenario, start=_start(), gains=VERTICAL_PUSH, probe=NO_PROBE, duration=0.6)
+    trial = run_trial(
+        scenario, initial_pose_error=_start(), gains=VERTICAL_PUSH, probe=NO_PROBE, duration=0.6
+    )
     assert trial.inserted, f"aligned peg did not insert: depth {_final_depth(trial)} m"
     pen = max_penetration(trial.X_HE, scenario.peg, scenario.hole).max_penetration_m
     assert pen < 0.25 * CLEARANCE, f"an aligned insertion penetrated {pen * 1e6:.2f} µm"
@@ -94,7 +96,11 @@ def test_peg_tilted_beyond_jamming_angle_jams():
     theta = math.radians(3.0)
     scenario = _scene()
     trial = run_trial(
-        scenario, start=_start(tilt_y=theta), gains=VERTICAL_PUSH, probe=NO_PROBE, duration=0.6
+        scenario,
+        initial_pose_error=_start(tilt_y=theta),
+        gains=VERTICAL_PUSH,
+        probe=NO_PROBE,
+        duration=0.6,
     )
     l_jam = 2 * CLEARANCE / math.tan(theta)
     depth = _final_depth(trial)
@@ -111,7 +117,9 @@ def test_peg_tilted_beyond_jamming_angle_jams():
 
 def test_lateral_travel_bounded_by_clearance():
     scenario = _scene()
-    trial = run_trial(scenario, start=_start(), probe=ProbeConfig(settle_time=0.02), duration=0.6)
+    trial = run_trial(
+        scenario, initial_pose_error=_start(), probe=ProbeConfig(settle_time=0.02), duration=0.6
+    )
     assert trial.probe_index is not None, f"no probe phase ({trial.termination})"
     x = trial.X_HE[trial.probe_index :, 0, 3]
     pen = max_penetration(trial.X_HE, scenario.peg, scenario.hole).max_penetration_m
@@ -126,7 +134,9 @@ def test_oversize_peg_rejected_without_flag_and_jams_with_it():
     with pytest.raises(ValueError, match="hole.clearance"):
         _scene("hole.clearance=-10e-6")
     scenario = _scene("hole.interference=true", "hole.clearance=-10e-6")
-    trial = run_trial(scenario, start=_start(), gains=VERTICAL_PUSH, probe=NO_PROBE, duration=0.4)
+    trial = run_trial(
+        scenario, initial_pose_error=_start(), gains=VERTICAL_PUSH, probe=NO_PROBE, duration=0.4
+    )
     depth = _final_depth(trial)
     assert not trial.inserted, f"a 10 µm oversize peg inserted freely ({depth * 1e3:.3f} mm)"
     # It stops where the chamfers bring the full peg radius to the (narrower)
@@ -220,4 +230,173 @@ def test_mujoco_peer_starts_where_drake_starts_and_weighs_the_peg():
     weight = scenario.peg.mass * 9.81
     assert wrench[5] == pytest.approx(-weight, rel=0.01), (
         f"hanging peg: sensor f_z {wrench[5]:.5f} N, expected −m·g = {-weight:.5f} N"
+    )
+
+
+# ---------------------------------------------------------------- benchmark plumbing
+
+
+def test_benchmark_insertion_phase_is_the_demo_run():
+    """The benchmark's insertion phase simulates the demo's diagram: same X_HE as run_insertion."""
+    from precise_insert.strategies import run_insertion
+
+    scenario = _scene()
+    start = _start(x=30e-6)
+    trial = run_trial(scenario, initial_pose_error=start, probe=NO_PROBE, duration=0.05)
+    demo = run_insertion(scenario, initial_pose_error=start, duration=0.05)
+    n = min(len(trial.t), len(demo.t))
+    assert n > 40, f"only {n} common samples"
+    np.testing.assert_array_equal(trial.t[:n], demo.t[:n], err_msg="sample times differ")
+    np.testing.assert_array_equal(
+        trial.X_HE[:n], demo.X_HE[:n], err_msg="benchmark and demo trajectories differ"
+    )
+    assert trial.termination == "time_limit", trial.termination
+
+
+def test_stage_probe_handoff_continues_the_state_exactly():
+    """Probe phase with zero travel == the insertion diagram run on (no jump at the switch)."""
+    from precise_insert.benchmarks import sim
+
+    scenario = _scene()
+    probe = ProbeConfig(travel_factor=0.0, settle_time=0.01, ramp_time=0.0, hold_time=0.02)
+    first = sim._insertion_phase(
+        scenario,
+        seed=None,
+        initial_pose_error=_start(),
+        gains=VERTICAL_PUSH,
+        duration=0.6,
+        settle_time=probe.settle_time,
+        force_limit=30.0,
+    )
+    assert first.reason == "settled", first.reason
+    root = first.simulator.get_context()
+    t_switch = root.get_time()
+    strategy_command = first.strategy.get_output_port()
+    q_switch = strategy_command.Eval(first.strategy.GetMyContextFromRoot(root)).copy()
+    second = sim._probe_phase(scenario, first, probe)
+    first.simulator.clear_monitor()  # it would stop the run again
+    first.simulator.AdvanceTo(t_switch + probe.hold_time)  # the strategy stays in the loop
+    drift = strategy_command.Eval(first.strategy.GetMyContextFromRoot(root)) - q_switch
+    t1, X1, _ = first.logs(since=t_switch)
+    t2, X2, _ = second.logs(since=t_switch)
+    assert len(t2) >= 19 and np.array_equal(t1, t2), f"sample times differ: {t1} vs {t2}"
+    gap = np.abs(X1[:, :3, 3] - X2[:, :3, 3]).max(axis=1)
+    assert gap[0] < 1e-12, f"the probe phase starts {gap[0]:.3e} m away from the insertion"
+    # Afterwards the only difference is the strategy's command creeping on
+    # (push 0, residual f_z), which the frozen probe command does not follow.
+    assert gap.max() <= np.abs(drift).max() + 1e-12, (
+        f"probe phase departs by {gap.max():.3e} m; commands differ by {np.abs(drift).max():.3e} m"
+    )
+
+
+def test_arm_probe_travel_bounded_by_clearance():
+    """frame_insert: the arm's lateral probe meets the frame's wall at the clearance."""
+    scenario = apply_overrides(make_scenario("frame_insert"), ["insertion_depth=5e-3"])
+    clearance = scenario.hole.clearance
+    # 1.5 × clearance: the target ends 0.75 mm past the wall (≈0.45 N at 600 N/m)
+    probe = ProbeConfig(travel_factor=1.5)
+    trial = run_trial(scenario, initial_pose_error=_start(), probe=probe)
+    assert trial.termination == "probed", f"no probe phase ({trial.termination})"
+    x = trial.X_HE[trial.probe_index :, 0, 3]
+    pen = max_penetration(trial.X_HE, scenario.peg, scenario.hole).max_penetration_m
+    assert x.max() > 0.9 * clearance, f"arm probe reached only {x.max() * 1e3:.3f} mm"
+    assert x.max() <= clearance + pen + 20e-6, (
+        f"arm probe travel {x.max() * 1e3:.4f} mm exceeds clearance {clearance * 1e3} mm"
+        f" + penetration {pen * 1e6:.1f} µm"
+    )
+    assert pen < 0.25 * clearance, f"arm probe penetrates {pen * 1e6:.1f} µm"
+
+
+@pytest.mark.parametrize(
+    "field, value",
+    [("travel_factor", -1.0), ("settle_time", float("nan")), ("max_speed", 0.0)],
+)
+def test_probe_config_rejects_bad_values(field, value):
+    with pytest.raises(ValueError, match=f"probe.{field}"):
+        ProbeConfig(**{field: value}).validate()
+
+
+def test_probe_ramp_is_speed_limited():
+    probe = ProbeConfig()
+    assert probe.ramp_duration(20e-6) == pytest.approx(0.05), "a 60 µm step ramps in 50 ms"
+    assert probe.ramp_duration(1.5e-3) == pytest.approx(4.5e-3 / 4e-3), (
+        "a 4.5 mm step must ramp at 4 mm/s"
+    )
+
+
+# ---------------------------------------------------------------- MuJoCo peer: same law
+
+
+def test_mujoco_strategy_step_equals_drake_strategy_update():
+    """One update of the peer's law == one update of StageForceGuidedInsertion."""
+    pytest.importorskip("mujoco")
+    from pydrake.math import RigidTransform
+
+    from precise_insert.benchmarks import mujoco_peer
+    from precise_insert.strategies import StageForceGuidedInsertion
+
+    gains = StageStrategyGains(lateral_gain=3e-3, tilt_gain=7.0)
+    p_SE = np.array([0.0, 0.0, -10e-3])
+    system = StageForceGuidedInsertion(
+        q0=np.zeros(6),
+        X_WH=RigidTransform(),
+        X_SE=RigidTransform(p_SE),
+        insertion_depth=3e-3,
+        period=1e-3,
+        gains=gains,
+    )
+    context = system.CreateDefaultContext()
+    rng = np.random.default_rng(7)
+    for depth in (1e-3, 4e-3):
+        q = rng.normal(scale=1e-3, size=6)
+        tare, wrench = rng.normal(size=6), rng.normal(size=6)
+        context.SetDiscreteState(0, np.concatenate([q, tare, [1.0]]))
+        system.get_input_port(0).FixValue(context, wrench)
+        system.get_input_port(1).FixValue(context, RigidTransform([0.0, 0.0, -depth]))
+        drake = system.EvalUniquePeriodicDiscreteUpdate(context).get_vector(0).value()[:6]
+        peer = mujoco_peer.strategy_step(
+            q, tare, wrench, depth, p_SE=p_SE, insertion_depth=3e-3, gains=gains, period=1e-3
+        )
+        np.testing.assert_allclose(
+            peer, drake, rtol=0, atol=1e-15, err_msg=f"law differs at depth {depth}"
+        )
+
+
+def test_mujoco_and_drake_follow_the_same_free_space_commands():
+    """Same start, same gains: the same q_cmd after N steps before any contact."""
+    pytest.importorskip("mujoco")
+    from pydrake.systems.analysis import Simulator
+
+    from precise_insert.benchmarks import mujoco_peer
+    from precise_insert.strategies import build_demo_diagram
+
+    scenario, steps, h = make_scenario("round_peg_20um"), 30, 1e-3
+    start = InitialPoseError()
+    diagram, handles, strategy, loggers = build_demo_diagram(
+        scenario, initial_pose_error=start, log=True
+    )
+    simulator = Simulator(diagram)
+    simulator.AdvanceTo(steps * h)
+    root = simulator.get_context()
+    q_drake = strategy.GetMyContextFromRoot(root).get_discrete_state(0).value()[:6]
+    F = loggers["F_E_W_true"].FindLog(root).data()
+    assert np.abs(F).max() == 0.0, "the Drake peg touched the hole: not free space"
+
+    log: list = []
+    trial = mujoco_peer.run_trial(
+        scenario, initial_pose_error=start, duration=(steps + 5) * h, command_log=log
+    )
+    assert np.abs(trial.F_E_W).max() == 0.0, "the MuJoCo peg touched the hole"
+    d_drake, d_mujoco = q_drake - handles.q0, log[steps] - log[0]
+    # free descent: axial_gain · push_force · h per step (5 µm), lateral/tilt ≈ 0
+    assert d_drake[2] == pytest.approx(-steps * 5e-6, rel=0.02), d_drake
+    # The engines' sensors differ only in the inertial transient of the
+    # accelerating peg (measured 0.18 µm of 150 µm); a 1 % change of any
+    # gain in the law would move z by 1.5 µm.
+    np.testing.assert_allclose(
+        d_mujoco,
+        d_drake,
+        rtol=0,
+        atol=5e-7,
+        err_msg="MuJoCo and Drake command different free-space trajectories",
     )

@@ -17,11 +17,15 @@ The scene is built from an MJCF string written here:
   inner faces are the chamfer.
 
 The strategy is the integral-force law of
-:class:`precise_insert.strategies.StageForceGuidedInsertion` and the probe is
-:class:`precise_insert.benchmarks.sim.LateralProbe`, re-stated step by step
-(:func:`strategy_step`, :func:`probe_command`) for a plain MuJoCo loop. The
-controller sees the sensor of the previous step and its command acts on the
-next one, as with Drake's simultaneous discrete updates. The integrator is
+:class:`precise_insert.strategies.StageForceGuidedInsertion` with the same
+:class:`precise_insert.strategies.StageStrategyGains` object (imported, never
+copied), and the probe is the Drake benchmark's stage probe
+(:class:`precise_insert.benchmarks.sim.ProbeConfig`, same travel and ramp),
+re-stated step by step (:func:`strategy_step`, :func:`probe_command`) for a
+plain MuJoCo loop; tests check one update against the Drake system and the
+free-space command trajectory against the Drake diagram. The controller sees
+the sensor of the previous step and its command acts on the next one, as
+with Drake's simultaneous discrete updates. The integrator is
 ``implicitfast`` in every setting so that the actuators' damping is implicit,
 like Drake's PD actuators.
 
@@ -37,7 +41,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from precise_insert.benchmarks.sim import ProbeConfig, Trial, measure
-from precise_insert.scenarios import Scenario, sample_initial_pose_error
+from precise_insert.scenarios import InitialPoseError, Scenario, sample_initial_pose_error
+from precise_insert.strategies import StageStrategyGains
 
 SETTINGS = {
     "default": {"option": "", "solref": None},
@@ -243,15 +248,27 @@ def mjcf(scenario: Scenario, setting: str) -> str:
 # ---------------------------------------------------------------- start pose
 
 
-def initial_q(scenario: Scenario, seed: int | None = None) -> np.ndarray:
+def initial_q(
+    scenario: Scenario,
+    seed: int | None = None,
+    initial_pose_error: InitialPoseError | None = None,
+) -> np.ndarray:
     """Stage joint positions (m, rad), (6,), of the station's start pose for this chain.
 
-    Same draw and the same rule as the Drake station: R_HE = Rx·Ry·Rz(yaw),
-    p_HE = (x, y, standoff + half extent · sin(tilt)); with S at (0, 0, L)
-    at q = 0 and the rotary axes through S.
+    Same draw (or the exact ``initial_pose_error``) and the same rule as the
+    Drake station: R_HE = Rx·Ry·Rz(yaw), p_HE = (x, y, standoff + half
+    extent · sin(tilt)); with S at (0, 0, L) at q = 0 and the rotary axes
+    through S. A test checks X_HE against the station's.
     """
-    rng = np.random.default_rng(scenario.seed if seed is None else seed)
-    error = sample_initial_pose_error(scenario.pose_error, rng)
+    if initial_pose_error is None:
+        rng = np.random.default_rng(scenario.seed if seed is None else seed)
+        error = sample_initial_pose_error(scenario.pose_error, rng)
+    elif isinstance(initial_pose_error, InitialPoseError):
+        error = initial_pose_error
+    else:
+        raise TypeError(
+            f"initial_pose_error must be an InitialPoseError, got {initial_pose_error!r}"
+        )
     rx, ry = error.tilt_xy
     R = _rot_x(rx) @ _rot_y(ry) @ _rot_z(error.yaw)
     lift = scenario.peg.radius * math.sin(math.hypot(rx, ry))
@@ -344,7 +361,13 @@ def _X_HE(data, body_id: int) -> np.ndarray:
     return X
 
 
-def make_model(scenario: Scenario, *, setting: str = "default", seed: int | None = None):
+def make_model(
+    scenario: Scenario,
+    *,
+    setting: str = "default",
+    seed: int | None = None,
+    initial_pose_error: InitialPoseError | None = None,
+):
     """Model and data at the start pose, holding it: (model, data, q0 (6,)).
 
     The actuators' targets are q0 and the z joint carries the static weight
@@ -354,7 +377,7 @@ def make_model(scenario: Scenario, *, setting: str = "default", seed: int | None
 
     model = mujoco.MjModel.from_xml_string(mjcf(scenario, setting))
     data = mujoco.MjData(model)
-    q0 = initial_q(scenario, seed)
+    q0 = initial_q(scenario, seed, initial_pose_error)
     data.qpos[:] = q0
     data.ctrl[:] = q0
     z_dof = model.joint("stage_z").dofadr[0]
@@ -371,27 +394,47 @@ def run_trial(
     seed: int | None = None,
     probe: ProbeConfig | None = None,
     duration: float | None = None,
-    force_limit: float = 30.0,
+    force_limit: float | None = None,
+    gains: StageStrategyGains | None = None,
+    initial_pose_error: InitialPoseError | None = None,
+    command_log: list | None = None,
 ) -> Trial:
-    """The benchmark trial (insertion, then lateral probe) in MuJoCo."""
+    """The benchmark trial (insertion, then lateral probe) in MuJoCo.
+
+    Args:
+        scenario: a single round peg on the stage.
+        setting: a key of ``SETTINGS``.
+        seed: start draw seed (default ``scenario.seed``).
+        probe: the same ProbeConfig as the Drake trial.
+        duration: time limit of the insertion phase, s.
+        force_limit: |f| that aborts the run, N (default ``gains.force_limit``).
+        gains: StageStrategyGains of the law (default StageStrategyGains()).
+        initial_pose_error: exact start error replacing the draw.
+        command_log: if given, q_cmd (6,) is appended before each step and
+            at the end (entry k: the command after k strategy updates).
+    """
     import mujoco
 
-    from precise_insert.strategies import StageStrategyGains
-
+    gains = gains or StageStrategyGains()
+    gains.validate()
+    force_limit = gains.force_limit if force_limit is None else float(force_limit)
     probe = (probe or ProbeConfig()).validate()
     duration = scenario.duration if duration is None else float(duration)
     start = time.perf_counter()
-    model, data, q0 = make_model(scenario, setting=setting, seed=seed)
+    model, data, q0 = make_model(
+        scenario, setting=setting, seed=seed, initial_pose_error=initial_pose_error
+    )
     build = time.perf_counter() - start
     peg_id = model.body("peg").id
-    gains, h = StageStrategyGains(), float(model.opt.timestep)
+    h = float(model.opt.timestep)
     p_SE = np.array([0.0, 0.0, -scenario.peg.length])
     q_cmd, tare = q0.copy(), _sensor_wrench(model, data).copy()
     log_X, log_F, log_t = [], [], []
     t_inserted = t_switch = probe_index = None
     frozen, reason, inserted = None, "probed", False
-    travel = probe.travel_factor * scenario.hole.clearance
-    end_probe = probe.ramp_time + probe.hold_time
+    travel = probe.travel(scenario.hole.clearance)
+    ramp_time = probe.ramp_duration(scenario.hole.clearance)
+    end_probe = probe.duration(scenario.hole.clearance)
     start = time.perf_counter()
     while True:
         t = float(data.time)
@@ -405,10 +448,15 @@ def run_trial(
         log_F.append(F)
         depth = -X_HE[2, 3]
         inserted |= depth >= scenario.insertion_depth
+        if command_log is not None:
+            command_log.append(q_cmd.copy())
         if frozen is None:
             if t_inserted is None and depth >= scenario.insertion_depth:
                 t_inserted = t
             if t_inserted is not None and t - t_inserted >= probe.settle_time:
+                if end_probe <= 0:  # no probe asked for (Drake: "inserted")
+                    reason = "inserted"
+                    break
                 frozen, t_switch, probe_index = q_cmd.copy(), t, len(log_t) - 1
             elif np.linalg.norm(F[3:]) > force_limit:
                 reason = "force_limit"
@@ -419,9 +467,7 @@ def run_trial(
         if frozen is not None:
             if t >= t_switch + end_probe:
                 break
-            data.ctrl[:] = probe_command(
-                frozen, t, t_switch, travel=travel, ramp_time=probe.ramp_time
-            )
+            data.ctrl[:] = probe_command(frozen, t, t_switch, travel=travel, ramp_time=ramp_time)
         else:
             data.ctrl[:] = q_cmd
         mujoco.mj_step(model, data)
@@ -471,13 +517,27 @@ def _contact_wrench(model, data, peg_id: int) -> np.ndarray:
     return total
 
 
+#: Insertion only (no probe): the zero-pose-error check.
+_NO_PROBE = ProbeConfig(travel_factor=0.0, settle_time=0.1, ramp_time=0.0, hold_time=0.0)
+
+
 def bench_rows(scenario: Scenario, *, probe: ProbeConfig | None = None) -> list[dict]:
-    """Rows with ``engine: "mujoco"`` for every contact setting."""
+    """Rows with ``engine: "mujoco"`` for every contact setting.
+
+    Each row also says whether the law inserts from the exact zero pose error
+    (``inserted_at_zero_error``), like the Drake rows.
+    """
     rows = []
     for setting in SETTINGS:
         trial = run_trial(scenario, setting=setting, probe=probe)
         row = measure(scenario, trial, name=f"{scenario.name}/mujoco_{setting}", engine="mujoco")
         # the peg's shaft is an exact cylinder primitive; only the chamfer is faceted
         row["facet_error_m"] = 0.0
+        zero = run_trial(
+            scenario, setting=setting, probe=_NO_PROBE, initial_pose_error=InitialPoseError()
+        )
+        row["inserted_at_zero_error"] = bool(zero.inserted)
+        row["zero_error_termination"] = zero.termination
+        row["zero_error_depth_m"] = float(-zero.X_HE[-1, 2, 3])
         rows.append(row)
     return rows

@@ -1,10 +1,12 @@
 """``precise-insert bench sim``: simulation speed and physical fidelity per preset.
 
-For each scenario the built-in stage strategy
-(:class:`precise_insert.strategies.StageForceGuidedInsertion`) runs the
-insertion; once the part is ``insertion_depth`` deep and has settled, a
-:class:`LateralProbe` takes over the stage command and pushes the stage
-toward +x by ``travel_factor`` × the clearance. From the recorded X_HE:
+For each scenario the demo's built-in strategy
+(:func:`precise_insert.strategies.build_demo_diagram`: the force-guided stage
+strategy, or Cartesian impedance tracking an ``ArmDescentTarget`` for the
+arm) runs the insertion from the scenario's seeded start; once the part is
+``insertion_depth`` deep and has settled, a lateral probe takes over the
+stage command (or the arm's impedance target) and steps it toward +x of H by
+``travel_factor`` × the clearance. From the recorded X_HE:
 
 - ``max_penetration_m``: deepest overlap of the true peg with the true hole
   solid over the whole run (:func:`precise_insert.fidelity.max_penetration`);
@@ -12,7 +14,10 @@ toward +x by ``travel_factor`` × the clearance. From the recorded X_HE:
   probe (:func:`precise_insert.fidelity.lateral_travel`); rigid parts give
   the radial clearance;
 - ``real_time_factor``: simulated time / wall time of ``Simulator.AdvanceTo``;
-- ``facet_error_m``: r(1 − cos(π/n)) of the peg's resolution hint.
+- ``facet_error_m``: r(1 − cos(π/n)) of the peg's resolution hint;
+- ``inserted_at_zero_error``: whether
+  :func:`precise_insert.strategies.run_insertion` (the demo's runner) inserts
+  from the exact zero pose error.
 
 ``--peer mujoco`` adds the same measurements for ``round_peg_20um`` built in
 MuJoCo (:mod:`precise_insert.benchmarks.mujoco_peer`); ``--sweep`` adds the
@@ -32,7 +37,6 @@ from precise_insert import fidelity
 from precise_insert.scenarios import Scenario, apply_overrides, make_scenario, preset_names
 
 REFERENCE = "round_peg_20um"
-_STRATEGY_NAME = "stage_strategy"
 
 #: One-dimensional sweeps around the ``round_peg_20um`` preset: (label, --set list).
 SWEEP: list[tuple[str, list[str]]] = (
@@ -62,80 +66,100 @@ SWEEP: list[tuple[str, list[str]]] = (
 )
 
 
-# ---------------------------------------------------------------- the probe
+# ---------------------------------------------------------------- the probes
 
 
-def _probe_class():
-    """The LeafSystem class, defined lazily so that importing this module stays light."""
+@dataclass(frozen=True)
+class _Ramp:
+    """Offset ramp(t)·travel with ramp(t) = clip((t − t_switch)/ramp_time, 0, 1); m, m/s."""
+
+    travel: float
+    t_switch: float
+    ramp_time: float
+
+    def offset(self, t: float) -> float:
+        if self.ramp_time <= 0:
+            return self.travel if t >= self.t_switch else 0.0
+        return self.travel * min(1.0, max(0.0, (t - self.t_switch) / self.ramp_time))
+
+    def rate(self, t: float) -> float:
+        inside = self.ramp_time > 0 and self.t_switch <= t < self.t_switch + self.ramp_time
+        return self.travel / self.ramp_time if inside else 0.0
+
+
+def _probe_classes():
+    """(StageLateralProbe, ArmLateralProbe), defined lazily so that importing
+    this module stays light."""
     from pydrake.common.value import AbstractValue
     from pydrake.math import RigidTransform
-    from pydrake.systems.framework import BasicVector, LeafSystem
+    from pydrake.systems.framework import LeafSystem
 
-    class LateralProbe(LeafSystem):
-        """Passes the strategy's stage command through, then probes the wall.
+    class StageLateralProbe(LeafSystem):
+        """Holds the stage command the strategy left and ramps its x target.
 
         .. pydrake_system::
 
-            name: LateralProbe
-            input_ports:
-            - stage_position_desired
-            - X_WE
+            name: StageLateralProbe
             output_ports:
             - stage_position_commanded
 
-        Until the part has been ``insertion_depth`` deep for ``settle_time``
-        the output equals ``stage_position_desired`` (6: x, y, z m; rx, ry,
-        rz rad). Then the command is frozen at its value at that instant and
-        its x target ramps by ``travel`` (m, along W's x) over ``ramp_time``
-        and holds.
-
-        Discrete state (periodic update, ``period`` s): [phase (0 pass, 1
-        probe), t_inserted (s, −1 before), t_switch (s), frozen command (6)].
+        Output (6: x, y, z m; rx, ry, rz rad): ``q_frozen`` (the built-in
+        strategy's command when the probe took over) with ramp(t)·``travel``
+        added to the x target (W's x, which is H's x for the stage);
+        ramp(t) = clip((t − ``t_switch``)/``ramp_time``, 0, 1). The output is a
+        function of time alone: no state.
         """
 
-        def __init__(self, *, X_WH, insertion_depth, travel, settle_time, ramp_time, period):
+        def __init__(self, *, q_frozen, travel, t_switch, ramp_time):
             super().__init__()
-            self._X_HW = X_WH.inverse()
-            self._depth = float(insertion_depth)
-            self._travel = float(travel)
-            self._settle = float(settle_time)
-            self._ramp = float(ramp_time)
-            self._state = self.DeclareDiscreteState(
-                BasicVector(np.concatenate([[0.0, -1.0, 0.0], np.zeros(6)]))
-            )
-            self.DeclareVectorInputPort("stage_position_desired", 6)
-            self.DeclareAbstractInputPort("X_WE", AbstractValue.Make(RigidTransform()))
-            self.DeclarePeriodicDiscreteUpdateEvent(period, 0.0, self._update)
+            self._q = np.array(q_frozen, dtype=float)
+            if self._q.shape != (6,) or not np.all(np.isfinite(self._q)):
+                raise ValueError(f"q_frozen must be 6 finite values, got {q_frozen!r}")
+            self._ramp = _Ramp(float(travel), float(t_switch), float(ramp_time))
             self.DeclareVectorOutputPort("stage_position_commanded", 6, self._calc_command)
 
-        def _update(self, context, discrete_state):
-            x = context.get_discrete_state(self._state).value().copy()
-            t = context.get_time()
-            if x[0] == 0.0:
-                X_HE = self._X_HW @ self.get_input_port(1).Eval(context)
-                if x[1] < 0.0 and -X_HE.translation()[2] >= self._depth:
-                    x[1] = t
-                if x[1] >= 0.0 and t - x[1] >= self._settle:
-                    x[0], x[2] = 1.0, t
-                    x[3:] = self.get_input_port(0).Eval(context)
-            discrete_state.set_value(self._state, x)
-
         def _calc_command(self, context, output):
-            x = context.get_discrete_state(self._state).value()
-            if x[0] == 0.0:
-                output.SetFromVector(self.get_input_port(0).Eval(context))
-                return
-            q = x[3:].copy()
-            ramp = 1.0 if self._ramp <= 0 else min(1.0, (context.get_time() - x[2]) / self._ramp)
-            q[0] += ramp * self._travel
+            q = self._q.copy()
+            q[0] += self._ramp.offset(context.get_time())
             output.SetFromVector(q)
 
-        def probe_started_at(self, context) -> float | None:
-            """Time the probe took over, s, or None."""
-            x = context.get_discrete_state(self._state).value()
-            return float(x[2]) if x[0] == 1.0 else None
+    class ArmLateralProbe(LeafSystem):
+        """Holds the impedance target the arm strategy left and shifts it along H's x.
 
-    return LateralProbe
+        .. pydrake_system::
+
+            name: ArmLateralProbe
+            output_ports:
+            - X_WE_desired
+            - V_WE_desired
+
+        ``X_WE_desired`` (abstract RigidTransform): ``X_WE_frozen`` (the
+        :class:`precise_insert.strategies.ArmDescentTarget` output when the
+        probe took over) translated by ramp(t)·``travel`` along H's x axis
+        (expressed in W); ``V_WE_desired`` (6, Drake order [ω; v], rad/s and
+        m/s): the ramp's velocity, fed forward like the descent target's.
+        No state: the outputs are functions of time alone.
+        """
+
+        def __init__(self, *, X_WE_frozen, X_WH, travel, t_switch, ramp_time):
+            super().__init__()
+            self._X = X_WE_frozen
+            self._x_W = np.array(X_WH.rotation().matrix()[:, 0])
+            self._ramp = _Ramp(float(travel), float(t_switch), float(ramp_time))
+            self.DeclareAbstractOutputPort(
+                "X_WE_desired", lambda: AbstractValue.Make(RigidTransform()), self._calc_X
+            )
+            self.DeclareVectorOutputPort("V_WE_desired", 6, self._calc_V)
+
+        def _calc_X(self, context, output):
+            shift = self._ramp.offset(context.get_time()) * self._x_W
+            output.set_value(RigidTransform(self._X.rotation(), self._X.translation() + shift))
+
+        def _calc_V(self, context, output):
+            v = self._ramp.rate(context.get_time()) * self._x_W
+            output.SetFromVector(np.concatenate([np.zeros(3), v]))
+
+    return StageLateralProbe, ArmLateralProbe
 
 
 # ---------------------------------------------------------------- one trial
@@ -146,23 +170,47 @@ class ProbeConfig:
     """Timing and size of the lateral probe.
 
     Attributes:
-        travel_factor: stage x target step, in units of the radial clearance.
+        travel_factor: lateral step of the stage's x target (or of the arm's
+            impedance target along H's x), in units of the radial clearance.
         settle_time: wait after reaching the insertion depth, s.
-        ramp_time: duration of the x ramp, s.
+        ramp_time: shortest duration of the ramp, s.
         hold_time: time held at the end of the ramp, s.
+        max_speed: fastest ramp, m/s; a longer step ramps longer, so the part
+            meets the wall quasi-statically (the default is the arm
+            strategy's in-hole speed; 60 µm in 50 ms on the stage is slower).
     """
 
     travel_factor: float = 3.0
     settle_time: float = 0.05
     ramp_time: float = 0.05
     hold_time: float = 0.05
+    max_speed: float = 4e-3
 
     def validate(self) -> "ProbeConfig":
-        for name in ("travel_factor", "settle_time", "ramp_time", "hold_time"):
+        for name in ("travel_factor", "settle_time", "ramp_time", "hold_time", "max_speed"):
             value = getattr(self, name)
-            if not isinstance(value, (int, float)) or not math.isfinite(value) or value < 0:
+            if (
+                isinstance(value, bool)
+                or not isinstance(value, (int, float))
+                or not math.isfinite(value)
+                or value < 0
+            ):
                 raise ValueError(f"probe.{name} must be a finite number >= 0, got {value!r}")
+        if self.max_speed == 0:
+            raise ValueError(f"probe.max_speed must be > 0 m/s, got {self.max_speed!r}")
         return self
+
+    def travel(self, clearance: float) -> float:
+        """Lateral step of the target, m, for a radial ``clearance`` (m)."""
+        return self.travel_factor * abs(float(clearance))
+
+    def ramp_duration(self, clearance: float) -> float:
+        """Duration of the ramp, s: ``ramp_time`` or longer at ``max_speed``."""
+        return max(self.ramp_time, self.travel(clearance) / self.max_speed)
+
+    def duration(self, clearance: float) -> float:
+        """Ramp plus hold, s."""
+        return self.ramp_duration(clearance) + self.hold_time
 
 
 @dataclass
@@ -171,13 +219,16 @@ class Trial:
 
     Attributes:
         inserted: the tip reached ``insertion_depth``.
-        termination: "probed", "time_limit", "force_limit" or "non_finite".
+        termination: "probed", "inserted" (no probe asked for), "time_limit",
+            "force_limit" or "non_finite".
         t: sample times, s, (N,).
         X_HE: poses of E in H, (N, 4, 4).
-        F_E_W: true contact wrench on the part, Drake order [τ; f], (N, 6).
+        F_E_W: true contact wrench on the part about Eo in W, Drake order
+            [τ; f] (N·m, N), (N, 6).
         probe_index: first sample of the probe phase (None if never probed).
-        sim_time_s, wall_time_s: simulated and wall time of AdvanceTo, s.
-        build_time_s: wall time to build the diagram, s.
+        sim_time_s, wall_time_s: simulated and wall time of the simulation
+            loops (AdvanceTo; strategy, controller and probe included), s.
+        build_time_s: wall time to build the diagrams, s.
     """
 
     inserted: bool
@@ -191,92 +242,175 @@ class Trial:
     build_time_s: float
 
 
-def build_probe_diagram(scenario: Scenario, *, seed: int | None, probe: ProbeConfig, gains=None):
-    """Station + built-in stage strategy + LateralProbe.
+@dataclass
+class _Phase:
+    """One simulated phase: its diagram, final context and logs."""
 
-    Returns:
-        (diagram, handles, probe_system).
+    diagram: object
+    handles: object
+    simulator: object
+    strategy: object
+    loggers: dict
+    reason: str
+    wall_time_s: float
+    build_time_s: float
 
-    Raises:
-        NotImplementedError: the scenario uses the arm (no built-in arm strategy yet).
+    def logs(self, since: float = -math.inf):
+        """(t (N,), X_HE (N, 4, 4), F_E_W (N, 6)) of the samples after ``since`` s."""
+        from precise_insert.strategies import _part_trajectory
+
+        root = self.simulator.get_context()
+        t, X_HE = _part_trajectory(self.handles, self.loggers["plant_state"].FindLog(root))
+        F = self.loggers["F_E_W_true"].FindLog(root).data().T
+        keep = t > since
+        return t[keep], X_HE[keep], F[keep]
+
+
+def _insertion_phase(
+    scenario: Scenario, *, seed, initial_pose_error, gains, duration, settle_time, force_limit
+) -> _Phase:
+    """The demo's diagram (:func:`precise_insert.strategies.build_demo_diagram`)
+    simulated until the part has been ``insertion_depth`` deep for
+    ``settle_time`` ("settled"), or a time/force limit or a non-finite state."""
+    from pydrake.systems.analysis import Simulator
+    from pydrake.systems.framework import EventStatus
+
+    from precise_insert.strategies import MONITOR_STRIDE, build_demo_diagram
+
+    t0 = time.perf_counter()
+    diagram, h, strategy, loggers = build_demo_diagram(
+        scenario, seed=seed, gains=gains, log=True, initial_pose_error=initial_pose_error
+    )
+    simulator = Simulator(diagram)
+    build = time.perf_counter() - t0
+    X_port, F_port = h.ports["X_WE"], h.ports["F_E_W_true"]
+    X_HW = h.X_WH.inverse()
+    state = {"calls": 0, "inserted_at": None, "reason": "time_limit"}
+
+    def stop(reason):
+        state["reason"] = reason
+        return EventStatus.ReachedTermination(diagram, reason)
+
+    def monitor(root):
+        state["calls"] += 1
+        if state["calls"] % MONITOR_STRIDE:
+            return EventStatus.Succeeded()
+        X_HE = (X_HW @ X_port.Eval(X_port.get_system().GetMyContextFromRoot(root))).GetAsMatrix4()
+        F = F_port.Eval(F_port.get_system().GetMyContextFromRoot(root))
+        if not (np.all(np.isfinite(X_HE)) and np.all(np.isfinite(F))):
+            return stop("non_finite")
+        if np.linalg.norm(F[3:]) > force_limit:
+            return stop("force_limit")
+        t = root.get_time()
+        if state["inserted_at"] is None and -X_HE[2, 3] >= scenario.insertion_depth:
+            state["inserted_at"] = t
+        if state["inserted_at"] is not None:
+            done = t - state["inserted_at"] >= settle_time
+            return stop("settled") if done else EventStatus.Succeeded()
+        return stop("time_limit") if t >= duration else EventStatus.Succeeded()
+
+    simulator.set_monitor(monitor)
+    simulator.Initialize()
+    t0 = time.perf_counter()
+    simulator.AdvanceTo(duration + settle_time + 2 * MONITOR_STRIDE * scenario.time_step)
+    wall = time.perf_counter() - t0
+    return _Phase(diagram, h, simulator, strategy, loggers, state["reason"], wall, build)
+
+
+#: Name the impedance controller gives itself (CartesianImpedanceController).
+_CONTROLLER = "cartesian_impedance_controller"
+
+
+def _replace_arm_target(builder, h, scenario: Scenario, probe_system) -> None:
+    """The demo's arm strategy (``strategies._add_arm_strategy``: the same
+    controller and gains) with its descent target replaced by ``probe_system``,
+    whose output ports carry the target's port names."""
+    from precise_insert.strategies import _add_arm_strategy
+
+    target = _add_arm_strategy(builder, h, scenario)
+    fed = [
+        (dst, index, src.get_output_port(out).get_name())
+        for (dst, index), (src, out) in builder.connection_map().items()
+        if src is target
+    ]
+    builder.RemoveSystem(target)
+    builder.AddNamedSystem("lateral_probe", probe_system)
+    for dst, index, name in fed:
+        builder.Connect(probe_system.GetOutputPort(name), dst.get_input_port(index))
+
+
+def _copy_state(src_system, src_root, dst_system, dst_root) -> None:
+    """Discrete and abstract state of ``src_system`` into its twin ``dst_system``."""
+    src = src_system.GetMyContextFromRoot(src_root)
+    dst = dst_system.GetMyMutableContextFromRoot(dst_root)
+    for i in range(src.num_discrete_state_groups()):
+        dst.SetDiscreteState(i, src.get_discrete_state(i).value())
+    for i in range(src.num_abstract_states()):
+        dst.get_mutable_abstract_state(i).SetFrom(src.get_abstract_state(i))
+
+
+def _probe_phase(scenario: Scenario, first: _Phase, probe: ProbeConfig) -> _Phase:
+    """Continue ``first`` in a twin diagram whose command source is a lateral probe.
+
+    The twin is the same station (same start draw) with the robot command
+    (stage) or the impedance target (arm) taken from the probe; the plant's
+    and the controller's states and the time carry over, so the simulation
+    continues where ``first`` stopped.
     """
+    from pydrake.systems.analysis import Simulator
     from pydrake.systems.framework import DiagramBuilder
+    from pydrake.systems.primitives import LogVectorOutput
 
     from precise_insert.station import add_insertion_station
-    from precise_insert.strategies import StageForceGuidedInsertion, StageStrategyGains
 
-    if scenario.robot.kind != "stage":
-        raise NotImplementedError(
-            f"scenario {scenario.name!r} uses the arm; the built-in arm strategy "
-            "(strategies._add_arm_strategy) is not implemented yet"
-        )
+    t0 = time.perf_counter()
+    src_root = first.simulator.get_context()
+    t_switch = src_root.get_time()
+    strategy_context = first.strategy.GetMyContextFromRoot(src_root)
     builder = DiagramBuilder()
-    h = add_insertion_station(builder=builder, scenario=scenario, seed=seed)
-    strategy = builder.AddNamedSystem(
-        _STRATEGY_NAME,
-        StageForceGuidedInsertion(
-            q0=h.q0,
-            X_WH=h.X_WH,
-            X_SE=h.X_SE,
-            insertion_depth=scenario.insertion_depth,
-            period=scenario.control_period,
-            gains=gains or StageStrategyGains(),
-        ),
+    h = add_insertion_station(
+        builder=builder, scenario=scenario, initial_pose_error=first.handles.initial_pose_error
     )
-    prober = builder.AddSystem(
-        _probe_class()(
-            X_WH=h.X_WH,
-            insertion_depth=scenario.insertion_depth,
-            travel=probe.travel_factor * scenario.hole.clearance,
-            settle_time=probe.settle_time,
-            ramp_time=probe.ramp_time,
-            period=scenario.control_period,
+    StageLateralProbe, ArmLateralProbe = _probe_classes()
+    clearance = scenario.hole.clearance
+    ramp = {
+        "travel": probe.travel(clearance),
+        "t_switch": t_switch,
+        "ramp_time": probe.ramp_duration(clearance),
+    }
+    carried = ["plant"]
+    if h.robot_kind == "stage":
+        q = first.strategy.get_output_port().Eval(strategy_context)
+        source = builder.AddNamedSystem("lateral_probe", StageLateralProbe(q_frozen=q, **ramp))
+        builder.Connect(source.get_output_port(), h.ports["stage_position_commanded"])
+    else:
+        X = first.strategy.GetOutputPort("X_WE_desired").Eval(strategy_context)
+        _replace_arm_target(
+            builder, h, scenario, ArmLateralProbe(X_WE_frozen=X, X_WH=h.X_WH, **ramp)
         )
-    )
-    builder.Connect(h.ports["wrench_sensor_measured"], strategy.get_input_port(0))
-    builder.Connect(h.ports["X_WE"], strategy.get_input_port(1))
-    builder.Connect(strategy.get_output_port(), prober.get_input_port(0))
-    builder.Connect(h.ports["X_WE"], prober.get_input_port(1))
-    builder.Connect(prober.get_output_port(), h.ports["stage_position_commanded"])
-    return builder.Build(), h, prober
-
-
-def start_pose(scenario: Scenario, error) -> "RigidTransform":  # noqa: F821
-    """X_HE at the start for a given InitialPoseError, by the station's rule.
-
-    R_HE = Rx(tilt x)·Ry(tilt y)·Rz(yaw); p_HEo = (x, y, standoff + h·sin|tilt|)
-    with h the peg's half extent, so the tilted tip clears the top face.
-    """
-    from pydrake.math import RigidTransform, RotationMatrix
-
-    R = (
-        RotationMatrix.MakeXRotation(error.tilt_xy[0])
-        @ RotationMatrix.MakeYRotation(error.tilt_xy[1])
-        @ RotationMatrix.MakeZRotation(error.yaw)
-    )
-    peg = scenario.peg
-    half = peg.radius * (math.sqrt(2.0) if peg.shape == "square" else 1.0)
-    half += 0.5 * (peg.num_pins - 1) * peg.pitch
-    lift = half * math.sin(math.hypot(*error.tilt_xy))
-    return RigidTransform(R, [error.p_xy[0], error.p_xy[1], scenario.robot.standoff + lift])
-
-
-def _stage_q(plant, context, h, X_WE) -> np.ndarray:
-    """Stage joints putting E at X_WE: rotary joints (Rx·Ry·Rz) first, then x, y, z."""
-    q = np.zeros(6)
-    plant.SetPositions(context, h.robot_instance, q)
-    R0 = plant.CalcRelativeTransform(context, plant.world_frame(), h.frame_E).rotation()
-    R = (R0.inverse() @ X_WE.rotation()).matrix()
-    q[3:] = [
-        math.atan2(-R[1, 2], R[2, 2]),
-        math.asin(max(-1.0, min(1.0, R[0, 2]))),
-        math.atan2(-R[0, 1], R[0, 0]),
-    ]
-    plant.SetPositions(context, h.robot_instance, q)
-    p = plant.CalcRelativeTransform(context, plant.world_frame(), h.frame_E).translation()
-    q[:3] = X_WE.translation() - p
-    plant.SetPositions(context, h.robot_instance, q)
-    return q
+        carried.append(_CONTROLLER)
+    period = scenario.time_step  # the demo's loggers sample every plant step too
+    loggers = {
+        "plant_state": LogVectorOutput(h.plant.get_state_output_port(), builder, period),
+        "F_E_W_true": LogVectorOutput(h.ports["F_E_W_true"], builder, period),
+    }
+    diagram = builder.Build()
+    simulator = Simulator(diagram)
+    root = simulator.get_mutable_context()
+    root.SetTime(t_switch)
+    for name in carried:
+        _copy_state(
+            first.diagram.GetSubsystemByName(name),
+            src_root,
+            diagram.GetSubsystemByName(name),
+            root,
+        )
+    simulator.Initialize()
+    build = time.perf_counter() - t0
+    t0 = time.perf_counter()
+    simulator.AdvanceTo(t_switch + probe.duration(clearance))
+    wall = time.perf_counter() - t0
+    return _Phase(diagram, h, simulator, None, loggers, "probed", wall, build)
 
 
 def run_trial(
@@ -285,88 +419,73 @@ def run_trial(
     seed: int | None = None,
     probe: ProbeConfig | None = None,
     duration: float | None = None,
-    force_limit: float = 30.0,
+    force_limit: float | None = None,
     gains=None,
-    start=None,
+    initial_pose_error=None,
 ) -> Trial:
-    """Insert with the built-in strategy, then probe the wall; record X_HE.
+    """Insert with the demo's built-in strategy, then probe the wall; record X_HE.
+
+    Phase 1 is :func:`precise_insert.strategies.build_demo_diagram` (station,
+    built-in stage or arm strategy, loggers), run until the part has been
+    ``insertion_depth`` deep for ``probe.settle_time``. Phase 2 continues that
+    state in a twin diagram where a lateral probe replaces the strategy's
+    command (stage) or the descent target of the impedance controller (arm)
+    for ``probe.duration(clearance)``; when that is zero there is no phase 2.
 
     Args:
-        scenario: validated stage scenario.
+        scenario: validated scenario (stage or arm).
         seed: initial pose seed (default ``scenario.seed``).
         probe: probe timing (default ProbeConfig()).
         duration: time limit of the insertion phase, s (default scenario.duration).
-        force_limit: |f| of the true contact force that aborts the run, N.
-        gains: StageStrategyGains of the built-in strategy (default gains).
-        start: an InitialPoseError that replaces the sampled one (exact start
-            poses for tests); the stage and the strategy's targets start there.
+        force_limit: |f| of the true contact force that aborts the run, N
+            (default: the strategy gains' ``force_limit``).
+        gains: StageStrategyGains of the built-in stage strategy (default gains).
+        initial_pose_error: an exact InitialPoseError replacing the seeded draw.
+
+    Raises:
+        ValueError: non-positive ``duration`` or ``force_limit``, bad probe values.
     """
-    from pydrake.systems.analysis import Simulator
-    from pydrake.systems.framework import EventStatus
+    from precise_insert.strategies import StageStrategyGains
 
     probe = (probe or ProbeConfig()).validate()
     duration = scenario.duration if duration is None else float(duration)
     if not math.isfinite(duration) or duration <= 0:
-        raise ValueError(f"duration must be > 0, got {duration!r}")
-    t0 = time.perf_counter()
-    diagram, h, prober = build_probe_diagram(scenario, seed=seed, probe=probe, gains=gains)
-    simulator = Simulator(diagram)
-    if start is not None:
-        root = simulator.get_mutable_context()
-        plant_context = h.plant.GetMyMutableContextFromRoot(root)
-        q = _stage_q(h.plant, plant_context, h, h.X_WH @ start_pose(scenario, start))
-        strategy = diagram.GetSubsystemByName(_STRATEGY_NAME)
-        x = strategy.GetMyMutableContextFromRoot(root).get_mutable_discrete_state(0)
-        for i in range(6):
-            x.SetAtIndex(i, q[i])
-    build_time = time.perf_counter() - t0
-    X_port, F_port = h.ports["X_WE"], h.ports["F_E_W_true"]
-    X_HW = h.X_WH.inverse()
-    log_t, log_X, log_F = [], [], []
-    state = {"reason": "probed", "probe_at": None, "inserted": False}
-    probe_len = probe.ramp_time + probe.hold_time
-
-    def monitor(root):
-        t = root.get_time()
-        X_HE = (X_HW @ X_port.Eval(X_port.get_system().GetMyContextFromRoot(root))).GetAsMatrix4()
-        F = F_port.Eval(F_port.get_system().GetMyContextFromRoot(root))
-        if not (np.all(np.isfinite(X_HE)) and np.all(np.isfinite(F))):
-            state["reason"] = "non_finite"
-            return EventStatus.ReachedTermination(diagram, "non-finite state")
-        log_t.append(t)
-        log_X.append(X_HE)
-        log_F.append(np.array(F))
-        state["inserted"] |= -X_HE[2, 3] >= scenario.insertion_depth
-        if state["probe_at"] is None:
-            started = prober.probe_started_at(prober.GetMyContextFromRoot(root))
-            if started is not None:
-                state["probe_at"] = len(log_t) - 1
-                state["probe_t"] = started
-            elif np.linalg.norm(F[3:]) > force_limit:
-                state["reason"] = "force_limit"
-                return EventStatus.ReachedTermination(diagram, "force limit")
-            elif t >= duration:
-                state["reason"] = "time_limit"
-                return EventStatus.ReachedTermination(diagram, "time limit")
-        elif t >= state["probe_t"] + probe_len:
-            return EventStatus.ReachedTermination(diagram, "probe done")
-        return EventStatus.Succeeded()
-
-    simulator.set_monitor(monitor)
-    simulator.Initialize()
-    start = time.perf_counter()
-    simulator.AdvanceTo(duration + probe.settle_time + probe_len + 1.0)
-    wall = time.perf_counter() - start
+        raise ValueError(f"duration must be > 0 s, got {duration!r}")
+    if force_limit is None:
+        force_limit = (gains or StageStrategyGains()).force_limit
+    if not math.isfinite(force_limit) or force_limit <= 0:
+        raise ValueError(f"force_limit must be > 0 N, got {force_limit!r}")
+    first = _insertion_phase(
+        scenario,
+        seed=seed,
+        initial_pose_error=initial_pose_error,
+        gains=gains,
+        duration=duration,
+        settle_time=probe.settle_time,
+        force_limit=force_limit,
+    )
+    t, X_HE, F = first.logs()
+    phases, probe_index, reason = [first], None, first.reason
+    if reason == "settled":
+        reason = "inserted"
+        if probe.duration(scenario.hole.clearance) > 0:
+            second = _probe_phase(scenario, first, probe)
+            phases.append(second)
+            t2, X2, F2 = second.logs(since=t[-1])
+            probe_index, reason = len(t), "probed"
+            t, X_HE, F = np.concatenate([t, t2]), np.concatenate([X_HE, X2]), np.vstack([F, F2])
+    if reason == "probed" and not (np.all(np.isfinite(X_HE)) and np.all(np.isfinite(F))):
+        reason = "non_finite"
     return Trial(
-        inserted=bool(state["inserted"]),
-        termination=state["reason"],
-        t=np.array(log_t),
-        X_HE=np.array(log_X).reshape(-1, 4, 4),
-        F_E_W=np.array(log_F).reshape(-1, 6),
-        probe_index=state["probe_at"],
-        sim_time_s=float(simulator.get_context().get_time()),
-        wall_time_s=float(wall),
-        build_time_s=float(build_time),
+        inserted=bool(np.any(-X_HE[:, 2, 3] >= scenario.insertion_depth)),
+        termination=reason,
+        t=t,
+        X_HE=X_HE,
+        F_E_W=F,
+        probe_index=probe_index,
+        sim_time_s=float(phases[-1].simulator.get_context().get_time()),
+        wall_time_s=float(sum(p.wall_time_s for p in phases)),
+        build_time_s=float(sum(p.build_time_s for p in phases)),
     )
 
 
@@ -393,7 +512,10 @@ def measure(scenario: Scenario, trial, *, name: str, engine: str) -> dict:
         "name": name,
         "engine": engine,
         "clearance_m": clearance,
-        "facet_error_m": facet_error(scenario.peg.radius, scenario.contact.peg_resolution_hint),
+        # a square peg is a box: its flat sides carry no facet error
+        "facet_error_m": 0.0
+        if scenario.peg.shape == "square"
+        else facet_error(scenario.peg.radius, scenario.contact.peg_resolution_hint),
         "hole_facet_error_m": float(scenario.peg.radius * (1 - math.cos(math.pi / sides))),
         "lateral_travel_m": travel,
         "travel_over_clearance": None if travel is None else travel / clearance,
@@ -411,19 +533,59 @@ def measure(scenario: Scenario, trial, *, name: str, engine: str) -> dict:
     }
 
 
-def bench_drake(scenario: Scenario, *, name: str | None = None, probe: ProbeConfig | None = None):
-    """Run and measure one Drake row; arm scenarios give a row with ``missing``."""
+def zero_error_check(scenario: Scenario) -> dict:
+    """Does the demo's runner insert from the exact zero pose error?
+
+    Runs :func:`precise_insert.strategies.run_insertion` with
+    ``initial_pose_error=InitialPoseError()`` (no offset, tilt or yaw).
+
+    Returns:
+        ``{"inserted_at_zero_error": bool, "zero_error_termination": str,
+        "zero_error_depth_m": float}``.
+    """
+    from precise_insert.scenarios import InitialPoseError
+    from precise_insert.strategies import run_insertion
+
+    run = run_insertion(scenario, initial_pose_error=InitialPoseError())
+    return {
+        "inserted_at_zero_error": bool(run.inserted),
+        "zero_error_termination": run.termination,
+        "zero_error_depth_m": float(run.depth_m),
+    }
+
+
+def bench_drake(
+    scenario: Scenario,
+    *,
+    name: str | None = None,
+    probe: ProbeConfig | None = None,
+    zero_error: bool = True,
+) -> dict:
+    """Run and measure one Drake row (stage or arm scenario).
+
+    Args:
+        scenario: the scenario; its seed sets the start draw.
+        name: row name (default ``scenario.name``).
+        probe: probe settings.
+        zero_error: also run :func:`zero_error_check` and add its fields.
+
+    A RuntimeError of the build or the simulation (e.g. no inverse-kinematics
+    solution) gives a row with ``error`` instead of the measurements, so that
+    every preset keeps its row.
+    """
     name = name or scenario.name
     try:
-        trial = run_trial(scenario, probe=probe)
-    except NotImplementedError as err:
+        row = measure(scenario, run_trial(scenario, probe=probe), name=name, engine="drake")
+        if zero_error:
+            row.update(zero_error_check(scenario))
+    except RuntimeError as err:
         return {
             "name": name,
             "engine": "drake",
             "clearance_m": scenario.hole.clearance,
-            "missing": str(err),
+            "error": f"{type(err).__name__}: {err}",
         }
-    return measure(scenario, trial, name=name, engine="drake")
+    return row
 
 
 def machine_info() -> dict:
@@ -515,7 +677,10 @@ def run(args: argparse.Namespace, scenario: Scenario) -> dict:
         result["sweep"] = [
             {
                 **bench_drake(
-                    apply_overrides(reference, sets), name=f"{REFERENCE}[{label}]", probe=probe
+                    apply_overrides(reference, sets),
+                    name=f"{REFERENCE}[{label}]",
+                    probe=probe,
+                    zero_error=False,
                 ),
                 "overrides": sets,
             }
@@ -528,21 +693,25 @@ def _fmt(value, scale: float, digits: int = 1) -> str:
     return "—" if value is None else f"{value * scale:.{digits}f}"
 
 
+def _zero(row: dict) -> str:
+    return "—" if "inserted_at_zero_error" not in row else str(row["inserted_at_zero_error"])
+
+
 def format_human(result: dict) -> str:
     """The rows as a fixed-width table (µm for lengths)."""
     head = (
         f"{'scenario':34s} {'engine':7s} {'clear µm':>8s} {'facet µm':>8s} "
-        f"{'travel µm':>9s} {'pen µm':>7s} {'RTF':>6s}  inserted"
+        f"{'travel µm':>9s} {'pen µm':>7s} {'RTF':>6s} {'zero-err':>8s}  inserted"
     )
     lines = [f"machine: {result['machine']['nproc']} × {result['machine']['cpu_model']}", head]
     for row in result["scenarios"] + result.get("sweep", []):
-        if "missing" in row:
-            lines.append(f"{row['name']:34s} {row['engine']:7s} missing: {row['missing']}")
+        if "error" in row:
+            lines.append(f"{row['name']:34s} {row['engine']:7s} error: {row['error']}")
             continue
         lines.append(
             f"{row['name']:34s} {row['engine']:7s} {_fmt(row['clearance_m'], 1e6):>8s} "
             f"{_fmt(row['facet_error_m'], 1e6):>8s} {_fmt(row['lateral_travel_m'], 1e6):>9s} "
-            f"{_fmt(row['max_penetration_m'], 1e6):>7s} {row['real_time_factor']:6.2f}  "
-            f"{row['inserted']} ({row['termination']})"
+            f"{_fmt(row['max_penetration_m'], 1e6):>7s} {row['real_time_factor']:6.2f} "
+            f"{_zero(row):>8s}  {row['inserted']} ({row['termination']})"
         )
     return "\n".join(lines)

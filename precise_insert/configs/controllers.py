@@ -76,7 +76,8 @@ class ImpedanceGains:
             was last computed, rad (revolute) or m (prismatic); it is cached
             in the controller's Context in between. 0 recomputes it at every
             update. At the default 1e-3 the cached D differs from the exact
-            one by well under 1 % on the shipped arm (tests/controllers).
+            one by less than 1 % (spectral norm, relative; 0.7 % worst over
+            200 random states of the shipped arm; tests/controllers).
         nullspace_stiffness: joint-space posture stiffness projected into
             the null space of J, N·m/rad.
         nullspace_damping: joint-space posture damping, N·m·s/rad.

@@ -97,7 +97,9 @@ class ObservationConfig:
         """Raise ValueError/TypeError naming the field; returns self."""
         for name in ("wrench", "pose_error", "depth"):
             if not isinstance(getattr(self, name), bool):
-                raise TypeError(f"{prefix}.{name} must be true or false, got {getattr(self, name)!r}")
+                raise TypeError(
+                    f"{prefix}.{name} must be true or false, got {getattr(self, name)!r}"
+                )
         if self.wrench_axes not in OBSERVATION_WRENCH_AXES:
             raise ValueError(
                 f"{prefix}.wrench_axes must be one of {OBSERVATION_WRENCH_AXES}, "
@@ -222,11 +224,15 @@ class InsertionEnvConfig:
         _positive(f"{prefix}.policy_hz", self.policy_hz)
         _int_at_least(f"{prefix}.max_episode_steps", self.max_episode_steps, 1)
         if len(self.residual_limit):
-            _vector(f"{prefix}.residual_limit", self.residual_limit, self.action_size, positive=True)
+            _vector(
+                f"{prefix}.residual_limit", self.residual_limit, self.action_size, positive=True
+            )
         if self.goal_noise_std is not None:
             _vector(f"{prefix}.goal_noise_std", self.goal_noise_std, 3)
         if not isinstance(self.gmr_policy_path, str):
-            raise TypeError(f"{prefix}.gmr_policy_path must be a string, got {self.gmr_policy_path!r}")
+            raise TypeError(
+                f"{prefix}.gmr_policy_path must be a string, got {self.gmr_policy_path!r}"
+            )
         _vector(f"{prefix}.gmr_step_limit", self.gmr_step_limit, 3, positive=True)
         self.observation.validate(f"{prefix}.observation")
         self.termination.validate(f"{prefix}.termination")
@@ -287,7 +293,9 @@ class DiscreteEnvConfig:
         _int_at_least(f"{prefix}.max_episode_steps", self.max_episode_steps, 1)
         for name in ("modulate", "require_bottom_force"):
             if not isinstance(getattr(self, name), bool):
-                raise TypeError(f"{prefix}.{name} must be true or false, got {getattr(self, name)!r}")
+                raise TypeError(
+                    f"{prefix}.{name} must be true or false, got {getattr(self, name)!r}"
+                )
         _vector(f"{prefix}.state_scale", self.state_scale, 7, positive=True)
         for name in ("inserted_force", "force_limit", "jam_force"):
             _positive(f"{prefix}.{name}", getattr(self, name))

@@ -7,7 +7,8 @@ Modules (imported lazily by the caller; nothing heavy here):
   ``add_hybrid_force_impedance_controller``.
 - :mod:`.admittance`: stage admittance, ``add_stage_admittance_controller``.
 - :mod:`.blend`: nominal controller + decaying blend (seed 002 eqs 7–8).
-- :mod:`.discrete_actions`: the five stage actions of seed 000 with K = e^r.
+- :mod:`.discrete_actions`: the five stage actions of seed 000 with K = e^r
+  (``DiscreteActionSet`` table, ``DiscreteActionSystem`` LeafSystem).
 - :mod:`.skills`: approach / slide / pivot / push, monitors and sequencer (seed 003).
 - :mod:`.allocation`: OSQP torque allocation.
 - :mod:`.wiring`: ``add_default_controller`` for a station and a scenario.

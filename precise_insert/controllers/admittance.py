@@ -32,7 +32,7 @@ def admittance_step(
     gains: AdmittanceGains,
     h: float,
 ) -> tuple[np.ndarray, np.ndarray]:
-    """One semi-implicit Euler step of the virtual dynamics.
+    """One semi-implicit Euler step of the virtual dynamics (reference form).
 
     Args:
         x: (6,) virtual position, m / rad.
@@ -46,9 +46,12 @@ def admittance_step(
         (x_next, xd_next), each (6,).
     """
     M, K, D = (np.asarray(getattr(gains, n), dtype=float) for n in ("mass", "stiffness", "damping"))
-    acc = (f_ext - D * xd - K * (x - x_des)) / M
     vmax = np.asarray(gains.max_speed, dtype=float)
-    xd_next = np.clip(xd + h * acc, -vmax, vmax)
+    return _step(x, xd, f_ext, x_des, h / M, K, D, vmax, h)
+
+
+def _step(x, xd, f_ext, x_des, h_over_m, K, D, vmax, h):
+    xd_next = np.clip(xd + h_over_m * (f_ext - D * xd - K * (x - x_des)), -vmax, vmax)
     return x + h * xd_next, xd_next
 
 
@@ -87,7 +90,7 @@ class StageAdmittanceController(LeafSystem):
         q0 = np.asarray(q0, dtype=float)
         if q0.shape != (6,) or not np.all(np.isfinite(q0)):
             raise ValueError(f"q0 must be 6 finite values, got {q0!r}")
-        M = np.asarray(gains.mass)
+        M = np.asarray(gains.mass, dtype=float)
         omega_h = float(np.max(np.sqrt(np.asarray(gains.stiffness) / M)) * control_period)
         dhm = float(np.max(np.asarray(gains.damping) / M) * control_period)
         if omega_h > MAX_OMEGA_H:
@@ -103,6 +106,11 @@ class StageAdmittanceController(LeafSystem):
         self.discrete_bound = {"omega_h": omega_h, "damping_h_over_inertia": dhm}
         self._gains, self._h, self._q0 = gains, float(control_period), q0
         self._res = np.asarray(gains.resolution, dtype=float)
+        # Gains as arrays once (the update runs every period).
+        self._h_over_m = self._h / M
+        self._K = np.asarray(gains.stiffness, dtype=float)
+        self._Dv = np.asarray(gains.damping, dtype=float)
+        self._vmax = np.asarray(gains.max_speed, dtype=float)
         self._F_port = self.DeclareVectorInputPort("F_E_W_measured", 6)
         self._des_port = self.DeclareVectorInputPort("stage_position_desired", 6)
         self._x_index = self.DeclareDiscreteState(BasicVector(np.concatenate([q0, np.zeros(6)])))
@@ -113,12 +121,15 @@ class StageAdmittanceController(LeafSystem):
     def _update(self, context, discrete_state) -> None:
         s = context.get_discrete_state(self._x_index).get_value()
         F = self._F_port.Eval(context)
-        f_ext = np.concatenate([F[3:], F[:3]])
+        f_ext = F[[3, 4, 5, 0, 1, 2]]
         x_des = self._des_port.Eval(context) if self._des_port.HasValue(context) else self._q0
-        x, xd = admittance_step(s[:6], s[6:], f_ext, x_des, self._gains, self._h)
-        if not (np.all(np.isfinite(x)) and np.all(np.isfinite(xd))):
+        x, xd = _step(
+            s[:6], s[6:], f_ext, x_des, self._h_over_m, self._K, self._Dv, self._vmax, self._h
+        )
+        state = np.concatenate([x, xd])
+        if not np.isfinite(state).all():
             raise RuntimeError(f"admittance state became non-finite: {x!r}")
-        discrete_state.get_mutable_vector(self._x_index).SetFromVector(np.concatenate([x, xd]))
+        discrete_state.get_mutable_vector(self._x_index).SetFromVector(state)
         discrete_state.get_mutable_vector(self._out_index).SetFromVector(quantize(x, self._res))
 
 

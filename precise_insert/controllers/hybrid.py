@@ -14,7 +14,8 @@ bled to zero (rate ``back_calculation``) while out of contact (|f_app| below
 ``contact_threshold``), so losing contact does not wind the integrator up.
 The tilt limit clamps the desired orientation to a cone of half-angle
 ``tilt_limit`` about world +z and drops feed-forward torques that would tilt
-the tool further once it is at the limit.
+the tool further once it is at the limit. The modal damping of the
+impedance axes is cached in the Context as in :mod:`.impedance`.
 """
 
 import math

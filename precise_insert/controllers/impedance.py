@@ -11,6 +11,9 @@ S·(a′ − P) inside −Jᵀ(…); the sign that makes a spring is e = P − a
 is what this module uses. Without a damping matrix, D comes from a damping
 ratio ζ and the task-space inertia Λ(q) by modal design: with Sφ = ω²Λφ,
 ΦᵀΛΦ = I, D = ΛΦ diag(2ζω) ΦᵀΛ, so each task-space mode has ratio ζ.
+That D is kept in the Context (discrete state: [q at which it was computed;
+D row-major]) and recomputed once the robot has moved more than
+``gains.damping_refresh_tolerance`` (0: at every update).
 """
 
 import numpy as np
@@ -25,13 +28,20 @@ from precise_insert.controllers._arm_model import ArmTerms
 from precise_insert.controllers.limits import check_discrete_bound, pose_error_matrix
 
 
+def _exact_zeros(w2: np.ndarray) -> np.ndarray:
+    """ω² with values below ``1e-12 · max ω²`` (rounding noise about 0) set to 0."""
+    return np.where(w2 > 1e-12 * max(float(w2.max()), 0.0), w2, 0.0)
+
+
 def modal_damping(S: np.ndarray, Lambda: np.ndarray, zeta: float) -> np.ndarray:
     """Damping giving every mode of Λ ẍ + D ẋ + S x = 0 the ratio ζ.
 
     The generalized symmetric eigenproblem S φ = ω² Λ φ (ΦᵀΛΦ = I) is solved
     by LAPACK ``dsygvd`` directly (what ``scipy.linalg.eigh(S, Λ)`` wraps,
-    without its per-call checks); S may be singular (zero-stiffness axes get
-    zero damping).
+    without its per-call checks); S may be singular: zero-stiffness axes get
+    zero damping, and eigenvalues ω² below 1e-12·max ω² count as exact zeros
+    (their rounding noise would otherwise enter D through the square root, at
+    ~1e-7 relative).
 
     Args:
         S: (k, k) symmetric positive semi-definite stiffness.
@@ -48,7 +58,7 @@ def modal_damping(S: np.ndarray, Lambda: np.ndarray, zeta: float) -> np.ndarray:
     if info != 0:
         raise ValueError(f"task-space inertia must be positive definite, got {Lambda!r}")
     LP = Lambda @ Phi
-    D = (LP * (2.0 * zeta * np.sqrt(np.maximum(w2, 0.0)))) @ LP.T
+    D = (LP * (2.0 * zeta * np.sqrt(_exact_zeros(w2)))) @ LP.T
     return 0.5 * (D + D.T)
 
 
@@ -138,8 +148,10 @@ class CartesianImpedanceController(ArmTorqueController):
         """(6,) spatial force on E at Eo in W, Drake order, from the impedance law, N·m / N."""
         T_WD = self._X_des_port.Eval(context).GetAsMatrix4()
         e = pose_error_matrix(terms.T_WE, T_WD)
-        D = self._D if self._D is not None else self._cached_damping(
-            context, terms, self.damping_matrix
+        D = (
+            self._D
+            if self._D is not None
+            else self._cached_damping(context, terms, self.damping_matrix)
         )
         V = terms.V_WE
         if self._V_des_port.HasValue(context):

@@ -60,9 +60,7 @@ def pose_error_matrix(T_WE: np.ndarray, T_WD: np.ndarray) -> np.ndarray:
     s = 1.0 + r0 + r4 + r8
     p = (T_WE[:3, 3] - T_WD[:3, 3]).tolist()
     if s < _FAST_TRACE_MIN:
-        rot = orientation_error(
-            RotationMatrix(T_WE[:3, :3]), RotationMatrix(T_WD[:3, :3])
-        ).tolist()
+        rot = orientation_error(RotationMatrix(T_WE[:3, :3]), RotationMatrix(T_WD[:3, :3])).tolist()
     else:
         k = 1.0 / math.sqrt(s)
         rot = [(r7 - r5) * k, (r2 - r6) * k, (r3 - r1) * k]

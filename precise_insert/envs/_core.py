@@ -31,14 +31,17 @@ from precise_insert.scenarios import (
     make_scenario,
     sample_initial_pose_error,
 )
-from precise_insert.station import StationHandles, add_insertion_station
+from precise_insert.station import (
+    StationHandles,
+    add_insertion_station,
+    initial_X_HE,
+    robot_positions_for,
+)
 
-# The station's start-pose helpers are private there (a public helper is
-# requested from the station's owner).
-from precise_insert.station import _arm_q_for, _initial_X_HE, _xyz_euler  # noqa: E402
 
-
-def load_env_scenario(name: str, overrides: list[str], field_name: str = "env.scenario") -> Scenario:
+def load_env_scenario(
+    name: str, overrides: list[str], field_name: str = "env.scenario"
+) -> Scenario:
     """The preset ``name`` with ``dotted.key=value`` overrides, validated.
 
     Raises:
@@ -108,31 +111,10 @@ class StationSim:
         error: InitialPoseError | None = None
         if X_HE is None:
             error = sample_initial_pose_error(self.scenario.pose_error, rng)
-            X_HE = _initial_X_HE(self.scenario, error)
+            X_HE = initial_X_HE(self.scenario, error)
         h = self.handles
-        X_WE = h.X_WH @ X_HE
-        if h.robot_kind == "stage":
-            q0 = self._stage_q(X_WE)
-        else:
-            q0 = _arm_q_for(h.plant, h.robot_instance, h.frame_E, X_WE)
+        q0 = robot_positions_for(h, h.X_WH @ X_HE)
         return np.asarray(q0, dtype=float), error
-
-    def _stage_q(self, X_WE: RigidTransform) -> np.ndarray:
-        """Stage joints putting E at X_WE: rotary joints from R_WE = R_WE(0)·Rx·Ry·Rz,
-        then the prismatic joints (along W's axes) shift E onto p_WE."""
-        h = self.handles
-        plant, robot = h.plant, h.robot_instance
-        ctx = plant.CreateDefaultContext()
-        q = np.zeros(6)
-        plant.SetPositions(ctx, robot, q)
-        R0 = h.frame_E.CalcPoseInWorld(ctx).rotation()
-        q[3:] = _xyz_euler((R0.inverse() @ X_WE.rotation()).matrix())
-        plant.SetPositions(ctx, robot, q)
-        q[:3] = X_WE.translation() - h.frame_E.CalcPoseInWorld(ctx).translation()
-        plant.SetPositions(ctx, robot, q)
-        if not h.frame_E.CalcPoseInWorld(ctx).IsNearlyEqualTo(X_WE, 1e-9):
-            raise RuntimeError("stage start pose could not be reached (rotary axes coupling)")
-        return q
 
     def reset(self, q0: np.ndarray) -> None:
         """Restore the default context and put the robot at rest at ``q0``.
@@ -149,8 +131,7 @@ class StationSim:
         for hook in self.reset_hooks:
             hook(ctx, q0)
         if self.wrench.kind == "sensed":
-            reading = self.eval(h.ports["wrench_sensor_measured"])
-            reset_wrench_source(self.wrench, ctx, np.array(reading, dtype=float))
+            reset_wrench_source(self.wrench, ctx, self.X_WE())
 
     def fix(self, name: str, value) -> None:
         """Fix the exported input ``name`` to ``value`` (vector or abstract)."""

@@ -30,14 +30,19 @@ from precise_insert.envs._core import StationSim
 
 
 class _Base:
-    """Shared goal bookkeeping: P_g (true insertion goal) and P_gc (assumed)."""
+    """Shared goal bookkeeping: P_g (true goal) and P_gc (assumed).
+
+    P_g is E fully in the hole part (depth ``hole.depth`` on the hole axis);
+    success is counted earlier, at ``insertion_depth``, so a controller with
+    a small steady-state error still reaches it.
+    """
 
     add_controller = None
 
     def __init__(self, cfg: InsertionEnvConfig, scenario, limit: np.ndarray) -> None:
         self.limit = np.asarray(limit, dtype=float)
         self._noise = np.asarray(cfg.resolved_goal_noise(), dtype=float)
-        self._depth = scenario.insertion_depth
+        self._depth = scenario.hole.depth
         self.p_goal = np.zeros(3)
         self.p_goal_assumed = np.zeros(3)
 
@@ -51,7 +56,9 @@ class _Base:
         """Base action at the current state, physical units."""
         raise NotImplementedError
 
-    def apply(self, sim: StationSim, base: np.ndarray, residual: np.ndarray) -> None:  # pragma: no cover
+    def apply(
+        self, sim: StationSim, base: np.ndarray, residual: np.ndarray
+    ) -> None:  # pragma: no cover
         """Fix the controller inputs for base + residual (physical units)."""
         raise NotImplementedError
 
@@ -72,7 +79,9 @@ class BlendBase(_Base):
 
     def reset(self, sim, rng, q0):
         super().reset(sim, rng, q0)
-        sim.fix("X_WE_desired", RigidTransform(sim.handles.X_WH.rotation(), sim.X_WE().translation()))
+        sim.fix(
+            "X_WE_desired", RigidTransform(sim.handles.X_WH.rotation(), sim.X_WE().translation())
+        )
 
     def base_action(self, sim):
         from precise_insert.controllers.blend import nominal_action

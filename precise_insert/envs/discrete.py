@@ -100,7 +100,8 @@ class DiscreteInsertionEnv(gym.Env):
             )
         if isinstance(action, np.ndarray) and action.shape == ():
             action = action.item()
-        if not self.action_space.contains(np.int64(action)) or isinstance(action, bool):
+        valid = isinstance(action, (int, np.integer)) and not isinstance(action, bool)
+        if not valid or not 0 <= action < NUM_ACTIONS:
             raise ValueError(f"action must be an int in [0, {NUM_ACTIONS}), got {action!r}")
         index = int(action)
         modulation = self.actions.modulation(self._last_reward)

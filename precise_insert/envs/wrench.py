@@ -74,6 +74,18 @@ class SensedContactWrench(LeafSystem):
         torque = tau_r + np.cross(p_EoSo, f_r) - np.cross(p_EoCm, self._weight)
         return np.concatenate([torque, force])
 
+    def static_reading(self, X_WE: RigidTransform) -> np.ndarray:
+        """(6,) reading in S of the part hanging free at rest at X_WE (zero contact).
+
+        The inverse of :meth:`contact_wrench` at zero contact: f_r = m g and
+        τ_r = (p_WCm − p_WSo) × m g, re-expressed in S.
+        """
+        X_WS = X_WE @ self._X_ES
+        p_WCm = X_WE @ self._p_ECm
+        torque_W = np.cross(p_WCm - X_WS.translation(), self._weight)
+        R_SW = X_WS.rotation().matrix().T
+        return np.concatenate([R_SW @ torque_W, R_SW @ self._weight])
+
     def _calc_F_E_W_estimated(self, context: Context, output: BasicVector) -> None:
         reading = np.asarray(self._reading.Eval(context), dtype=float)
         output.SetFromVector(self.contact_wrench(reading, self._pose.Eval(context)))
@@ -88,6 +100,7 @@ class WrenchSource:
         port: output port of F_E_W (6, about Eo, in W, Drake order).
         sensor: the FTSensorModel ("sensed" only).
         lowpass: the ButterworthLowpass ("sensed" only).
+        converter: the SensedContactWrench ("sensed" only).
         observer: the EKF observer ("estimated" only).
     """
 
@@ -95,6 +108,7 @@ class WrenchSource:
     port: OutputPort
     sensor: object = None
     lowpass: object = None
+    converter: object = None
     observer: object = None
 
 
@@ -141,7 +155,9 @@ def add_wrench_source(
         builder.Connect(sensor.GetOutputPort("wrench_sensor_measured"), lowpass.get_input_port())
         builder.Connect(lowpass.get_output_port(), convert.GetInputPort("wrench_sensor_estimated"))
         builder.Connect(station.ports["X_WE"], convert.GetInputPort("X_WE"))
-        return WrenchSource(kind, convert.get_output_port(), sensor=sensor, lowpass=lowpass)
+        return WrenchSource(
+            kind, convert.get_output_port(), sensor=sensor, lowpass=lowpass, converter=convert
+        )
     if station.robot_kind != "arm":
         raise ValueError(
             f"estimation.wrench_source 'estimated' needs an arm (EKF on joint torques), "
@@ -166,8 +182,8 @@ def add_wrench_source(
     return WrenchSource(kind, observer.GetOutputPort("F_E_W_estimated"), observer=observer)
 
 
-def reset_wrench_source(source: WrenchSource, root_context: Context, reading_S: np.ndarray) -> None:
-    """Start the sensor chain in the steady state of a constant ideal reading.
+def reset_wrench_source(source: WrenchSource, root_context: Context, X_WE: RigidTransform) -> None:
+    """Start the sensor chain in the steady state of the part hanging at rest at X_WE.
 
     Without this the Butterworth filter starts from zero while the untared
     sensor reads the part's weight, a start-up transient that looks like a
@@ -179,14 +195,18 @@ def reset_wrench_source(source: WrenchSource, root_context: Context, reading_S: 
     Args:
         source: what :func:`add_wrench_source` returned.
         root_context: the diagram's context.
-        reading_S: (6,) ideal sensor reading at the initial state, S frame.
+        X_WE: the part's start pose (the reading is
+            :meth:`SensedContactWrench.static_reading`; a discrete plant reports
+            zero reaction forces before its first step).
     """
     if source.kind != "sensed":
         return
-    reading = np.asarray(reading_S, dtype=float)
+    reading = source.converter.static_reading(X_WE)
     sensor_ctx = source.sensor.GetMyMutableContextFromRoot(root_context)
     size = sensor_ctx.get_discrete_state(0).size()
     entry = np.concatenate([reading, np.zeros(7)])
     sensor_ctx.SetDiscreteState(0, np.tile(entry, size // entry.size))
     sensor_ctx.SetDiscreteState(3, reading)
-    source.lowpass.set_steady_state(source.lowpass.GetMyMutableContextFromRoot(root_context), reading)
+    source.lowpass.set_steady_state(
+        source.lowpass.GetMyMutableContextFromRoot(root_context), reading
+    )

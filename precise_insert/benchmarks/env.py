@@ -1,0 +1,136 @@
+"""``precise-insert bench env``: environment steps per second and the 2-worker speed-up.
+
+Per environment (its own scenario preset; the common ``--scenario`` option
+does not apply): steps per second of one env in this process (one core) at
+its default policy rate, zero actions (action 0 for the discrete env),
+resetting at episode ends and counting reset time. The GMR variant uses a
+synthetic one-component linear GMR policy (a stand-in for a fitted one; its
+cost per call is the same). Then the AsyncVectorEnv speed-up with 2 workers
+on the default InsertionEnv, side by side in the same run: (2·N steps /
+t_vector) / (N steps / t_single).
+
+JSON: ``{"envs": [{"id", "scenario", "policy_hz", "steps_per_s", ...}, ...],
+"vector_speedup_2": float}``.
+"""
+
+import argparse
+import time
+
+import numpy as np
+
+_VARIANTS = ("blend", "hybrid", "gmr", "discrete", "skill")
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    """Options of the benchmark."""
+    parser.add_argument("--steps", type=int, default=60, help="timed steps per env")
+    parser.add_argument("--skill-steps", type=int, default=4, help="timed steps of the skill env")
+    parser.add_argument(
+        "--variants", nargs="*", choices=_VARIANTS, help="envs to time (default: all)"
+    )
+    parser.add_argument("--vector-steps", type=int, default=60, help="steps per worker")
+
+
+def _linear_gmr():
+    from precise_insert.learning.gmm_gmr import GmrPolicy
+
+    B = np.diag([-1e-5, -1e-5, 1e-5])
+    cov = np.block([[B @ B.T + 1e-14 * np.eye(3), B], [B.T, np.eye(3)]])
+    mean = np.array([0.0, 0.0, -20e-6, 0.0, 0.0, 0.0])
+    return GmrPolicy.from_mixture(weights=[1.0], means=[mean], covariances=[cov], dim_a=3)
+
+
+def _make(variant: str):
+    from precise_insert.configs.envs import DiscreteEnvConfig, InsertionEnvConfig, SkillEnvConfig
+    from precise_insert.envs import ENV_IDS, make_env
+
+    if variant == "discrete":
+        return ENV_IDS[1], make_env(ENV_IDS[1], DiscreteEnvConfig())
+    if variant == "skill":
+        return ENV_IDS[2], make_env(ENV_IDS[2], SkillEnvConfig())
+    kwargs = {"gmr_policy": _linear_gmr()} if variant == "gmr" else {}
+    return ENV_IDS[0], make_env(ENV_IDS[0], InsertionEnvConfig(base_policy=variant), **kwargs)
+
+
+def _zero_action(env):
+    if env.action_space.shape == ():
+        return 0
+    return np.zeros(env.action_space.shape, np.float32)
+
+
+def _time_env(env, steps: int) -> tuple[float, dict]:
+    action = _zero_action(env)
+    env.reset(seed=0)
+    reasons: dict[str, int] = {}
+    start = time.perf_counter()
+    for _ in range(steps):
+        _, _, te, tr, info = env.step(action)
+        if te or tr:
+            key = info.get("termination_reason") or info.get("truncation_reason")
+            reasons[key] = reasons.get(key, 0) + 1
+            env.reset()
+    return steps / (time.perf_counter() - start), reasons
+
+
+def _vector_speedup(steps: int) -> dict:
+    import gymnasium as gym
+
+    from precise_insert.configs.envs import InsertionEnvConfig
+    from precise_insert.envs import ENV_IDS, env_factory
+
+    factory = env_factory(ENV_IDS[0], InsertionEnvConfig())
+    single, _ = _time_env(factory(), steps)
+    vec = gym.vector.AsyncVectorEnv([factory, factory])
+    try:
+        vec.reset(seed=[0, 1])
+        action = np.zeros((2, 3), np.float32)
+        start = time.perf_counter()
+        for _ in range(steps):
+            vec.step(action)
+        vector = 2 * steps / (time.perf_counter() - start)
+    finally:
+        vec.close()
+    return {"single_steps_per_s": single, "vector_steps_per_s": vector, "speedup": vector / single}
+
+
+def run(args: argparse.Namespace, scenario) -> dict:
+    """Time each env and the vector speed-up (``scenario`` is not used: envs name theirs)."""
+    if args.steps < 1 or args.skill_steps < 1 or args.vector_steps < 1:
+        raise ValueError(
+            f"--steps, --skill-steps and --vector-steps must be >= 1, got "
+            f"{args.steps}, {args.skill_steps}, {args.vector_steps}"
+        )
+    rows = []
+    for variant in args.variants or _VARIANTS:
+        env_id, env = _make(variant)
+        steps = args.skill_steps if variant == "skill" else args.steps
+        rate, reasons = _time_env(env, steps)
+        period = getattr(env, "policy_period", None)
+        rows.append(
+            {
+                "id": env_id,
+                "variant": variant,
+                "scenario": env.scenario.name,
+                "policy_hz": None if period is None else 1.0 / period,
+                "steps_per_s": rate,
+                "real_time_factor": None if period is None else rate * period,
+                "episode_ends": reasons,
+            }
+        )
+        env.close()
+    vector = _vector_speedup(args.vector_steps)
+    return {"envs": rows, "vector_speedup_2": vector["speedup"], "vector": vector}
+
+
+def format_human(result: dict) -> str:
+    """A table of the JSON result."""
+    lines = [f"{'id':38s} {'variant':9s} {'scenario':14s} {'Hz':>6s} {'steps/s':>8s} {'RTF':>6s}"]
+    for row in result["envs"]:
+        hz = "-" if row["policy_hz"] is None else f"{row['policy_hz']:.2f}"
+        rtf = "-" if row["real_time_factor"] is None else f"{row['real_time_factor']:.2f}"
+        lines.append(
+            f"{row['id']:38s} {row['variant']:9s} {row['scenario']:14s} {hz:>6s} "
+            f"{row['steps_per_s']:8.2f} {rtf:>6s}"
+        )
+    lines.append(f"AsyncVectorEnv speed-up with 2 workers: {result['vector_speedup_2']:.2f}x")
+    return "\n".join(lines)

@@ -1,0 +1,216 @@
+"""SkillEnv: seed 003's skill-parameter learning; one step = one slide skill.
+
+Episode: on reset the true hole is offset from the ideal (nominal) hole
+position by a uniform draw of ±``hole_offset`` per axis x, y; the peg starts
+above the *ideal* position and the (not learned) approach skill brings it
+onto the surface. Each step runs one slide skill of
+:mod:`precise_insert.controllers.skills` through ``run_skill_sequence`` with
+the agent's parameters until its monitors stop it (found, timeout, force).
+
+Geometry: the hole is welded in the station, so the draw moves the ideal
+position and the start pose instead of the hole; relative to the ideal hole
+this is the paper's setup. All observed positions are expressed relative to
+the ideal hole position, so the observation carries no trace of the offset.
+
+Action (Box [−1, 1]): "slide2" [ω, v_xy] or "slide4" [ω, v_xy, k, F_z],
+mapped linearly onto ω ∈ [−π/4, π/4] rad, v_xy ∈ [2.5, 10] mm/s,
+k ∈ [1e-4, 1e-3] m/(N·s), F_z ∈ [1, 20] N.
+
+Observation (28, seed 003 eq 5): [p_ideal, ô_{t−i} for i in 0, 4, 8, 12, 16]
+with ô = [F_xy, F_z, p_e]: the planar and axial contact force on the tip (N,
+observed wrench, W) and the tip position (m), sampled every
+``sample_period`` during the skills; p_ideal and p_e are relative to the
+ideal hole position (so p_ideal is the zero vector, kept for the layout).
+Forces are divided by ``force_scale``, positions by ``position_scale``.
+
+Reward: ``learning.rewards.distance_reward`` of the tip's planar distance to
+the true hole centre after the skill. Terminations: "inserted" when the
+slide finds the hole (seed 003's search-phase transition; with
+``join_after_found`` a push skill must then reach ``success_depth``, else
+"jammed"), "force_limit" from the skill monitor, "left_workspace" outside
+the K = 70 mm zone. Truncations: "time_limit" after ``max_skills`` slides,
+"simulator_failure".
+"""
+
+import copy
+import math
+from collections import deque
+
+import gymnasium as gym
+import numpy as np
+from pydrake.math import RigidTransform
+
+from precise_insert.configs.envs import SkillEnvConfig
+from precise_insert.controllers.skills import SkillObservation, SkillSpec, run_skill_sequence
+from precise_insert.envs import _wiring
+from precise_insert.envs._core import build_station_sim, load_env_scenario
+from precise_insert.learning.rewards import distance_out_of_zone, distance_reward
+
+LAGS = (0, 4, 8, 12, 16)
+OBS_SIZE = 3 + 5 * len(LAGS)
+_OBS_CLIP = 20.0
+_RANGES = (
+    ("slide_angle", -math.pi / 4, math.pi / 4),
+    ("slide_speed", 2.5e-3, 10e-3),
+    ("pd_factor", 1e-4, 1e-3),
+    ("contact_force", 1.0, 20.0),
+)
+
+
+class _SimulatorFailure(Exception):
+    pass
+
+
+def skill_parameters(action: np.ndarray) -> dict:
+    """SkillConfig overrides of an action in [−1, 1]^2 or [−1, 1]^4 (linear maps)."""
+    out = {}
+    for value, (name, lo, hi) in zip(action, _RANGES, strict=False):
+        out[name] = float(lo + 0.5 * (float(value) + 1.0) * (hi - lo))
+    return out
+
+
+class SkillEnv(gym.Env):
+    """Seed 003's slide-skill parameter environment (see module docstring).
+
+    Args:
+        config: SkillEnvConfig (copied, validated).
+        render_mode: only None is supported.
+    """
+
+    metadata = {"render_modes": []}
+
+    def __init__(self, config: SkillEnvConfig | None = None, *, render_mode=None) -> None:
+        super().__init__()
+        if config is not None and not isinstance(config, SkillEnvConfig):
+            raise TypeError(f"config must be a SkillEnvConfig, got {type(config).__name__}")
+        if render_mode is not None:
+            raise ValueError(f"render_mode must be None, got {render_mode!r}")
+        cfg = copy.deepcopy(config) if config is not None else SkillEnvConfig()
+        self.config = cfg.validate()
+        scenario = load_env_scenario(cfg.scenario, cfg.scenario_overrides)
+        self.scenario = scenario
+        self._skills = scenario.controller.skills.validate()
+        self._sim = build_station_sim(scenario=scenario, add_controller=_wiring.add_impedance)
+        ratio = cfg.sample_period / scenario.control_period
+        self._period = max(1, round(ratio)) * scenario.control_period
+        self._p_WH = self._sim.handles.X_WH.translation().copy()
+        self._R_WH = self._sim.handles.X_WH.rotation()
+        self._p_ideal = self._p_WH.copy()
+        self._samples: deque[np.ndarray] = deque(maxlen=LAGS[-1] + 1)
+        self._obs = None
+        self.observation_space = gym.spaces.Box(-_OBS_CLIP, _OBS_CLIP, (OBS_SIZE,), np.float32)
+        self.action_space = gym.spaces.Box(-1.0, 1.0, (cfg.action_size,), np.float32)
+        self._steps = 0
+        self._needs_reset = True
+        self._last = np.zeros(OBS_SIZE, np.float32)
+        self.np_random, _ = gym.utils.seeding.np_random(cfg.seed)
+
+    @property
+    def sim(self):
+        """The StationSim behind this env."""
+        return self._sim
+
+    @property
+    def hole_offset(self) -> np.ndarray:
+        """(2,) true hole position minus the ideal one in x, y of this episode, m."""
+        return (self._p_WH - self._p_ideal)[:2].copy()
+
+    def reset(self, *, seed: int | None = None, options: dict | None = None):
+        """New hole offset, start above the ideal position, run the approach skill."""
+        super().reset(seed=seed)
+        offset = self.np_random.uniform(-1.0, 1.0, 2) * self.config.hole_offset
+        self._p_ideal = self._p_WH - np.array([offset[0], offset[1], 0.0])
+        start = RigidTransform([-offset[0], -offset[1], self.scenario.robot.standoff])
+        sim = self._sim
+        q0, _ = sim.sample_q0(self.np_random, X_HE=start)
+        sim.reset(q0)
+        sim.fix("X_WE_desired", sim.X_WE())
+        sim.simulator.Initialize()
+        self._samples.clear()
+        self._steps, self._needs_reset = 0, False
+        info = {"hole_offset": self.hole_offset}
+        try:
+            report = self._run([SkillSpec("approach")])
+            info["approach_outcome"] = report.outcome
+        except _SimulatorFailure as err:
+            info["approach_outcome"] = f"simulator_failure: {err}"
+        self._last = self._observation()
+        return self._last, info
+
+    def step(self, action):
+        """Run one slide skill with the agent's parameters."""
+        if self._needs_reset:
+            raise RuntimeError("SkillEnv.step called before reset() or after the episode ended")
+        a = np.asarray(action, dtype=float).reshape(-1)
+        if a.shape != self.action_space.shape or not np.all(np.isfinite(a)):
+            raise ValueError(
+                f"action must be {self.action_space.shape[0]} finite values, got {action!r}"
+            )
+        params = skill_parameters(np.clip(a, -1.0, 1.0))
+        self._steps += 1
+        info = {"skill_parameters": params}
+        try:
+            report = self._run([SkillSpec("slide", params)])
+            outcome = report.outcome
+            if outcome == "found" and self.config.join_after_found:
+                outcome = self._run([SkillSpec("push")]).outcome
+                outcome = (
+                    "found"
+                    if outcome == "success"
+                    else ("jammed" if outcome == "timeout" else outcome)
+                )
+        except _SimulatorFailure as err:
+            self._needs_reset = True
+            info.update(truncation_reason="simulator_failure", error=str(err), is_success=False)
+            return self._last, -1.0, False, True, info
+        d_xy = float(np.hypot(*(self._sim.X_WE().translation() - self._p_WH)[:2]))
+        reward = float(distance_reward(d_xy))
+        reason = {"found": "inserted", "force_limit": "force_limit", "jammed": "jammed"}.get(
+            outcome
+        )
+        if reason is None and bool(distance_out_of_zone(d_xy)):
+            reason = "left_workspace"
+        terminated = reason is not None
+        truncated = not terminated and self._steps >= self.config.max_skills
+        self._last = self._observation()
+        info.update(skill_outcome=outcome, d_xy=d_xy, is_success=reason == "inserted")
+        if terminated:
+            info["termination_reason"] = reason
+        if truncated:
+            info["truncation_reason"] = "time_limit"
+        self._needs_reset = terminated or truncated
+        return self._last, reward, terminated, truncated, info
+
+    # ----------------------------------------------------------------- helpers
+    def _run(self, specs: list[SkillSpec]):
+        reports = run_skill_sequence(specs, self._skills, self._advance, self._observe())
+        return reports[-1]
+
+    def _advance(self, X_WE_desired: RigidTransform) -> SkillObservation:
+        sim = self._sim
+        sim.fix("X_WE_desired", X_WE_desired)
+        failure = sim.advance(self._period)
+        if failure is not None:
+            raise _SimulatorFailure(failure)
+        return self._observe()
+
+    def _observe(self) -> SkillObservation:
+        sim = self._sim
+        X_WE, F = sim.X_WE(), sim.F_observed()
+        p_rel = X_WE.translation() - self._p_ideal
+        self._samples.append(np.array([math.hypot(F[3], F[4]), F[5], *p_rel]))
+        return SkillObservation(
+            t=sim.time, X_WE=X_WE, F_E_W=F, p_WH=self._p_WH, p_WH_ideal=self._p_ideal
+        )
+
+    def _observation(self) -> np.ndarray:
+        cfg = self.config
+        samples = list(self._samples)
+        scale = np.array([cfg.force_scale] * 2 + [cfg.position_scale] * 3)
+        parts = [np.zeros(3)]
+        for lag in LAGS:
+            parts.append(samples[max(0, len(samples) - 1 - lag)] / scale)
+        obs = np.concatenate(parts)
+        if not np.all(np.isfinite(obs)):
+            raise FloatingPointError(f"non-finite observation {obs!r}")
+        return np.clip(obs, -_OBS_CLIP, _OBS_CLIP).astype(np.float32)

@@ -1,0 +1,68 @@
+"""SkillEnv: checker, observation layout, action mapping, determinism."""
+
+import math
+
+import numpy as np
+import pytest
+from gymnasium.utils.env_checker import check_env
+
+from precise_insert.configs.envs import SkillEnvConfig
+from precise_insert.envs.skill import OBS_SIZE, SkillEnv, skill_parameters
+
+FAST = ["controller.skills.timeout=0.1"]
+
+
+@pytest.fixture(scope="module")
+def env():
+    return SkillEnv(SkillEnvConfig(max_skills=3, scenario_overrides=FAST))
+
+
+def test_check_env(env):
+    check_env(env, skip_render_check=True)
+
+
+def test_observation_layout_and_offset(env):
+    obs, info = env.reset(seed=11)
+    assert obs.shape == (OBS_SIZE,) == (28,)
+    assert np.array_equal(obs[:3], np.zeros(3)), "p_ideal is the origin of observed positions"
+    off = info["hole_offset"]
+    assert np.all(np.abs(off) <= 0.010), f"hole offset {off} outside ±10 mm"
+    p_rel = env.sim.X_WE().translation() - env._p_ideal
+    scale = env.config.position_scale
+    assert np.allclose(obs[5:8], p_rel / scale, atol=1e-6), "newest sample is the tip position"
+
+
+def test_same_seed_same_episode(env):
+    a = [env.reset(seed=5)[0]]
+    a += [env.step(np.array([0.2, -0.5]))[0]]
+    b = [env.reset(seed=5)[0]]
+    b += [env.step(np.array([0.2, -0.5]))[0]]
+    assert np.array_equal(np.stack(a), np.stack(b))
+
+
+def test_action_maps_onto_paper_ranges():
+    lo = skill_parameters(np.full(4, -1.0))
+    hi = skill_parameters(np.full(4, 1.0))
+    assert lo == pytest.approx(
+        {
+            "slide_angle": -math.pi / 4,
+            "slide_speed": 2.5e-3,
+            "pd_factor": 1e-4,
+            "contact_force": 1.0,
+        }
+    )
+    assert hi == pytest.approx(
+        {"slide_angle": math.pi / 4, "slide_speed": 10e-3, "pd_factor": 1e-3, "contact_force": 20.0}
+    )
+    assert set(skill_parameters(np.zeros(2))) == {"slide_angle", "slide_speed"}
+
+
+def test_episode_ends_with_a_reason(env):
+    env.reset(seed=0)
+    for _ in range(3):
+        _, r, te, tr, info = env.step(np.zeros(2))
+        assert -1.0 < r <= 0.0, f"distance reward {r} outside (-1, 0]"
+        if te or tr:
+            break
+    reason = info.get("termination_reason") or info.get("truncation_reason")
+    assert reason in ("inserted", "force_limit", "left_workspace", "jammed", "time_limit"), info
