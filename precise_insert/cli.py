@@ -25,6 +25,7 @@ BENCHMARKS = {
     "controllers": "controller cost per step and real-time factors",
     "estimator": "EKF vs momentum observer against the true contact wrench",
     "env": "environment steps per second and vector speed-up",
+    "gmr_policy": "the GMR initial policy alone on pin_header (seed 001)",
 }
 
 

@@ -38,29 +38,23 @@ from precise_insert.scenarios import Scenario, apply_overrides, make_scenario, p
 
 REFERENCE = "round_peg_20um"
 
-#: One-dimensional sweeps around the ``round_peg_20um`` preset: (label, --set list).
+#: Sweeps around the ``round_peg_20um`` preset (peg hint 0.5 mm, modulus 5e9 Pa,
+#: hydroelastic margin 10 µm, 64-sided hole): (label, --set list), one change
+#: per row, then the older defaults (5e8 Pa, no margin) for comparison.
 SWEEP: list[tuple[str, list[str]]] = (
-    [(f"hint={h:g}", [f"contact.peg_resolution_hint={h}"]) for h in (2e-3, 1e-3, 0.5e-3, 0.25e-3)]
-    + [(f"modulus={m:g}", [f"contact.peg_hydroelastic_modulus={m}"]) for m in (1e7, 1e8, 1e9, 5e9)]
-    + [(f"dissipation={d:g}", [f"contact.hunt_crossley_dissipation={d}"]) for d in (0.0, 50.0)]
-    + [(f"margin={m:g}", [f"contact.hydroelastic_margin={m}"]) for m in (1e-5, 1e-4)]
+    [(f"hint={h:g}", [f"contact.peg_resolution_hint={h}"]) for h in (2e-3, 1e-3, 0.25e-3)]
+    + [(f"modulus={m:g}", [f"contact.peg_hydroelastic_modulus={m}"]) for m in (1e7, 1e8, 1e9)]
+    + [(f"margin={m:g}", [f"contact.hydroelastic_margin={m}"]) for m in (0.0, 1e-4)]
+    + [("dissipation=50", ["contact.hunt_crossley_dissipation=50"])]
     + [(f"num_sides={n}", [f"hole.num_sides={n}"]) for n in (32, 128)]
     + [
         (
-            "modulus=5e9,margin=1e-5",
-            ["contact.peg_hydroelastic_modulus=5e9", "contact.hydroelastic_margin=1e-5"],
+            "modulus=5e8,margin=0",
+            ["contact.peg_hydroelastic_modulus=5e8", "contact.hydroelastic_margin=0"],
         ),
         (
-            "hint=1e-3,modulus=5e9",
-            ["contact.peg_resolution_hint=1e-3", "contact.peg_hydroelastic_modulus=5e9"],
-        ),
-        (
-            "hint=1e-3,modulus=5e9,margin=1e-5",
-            [
-                "contact.peg_resolution_hint=1e-3",
-                "contact.peg_hydroelastic_modulus=5e9",
-                "contact.hydroelastic_margin=1e-5",
-            ],
+            "hint=1e-3,margin=0",
+            ["contact.peg_resolution_hint=1e-3", "contact.hydroelastic_margin=0"],
         ),
     ]
 )

@@ -1,0 +1,24 @@
+"""The README's Python example runs and does what its comments say."""
+
+import re
+import subprocess
+import sys
+from pathlib import Path
+
+README = Path(__file__).resolve().parents[1] / "README.md"
+
+
+def test_readme_starts_with_two_setup_commands():
+    text = README.read_text()
+    block = re.search(r"```bash\n(.*?)```", text, re.S).group(1).strip().splitlines()
+    assert len(block) == 2, f"README must open with exactly two commands, got {block}"
+    assert "precise-insert demo" in block[0] and "pytest" in block[1]
+
+
+def test_readme_python_example_runs():
+    code = re.search(r"```python\n(.*?)```", README.read_text(), re.S).group(1)
+    assert len(code.strip().splitlines()) <= 16
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=300)
+    assert out.returncode == 0, out.stderr
+    depth = float(re.search(r"top face \[m\]: ([-0-9.e]+)", out.stdout).group(1))
+    assert abs(depth - 0.8e-3) < 20e-6, f"example peg should sit 0.8 mm deep, got {depth} m"
