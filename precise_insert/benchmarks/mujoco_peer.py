@@ -255,11 +255,14 @@ def initial_q(
 ) -> np.ndarray:
     """Stage joint positions (m, rad), (6,), of the station's start pose for this chain.
 
-    Same draw (or the exact ``initial_pose_error``) and the same rule as the
-    Drake station: R_HE = Rx·Ry·Rz(yaw), p_HE = (x, y, standoff + half
-    extent · sin(tilt)); with S at (0, 0, L) at q = 0 and the rotary axes
-    through S. A test checks X_HE against the station's.
+    Same draw (or the exact ``initial_pose_error``) and the station's own rule
+    (:func:`precise_insert.station.initial_X_HE`); this chain has S at
+    (0, 0, L) at q = 0 and its rotary axes x, y, z through S, so
+    R_HE = Rx(q₃)·Ry(q₄)·Rz(q₅) and p_HS = q[:3] + (0, 0, L). A test checks
+    X_HE against the station's.
     """
+    from precise_insert.station import initial_X_HE
+
     if initial_pose_error is None:
         rng = np.random.default_rng(scenario.seed if seed is None else seed)
         error = sample_initial_pose_error(scenario.pose_error, rng)
@@ -269,30 +272,17 @@ def initial_q(
         raise TypeError(
             f"initial_pose_error must be an InitialPoseError, got {initial_pose_error!r}"
         )
-    rx, ry = error.tilt_xy
-    R = _rot_x(rx) @ _rot_y(ry) @ _rot_z(error.yaw)
-    lift = scenario.peg.radius * math.sin(math.hypot(rx, ry))
-    p_HE = np.array([error.p_xy[0], error.p_xy[1], scenario.robot.standoff + lift])
-    p_HS = p_HE + R @ np.array([0.0, 0.0, scenario.peg.length])
+    X_HE = initial_X_HE(scenario, error)
+    R = X_HE.rotation().matrix()
+    L = np.array([0.0, 0.0, scenario.peg.length])
     q = np.zeros(6)
-    q[:3] = p_HS - np.array([0.0, 0.0, scenario.peg.length])
-    q[3:] = [rx, ry, error.yaw]
+    q[:3] = X_HE.translation() + R @ L - L
+    q[3:] = [
+        math.atan2(-R[1, 2], R[2, 2]),
+        math.asin(max(-1.0, min(1.0, R[0, 2]))),
+        math.atan2(-R[0, 1], R[0, 0]),
+    ]
     return q
-
-
-def _rot_x(a):
-    c, s = math.cos(a), math.sin(a)
-    return np.array([[1, 0, 0], [0, c, -s], [0, s, c]])
-
-
-def _rot_y(a):
-    c, s = math.cos(a), math.sin(a)
-    return np.array([[c, 0, s], [0, 1, 0], [-s, 0, c]])
-
-
-def _rot_z(a):
-    c, s = math.cos(a), math.sin(a)
-    return np.array([[c, -s, 0], [s, c, 0], [0, 0, 1]])
 
 
 # ---------------------------------------------------------------- control law

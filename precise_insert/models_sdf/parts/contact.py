@@ -47,3 +47,19 @@ def rigid_properties(contact: ContactProperties) -> str:
             "</drake:hydroelastic_margin>"
         )
     return text + _common(contact) + "</drake:proximity_properties>"
+
+
+def point_properties(contact: ContactProperties, stiffness: float) -> str:
+    """Proximity properties of a point-contact geometry (no hydroelastic role).
+
+    Args:
+        contact: friction and dissipation (the hydroelastic fields are unused).
+        stiffness: ``drake:point_contact_stiffness``, N/m. Both sides of a pair
+            get it, so the pair's combined stiffness is stiffness/2.
+    """
+    return (
+        "<drake:proximity_properties>"
+        f"<drake:point_contact_stiffness>{fmt(stiffness)}</drake:point_contact_stiffness>"
+        + _common(contact)
+        + "</drake:proximity_properties>"
+    )

@@ -4,13 +4,31 @@ Model ``peg``, body ``peg`` whose body frame is E (centre of the tip — for a
 pin header the centre of the pin tips' plane — +z from tip to top); frame
 ``peg_top`` at the top of the part, where the robot's sensor frame S attaches.
 
-Each pin is a compliant-hydroelastic shaft primitive (Cylinder or Box, so that
-Drake's pressure field follows the medial axis) from z = chamfer to z = length,
-plus, if the chamfer is > 0, a compliant convex frustum (OBJ, declared convex)
-from the tip to z = chamfer. The round frustum has n = ⌈2πr/h⌉ sides with its
-vertices on the circle (like Drake's cylinder mesh), h the resolution hint.
-A pin header adds a plastic header body (visual only) above its pins.
-Mass is ``geometry.mass`` spread with uniform density over all pieces.
+The contact geometry of each pin depends on ``model`` (:data:`PEG_MODELS`):
+
+- ``"convex"`` (default): a round pin is ONE compliant-hydroelastic convex
+  piece (OBJ, declared convex), the n-gon prism with its tip chamfer,
+  n = max(8, ⌈2πr/h⌉) sides, vertices on the circle (first on +x), h the
+  resolution hint. Drake meshes a compliant convex as tetrahedra from its
+  centroid to each boundary triangle, pressure E at the centroid and 0 on the
+  boundary, so the pressure gradient under the side is E/(r cos(π/n)), as in
+  Drake's cylinder field when L ≥ 2r. Measured 1.45× faster than
+  ``"primitive"`` on ``round_peg_20um`` with the same travel and penetration
+  (BENCHMARKS.md, "Contact speed vs fidelity"): fewer tetrahedra face the
+  hole wall. A square pin stays as in ``"primitive"`` (a Box is cheap).
+- ``"primitive"``: a compliant shaft primitive (Cylinder or Box, whose field
+  follows the medial axis) from z = chamfer to z = length, plus, if the
+  chamfer is > 0, a compliant convex frustum of n sides from the tip to
+  z = chamfer.
+- ``"point"``: the same exact shaft primitive and frustum, rigid, without
+  hydroelastic properties, so that Drake uses point contact (with the hole's
+  convex pieces, :func:`precise_insert.models_sdf.parts.hole.write_hole` with
+  ``model="point"``), stiffness ``point_stiffness`` N/m.
+
+The shaft (or the single convex piece) is the collision ``pin{k}_shaft``,
+posed on the pin axis. A pin header adds a plastic header body (visual only)
+above its pins. Mass is ``geometry.mass`` spread with uniform density over the
+ideal shaft and frustum, whatever the model.
 """
 
 import math
@@ -21,8 +39,8 @@ import numpy as np
 
 from precise_insert.models_sdf.geometry import ContactProperties, PegGeometry
 from precise_insert.models_sdf.parts import cache, meshes
-from precise_insert.models_sdf.parts.contact import compliant_properties
-from precise_insert.models_sdf.parts.validate import check_contact, check_peg
+from precise_insert.models_sdf.parts.contact import compliant_properties, point_properties
+from precise_insert.models_sdf.parts.validate import check_contact, check_model, check_peg
 from precise_insert.models_sdf.sdf_text import (
     SDF_HEADER,
     box_geometry,
@@ -32,6 +50,8 @@ from precise_insert.models_sdf.sdf_text import (
     visual,
 )
 
+PEG_MODELS = ("convex", "primitive", "point")
+DEFAULT_POINT_STIFFNESS = 1e8  # N/m; SAP treats it as near-rigid at a 1 ms step
 HEADER_HEIGHT = 2.5e-3  # m, plastic body of a 2.54 mm pin header
 HEADER_DEPTH = 2.5e-3  # m, across the row
 PIN_RGBA = (0.85, 0.7, 0.3, 1.0)
@@ -64,6 +84,16 @@ def _chamfer_mesh(geometry: PegGeometry, contact: ContactProperties, x: float):
     else:
         V, F = meshes.frustum(r - c, r, 0.0, c, n)
     return V + np.array([x, 0.0, 0.0]), F
+
+
+def _convex_pin_mesh(geometry: PegGeometry, contact: ContactProperties):
+    """One round pin (chamfered n-gon prism) about its own axis, (V m (k, 3), F (m, 3))."""
+    r, c, L = geometry.radius, geometry.chamfer, geometry.length
+    n = frustum_sides(geometry, contact)
+    rings = [meshes.regular_polygon(r, n, c, 0.0), meshes.regular_polygon(r, n, L, 0.0)]
+    if c > 0:
+        rings.append(meshes.regular_polygon(r - c, n, 0.0, 0.0))
+    return meshes.convex_hull(np.vstack(rings))
 
 
 def _shaft_moments(geometry: PegGeometry, x: float) -> tuple[float, np.ndarray, np.ndarray]:
@@ -111,27 +141,34 @@ def _shaft_geometry(geometry: PegGeometry) -> str:
     return cylinder_geometry(geometry.radius, length)
 
 
-def peg_sdf(geometry: PegGeometry, contact: ContactProperties) -> tuple[str, dict[str, str]]:
-    """SDF text of the peg and the mesh files it references (name → text)."""
+def peg_sdf(
+    geometry: PegGeometry,
+    contact: ContactProperties,
+    *,
+    model: str = "convex",
+    point_stiffness: float = DEFAULT_POINT_STIFFNESS,
+) -> tuple[str, dict[str, str]]:
+    """SDF text of the peg and the mesh files it references (name → text).
+
+    Args:
+        geometry: the part's shape.
+        contact: contact properties.
+        model: one of :data:`PEG_MODELS` (see the module docstring).
+        point_stiffness: point-contact stiffness of ``model="point"``, N/m.
+    """
+    if model not in PEG_MODELS:
+        raise ValueError(f"model must be one of {PEG_MODELS}, got {model!r}")
     mass, com, I_com = peg_mass_properties(geometry, contact)
-    props = compliant_properties(contact)
-    shaft = _shaft_geometry(geometry)
-    z_shaft = geometry.chamfer + 0.5 * (geometry.length - geometry.chamfer)
+    if model == "point":
+        props = point_properties(contact, point_stiffness)
+    else:
+        props = compliant_properties(contact)
     body, files = [], {}
     for k, x in enumerate(pin_x_positions(geometry)):
-        body.append(visual(f"pin{k}_shaft_visual", shaft, (x, 0, z_shaft), rgba=PIN_RGBA))
-        body.append(
-            f'<collision name="pin{k}_shaft">{pose((x, 0, z_shaft))}'
-            f"<geometry>{shaft}</geometry>{props}</collision>"
-        )
-        if geometry.chamfer > 0:
-            mesh_name = f"pin{k}_chamfer.obj"
-            files[mesh_name] = meshes.obj_text(*_chamfer_mesh(geometry, contact, x))
-            mesh = f"<mesh><uri>{mesh_name}</uri><drake:declare_convex/></mesh>"
-            body.append(visual(f"pin{k}_chamfer_visual", mesh, rgba=PIN_RGBA))
-            body.append(
-                f'<collision name="pin{k}_chamfer"><geometry>{mesh}</geometry>{props}</collision>'
-            )
+        if model == "convex" and geometry.shape == "round":
+            body += _convex_pin_items(geometry, contact, props, files, k, x)
+        else:
+            body += _primitive_pin_items(geometry, contact, props, files, k, x)
     if geometry.num_pins > 1:
         size = (geometry.num_pins * geometry.pitch, HEADER_DEPTH, HEADER_HEIGHT)
         body.append(
@@ -151,8 +188,45 @@ def peg_sdf(geometry: PegGeometry, contact: ContactProperties) -> tuple[str, dic
     return text, files
 
 
+def _convex_pin_items(geometry, contact, props, files, k: int, x: float) -> list[str]:
+    """Visual + collision of one pin as a single convex piece posed on its axis."""
+    mesh_name = f"pin{k}.obj"
+    files[mesh_name] = meshes.obj_text(*_convex_pin_mesh(geometry, contact))
+    mesh = f"<mesh><uri>{mesh_name}</uri><drake:declare_convex/></mesh>"
+    return [
+        visual(f"pin{k}_shaft_visual", mesh, (x, 0, 0), rgba=PIN_RGBA),
+        f'<collision name="pin{k}_shaft">{pose((x, 0, 0))}<geometry>{mesh}</geometry>'
+        f"{props}</collision>",
+    ]
+
+
+def _primitive_pin_items(geometry, contact, props, files, k: int, x: float) -> list[str]:
+    """Visual + collision of one pin as a shaft primitive plus a convex chamfer frustum."""
+    shaft = _shaft_geometry(geometry)
+    z_shaft = geometry.chamfer + 0.5 * (geometry.length - geometry.chamfer)
+    items = [
+        visual(f"pin{k}_shaft_visual", shaft, (x, 0, z_shaft), rgba=PIN_RGBA),
+        f'<collision name="pin{k}_shaft">{pose((x, 0, z_shaft))}'
+        f"<geometry>{shaft}</geometry>{props}</collision>",
+    ]
+    if geometry.chamfer > 0:
+        mesh_name = f"pin{k}_chamfer.obj"
+        files[mesh_name] = meshes.obj_text(*_chamfer_mesh(geometry, contact, x))
+        mesh = f"<mesh><uri>{mesh_name}</uri><drake:declare_convex/></mesh>"
+        items.append(visual(f"pin{k}_chamfer_visual", mesh, rgba=PIN_RGBA))
+        items.append(
+            f'<collision name="pin{k}_chamfer"><geometry>{mesh}</geometry>{props}</collision>'
+        )
+    return items
+
+
 def write_peg(
-    *, geometry: PegGeometry, contact: ContactProperties, cache_dir: str | os.PathLike | None = None
+    *,
+    geometry: PegGeometry,
+    contact: ContactProperties,
+    cache_dir: str | os.PathLike | None = None,
+    model: str = "convex",
+    point_stiffness: float = DEFAULT_POINT_STIFFNESS,
 ) -> Path:
     """Write the peg model into the cache and return the path of its SDF.
 
@@ -161,6 +235,8 @@ def write_peg(
         contact: hydroelastic and friction properties (the peg is compliant).
         cache_dir: cache directory; default ``$PRECISE_INSERT_CACHE`` or
             ``~/.cache/precise_insert/models``.
+        model: contact model of the pins, one of :data:`PEG_MODELS`.
+        point_stiffness: point-contact stiffness for ``model="point"``, N/m (> 0).
 
     Returns:
         Path of ``peg.sdf`` in a directory keyed by a hash of every parameter;
@@ -171,13 +247,16 @@ def write_peg(
     """
     check_peg(geometry)
     check_contact(contact)
+    check_model(model, PEG_MODELS, point_stiffness)
     root = cache.cache_root(cache_dir)
-    key = cache.parameter_key("peg", geometry=geometry, contact=contact)
+    key = cache.parameter_key(
+        "peg", geometry=geometry, contact=contact, model=model, point_stiffness=point_stiffness
+    )
     directory = root / f"peg-{key[:20]}"
     if not (directory / "peg.sdf").is_file():
-        text, files = peg_sdf(geometry, contact)
+        text, files = peg_sdf(geometry, contact, model=model, point_stiffness=point_stiffness)
         directory = cache.write_model_dir(root, directory.name, {**files, "peg.sdf": text})
     return directory / "peg.sdf"
 
 
-__all__ = ["peg_mass_properties", "peg_sdf", "write_peg"]
+__all__ = ["PEG_MODELS", "peg_mass_properties", "peg_sdf", "write_peg"]

@@ -102,3 +102,10 @@ def check_hole(hole: HoleGeometry, peg: PegGeometry) -> None:
         raise ValueError(f"hole.num_sides must be an integer >= 8, got {hole.num_sides!r}")
     if hole.chamfer >= hole.depth:
         raise ValueError(f"hole.chamfer {hole.chamfer!r} m must be < hole.depth {hole.depth!r} m")
+
+
+def check_model(model: object, allowed: tuple[str, ...], point_stiffness: object) -> None:
+    """Raise if ``model`` is not one of ``allowed`` or ``point_stiffness`` is not > 0 (N/m)."""
+    if not isinstance(model, str) or model not in allowed:
+        raise ValueError(f"model must be one of {allowed}, got {model!r}")
+    _positive("point_stiffness", point_stiffness)
