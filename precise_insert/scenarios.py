@@ -16,6 +16,9 @@ from pathlib import Path
 
 import numpy as np
 
+from precise_insert.checks import non_negative as _non_negative
+from precise_insert.checks import number as _finite
+from precise_insert.checks import positive as _positive
 from precise_insert.configs.controllers import ControllerConfig
 from precise_insert.configs.estimation import EstimationConfig
 from precise_insert.models_sdf.geometry import (
@@ -176,25 +179,6 @@ class Scenario:
 
 
 # ---------------------------------------------------------------- validation
-
-
-def _finite(name: str, value: float) -> None:
-    if isinstance(value, bool) or not isinstance(value, (int, float)):
-        raise TypeError(f"{name} must be a number, got {value!r}")
-    if not math.isfinite(value):
-        raise ValueError(f"{name} must be finite, got {value!r}")
-
-
-def _positive(name: str, value: float) -> None:
-    _finite(name, value)
-    if value <= 0:
-        raise ValueError(f"{name} must be > 0, got {value!r}")
-
-
-def _non_negative(name: str, value: float) -> None:
-    _finite(name, value)
-    if value < 0:
-        raise ValueError(f"{name} must be >= 0, got {value!r}")
 
 
 def _validate_peg(peg: PegGeometry) -> None:

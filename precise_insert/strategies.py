@@ -115,23 +115,57 @@ class StageForceGuidedInsertion(LeafSystem):
         if x[12] == 0.0:  # tare on the first sample: the part hangs free
             x[6:12] = wrench
             x[12] = 1.0
-        q_cmd, tare = x[:6], x[6:12]
-        # Contact wrench on the part, about So, in S (≈ W for the stage).
-        delta = wrench - tare
-        torque_S, force_S = delta[:3], delta[3:]
-        torque_tip = torque_S - np.cross(self._p_SE, force_S)
         X_WE = self.get_input_port(1).Eval(context)
         depth = -(self._X_WH.inverse() @ X_WE).translation()[2]
-        g, h = self._gains, self._period
-        push = 0.0 if depth >= self._depth else g.push_force
-        dz = -np.clip(g.axial_gain * (push - force_S[2]), -g.max_speed, g.max_speed) * h
-        q_cmd[2] += dz
-        q_cmd[0] += g.lateral_gain * force_S[0] * h
-        q_cmd[1] += g.lateral_gain * force_S[1] * h
-        q_cmd[3] += g.tilt_gain * torque_tip[0] * h
-        q_cmd[4] += g.tilt_gain * torque_tip[1] * h
-        x[:6] = q_cmd
+        x[:6] = stage_strategy_step(
+            x[:6],
+            x[6:12],
+            wrench,
+            depth,
+            p_SE=self._p_SE,
+            insertion_depth=self._depth,
+            gains=self._gains,
+            period=self._period,
+        )
         discrete_state.set_value(self._state, x)
+
+
+def stage_strategy_step(q_cmd, tare, wrench, depth, *, p_SE, insertion_depth, gains, period):
+    """One update of :class:`StageForceGuidedInsertion`'s law (pure function).
+
+    Args:
+        q_cmd: joint targets (m, rad), (6,).
+        tare: sensor reading at the first update, (6,), [τ; f] (N·m, N).
+        wrench: sensor reading: wrench the part exerts on S, about So, in S
+            (≈ W for the stage), (6,).
+        depth: tip depth below the hole's top face, m.
+        p_SE: position of Eo in S, m, (3,).
+        insertion_depth: depth at which pushing stops, m.
+        gains: StageStrategyGains.
+        period: update period, s.
+
+    Returns:
+        The new joint targets, (6,).
+    """
+    q = np.array(q_cmd, dtype=float)
+    delta = np.asarray(wrench, dtype=float) - np.asarray(tare, dtype=float)
+    torque_S, force_S = delta[:3], delta[3:]
+    torque_tip = torque_S - _cross(p_SE, force_S)
+    push = 0.0 if depth >= insertion_depth else gains.push_force
+    step = gains.axial_gain * (push - force_S[2])
+    q[2] -= min(max(step, -gains.max_speed), gains.max_speed) * period
+    q[0] += gains.lateral_gain * force_S[0] * period
+    q[1] += gains.lateral_gain * force_S[1] * period
+    q[3] += gains.tilt_gain * torque_tip[0] * period
+    q[4] += gains.tilt_gain * torque_tip[1] * period
+    return q
+
+
+def _cross(a, b) -> np.ndarray:
+    # np.cross costs tens of µs on 3-vectors; this runs every control step.
+    return np.array(
+        [a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]]
+    )
 
 
 def _rigid_transform_value():
@@ -207,7 +241,7 @@ def build_demo_diagram(
         initial_pose_error=initial_pose_error,
     )
     if h.robot_kind != "stage":
-        strategy = _add_arm_strategy(builder, h, scenario)
+        strategy = add_arm_strategy(builder, h, scenario)
     else:
         strategy = builder.AddSystem(
             StageForceGuidedInsertion(
@@ -313,7 +347,12 @@ def _descent_profile(z0, z_end, fast, slow, zone, ramp, dt=1e-3):
     return np.array(t), np.array(z), np.array(v)
 
 
-def _add_arm_strategy(builder, h: StationHandles, scenario: Scenario):
+def add_arm_strategy(builder, h: StationHandles, scenario: Scenario):
+    """Add the arm's built-in strategy (impedance controller + descent target).
+
+    Returns:
+        The ArmDescentTarget, whose outputs feed the controller.
+    """
     from precise_insert.controllers.impedance import add_cartesian_impedance_controller
 
     gains = scenario.controller.impedance
@@ -427,7 +466,7 @@ def run_insertion(
     wall = time.perf_counter() - start
     root = simulator.get_context()
     t_end = root.get_time()
-    t, X_HE = _part_trajectory(h, loggers["plant_state"].FindLog(root))
+    t, X_HE = part_trajectory(h, loggers["plant_state"].FindLog(root))
     F = loggers["F_E_W_true"].FindLog(root).data().T
     inserted = state["inserted_at"] is not None
     if state["reason"] == "time_limit" and inserted:
@@ -447,7 +486,7 @@ def run_insertion(
     )
 
 
-def _part_trajectory(h: StationHandles, log) -> tuple[np.ndarray, np.ndarray]:
+def part_trajectory(h: StationHandles, log) -> tuple[np.ndarray, np.ndarray]:
     """Times (N,) and X_HE (N, 4, 4) from a log of the full plant state."""
     plant = h.plant
     context = plant.CreateDefaultContext()

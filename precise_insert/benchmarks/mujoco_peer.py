@@ -42,7 +42,7 @@ import numpy as np
 
 from precise_insert.benchmarks.sim import ProbeConfig, Trial, measure
 from precise_insert.scenarios import InitialPoseError, Scenario, sample_initial_pose_error
-from precise_insert.strategies import StageStrategyGains
+from precise_insert.strategies import StageStrategyGains, _cross, stage_strategy_step
 
 SETTINGS = {
     "default": {"option": "", "solref": None},
@@ -288,39 +288,8 @@ def initial_q(
 # ---------------------------------------------------------------- control law
 
 
-def strategy_step(q_cmd, tare, wrench, depth, *, p_SE, insertion_depth, gains, period):
-    """One update of StageForceGuidedInsertion's law; returns the new q_cmd (6,).
-
-    Args:
-        q_cmd: joint targets (m, rad), (6,).
-        tare: sensor reading at the first update, (6,), [τ; f] (N·m, N).
-        wrench: sensor reading: wrench the part exerts on S, about So, in S, (6,).
-        depth: tip depth below the hole's top face, m.
-        p_SE: position of Eo in S, m, (3,).
-        insertion_depth: depth at which pushing stops, m.
-        gains: a StageStrategyGains.
-        period: update period, s.
-    """
-    q = np.array(q_cmd, dtype=float)
-    delta = np.asarray(wrench) - np.asarray(tare)
-    torque_S, force_S = delta[:3], delta[3:]
-    torque_tip = torque_S - _cross(p_SE, force_S)
-    push = 0.0 if depth >= insertion_depth else gains.push_force
-    q[2] -= (
-        np.clip(gains.axial_gain * (push - force_S[2]), -gains.max_speed, gains.max_speed) * period
-    )
-    q[0] += gains.lateral_gain * force_S[0] * period
-    q[1] += gains.lateral_gain * force_S[1] * period
-    q[3] += gains.tilt_gain * torque_tip[0] * period
-    q[4] += gains.tilt_gain * torque_tip[1] * period
-    return q
-
-
-def _cross(a, b) -> np.ndarray:
-    # np.cross costs ~40 µs per call on 3-vectors; this loop runs it every step
-    return np.array(
-        [a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]]
-    )
+# The peer runs the demo's own law, so the two engines cannot drift apart.
+strategy_step = stage_strategy_step
 
 
 def probe_command(frozen, t, t_switch, *, travel, ramp_time):

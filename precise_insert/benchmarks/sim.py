@@ -251,10 +251,10 @@ class _Phase:
 
     def logs(self, since: float = -math.inf):
         """(t (N,), X_HE (N, 4, 4), F_E_W (N, 6)) of the samples after ``since`` s."""
-        from precise_insert.strategies import _part_trajectory
+        from precise_insert.strategies import part_trajectory
 
         root = self.simulator.get_context()
-        t, X_HE = _part_trajectory(self.handles, self.loggers["plant_state"].FindLog(root))
+        t, X_HE = part_trajectory(self.handles, self.loggers["plant_state"].FindLog(root))
         F = self.loggers["F_E_W_true"].FindLog(root).data().T
         keep = t > since
         return t[keep], X_HE[keep], F[keep]
@@ -316,12 +316,12 @@ _CONTROLLER = "cartesian_impedance_controller"
 
 
 def _replace_arm_target(builder, h, scenario: Scenario, probe_system) -> None:
-    """The demo's arm strategy (``strategies._add_arm_strategy``: the same
+    """The demo's arm strategy (``strategies.add_arm_strategy``: the same
     controller and gains) with its descent target replaced by ``probe_system``,
     whose output ports carry the target's port names."""
-    from precise_insert.strategies import _add_arm_strategy
+    from precise_insert.strategies import add_arm_strategy
 
-    target = _add_arm_strategy(builder, h, scenario)
+    target = add_arm_strategy(builder, h, scenario)
     fed = [
         (dst, index, src.get_output_port(out).get_name())
         for (dst, index), (src, out) in builder.connection_map().items()

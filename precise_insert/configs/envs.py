@@ -8,8 +8,14 @@ TypeError naming the dotted field and quoting the bad value; it never mutates
 the config.
 """
 
-import math
 from dataclasses import dataclass, field
+
+from precise_insert.checks import int_at_least as _int_at_least
+from precise_insert.checks import non_negative as _non_negative
+from precise_insert.checks import number as _number
+from precise_insert.checks import positive as _positive
+from precise_insert.checks import seed as _seed
+from precise_insert.checks import vector as _checks_vector
 
 BASE_POLICIES = ("blend", "gmr", "hybrid")
 SKILL_ACTION_SETS = ("slide2", "slide4")
@@ -18,46 +24,9 @@ OBSERVATION_WRENCH_AXES = ("all", "force", "xy")
 _DEFAULT_SCENARIO = {"blend": "frame_insert", "gmr": "pin_header", "hybrid": "shaft_bearing"}
 
 
-def _number(name: str, value: object) -> float:
-    if isinstance(value, bool) or not isinstance(value, (int, float)):
-        raise TypeError(f"{name} must be a number, got {value!r}")
-    if not math.isfinite(value):
-        raise ValueError(f"{name} must be finite, got {value!r}")
-    return float(value)
-
-
-def _positive(name: str, value: object) -> None:
-    if _number(name, value) <= 0:
-        raise ValueError(f"{name} must be > 0, got {value!r}")
-
-
-def _non_negative(name: str, value: object) -> None:
-    if _number(name, value) < 0:
-        raise ValueError(f"{name} must be >= 0, got {value!r}")
-
-
-def _int_at_least(name: str, value: object, low: int) -> None:
-    if isinstance(value, bool) or not isinstance(value, int):
-        raise TypeError(f"{name} must be an integer, got {value!r}")
-    if value < low:
-        raise ValueError(f"{name} must be >= {low}, got {value!r}")
-
-
-def _vector(name: str, value: object, size: int, *, positive: bool = False) -> None:
-    if not isinstance(value, (list, tuple)) or len(value) != size:
-        raise ValueError(f"{name} must have {size} entries, got {value!r}")
-    for i, v in enumerate(value):
-        (_positive if positive else _non_negative)(f"{name}[{i}]", v)
-
-
 def _overrides(name: str, value: object) -> None:
     if not isinstance(value, (list, tuple)) or not all(isinstance(v, str) for v in value):
         raise TypeError(f"{name} must be a list of 'dotted.key=value' strings, got {value!r}")
-
-
-def _seed(name: str, value: object) -> None:
-    if isinstance(value, bool) or not isinstance(value, int) or value < 0:
-        raise ValueError(f"{name} must be a non-negative integer, got {value!r}")
 
 
 @dataclass
@@ -224,16 +193,19 @@ class InsertionEnvConfig:
         _positive(f"{prefix}.policy_hz", self.policy_hz)
         _int_at_least(f"{prefix}.max_episode_steps", self.max_episode_steps, 1)
         if len(self.residual_limit):
-            _vector(
-                f"{prefix}.residual_limit", self.residual_limit, self.action_size, positive=True
+            _checks_vector(
+                f"{prefix}.residual_limit",
+                self.residual_limit,
+                self.action_size,
+                positive_entries=True,
             )
         if self.goal_noise_std is not None:
-            _vector(f"{prefix}.goal_noise_std", self.goal_noise_std, 3)
+            _checks_vector(f"{prefix}.goal_noise_std", self.goal_noise_std, 3)
         if not isinstance(self.gmr_policy_path, str):
             raise TypeError(
                 f"{prefix}.gmr_policy_path must be a string, got {self.gmr_policy_path!r}"
             )
-        _vector(f"{prefix}.gmr_step_limit", self.gmr_step_limit, 3, positive=True)
+        _checks_vector(f"{prefix}.gmr_step_limit", self.gmr_step_limit, 3, positive_entries=True)
         self.observation.validate(f"{prefix}.observation")
         self.termination.validate(f"{prefix}.termination")
         _number(f"{prefix}.success_reward", self.success_reward)
@@ -296,7 +268,7 @@ class DiscreteEnvConfig:
                 raise TypeError(
                     f"{prefix}.{name} must be true or false, got {getattr(self, name)!r}"
                 )
-        _vector(f"{prefix}.state_scale", self.state_scale, 7, positive=True)
+        _checks_vector(f"{prefix}.state_scale", self.state_scale, 7, positive_entries=True)
         for name in ("inserted_force", "force_limit", "jam_force"):
             _positive(f"{prefix}.{name}", getattr(self, name))
         _int_at_least(f"{prefix}.jam_steps", self.jam_steps, 0)

@@ -1,48 +1,48 @@
-"""Validation rig: observers and the F/T sensor against the station's true wrench.
+"""Validation: observers and the F/T sensor against the station's true wrench.
 
-One simulated run on an arm scenario goes through four phases, each scored on
-its own time window (times in s, offsets of the part frame E from its start
-pose in W, m):
-
-1. ``free_motion`` [0.05, 0.5): E moves 10 mm along +x in the air.
-2. ``constant_contact`` [0.8, 1.3): E is lowered onto the hole part's top face
-   (0.5 mm impedance preload) and at 0.8 s a −15 N feed-forward force along
-   z_W steps on (the hybrid controller's constant part in seed 004).
-3. ``sliding`` [1.3, 1.7): pressing on, E slides 3 mm along +y.
-4. ``insertion`` [2.1, 2.9): E is lifted, moved to 0.4 mm off the hole axis
-   (inside the chamfers) and pushed in with −15 N: lateral chamfer/wall contact.
-
-The arm is driven by a small gravity-compensated Cartesian impedance + force
-feed-forward controller defined here (validation only). Disturbances the
-observers do not model: joint friction (viscous 0.05 N·m·s/rad + Coulomb
-0.1 N·m, tanh with v_s = 0.01 rad/s) on the plant; Gaussian noise on the
-measured joint torques (σ 0.02 N·m) and joint velocities (σ 1e-3 rad/s).
+One simulated run on an arm scenario goes through the four phases of
+:mod:`precise_insert.estimation.validation_rig` (free motion, constant
+contact with a −15 N step, sliding, insertion), each scored on its own time
+window of :data:`PHASES`. The arm is driven by the rig's gravity-compensated,
+critically damped Cartesian impedance + force feed-forward controller with a
+gentle approach (validation only). Disturbances the observers do not model:
+joint friction (viscous 0.05 N·m·s/rad + Coulomb 0.1 N·m, tanh with
+v_s = 0.01 rad/s) on the plant; Gaussian noise on the measured joint torques
+(σ 0.02 N·m) and joint velocities (σ 1e-3 rad/s).
 """
 
-import math
 import time
 from dataclasses import dataclass, field
 
 import numpy as np
-from pydrake.math import RigidTransform, RotationMatrix
-from pydrake.multibody.tree import JacobianWrtVariable
 from pydrake.systems.analysis import Simulator
-from pydrake.systems.framework import Context, DiagramBuilder, LeafSystem
+from pydrake.systems.framework import Context, DiagramBuilder
 from pydrake.systems.primitives import LogVectorOutput
 
 from precise_insert.estimation.ft_sensor import FTSensorModel
 from precise_insert.estimation.lowpass import ButterworthLowpass
 from precise_insert.estimation.observers import EkfContactWrenchObserver, MomentumObserver
 from precise_insert.estimation.plant_effects import AdditiveNoise, JointFriction
+from precise_insert.estimation.validation_rig import (
+    DURATION,
+    FORCE_STEP,
+    PHASES,
+    ValidationController,
+    speed_at_contacts,
+)
 
-FORCE_STEP = -15.0  # N along z_W
-PHASES = {
-    "free_motion": (0.05, 0.5, None),
-    "constant_contact": (0.8, 1.3, 0.8),
-    "sliding": (1.3, 1.7, None),
-    "insertion": (2.1, 2.9, None),
-}
-DURATION = 2.9
+__all__ = [
+    "DURATION",
+    "FORCE_STEP",
+    "PHASES",
+    "Disturbances",
+    "RunLog",
+    "impact_mask",
+    "run_validation",
+    "score",
+    "speed_at_contacts",
+    "whole_run_rms",
+]
 
 
 @dataclass
@@ -56,89 +56,6 @@ class Disturbances:
     velocity_noise_std: float = 1e-3  # rad/s
 
 
-def _smooth(t: float, t0: float, t1: float) -> float:
-    """0 before t0, 1 after t1, cosine blend in between."""
-    if t <= t0:
-        return 0.0
-    if t >= t1:
-        return 1.0
-    return 0.5 - 0.5 * math.cos(math.pi * (t - t0) / (t1 - t0))
-
-
-def schedule(t: float, top_height: float) -> tuple[np.ndarray, float]:
-    """Desired offset of E from its start (m, W) and the z feed-forward force (N).
-
-    Args:
-        t: time, s.
-        top_height: start height of E above the hole's top face, m.
-    """
-    dx = 10e-3 * _smooth(t, 0.0, 0.4) + (0.4e-3 - 10e-3) * _smooth(t, 1.8, 2.1)
-    dy = 3e-3 * _smooth(t, 1.3, 1.6) - 3e-3 * _smooth(t, 1.8, 2.1)
-    press = -(top_height + 0.5e-3)
-    dz = press * _smooth(t, 0.5, 0.7) - press * _smooth(t, 1.7, 1.8)
-    dz += -(top_height + 8e-3) * _smooth(t, 2.1, 2.7)
-    force = FORCE_STEP if (0.8 <= t < 1.7 or t >= 2.1) else 0.0
-    return np.array([dx, dy, dz]), force
-
-
-class ValidationController(LeafSystem):
-    """τ = −τ_g + Jᵀ·(K·e − D·V + F_ff) − d_q·v, updated every period.
-
-    Inputs ``robot_state_measured`` (2n); output ``arm_torque_commanded`` (n).
-    K = diag(50 N·m/rad ×3, 2000 N/m ×3), D = diag(3 N·m·s/rad ×3, 60 N·s/m ×3).
-    """
-
-    def __init__(
-        self,
-        *,
-        plant,
-        frame_E,
-        robot_instance,
-        X_WE0: RigidTransform,
-        top_height: float,
-        period: float,
-    ) -> None:
-        super().__init__()
-        self._plant, self._frame = plant, frame_E
-        self._instance = robot_instance
-        self._ctx = plant.CreateDefaultContext()
-        self._X0 = X_WE0
-        self._top = top_height
-        n = plant.num_velocities(robot_instance)
-        self._n = n
-        self._K = np.array([50.0] * 3 + [2000.0] * 3)
-        self._D = np.array([3.0] * 3 + [60.0] * 3)
-        self._state = self.DeclareVectorInputPort("robot_state_measured", 2 * n)
-        index = self.DeclareDiscreteState(n)
-        self.DeclarePeriodicDiscreteUpdateEvent(period, 0.0, self._update)
-        self.DeclareStateOutputPort("arm_torque_commanded", index)
-
-    def _update(self, context: Context, discrete_state) -> None:
-        x = self._state.Eval(context)
-        n, plant, ctx = self._n, self._plant, self._ctx
-        plant.SetPositions(ctx, self._instance, x[:n])
-        plant.SetVelocities(ctx, self._instance, x[n:])
-        world = plant.world_frame()
-        X_WE = plant.CalcRelativeTransform(ctx, world, self._frame)
-        J = plant.CalcJacobianSpatialVelocity(
-            ctx, JacobianWrtVariable.kV, self._frame, np.zeros(3), world, world
-        )
-        J = plant.GetVelocitiesFromArray(self._instance, J.T).T if J.shape[1] != n else J
-        V = J @ x[n:]
-        offset, force = schedule(context.get_time(), self._top)
-        e_p = self._X0.translation() + offset - X_WE.translation()
-        R_err = RotationMatrix(self._X0.rotation().matrix() @ X_WE.rotation().matrix().T)
-        aa = R_err.ToAngleAxis()
-        e_r = aa.axis() * aa.angle()
-        F = self._K * np.concatenate([e_r, e_p]) - self._D * V
-        F[5] += force
-        tau_g = plant.GetVelocitiesFromArray(
-            self._instance, plant.CalcGravityGeneralizedForces(ctx)
-        )
-        tau = -tau_g + J.T @ F - 0.5 * x[n:]
-        discrete_state.get_mutable_vector(0).SetFromVector(tau)
-
-
 @dataclass
 class RunLog:
     """Logged signals of one validation run (columns are log samples)."""
@@ -148,6 +65,7 @@ class RunLog:
     ekf: np.ndarray  # (6, N)
     momentum: np.ndarray  # (6, N)
     sensed: np.ndarray  # (3, N) filtered sensor force, tared, rotated to W
+    V_WE: np.ndarray = None  # (6, N) spatial velocity of E in W, Drake order
     cost_per_step_s: dict = field(default_factory=dict)
     wall_s: float = 0.0
 
@@ -185,6 +103,7 @@ def run_validation(
             X_WE0=X_WE0,
             top_height=top,
             period=period,
+            duration=duration,
         )
     )
     state = h.ports["robot_state_measured"]
@@ -236,6 +155,7 @@ def run_validation(
         ),
         "sensed": LogVectorOutput(lowpass.get_output_port(), builder, period),
         "state": LogVectorOutput(state, builder, period),
+        "V_WE": LogVectorOutput(h.ports["V_WE"], builder, period),
     }
     diagram = builder.Build()
     simulator = Simulator(diagram)
@@ -256,6 +176,7 @@ def run_validation(
         ekf=data["ekf"],
         momentum=data["momentum"],
         sensed=sensed,
+        V_WE=data["V_WE"],
         cost_per_step_s=costs,
         wall_s=wall,
     )

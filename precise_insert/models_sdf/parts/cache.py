@@ -9,7 +9,7 @@ import tempfile
 from pathlib import Path
 
 #: Bump when the generated files change for equal parameters.
-GENERATOR_VERSION = 2
+GENERATOR_VERSION = 3
 CACHE_ENV = "PRECISE_INSERT_CACHE"
 
 

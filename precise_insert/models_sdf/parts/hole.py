@@ -15,6 +15,10 @@ A single hole is instead one closed rigid surface mesh (the bore revolved as
 an n-gon in an n-gon body of inscribed radius ``outer_half_width``; a square
 hole in a square plate): measured 1.5× faster than the convex pieces with the
 same outcome (tools/compare_hole_models.py).
+With ``model="point"`` every piece is rigid without a hydroelastic role and
+carries ``drake:point_contact_stiffness`` (Drake point contact needs convex
+pieces, so a single hole is then built from pieces too); pair it with a peg
+written with ``model="point"``.
 The ``style`` changes colours and the density used for the (approximate) mass;
 the body is meant to be welded.
 """
@@ -27,9 +31,16 @@ import numpy as np
 
 from precise_insert.models_sdf.geometry import ContactProperties, HoleGeometry, PegGeometry
 from precise_insert.models_sdf.parts import cache, meshes
-from precise_insert.models_sdf.parts.contact import rigid_properties
-from precise_insert.models_sdf.parts.peg import pin_x_positions
-from precise_insert.models_sdf.parts.validate import check_contact, check_hole, check_peg
+from precise_insert.models_sdf.parts.contact import point_properties, rigid_properties
+from precise_insert.models_sdf.parts.peg import DEFAULT_POINT_STIFFNESS, pin_x_positions
+from precise_insert.models_sdf.parts.validate import (
+    check_contact,
+    check_hole,
+    check_model,
+    check_peg,
+)
+
+HOLE_MODELS = ("hydroelastic", "point")
 from precise_insert.models_sdf.sdf_text import (
     SDF_HEADER,
     box_geometry,
@@ -180,14 +191,27 @@ def hole_sdf(
     hole: HoleGeometry,
     contact: ContactProperties,
     single_mesh: bool | None = None,
+    *,
+    model: str = "hydroelastic",
+    point_stiffness: float = DEFAULT_POINT_STIFFNESS,
 ) -> tuple[str, dict[str, str]]:
     """SDF text of the hole part and the mesh files it references (name → text).
 
     ``single_mesh`` None picks the default (one mesh for a single hole, convex
-    pieces for a pin row); True is only valid for a single hole.
+    pieces for a pin row or for ``model="point"``); True is only valid for a
+    single hydroelastic hole. ``model`` is one of :data:`HOLE_MODELS`;
+    ``point_stiffness`` (N/m) is used by ``model="point"``.
     """
     layout = HoleLayout(peg, hole)
-    props = rigid_properties(contact)
+    if model not in HOLE_MODELS:
+        raise ValueError(f"model must be one of {HOLE_MODELS}, got {model!r}")
+    if model == "point":
+        if single_mesh:
+            raise ValueError("model 'point' needs convex pieces, got single_mesh=True")
+        single_mesh = False
+        props = point_properties(contact, point_stiffness)
+    else:
+        props = rigid_properties(contact)
     wall_rgba, body_rgba = WALL_RGBA[hole.style], BODY_RGBA[hole.style]
     items, files = [], {}
     pieces = peg.num_pins > 1 if single_mesh is None else not single_mesh
@@ -236,6 +260,8 @@ def write_hole(
     hole: HoleGeometry,
     contact: ContactProperties,
     cache_dir: str | os.PathLike | None = None,
+    model: str = "hydroelastic",
+    point_stiffness: float = DEFAULT_POINT_STIFFNESS,
 ) -> Path:
     """Write the hole part into the cache and return the path of its SDF.
 
@@ -245,6 +271,9 @@ def write_hole(
         contact: friction and dissipation (the hole part is rigid hydroelastic).
         cache_dir: cache directory; default ``$PRECISE_INSERT_CACHE`` or
             ``~/.cache/precise_insert/models``.
+        model: "hydroelastic" (rigid hydroelastic) or "point" (convex pieces
+            for point contact, see the module docstring).
+        point_stiffness: point-contact stiffness for ``model="point"``, N/m (> 0).
 
     Returns:
         Path of ``hole.sdf`` in a directory keyed by a hash of every parameter.
@@ -256,10 +285,13 @@ def write_hole(
     check_peg(peg, "peg")
     check_hole(hole, peg)
     check_contact(contact)
+    check_model(model, HOLE_MODELS, point_stiffness)
     root = cache.cache_root(cache_dir)
-    key = cache.parameter_key("hole", peg=peg, hole=hole, contact=contact)
+    key = cache.parameter_key(
+        "hole", peg=peg, hole=hole, contact=contact, model=model, point_stiffness=point_stiffness
+    )
     directory = root / f"hole-{key[:20]}"
     if not (directory / "hole.sdf").is_file():
-        text, files = hole_sdf(peg, hole, contact)
+        text, files = hole_sdf(peg, hole, contact, model=model, point_stiffness=point_stiffness)
         directory = cache.write_model_dir(root, directory.name, {**files, "hole.sdf": text})
     return directory / "hole.sdf"

@@ -6,7 +6,12 @@ pin header the centre of the pin tips' plane — +z from tip to top); frame
 
 The contact geometry of each pin depends on ``model`` (:data:`PEG_MODELS`):
 
-- ``"convex"`` (default): a round pin is ONE compliant-hydroelastic convex
+- ``"primitive"`` (default): a compliant shaft primitive (Cylinder or Box,
+  whose field follows the medial axis) from z = chamfer to z = length, plus,
+  if the chamfer is > 0, a compliant convex frustum of n sides from the tip
+  to z = chamfer (its centroid lies c/2 above the tip, so the tip face is
+  much stiffer, E/(c/2), than the side, E/min(r, L/2)).
+- ``"convex"``: a round pin is ONE compliant-hydroelastic convex
   piece (OBJ, declared convex), the n-gon prism with its tip chamfer,
   n = max(8, ⌈2πr/h⌉) sides, vertices on the circle (first on +x), h the
   resolution hint. Drake meshes a compliant convex as tetrahedra from its
@@ -15,15 +20,16 @@ The contact geometry of each pin depends on ``model`` (:data:`PEG_MODELS`):
   Drake's cylinder field when L ≥ 2r. Measured 1.45× faster than
   ``"primitive"`` on ``round_peg_20um`` with the same travel and penetration
   (BENCHMARKS.md, "Contact speed vs fidelity"): fewer tetrahedra face the
-  hole wall. A square pin stays as in ``"primitive"`` (a Box is cheap).
-- ``"primitive"``: a compliant shaft primitive (Cylinder or Box, whose field
-  follows the medial axis) from z = chamfer to z = length, plus, if the
-  chamfer is > 0, a compliant convex frustum of n sides from the tip to
-  z = chamfer.
+  hole wall. Its tip face is only E/(L/2) stiff, so a light peg standing on
+  its tip sinks tens of µm and settles slowly (measured; why it is not the
+  default). A square pin stays as in ``"primitive"`` (a Box is cheap).
 - ``"point"``: the same exact shaft primitive and frustum, rigid, without
   hydroelastic properties, so that Drake uses point contact (with the hole's
   convex pieces, :func:`precise_insert.models_sdf.parts.hole.write_hole` with
-  ``model="point"``), stiffness ``point_stiffness`` N/m.
+  ``model="point"``), stiffness ``point_stiffness`` N/m. Measured 4–6× faster
+  in the hole, but a peg standing on the plate's top face kept sinking
+  (160 µm after 0.5 s: FCL's cylinder–box depth is wrong for a flat face on
+  a flat face), so it is for speed studies only.
 
 The shaft (or the single convex piece) is the collision ``pin{k}_shaft``,
 posed on the pin axis. A pin header adds a plastic header body (visual only)
@@ -145,7 +151,7 @@ def peg_sdf(
     geometry: PegGeometry,
     contact: ContactProperties,
     *,
-    model: str = "convex",
+    model: str = "primitive",
     point_stiffness: float = DEFAULT_POINT_STIFFNESS,
 ) -> tuple[str, dict[str, str]]:
     """SDF text of the peg and the mesh files it references (name → text).
@@ -225,7 +231,7 @@ def write_peg(
     geometry: PegGeometry,
     contact: ContactProperties,
     cache_dir: str | os.PathLike | None = None,
-    model: str = "convex",
+    model: str = "primitive",
     point_stiffness: float = DEFAULT_POINT_STIFFNESS,
 ) -> Path:
     """Write the peg model into the cache and return the path of its SDF.
