@@ -22,6 +22,7 @@ from precise_insert.checks import positive as _positive
 from precise_insert.configs.controllers import ControllerConfig
 from precise_insert.configs.estimation import EstimationConfig
 from precise_insert.models_sdf.geometry import (
+    CONTACT_MODELS,
     HOLE_STYLES,
     PEG_SHAPES,
     ContactProperties,
@@ -245,6 +246,8 @@ def _validate_contact(contact: ContactProperties) -> None:
     _positive("contact.peg_resolution_hint", contact.peg_resolution_hint)
     _non_negative("contact.hydroelastic_margin", contact.hydroelastic_margin)
     _non_negative("contact.relaxation_time", contact.relaxation_time)
+    if contact.model not in CONTACT_MODELS:
+        raise ValueError(f"contact.model must be one of {CONTACT_MODELS}, got {contact.model!r}")
 
 
 def _validate_robot(robot: RobotConfig) -> None:

@@ -3,7 +3,12 @@
 A subclass supplies ``_task_torque(context, terms, q, v) -> (n,)``; this base
 adds posture (null space), Coriolis and gravity terms, limits and allocation,
 and keeps the last command (and the saturation flag) as discrete state,
-updated once per control period. The output port reads that state: a
+updated once per control period. The OSQP allocator's warm start lives in
+the Context too (the previous torque and a discrete group with the box
+duals of the previous solve), so a simulation is a function of its Context
+alone. An OSQP failure does not raise: the clipped unconstrained torque is
+used and the ``allocation_failed`` output counts it (discrete group [flag of
+the last update, number of failed updates since the Context was set]). The output port reads that state: a
 zero-order hold with one control period of latency, like a real controller.
 
 Cost per update: one evaluation of the arm's terms (J, M, C v, τ_g, Λ, J̄:
@@ -26,6 +31,7 @@ from precise_insert.controllers.allocation import TorqueAllocator
 from precise_insert.controllers.limits import torque_bounds
 
 _CACHE_KEY = "damping_cache"
+_ALLOCATION_KEY = "allocation"
 
 
 def _vector(name: str, value, size: int) -> np.ndarray:
@@ -97,9 +103,12 @@ class ArmTorqueController(LeafSystem):
         tau0 = np.clip(-self._arm.terms(q0, np.zeros(n)).tau_g, -limit, limit)
         self._tau_index = self.DeclareDiscreteState(BasicVector(tau0))
         self._sat_index = self.DeclareDiscreteState(1)
+        self._dual_index = self.DeclareDiscreteState(n)  # OSQP box duals (warm start)
+        self._fail_index = self.DeclareDiscreteState(2)  # [failed last update, count]
         self.DeclarePeriodicDiscreteUpdateEvent(self._h, 0.0, self._update)
         self.DeclareStateOutputPort("arm_torque_commanded", self._tau_index)
         self.DeclareStateOutputPort("torque_saturated", self._sat_index)
+        self.DeclareStateOutputPort("allocation_failed", self._fail_index)
 
     # ------------------------------------------------------------------ helpers
     @property
@@ -159,7 +168,9 @@ class ArmTorqueController(LeafSystem):
         """Desired torque from the inputs and the previous command in ``context``.
 
         Returns:
-            (u (n,) N·m within the limits, saturated, terms, q, v).
+            (u (n,) N·m within the limits, saturated, terms, q, v); the
+            allocation details of the last call are in ``terms.extras``
+            (key "allocation": :class:`~.allocation.Allocation` or None).
         """
         x = self._state_port.Eval(context)
         n = self._n
@@ -179,13 +190,25 @@ class ArmTorqueController(LeafSystem):
             return u_des, False, terms, q, v
         if self._allocator is None:
             return np.clip(u_des, lo, hi), True, terms, q, v
-        u, saturated = self._allocator.solve(u_des, terms.J_bar, lo, hi, tau_prev)
-        return u, saturated, terms, q, v
+        y_prev = context.get_discrete_state(self._dual_index).get_value()
+        result = self._allocator.solve(u_des, terms.J_bar, lo, hi, tau_prev, y_prev)
+        terms.extras[_ALLOCATION_KEY] = result
+        return result.u, result.saturated, terms, q, v
 
     def _update(self, context, discrete_state) -> None:
         u, saturated, terms, q, v = self.compute_torque(context)
         discrete_state.get_mutable_vector(self._tau_index).SetFromVector(u)
         discrete_state.get_mutable_vector(self._sat_index).SetAtIndex(0, float(saturated))
+        result = terms.extras.get(_ALLOCATION_KEY)
+        failed = result is not None and result.failed
+        fail = discrete_state.get_mutable_vector(self._fail_index)
+        if failed or fail.GetAtIndex(0) != 0.0:
+            fail.SetFromVector([float(failed), fail.GetAtIndex(1) + float(failed)])
+        duals = discrete_state.get_mutable_vector(self._dual_index)
+        if result is not None:
+            duals.SetFromVector(result.y)
+        elif duals.get_value().any():  # limits no longer bind: the next QP starts from y = 0
+            duals.SetZero()
         fresh = terms.extras.get(_CACHE_KEY)
         if fresh is not None:
             discrete_state.get_mutable_vector(self._cache_index).SetFromVector(fresh)

@@ -9,25 +9,61 @@ best matches the desired one in a weighted least-squares sense:
 with J̄ the dynamically consistent inverse (n×6), W a diagonal 6×6 wrench
 weight and ε a small joint-space regulariser (it fixes the null-space part).
 Without binding limits the minimiser is u_des exactly.
+
+Determinism: OSQP's workspace carries state from one solve to the next (its
+iterates and the step size ρ, which it adapts during a solve). Every call
+therefore restores ρ to its initial value after loading the data and starts
+from the primal and dual warm start passed in, which the controllers keep in
+their Context; the result is then a function of the arguments alone, so two
+simulations from the same Context give bitwise identical torques.
+
+Failure: if OSQP stops without a solution (e.g. "maximum iterations
+reached"), the result is the unconstrained torque clipped to the box, with
+``failed=True``; nothing is raised, and the caller reports the flag.
 """
+
+from typing import NamedTuple
 
 import numpy as np
 import osqp
 import scipy.sparse as sp
 
+#: OSQP status values accepted as a solution: 1 solved, 2 solved inaccurate.
+_SOLVED = (1, 2)
+
+
+class Allocation(NamedTuple):
+    """Result of :meth:`TorqueAllocator.solve`.
+
+    Attributes:
+        u: (n,) torque within the bounds, N·m.
+        saturated: True when a bound is active (|u − u_des| > 1e-9 relative).
+        y: (n,) dual variables of the box constraint (warm start of the next
+            solve); zeros after a failure.
+        failed: True when OSQP did not solve the problem and ``u`` is the
+            clipped unconstrained torque.
+        status: OSQP's status text.
+    """
+
+    u: np.ndarray
+    saturated: bool
+    y: np.ndarray
+    failed: bool
+    status: str
+
 
 class TorqueAllocator:
-    """OSQP weighted least-squares torque allocation, warm-started each call.
+    """OSQP weighted least-squares torque allocation, warm-started from the caller.
 
-    The solver workspace is a cache: every solve warm-starts from the primal
-    guess passed in (the previous torque, which the controllers keep in their
-    Context) with zero duals, so a result depends on its arguments only.
+    The solver workspace is a cache: ρ is reset and the iterates are warm
+    started from the arguments on every call (see the module docstring).
 
     Args:
         n: number of joints.
         wrench_weight: (6,) diagonal of W, Drake order (rot, trans).
         regularization: ε, weight of the joint-space term.
         eps: OSQP absolute and relative tolerance.
+        max_iter: OSQP iteration limit per solve.
     """
 
     def __init__(
@@ -36,9 +72,12 @@ class TorqueAllocator:
         wrench_weight: np.ndarray | None = None,
         regularization: float = 1e-4,
         eps: float = 1e-9,
+        max_iter: int = 4000,
     ) -> None:
-        if n < 1:
-            raise ValueError(f"n must be >= 1, got {n!r}")
+        if not isinstance(n, int) or n < 1:
+            raise ValueError(f"n must be an integer >= 1, got {n!r}")
+        if not (isinstance(max_iter, int) and max_iter >= 1):
+            raise ValueError(f"max_iter must be an integer >= 1, got {max_iter!r}")
         self.n = n
         w = np.ones(6) if wrench_weight is None else np.asarray(wrench_weight, dtype=float)
         if w.shape != (6,) or np.any(w <= 0):
@@ -61,8 +100,10 @@ class TorqueAllocator:
             eps_rel=eps,
             polishing=True,
             verbose=False,
-            max_iter=4000,
+            max_iter=max_iter,
+            adaptive_rho=1,  # iteration-based adaptation (never wall-time based)
         )
+        self._rho0 = float(self._solver.settings.rho)
 
     def solve(
         self,
@@ -71,7 +112,8 @@ class TorqueAllocator:
         lower: np.ndarray,
         upper: np.ndarray,
         u_warm: np.ndarray | None = None,
-    ) -> tuple[np.ndarray, bool]:
+        y_warm: np.ndarray | None = None,
+    ) -> Allocation:
         """Allocate torques.
 
         Args:
@@ -79,23 +121,36 @@ class TorqueAllocator:
             J_bar: (n, 6) dynamically consistent inverse of the Jacobian.
             lower: (n,) lower torque bound, N·m.
             upper: (n,) upper torque bound, N·m.
-            u_warm: (n,) warm start (e.g. the previous torque), N·m.
+            u_warm: (n,) primal warm start (e.g. the previous torque), N·m;
+                None = u_des.
+            y_warm: (n,) dual warm start (the previous solve's ``y``); None = 0.
 
         Returns:
-            (u, saturated): u (n,) N·m within the bounds; saturated is True
-            when any bound is active (|u − u_des| > 1e-9 relative).
-
-        Raises:
-            RuntimeError: OSQP did not solve the problem.
+            :class:`Allocation`. Never raises on a solver failure.
         """
-        P = J_bar @ (self._w[:, None] * J_bar.T) + self._reg * np.eye(self.n)
-        q = -P @ u_des
-        self._solver.update(Px=P[self._rows, self._cols], q=q, l=lower, u=upper)
+        n = self.n
+        u_des = np.asarray(u_des, dtype=float)
+        clipped = np.clip(u_des, lower, upper)
+        P = J_bar @ (self._w[:, None] * J_bar.T) + self._reg * np.eye(n)
+        if not (np.isfinite(P).all() and np.isfinite(clipped).all()):
+            return self._fallback(u_des, clipped, "non-finite problem data")
+        solver = self._solver
+        solver.update(Px=P[self._rows, self._cols], q=-P @ u_des, l=lower, u=upper)
+        solver.update_settings(rho=self._rho0)  # forget the ρ adapted by earlier solves
         x0 = np.clip(u_des if u_warm is None else u_warm, lower, upper)
-        self._solver.warm_start(x=x0, y=np.zeros(self.n))
-        result = self._solver.solve(raise_error=False)
-        if result.info.status_val not in (1, 2):  # solved, solved inaccurate
-            raise RuntimeError(f"OSQP torque allocation failed: {result.info.status}")
+        y0 = np.zeros(n) if y_warm is None else np.asarray(y_warm, dtype=float)
+        solver.warm_start(x=x0, y=y0)
+        result = solver.solve(raise_error=False)
+        if result.info.status_val not in _SOLVED or not np.isfinite(result.x).all():
+            return self._fallback(u_des, clipped, str(result.info.status))
         u = np.clip(np.asarray(result.x, dtype=float), lower, upper)
-        saturated = bool(np.any(np.abs(u - u_des) > 1e-9 * (1.0 + np.abs(u_des))))
-        return u, saturated
+        return Allocation(
+            u, _saturated(u, u_des), np.asarray(result.y, dtype=float), False, result.info.status
+        )
+
+    def _fallback(self, u_des: np.ndarray, clipped: np.ndarray, status: str) -> Allocation:
+        return Allocation(clipped, _saturated(clipped, u_des), np.zeros(self.n), True, status)
+
+
+def _saturated(u: np.ndarray, u_des: np.ndarray) -> bool:
+    return bool(np.any(np.abs(u - u_des) > 1e-9 * (1.0 + np.abs(u_des))))

@@ -22,24 +22,6 @@ def _require(h: StationHandles, kind: str, what: str) -> None:
         raise ValueError(f"{what} needs a scenario with robot.kind {kind!r}, got {h.robot_kind!r}")
 
 
-def _fresh_allocator_hook(ctrl):
-    """Reset hook giving the arm controller a fresh OSQP allocator each episode.
-
-    The allocator's OSQP workspace adapts its step size across solves, state
-    that lives outside the Context; without a fresh one, the same seed gives
-    episodes that differ in the 9th digit once torque limits bind. (Asked of
-    the controllers' owner: make the allocator stateless or resettable.)
-    """
-
-    def hook(root: Context, q0: np.ndarray) -> None:
-        if getattr(ctrl, "_allocator", None) is not None:
-            from precise_insert.controllers.allocation import TorqueAllocator
-
-            ctrl._allocator = TorqueAllocator(ctrl.num_joints)
-
-    return hook
-
-
 def add_impedance(builder: DiagramBuilder, h: StationHandles, scenario: Scenario):
     """Cartesian impedance (seed 002 eq 5); the env drives ``X_WE_desired``."""
     from precise_insert.controllers.impedance import add_cartesian_impedance_controller
@@ -56,7 +38,7 @@ def add_impedance(builder: DiagramBuilder, h: StationHandles, scenario: Scenario
     )
     _connect_arm(builder, h, ctrl)
     inputs = {"X_WE_desired": ctrl.GetInputPort("X_WE_desired")}
-    return ctrl, inputs, None, [_fresh_allocator_hook(ctrl)]
+    return ctrl, inputs, None, []
 
 
 def add_hybrid(builder: DiagramBuilder, h: StationHandles, scenario: Scenario):
@@ -78,7 +60,7 @@ def add_hybrid(builder: DiagramBuilder, h: StationHandles, scenario: Scenario):
         "X_WE_desired": ctrl.GetInputPort("X_WE_desired"),
         "F_E_E_desired": ctrl.GetInputPort("F_E_E_desired"),
     }
-    return ctrl, inputs, ctrl.GetInputPort("F_E_W_measured"), [_fresh_allocator_hook(ctrl)]
+    return ctrl, inputs, ctrl.GetInputPort("F_E_W_measured"), []
 
 
 def add_admittance(builder: DiagramBuilder, h: StationHandles, scenario: Scenario):

@@ -6,8 +6,9 @@ The generalised momentum p = M(q)·v of a plant with joint damping D obeys
 
 where τ is the actuation, τ_g the gravity generalised force (Drake's sign:
 on the right-hand side), C·v Drake's bias term and τ_ext the external joint
-torque (contact). Ṁ·v − C·v equals Cᵀ·v for the Christoffel C. Ṁ is
-computed exactly by forward-mode automatic differentiation of M(q) along q̇.
+torque (contact). Ṁ·v − C·v equals Cᵀ·v for the Christoffel C. Ṁ is a
+central difference of M(q) along q̇ (see :meth:`RigidBodyTerms.evaluate`),
+checked against forward-mode automatic differentiation in the tests.
 """
 
 import numpy as np
@@ -16,6 +17,9 @@ from pydrake.multibody.plant import MultibodyPlant
 from pydrake.multibody.tree import Frame, JacobianWrtVariable, ModelInstanceIndex
 
 from precise_insert.estimation._common import check_covariance
+
+#: Step in q (rad or m) of the central difference that gives Ṁ.
+MDOT_STEP = 1e-5
 
 
 class RigidBodyTerms:
@@ -73,6 +77,8 @@ class RigidBodyTerms:
         if self.nv == 0:
             raise ValueError("the observed plant/instance has no velocities")
         self._damping = self._joint_damping()
+        self._q_default = plant.GetPositions(self._context).copy()
+        self._origin = np.zeros(3)
 
     def _joint_damping(self) -> np.ndarray:
         damping = np.zeros(self.plant.num_velocities())
@@ -85,29 +91,71 @@ class RigidBodyTerms:
         return damping[self.v_index]
 
     def _set_state(self, q: np.ndarray, v: np.ndarray) -> None:
-        q_full = self.plant.GetPositions(self._context).copy()
+        q_full = self._q_default.copy()
         v_full = np.zeros(self.plant.num_velocities())
         q_full[self.q_index] = q
         v_full[self.v_index] = v
         self.plant.SetPositions(self._context, q_full)
         self.plant.SetVelocities(self._context, v_full)
 
-    def momentum_terms(self, q: np.ndarray, v: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """Momentum and its known drift.
+    def evaluate(self, q: np.ndarray, v: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Momentum, its known drift and the wrench map at one state, in one pass.
+
+        Ṁ comes from a central difference of M(q) along q̇ with a step of
+        ``MDOT_STEP`` (rad or m) in q: two mass matrices in double instead of
+        one in AutoDiffXd (≈ 10 µs instead of ≈ 150 µs on the 7-DOF arm).
+        Truncation error ≈ δ²/6·‖∂³M‖ and rounding ≈ ε_mach·‖M‖·|q̇|/δ, both
+        ≈ 1e-10 relative at δ = 1e-5; :meth:`mass_matrix_derivative_autodiff`
+        is the exact reference the tests compare it with.
 
         Args:
             q: (nq,) positions (rad or m).
             v: (nv,) velocities (rad/s or m/s).
 
         Returns:
-            (p, beta): (nv,) p = M·v (N·m·s or N·s) and (nv,)
-            β = τ_g + Ṁ·v − C·v − D·v (N·m or N), so that ṗ = τ + β + τ_ext.
+            (p, beta, A): (nv,) p = M·v (N·m·s or N·s); (nv,)
+            β = τ_g + Ṁ·v − C·v − D·v (N·m or N), so that ṗ = τ + β + τ_ext;
+            (6, nv) A = :meth:`wrench_map` at q.
+        """
+        plant, ctx = self.plant, self._context
+        self._set_state(q, v)
+        q_full = self._q_default.copy()
+        q_full[self.q_index] = q
+        v_full = plant.GetVelocities(ctx)
+        qdot = plant.MapVelocityToQDot(ctx, v_full)
+        speed = float(np.max(np.abs(qdot))) if qdot.size else 0.0
+        n = plant.num_velocities()
+        if speed > 0.0:
+            eps = MDOT_STEP / speed
+            plant.SetPositions(ctx, q_full + eps * qdot)
+            m_plus = plant.CalcMassMatrix(ctx)
+            plant.SetPositions(ctx, q_full - eps * qdot)
+            m_minus = plant.CalcMassMatrix(ctx)
+            mdot_v = (m_plus - m_minus) @ v_full / (2.0 * eps)
+            plant.SetPositions(ctx, q_full)
+        else:
+            mdot_v = np.zeros(n)
+        mass = plant.CalcMassMatrix(ctx)
+        bias = plant.CalcBiasTerm(ctx)
+        gravity = plant.CalcGravityGeneralizedForces(ctx)
+        iv = self.v_index
+        p = (mass @ v_full)[iv]
+        beta = (gravity + mdot_v - bias)[iv] - self._damping * v
+        return p, beta, self._wrench_map_here()
+
+    def momentum_terms(self, q: np.ndarray, v: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """(p, β) of :meth:`evaluate` (see there for shapes and units)."""
+        p, beta, _ = self.evaluate(q, v)
+        return p, beta
+
+    def mass_matrix_derivative_autodiff(self, q: np.ndarray, v: np.ndarray) -> np.ndarray:
+        """Exact Ṁ(q, q̇) by forward-mode AutoDiffXd along q̇ (reference; slow).
+
+        Returns:
+            (nv, nv) Ṁ restricted to the observed velocities (kg·m²/s, kg/s).
         """
         self._set_state(q, v)
         ctx = self._context
-        mass = self.plant.CalcMassMatrix(ctx)
-        bias = self.plant.CalcBiasTerm(ctx)
-        gravity = self.plant.CalcGravityGeneralizedForces(ctx)
         q_full = self.plant.GetPositions(ctx)
         qdot = self.plant.MapVelocityToQDot(ctx, self.plant.GetVelocities(ctx))
         self._plant_ad.SetPositions(
@@ -117,14 +165,9 @@ class RigidBodyTerms:
         n = mass_ad.shape[0]
         gradient = ExtractGradient(mass_ad.reshape(-1))
         if gradient.shape[1] == 0:  # M does not depend on q (e.g. a slider)
-            mass_dot = np.zeros((n, n))
-        else:
-            mass_dot = gradient[:, 0].reshape(n, n)
-        iv = self.v_index
-        v_full = self.plant.GetVelocities(ctx)
-        p = (mass @ v_full)[iv]
-        beta = (gravity + mass_dot @ v_full - bias)[iv] - self._damping * v
-        return p, beta
+            return np.zeros((self.nv, self.nv))
+        mass_dot = gradient[:, 0].reshape(n, n)
+        return mass_dot[np.ix_(self.v_index, self.v_index)]
 
     def mass_matrix(self, q: np.ndarray) -> np.ndarray:
         """(nv, nv) mass matrix at q (kg·m², kg), reflected rotor inertia included."""
@@ -135,9 +178,12 @@ class RigidBodyTerms:
     def jacobian(self, q: np.ndarray) -> np.ndarray:
         """(6, nv) spatial-velocity Jacobian of frame E about Eo, expressed in W."""
         self._set_state(q, np.zeros(self.nv))
+        return self._jacobian_here()
+
+    def _jacobian_here(self) -> np.ndarray:
         world = self.plant.world_frame()
         jac = self.plant.CalcJacobianSpatialVelocity(
-            self._context, JacobianWrtVariable.kV, self.frame_E, np.zeros(3), world, world
+            self._context, JacobianWrtVariable.kV, self.frame_E, self._origin, world, world
         )
         return jac[:, self.v_index]
 
@@ -154,10 +200,15 @@ class RigidBodyTerms:
             (6, nv) map from joint torques (N·m, N) to the spatial force on E
             about Eo expressed in W, Drake order [τ; f].
         """
-        jac = self.jacobian(q)
-        gram = jac @ jac.T + self.lambda_sq * np.eye(6)
+        self._set_state(q, np.zeros(self.nv))
+        return self._wrench_map_here()
+
+    def _wrench_map_here(self) -> np.ndarray:
+        jac = self._jacobian_here()
         if self.lambda_sq == 0.0:
             return np.linalg.pinv(jac.T)
+        gram = jac @ jac.T
+        gram.flat[::7] += self.lambda_sq
         return np.linalg.solve(gram, jac)
 
 

@@ -81,12 +81,13 @@ class _ContactObserver(LeafSystem):
     def _declare_filter_state(self) -> None:
         raise NotImplementedError
 
-    def _initialize(self, ds: DiscreteValues, p: np.ndarray) -> None:
+    def _initialize(self, ds: DiscreteValues, p: np.ndarray, A: np.ndarray) -> None:
         raise NotImplementedError
 
     def _correct(
-        self, ctx: Context, ds: DiscreteValues, p: np.ndarray, u: np.ndarray
+        self, ctx: Context, ds: DiscreteValues, p: np.ndarray, u: np.ndarray, A: np.ndarray
     ) -> np.ndarray:
+        """One predict + update; u is the previous input, A the (6, nv) wrench map."""
         raise NotImplementedError
 
     def _predict_only(self, ctx: Context, ds: DiscreteValues, u: np.ndarray) -> None:
@@ -119,17 +120,17 @@ class _ContactObserver(LeafSystem):
             self._reject(ctx, ds, status, u_prev, initialised)
             return
         q, v = x[: self._nq], x[self._nq :]
-        p, beta = self._terms.momentum_terms(q, v)
+        p, beta, A = self._terms.evaluate(q, v)
         u = tau + beta
         if not (np.all(np.isfinite(p)) and np.all(np.isfinite(u))):
             self._reject(ctx, ds, status, u_prev, initialised)
             return
         if initialised:
-            tau_ext = self._correct(ctx, ds, p, u_prev)
+            tau_ext = self._correct(ctx, ds, p, u_prev, A)
         else:
-            self._initialize(ds, p)
+            self._initialize(ds, p, A)
             tau_ext = np.zeros(self._nv)
-        wrench = self._terms.wrench_map(q) @ tau_ext
+        wrench = A @ tau_ext
         if not (np.all(np.isfinite(tau_ext)) and np.all(np.isfinite(wrench))):
             raise RuntimeError(f"observer diverged: tau_ext = {tau_ext!r}")
         ds.get_mutable_vector(self._tau_index).SetFromVector(tau_ext)
@@ -199,11 +200,11 @@ class MomentumObserver(_ContactObserver):
     def _declare_filter_state(self) -> None:
         self._p_hat_index = self.DeclareDiscreteState(self._nv)
 
-    def _initialize(self, ds: DiscreteValues, p: np.ndarray) -> None:
+    def _initialize(self, ds: DiscreteValues, p: np.ndarray, A: np.ndarray) -> None:
         ds.get_mutable_vector(self._p_hat_index).SetFromVector(p)
 
     def _correct(
-        self, ctx: Context, ds: DiscreteValues, p: np.ndarray, u: np.ndarray
+        self, ctx: Context, ds: DiscreteValues, p: np.ndarray, u: np.ndarray, A: np.ndarray
     ) -> np.ndarray:
         self._predict_only(ctx, ds, u)
         p_hat = ds.get_vector(self._p_hat_index).CopyToVector()
@@ -214,164 +215,3 @@ class MomentumObserver(_ContactObserver):
         r = ctx.get_discrete_state(self._tau_index).CopyToVector()
         p_hat = p_hat + self._config.period * (u + r)
         ds.get_mutable_vector(self._p_hat_index).SetFromVector(p_hat)
-
-
-class EkfContactWrenchObserver(_ContactObserver):
-    """Kalman contact-wrench observer with τ_ext as a random walk (Wahrburg et al.).
-
-    .. pydrake_system::
-
-        name: EkfContactWrenchObserver
-        input_ports:
-        - robot_state_measured
-        - joint_torque_measured
-        output_ports:
-        - tau_ext_estimated
-        - F_E_W_estimated
-        - observer_status_estimated
-        - tau_ext_covariance_estimated
-        - F_E_W_covariance_estimated
-
-    State x = [p; τ_ext] (2·nv). Prediction over one period h with the plant's
-    own M(q), C(q, v)·v, τ_g(q) and joint damping:
-
-        p⁻ = p + h·(u + τ_ext),   τ_ext⁻ = τ_ext + w,   u = τ + β(q, v),
-
-    measurement z = M(q)·v = p + n. Given (q, v, τ) the model is linear in x,
-    so the EKF Jacobians are the constant F = [[I, h·I], [0, I]] and
-    H = [I, 0]; the nonlinearity lives in the input u. filterpy's
-    ``ExtendedKalmanFilter`` does the predict/update; its mean and covariance
-    are restored from the Context before, and written back after, each step.
-
-    Start: at the first valid measurement x = [M(q)·v; 0] and P is the
-    filter's steady-state posterior covariance (discrete algebraic Riccati
-    equation), so the gain starts at its steady value instead of the large
-    transient gain of a vague prior, which turned velocity noise into a
-    start-up spike of tens of newtons on the arm.
-
-    Noise: Q = diag(σ_p²·h·I, σ_τ²·h·I), R = σ_z²·I from the config unless
-    ``process_covariance``/``measurement_covariance`` are given (checked for
-    symmetry and (semi-)definiteness). Extra outputs: the covariance of τ_ext
-    (nv·nv, row-major) and of F_E_W (36, row-major, A·Σ_τ·Aᵀ with A the
-    damped pseudo-inverse).
-    """
-
-    def __init__(
-        self,
-        *,
-        plant: MultibodyPlant,
-        frame_E: Frame,
-        config: ObserverConfig | None = None,
-        robot_instance: ModelInstanceIndex | None = None,
-        process_covariance: np.ndarray | None = None,
-        measurement_covariance: np.ndarray | None = None,
-    ) -> None:
-        """See the class docstring.
-
-        Args:
-            plant: finalized MultibodyPlant whose model the filter predicts with.
-            frame_E: frame where the wrench is reported.
-            config: periods, noise intensities, pinv damping.
-            robot_instance: restrict q, v to this model instance.
-            process_covariance: optional (2nv, 2nv) per-step Q, PSD.
-            measurement_covariance: optional (nv, nv) R, positive definite.
-        """
-        self._Q_override = process_covariance
-        self._R_override = measurement_covariance
-        super().__init__(plant=plant, frame_E=frame_E, config=config, robot_instance=robot_instance)
-        nv, h = self._nv, self._config.period
-        eye = np.eye(nv)
-        self._ekf = ExtendedKalmanFilter(dim_x=2 * nv, dim_z=nv)
-        self._ekf.F = np.block([[eye, h * eye], [np.zeros((nv, nv)), eye]])
-        self._ekf.B = np.vstack([h * eye, np.zeros((nv, nv))])
-        self._ekf.Q = self._Q
-        self._ekf.R = self._R
-        self._H = np.hstack([eye, np.zeros((nv, nv))])
-        self._P0 = _steady_state_posterior(self._ekf.F, self._H, self._Q, self._R)
-        self.DeclareVectorOutputPort(
-            "tau_ext_covariance_estimated",
-            nv * nv,
-            self._calc_tau_ext_covariance_estimated,
-            {self.xd_ticket()},
-        )
-        self.DeclareVectorOutputPort(
-            "F_E_W_covariance_estimated",
-            36,
-            self._calc_F_E_W_covariance_estimated,
-            {self.xd_ticket()},
-        )
-
-    def _declare_filter_state(self) -> None:
-        nv, c = self._nv, self._config
-        if self._Q_override is None:
-            self._Q = process_covariance(
-                c.ekf_momentum_process_std, c.ekf_torque_process_std, nv, c.period
-            )
-        else:
-            self._Q = check_covariance(
-                self._Q_override, 2 * nv, "process_covariance", definite=False
-            )
-        if self._R_override is None:
-            self._R = c.ekf_measurement_std**2 * np.eye(nv)
-        else:
-            self._R = check_covariance(
-                self._R_override, nv, "measurement_covariance", definite=True
-            )
-        self._x_index = self.DeclareDiscreteState(2 * nv)
-        self._P_index = self.DeclareDiscreteState(4 * nv * nv)
-        # Covariance of the wrench, updated with the mean (needs J at the update's q).
-        self._wrench_cov_index = self.DeclareDiscreteState(36)
-
-    def _restore(self, ctx: Context) -> None:
-        n = 2 * self._nv
-        self._ekf.x = ctx.get_discrete_state(self._x_index).CopyToVector().reshape(n, 1)
-        self._ekf.P = ctx.get_discrete_state(self._P_index).CopyToVector().reshape(n, n)
-
-    def _store(self, ds: DiscreteValues) -> None:
-        ds.get_mutable_vector(self._x_index).SetFromVector(self._ekf.x.ravel())
-        P = 0.5 * (self._ekf.P + self._ekf.P.T)
-        ds.get_mutable_vector(self._P_index).SetFromVector(P.ravel())
-
-    def _initialize(self, ds: DiscreteValues, p: np.ndarray) -> None:
-        x = np.concatenate([p, np.zeros(self._nv)])
-        ds.get_mutable_vector(self._x_index).SetFromVector(x)
-        ds.get_mutable_vector(self._P_index).SetFromVector(self._P0.ravel())
-
-    def _correct(
-        self, ctx: Context, ds: DiscreteValues, p: np.ndarray, u: np.ndarray
-    ) -> np.ndarray:
-        self._restore(ctx)
-        self._ekf.predict(u.reshape(-1, 1))
-        H = self._H
-        self._ekf.update(p.reshape(-1, 1), lambda _x: H, lambda x: H @ x)
-        self._store(ds)
-        nv = self._nv
-        tau_ext = self._ekf.x.ravel()[nv:].copy()
-        x_in = np.asarray(self._state_input.Eval(ctx), dtype=float)
-        A = self._terms.wrench_map(x_in[: self._nq])
-        cov_tau = self._ekf.P[nv:, nv:]
-        ds.get_mutable_vector(self._wrench_cov_index).SetFromVector((A @ cov_tau @ A.T).ravel())
-        return tau_ext
-
-    def _predict_only(self, ctx: Context, ds: DiscreteValues, u: np.ndarray) -> None:
-        self._restore(ctx)
-        self._ekf.predict(u.reshape(-1, 1))
-        self._store(ds)
-
-    def _calc_tau_ext_covariance_estimated(self, ctx: Context, output: BasicVector) -> None:
-        nv = self._nv
-        P = ctx.get_discrete_state(self._P_index).get_value().reshape(2 * nv, 2 * nv)
-        output.SetFromVector(P[nv:, nv:].ravel())
-
-    def _calc_F_E_W_covariance_estimated(self, ctx: Context, output: BasicVector) -> None:
-        output.SetFromVector(ctx.get_discrete_state(self._wrench_cov_index).get_value())
-
-
-def _steady_state_posterior(
-    F: np.ndarray, H: np.ndarray, Q: np.ndarray, R: np.ndarray
-) -> np.ndarray:
-    """Steady-state posterior covariance of the Kalman filter (F, H, Q, R)."""
-    prior = scipy.linalg.solve_discrete_are(F.T, H.T, Q, R)
-    gain = prior @ H.T @ np.linalg.inv(H @ prior @ H.T + R)
-    posterior = (np.eye(F.shape[0]) - gain @ H) @ prior
-    return 0.5 * (posterior + posterior.T)

@@ -12,19 +12,23 @@ along z_W, m; x, y offsets of E from its start position in W, m):
 3. ``sliding``: pressing on, E slides 3 mm along +y.
 4. ``insertion``: the force is ramped off, E is lifted back to its start
    height and moved to 0.4 mm off the hole axis (inside the chamfers), then
-   descends the same gentle way through the chamfer contact into the bore;
-   the −15 N push ramps on over 0.1 s once the target is 0.5 mm below the top
-   face, i.e. after first contact, so the push never accelerates a free arm
-   into the part.
+   the target descends at ``SLOW_SPEED`` from ``SLOW_ZONE`` above the face to
+   ``INSERT_DEPTH`` below it, through the chamfer contact into the bore
+   (lateral wall contact, friction, wedging on the start tilt). The push is
+   the impedance spring's stretch only: a feed-forward force would
+   accelerate the free arm ahead of its target (15 N / 2000 N/m = 7.5 mm of
+   lead) and slam it into the chamfer or, after it slips past, into a jam.
 
 Why gentle: the arm's reflected inertia along z_W is ≈ 14 kg at E. Hitting
 the rigid bearing at speed v delivers an impulse ≈ Λ·v in about one plant
 step, a force spike ≈ Λ·v/h (a 4 cm/s hit: > 100 N in one 1 ms sample). The
 first version of this rig descended on a cosine blend with the push already
 on and an under-damped impedance (ζ ≈ 0.2), and hit the chamfer at ≈ 40 mm/s
-laterally and 42 mm/s axially. This rig approaches at ``SLOW_SPEED`` (the
-built-in arm strategy's 4 mm/s) with a critically damped impedance and the
-target velocity fed forward.
+laterally and 42 mm/s axially (a 118-291 N single-sample spike, depending on
+sub-step timing). This rig approaches at ``SLOW_SPEED`` (the built-in arm
+strategy's 4 mm/s) with a critically damped impedance and the target
+velocity fed forward; a touch-down at 4 mm/s still transfers ≈ 0.05 N·s in
+one or two steps (≈ 25 N), which is the physics of a 14 kg reflected inertia.
 """
 
 import math
@@ -40,16 +44,16 @@ SLOW_SPEED = 4e-3  # m/s, target speed within SLOW_ZONE of the top face
 SLOW_ZONE = 1e-3  # m
 ACCEL = 0.1  # m/s², target acceleration limit
 PRELOAD = 0.5e-3  # m, press depth of the target below the top face
-INSERT_DEPTH = 6e-3  # m, final target depth below the top face in the insertion
+INSERT_DEPTH = 5e-3  # m, final target depth below the top face in the insertion
 T_STEP = 1.1  # s, force step of the constant-contact phase
 PHASES = {
     # name: (start, end, time of a force step or None), s
     "free_motion": (0.05, 0.5, None),
     "constant_contact": (T_STEP, 1.6, T_STEP),
     "sliding": (1.6, 2.0, None),
-    "insertion": (2.5, 3.9, None),
+    "insertion": (2.5, 4.3, None),
 }
-DURATION = 3.9
+DURATION = 4.3
 _T_PRESS = 0.5
 _T_LIFT = 2.0
 _T_INSERT = 2.5
@@ -67,14 +71,14 @@ def _blend(t: np.ndarray, t0: float, t1: float) -> tuple[np.ndarray, np.ndarray]
 def _descent(z: np.ndarray, v: np.ndarray, k0: int, z_end: float) -> int:
     """Fill z[k0:], v[k0:] with a speed-limited descent to ``z_end``; returns the end index.
 
-    Speed: ``FAST_SPEED`` above ``SLOW_ZONE`` and below ``−SLOW_ZONE``,
-    ``SLOW_SPEED`` in between, changed at ``ACCEL``; braking for the slow
-    zone starts early enough to enter it at ``SLOW_SPEED``.
+    Speed: ``FAST_SPEED`` above ``SLOW_ZONE``, ``SLOW_SPEED`` below it,
+    changed at ``ACCEL``; braking starts early enough to enter the slow zone
+    at ``SLOW_SPEED``.
     """
     speed, k = 0.0, k0
     brake = SLOW_ZONE + (FAST_SPEED**2 - SLOW_SPEED**2) / (2 * ACCEL)
     while z[k] > z_end and k + 1 < len(z):
-        slow = -SLOW_ZONE <= z[k] <= brake
+        slow = z[k] <= brake
         cruise = SLOW_SPEED if slow else FAST_SPEED
         step = ACCEL * _DT
         speed = min(cruise, speed + step) if speed < cruise else max(cruise, speed - step)
@@ -127,9 +131,6 @@ def build_schedule(top_height: float, duration: float = DURATION) -> dict:
     on = (t >= T_STEP - 1e-9).astype(float)  # a step at T_STEP
     off, _ = _blend(t, _T_LIFT - 0.02, _T_LIFT)
     force += FORCE_STEP * on * (1.0 - off)
-    k_touch = k_insert + int(np.argmax(z[k_insert:] <= -0.5e-3))
-    ramp, _ = _blend(t, t[k_touch], t[k_touch] + 0.1)
-    force += FORCE_STEP * ramp
     offset = np.vstack([dx, dy, z - top_height])
     return {"t": t, "offset": offset, "velocity": np.vstack([vx, vy, vz]), "force": force}
 

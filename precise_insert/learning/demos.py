@@ -52,6 +52,7 @@ __all__ = [
     "Demonstrations",
     "StageStepDemoParams",
     "StageStepDemonstrator",
+    "depth_from_observation",
     "forces_from_observation",
     "load_demonstrations",
     "make_demo_env",
@@ -109,6 +110,11 @@ class StageStepDemoParams:
         axial_force_backoff: axial contact force f_z on the part above which
             it backs off instead of descending, N.
         backoff_step: rise per step when backing off, m.
+        approach_step: descent per step (instead of ``step_down``) while the
+            tip is within the approach zone around the hole's top face, where
+            first contact with the chamfers happens, m.
+        approach_above: the zone starts this far above the top face, m.
+        approach_below: and ends this deep below it, m.
     """
 
     step_down: float = 40e-6
@@ -118,6 +124,9 @@ class StageStepDemoParams:
     lateral_step_max: float = 15e-6
     axial_force_backoff: float = 0.3
     backoff_step: float = 10e-6
+    approach_step: float = 15e-6
+    approach_above: float = 60e-6
+    approach_below: float = 150e-6
 
     def validate(self, prefix: str = "demonstrator") -> StageStepDemoParams:
         """Raise ValueError/TypeError naming the field; returns self."""
@@ -146,11 +155,13 @@ class StageStepDemonstrator:
             raise TypeError(f"params must be StageStepDemoParams, got {type(p).__name__}")
         self.params = StageStepDemoParams(**asdict(p)).validate()
 
-    def act(self, force: np.ndarray) -> np.ndarray:
+    def act(self, force: np.ndarray, depth: float | None = None) -> np.ndarray:
         """The stage step for one policy period.
 
         Args:
             force: (3,) contact force on the part [f_x, f_y, f_z] in W, N.
+            depth: depth of the tip below the hole's top face, m; None (not
+                observed) = no approach zone.
 
         Returns:
             (3,) stage target step [d_x, d_y, d_z] in W, m (d_z < 0 descends).
@@ -160,7 +171,10 @@ class StageStepDemonstrator:
         f_r = math.hypot(f[0], f[1])
         span = p.radial_force_high - p.radial_force_low
         descent = min(1.0, max(0.0, (p.radial_force_high - f_r) / span))
-        d_z = p.backoff_step if f[2] > p.axial_force_backoff else -p.step_down * descent
+        step = p.step_down
+        if depth is not None and -p.approach_above <= depth <= p.approach_below:
+            step = min(step, p.approach_step)
+        d_z = p.backoff_step if f[2] > p.axial_force_backoff else -step * descent
         lateral = p.lateral_gain * f[:2]
         length = math.hypot(lateral[0], lateral[1])
         if length > p.lateral_step_max:
@@ -203,8 +217,12 @@ class DiscreteDemonstrator:
             raise TypeError(f"params must be DiscreteDemoParams, got {type(p).__name__}")
         self.params = DiscreteDemoParams(**asdict(p)).validate()
 
-    def act(self, force: np.ndarray) -> int:
-        """The action index for the contact force on the part ``force`` (3,), W, N."""
+    def act(self, force: np.ndarray, depth: float | None = None) -> int:
+        """The action index for the contact force on the part ``force`` (3,), W, N.
+
+        ``depth`` (m) is accepted for symmetry with :class:`StageStepDemonstrator`
+        and not used: every action descends by the same step.
+        """
         f = _force3(force)
         if math.hypot(f[0], f[1]) <= self.params.radial_force_threshold:
             return 0
@@ -320,6 +338,16 @@ def forces_from_observation(observation: np.ndarray, obs_config) -> np.ndarray:
     return frame[start : start + 3] * obs_config.force_scale
 
 
+def depth_from_observation(observation: np.ndarray, obs_config) -> float | None:
+    """Depth of the tip below the hole's top face, m, from an InsertionEnv observation.
+
+    None when the layout has no depth entry (the last entry of each frame).
+    """
+    if not obs_config.depth:
+        return None
+    return float(np.asarray(observation, dtype=float).reshape(-1)[-1]) * obs_config.position_scale
+
+
 class _Adapter:
     """Reads forces from one env's observation/info and maps a demonstrator's choice."""
 
@@ -348,13 +376,17 @@ class _Adapter:
             return np.asarray(info["state"][:3], dtype=float)
         return forces_from_observation(obs, self.env.config.observation)
 
-    def action(self, force: np.ndarray, info: dict):
-        """(env action, stage step (3,) m that it commands)."""
+    def depth(self, obs: np.ndarray, info: dict) -> float | None:
         if self.discrete:
-            index = self.demonstrator.act(force)
-            return index, None
+            return float(info["state"][6])
+        return depth_from_observation(obs, self.env.config.observation)
+
+    def action(self, force: np.ndarray, depth: float | None, info: dict):
+        """(env action, stage step (3,) m that it commands; None for the discrete env)."""
+        if self.discrete:
+            return self.demonstrator.act(force, depth), None
         base = np.asarray(info["base_action_si"], dtype=float)
-        step = self.demonstrator.act(force)
+        step = self.demonstrator.act(force, depth)
         action = np.clip((step - base) / self.scale, -1.0, 1.0).astype(np.float32)
         return action, base + action.astype(float) * self.scale
 
@@ -700,7 +732,7 @@ def _record_episode(env, adapter: _Adapter, seed: int, index: int, rows: dict):
     force = adapter.force(obs, info)
     length = 0
     while True:
-        action, step = adapter.action(force, info)
+        action, step = adapter.action(force, adapter.depth(obs, info), info)
         next_obs, reward, terminated, truncated, info = env.step(action)
         if adapter.discrete:
             step = adapter.discrete_step(action, info)

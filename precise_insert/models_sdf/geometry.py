@@ -9,6 +9,7 @@ All lengths are in metres, masses in kilograms, moduli in pascals.
 from dataclasses import dataclass
 
 PEG_SHAPES = ("round", "square")
+CONTACT_MODELS = ("primitive", "convex", "point")
 HOLE_STYLES = ("plate", "pcb", "bearing", "frame")
 
 
@@ -78,6 +79,12 @@ class ContactProperties:
             Its facet error is r(1 − cos(π/n)), n = ⌈2πr/h⌉.
         hydroelastic_margin: contact margin, m (Drake's ``margin``).
         relaxation_time: SAP linear-dissipation relaxation time, s.
+        model: "primitive" (compliant hydroelastic cylinder/box + a thin
+            compliant chamfer piece; the default and the most faithful),
+            "convex" (one compliant convex piece per pin, ~1.8× faster,
+            softer tip) or "point" (rigid exact primitives with point contact
+            against convex wall pieces, ~6× faster, for speed studies only:
+            flat-on-flat contact sinks). See BENCHMARKS.md.
     """
 
     peg_hydroelastic_modulus: float = 5e8
@@ -87,3 +94,4 @@ class ContactProperties:
     peg_resolution_hint: float = 0.5e-3
     hydroelastic_margin: float = 0.0
     relaxation_time: float = 0.0
+    model: str = "primitive"

@@ -39,8 +39,6 @@ from precise_insert.models_sdf.parts.validate import (
     check_model,
     check_peg,
 )
-
-HOLE_MODELS = ("hydroelastic", "point")
 from precise_insert.models_sdf.sdf_text import (
     SDF_HEADER,
     box_geometry,
@@ -50,6 +48,7 @@ from precise_insert.models_sdf.sdf_text import (
     visual,
 )
 
+HOLE_MODELS = ("hydroelastic", "point")
 DENSITY = {"plate": 2700.0, "pcb": 1850.0, "bearing": 7850.0, "frame": 2700.0}  # kg/m³
 WALL_RGBA = {
     "plate": (0.75, 0.75, 0.78, 1),
