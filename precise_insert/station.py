@@ -129,14 +129,9 @@ def add_insertion_station(
     base = "stage_base" if kind == "stage" else "arm_link0"
     plant.WeldFrames(plant.world_frame(), plant.GetFrameByName(base, robot))
 
-    peg_model = scenario.contact.model
-    peg_sdf = models_sdf.write_peg(geometry=scenario.peg, contact=scenario.contact, model=peg_model)
-    hole_sdf = models_sdf.write_hole(
-        peg=scenario.peg,
-        hole=scenario.hole,
-        contact=scenario.contact,
-        model="point" if peg_model == "point" else "hydroelastic",
-    )
+    # scenario.contact.model picks the contact geometry of both parts.
+    peg_sdf = models_sdf.write_peg(geometry=scenario.peg, contact=scenario.contact)
+    hole_sdf = models_sdf.write_hole(peg=scenario.peg, hole=scenario.hole, contact=scenario.contact)
     (peg,) = parser.AddModels(file_name=str(peg_sdf))
     (hole,) = parser.AddModels(file_name=str(hole_sdf))
     frame_S = plant.GetFrameByName("ft_sensor", robot)

@@ -169,7 +169,12 @@ class ObserverConfig:
             N·m·s/√s (per-step variance ``std²·period``).
         ekf_torque_process_std: random-walk intensity of τ_ext, N·m/√s
             (per-step variance ``std²·period``); larger is faster and noisier.
-        ekf_measurement_std: σ of the momentum "measurement" M(q)·v, N·m·s.
+        ekf_measurement_std: floor σ_z of the momentum "measurement" M(q)·v
+            noise, N·m·s (added to the velocity-noise term, keeps R definite).
+        ekf_torque_noise_std: σ of the measured joint torque per sample, N·m
+            (its integral over a step is momentum process noise).
+        ekf_velocity_noise_std: σ of the measured joint velocity per sample,
+            rad/s (seen through M(q) as momentum measurement noise).
         pinv_damping: λ of the damped pseudo-inverse that maps τ_ext to the
             wrench, F = (J·Jᵀ + λ²·I)⁻¹·J·τ_ext, in the units of J (m for the
             translational rows); bounds the wrench near singularities.
@@ -177,9 +182,11 @@ class ObserverConfig:
 
     period: float = 1e-3
     momentum_gain: float = 200.0
-    ekf_momentum_process_std: float = 1e-3
+    ekf_momentum_process_std: float = 1e-4
     ekf_torque_process_std: float = 6.0
-    ekf_measurement_std: float = 2e-3
+    ekf_measurement_std: float = 1e-5
+    ekf_torque_noise_std: float = 0.02
+    ekf_velocity_noise_std: float = 1e-3
     pinv_damping: float = 1e-3
 
     def validate(self, prefix: str = "estimation.observer") -> None:
@@ -194,6 +201,8 @@ class ObserverConfig:
         _check_non_negative(f"{prefix}.ekf_momentum_process_std", self.ekf_momentum_process_std)
         _check_positive(f"{prefix}.ekf_torque_process_std", self.ekf_torque_process_std)
         _check_positive(f"{prefix}.ekf_measurement_std", self.ekf_measurement_std)
+        _check_non_negative(f"{prefix}.ekf_torque_noise_std", self.ekf_torque_noise_std)
+        _check_non_negative(f"{prefix}.ekf_velocity_noise_std", self.ekf_velocity_noise_std)
         _check_non_negative(f"{prefix}.pinv_damping", self.pinv_damping)
 
 

@@ -10,12 +10,16 @@ with J̄ the dynamically consistent inverse (n×6), W a diagonal 6×6 wrench
 weight and ε a small joint-space regulariser (it fixes the null-space part).
 Without binding limits the minimiser is u_des exactly.
 
-Determinism: OSQP's workspace carries state from one solve to the next (its
-iterates and the step size ρ, which it adapts during a solve). Every call
-therefore restores ρ to its initial value after loading the data and starts
-from the primal and dual warm start passed in, which the controllers keep in
-their Context; the result is then a function of the arguments alone, so two
-simulations from the same Context give bitwise identical torques.
+Determinism: OSQP's workspace carries state from one solve to the next: its
+iterates, the step size ρ (adapted during a solve) and, with its own Ruiz
+scaling on, scaled data that made a repeated identical solve differ in the
+15th digit (measured with osqp 1.1.3). So OSQP's scaling is off and the
+problem is Jacobi-scaled here instead (x = s ∘ u with s = √diag(P), which
+gives the scaled Hessian a unit diagonal), ρ is restored to its initial
+value on every call, and the iterates start from the primal and dual warm
+start passed in, which the controllers keep in their Context. The result is
+then a function of the arguments alone, so two simulations from the same
+Context give bitwise identical torques.
 
 Failure: if OSQP stops without a solution (e.g. "maximum iterations
 reached"), the result is the unconstrained torque clipped to the box, with
@@ -37,7 +41,8 @@ class Allocation(NamedTuple):
 
     Attributes:
         u: (n,) torque within the bounds, N·m.
-        saturated: True when a bound is active (|u − u_des| > 1e-9 relative).
+        saturated: True when a bound is active, i.e. u_des lies outside the
+            box (the unconstrained minimiser is then infeasible).
         y: (n,) dual variables of the box constraint (warm start of the next
             solve); zeros after a failure.
         failed: True when OSQP did not solve the problem and ``u`` is the
@@ -102,6 +107,7 @@ class TorqueAllocator:
             verbose=False,
             max_iter=max_iter,
             adaptive_rho=1,  # iteration-based adaptation (never wall-time based)
+            scaling=0,  # Jacobi scaling is done in solve(), deterministically
         )
         self._rho0 = float(self._solver.settings.rho)
 
@@ -131,26 +137,32 @@ class TorqueAllocator:
         n = self.n
         u_des = np.asarray(u_des, dtype=float)
         clipped = np.clip(u_des, lower, upper)
+        if np.array_equal(clipped, u_des):  # no bound binds: u_des is the minimiser
+            return Allocation(u_des.copy(), False, np.zeros(n), False, "unconstrained")
         P = J_bar @ (self._w[:, None] * J_bar.T) + self._reg * np.eye(n)
         if not (np.isfinite(P).all() and np.isfinite(clipped).all()):
             return self._fallback(u_des, clipped, "non-finite problem data")
+        # Jacobi scaling x = s ∘ u: P̃ = P / (s sᵀ) has a unit diagonal.
+        scale = np.sqrt(np.diag(P))
+        P_s = P / np.outer(scale, scale)
         solver = self._solver
-        solver.update(Px=P[self._rows, self._cols], q=-P @ u_des, l=lower, u=upper)
+        solver.update(
+            Px=P_s[self._rows, self._cols],
+            q=-P_s @ (scale * u_des),
+            l=scale * lower,
+            u=scale * upper,
+        )
         solver.update_settings(rho=self._rho0)  # forget the ρ adapted by earlier solves
         x0 = np.clip(u_des if u_warm is None else u_warm, lower, upper)
-        y0 = np.zeros(n) if y_warm is None else np.asarray(y_warm, dtype=float)
-        solver.warm_start(x=x0, y=y0)
+        y0 = np.zeros(n) if y_warm is None else np.asarray(y_warm, dtype=float) / scale
+        solver.warm_start(x=scale * x0, y=y0)
         result = solver.solve(raise_error=False)
         if result.info.status_val not in _SOLVED or not np.isfinite(result.x).all():
             return self._fallback(u_des, clipped, str(result.info.status))
-        u = np.clip(np.asarray(result.x, dtype=float), lower, upper)
-        return Allocation(
-            u, _saturated(u, u_des), np.asarray(result.y, dtype=float), False, result.info.status
-        )
+        u = np.clip(np.asarray(result.x, dtype=float) / scale, lower, upper)
+        y = np.asarray(result.y, dtype=float) * scale  # duals of lo ≤ u ≤ hi
+        return Allocation(u, True, y, False, str(result.info.status))
 
     def _fallback(self, u_des: np.ndarray, clipped: np.ndarray, status: str) -> Allocation:
-        return Allocation(clipped, _saturated(clipped, u_des), np.zeros(self.n), True, status)
+        return Allocation(clipped, True, np.zeros(self.n), True, status)
 
-
-def _saturated(u: np.ndarray, u_des: np.ndarray) -> bool:
-    return bool(np.any(np.abs(u - u_des) > 1e-9 * (1.0 + np.abs(u_des))))

@@ -169,6 +169,10 @@ class RigidBodyTerms:
         mass_dot = gradient[:, 0].reshape(n, n)
         return mass_dot[np.ix_(self.v_index, self.v_index)]
 
+    def default_positions(self) -> np.ndarray:
+        """(nq,) the observed positions in the plant's default context (rad or m)."""
+        return self._q_default[self.q_index].copy()
+
     def mass_matrix(self, q: np.ndarray) -> np.ndarray:
         """(nv, nv) mass matrix at q (kg·m², kg), reflected rotor inertia included."""
         self._set_state(q, np.zeros(self.nv))

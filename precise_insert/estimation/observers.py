@@ -215,3 +215,220 @@ class MomentumObserver(_ContactObserver):
         r = ctx.get_discrete_state(self._tau_index).CopyToVector()
         p_hat = p_hat + self._config.period * (u + r)
         ds.get_mutable_vector(self._p_hat_index).SetFromVector(p_hat)
+class EkfContactWrenchObserver(_ContactObserver):
+    """Kalman contact-wrench observer with τ_ext as a random walk (Wahrburg et al.).
+
+    .. pydrake_system::
+
+        name: EkfContactWrenchObserver
+        input_ports:
+        - robot_state_measured
+        - joint_torque_measured
+        output_ports:
+        - tau_ext_estimated
+        - F_E_W_estimated
+        - observer_status_estimated
+        - tau_ext_covariance_estimated
+        - F_E_W_covariance_estimated
+
+    State x = [p; τ_ext] (2·nv). Prediction over one period h with the plant's
+    own M(q), C(q, v)·v, τ_g(q) and joint damping:
+
+        p⁻ = p + h·(u + τ_ext),   τ_ext⁻ = τ_ext + w,   u = τ + β(q, v),
+
+    measurement z = M(q)·v = p + n. Given (q, v, τ) the model is linear in x,
+    so the EKF Jacobians are the constant F = [[I, h·I], [0, I]] and
+    H = [I, 0]; the nonlinearity lives in the input u.
+
+    Noise, from the measurement noise of the robot (defaults: the validation
+    plant's σ_τ = 0.02 N·m and σ_v = 1e-3 rad/s):
+
+    - momentum process noise per step Q_p = (h·σ_τm)²·I + σ_p²·h·I: the
+      measured torque's noise integrated over one step, plus a model-error
+      floor σ_p (``ekf_momentum_process_std``);
+    - τ_ext random walk per step Q_τ = σ_τ²·h·I (``ekf_torque_process_std``,
+      the one design knob: the estimate's bandwidth);
+    - measurement noise R = σ_v²·M₀·M₀ᵀ + σ_z²·I: the velocity noise seen
+      through the mass matrix M₀ at the plant's default (start) positions,
+      plus a floor σ_z (``ekf_measurement_std``).
+
+    ``process_covariance``/``measurement_covariance`` replace Q/R (checked for
+    symmetry and (semi-)definiteness).
+
+    Start and cost: at the first valid measurement x = [M(q)·v; 0] and P is
+    the steady-state posterior P∞ of (F, H, Q, R) (discrete algebraic Riccati
+    equation), so the gain starts at its steady value instead of the large
+    transient gain of a vague prior (which turned velocity noise into a
+    start-up spike of tens of newtons on the arm). Because F, H, Q and R are
+    constant, P stays at P∞ and the gain at K∞ = P⁻∞Hᵀ(HP⁻∞Hᵀ + R)⁻¹: while a
+    flag in the Context says so, an update is x⁺ = x⁻ + K∞·(z − p⁻) with no
+    covariance algebra. A rejected measurement (NaN/inf) predicts only, which
+    grows P: the flag drops and filterpy's ``ExtendedKalmanFilter`` (one
+    object, its mean and covariance restored from the Context before and
+    written back after each step) runs the full predict/update until P is
+    back within 1e-9 (relative) of P∞. Extra outputs: the covariance of τ_ext
+    (nv·nv, row-major) and of F_E_W (36, row-major, A·Σ_τ·Aᵀ with A the
+    damped pseudo-inverse).
+    """
+
+    def __init__(
+        self,
+        *,
+        plant: MultibodyPlant,
+        frame_E: Frame,
+        config: ObserverConfig | None = None,
+        robot_instance: ModelInstanceIndex | None = None,
+        process_covariance: np.ndarray | None = None,
+        measurement_covariance: np.ndarray | None = None,
+    ) -> None:
+        """See the class docstring.
+
+        Args:
+            plant: finalized MultibodyPlant whose model the filter predicts with.
+            frame_E: frame where the wrench is reported.
+            config: periods, noise levels, pinv damping.
+            robot_instance: restrict q, v to this model instance.
+            process_covariance: optional (2nv, 2nv) per-step Q, PSD.
+            measurement_covariance: optional (nv, nv) R, positive definite.
+        """
+        self._Q_override = process_covariance
+        self._R_override = measurement_covariance
+        super().__init__(plant=plant, frame_E=frame_E, config=config, robot_instance=robot_instance)
+        nv, h = self._nv, self._config.period
+        eye = np.eye(nv)
+        F = np.block([[eye, h * eye], [np.zeros((nv, nv)), eye]])
+        self._H = np.hstack([eye, np.zeros((nv, nv))])
+        self._ekf = ExtendedKalmanFilter(dim_x=2 * nv, dim_z=nv)
+        self._ekf.F = F
+        self._ekf.B = np.vstack([h * eye, np.zeros((nv, nv))])
+        self._ekf.Q = self._Q
+        self._ekf.R = self._R
+        self._P0 = _steady_state_posterior(F, self._H, self._Q, self._R)
+        prior = F @ self._P0 @ F.T + self._Q
+        self._K_ss = np.linalg.solve(prior[:nv, :nv] + self._R, prior[:nv, :]).T
+        self._cov_tau_ss = self._P0[nv:, nv:].copy()
+        self._P0_tol = 1e-9 * float(np.max(np.abs(self._P0)))
+        H = self._H
+        self._H_of = lambda _x: H
+        self._h_of = lambda x: H @ x
+        self.DeclareVectorOutputPort(
+            "tau_ext_covariance_estimated",
+            nv * nv,
+            self._calc_tau_ext_covariance_estimated,
+            {self.xd_ticket()},
+        )
+        self.DeclareVectorOutputPort(
+            "F_E_W_covariance_estimated",
+            36,
+            self._calc_F_E_W_covariance_estimated,
+            {self.xd_ticket()},
+        )
+
+    @property
+    def steady_state_gain(self) -> np.ndarray:
+        """(2nv, nv) Kalman gain K∞ at the steady-state covariance."""
+        return self._K_ss.copy()
+
+    @property
+    def steady_state_covariance(self) -> np.ndarray:
+        """(2nv, 2nv) steady-state posterior covariance P∞."""
+        return self._P0.copy()
+
+    @property
+    def noise_covariances(self) -> tuple[np.ndarray, np.ndarray]:
+        """(Q (2nv, 2nv) per step, R (nv, nv)) the filter uses."""
+        return self._Q.copy(), self._R.copy()
+
+    def _declare_filter_state(self) -> None:
+        nv, c = self._nv, self._config
+        if self._Q_override is None:
+            Q = process_covariance(
+                c.ekf_momentum_process_std, c.ekf_torque_process_std, nv, c.period
+            )
+            Q[:nv, :nv] += (c.period * c.ekf_torque_noise_std) ** 2 * np.eye(nv)
+            self._Q = Q
+        else:
+            self._Q = check_covariance(
+                self._Q_override, 2 * nv, "process_covariance", definite=False
+            )
+        if self._R_override is None:
+            M0 = self._terms.mass_matrix(self._terms.default_positions())
+            self._R = c.ekf_velocity_noise_std**2 * (M0 @ M0.T)
+            self._R += c.ekf_measurement_std**2 * np.eye(nv)
+            self._R = 0.5 * (self._R + self._R.T)
+        else:
+            self._R = check_covariance(
+                self._R_override, nv, "measurement_covariance", definite=True
+            )
+        self._x_index = self.DeclareDiscreteState(2 * nv)
+        self._P_index = self.DeclareDiscreteState(4 * nv * nv)
+        # Covariance of the wrench, updated with the mean (needs J at the update's q).
+        self._wrench_cov_index = self.DeclareDiscreteState(36)
+        # 1.0 while P equals the steady-state P∞ (the fast update applies).
+        self._steady_index = self.DeclareDiscreteState(1)
+
+    def _restore(self, ctx: Context) -> None:
+        n = 2 * self._nv
+        self._ekf.x = ctx.get_discrete_state(self._x_index).CopyToVector().reshape(n, 1)
+        self._ekf.P = ctx.get_discrete_state(self._P_index).CopyToVector().reshape(n, n)
+
+    def _store(self, ds: DiscreteValues) -> None:
+        ds.get_mutable_vector(self._x_index).SetFromVector(self._ekf.x.ravel())
+        P = 0.5 * (self._ekf.P + self._ekf.P.T)
+        steady = float(np.max(np.abs(P - self._P0))) <= self._P0_tol
+        if steady:
+            P = self._P0
+        ds.get_mutable_vector(self._P_index).SetFromVector(P.ravel())
+        ds.get_mutable_vector(self._steady_index).SetAtIndex(0, 1.0 if steady else 0.0)
+
+    def _initialize(self, ds: DiscreteValues, p: np.ndarray, A: np.ndarray) -> None:
+        x = np.concatenate([p, np.zeros(self._nv)])
+        ds.get_mutable_vector(self._x_index).SetFromVector(x)
+        ds.get_mutable_vector(self._P_index).SetFromVector(self._P0.ravel())
+        ds.get_mutable_vector(self._steady_index).SetAtIndex(0, 1.0)
+        ds.get_mutable_vector(self._wrench_cov_index).SetFromVector(
+            (A @ self._cov_tau_ss @ A.T).ravel()
+        )
+
+    def _correct(
+        self, ctx: Context, ds: DiscreteValues, p: np.ndarray, u: np.ndarray, A: np.ndarray
+    ) -> np.ndarray:
+        nv = self._nv
+        if ctx.get_discrete_state(self._steady_index).GetAtIndex(0) > 0.5:
+            x = ctx.get_discrete_state(self._x_index).CopyToVector()
+            x[:nv] += self._config.period * (u + x[nv:])
+            x += self._K_ss @ (p - x[:nv])
+            ds.get_mutable_vector(self._x_index).SetFromVector(x)
+            cov_tau = self._cov_tau_ss
+        else:
+            self._restore(ctx)
+            self._ekf.predict(u.reshape(-1, 1))
+            self._ekf.update(p.reshape(-1, 1), self._H_of, self._h_of)
+            self._store(ds)
+            x = self._ekf.x.ravel()
+            cov_tau = self._ekf.P[nv:, nv:]
+        ds.get_mutable_vector(self._wrench_cov_index).SetFromVector((A @ cov_tau @ A.T).ravel())
+        return x[nv:].copy()
+
+    def _predict_only(self, ctx: Context, ds: DiscreteValues, u: np.ndarray) -> None:
+        self._restore(ctx)
+        self._ekf.predict(u.reshape(-1, 1))
+        self._store(ds)
+
+    def _calc_tau_ext_covariance_estimated(self, ctx: Context, output: BasicVector) -> None:
+        nv = self._nv
+        P = ctx.get_discrete_state(self._P_index).get_value().reshape(2 * nv, 2 * nv)
+        output.SetFromVector(P[nv:, nv:].ravel())
+
+    def _calc_F_E_W_covariance_estimated(self, ctx: Context, output: BasicVector) -> None:
+        output.SetFromVector(ctx.get_discrete_state(self._wrench_cov_index).get_value())
+
+
+def _steady_state_posterior(
+    F: np.ndarray, H: np.ndarray, Q: np.ndarray, R: np.ndarray
+) -> np.ndarray:
+    """Steady-state posterior covariance of the Kalman filter (F, H, Q, R)."""
+    prior = scipy.linalg.solve_discrete_are(F.T, H.T, Q, R)
+    gain = prior @ H.T @ np.linalg.inv(H @ prior @ H.T + R)
+    posterior = (np.eye(F.shape[0]) - gain @ H) @ prior
+    return 0.5 * (posterior + posterior.T)

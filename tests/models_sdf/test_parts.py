@@ -180,6 +180,7 @@ CHANGES = {
         "peg_resolution_hint": 0.4e-3,
         "hydroelastic_margin": 1e-5,
         "relaxation_time": 1e-3,
+        "model": "convex",
     },
     "hole": {
         "style": "bearing",

@@ -185,13 +185,18 @@ def _single_mesh_items(layout, hole, props, files) -> list[str]:
     ]
 
 
+def _hole_model_for(contact: ContactProperties) -> str:
+    """Point-contact pegs need point-contact (convex-piece) holes."""
+    return "point" if contact.model == "point" else "hydroelastic"
+
+
 def hole_sdf(
     peg: PegGeometry,
     hole: HoleGeometry,
     contact: ContactProperties,
     single_mesh: bool | None = None,
     *,
-    model: str = "hydroelastic",
+    model: str | None = None,
     point_stiffness: float = DEFAULT_POINT_STIFFNESS,
 ) -> tuple[str, dict[str, str]]:
     """SDF text of the hole part and the mesh files it references (name → text).
@@ -202,6 +207,7 @@ def hole_sdf(
     ``point_stiffness`` (N/m) is used by ``model="point"``.
     """
     layout = HoleLayout(peg, hole)
+    model = _hole_model_for(contact) if model is None else model
     if model not in HOLE_MODELS:
         raise ValueError(f"model must be one of {HOLE_MODELS}, got {model!r}")
     if model == "point":
@@ -259,7 +265,7 @@ def write_hole(
     hole: HoleGeometry,
     contact: ContactProperties,
     cache_dir: str | os.PathLike | None = None,
-    model: str = "hydroelastic",
+    model: str | None = None,
     point_stiffness: float = DEFAULT_POINT_STIFFNESS,
 ) -> Path:
     """Write the hole part into the cache and return the path of its SDF.
@@ -284,6 +290,7 @@ def write_hole(
     check_peg(peg, "peg")
     check_hole(hole, peg)
     check_contact(contact)
+    model = _hole_model_for(contact) if model is None else model
     check_model(model, HOLE_MODELS, point_stiffness)
     root = cache.cache_root(cache_dir)
     key = cache.parameter_key(

@@ -151,7 +151,7 @@ def peg_sdf(
     geometry: PegGeometry,
     contact: ContactProperties,
     *,
-    model: str = "primitive",
+    model: str | None = None,
     point_stiffness: float = DEFAULT_POINT_STIFFNESS,
 ) -> tuple[str, dict[str, str]]:
     """SDF text of the peg and the mesh files it references (name → text).
@@ -162,6 +162,7 @@ def peg_sdf(
         model: one of :data:`PEG_MODELS` (see the module docstring).
         point_stiffness: point-contact stiffness of ``model="point"``, N/m.
     """
+    model = contact.model if model is None else model
     if model not in PEG_MODELS:
         raise ValueError(f"model must be one of {PEG_MODELS}, got {model!r}")
     mass, com, I_com = peg_mass_properties(geometry, contact)
@@ -231,7 +232,7 @@ def write_peg(
     geometry: PegGeometry,
     contact: ContactProperties,
     cache_dir: str | os.PathLike | None = None,
-    model: str = "primitive",
+    model: str | None = None,
     point_stiffness: float = DEFAULT_POINT_STIFFNESS,
 ) -> Path:
     """Write the peg model into the cache and return the path of its SDF.
@@ -253,6 +254,7 @@ def write_peg(
     """
     check_peg(geometry)
     check_contact(contact)
+    model = contact.model if model is None else model  # None: the scenario's choice
     check_model(model, PEG_MODELS, point_stiffness)
     root = cache.cache_root(cache_dir)
     key = cache.parameter_key(
