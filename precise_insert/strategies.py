@@ -188,6 +188,7 @@ class InsertionRun:
         t: sample times, s, (N,).
         X_HE: poses of E in H at the samples, (N, 4, 4).
         F_E_W: true contact wrench on the part, Drake order, (N, 6).
+        X_WH: the hole pose in W.
     """
 
     scenario: str
@@ -201,6 +202,7 @@ class InsertionRun:
     t: np.ndarray = field(repr=False)
     X_HE: np.ndarray = field(repr=False)
     F_E_W: np.ndarray = field(repr=False)
+    X_WH: RigidTransform = field(default_factory=RigidTransform, repr=False)
 
     def summary(self) -> dict:
         """The JSON-ready scalar fields."""
@@ -483,6 +485,7 @@ def run_insertion(
         t=t,
         X_HE=X_HE,
         F_E_W=F,
+        X_WH=h.X_WH,
     )
 
 

@@ -30,11 +30,21 @@ def run(args: argparse.Namespace, scenario) -> dict:
     if meshcat is not None:
         meshcat.StopRecording()
         meshcat.PublishRecording()
+        _aim_camera(meshcat, result, scenario)
         tmp = out.with_name(out.name + ".tmp")
         tmp.write_text(meshcat.StaticHtml())
         tmp.replace(out)
         summary["html"] = str(out)
     return summary
+
+
+def _aim_camera(meshcat, result, scenario) -> None:
+    """Look at the hole from a distance that frames the part (mm to cm)."""
+    import numpy as np
+
+    p_WH = np.asarray(result.X_WH.translation())
+    d = 6.0 * max(scenario.hole.outer_half_width, scenario.peg.length)
+    meshcat.SetCameraPose(p_WH + np.array([d, -d, 0.7 * d]), p_WH)
 
 
 def format_human(result: dict) -> str:

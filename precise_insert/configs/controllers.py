@@ -318,7 +318,10 @@ class SkillConfig:
         contact_force: reference contact force along the peg axis, N, [1, 20].
         pd_factor: k of the force law ż_ref = k (F − F_ref), m/(N·s),
             [1e-4, 1e-3] (the paper's range; its unit is our reading).
-        slide_tilt: peg tilt in the sliding direction, rad (15°).
+        slide_tilt: peg tilt in the sliding direction, rad (15°), measured
+            from upright (E's z axis along +z_W).
+        slide_tilt_time: duration of the smooth (cubic) ramp from the slide's
+            start orientation to the tilted one, s; 0 = a step.
         approach_speed: approach speed along −z, m/s.
         pivot_angle: pivot rotation, rad.
         pivot_speed: pivot rate, rad/s.
@@ -336,6 +339,7 @@ class SkillConfig:
     contact_force: float = 5.0
     pd_factor: float = 3e-4
     slide_tilt: float = math.radians(15.0)
+    slide_tilt_time: float = 0.5
     approach_speed: float = 10e-3
     pivot_angle: float = math.radians(5.0)
     pivot_speed: float = math.radians(10.0)
@@ -369,6 +373,7 @@ class SkillConfig:
             "success_depth",
         ):
             _positive(f"{prefix}.{name}", getattr(self, name))
+        _nonneg(f"{prefix}.slide_tilt_time", self.slide_tilt_time)
         for name in ("slide_tilt", "pivot_angle"):
             v = getattr(self, name)
             if not isinstance(v, (int, float)) or not abs(v) < math.pi / 2:

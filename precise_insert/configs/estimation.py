@@ -167,8 +167,13 @@ class ObserverConfig:
             estimate's time constant is 1/K_O.
         ekf_momentum_process_std: σ of the momentum model error per √s,
             N·m·s/√s (per-step variance ``std²·period``).
-        ekf_torque_process_std: random-walk intensity of τ_ext, N·m/√s
-            (per-step variance ``std²·period``); larger is faster and noisier.
+        ekf_torque_process_std: joint-space random-walk intensity of τ_ext,
+            N·m/√s (per-step variance ``std²·period``), a floor for joint
+            friction changes.
+        ekf_force_process_std: random-walk intensity of the contact force on
+            E, N/√s, mapped to joint torques through Jᵀ; larger is faster and
+            noisier (the EKF's bandwidth knob).
+        ekf_moment_process_std: the same for the contact moment, N·m/√s.
         ekf_measurement_std: floor σ_z of the momentum "measurement" M(q)·v
             noise, N·m·s (added to the velocity-noise term, keeps R definite).
         ekf_torque_noise_std: σ of the measured joint torque per sample, N·m
@@ -184,6 +189,8 @@ class ObserverConfig:
     momentum_gain: float = 200.0
     ekf_momentum_process_std: float = 1e-4
     ekf_torque_process_std: float = 6.0
+    ekf_force_process_std: float = 0.0
+    ekf_moment_process_std: float = 0.0
     ekf_measurement_std: float = 1e-5
     ekf_torque_noise_std: float = 0.02
     ekf_velocity_noise_std: float = 1e-3
@@ -201,6 +208,8 @@ class ObserverConfig:
         _check_non_negative(f"{prefix}.ekf_momentum_process_std", self.ekf_momentum_process_std)
         _check_positive(f"{prefix}.ekf_torque_process_std", self.ekf_torque_process_std)
         _check_positive(f"{prefix}.ekf_measurement_std", self.ekf_measurement_std)
+        _check_non_negative(f"{prefix}.ekf_force_process_std", self.ekf_force_process_std)
+        _check_non_negative(f"{prefix}.ekf_moment_process_std", self.ekf_moment_process_std)
         _check_non_negative(f"{prefix}.ekf_torque_noise_std", self.ekf_torque_noise_std)
         _check_non_negative(f"{prefix}.ekf_velocity_noise_std", self.ekf_velocity_noise_std)
         _check_non_negative(f"{prefix}.pinv_damping", self.pinv_damping)

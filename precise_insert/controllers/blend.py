@@ -37,6 +37,13 @@ def blended_action(a_t: np.ndarray, a_ct: np.ndarray, t: float, horizon: float) 
     return (1.0 - lam) * np.asarray(a_t, dtype=float) + lam * np.asarray(a_ct, dtype=float)
 
 
+def _goal_vector(p_goal, name: str = "p_goal") -> np.ndarray:
+    goal = np.asarray(p_goal, dtype=float)
+    if goal.shape != (3,) or not np.all(np.isfinite(goal)):
+        raise ValueError(f"{name} must be 3 finite values (m), got {p_goal!r}")
+    return goal
+
+
 class DecayingBlend(LeafSystem):
     """Nominal controller + decaying blend as a Drake system.
 
@@ -57,11 +64,18 @@ class DecayingBlend(LeafSystem):
     fixed rotation ``R_WD``. ``blend_weight_commanded``: 1, λ_t. Both are
     held in the Context's discrete state, updated every control period.
 
+    The assumed goal P_gc is a numeric Parameter of the Context (3, m, in W),
+    so an environment re-samples it per episode with :meth:`set_goal`
+    without rebuilding the diagram; the value given at construction is the
+    default. :meth:`set_reference` starts the held ``X_WE_desired`` at a
+    given position (e.g. the measured P_t at reset, so the first control
+    period does not pull toward the default goal).
+
     Args:
         config: BlendConfig (goal_guess must be set, or pass ``p_goal``).
         control_period: s.
         R_WD: desired orientation of E.
-        p_goal: (3,) goal guess P_gc in W, m; overrides ``config.goal_guess``.
+        p_goal: (3,) default goal guess P_gc in W, m; overrides ``config.goal_guess``.
         t0: episode start time, s.
     """
 
@@ -76,17 +90,16 @@ class DecayingBlend(LeafSystem):
     ) -> None:
         super().__init__()
         config.validate()
-        goal = config.goal_guess if p_goal is None else p_goal
-        goal = np.asarray(goal, dtype=float)
-        if goal.shape != (3,) or not np.all(np.isfinite(goal)):
-            raise ValueError(f"p_goal must be 3 finite values (m), got {goal!r}")
+        goal = _goal_vector(config.goal_guess if p_goal is None else p_goal)
         if not control_period > 0:
             raise ValueError(f"control_period must be > 0 s, got {control_period!r}")
-        self._cfg, self._goal, self._R, self._t0 = config, goal, R_WD, float(t0)
+        self._cfg, self._R, self._t0 = config, R_WD, float(t0)
+        self._clip = np.asarray(config.clip, dtype=float)
         self._X_port = self.DeclareAbstractInputPort(
             "X_WE_measured", AbstractValue.Make(RigidTransform())
         )
         self._a_port = self.DeclareVectorInputPort("residual_desired", 3)
+        self._goal_index = self.DeclareNumericParameter(BasicVector(goal.copy()))
         self._p_index = self.DeclareDiscreteState(BasicVector(goal.copy()))
         self._lam_index = self.DeclareDiscreteState(BasicVector([1.0]))
         self.DeclarePeriodicDiscreteUpdateEvent(control_period, 0.0, self._update)
@@ -98,9 +111,27 @@ class DecayingBlend(LeafSystem):
         )
         self.DeclareStateOutputPort("blend_weight_commanded", self._lam_index)
 
+    def get_goal(self, context) -> np.ndarray:
+        """(3,) assumed goal P_gc in W held in ``context`` (this system's context), m."""
+        return context.get_numeric_parameter(self._goal_index).get_value().copy()
+
+    def set_goal(self, context, p_goal) -> None:
+        """Set the assumed goal P_gc (3, m, in W) in ``context`` (this system's context).
+
+        Raises:
+            ValueError: ``p_goal`` is not 3 finite values.
+        """
+        goal = _goal_vector(p_goal)
+        context.get_mutable_numeric_parameter(self._goal_index).SetFromVector(goal)
+
+    def set_reference(self, context, p_WE) -> None:
+        """Set the held desired position a′ (3, m, in W) in ``context``."""
+        context.SetDiscreteState(self._p_index, _goal_vector(p_WE, "p_WE"))
+
     def _update(self, context, discrete_state) -> None:
         p_t = self._X_port.Eval(context).translation()
-        a_ct = nominal_action(p_t, self._goal, self._cfg.clip)
+        goal = context.get_numeric_parameter(self._goal_index).get_value()
+        a_ct = nominal_action(p_t, goal, self._clip)
         a_t = self._a_port.Eval(context) if self._a_port.HasValue(context) else a_ct
         t = context.get_time() - self._t0
         discrete_state.get_mutable_vector(self._p_index).SetFromVector(

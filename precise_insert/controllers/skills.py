@@ -6,12 +6,20 @@ hybrid controller) and checks its monitors. Readings of the paper:
 - approach: straight down along −z_W at ``approach_speed`` until the contact
   force along the peg axis reaches ``contact_force`` ("done").
 - slide: the tip moves in the xy plane at ``slide_speed`` along the direction
-  to the ideal hole position rotated by ω about +z_W; the peg is tilted by
-  ``slide_tilt`` so that its axis leans into the sliding direction; the
-  z reference follows a force law ż_ref = k (F_contact − F_ref) with k the
-  paper's "PD factor" read as m/(N·s). Transition ("found") when the tip is
-  within ``found_radius`` of the true hole centre in xy and dipped
-  ``found_depth`` below the top face.
+  from the measured tip to the ideal hole position, rotated by ω about +z_W
+  (seed 003 eq 6). The peg is tilted by ``slide_tilt`` from upright so that
+  its top leans into the sliding direction (its leading rim is then the
+  lowest point, the contact the paper reduces "from 3D to 2D"); the tilt is
+  ramped in smoothly over ``slide_tilt_time`` (a step of 15° gave a 57 N
+  contact spike on the Ø39 mm peg). The paper's force regulation ("a
+  constant contact force on the reached surface", "the PD controller's k
+  factor and reference force F_e,Z ... along the peg's longitudinal axis")
+  is read as a force-to-velocity law on the z reference,
+  ż_ref = k (F_axial − F_ref), k in m/(N·s) (range 1e-4…1e-3): pressing less
+  than F_ref lowers the reference, pressing more raises it; under an
+  impedance controller this is an integral force loop. Transition ("found")
+  when the tip is within ``found_radius`` of the true hole centre in xy and
+  dipped ``found_depth`` below the top face.
 - pivot: rotate about x_E and/or y_E by ``pivot_angle`` at ``pivot_speed``,
   holding the tip position ("done" at the angle).
 - push: move along −z_E at ``push_speed``; "success" at ``success_depth``.
@@ -20,6 +28,13 @@ Every skill stops on a timeout (3.5 s) or when |F| exceeds
 ``force_threshold`` ("force_limit"). Skill state (start time, start pose, the
 slide's z reference) lives in the skill object for the duration of one run;
 the sequencer creates fresh skills from parameters, so runs do not interact.
+
+Continuity: a skill starts its reference from the pose commanded last (the
+previous skill's final reference, passed to :meth:`Skill.start`), not from
+the measured pose, so the force an impedance controller holds (the
+reference sits below the surface by F/K) carries over from one skill to the
+next instead of dropping to zero. Observations are copied on start: a pose
+evaluated from a Drake output port may alias the port's cache.
 """
 
 import math
@@ -78,10 +93,19 @@ class Skill:
         self.cfg = config.validate()
         self.t0 = 0.0
         self.X_start = RigidTransform()
+        self.X_ref0 = RigidTransform()
 
-    def start(self, obs: SkillObservation) -> None:
-        """Remember the start time and pose."""
-        self.t0, self.X_start = obs.t, obs.X_WE
+    def start(self, obs: SkillObservation, X_commanded: RigidTransform | None = None) -> None:
+        """Remember the start time, the measured start pose and the reference's start.
+
+        Args:
+            obs: observation at the start.
+            X_commanded: pose of E commanded last (the previous skill's final
+                reference); None = the measured pose.
+        """
+        self.t0 = obs.t
+        self.X_start = RigidTransform(obs.X_WE)  # a copy: never alias a port's cache
+        self.X_ref0 = RigidTransform(self.X_start if X_commanded is None else X_commanded)
 
     def reference(self, obs: SkillObservation) -> RigidTransform:  # pragma: no cover
         """Desired pose of E in W at this observation."""
@@ -111,10 +135,27 @@ class Approach(Skill):
 
     def reference(self, obs):
         dz = self.cfg.approach_speed * (obs.t - self.t0)
-        return RigidTransform(self.X_start.rotation(), self.X_start.translation() - [0, 0, dz])
+        return RigidTransform(self.X_ref0.rotation(), self.X_ref0.translation() - [0, 0, dz])
 
     def goal_reached(self, obs):
         return "done" if axial_contact_force(obs) >= self.cfg.contact_force else None
+
+
+def upright(R_WE: RotationMatrix) -> RotationMatrix:
+    """R_WE rotated by the smallest rotation that brings its z axis onto +z_W."""
+    z = R_WE.matrix()[:, 2]
+    axis = np.cross(z, [0.0, 0.0, 1.0])
+    norm = float(np.linalg.norm(axis))
+    angle = math.atan2(norm, float(z[2]))
+    if norm < 1e-12:
+        return R_WE if z[2] > 0 else RotationMatrix(AngleAxis(math.pi, [1.0, 0.0, 0.0])) @ R_WE
+    return RotationMatrix(AngleAxis(angle, axis / norm)) @ R_WE
+
+
+def smoothstep(s: float) -> float:
+    """3s² − 2s³ on [0, 1] (zero slope at both ends), clamped outside."""
+    s = min(max(s, 0.0), 1.0)
+    return s * s * (3.0 - 2.0 * s)
 
 
 class Slide(Skill):
@@ -125,26 +166,43 @@ class Slide(Skill):
         self._z_ref = 0.0
         self._t_last = 0.0
         self.direction = np.array([1.0, 0.0, 0.0])
+        self._R_from = RotationMatrix()
+        self._R_to = RotationMatrix()
+        self._ramp_axis = np.array([1.0, 0.0, 0.0])
+        self._ramp_angle = 0.0
 
-    def start(self, obs):
-        super().start(obs)
-        self._z_ref, self._t_last = obs.X_WE.translation()[2], obs.t
-        to_hole = obs.p_WH_ideal[:2] - obs.X_WE.translation()[:2]
+    def start(self, obs, X_commanded=None):
+        super().start(obs, X_commanded)
+        p_tip = self.X_start.translation()
+        self._z_ref, self._t_last = self.X_ref0.translation()[2], obs.t
+        to_hole = obs.p_WH_ideal[:2] - p_tip[:2]
         base = math.atan2(to_hole[1], to_hole[0]) if np.linalg.norm(to_hole) > 1e-12 else 0.0
         ang = base + self.cfg.slide_angle
         self.direction = np.array([math.cos(ang), math.sin(ang), 0.0])
+        self._R_from = self.X_ref0.rotation()
+        self._R_to = self.tilt() @ upright(self._R_from)
+        aa = (self._R_from.inverse() @ self._R_to).ToAngleAxis()
+        self._ramp_axis, self._ramp_angle = np.array(aa.axis()), float(aa.angle())
 
     def tilt(self) -> RotationMatrix:
         """Rotation tilting +z toward the sliding direction by ``slide_tilt``."""
         axis = np.cross([0.0, 0.0, 1.0], self.direction)
         return RotationMatrix(AngleAxis(self.cfg.slide_tilt, axis / np.linalg.norm(axis)))
 
+    def orientation(self, t: float) -> RotationMatrix:
+        """Commanded R_WE at time t: start orientation → tilted upright, smoothly ramped."""
+        T = self.cfg.slide_tilt_time
+        s = 1.0 if T <= 0 else smoothstep((t - self.t0) / T)
+        if s >= 1.0:
+            return self._R_to
+        return self._R_from @ RotationMatrix(AngleAxis(s * self._ramp_angle, self._ramp_axis))
+
     def reference(self, obs):
         dt = obs.t - self._t_last
         self._t_last = obs.t
         self._z_ref += self.cfg.pd_factor * (axial_contact_force(obs) - self.cfg.contact_force) * dt
         p = self.X_start.translation() + self.cfg.slide_speed * (obs.t - self.t0) * self.direction
-        return RigidTransform(self.tilt() @ self.X_start.rotation(), [p[0], p[1], self._z_ref])
+        return RigidTransform(self.orientation(obs.t), [p[0], p[1], self._z_ref])
 
     def goal_reached(self, obs):
         return "found" if hole_found(obs, self.cfg) else None
@@ -166,8 +224,8 @@ class Pivot(Skill):
         return sign * min(abs(self.cfg.pivot_angle), self.cfg.pivot_speed * (t - self.t0))
 
     def reference(self, obs):
-        R = self.X_start.rotation() @ RotationMatrix(AngleAxis(self.angle(obs.t), self.axis_E))
-        return RigidTransform(R, self.X_start.translation())
+        R = self.X_ref0.rotation() @ RotationMatrix(AngleAxis(self.angle(obs.t), self.axis_E))
+        return RigidTransform(R, self.X_ref0.translation())
 
     def goal_reached(self, obs):
         return "done" if abs(self.angle(obs.t)) >= abs(self.cfg.pivot_angle) else None
@@ -180,9 +238,9 @@ class Push(Skill):
         super().__init__("push", config)
 
     def reference(self, obs):
-        z_E = self.X_start.rotation().matrix()[:, 2]
-        p = self.X_start.translation() - self.cfg.push_speed * (obs.t - self.t0) * z_E
-        return RigidTransform(self.X_start.rotation(), p)
+        z_E = self.X_ref0.rotation().matrix()[:, 2]
+        p = self.X_ref0.translation() - self.cfg.push_speed * (obs.t - self.t0) * z_E
+        return RigidTransform(self.X_ref0.rotation(), p)
 
     def goal_reached(self, obs):
         depth = obs.p_WH[2] - obs.X_WE.translation()[2]
@@ -208,13 +266,24 @@ class SkillSpec:
 
 @dataclass
 class SkillReport:
-    """Outcome of one skill run: name, outcome, start and end time (s), final tip position (m)."""
+    """Outcome of one skill run.
+
+    Attributes:
+        name: skill name.
+        outcome: one of :data:`OUTCOMES`.
+        t_start: start time, s.
+        t_end: end time, s.
+        p_WE_end: (3,) final measured tip position in W, m.
+        X_WE_commanded_end: the last reference the skill commanded (the next
+            skill's start reference).
+    """
 
     name: str
     outcome: str
     t_start: float
     t_end: float
     p_WE_end: list[float]
+    X_WE_commanded_end: RigidTransform | None = None
 
 
 def run_skill_sequence(
@@ -223,6 +292,7 @@ def run_skill_sequence(
     advance: Callable[[RigidTransform], SkillObservation],
     first: SkillObservation,
     stop_on: tuple[str, ...] = ("timeout", "force_limit", "success"),
+    X_commanded: RigidTransform | None = None,
 ) -> list[SkillReport]:
     """Run skills in order; each ends on its monitors; stop early on ``stop_on``.
 
@@ -233,6 +303,9 @@ def run_skill_sequence(
             next observation (wraps a simulator, a station or a test model).
         first: observation at the start.
         stop_on: outcomes that end the whole sequence.
+        X_commanded: pose commanded before the first skill (None = the
+            measured pose of ``first``); each later skill starts from the
+            previous one's last reference.
 
     Returns:
         One :class:`SkillReport` per skill run.
@@ -241,13 +314,21 @@ def run_skill_sequence(
     obs = first
     for spec in skills:
         skill = spec.make(base)
-        skill.start(obs)
+        skill.start(obs, X_commanded)
         outcome = "running"
         while outcome == "running":
-            obs = advance(skill.reference(obs))
+            X_commanded = skill.reference(obs)
+            obs = advance(X_commanded)
             outcome = skill.monitor(obs)
         reports.append(
-            SkillReport(skill.name, outcome, skill.t0, obs.t, obs.X_WE.translation().tolist())
+            SkillReport(
+                skill.name,
+                outcome,
+                skill.t0,
+                obs.t,
+                obs.X_WE.translation().tolist(),
+                RigidTransform(X_commanded) if X_commanded is not None else None,
+            )
         )
         if outcome in stop_on:
             break

@@ -86,3 +86,44 @@ def add_admittance(builder: DiagramBuilder, h: StationHandles, scenario: Scenari
 
     inputs = {"stage_position_desired": ctrl.GetInputPort("stage_position_desired")}
     return ctrl, inputs, ctrl.GetInputPort("F_E_W_measured"), [start_at]
+
+
+#: Name of the DecayingBlend system inside the env diagram (see add_blend_impedance).
+BLEND_NAME = "decaying_blend"
+
+
+def add_blend_impedance(builder: DiagramBuilder, h: StationHandles, scenario: Scenario):
+    """Seed 002: DecayingBlend (eqs 7–8) feeding the Cartesian impedance controller.
+
+    The blend runs at the control rate on the measured ``X_WE``; the env
+    drives ``residual_desired`` (a_t, 3, m, in W) and sets the assumed goal
+    P_gc per episode in the blend's Context (``DecayingBlend.set_goal``). The
+    blend is named :data:`BLEND_NAME` in the diagram; its orientation is the
+    hole frame's (E aligned with H).
+    """
+    from precise_insert.controllers.blend import add_decaying_blend
+    from precise_insert.controllers.impedance import add_cartesian_impedance_controller
+
+    _require(h, "arm", "the blend + impedance controller")
+    ctrl = add_cartesian_impedance_controller(
+        builder=builder,
+        plant=h.plant,
+        frame_E=h.frame_E,
+        gains=scenario.controller.impedance,
+        control_period=scenario.control_period,
+        model_instance=h.robot_instance,
+        q_posture=h.q0,
+    )
+    _connect_arm(builder, h, ctrl)
+    blend = add_decaying_blend(
+        builder=builder,
+        config=scenario.controller.blend,
+        control_period=scenario.control_period,
+        R_WD=h.X_WH.rotation(),
+        p_goal=h.X_WH.translation(),
+    )
+    blend.set_name(BLEND_NAME)
+    builder.Connect(h.ports["X_WE"], blend.GetInputPort("X_WE_measured"))
+    builder.Connect(blend.GetOutputPort("X_WE_desired"), ctrl.GetInputPort("X_WE_desired"))
+    inputs = {"residual_desired": blend.GetInputPort("residual_desired")}
+    return ctrl, inputs, None, []

@@ -5,11 +5,15 @@ reset (the assumed goal P_gc), gives the base action at the current state and
 applies base + residual by fixing the controller inputs for one policy period.
 
 - :class:`BlendBase` (seed 002): a′ = (1 − λ_t)·a_t + λ_t·a_ct with the
-  nominal a_ct = P_t + clip(P_gc − P_t) (eqs 7–8, ``controllers.blend``) and
-  the learner's a_t = P_t + residual, a position in W; the blend is formed at
-  the policy rate (15 Hz, as in the paper) and sent to the Cartesian
-  impedance controller as ``X_WE_desired`` with E aligned to H. The base
-  action reported is a_ct − P_t in units of the residual limit.
+  nominal a_ct = P_t + clip(P_gc − P_t) (eqs 7–8): a
+  :class:`~precise_insert.controllers.blend.DecayingBlend` in the diagram
+  forms it at the control rate from the measured P_t and sends it to the
+  Cartesian impedance controller as ``X_WE_desired`` (E aligned to H). The
+  learner's a_t = P_t + residual (P_t at the policy step, a position in W)
+  is held on the blend's ``residual_desired`` input over the policy period;
+  the assumed goal P_gc is re-sampled per reset into the blend's Context
+  (a numeric Parameter). The base action reported is a_ct − P_t at the
+  policy step, in units of the residual limit.
 - :class:`GmrBase` (seed 001): the stage target moves by a_in + residual per
   step, a_in = Π(s) from a fitted :class:`~precise_insert.learning.gmm_gmr.GmrPolicy`
   with s = [f_x, f_y, f_z], the force of the observed contact wrench on the
@@ -70,33 +74,41 @@ class _Base:
 class BlendBase(_Base):
     """Seed 002's decaying nominal controller over Cartesian impedance (arm)."""
 
-    add_controller = staticmethod(_wiring.add_impedance)
+    add_controller = staticmethod(_wiring.add_blend_impedance)
 
     def __init__(self, cfg: InsertionEnvConfig, scenario) -> None:
         self._blend = scenario.controller.blend.validate()
         limit = cfg.residual_limit or list(self._blend.clip)
         super().__init__(cfg, scenario, limit)
 
+    @staticmethod
+    def _system(sim: StationSim):
+        """(DecayingBlend, its context) in the env diagram."""
+        blend = sim.diagram.GetSubsystemByName(_wiring.BLEND_NAME)
+        return blend, blend.GetMyMutableContextFromRoot(sim.context)
+
     def reset(self, sim, rng, q0):
         super().reset(sim, rng, q0)
-        sim.fix(
-            "X_WE_desired", RigidTransform(sim.handles.X_WH.rotation(), sim.X_WE().translation())
-        )
+        blend, ctx = self._system(sim)
+        blend.set_goal(ctx, self.p_goal_assumed)
+        p_t = np.array(sim.X_WE().translation())
+        blend.set_reference(ctx, p_t)
+        sim.fix("residual_desired", p_t)
+
+    def goal_in_context(self, sim: StationSim) -> np.ndarray:
+        """(3,) the assumed goal P_gc the blend uses (from its Context), m, in W."""
+        blend, ctx = self._system(sim)
+        return blend.get_goal(ctx)
 
     def base_action(self, sim):
         from precise_insert.controllers.blend import nominal_action
 
-        p_t = sim.X_WE().translation()
-        return nominal_action(p_t, self.p_goal_assumed, self._blend.clip) - p_t
+        p_t = np.array(sim.X_WE().translation())
+        return nominal_action(p_t, self.goal_in_context(sim), self._blend.clip) - p_t
 
     def apply(self, sim, base, residual):
-        from precise_insert.controllers.blend import blended_action
-
-        p_t = sim.X_WE().translation()
-        a_ct = p_t + base
-        a_t = p_t + residual * self.limit
-        p_des = blended_action(a_t, a_ct, sim.time, self._blend.horizon)
-        sim.fix("X_WE_desired", RigidTransform(sim.handles.X_WH.rotation(), p_des))
+        p_t = np.array(sim.X_WE().translation())
+        sim.fix("residual_desired", p_t + residual * self.limit)
 
 
 class HybridBase(_Base):

@@ -103,6 +103,7 @@ class SkillEnv(gym.Env):
         self._steps = 0
         self._needs_reset = True
         self._last = np.zeros(OBS_SIZE, np.float32)
+        self._X_cmd = RigidTransform()
         self.np_random, _ = gym.utils.seeding.np_random(cfg.seed)
 
     @property
@@ -124,7 +125,8 @@ class SkillEnv(gym.Env):
         sim = self._sim
         q0, _ = sim.sample_q0(self.np_random, X_HE=start)
         sim.reset(q0)
-        sim.fix("X_WE_desired", sim.X_WE())
+        self._X_cmd = RigidTransform(sim.X_WE())
+        sim.fix("X_WE_desired", self._X_cmd)
         sim.simulator.Initialize()
         self._samples.clear()
         self._steps, self._needs_reset = 0, False
@@ -183,12 +185,15 @@ class SkillEnv(gym.Env):
 
     # ----------------------------------------------------------------- helpers
     def _run(self, specs: list[SkillSpec]):
-        reports = run_skill_sequence(specs, self._skills, self._advance, self._observe())
+        reports = run_skill_sequence(
+            specs, self._skills, self._advance, self._observe(), X_commanded=self._X_cmd
+        )
         return reports[-1]
 
     def _advance(self, X_WE_desired: RigidTransform) -> SkillObservation:
         sim = self._sim
-        sim.fix("X_WE_desired", X_WE_desired)
+        self._X_cmd = RigidTransform(X_WE_desired)
+        sim.fix("X_WE_desired", self._X_cmd)
         failure = sim.advance(self._period)
         if failure is not None:
             raise _SimulatorFailure(failure)
@@ -196,7 +201,7 @@ class SkillEnv(gym.Env):
 
     def _observe(self) -> SkillObservation:
         sim = self._sim
-        X_WE, F = sim.X_WE(), sim.F_observed()
+        X_WE, F = RigidTransform(sim.X_WE()), sim.F_observed()  # copy: X_WE() aliases a cache
         p_rel = X_WE.translation() - self._p_ideal
         self._samples.append(np.array([math.hypot(F[3], F[4]), F[5], *p_rel]))
         return SkillObservation(

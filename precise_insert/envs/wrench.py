@@ -182,8 +182,29 @@ def add_wrench_source(
     return WrenchSource(kind, observer.GetOutputPort("F_E_W_estimated"), observer=observer)
 
 
-def reset_wrench_source(source: WrenchSource, root_context: Context, X_WE: RigidTransform) -> None:
+def episode_sensor_seed(rng: np.random.Generator) -> int:
+    """One draw from the episode's generator: a sensor seed in [0, 2⁵³)."""
+    if not isinstance(rng, np.random.Generator):
+        raise TypeError(f"rng must be a numpy.random.Generator, got {type(rng).__name__}")
+    return int(rng.integers(0, 2**53))
+
+
+def reset_wrench_source(
+    source: WrenchSource,
+    root_context: Context,
+    X_WE: RigidTransform,
+    *,
+    rng: np.random.Generator | None = None,
+    seed: int | None = None,
+) -> None:
     """Start the sensor chain in the steady state of the part hanging at rest at X_WE.
+
+    With ``rng`` (the episode's generator; one integer is drawn, see
+    :func:`episode_sensor_seed`) or an explicit ``seed``, the F/T sensor's
+    noise/drift seed parameter is set for this episode, so episodes do not
+    repeat one noise sequence while the same generator state still gives the
+    same readings bitwise. Without either, the sensor keeps the seed in the
+    context (after a restore from the default context: the scenario seed).
 
     Without this the Butterworth filter starts from zero while the untared
     sensor reads the part's weight, a start-up transient that looks like a
@@ -195,14 +216,22 @@ def reset_wrench_source(source: WrenchSource, root_context: Context, X_WE: Rigid
     Args:
         source: what :func:`add_wrench_source` returned.
         root_context: the diagram's context.
+        rng: the episode's generator (mutually exclusive with ``seed``).
+        seed: explicit sensor seed, an integer in [0, 2⁵³).
         X_WE: the part's start pose (the reading is
             :meth:`SensedContactWrench.static_reading`; a discrete plant reports
             zero reaction forces before its first step).
     """
+    if rng is not None and seed is not None:
+        raise ValueError(f"give rng or seed, not both (seed {seed!r})")
     if source.kind != "sensed":
         return
-    reading = source.converter.static_reading(X_WE)
+    if rng is not None:
+        seed = episode_sensor_seed(rng)
     sensor_ctx = source.sensor.GetMyMutableContextFromRoot(root_context)
+    if seed is not None:
+        source.sensor.set_seed(sensor_ctx, seed)
+    reading = source.converter.static_reading(X_WE)
     size = sensor_ctx.get_discrete_state(0).size()
     entry = np.concatenate([reading, np.zeros(7)])
     sensor_ctx.SetDiscreteState(0, np.tile(entry, size // entry.size))

@@ -44,10 +44,14 @@ class FTSensorModel(LeafSystem):
     is 1.0 when the input was not finite (the sensor then repeats its previous
     raw sample rather than emitting NaN).
 
-    Random draws are a function of (seed, step index) only, so the same seed
-    gives the same output bitwise. State (all in the Context's discrete state):
-    group 0 the delay line, group 1 the drift, group 2 the step counter and
-    group 3 the last valid raw input.
+    Random draws are a function of (seed, stream, step index) only, so the
+    same seed gives the same output bitwise. The seed is a numeric parameter
+    of the Context (one entry, an integer in [0, 2⁵³) stored exactly as a
+    double), defaulting to the constructor's ``seed``: an environment draws a
+    fresh one per episode with :meth:`set_seed` on its reset context, and a
+    context restored from the default gets the default seed back. State (all
+    in the Context's discrete state): group 0 the delay line, group 1 the
+    drift, group 2 the step counter and group 3 the last valid raw input.
     """
 
     def __init__(self, config: SensorConfig | None = None, *, seed: int = 0) -> None:
@@ -55,7 +59,8 @@ class FTSensorModel(LeafSystem):
 
         Args:
             config: sensor parameters; validated, copied, never mutated.
-            seed: seed of the noise and drift streams.
+            seed: default seed of the noise and drift streams, an integer in
+                [0, 2⁵³) (see :meth:`set_seed`).
         """
         super().__init__()
         config = copy.deepcopy(config) if config is not None else SensorConfig()
@@ -63,7 +68,7 @@ class FTSensorModel(LeafSystem):
             raise TypeError(f"config must be a SensorConfig, got {type(config).__name__}")
         config.validate("sensor")
         self._config = config
-        self._seed = check_seed(seed)
+        self._seed = _check_sensor_seed(seed)
         h = config.period
         self._range = np.array([config.torque_range] * 3 + [config.force_range] * 3)
         self._resolution = np.array([config.torque_resolution] * 3 + [config.force_resolution] * 3)
@@ -79,6 +84,7 @@ class FTSensorModel(LeafSystem):
         self._drift_index = self.DeclareDiscreteState(6)
         self._step_index = self.DeclareDiscreteState(1)
         self._last_input_index = self.DeclareDiscreteState(6)
+        self._seed_index = self.DeclareNumericParameter(BasicVector([float(self._seed)]))
         self.DeclarePeriodicDiscreteUpdateEvent(h, 0.0, self._update)
         self._measured = self.DeclareVectorOutputPort(
             "wrench_sensor_measured",
@@ -103,8 +109,21 @@ class FTSensorModel(LeafSystem):
         """Latency in sample periods."""
         return self._delay
 
+    def set_seed(self, context: Context, seed: int) -> None:
+        """Set the noise/drift seed parameter in this system's ``context``.
+
+        Raises:
+            TypeError/ValueError: ``seed`` not an integer in [0, 2⁵³), quoted.
+        """
+        value = float(_check_sensor_seed(seed))
+        context.get_mutable_numeric_parameter(self._seed_index).SetAtIndex(0, value)
+
+    def get_seed(self, context: Context) -> int:
+        """The seed parameter in this system's ``context``."""
+        return int(context.get_numeric_parameter(self._seed_index).GetAtIndex(0))
+
     def sample(
-        self, raw: np.ndarray, drift: np.ndarray, step: int
+        self, raw: np.ndarray, drift: np.ndarray, step: int, seed: int | None = None
     ) -> tuple[np.ndarray, np.ndarray]:
         """One sensor sample from a raw wrench (pure function of its arguments).
 
@@ -112,6 +131,7 @@ class FTSensorModel(LeafSystem):
             raw: (6,) true wrench, Drake order, N·m and N.
             drift: (6,) current drift, N·m and N.
             step: sample index (selects the noise draw).
+            seed: the seed (default: the constructor's).
 
         Returns:
             (y, flags): (6,) sample and (6,) saturation flags (1.0 where clipped).
@@ -123,7 +143,8 @@ class FTSensorModel(LeafSystem):
         if c.drift_enabled:
             y += drift
         if c.noise_enabled:
-            y += self._noise_std * standard_normal(self._seed, STREAM_SENSOR_NOISE, step, 6)
+            seed = self._seed if seed is None else seed
+            y += self._noise_std * standard_normal(seed, STREAM_SENSOR_NOISE, step, 6)
         flags = np.zeros(6)
         if c.saturation_enabled:
             flags = (np.abs(y) > self._range).astype(float)
@@ -135,19 +156,20 @@ class FTSensorModel(LeafSystem):
     def _update(self, context: Context, discrete_state: DiscreteValues) -> None:
         raw = np.array(self._input.Eval(context), dtype=float)
         step = int(context.get_discrete_state(self._step_index).GetAtIndex(0))
+        seed = self.get_seed(context)
         drift = context.get_discrete_state(self._drift_index).CopyToVector()
         invalid = not np.all(np.isfinite(raw))
         if invalid:
             raw = context.get_discrete_state(self._last_input_index).CopyToVector()
         else:
             discrete_state.get_mutable_vector(self._last_input_index).SetFromVector(raw)
-        y, flags = self.sample(raw, drift, step)
+        y, flags = self.sample(raw, drift, step, seed)
         buffer = context.get_discrete_state(self._buffer_index).CopyToVector()
         buffer = np.concatenate([buffer[_ENTRY:], y, flags, [float(invalid)]])
         discrete_state.get_mutable_vector(self._buffer_index).SetFromVector(buffer)
         if self._config.drift_enabled:
             drift = drift + self._drift_step_std * standard_normal(
-                self._seed, STREAM_SENSOR_DRIFT, step, 6
+                seed, STREAM_SENSOR_DRIFT, step, 6
             )
             discrete_state.get_mutable_vector(self._drift_index).SetFromVector(drift)
         discrete_state.get_mutable_vector(self._step_index).SetAtIndex(0, step + 1)
@@ -159,3 +181,14 @@ class FTSensorModel(LeafSystem):
     def _calc_sensor_status_measured(self, context: Context, output: BasicVector) -> None:
         buffer = context.get_discrete_state(self._buffer_index).get_value()
         output.SetFromVector(buffer[6:_ENTRY])
+
+
+#: Seeds are stored exactly in a double-valued parameter: [0, 2⁵³).
+MAX_SEED = 2**53 - 1
+
+
+def _check_sensor_seed(seed: object) -> int:
+    value = check_seed(seed)
+    if value > MAX_SEED:
+        raise ValueError(f"seed must be at most 2**53 - 1 = {MAX_SEED}, got {seed!r}")
+    return value

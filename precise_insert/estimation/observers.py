@@ -18,6 +18,7 @@ the event in entry 1. It never emits NaN.
 """
 
 import copy
+import math
 
 import numpy as np
 import scipy.linalg
@@ -29,6 +30,11 @@ from pydrake.systems.framework import BasicVector, Context, DiscreteValues, Leaf
 from precise_insert.configs.estimation import ObserverConfig
 from precise_insert.estimation._common import check_covariance
 from precise_insert.estimation.dynamics import RigidBodyTerms, process_covariance
+
+
+def _finite(values: np.ndarray) -> bool:
+    """True when every entry is finite (a NaN or ±inf makes the sum non-finite)."""
+    return math.isfinite(float(np.sum(values)))
 
 
 class _ContactObserver(LeafSystem):
@@ -116,13 +122,13 @@ class _ContactObserver(LeafSystem):
         status = ctx.get_discrete_state(self._status_index).CopyToVector()
         u_prev = ctx.get_discrete_state(self._u_index).CopyToVector()
         initialised = status[2] > 0.5
-        if not (np.all(np.isfinite(x)) and np.all(np.isfinite(tau))):
+        if not (_finite(x) and _finite(tau)):
             self._reject(ctx, ds, status, u_prev, initialised)
             return
         q, v = x[: self._nq], x[self._nq :]
         p, beta, A = self._terms.evaluate(q, v)
         u = tau + beta
-        if not (np.all(np.isfinite(p)) and np.all(np.isfinite(u))):
+        if not (_finite(p) and _finite(u)):
             self._reject(ctx, ds, status, u_prev, initialised)
             return
         if initialised:
@@ -131,7 +137,7 @@ class _ContactObserver(LeafSystem):
             self._initialize(ds, p, A)
             tau_ext = np.zeros(self._nv)
         wrench = A @ tau_ext
-        if not (np.all(np.isfinite(tau_ext)) and np.all(np.isfinite(wrench))):
+        if not (_finite(tau_ext) and _finite(wrench)):
             raise RuntimeError(f"observer diverged: tau_ext = {tau_ext!r}")
         ds.get_mutable_vector(self._tau_index).SetFromVector(tau_ext)
         ds.get_mutable_vector(self._wrench_index).SetFromVector(wrench)
@@ -246,8 +252,14 @@ class EkfContactWrenchObserver(_ContactObserver):
     - momentum process noise per step Q_p = (h·σ_τm)²·I + σ_p²·h·I: the
       measured torque's noise integrated over one step, plus a model-error
       floor σ_p (``ekf_momentum_process_std``);
-    - τ_ext random walk per step Q_τ = σ_τ²·h·I (``ekf_torque_process_std``,
-      the one design knob: the estimate's bandwidth);
+    - τ_ext random walk per step Q_τ = h·(σ_τ²·I + J₀ᵀ·W·J₀): a contact
+      wrench on E that random-walks with intensities W = diag(σ_m² ×3,
+      σ_f² ×3) (``ekf_moment_process_std``, ``ekf_force_process_std``), seen
+      through the Jacobian J₀ at the start pose, plus a joint-space floor σ_τ
+      (``ekf_torque_process_std``: joint friction changes). σ_f sets the
+      estimate's bandwidth; modelled in task space, the wrist joints (short
+      levers) get the small gains their torques deserve, which keeps their
+      velocity noise, amplified by A, out of the wrench;
     - measurement noise R = σ_v²·M₀·M₀ᵀ + σ_z²·I: the velocity noise seen
       through the mass matrix M₀ at the plant's default (start) positions,
       plus a floor σ_z (``ekf_measurement_std``).
@@ -346,7 +358,12 @@ class EkfContactWrenchObserver(_ContactObserver):
                 c.ekf_momentum_process_std, c.ekf_torque_process_std, nv, c.period
             )
             Q[:nv, :nv] += (c.period * c.ekf_torque_noise_std) ** 2 * np.eye(nv)
-            self._Q = Q
+            J0 = self._terms.jacobian(self._terms.default_positions())
+            W = np.array(
+                [c.ekf_moment_process_std**2] * 3 + [c.ekf_force_process_std**2] * 3
+            )
+            Q[nv:, nv:] += c.period * (J0.T * W) @ J0
+            self._Q = 0.5 * (Q + Q.T)
         else:
             self._Q = check_covariance(
                 self._Q_override, 2 * nv, "process_covariance", definite=False

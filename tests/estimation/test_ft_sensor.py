@@ -126,3 +126,50 @@ def test_bad_config_names_the_field():
         FTSensorModel(SensorConfig(), seed=1.5)
     with pytest.raises(TypeError, match="saturation_enabled"):
         FTSensorModel(SensorConfig(saturation_enabled="yes"))
+
+
+def _run_with_context_seed(seed_param: int | None, duration: float = 0.05, ctor_seed: int = 0):
+    """Simulate the default sensor; optionally set the seed parameter in the context."""
+    cfg = SensorConfig()
+    builder = DiagramBuilder()
+    source = builder.AddSystem(ConstantVectorSource(WRENCH))
+    sensor = builder.AddSystem(FTSensorModel(cfg, seed=ctor_seed))
+    builder.Connect(source.get_output_port(), sensor.get_input_port())
+    log = LogVectorOutput(sensor.GetOutputPort("wrench_sensor_measured"), builder, cfg.period)
+    simulator = Simulator(builder.Build())
+    root = simulator.get_context()
+    sensor_ctx = sensor.GetMyMutableContextFromRoot(root)
+    if seed_param is not None:
+        sensor.set_seed(sensor_ctx, seed_param)
+    assert sensor.get_seed(sensor_ctx) == (ctor_seed if seed_param is None else seed_param)
+    simulator.AdvanceTo(duration)
+    return log.FindLog(root).data()
+
+
+def test_seed_parameter_in_context_selects_the_noise_sequence():
+    default = _run_with_context_seed(None, ctor_seed=5)
+    again = _run_with_context_seed(5)  # parameter 5 on a sensor built with seed 0
+    assert np.array_equal(default, again), "seed parameter 5 != sensor constructed with seed 5"
+    other = _run_with_context_seed(2**53 - 1)
+    assert not np.array_equal(default, other), "a different seed parameter repeated the noise"
+    assert np.array_equal(other, _run_with_context_seed(2**53 - 1)), "same parameter, new output"
+
+
+def test_restoring_the_default_context_restores_the_default_seed():
+    sensor = FTSensorModel(SensorConfig(), seed=3)
+    default = sensor.CreateDefaultContext()
+    ctx = sensor.CreateDefaultContext()
+    sensor.set_seed(ctx, 123456789)
+    ctx.SetTimeStateAndParametersFrom(default)
+    assert sensor.get_seed(ctx) == 3, f"seed after restore {sensor.get_seed(ctx)} != 3"
+
+
+def test_bad_seed_parameter_is_rejected_with_its_value():
+    sensor = FTSensorModel(SensorConfig())
+    ctx = sensor.CreateDefaultContext()
+    with pytest.raises(ValueError, match="seed.*-1"):
+        sensor.set_seed(ctx, -1)
+    with pytest.raises(ValueError, match=str(2**53)):
+        sensor.set_seed(ctx, 2**53)
+    with pytest.raises(TypeError, match="seed.*0.5"):
+        sensor.set_seed(ctx, 0.5)

@@ -72,7 +72,7 @@ _LINKS = (
         (1, 0, 0),
         (0, 0, SENSOR_HEIGHT),
         0.06,
-        (0.04, 0.04, 0.006),
+        (0.016, 0.016, 0.004),
     ),
     (
         "stage_ry_link",
@@ -81,7 +81,7 @@ _LINKS = (
         (0, 1, 0),
         (0, 0, SENSOR_HEIGHT),
         0.05,
-        (0.035, 0.035, 0.006),
+        (0.014, 0.014, 0.004),
     ),
     (
         "stage_rz_link",
@@ -90,16 +90,28 @@ _LINKS = (
         (0, 0, 1),
         (0, 0, SENSOR_HEIGHT),
         0.04,
-        (0.03, 0.03, 0.006),
+        (0.012, 0.012, 0.004),
     ),
 )
 
 
-def _link(name: str, origin, mass: float, size, rgba) -> str:
+# Visual layout only (kinematics and inertia do not depend on it): the linear
+# carriages stand beside the work area and a bracket on the z carriage carries
+# the rotary head over the tool point, so the part and hole stay visible.
+CARRIAGE_OFFSET = (-0.09, 0.0, 0.0)  # m, visual offset of the linear carriages
+HEAD_OFFSET = (0.0, 0.0, 0.008)  # m, visual offset of the rotary head above S
+
+
+def _link(name: str, origin, mass: float, size, rgba, linear: bool) -> str:
+    offset = CARRIAGE_OFFSET if linear else HEAD_OFFSET
+    visuals = visual(name + "_visual", box_geometry(size), offset, rgba=rgba)
+    if name == "stage_z_link":
+        bracket = (abs(CARRIAGE_OFFSET[0]), 0.02, 0.006)
+        at = (CARRIAGE_OFFSET[0] / 2, 0.0, SENSOR_HEIGHT - origin[2] + 0.015)
+        visuals += visual("stage_bracket_visual", box_geometry(bracket), at, rgba=rgba)
     return (
         f'<link name="{name}">{pose(origin, relative_to="stage_base")}'
-        f"{inertial(mass, box_inertia(mass, size))}"
-        f"{visual(name + '_visual', box_geometry(size), rgba=rgba)}</link>\n"
+        f"{inertial(mass, box_inertia(mass, size))}{visuals}</link>\n"
     )
 
 
@@ -126,14 +138,15 @@ def stage_sdf() -> str:
     """Return the SDF text of the ``micro_stage`` model."""
     parts = [SDF_HEADER, '<model name="micro_stage">\n']
     base_size = (0.12, 0.12, 0.02)
+    base_at = (CARRIAGE_OFFSET[0], 0.0, 0.01)
     parts.append(
         f'<link name="stage_base">{inertial(2.0, box_inertia(2.0, base_size), (0, 0, 0.01))}'
-        + visual("stage_base_visual", box_geometry(base_size), (0, 0, 0.01), rgba=(0.3,) * 3 + (1,))
+        + visual("stage_base_visual", box_geometry(base_size), base_at, rgba=(0.3,) * 3 + (1,))
         + "</link>\n"
     )
     for name, parent, kind, axis, origin, mass, size in _LINKS:
         rgba = (0.6, 0.6, 0.65, 1) if kind == "prismatic" else (0.2, 0.4, 0.8, 1)
-        parts.append(_link(name, origin, mass, size, rgba))
+        parts.append(_link(name, origin, mass, size, rgba, kind == "prismatic"))
         parts.append(_joint(name, parent, kind, axis))
     parts.append(
         f'<frame name="ft_sensor" attached_to="stage_rz_link">'
