@@ -1,7 +1,10 @@
 """Input checks of the part generators (ValueError/TypeError naming the field)."""
 
-import math
 
+from precise_insert.checks import instance as _instance
+from precise_insert.checks import non_negative as _non_negative
+from precise_insert.checks import number as _number
+from precise_insert.checks import positive as _positive
 from precise_insert.models_sdf.geometry import (
     HOLE_STYLES,
     PEG_SHAPES,
@@ -9,29 +12,6 @@ from precise_insert.models_sdf.geometry import (
     HoleGeometry,
     PegGeometry,
 )
-
-
-def _number(name: str, value: object) -> float:
-    if isinstance(value, bool) or not isinstance(value, (int, float)):
-        raise TypeError(f"{name} must be a number, got {value!r}")
-    if not math.isfinite(value):
-        raise ValueError(f"{name} must be finite, got {value!r}")
-    return float(value)
-
-
-def _positive(name: str, value: object) -> None:
-    if _number(name, value) <= 0:
-        raise ValueError(f"{name} must be > 0, got {value!r}")
-
-
-def _non_negative(name: str, value: object) -> None:
-    if _number(name, value) < 0:
-        raise ValueError(f"{name} must be >= 0, got {value!r}")
-
-
-def _instance(name: str, value: object, kind: type) -> None:
-    if not isinstance(value, kind):
-        raise TypeError(f"{name} must be a {kind.__name__}, got {type(value).__name__}")
 
 
 def check_peg(peg: PegGeometry, name: str = "geometry") -> None:
