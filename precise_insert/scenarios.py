@@ -16,6 +16,7 @@ from pathlib import Path
 
 import numpy as np
 
+from precise_insert.atomic import write_text_atomically
 from precise_insert.checks import non_negative as _non_negative
 from precise_insert.checks import number as _finite
 from precise_insert.checks import positive as _positive
@@ -538,10 +539,7 @@ def load_scenario(path: str | Path, *, defaults: Scenario | None = None) -> Scen
 
 def save_scenario(scenario: Scenario, path: str | Path) -> None:
     """Write ``scenario`` as YAML atomically (temp file, then rename)."""
-    path = Path(path)
-    tmp = path.with_name(path.name + ".tmp")
-    tmp.write_text(scenario_to_yaml(scenario))
-    tmp.replace(path)
+    write_text_atomically(path, scenario_to_yaml(scenario))
 
 
 def apply_overrides(scenario: Scenario, assignments: Sequence[str]) -> Scenario:

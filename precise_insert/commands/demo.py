@@ -3,6 +3,8 @@
 import argparse
 from pathlib import Path
 
+from precise_insert.atomic import write_text_atomically
+
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--duration", type=float, help="simulated time limit, s")
@@ -31,9 +33,7 @@ def run(args: argparse.Namespace, scenario) -> dict:
         meshcat.StopRecording()
         meshcat.PublishRecording()
         _aim_camera(meshcat, result, scenario)
-        tmp = out.with_name(out.name + ".tmp")
-        tmp.write_text(meshcat.StaticHtml())
-        tmp.replace(out)
+        write_text_atomically(out, meshcat.StaticHtml())
         summary["html"] = str(out)
     return summary
 

@@ -38,7 +38,10 @@ def blended_action(a_t: np.ndarray, a_ct: np.ndarray, t: float, horizon: float) 
 
 
 def _goal_vector(p_goal, name: str = "p_goal") -> np.ndarray:
-    goal = np.asarray(p_goal, dtype=float)
+    try:
+        goal = np.asarray(p_goal, dtype=float)
+    except (TypeError, ValueError):
+        raise TypeError(f"{name} must be 3 numbers (m), got {p_goal!r}") from None
     if goal.shape != (3,) or not np.all(np.isfinite(goal)):
         raise ValueError(f"{name} must be 3 finite values (m), got {p_goal!r}")
     return goal

@@ -9,7 +9,11 @@ the agent's parameters until its monitors stop it (found, timeout, force).
 
 Geometry: the hole is welded in the station, so the draw moves the ideal
 position and the start pose instead of the hole; relative to the ideal hole
-this is the paper's setup. All observed positions are expressed relative to
+this is the paper's setup. The start is the scenario's pose-error draw
+(``scenario.pose_error``: x, y, tilt, yaw; seed 003 varies the start by
+±5 mm in xy) about the point ``robot.standoff`` above the ideal position.
+Each skill starts its reference from the pose commanded last, so the contact
+force the impedance controller holds carries over between skills. All observed positions are expressed relative to
 the ideal hole position, so the observation carries no trace of the offset.
 
 Action (Box [−1, 1]): "slide2" [ω, v_xy] or "slide4" [ω, v_xy, k, F_z],
@@ -45,6 +49,8 @@ from precise_insert.controllers.skills import SkillObservation, SkillSpec, run_s
 from precise_insert.envs import _wiring
 from precise_insert.envs._core import build_station_sim, load_env_scenario
 from precise_insert.learning.rewards import distance_out_of_zone, distance_reward
+from precise_insert.scenarios import sample_initial_pose_error
+from precise_insert.station import initial_X_HE
 
 LAGS = (0, 4, 8, 12, 16)
 OBS_SIZE = 3 + 5 * len(LAGS)
@@ -121,7 +127,10 @@ class SkillEnv(gym.Env):
         super().reset(seed=seed)
         offset = self.np_random.uniform(-1.0, 1.0, 2) * self.config.hole_offset
         self._p_ideal = self._p_WH - np.array([offset[0], offset[1], 0.0])
-        start = RigidTransform([-offset[0], -offset[1], self.scenario.robot.standoff])
+        # Start pose: the scenario's pose-error draw about the ideal position
+        # (seed 003 varies the start by ±5 mm: pose_error.position_xy=0.005).
+        error = sample_initial_pose_error(self.scenario.pose_error, self.np_random)
+        start = RigidTransform([-offset[0], -offset[1], 0.0]) @ initial_X_HE(self.scenario, error)
         sim = self._sim
         q0, _ = sim.sample_q0(self.np_random, X_HE=start)
         sim.reset(q0)
@@ -175,7 +184,12 @@ class SkillEnv(gym.Env):
         terminated = reason is not None
         truncated = not terminated and self._steps >= self.config.max_skills
         self._last = self._observation()
-        info.update(skill_outcome=outcome, d_xy=d_xy, is_success=reason == "inserted")
+        info.update(
+            skill_outcome=outcome,
+            d_xy=d_xy,
+            is_success=reason == "inserted",
+            allocation_fallbacks=self._allocation_fallbacks(),
+        )
         if terminated:
             info["termination_reason"] = reason
         if truncated:
@@ -189,6 +203,10 @@ class SkillEnv(gym.Env):
             specs, self._skills, self._advance, self._observe(), X_commanded=self._X_cmd
         )
         return reports[-1]
+
+    def _allocation_fallbacks(self) -> int:
+        """Control updates of this episode whose OSQP allocation failed (clipped instead)."""
+        return int(self._sim.eval(self._sim.controller.GetOutputPort("allocation_failed"))[1])
 
     def _advance(self, X_WE_desired: RigidTransform) -> SkillObservation:
         sim = self._sim

@@ -14,8 +14,9 @@ along z_W, m; x, y offsets of E from its start position in W, m):
    height and moved to 0.4 mm off the hole axis (inside the chamfers), then
    the target descends at ``SLOW_SPEED`` from ``SLOW_ZONE`` above the face to
    ``INSERT_DEPTH`` below it, through the chamfer contact into the bore
-   (lateral wall contact, friction, wedging on the start tilt). The push is
-   the impedance spring's stretch only: a feed-forward force would
+   (lateral wall contact, friction, wedging on the start tilt), pushed by
+   the impedance spring's stretch; once the target stops, the −15 N push
+   ramps on over 0.2 s. A feed-forward force during the descent would
    accelerate the free arm ahead of its target (15 N / 2000 N/m = 7.5 mm of
    lead) and slam it into the chamfer or, after it slips past, into a jam.
 
@@ -51,9 +52,9 @@ PHASES = {
     "free_motion": (0.05, 0.5, None),
     "constant_contact": (T_STEP, 1.6, T_STEP),
     "sliding": (1.6, 2.0, None),
-    "insertion": (2.5, 4.3, None),
+    "insertion": (2.5, 4.8, None),
 }
-DURATION = 4.3
+DURATION = 4.8
 _T_PRESS = 0.5
 _T_LIFT = 2.0
 _T_INSERT = 2.5
@@ -131,6 +132,8 @@ def build_schedule(top_height: float, duration: float = DURATION) -> dict:
     on = (t >= T_STEP - 1e-9).astype(float)  # a step at T_STEP
     off, _ = _blend(t, _T_LIFT - 0.02, _T_LIFT)
     force += FORCE_STEP * on * (1.0 - off)
+    push, _ = _blend(t, t[end], t[end] + 0.2)  # in the bore (jammed or at depth)
+    force += FORCE_STEP * push
     offset = np.vstack([dx, dy, z - top_height])
     return {"t": t, "offset": offset, "velocity": np.vstack([vx, vy, vz]), "force": force}
 

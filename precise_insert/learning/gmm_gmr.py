@@ -29,7 +29,6 @@ This module imports numpy, scipy, scikit-learn and pydrake; never torch.
 from __future__ import annotations
 
 import os
-import tempfile
 from collections.abc import Iterable
 from pathlib import Path
 
@@ -38,6 +37,8 @@ from numpy.typing import ArrayLike
 from pydrake.systems.framework import BasicVector, Context, LeafSystem
 from scipy.linalg import cho_factor, cho_solve, solve_triangular
 from scipy.special import logsumexp
+
+from precise_insert.atomic import write_npz_atomically
 
 __all__ = ["GmrPolicy", "GmrPolicySystem", "FORMAT_VERSION"]
 
@@ -440,18 +441,7 @@ class GmrPolicy:
             "bic_k": ks,
             "bic": np.array([self.bic[int(k)] for k in ks], dtype=float),
         }
-        fd, tmp = tempfile.mkstemp(dir=target.parent, prefix=f".{target.name}.", suffix=".tmp")
-        try:
-            with os.fdopen(fd, "wb") as f:
-                np.savez(f, **arrays)
-                f.flush()
-                os.fsync(f.fileno())
-            os.replace(tmp, target)
-        except BaseException:
-            if os.path.exists(tmp):
-                os.unlink(tmp)
-            raise
-        return target
+        return write_npz_atomically(target, arrays)
 
     @classmethod
     def load(cls, path: str | os.PathLike) -> GmrPolicy:

@@ -3,7 +3,7 @@
 import math
 
 import numpy as np
-from pydrake.math import RigidTransform
+from pydrake.math import RigidTransform, RotationMatrix
 
 from precise_insert.configs.controllers import SkillConfig
 from precise_insert.controllers.skills import (
@@ -74,9 +74,91 @@ def test_slide_direction_tilt_and_force_law_on_fixed_inputs():
     X = slide.reference(SkillObservation(0.1, start.X_WE, F, P_WH, P_WH))
     assert np.allclose(X.translation()[:2], [0.01, 0.0] + 0.1 * 4e-3 * slide.direction[:2])
     assert math.isclose(X.translation()[2], 5e-4 * 2.0 * 0.1), "z reference ignores the force law"
+    X = slide.reference(SkillObservation(cfg.slide_tilt_time, start.X_WE, F, P_WH, P_WH))
     z_E = X.rotation().matrix()[:, 2]
     assert math.isclose(math.degrees(math.acos(z_E[2])), 15.0, abs_tol=1e-9)
     assert z_E[:2] @ slide.direction[:2] > 0, "peg does not lean into the sliding direction"
+
+
+def _tilt_deg(X):
+    return math.degrees(math.acos(np.clip(X.rotation().matrix()[2, 2], -1.0, 1.0)))
+
+
+def test_slide_ramps_the_tilt_smoothly_instead_of_stepping():
+    cfg = SkillConfig(slide_tilt_time=0.4)
+    slide = Slide(cfg)
+    start = SkillObservation(0.0, RigidTransform([0.01, 0.0, 0.0]), np.zeros(6), P_WH, P_WH)
+    slide.start(start)
+    tilts = [
+        _tilt_deg(slide.reference(SkillObservation(t, start.X_WE, np.zeros(6), P_WH, P_WH)))
+        for t in np.arange(0.0, 0.6, H)
+    ]
+    assert tilts[0] < 1e-3, f"tilt jumps to {tilts[0]}° at the first step"
+    # Cubic ramp: 3s² − 2s³ of 15° at s = t/T; half way at T/2.
+    assert math.isclose(tilts[200], 7.5, abs_tol=1e-6), f"tilt {tilts[200]}° at T/2"
+    assert all(math.isclose(a, 15.0, abs_tol=1e-9) for a in tilts[400:]), "ramp does not end at 15°"
+    steps = np.diff(tilts)
+    assert steps.min() >= -1e-12, "tilt ramp is not monotone"
+    # Max slope of the cubic is 1.5·15°/T per second: 0.05625° per 1 ms step.
+    assert steps.max() <= 1.5 * 15.0 / 0.4 * H + 1e-9, f"tilt step {steps.max()}° per ms"
+
+
+def test_next_slide_starts_from_upright_not_from_the_previous_tilt():
+    cfg = SkillConfig(slide_tilt_time=0.0)
+    tilted = RigidTransform(RotationMatrix.MakeYRotation(math.radians(15.0)), [0.01, 0.0, 0.0])
+    slide = Slide(cfg)
+    obs = SkillObservation(0.0, tilted, np.zeros(6), P_WH, P_WH + [0.0, 0.02, 0.0])
+    slide.start(obs, X_commanded=tilted)
+    X = slide.reference(SkillObservation(0.01, tilted, np.zeros(6), P_WH, obs.p_WH_ideal))
+    assert math.isclose(_tilt_deg(X), 15.0, abs_tol=1e-9), f"tilts add up: {_tilt_deg(X)}°"
+
+
+class AliasingPeg(KinematicPeg):
+    """Like a Drake output port: every observation returns the *same* pose object, updated in place."""
+
+    def __init__(self, p0):
+        super().__init__(p0)
+        self._X_cache = RigidTransform(self.X)
+
+    def observe(self, F=None):
+        self._X_cache.set_translation(self.X.translation())
+        self._X_cache.set_rotation(self.X.rotation())
+        F = np.zeros(6) if F is None else F
+        return SkillObservation(self.t, self._X_cache, F, P_WH, P_WH + [1e-3, 0.0, 0.0])
+
+
+def test_skills_copy_the_start_pose_so_an_aliased_observation_keeps_the_speed():
+    cfg = SkillConfig(approach_speed=10e-3, contact_force=5.0)
+    peg = AliasingPeg([0.01, 0.0, 5e-3])
+    reports = run_skill_sequence([SkillSpec("approach")], cfg, peg.advance, peg.observe())
+    t_expect = (5e-3 + 5.0 / K_ENV) / 10e-3  # constant speed; an alias would accelerate
+    assert abs(reports[0].t_end - t_expect) < 2 * H, (
+        f"contact at {reports[0].t_end} s, want {t_expect} s: the reference ran away"
+    )
+
+
+def test_sequence_carries_the_commanded_pose_into_the_next_skill():
+    cfg = SkillConfig(contact_force=5.0, slide_speed=5e-3, pd_factor=1e-3)
+    peg = KinematicPeg([0.01, 0.0, 1e-3])
+    reports = run_skill_sequence(
+        [SkillSpec("approach"), SkillSpec("slide", {"timeout": 0.05})],
+        cfg,
+        peg.advance,
+        peg.observe(),
+    )
+    assert [r.outcome for r in reports] == ["done", "timeout"], reports
+    approach_end = reports[0].X_WE_commanded_end.translation()
+    assert approach_end[2] < -4e-4, (
+        f"approach should end pressing below the surface: {approach_end}"
+    )
+    # The slide's first z reference continues from the approach's last one (force kept).
+    slide = Slide(cfg)
+    obs = peg.observe()
+    slide.start(obs, reports[0].X_WE_commanded_end)
+    z0 = slide.reference(SkillObservation(obs.t, obs.X_WE, np.zeros(6), P_WH, P_WH))
+    assert abs(z0.translation()[2] - approach_end[2]) < 1e-9 + cfg.pd_factor * 5.0 * H, (
+        f"slide z reference restarted at {z0.translation()[2]} instead of {approach_end[2]}"
+    )
 
 
 def test_monitors_fire_at_their_conditions():

@@ -100,6 +100,46 @@ def test_decaying_blend_system_outputs_eq7_at_control_steps():
     assert np.allclose(p, 0.4 * np.array([0.0, 0.001, 0.1]) + 0.6 * a_ct), f"a′ {p}"
 
 
+def _blend_sim(p_meas, residual, horizon=0.01):
+    cfg = BlendConfig(goal_guess=[0.02, 0.0, 0.0], clip=[0.005] * 3, horizon=horizon)
+    builder = DiagramBuilder()
+    blend = builder.AddSystem(DecayingBlend(config=cfg, control_period=H, R_WD=RotationMatrix()))
+    X = builder.AddSystem(ConstantValueSource(AbstractValue.Make(RigidTransform(p_meas))))
+    a = builder.AddSystem(ConstantVectorSource(np.asarray(residual, dtype=float)))
+    builder.Connect(X.get_output_port(), blend.GetInputPort("X_WE_measured"))
+    builder.Connect(a.get_output_port(), blend.GetInputPort("residual_desired"))
+    return Simulator(builder.Build()), blend
+
+
+def test_decaying_blend_goal_is_a_context_parameter_reset_with_the_context():
+    p_meas, a_t = np.array([0.0, 0.0, 0.1]), np.array([0.0, 0.001, 0.1])
+    sim, blend = _blend_sim(p_meas, a_t)
+    default = sim.get_context().Clone()
+    ctx = blend.GetMyMutableContextFromRoot(sim.get_mutable_context())
+    assert np.array_equal(blend.get_goal(ctx), [0.02, 0.0, 0.0]), "default goal not in Context"
+    blend.set_goal(ctx, [-0.003, 0.02, 0.1])
+    sim.AdvanceTo(0.004 + 1e-9)
+    p = blend.GetOutputPort("X_WE_desired").Eval(ctx).translation()
+    a_ct = p_meas + np.clip(np.array([-0.003, 0.02, 0.1]) - p_meas, -0.005, 0.005)
+    assert np.allclose(a_ct, [-0.003, 0.005, 0.1]), a_ct
+    assert np.allclose(p, 0.4 * a_t + 0.6 * a_ct), f"a′ {p} does not use the goal in the Context"
+    # Restoring the default Context restores the default goal (the env's reset path).
+    sim.get_mutable_context().SetTimeStateAndParametersFrom(default)
+    ctx = blend.GetMyMutableContextFromRoot(sim.get_mutable_context())
+    assert np.array_equal(blend.get_goal(ctx), [0.02, 0.0, 0.0])
+    blend.set_reference(ctx, [0.1, 0.2, 0.3])
+    p = blend.GetOutputPort("X_WE_desired").Eval(ctx).translation()
+    assert np.array_equal(p, [0.1, 0.2, 0.3]), f"held reference {p} not set"
+
+
+@pytest.mark.parametrize("bad", [[0.0, 0.0], [0.0, np.nan, 0.0], "abc"])
+def test_decaying_blend_rejects_bad_goal(bad):
+    sim, blend = _blend_sim([0.0, 0.0, 0.0], [0.0, 0.0, 0.0])
+    ctx = blend.GetMyMutableContextFromRoot(sim.get_mutable_context())
+    with pytest.raises((ValueError, TypeError), match="p_goal"):
+        blend.set_goal(ctx, bad)
+
+
 def test_discrete_actions_match_seed_000_table_and_modulation():
     acts = DiscreteActionSet(DiscreteActionConfig())
     d = math.radians(0.2)

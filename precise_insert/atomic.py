@@ -1,0 +1,46 @@
+"""Atomic file writes: a temporary file in the target's folder, fsync, rename.
+
+A reader never sees a half-written file, and a failed write leaves no
+temporary file behind. Imports nothing from the package.
+"""
+
+import os
+import tempfile
+from collections.abc import Callable
+from pathlib import Path
+from typing import BinaryIO
+
+
+def write_atomically(path: str | os.PathLike, write: Callable[[BinaryIO], None]) -> Path:
+    """Call ``write(f)`` on a temporary binary file, then rename it to ``path``.
+
+    Raises:
+        ValueError: the target folder does not exist.
+    """
+    target = Path(path)
+    if not target.parent.is_dir():
+        raise ValueError(f"directory {str(target.parent)!r} does not exist (writing {target.name})")
+    fd, tmp = tempfile.mkstemp(dir=target.parent, prefix=f".{target.name}.", suffix=".tmp")
+    try:
+        with os.fdopen(fd, "wb") as f:
+            write(f)
+            f.flush()
+            os.fsync(f.fileno())
+        os.replace(tmp, target)
+    except BaseException:
+        if os.path.exists(tmp):
+            os.unlink(tmp)
+        raise
+    return target
+
+
+def write_text_atomically(path: str | os.PathLike, text: str) -> Path:
+    """Write UTF-8 ``text`` to ``path`` atomically."""
+    return write_atomically(path, lambda f: f.write(text.encode("utf-8")))
+
+
+def write_npz_atomically(path: str | os.PathLike, arrays: dict) -> Path:
+    """Write ``arrays`` (name → array) as an uncompressed ``.npz`` atomically."""
+    import numpy as np
+
+    return write_atomically(path, lambda f: np.savez(f, **arrays))
