@@ -28,6 +28,7 @@ def run(args: argparse.Namespace, scenario) -> dict:
         DURATION,
         run_validation,
         score,
+        speed_at_contacts,
         whole_run_rms,
     )
     from precise_insert.scenarios import make_scenario
@@ -51,6 +52,10 @@ def run(args: argparse.Namespace, scenario) -> dict:
         "rms_error_whole_run_N": rms,
         "ekf_vs_momentum_rms_ratio_excluding_impacts": calm["ekf"] / calm["momentum"],
         "rms_error_whole_run_excluding_impacts_N": calm,
+        "contacts": [
+            {"t_s": t, "speed_m_per_s": v, "peak_force_N": f}
+            for t, v, f in speed_at_contacts(log.t, log.truth, log.V_WE)
+        ],
         "sim_wall_s": log.wall_s,
         "sim_time_s": float(log.t[-1]),
     }
@@ -80,15 +85,15 @@ def write_plot(log, path: Path) -> None:
             lw=0.8,
             label="sensed (F/T model + Butterworth, tared)",
         )
-        ax.plot(log.t, log.ekf[axis], color="tab:blue", lw=0.8, label="EKF observer")
         ax.plot(
             log.t,
             log.momentum[axis],
             color="tab:green",
             lw=0.6,
-            alpha=0.7,
+            alpha=0.6,
             label="momentum observer",
         )
+        ax.plot(log.t, log.ekf[axis], color="tab:blue", lw=0.8, label="EKF observer")
         ax.set_ylabel(f"{label} in W [N]")
         ax.grid(alpha=0.3)
     axes[0].legend(fontsize=7, loc="upper left")
@@ -100,6 +105,7 @@ def write_plot(log, path: Path) -> None:
     os.close(fd)
     try:
         fig.savefig(tmp, dpi=120, format="png")
+        os.chmod(tmp, 0o644)  # mkstemp creates 0600; the image is for the README
         os.replace(tmp, path)
     finally:
         plt.close(fig)
@@ -127,6 +133,11 @@ def format_human(result: dict) -> str:
         f"excluding impact samples: {result['ekf_vs_momentum_rms_ratio_excluding_impacts']:.3f}"
     )
     lines.append("* excluding 20 ms after each one-sample jump of the true force > 20 N")
+    for c in result.get("contacts", []):
+        lines.append(
+            f"touch-down at {c['t_s']:.3f} s: {1e3 * c['speed_m_per_s']:.1f} mm/s, "
+            f"peak {c['peak_force_N']:.1f} N"
+        )
     if "note" in result:
         lines.append(result["note"])
     return "\n".join(lines)

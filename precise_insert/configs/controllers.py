@@ -322,7 +322,9 @@ class SkillConfig:
             from upright (E's z axis along +z_W).
         slide_tilt_time: duration of the smooth (cubic) ramp from the slide's
             start orientation to the tilted one, s; 0 = a step.
-        approach_speed: approach speed along −z, m/s.
+        approach_speed: approach speed along −z, m/s (5 mm/s: at 10 mm/s the
+            Ø39 mm peg's impact on the rigid plate read 62 N, over the
+            50 N force threshold, in 2 of 10 peg_skill episodes).
         pivot_angle: pivot rotation, rad.
         pivot_speed: pivot rate, rad/s.
         push_speed: push speed along the peg axis, m/s.
@@ -340,7 +342,7 @@ class SkillConfig:
     pd_factor: float = 3e-4
     slide_tilt: float = math.radians(15.0)
     slide_tilt_time: float = 0.5
-    approach_speed: float = 10e-3
+    approach_speed: float = 5e-3
     pivot_angle: float = math.radians(5.0)
     pivot_speed: float = math.radians(10.0)
     push_speed: float = 5e-3

@@ -14,7 +14,12 @@ Defaults and where they come from:
   order 2, cut-off 50 Hz at 1 kHz sampling is an assumption (group delay at DC
   ≈ 4.5 ms, well below the 10 ms lag budget of issue 4).
 - Observers (seed 004: EKF-based contact-wrench observer at 1 kHz): 1 ms
-  period; gains chosen so that the 63 % rise time of a force step is ≈ 5 ms.
+  period. Momentum observer K_O = 200/s (63 % lag ≈ 4 ms on the arm). EKF:
+  measurement and momentum noise from the validation plant's noise levels
+  (σ_τ = 0.02 N·m, σ_v = 1e-3 rad/s); the wrench random walk
+  σ_f = 22 N/√s, σ_m = 1.1 N·m/√s (lever 5 cm) and the joint floor
+  0.3 N·m/√s were swept on the validation run (BENCHMARKS.md, Estimation)
+  for the lowest RMS error at a lag no longer than the momentum observer's.
 """
 
 import math
@@ -188,9 +193,9 @@ class ObserverConfig:
     period: float = 1e-3
     momentum_gain: float = 200.0
     ekf_momentum_process_std: float = 1e-4
-    ekf_torque_process_std: float = 6.0
-    ekf_force_process_std: float = 0.0
-    ekf_moment_process_std: float = 0.0
+    ekf_torque_process_std: float = 0.3
+    ekf_force_process_std: float = 22.0
+    ekf_moment_process_std: float = 1.1
     ekf_measurement_std: float = 1e-5
     ekf_torque_noise_std: float = 0.02
     ekf_velocity_noise_std: float = 1e-3

@@ -8,8 +8,9 @@ the Context too (the previous torque and a discrete group with the box
 duals of the previous solve), so a simulation is a function of its Context
 alone. An OSQP failure does not raise: the clipped unconstrained torque is
 used and the ``allocation_failed`` output counts it (discrete group [flag of
-the last update, number of failed updates since the Context was set]). The output port reads that state: a
-zero-order hold with one control period of latency, like a real controller.
+the last update, number of failed updates since the Context was set]).
+The output port reads that state: a zero-order hold with one control period
+of latency, like a real controller.
 
 Cost per update: one evaluation of the arm's terms (J, M, C v, τ_g, Λ, J̄:
 :class:`ArmModel`), the null-space term applied as τ₀ − Jᵀ(J̄ᵀ τ₀) without

@@ -165,4 +165,3 @@ class TorqueAllocator:
 
     def _fallback(self, u_des: np.ndarray, clipped: np.ndarray, status: str) -> Allocation:
         return Allocation(clipped, True, np.zeros(self.n), True, status)
-

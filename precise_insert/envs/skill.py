@@ -13,8 +13,9 @@ this is the paper's setup. The start is the scenario's pose-error draw
 (``scenario.pose_error``: x, y, tilt, yaw; seed 003 varies the start by
 ±5 mm in xy) about the point ``robot.standoff`` above the ideal position.
 Each skill starts its reference from the pose commanded last, so the contact
-force the impedance controller holds carries over between skills. All observed positions are expressed relative to
-the ideal hole position, so the observation carries no trace of the offset.
+force the impedance controller holds carries over between skills. All
+observed positions are expressed relative to the ideal hole position, so
+the observation carries no trace of the offset.
 
 Action (Box [−1, 1]): "slide2" [ω, v_xy] or "slide4" [ω, v_xy, k, F_z],
 mapped linearly onto ω ∈ [−π/4, π/4] rad, v_xy ∈ [2.5, 10] mm/s,

@@ -221,6 +221,8 @@ class MomentumObserver(_ContactObserver):
         r = ctx.get_discrete_state(self._tau_index).CopyToVector()
         p_hat = p_hat + self._config.period * (u + r)
         ds.get_mutable_vector(self._p_hat_index).SetFromVector(p_hat)
+
+
 class EkfContactWrenchObserver(_ContactObserver):
     """Kalman contact-wrench observer with τ_ext as a random walk (Wahrburg et al.).
 
@@ -359,9 +361,7 @@ class EkfContactWrenchObserver(_ContactObserver):
             )
             Q[:nv, :nv] += (c.period * c.ekf_torque_noise_std) ** 2 * np.eye(nv)
             J0 = self._terms.jacobian(self._terms.default_positions())
-            W = np.array(
-                [c.ekf_moment_process_std**2] * 3 + [c.ekf_force_process_std**2] * 3
-            )
+            W = np.array([c.ekf_moment_process_std**2] * 3 + [c.ekf_force_process_std**2] * 3)
             Q[nv:, nv:] += c.period * (J0.T * W) @ J0
             self._Q = 0.5 * (Q + Q.T)
         else:

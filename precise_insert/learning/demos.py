@@ -631,6 +631,12 @@ def _check_episodes(v: dict, source: str) -> None:
         )
 
 
+def _umask() -> int:
+    mask = os.umask(0)
+    os.umask(mask)
+    return mask
+
+
 def save_demonstrations(demos: Demonstrations, path: str | os.PathLike) -> Path:
     """Write ``demos`` to ``path`` (.npz, no pickles) atomically: temp file, fsync, rename.
 
@@ -648,6 +654,7 @@ def save_demonstrations(demos: Demonstrations, path: str | os.PathLike) -> Path:
     _validated(arrays, str(target))
     fd, tmp = tempfile.mkstemp(dir=target.parent, prefix=f".{target.name}.", suffix=".tmp")
     try:
+        os.chmod(tmp, 0o666 & ~_umask())  # mkstemp makes 0600; give the usual mode
         with os.fdopen(fd, "wb") as f:
             np.savez(f, **arrays)
             f.flush()

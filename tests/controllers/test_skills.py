@@ -114,7 +114,7 @@ def test_next_slide_starts_from_upright_not_from_the_previous_tilt():
 
 
 class AliasingPeg(KinematicPeg):
-    """Like a Drake output port: every observation returns the *same* pose object, updated in place."""
+    """Like a Drake output port: each observation returns the *same* pose, updated in place."""
 
     def __init__(self, p0):
         super().__init__(p0)
