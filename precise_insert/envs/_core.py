@@ -116,10 +116,13 @@ class StationSim:
         q0 = robot_positions_for(h, h.X_WH @ X_HE)
         return np.asarray(q0, dtype=float), error
 
-    def reset(self, q0: np.ndarray) -> None:
+    def reset(self, q0: np.ndarray, rng: np.random.Generator | None = None) -> None:
         """Restore the default context and put the robot at rest at ``q0``.
 
-        Fix the command inputs, then call ``simulator.Initialize()``.
+        With ``rng`` (the episode's generator), the F/T sensor draws this
+        episode's noise seed from it (one integer), so episodes do not repeat
+        one noise sequence. Fix the command inputs, then call
+        ``simulator.Initialize()``.
         """
         ctx = self.context
         ctx.SetTimeStateAndParametersFrom(self._default)
@@ -131,7 +134,7 @@ class StationSim:
         for hook in self.reset_hooks:
             hook(ctx, q0)
         if self.wrench.kind == "sensed":
-            reset_wrench_source(self.wrench, ctx, self.X_WE())
+            reset_wrench_source(self.wrench, ctx, self.X_WE(), rng=rng)
 
     def fix(self, name: str, value) -> None:
         """Fix the exported input ``name`` to ``value`` (vector or abstract)."""

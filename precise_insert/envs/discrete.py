@@ -82,7 +82,7 @@ class DiscreteInsertionEnv(gym.Env):
         super().reset(seed=seed)
         sim = self._sim
         q0, _ = sim.sample_q0(self.np_random)
-        sim.reset(q0)
+        sim.reset(q0, rng=self.np_random)
         self._target = q0.copy()
         sim.fix("stage_position_desired", self._target)
         sim.simulator.Initialize()

@@ -91,7 +91,7 @@ class InsertionEnv(gym.Env):
         rng = self.np_random
         sim = self._sim
         q0, _ = sim.sample_q0(rng)
-        sim.reset(q0)
+        sim.reset(q0, rng=self.np_random)
         self._base.reset(sim, rng, q0)
         sim.simulator.Initialize()
         self._steps = 0

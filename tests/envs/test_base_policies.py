@@ -87,3 +87,28 @@ def test_wrench_sources_track_the_true_contact_force(source):
     assert np.linalg.norm(f_true) > 2.0, f"no steady contact reached: {f_true}"
     err = np.linalg.norm(f_obs - f_true)
     assert err < 0.15 * np.linalg.norm(f_true) + 0.3, f"{source} {f_obs} vs true {f_true} N"
+
+
+def test_sensor_noise_differs_between_episodes_and_repeats_with_the_seed():
+    env = InsertionEnv(
+        InsertionEnvConfig(
+            goal_noise_std=[0.0, 0.0, 0.0],
+            scenario_overrides=["estimation.wrench_source=sensed"],
+        )
+    )
+
+    def noise_trace():
+        readings = []
+        for _ in range(3):
+            env.step(np.zeros(3))
+            readings.append(env.sim.F_observed().copy())
+        return np.array(readings)
+
+    env.reset(seed=5)
+    first = noise_trace()
+    env.reset()  # the next episode of the same generator
+    second = noise_trace()
+    env.reset(seed=5)
+    again = noise_trace()
+    np.testing.assert_array_equal(first, again, err_msg="same seed must give the same noise")
+    assert np.max(np.abs(first - second)) > 1e-6, "two episodes repeated one noise sequence"
