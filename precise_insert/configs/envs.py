@@ -282,7 +282,8 @@ class SkillEnvConfig:
 
     Attributes:
         scenario: scenario preset (seed 003: peg_skill, arm).
-        scenario_overrides: ``dotted.key=value`` assignments on the preset.
+        scenario_overrides: ``dotted.key=value`` assignments on the preset;
+            default: the ±5 mm start of seed 003 (``pose_error.position_xy``).
         action_set: "slide2" [ω, v_xy] or "slide4" [ω, v_xy, k, F_z]; each
             action entry in [−1, 1] maps linearly onto the SkillConfig range
             (ω ∈ [−π/4, π/4] rad, v_xy ∈ [2.5, 10] mm/s, k ∈ [1e-4, 1e-3]
@@ -304,7 +305,8 @@ class SkillEnvConfig:
     """
 
     scenario: str = "peg_skill"
-    scenario_overrides: list[str] = field(default_factory=list)
+    # Seed 003 varies the start by ±5 mm around the ideal hole position.
+    scenario_overrides: list[str] = field(default_factory=lambda: ["pose_error.position_xy=0.005"])
     action_set: str = "slide2"
     max_skills: int = 15
     hole_offset: float = 10e-3

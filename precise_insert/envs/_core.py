@@ -156,8 +156,9 @@ class StationSim:
         return port.Eval(port.get_system().GetMyContextFromRoot(self.context))
 
     def X_WE(self) -> RigidTransform:
-        """Measured pose of the part frame E in W."""
-        return self.eval(self.handles.ports["X_WE"])
+        """Measured pose of the part frame E in W (a copy: the port's cached
+        value changes as the simulation advances)."""
+        return RigidTransform(self.eval(self.handles.ports["X_WE"]))
 
     def X_HE(self) -> RigidTransform:
         """Pose of E in the hole frame H."""
