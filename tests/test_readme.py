@@ -22,3 +22,14 @@ def test_readme_python_example_runs():
     assert out.returncode == 0, out.stderr
     depth = float(re.search(r"top face \[m\]: ([-0-9.e]+)", out.stdout).group(1))
     assert abs(depth - 0.8e-3) < 20e-6, f"example peg should sit 0.8 mm deep, got {depth} m"
+
+
+def test_readme_env_example_runs():
+    blocks = re.findall(r"```python\n(.*?)```", README.read_text(), re.S)
+    assert len(blocks) >= 2, "README lost its environment example"
+    out = subprocess.run(
+        [sys.executable, "-c", blocks[1]], capture_output=True, text=True, timeout=300
+    )
+    assert out.returncode == 0, out.stderr
+    base = [float(v) for v in re.findall(r"[-0-9.e]+", out.stdout.strip().strip("[]"))]
+    assert len(base) == 3, f"base action should be a 3-vector, got {out.stdout!r}"
