@@ -15,12 +15,18 @@ def write_atomically(path: str | os.PathLike, write: Callable[[BinaryIO], None])
     """Call ``write(f)`` on a temporary binary file, then rename it to ``path``.
 
     Raises:
-        ValueError: the target folder does not exist.
+        ValueError: the target folder does not exist or cannot be written, or
+            the target is a folder.
     """
     target = Path(path)
     if not target.parent.is_dir():
         raise ValueError(f"directory {str(target.parent)!r} does not exist (writing {target.name})")
-    fd, tmp = tempfile.mkstemp(dir=target.parent, prefix=f".{target.name}.", suffix=".tmp")
+    if target.is_dir():
+        raise ValueError(f"cannot write {str(target)!r}: it is a directory")
+    try:
+        fd, tmp = tempfile.mkstemp(dir=target.parent, prefix=f".{target.name}.", suffix=".tmp")
+    except OSError as err:
+        raise ValueError(f"cannot write {str(target)!r}: {err.strerror}") from None
     try:
         with os.fdopen(fd, "wb") as f:
             write(f)

@@ -62,3 +62,29 @@ def instance(name: str, value: object, kind: type) -> None:
     """``value`` is an instance of ``kind``."""
     if not isinstance(value, kind):
         raise TypeError(f"{name} must be a {kind.__name__}, got {type(value).__name__}")
+
+
+def output_file(name: str, path: object) -> None:
+    """``path`` can be written as a file: its folder exists and is writable, it is no folder."""
+    import os
+    from pathlib import Path
+
+    target = Path(os.fspath(path))
+    if target.is_dir():
+        raise ValueError(f"{name}: {str(target)!r} is a directory, not a file")
+    if not target.parent.is_dir():
+        raise ValueError(f"{name}: directory {str(target.parent)!r} does not exist")
+    if not os.access(target.parent, os.W_OK):
+        raise ValueError(f"{name}: directory {str(target.parent)!r} is not writable")
+
+
+def output_dir(name: str, path: object) -> None:
+    """``path`` is an existing, writable directory."""
+    import os
+    from pathlib import Path
+
+    target = Path(os.fspath(path))
+    if not target.is_dir():
+        raise ValueError(f"{name}: directory {str(target)!r} does not exist")
+    if not os.access(target, os.W_OK):
+        raise ValueError(f"{name}: directory {str(target)!r} is not writable")

@@ -12,6 +12,7 @@ import argparse
 import importlib
 import json
 import math
+import os
 import sys
 from collections.abc import Sequence
 
@@ -151,16 +152,29 @@ def main(argv: Sequence[str] | None = None) -> int:
     except CliError as err:
         print(str(err), file=sys.stderr)
         return 2
-    except (ValueError, TypeError, FileNotFoundError) as err:
-        print(f"precise-insert: error: {err}", file=sys.stderr)
+    except (ValueError, TypeError, OSError) as err:  # bad input, unreadable/unwritable path
+        print(f"precise-insert: error: {_one_line(err)}", file=sys.stderr)
         return 2
     except KeyboardInterrupt:
         print("precise-insert: interrupted", file=sys.stderr)
         return 130
     except RuntimeError as err:  # a simulation that failed: say why, no traceback
-        first = str(err).strip().splitlines()[0] if str(err).strip() else type(err).__name__
-        print(f"precise-insert: run failed: {first}", file=sys.stderr)
+        print(f"precise-insert: run failed: {_one_line(err)}", file=sys.stderr)
         return 1
+    except Exception as err:  # a defect: still one line (set PRECISE_INSERT_DEBUG=1 to raise)
+        if os.environ.get("PRECISE_INSERT_DEBUG"):
+            raise
+        print(
+            f"precise-insert: internal error: {type(err).__name__}: {_one_line(err)}",
+            file=sys.stderr,
+        )
+        return 1
+
+
+def _one_line(err: BaseException) -> str:
+    """The first non-empty line of ``err``'s message (its type name when empty)."""
+    lines = [line for line in str(err).strip().splitlines() if line.strip()]
+    return lines[0] if lines else type(err).__name__
 
 
 if __name__ == "__main__":

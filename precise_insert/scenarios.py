@@ -523,6 +523,8 @@ def scenario_from_yaml(text: str, *, defaults: Scenario | None = None) -> Scenar
         scenario = yaml_load_typed(schema=Scenario, data=text, defaults=base)
     except RuntimeError as err:  # pydrake reports unknown keys as RuntimeError
         raise ValueError(f"scenario YAML: {err}") from None
+    except AssertionError as err:  # pydrake asserts that a group's value is a mapping
+        raise ValueError(f"scenario YAML: a group needs a mapping of fields, got {err}") from None
     return scenario.validate()
 
 
@@ -530,7 +532,8 @@ def load_scenario(path: str | Path, *, defaults: Scenario | None = None) -> Scen
     """Read a scenario YAML file; errors name the file."""
     path = Path(path)
     if not path.is_file():
-        raise ValueError(f"scenario file {str(path)!r} does not exist")
+        what = "is not a file" if path.exists() else "does not exist"
+        raise ValueError(f"scenario file {str(path)!r} {what}")
     try:
         return scenario_from_yaml(path.read_text(), defaults=defaults)
     except (ValueError, TypeError) as err:

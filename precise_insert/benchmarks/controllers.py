@@ -17,6 +17,7 @@ shared machine.
 """
 
 import argparse
+import math
 import time
 
 import numpy as np
@@ -111,8 +112,8 @@ def run(args: argparse.Namespace, scenario) -> dict:
     """Run the benchmark; returns the JSON-ready table."""
     from precise_insert.scenarios import make_scenario, preset_names
 
-    if not args.sim_time > 0:
-        raise ValueError(f"--sim-time must be > 0 s, got {args.sim_time!r}")
+    if not (math.isfinite(args.sim_time) and args.sim_time > 0):
+        raise ValueError(f"--sim-time must be a finite time > 0 s, got {args.sim_time!r}")
     if args.repeats < 1:
         raise ValueError(f"--repeats must be >= 1, got {args.repeats!r}")
     rounds = getattr(args, "rounds", 3)

@@ -40,6 +40,11 @@ def run(args: argparse.Namespace, scenario) -> dict:
     duration = DURATION if getattr(args, "duration", None) is None else args.duration
     if not (isinstance(duration, (int, float)) and DURATION * 0.5 < duration <= 10.0):
         raise ValueError(f"--duration must be in ({DURATION * 0.5}, 10] s, got {duration!r}")
+    plot = getattr(args, "plot", None)
+    if plot:
+        from precise_insert.checks import output_file
+
+        output_file("--plot", plot)  # before the run, not after it
     log = run_validation(scenario, duration=duration)
     rows = score(log)
     rms = whole_run_rms(log, exclude_impacts=False)
@@ -56,12 +61,12 @@ def run(args: argparse.Namespace, scenario) -> dict:
             {"t_s": t, "speed_m_per_s": v, "peak_force_N": f}
             for t, v, f in speed_at_contacts(log.t, log.truth, log.V_WE)
         ],
+        "friction": log.friction,
         "sim_wall_s": log.wall_s,
         "sim_time_s": float(log.t[-1]),
     }
     if note:
         result["note"] = note
-    plot = getattr(args, "plot", None)
     if plot:
         write_plot(log, Path(plot))
         result["plot"] = str(plot)
@@ -137,6 +142,16 @@ def format_human(result: dict) -> str:
         lines.append(
             f"touch-down at {c['t_s']:.3f} s: {1e3 * c['speed_m_per_s']:.1f} mm/s, "
             f"peak {c['peak_force_N']:.1f} N"
+        )
+    friction = result.get("friction")
+    if friction:
+        fit = friction["identified"]
+        lines.append(
+            "identified friction: f_c "
+            + " ".join(f"{x:.3f}" for x in fit["coulomb_N_m"])
+            + " N·m; b "
+            + " ".join(f"{x:.3f}" for x in fit["viscous_N_m_s_per_rad"])
+            + f" N·m·s/rad; v_s {fit['stribeck_velocity_rad_per_s']:.4f} rad/s"
         )
     if "note" in result:
         lines.append(result["note"])

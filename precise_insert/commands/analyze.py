@@ -28,6 +28,10 @@ def run(args: argparse.Namespace, scenario) -> dict:
     """Run the analysis; returns a JSON-ready dict."""
     from precise_insert.controllers import analysis
 
+    if args.plots:
+        from precise_insert.checks import output_dir
+
+        output_dir("--plots", args.plots)
     k_env = float(args.k_env)
     if not (math.isfinite(k_env) and k_env > 0):
         raise ValueError(f"--k-env must be a finite stiffness > 0 N/m, got {args.k_env!r}")

@@ -4,6 +4,7 @@ import argparse
 from pathlib import Path
 
 from precise_insert.atomic import write_text_atomically
+from precise_insert.checks import output_file
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -17,8 +18,7 @@ def run(args: argparse.Namespace, scenario) -> dict:
     meshcat = None
     if args.html:
         out = Path(args.html)
-        if not out.parent.exists():
-            raise ValueError(f"--html: directory {str(out.parent)!r} does not exist")
+        output_file("--html", out)  # before the (long) run, not after it
         from pydrake.geometry import Meshcat
 
         meshcat = Meshcat()

@@ -14,12 +14,16 @@ Defaults and where they come from:
   order 2, cut-off 50 Hz at 1 kHz sampling is an assumption (group delay at DC
   ≈ 4.5 ms, well below the 10 ms lag budget of issue 4).
 - Observers (seed 004: EKF-based contact-wrench observer at 1 kHz): 1 ms
-  period. Momentum observer K_O = 200/s (63 % lag ≈ 4 ms on the arm). EKF:
+  period. Momentum observer K_O = 130/s (63 % lag ≈ 7 ms on the arm). EKF:
   measurement and momentum noise from the validation plant's noise levels
   (σ_τ = 0.02 N·m, σ_v = 1e-3 rad/s); the wrench random walk
-  σ_f = 22 N/√s, σ_m = 1.1 N·m/√s (lever 5 cm) and the joint floor
-  0.3 N·m/√s were swept on the validation run (BENCHMARKS.md, Estimation)
-  for the lowest RMS error at a lag no longer than the momentum observer's.
+  σ_f = 12 N/√s, σ_m = 1.1 N·m/√s (lever 5 cm) and the joint floor
+  0.05 N·m/√s (joint friction is identified and subtracted, so the floor no
+  longer has to follow it) were swept on the validation run (BENCHMARKS.md,
+  Estimation): the lowest insertion RMS error with the EKF's lag (6 ms) no
+  longer than the momentum observer's and within issue 4's 10 ms. At the
+  earlier 4 ms operating point (K_O = 200, σ_f = 22) the velocity noise seen
+  through M(q) leaves ≈ 1.1 N RMS, above 5 % of the insertion peak.
 """
 
 import math
@@ -188,18 +192,29 @@ class ObserverConfig:
         pinv_damping: λ of the damped pseudo-inverse that maps τ_ext to the
             wrench, F = (J·Jᵀ + λ²·I)⁻¹·J·τ_ext, in the units of J (m for the
             translational rows); bounds the wrench near singularities.
+        friction_viscous: identified joint friction model the observers
+            subtract, τ_f = −(b·v + f_c·tanh(v/v_s)): b per joint,
+            N·m·s/rad (or N·s/m). Empty (default) = no friction model; else
+            one entry per observed velocity (see
+            :mod:`precise_insert.estimation.friction_id`).
+        friction_coulomb: f_c per joint, N·m (or N); same length as
+            ``friction_viscous``.
+        friction_stribeck_velocity: v_s of the tanh, rad/s (or m/s).
     """
 
     period: float = 1e-3
-    momentum_gain: float = 200.0
+    momentum_gain: float = 130.0
     ekf_momentum_process_std: float = 1e-4
-    ekf_torque_process_std: float = 0.3
-    ekf_force_process_std: float = 22.0
+    ekf_torque_process_std: float = 0.05
+    ekf_force_process_std: float = 12.0
     ekf_moment_process_std: float = 1.1
     ekf_measurement_std: float = 1e-5
     ekf_torque_noise_std: float = 0.02
     ekf_velocity_noise_std: float = 1e-3
     pinv_damping: float = 1e-3
+    friction_viscous: list[float] = field(default_factory=list)
+    friction_coulomb: list[float] = field(default_factory=list)
+    friction_stribeck_velocity: float = 0.01
 
     def validate(self, prefix: str = "estimation.observer") -> None:
         """Raise ValueError/TypeError naming the dotted field and its value."""
@@ -218,6 +233,21 @@ class ObserverConfig:
         _check_non_negative(f"{prefix}.ekf_torque_noise_std", self.ekf_torque_noise_std)
         _check_non_negative(f"{prefix}.ekf_velocity_noise_std", self.ekf_velocity_noise_std)
         _check_non_negative(f"{prefix}.pinv_damping", self.pinv_damping)
+        self._validate_friction(prefix)
+
+    def _validate_friction(self, prefix: str) -> None:
+        for name in ("friction_viscous", "friction_coulomb"):
+            values = getattr(self, name)
+            if not isinstance(values, (list, tuple)):
+                raise TypeError(f"{prefix}.{name} must be a list of numbers, got {values!r}")
+            for i, value in enumerate(values):
+                _check_non_negative(f"{prefix}.{name}[{i}]", value)
+        if len(self.friction_viscous) != len(self.friction_coulomb):
+            raise ValueError(
+                f"{prefix}.friction_viscous and {prefix}.friction_coulomb must have the same "
+                f"length, got {self.friction_viscous!r} and {self.friction_coulomb!r}"
+            )
+        _check_positive(f"{prefix}.friction_stribeck_velocity", self.friction_stribeck_velocity)
 
 
 @dataclass

@@ -8,5 +8,7 @@ Modules (import them directly; this package imports nothing at load time):
 - :mod:`.observers`: :class:`MomentumObserver`, :class:`EkfContactWrenchObserver`.
 - :mod:`.dynamics`: the rigid-body terms and the damped pseudo-inverse of Jᵀ.
 - :mod:`.plant_effects`: joint friction and measurement noise for validation.
+- :mod:`.friction_id`, :mod:`.friction_calibration`: friction model, its
+  least-squares identification and the free-motion calibration run.
 - :mod:`.validation`: the phased arm run scored against ``F_E_W_true``.
 """

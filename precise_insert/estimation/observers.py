@@ -15,6 +15,11 @@ Measurement faults: when q, v or τ carries a NaN or inf, the observer does no
 correction. It keeps τ_ext and F_E_W, advances its momentum prediction with
 the last good input, raises entry 0 of ``observer_status_estimated`` and counts
 the event in entry 1. It never emits NaN.
+
+Joint friction: when ``ObserverConfig.friction_viscous``/``friction_coulomb``
+are set (identified by :mod:`precise_insert.estimation.friction_id`), both
+observers add the model τ_f(v) = −(b·v + f_c·tanh(v/v_s)) at the measured v
+to the known input, u = τ + β(q, v) + τ_f(v), so that τ_ext is what is left.
 """
 
 import copy
@@ -30,6 +35,7 @@ from pydrake.systems.framework import BasicVector, Context, DiscreteValues, Leaf
 from precise_insert.configs.estimation import ObserverConfig
 from precise_insert.estimation._common import check_covariance
 from precise_insert.estimation.dynamics import RigidBodyTerms, process_covariance
+from precise_insert.estimation.friction_id import friction_torque
 
 
 def _finite(values: np.ndarray) -> bool:
@@ -66,6 +72,18 @@ class _ContactObserver(LeafSystem):
         )
         nq, nv = self._terms.nq, self._terms.nv
         self._nq, self._nv = nq, nv
+        self._friction = None
+        if config.friction_viscous:
+            if len(config.friction_viscous) != nv:
+                raise ValueError(
+                    f"observer.friction_viscous must have {nv} entries (one per velocity), "
+                    f"got {config.friction_viscous!r}"
+                )
+            self._friction = (
+                np.asarray(config.friction_viscous, dtype=float),
+                np.asarray(config.friction_coulomb, dtype=float),
+                float(config.friction_stribeck_velocity),
+            )
         self._state_input = self.DeclareVectorInputPort("robot_state_measured", nq + nv)
         self._torque_input = self.DeclareVectorInputPort("joint_torque_measured", nv)
         self._tau_index = self.DeclareDiscreteState(nv)
@@ -128,6 +146,8 @@ class _ContactObserver(LeafSystem):
         q, v = x[: self._nq], x[self._nq :]
         p, beta, A = self._terms.evaluate(q, v)
         u = tau + beta
+        if self._friction is not None:
+            u = u + friction_torque(v, *self._friction)
         if not (_finite(p) and _finite(u)):
             self._reject(ctx, ds, status, u_prev, initialised)
             return

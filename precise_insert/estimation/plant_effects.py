@@ -7,10 +7,14 @@
 - :class:`AdditiveNoise`: seeded white Gaussian noise on a vector signal,
   sampled and held at a period (joint-torque and joint-velocity measurement
   noise).
+- :class:`Disturbances` and :func:`add_arm_disturbances`: both, wired into a
+  station diagram the way the validation and the friction calibration use them.
 """
 
+from dataclasses import dataclass
+
 import numpy as np
-from pydrake.systems.framework import BasicVector, Context, LeafSystem
+from pydrake.systems.framework import BasicVector, Context, DiagramBuilder, LeafSystem, OutputPort
 
 from precise_insert.estimation._common import (
     STREAM_ADDITIVE_NOISE,
@@ -19,6 +23,7 @@ from precise_insert.estimation._common import (
     check_seed,
     standard_normal,
 )
+from precise_insert.estimation.friction_id import friction_torque
 
 
 class JointFriction(LeafSystem):
@@ -63,7 +68,7 @@ class JointFriction(LeafSystem):
 
     def torque(self, v: np.ndarray) -> np.ndarray:
         """(nv,) friction torque, N·m, at joint velocities v (rad/s)."""
-        return -(self._b * v + self._fc * np.tanh(v / self._vs))
+        return friction_torque(v, self._b, self._fc, self._vs)
 
     def _calc_friction_torque_true(self, context: Context, output: BasicVector) -> None:
         x = self.get_input_port().Eval(context)
@@ -117,3 +122,78 @@ class AdditiveNoise(LeafSystem):
         u = np.asarray(self._input.Eval(context), dtype=float)
         noise = self._std * standard_normal(self._seed, self._stream, step, self._size)
         output.SetFromVector(u + noise)
+
+
+@dataclass
+class Disturbances:
+    """Unmodelled effects on the simulated arm (SI units)."""
+
+    viscous: float = 0.05  # N·m·s/rad, every joint
+    coulomb: float = 0.1  # N·m, every joint
+    stribeck_velocity: float = 0.01  # rad/s
+    torque_noise_std: float = 0.02  # N·m
+    velocity_noise_std: float = 1e-3  # rad/s
+
+
+def add_arm_disturbances(
+    *,
+    builder: DiagramBuilder,
+    plant,
+    state: OutputPort,
+    torque: OutputPort,
+    num_joints: int,
+    disturbances: Disturbances,
+    period: float,
+    seed: int,
+    stream_offset: int = 0,
+) -> tuple[OutputPort, OutputPort]:
+    """Add joint friction to the plant and noise to the measured state and torque.
+
+    Args:
+        builder: the diagram builder holding ``plant``.
+        plant: the station's plant; friction goes to its
+            ``applied_generalized_force`` input (all its velocities are the arm's).
+        state: the arm's true [q; v] port (rad, rad/s).
+        torque: the commanded joint torque port (N·m).
+        num_joints: n (arm joints).
+        disturbances: friction and noise levels.
+        period: noise sample period, s.
+        seed: seed of the noise.
+        stream_offset: added to the noise streams (1, 2) so that two runs with
+            one seed (calibration, validation) draw independent noise.
+
+    Returns:
+        (robot_state_measured, joint_torque_measured) noisy ports.
+    """
+    n, dist = num_joints, disturbances
+    friction = builder.AddSystem(
+        JointFriction(
+            num_positions=n,
+            viscous=[dist.viscous] * n,
+            coulomb=[dist.coulomb] * n,
+            stribeck_velocity=dist.stribeck_velocity,
+        )
+    )
+    builder.Connect(state, friction.get_input_port())
+    builder.Connect(friction.get_output_port(), plant.get_applied_generalized_force_input_port())
+    torque_noise = builder.AddSystem(
+        AdditiveNoise(
+            std=[dist.torque_noise_std] * n,
+            period=period,
+            seed=seed,
+            stream=1 + stream_offset,
+            name="joint_torque",
+        )
+    )
+    state_noise = builder.AddSystem(
+        AdditiveNoise(
+            std=[0.0] * n + [dist.velocity_noise_std] * n,
+            period=period,
+            seed=seed,
+            stream=2 + stream_offset,
+            name="robot_state",
+        )
+    )
+    builder.Connect(torque, torque_noise.get_input_port())
+    builder.Connect(state, state_noise.get_input_port())
+    return state_noise.get_output_port(), torque_noise.get_output_port()

@@ -5,12 +5,15 @@ One simulated run on an arm scenario goes through the four phases of
 contact with a −15 N step, sliding, insertion), each scored on its own time
 window of :data:`PHASES`. The arm is driven by the rig's gravity-compensated,
 critically damped Cartesian impedance + force feed-forward controller with a
-gentle approach (validation only). Disturbances the observers do not model:
-joint friction (viscous 0.05 N·m·s/rad + Coulomb 0.1 N·m, tanh with
+gentle approach (validation only). By default a free-motion calibration
+(:mod:`.friction_calibration`) first identifies the joint friction, which both
+observers then subtract (``identify_friction=False`` leaves it unmodelled).
+Disturbances on the plant: joint friction (viscous 0.05 N·m·s/rad + Coulomb 0.1 N·m, tanh with
 v_s = 0.01 rad/s) on the plant; Gaussian noise on the measured joint torques
 (σ 0.02 N·m) and joint velocities (σ 1e-3 rad/s).
 """
 
+import copy
 import time
 from dataclasses import dataclass, field
 
@@ -19,10 +22,12 @@ from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import Context, DiagramBuilder
 from pydrake.systems.primitives import LogVectorOutput
 
+from precise_insert.configs.estimation import ObserverConfig
+from precise_insert.estimation.friction_calibration import run_friction_calibration
 from precise_insert.estimation.ft_sensor import FTSensorModel
 from precise_insert.estimation.lowpass import ButterworthLowpass
 from precise_insert.estimation.observers import EkfContactWrenchObserver, MomentumObserver
-from precise_insert.estimation.plant_effects import AdditiveNoise, JointFriction
+from precise_insert.estimation.plant_effects import Disturbances, add_arm_disturbances
 from precise_insert.estimation.validation_rig import (
     DURATION,
     FORCE_STEP,
@@ -46,17 +51,6 @@ __all__ = [
 
 
 @dataclass
-class Disturbances:
-    """Unmodelled effects in the validation diagram (SI units)."""
-
-    viscous: float = 0.05  # N·m·s/rad
-    coulomb: float = 0.1  # N·m
-    stribeck_velocity: float = 0.01  # rad/s
-    torque_noise_std: float = 0.02  # N·m
-    velocity_noise_std: float = 1e-3  # rad/s
-
-
-@dataclass
 class RunLog:
     """Logged signals of one validation run (columns are log samples)."""
 
@@ -68,6 +62,7 @@ class RunLog:
     V_WE: np.ndarray = None  # (6, N) spatial velocity of E in W, Drake order
     cost_per_step_s: dict = field(default_factory=dict)
     wall_s: float = 0.0
+    friction: dict | None = None  # identified friction + calibration info, or None
 
 
 def run_validation(
@@ -76,8 +71,22 @@ def run_validation(
     seed: int | None = None,
     disturbances: Disturbances | None = None,
     duration: float = DURATION,
+    identify_friction: bool = True,
+    observer_config: ObserverConfig | None = None,
 ) -> RunLog:
-    """Simulate the phased run on an arm scenario and log truth and estimates."""
+    """Simulate the phased run on an arm scenario and log truth and estimates.
+
+    Args:
+        scenario: an arm scenario (``robot.kind == "arm"``).
+        seed: noise/station seed (default: the scenario's).
+        disturbances: the plant's unmodelled friction and measurement noise.
+        duration: simulated time, s.
+        identify_friction: first run the free-motion calibration of
+            :mod:`.friction_calibration` and give both observers the
+            identified friction model (replacing any in the config).
+        observer_config: observer parameters (default:
+            ``scenario.estimation.observer``); never modified.
+    """
     from precise_insert.station import add_insertion_station
 
     if scenario.robot.kind != "arm":
@@ -87,6 +96,14 @@ def run_validation(
     dist = disturbances or Disturbances()
     seed = scenario.seed if seed is None else seed
     est = scenario.estimation
+    observer_config = copy.deepcopy(observer_config or est.observer)
+    friction = None
+    if identify_friction:
+        fit, info = run_friction_calibration(scenario, seed=seed, disturbances=dist)
+        observer_config.friction_viscous = [float(x) for x in fit.viscous]
+        observer_config.friction_coulomb = [float(x) for x in fit.coulomb]
+        observer_config.friction_stribeck_velocity = fit.stribeck_velocity
+        friction = {"identified": fit.as_dict(), "calibration": info}
     builder = DiagramBuilder()
     h = add_insertion_station(builder=builder, scenario=scenario, seed=seed)
     plant, robot = h.plant, h.robot_instance
@@ -109,39 +126,23 @@ def run_validation(
     state = h.ports["robot_state_measured"]
     builder.Connect(state, ctrl.get_input_port())
     builder.Connect(ctrl.get_output_port(), h.ports["arm_torque_commanded"])
-    friction = builder.AddSystem(
-        JointFriction(
-            num_positions=n,
-            viscous=[dist.viscous] * n,
-            coulomb=[dist.coulomb] * n,
-            stribeck_velocity=dist.stribeck_velocity,
-        )
+    state_measured, torque_measured = add_arm_disturbances(
+        builder=builder,
+        plant=plant,
+        state=state,
+        torque=ctrl.get_output_port(),
+        num_joints=n,
+        disturbances=dist,
+        period=period,
+        seed=seed,
     )
-    builder.Connect(state, friction.get_input_port())
-    builder.Connect(friction.get_output_port(), plant.get_applied_generalized_force_input_port())
-    torque_noise = builder.AddSystem(
-        AdditiveNoise(
-            std=[dist.torque_noise_std] * n, period=period, seed=seed, stream=1, name="joint_torque"
-        )
-    )
-    state_noise = builder.AddSystem(
-        AdditiveNoise(
-            std=[0.0] * n + [dist.velocity_noise_std] * n,
-            period=period,
-            seed=seed,
-            stream=2,
-            name="robot_state",
-        )
-    )
-    builder.Connect(ctrl.get_output_port(), torque_noise.get_input_port())
-    builder.Connect(state, state_noise.get_input_port())
     observers = {}
     for name, cls in (("ekf", EkfContactWrenchObserver), ("momentum", MomentumObserver)):
         obs = builder.AddSystem(
-            cls(plant=plant, frame_E=h.frame_E, config=est.observer, robot_instance=robot)
+            cls(plant=plant, frame_E=h.frame_E, config=observer_config, robot_instance=robot)
         )
-        builder.Connect(state_noise.get_output_port(), obs.GetInputPort("robot_state_measured"))
-        builder.Connect(torque_noise.get_output_port(), obs.GetInputPort("joint_torque_measured"))
+        builder.Connect(state_measured, obs.GetInputPort("robot_state_measured"))
+        builder.Connect(torque_measured, obs.GetInputPort("joint_torque_measured"))
         observers[name] = obs
     sensor = builder.AddSystem(FTSensorModel(est.sensor, seed=seed))
     lowpass = builder.AddSystem(ButterworthLowpass(est.lowpass, size=6))
@@ -179,6 +180,7 @@ def run_validation(
         V_WE=data["V_WE"],
         cost_per_step_s=costs,
         wall_s=wall,
+        friction=friction,
     )
 
 

@@ -49,16 +49,20 @@ def test_constant_contact_bias_and_rise_time(run):
         )
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="measured: EKF insertion RMS ≈ 1.18 N vs 5 % of an 18.3 N peak (0.92 N) with the "
-    "gentle approach; the 1 N friction/velocity-noise floor needs a slower EKF than the "
-    "momentum observer's lag allows (see BENCHMARKS.md, Estimation)",
-)
 def test_insertion_rms_within_five_percent_of_peak(run):
     _, rows = run
     row = rows[("insertion", "ekf")]
     assert row["rms_error_N"] <= 0.05 * row["peak_force_N"], f"insertion: {row}"
+
+
+def test_identified_friction_removes_the_free_motion_bias(run):
+    log, rows = run
+    fit = log.friction["identified"]
+    np.testing.assert_allclose(fit["coulomb_N_m"], 0.1, rtol=0.05, err_msg="f_c misidentified")
+    for observer in ("ekf", "momentum"):
+        bias = rows[("free_motion", observer)]["bias_N"]
+        # without the friction model both observers were 0.66 N off in free motion
+        assert bias < 0.1, f"{observer} free-motion bias {bias} N with identified friction"
 
 
 def test_ekf_beats_momentum_on_the_whole_run_at_no_more_lag(run):
