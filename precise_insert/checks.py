@@ -74,8 +74,7 @@ def output_file(name: str, path: object) -> None:
         raise ValueError(f"{name}: {str(target)!r} is a directory, not a file")
     if not target.parent.is_dir():
         raise ValueError(f"{name}: directory {str(target.parent)!r} does not exist")
-    if not os.access(target.parent, os.W_OK):
-        raise ValueError(f"{name}: directory {str(target.parent)!r} is not writable")
+    _probe_writable(name, target.parent)
 
 
 def output_dir(name: str, path: object) -> None:
@@ -86,5 +85,17 @@ def output_dir(name: str, path: object) -> None:
     target = Path(os.fspath(path))
     if not target.is_dir():
         raise ValueError(f"{name}: directory {str(target)!r} does not exist")
-    if not os.access(target, os.W_OK):
-        raise ValueError(f"{name}: directory {str(target)!r} is not writable")
+    _probe_writable(name, target)
+
+
+def _probe_writable(name: str, directory) -> None:
+    """Create and remove a temporary file in ``directory`` (os.access lies for root)."""
+    import tempfile
+
+    try:
+        with tempfile.TemporaryFile(dir=directory):
+            pass
+    except OSError as err:
+        raise ValueError(
+            f"{name}: directory {str(directory)!r} is not writable ({err.strerror})"
+        ) from None

@@ -141,7 +141,10 @@ def _run(args: argparse.Namespace) -> int:
     else:
         print(module.format_human(result))
     failure = result.get("failure") if isinstance(result, dict) else None
-    return 1 if failure else 0
+    if failure:  # the result is printed; the reason goes to stderr as one line
+        print(f"precise-insert: run failed: {_one_line(failure)}", file=sys.stderr)
+        return 1
+    return 0
 
 
 def main(argv: Sequence[str] | None = None) -> int:

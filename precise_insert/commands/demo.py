@@ -26,6 +26,8 @@ def run(args: argparse.Namespace, scenario) -> dict:
     result = run_insertion(scenario, duration=args.duration, meshcat=meshcat)
     summary = result.summary()
     summary["seed"] = scenario.seed
+    if result.termination == "non_finite":
+        summary["failure"] = f"the simulation of {scenario.name!r} reached a non-finite state"
     summary["initial_offset_m"] = (
         [float(v) for v in result.X_HE[0, :2, 3]] if len(result.X_HE) else None
     )
