@@ -25,3 +25,12 @@ def test_npz_round_trip_and_missing_folder(tmp_path):
     np.testing.assert_array_equal(np.load(path)["x"], [0.0, 1.0, 2.0])
     with pytest.raises(ValueError, match="does not exist"):
         write_text_atomically(tmp_path / "nope" / "a.txt", "x")
+
+
+def test_written_file_has_the_usual_mode(tmp_path):
+    import os
+
+    path = write_text_atomically(tmp_path / "m.txt", "x")
+    mask = os.umask(0)
+    os.umask(mask)
+    assert (path.stat().st_mode & 0o777) == (0o666 & ~mask), "mkstemp's 0600 leaked through"

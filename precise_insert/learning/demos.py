@@ -36,12 +36,13 @@ from __future__ import annotations
 import json
 import math
 import os
-import tempfile
 from dataclasses import asdict, dataclass, field, fields
 from pathlib import Path
 from typing import Any
 
 import numpy as np
+
+from precise_insert.atomic import write_npz_atomically
 
 __all__ = [
     "CONTINUOUS_ENV_ID",
@@ -631,12 +632,6 @@ def _check_episodes(v: dict, source: str) -> None:
         )
 
 
-def _umask() -> int:
-    mask = os.umask(0)
-    os.umask(mask)
-    return mask
-
-
 def save_demonstrations(demos: Demonstrations, path: str | os.PathLike) -> Path:
     """Write ``demos`` to ``path`` (.npz, no pickles) atomically: temp file, fsync, rename.
 
@@ -652,18 +647,7 @@ def save_demonstrations(demos: Demonstrations, path: str | os.PathLike) -> Path:
         raise ValueError(f"path: directory {str(target.parent)!r} does not exist")
     arrays = demos.to_arrays()
     _validated(arrays, str(target))
-    fd, tmp = tempfile.mkstemp(dir=target.parent, prefix=f".{target.name}.", suffix=".tmp")
-    try:
-        os.chmod(tmp, 0o666 & ~_umask())  # mkstemp makes 0600; give the usual mode
-        with os.fdopen(fd, "wb") as f:
-            np.savez(f, **arrays)
-            f.flush()
-            os.fsync(f.fileno())
-        os.replace(tmp, target)
-    except BaseException:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
-        raise
+    write_npz_atomically(target, arrays)
     return target
 
 
