@@ -339,10 +339,15 @@ def _micro_peg() -> Scenario:
         ),
         # 0.2 mm edges put the peg's facet error at 1.6 µm, a third of the
         # clearance; the 0.5 mm default (10 µm) would be wider than the gap.
-        contact=ContactProperties(peg_resolution_hint=0.2e-3),
+        # Measured (BENCHMARKS.md): 5 GPa and a 2 µm margin cut the probe's
+        # penetration from 8.9 to 3.7 µm and travel from 2.09× to 1.17× the
+        # clearance; a 4 µm margin jams the 1°-tilted seeded start.
+        contact=ContactProperties(
+            peg_resolution_hint=0.2e-3, peg_hydroelastic_modulus=5e9, hydroelastic_margin=2e-6
+        ),
         robot=RobotConfig(kind="stage", standoff=0.2e-3),
         pose_error=PoseErrorConfig(distribution="uniform", position_xy=50e-6, tilt=math.radians(1)),
-        duration=2.0,
+        duration=3.0,
         insertion_depth=2e-3,
     )
 
@@ -370,7 +375,11 @@ def _pin_header() -> Scenario:
             outer_half_width=6e-3,
             num_sides=48,
         ),
-        contact=ContactProperties(peg_resolution_hint=0.1e-3),
+        # Measured (BENCHMARKS.md): 5 GPa and a 4 µm margin give travel 1.02×
+        # the clearance and no penetration (0.5 GPa: 1.62×, 5.4 µm).
+        contact=ContactProperties(
+            peg_resolution_hint=0.1e-3, peg_hydroelastic_modulus=5e9, hydroelastic_margin=4e-6
+        ),
         robot=RobotConfig(kind="stage", standoff=0.2e-3),
         pose_error=PoseErrorConfig(
             distribution="uniform", position_xy=30e-6, tilt=math.radians(0.5)
@@ -516,13 +525,21 @@ def scenario_from_yaml(text: str, *, defaults: Scenario | None = None) -> Scenar
     A top-level ``preset: NAME`` key is not supported; pass the preset as
     ``defaults`` instead. Unknown keys raise ValueError naming them.
     """
+    import yaml
     from pydrake.common.yaml import yaml_load_typed
 
+    if not text.strip():
+        raise ValueError("scenario YAML is empty (give at least one field)")
     base = copy.deepcopy(defaults) if defaults is not None else Scenario()
     try:
         scenario = yaml_load_typed(schema=Scenario, data=text, defaults=base)
     except RuntimeError as err:  # pydrake reports unknown keys as RuntimeError
         raise ValueError(f"scenario YAML: {err}") from None
+    except yaml.YAMLError as err:  # malformed YAML: say where
+        where = getattr(err, "problem_mark", None)
+        at = f" at line {where.line + 1}, column {where.column + 1}" if where else ""
+        problem = getattr(err, "problem", None) or err
+        raise ValueError(f"scenario YAML is malformed{at}: {problem}") from None
     except AssertionError as err:  # pydrake asserts that a group's value is a mapping
         raise ValueError(f"scenario YAML: a group needs a mapping of fields, got {err}") from None
     return scenario.validate()

@@ -105,8 +105,12 @@ def add_insertion_station(
         StationHandles; ``ports`` maps the names of docs/ARCHITECTURE.md to the
         ports that :func:`make_insertion_station` exports.
     """
+    if not isinstance(builder, DiagramBuilder):  # Drake aborts the process on None
+        raise TypeError(f"builder must be a DiagramBuilder, got {type(builder).__name__}")
     if not isinstance(scenario, Scenario):
         raise TypeError(f"scenario must be a Scenario, got {type(scenario).__name__}")
+    if meshcat is not None and not isinstance(meshcat, Meshcat):
+        raise TypeError(f"meshcat must be a Meshcat or None, got {type(meshcat).__name__}")
     scenario.validate()
     if seed is not None and (isinstance(seed, bool) or not isinstance(seed, int) or seed < 0):
         raise ValueError(f"seed must be a non-negative integer, got {seed!r}")

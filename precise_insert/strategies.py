@@ -20,6 +20,8 @@ from pydrake.math import RigidTransform
 from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import BasicVector, DiagramBuilder, EventStatus, LeafSystem
 
+from precise_insert.checks import non_negative as _non_negative
+from precise_insert.checks import positive as _positive
 from precise_insert.scenarios import InitialPoseError, Scenario
 from precise_insert.station import StationHandles, add_insertion_station
 
@@ -36,6 +38,12 @@ class StageStrategyGains:
         tilt_gain: admittance of the rx/ry targets to the moment about the
             tip, rad/(N·m·s).
         force_limit: contact force magnitude that aborts the attempt, N.
+        contact_speed: largest z target speed from ``slow_zone`` above the
+            hole's top face to ``slow_depth`` below it (through the chamfers),
+            m/s: a gentle first touch, since the stage's ~1 kg reflected mass
+            would otherwise hit the stiff part at ``max_speed``.
+        slow_zone: height above the top face where the slow band starts, m.
+        slow_depth: depth below the top face where the slow band ends, m.
     """
 
     push_force: float = 1.0
@@ -44,13 +52,16 @@ class StageStrategyGains:
     lateral_gain: float = 2e-3
     tilt_gain: float = 15.0
     force_limit: float = 30.0
+    contact_speed: float = 1e-3
+    slow_zone: float = 0.1e-3
+    slow_depth: float = 0.3e-3
 
     def validate(self) -> None:
-        for name in ("push_force", "axial_gain", "max_speed", "force_limit"):
+        for name in ("push_force", "axial_gain", "max_speed", "force_limit", "contact_speed"):
             value = getattr(self, name)
             if not np.isfinite(value) or value <= 0:
                 raise ValueError(f"strategy.{name} must be > 0, got {value!r}")
-        for name in ("lateral_gain", "tilt_gain"):
+        for name in ("lateral_gain", "tilt_gain", "slow_zone", "slow_depth"):
             value = getattr(self, name)
             if not np.isfinite(value) or value < 0:
                 raise ValueError(f"strategy.{name} must be >= 0, got {value!r}")
@@ -153,7 +164,9 @@ def stage_strategy_step(q_cmd, tare, wrench, depth, *, p_SE, insertion_depth, ga
     torque_tip = torque_S - _cross(p_SE, force_S)
     push = 0.0 if depth >= insertion_depth else gains.push_force
     step = gains.axial_gain * (push - force_S[2])
-    q[2] -= min(max(step, -gains.max_speed), gains.max_speed) * period
+    slow = -gains.slow_zone < depth < gains.slow_depth
+    limit = gains.contact_speed if slow else gains.max_speed
+    q[2] -= min(max(step, -limit), limit) * period
     q[0] += gains.lateral_gain * force_S[0] * period
     q[1] += gains.lateral_gain * force_S[1] * period
     q[3] += gains.tilt_gain * torque_tip[0] * period
@@ -428,9 +441,11 @@ def run_insertion(
         settle_time: s.
         initial_pose_error: exact start error replacing the seeded draw.
     """
+    if not isinstance(scenario, Scenario):
+        raise TypeError(f"scenario must be a Scenario, got {type(scenario).__name__}")
     duration = scenario.duration if duration is None else duration
-    if not np.isfinite(duration) or duration <= 0:
-        raise ValueError(f"duration must be > 0, got {duration!r}")
+    _positive("duration", duration)
+    _non_negative("settle_time", settle_time)
     force_limit = (gains or StageStrategyGains()).force_limit
     diagram, h, _, loggers = build_demo_diagram(
         scenario, seed=seed, meshcat=meshcat, gains=gains, initial_pose_error=initial_pose_error

@@ -18,7 +18,12 @@ from precise_insert.scenarios import InitialPoseError, apply_overrides, make_sce
 from precise_insert.strategies import StageStrategyGains
 
 CLEARANCE = 20e-6
-VERTICAL_PUSH = StageStrategyGains(lateral_gain=0.0, tilt_gain=0.0)  # no admittance
+# These checks time the physics, not the approach: the strategy's slow
+# first-touch band is switched off (contact_speed = max_speed).
+BRISK = StageStrategyGains(contact_speed=StageStrategyGains().max_speed)
+VERTICAL_PUSH = StageStrategyGains(
+    lateral_gain=0.0, tilt_gain=0.0, contact_speed=BRISK.contact_speed
+)  # no admittance
 NO_PROBE = ProbeConfig(travel_factor=0.0, settle_time=0.02, ramp_time=0.0, hold_time=0.0)
 
 
@@ -70,7 +75,9 @@ def test_sharp_peg_offset_beyond_clearance_stays_on_rim():
 def test_chamfered_peg_within_chamfer_inserts():
     # 150 µm offset: inside the 0.2 mm + 0.2 mm chamfers; the admittance lets them guide.
     scenario = _scene()
-    trial = run_trial(scenario, initial_pose_error=_start(x=150e-6), probe=NO_PROBE, duration=1.0)
+    trial = run_trial(
+        scenario, initial_pose_error=_start(x=150e-6), probe=NO_PROBE, duration=1.0, gains=BRISK
+    )
     assert trial.inserted, (
         f"chamfered peg 150 µm off the axis did not insert (depth {_final_depth(trial) * 1e3:.3f}"
         f" mm, {trial.termination})"
@@ -118,7 +125,11 @@ def test_peg_tilted_beyond_jamming_angle_jams():
 def test_lateral_travel_bounded_by_clearance():
     scenario = _scene()
     trial = run_trial(
-        scenario, initial_pose_error=_start(), probe=ProbeConfig(settle_time=0.02), duration=0.6
+        scenario,
+        initial_pose_error=_start(),
+        probe=ProbeConfig(settle_time=0.02),
+        duration=0.6,
+        gains=BRISK,
     )
     assert trial.probe_index is not None, f"no probe phase ({trial.termination})"
     x = trial.X_HE[trial.probe_index :, 0, 3]
@@ -295,7 +306,7 @@ def test_arm_probe_travel_bounded_by_clearance():
     clearance = scenario.hole.clearance
     # 1.5 × clearance: the target ends 0.75 mm past the wall (≈0.45 N at 600 N/m)
     probe = ProbeConfig(travel_factor=1.5)
-    trial = run_trial(scenario, initial_pose_error=_start(), probe=probe)
+    trial = run_trial(scenario, initial_pose_error=_start(), probe=probe, gains=BRISK)
     assert trial.termination == "probed", f"no probe phase ({trial.termination})"
     x = trial.X_HE[trial.probe_index :, 0, 3]
     pen = max_penetration(trial.X_HE, scenario.peg, scenario.hole).max_penetration_m

@@ -40,10 +40,18 @@ def test_arm_strategy_inserts_frame_object_at_zero_error():
 
 def test_run_is_deterministic():
     scenario = make_scenario("round_peg_20um", seed=2)
-    a = run_insertion(scenario, duration=0.3)
-    b = run_insertion(scenario, duration=0.3)
-    np.testing.assert_array_equal(a.X_HE, b.X_HE)
-    np.testing.assert_array_equal(a.F_E_W, b.F_E_W)
+    a = run_insertion(scenario, duration=0.5)
+    b = run_insertion(scenario, duration=0.5)
+    assert np.max(np.linalg.norm(a.F_E_W[:, 3:], axis=1)) > 0.1, "no contact: nothing compared"
+    assert len(a.t) > 100, f"only {len(a.t)} samples logged in 0.3 s"
+    assert np.max(np.linalg.norm(a.F_E_W[:, 3:], axis=1)) > 0.1, "no contact: nothing was compared"
+    np.testing.assert_array_equal(a.t, b.t)
+    np.testing.assert_array_equal(a.X_HE, b.X_HE, err_msg="same seed, different trajectory")
+    np.testing.assert_array_equal(a.F_E_W, b.F_E_W, err_msg="same seed, different forces")
+    fields = ("inserted", "depth_m", "max_contact_force_N", "sim_time_s", "termination")
+    assert [getattr(a, f) for f in fields] == [getattr(b, f) for f in fields]
+    c = run_insertion(scenario, seed=3, duration=0.05)
+    assert not np.array_equal(c.X_HE[0], a.X_HE[0]), "seed 3 started where seed 2 did"
 
 
 @pytest.mark.slow

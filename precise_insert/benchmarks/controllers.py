@@ -112,6 +112,11 @@ def run(args: argparse.Namespace, scenario) -> dict:
     """Run the benchmark; returns the JSON-ready table."""
     from precise_insert.scenarios import make_scenario, preset_names
 
+    if args.scenario or args.scenario_file or args.overrides:
+        raise ValueError(
+            "bench controllers: --scenario, --scenario-file and --set do not apply "
+            "(use --presets NAME ...)"
+        )
     if not (math.isfinite(args.sim_time) and args.sim_time > 0):
         raise ValueError(f"--sim-time must be a finite time > 0 s, got {args.sim_time!r}")
     if args.repeats < 1:

@@ -95,6 +95,11 @@ def _vector_speedup(steps: int) -> dict:
 
 def run(args: argparse.Namespace, scenario) -> dict:
     """Time each env and the vector speed-up (``scenario`` is not used: envs name theirs)."""
+    if args.scenario or args.scenario_file or args.overrides:
+        raise ValueError(
+            "bench env: --scenario, --scenario-file and --set do not apply "
+            "(each env runs its own preset)"
+        )
     if args.steps < 1 or args.skill_steps < 1 or args.vector_steps < 1:
         raise ValueError(
             f"--steps, --skill-steps and --vector-steps must be >= 1, got "

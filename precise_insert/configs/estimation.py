@@ -16,14 +16,15 @@ Defaults and where they come from:
 - Observers (seed 004: EKF-based contact-wrench observer at 1 kHz): 1 ms
   period. Momentum observer K_O = 130/s (63 % lag ≈ 7 ms on the arm). EKF:
   measurement and momentum noise from the validation plant's noise levels
-  (σ_τ = 0.02 N·m, σ_v = 1e-3 rad/s); the wrench random walk
-  σ_f = 12 N/√s, σ_m = 1.1 N·m/√s (lever 5 cm) and the joint floor
-  0.05 N·m/√s (joint friction is identified and subtracted, so the floor no
-  longer has to follow it) were swept on the validation run (BENCHMARKS.md,
-  Estimation): the lowest insertion RMS error with the EKF's lag (6 ms) no
-  longer than the momentum observer's and within issue 4's 10 ms. At the
-  earlier 4 ms operating point (K_O = 200, σ_f = 22) the velocity noise seen
-  through M(q) leaves ≈ 1.1 N RMS, above 5 % of the insertion peak.
+  (σ_τ = 0.02 N·m, σ_v = 1e-3 rad/s) and its 20-bit joint encoders
+  (σ_q = 2π/2²⁰/√12 ≈ 1.7e-6 rad); the EKF also measures the joint positions.
+  The wrench random walk σ_f = 10 N/√s, σ_m = 1.1 N·m/√s (lever 5 cm) and the
+  joint floor 0.05 N·m/√s (joint friction is identified and subtracted) were
+  swept on the validation run, seeds 0-4 (BENCHMARKS.md, Estimation): σ_f = 10
+  keeps the EKF's 6 ms lag (momentum observer 7-8 ms, issue 4's limit 10 ms)
+  with the insertion RMS error ≤ 94 % of 5 % of the peak on every seed. Without
+  the positions the velocity noise seen through M(q) left the insertion RMS at
+  0.94-1.03 × the 5 % limit at the same lag.
 """
 
 import math
@@ -189,6 +190,14 @@ class ObserverConfig:
             (its integral over a step is momentum process noise).
         ekf_velocity_noise_std: σ of the measured joint velocity per sample,
             rad/s (seen through M(q) as momentum measurement noise).
+        ekf_use_positions: also measure the joint positions: the state gains
+            q (x = [p; τ_ext; q], q̇ = M(q)⁻¹·p; needs nq = nv). Positions
+            constrain the integral of the velocity, so the momentum, and with
+            it τ_ext, is known better at the same bandwidth.
+        ekf_position_noise_std: σ of the measured joint position, rad (or m);
+            default: a 20-bit joint encoder's quantisation 2π/2²⁰/√12.
+        ekf_position_process_std: model-error intensity of the position
+            prediction, rad/√s (per-step variance ``std²·period``).
         pinv_damping: λ of the damped pseudo-inverse that maps τ_ext to the
             wrench, F = (J·Jᵀ + λ²·I)⁻¹·J·τ_ext, in the units of J (m for the
             translational rows); bounds the wrench near singularities.
@@ -206,11 +215,14 @@ class ObserverConfig:
     momentum_gain: float = 130.0
     ekf_momentum_process_std: float = 1e-4
     ekf_torque_process_std: float = 0.05
-    ekf_force_process_std: float = 12.0
+    ekf_force_process_std: float = 10.0
     ekf_moment_process_std: float = 1.1
     ekf_measurement_std: float = 1e-5
     ekf_torque_noise_std: float = 0.02
     ekf_velocity_noise_std: float = 1e-3
+    ekf_use_positions: bool = True
+    ekf_position_noise_std: float = 2.0 * math.pi / 2**20 / math.sqrt(12.0)
+    ekf_position_process_std: float = 1e-6
     pinv_damping: float = 1e-3
     friction_viscous: list[float] = field(default_factory=list)
     friction_coulomb: list[float] = field(default_factory=list)
@@ -232,6 +244,9 @@ class ObserverConfig:
         _check_non_negative(f"{prefix}.ekf_moment_process_std", self.ekf_moment_process_std)
         _check_non_negative(f"{prefix}.ekf_torque_noise_std", self.ekf_torque_noise_std)
         _check_non_negative(f"{prefix}.ekf_velocity_noise_std", self.ekf_velocity_noise_std)
+        _check_bool(f"{prefix}.ekf_use_positions", self.ekf_use_positions)
+        _check_positive(f"{prefix}.ekf_position_noise_std", self.ekf_position_noise_std)
+        _check_non_negative(f"{prefix}.ekf_position_process_std", self.ekf_position_process_std)
         _check_non_negative(f"{prefix}.pinv_damping", self.pinv_damping)
         self._validate_friction(prefix)
 

@@ -20,6 +20,8 @@ discrete state group [q at which D was computed; D row-major]) and refreshed
 once the robot moved more than ``gains.damping_refresh_tolerance``.
 """
 
+import math
+
 import numpy as np
 from pydrake.common.value import AbstractValue
 from pydrake.math import RigidTransform
@@ -45,6 +47,8 @@ def _vector(name: str, value, size: int) -> np.ndarray:
 class ArmTorqueController(LeafSystem):
     """Base LeafSystem; see subclasses for the port table.
 
+    Subclasses set ``_GAINS_TYPE`` to the gains dataclass they accept.
+
     Args:
         plant: finalized MultibodyPlant holding the robot (its own context is
             used for J, M, C v and gravity).
@@ -55,6 +59,8 @@ class ArmTorqueController(LeafSystem):
         q_posture: (n,) null-space posture, rad; None = plant default.
         prefix: dotted config name used in error messages.
     """
+
+    _GAINS_TYPE: type = object
 
     def __init__(
         self,
@@ -68,8 +74,13 @@ class ArmTorqueController(LeafSystem):
         prefix: str,
     ) -> None:
         super().__init__()
-        if not (isinstance(control_period, (int, float)) and control_period > 0):
+        if not (isinstance(control_period, (int, float)) and 0 < control_period < math.inf):
             raise ValueError(f"control_period must be > 0 s, got {control_period!r}")
+        if not isinstance(gains, self._GAINS_TYPE):
+            raise TypeError(
+                f"gains must be a {self._GAINS_TYPE.__name__} ({prefix}), "
+                f"got {type(gains).__name__}"
+            )
         gains.validate(prefix)
         self._prefix = prefix
         self._gains = gains
@@ -146,6 +157,20 @@ class ArmTorqueController(LeafSystem):
         terms.extras[_CACHE_KEY] = np.concatenate([terms.q, D.ravel()])
         return D
 
+    def _non_finite_inputs(self, context) -> str:
+        """``"; non-finite input(s): a, b"`` naming the connected inputs holding NaN/inf."""
+        bad = []
+        for i in range(self.num_input_ports()):
+            port = self.get_input_port(i)
+            if not port.HasValue(context):
+                continue
+            value = port.Eval(context)
+            if isinstance(value, RigidTransform):
+                value = value.GetAsMatrix4()
+            if not np.isfinite(np.asarray(value, dtype=float)).all():
+                bad.append(port.get_name())
+        return f"; non-finite input(s): {', '.join(bad)}" if bad else ""
+
     def _read_state(self, context) -> tuple[np.ndarray, np.ndarray]:
         x = self._state_port.Eval(context)
         return x[: self._n], x[self._n :]
@@ -176,6 +201,8 @@ class ArmTorqueController(LeafSystem):
         x = self._state_port.Eval(context)
         n = self._n
         q, v = x[:n], x[n:]
+        if not np.isfinite(x).all():  # Drake would abort the process on a NaN state
+            raise RuntimeError(f"{self._prefix}: robot_state_measured is not finite: {x!r}")
         terms = self._arm.terms_from_state(x)
         u_des = (
             self._task_torque(context, terms, q, v)
@@ -184,7 +211,10 @@ class ArmTorqueController(LeafSystem):
             - terms.tau_g
         )
         if not np.isfinite(u_des).all():
-            raise RuntimeError(f"{self._prefix}: non-finite torque {u_des!r} at q={q!r}")
+            raise RuntimeError(
+                f"{self._prefix}: non-finite torque {u_des!r} at q={q!r}"
+                f"{self._non_finite_inputs(context)}"
+            )
         tau_prev = context.get_discrete_state(self._tau_index).get_value()
         lo, hi = torque_bounds(self._limit, tau_prev, self._gains.torque_rate_limit, self._h)
         if ((u_des >= lo) & (u_des <= hi)).all():

@@ -96,6 +96,10 @@ class ArmModel:
         frame_E: Frame,
         model_instance: ModelInstanceIndex | None = None,
     ) -> None:
+        if not isinstance(plant, MultibodyPlant):
+            raise TypeError(f"plant must be a MultibodyPlant, got {type(plant).__name__}")
+        if not isinstance(frame_E, Frame):
+            raise TypeError(f"frame_E must be a Frame, got {type(frame_E).__name__}")
         if not plant.is_finalized():
             raise ValueError("plant must be finalized before adding a controller")
         self.plant = plant

@@ -84,8 +84,10 @@ class StageAdmittanceController(LeafSystem):
 
     def __init__(self, *, gains: AdmittanceGains, control_period: float, q0) -> None:
         super().__init__()
+        if not isinstance(gains, AdmittanceGains):
+            raise TypeError(f"gains must be an AdmittanceGains, got {type(gains).__name__}")
         gains.validate()
-        if not (isinstance(control_period, (int, float)) and control_period > 0):
+        if not (isinstance(control_period, (int, float)) and 0 < control_period < np.inf):
             raise ValueError(f"control_period must be > 0 s, got {control_period!r}")
         q0 = np.asarray(q0, dtype=float)
         if q0.shape != (6,) or not np.all(np.isfinite(q0)):
@@ -123,6 +125,9 @@ class StageAdmittanceController(LeafSystem):
         F = self._F_port.Eval(context)
         f_ext = F[[3, 4, 5, 0, 1, 2]]
         x_des = self._des_port.Eval(context) if self._des_port.HasValue(context) else self._q0
+        for name, value in (("F_E_W_measured", F), ("stage_position_desired", x_des)):
+            if not np.isfinite(value).all():  # stop with the reason; never pass NaN on
+                raise RuntimeError(f"stage admittance: {name} is not finite: {value!r}")
         x, xd = _step(
             s[:6], s[6:], f_ext, x_des, self._h_over_m, self._K, self._Dv, self._vmax, self._h
         )

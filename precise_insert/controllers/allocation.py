@@ -88,6 +88,9 @@ class TorqueAllocator:
         if w.shape != (6,) or np.any(w <= 0):
             raise ValueError(f"wrench_weight must be 6 values > 0, got {wrench_weight!r}")
         self._w = w
+        for name, value in (("regularization", regularization), ("eps", eps)):
+            if not (isinstance(value, (int, float)) and 0 < value < np.inf):
+                raise ValueError(f"{name} must be a finite number > 0, got {value!r}")
         self._reg = float(regularization)
         rows, cols = np.triu_indices(n)
         order = np.lexsort((rows, cols))  # CSC order: by column, then row

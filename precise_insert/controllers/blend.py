@@ -92,10 +92,16 @@ class DecayingBlend(LeafSystem):
         t0: float = 0.0,
     ) -> None:
         super().__init__()
+        if not isinstance(config, BlendConfig):
+            raise TypeError(f"config must be a BlendConfig, got {type(config).__name__}")
         config.validate()
         goal = _goal_vector(config.goal_guess if p_goal is None else p_goal)
-        if not control_period > 0:
+        if not (isinstance(control_period, (int, float)) and 0 < control_period < np.inf):
             raise ValueError(f"control_period must be > 0 s, got {control_period!r}")
+        if not isinstance(R_WD, RotationMatrix):
+            raise TypeError(f"R_WD must be a RotationMatrix, got {type(R_WD).__name__}")
+        if not (isinstance(t0, (int, float)) and np.isfinite(t0)):
+            raise ValueError(f"t0 must be a finite time, s, got {t0!r}")
         self._cfg, self._R, self._t0 = config, R_WD, float(t0)
         self._clip = np.asarray(config.clip, dtype=float)
         self._X_port = self.DeclareAbstractInputPort(
@@ -136,6 +142,9 @@ class DecayingBlend(LeafSystem):
         goal = context.get_numeric_parameter(self._goal_index).get_value()
         a_ct = nominal_action(p_t, goal, self._clip)
         a_t = self._a_port.Eval(context) if self._a_port.HasValue(context) else a_ct
+        for name, value in (("X_WE_measured", p_t), ("residual_desired", a_t)):
+            if not np.isfinite(value).all():  # stop with the reason; never pass NaN on
+                raise RuntimeError(f"decaying blend: {name} is not finite: {value!r}")
         t = context.get_time() - self._t0
         discrete_state.get_mutable_vector(self._p_index).SetFromVector(
             blended_action(a_t, a_ct, t, self._cfg.horizon)

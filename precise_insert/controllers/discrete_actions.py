@@ -44,6 +44,8 @@ class DiscreteActionSet:
     """
 
     def __init__(self, config: DiscreteActionConfig) -> None:
+        if not isinstance(config, DiscreteActionConfig):
+            raise TypeError(f"config must be a DiscreteActionConfig, got {type(config).__name__}")
         self._cfg = config.validate()
         c = config
         self._scale = np.array([c.d_x, c.d_y, c.d_z, c.theta_x, c.theta_y])

@@ -99,6 +99,8 @@ class HybridForceImpedanceController(ArmTorqueController):
     Args: as :class:`CartesianImpedanceController` with ``gains: HybridGains``.
     """
 
+    _GAINS_TYPE = HybridGains
+
     def __init__(
         self,
         *,

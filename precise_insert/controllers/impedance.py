@@ -102,6 +102,8 @@ class CartesianImpedanceController(ArmTorqueController):
             violate ω·h ≪ 1 / d·h/I ≪ 1 at the plant's default configuration.
     """
 
+    _GAINS_TYPE = ImpedanceGains
+
     def __init__(
         self,
         *,

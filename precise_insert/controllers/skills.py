@@ -89,6 +89,8 @@ class Skill:
     """
 
     def __init__(self, name: str, config: SkillConfig) -> None:
+        if not isinstance(config, SkillConfig):
+            raise TypeError(f"config must be a SkillConfig, got {type(config).__name__}")
         self.name = name
         self.cfg = config.validate()
         self.t0 = 0.0

@@ -141,13 +141,20 @@ class StationSim:
         self.inputs[name].FixValue(self.context, value)
 
     def advance(self, duration: float) -> str | None:
-        """Advance by ``duration`` s; returns None, or the failure message."""
+        """Advance by ``duration`` s; returns None, or the failure message.
+
+        A plant state that became NaN/inf without any system raising is a
+        failure too ("non-finite plant state"), so no NaN reaches an observation.
+        """
         target = self.time + duration
         try:
             self.simulator.AdvanceTo(target)
         except RuntimeError as err:
             text = str(err).strip().splitlines()
             return text[0] if text else type(err).__name__
+        plant_ctx = self._plant_ctx_of(self.context)
+        if not np.isfinite(self.handles.plant.GetPositionsAndVelocities(plant_ctx)).all():
+            return f"non-finite plant state at t = {self.time:.6g} s"
         return None
 
     # ------------------------------------------------------------- readings

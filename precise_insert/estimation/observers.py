@@ -26,8 +26,6 @@ import copy
 import math
 
 import numpy as np
-import scipy.linalg
-from filterpy.kalman import ExtendedKalmanFilter
 from pydrake.multibody.plant import MultibodyPlant
 from pydrake.multibody.tree import Frame, ModelInstanceIndex
 from pydrake.systems.framework import BasicVector, Context, DiscreteValues, LeafSystem
@@ -35,6 +33,11 @@ from pydrake.systems.framework import BasicVector, Context, DiscreteValues, Leaf
 from precise_insert.configs.estimation import ObserverConfig
 from precise_insert.estimation._common import check_covariance
 from precise_insert.estimation.dynamics import RigidBodyTerms, process_covariance
+from precise_insert.estimation.ekf_model import (
+    NonlinearPredictEkf,
+    model_matrices,
+    steady_state_posterior,
+)
 from precise_insert.estimation.friction_id import friction_torque
 
 
@@ -105,13 +108,20 @@ class _ContactObserver(LeafSystem):
     def _declare_filter_state(self) -> None:
         raise NotImplementedError
 
-    def _initialize(self, ds: DiscreteValues, p: np.ndarray, A: np.ndarray) -> None:
+    def _initialize(self, ds: DiscreteValues, p: np.ndarray, A: np.ndarray, q: np.ndarray) -> None:
         raise NotImplementedError
 
     def _correct(
-        self, ctx: Context, ds: DiscreteValues, p: np.ndarray, u: np.ndarray, A: np.ndarray
+        self,
+        ctx: Context,
+        ds: DiscreteValues,
+        p: np.ndarray,
+        u: np.ndarray,
+        A: np.ndarray,
+        q: np.ndarray,
     ) -> np.ndarray:
-        """One predict + update; u is the previous input, A the (6, nv) wrench map."""
+        """One predict + update; u is the previous input, A the (6, nv) wrench map,
+        q the measured positions (nq)."""
         raise NotImplementedError
 
     def _predict_only(self, ctx: Context, ds: DiscreteValues, u: np.ndarray) -> None:
@@ -152,9 +162,9 @@ class _ContactObserver(LeafSystem):
             self._reject(ctx, ds, status, u_prev, initialised)
             return
         if initialised:
-            tau_ext = self._correct(ctx, ds, p, u_prev, A)
+            tau_ext = self._correct(ctx, ds, p, u_prev, A, q)
         else:
-            self._initialize(ds, p, A)
+            self._initialize(ds, p, A, q)
             tau_ext = np.zeros(self._nv)
         wrench = A @ tau_ext
         if not (_finite(tau_ext) and _finite(wrench)):
@@ -226,11 +236,17 @@ class MomentumObserver(_ContactObserver):
     def _declare_filter_state(self) -> None:
         self._p_hat_index = self.DeclareDiscreteState(self._nv)
 
-    def _initialize(self, ds: DiscreteValues, p: np.ndarray, A: np.ndarray) -> None:
+    def _initialize(self, ds: DiscreteValues, p: np.ndarray, A: np.ndarray, q: np.ndarray) -> None:
         ds.get_mutable_vector(self._p_hat_index).SetFromVector(p)
 
     def _correct(
-        self, ctx: Context, ds: DiscreteValues, p: np.ndarray, u: np.ndarray, A: np.ndarray
+        self,
+        ctx: Context,
+        ds: DiscreteValues,
+        p: np.ndarray,
+        u: np.ndarray,
+        A: np.ndarray,
+        q: np.ndarray,
     ) -> np.ndarray:
         self._predict_only(ctx, ds, u)
         p_hat = ds.get_vector(self._p_hat_index).CopyToVector()
@@ -259,17 +275,21 @@ class EkfContactWrenchObserver(_ContactObserver):
         - tau_ext_covariance_estimated
         - F_E_W_covariance_estimated
 
-    State x = [p; τ_ext] (2·nv). Prediction over one period h with the plant's
-    own M(q), C(q, v)·v, τ_g(q) and joint damping:
+    State x = [p; τ_ext] (2·nv) or, with ``ekf_use_positions`` (default),
+    x = [p; τ_ext; q] (3·nv, needs nq = nv). Prediction over one period h with
+    the plant's own M(q), C(q, v)·v, τ_g(q) and joint damping
+    (:mod:`precise_insert.estimation.ekf_model`):
 
-        p⁻ = p + h·(u + τ_ext),   τ_ext⁻ = τ_ext + w,   u = τ + β(q, v),
+        p⁻ = p + h·(u + τ_ext),   τ_ext⁻ = τ_ext + w,   q⁻ = q + h·M(q)⁻¹·p⁻,
 
-    measurement z = M(q)·v = p + n. Given (q, v, τ) the model is linear in x,
-    so the EKF Jacobians are the constant F = [[I, h·I], [0, I]] and
-    H = [I, 0]; the nonlinearity lives in the input u.
+    with u = τ + β(q, v). Measurements: z = M(q)·v = p + n from the measured
+    velocity, and the measured positions z_q = q + n_q. Why positions: the
+    velocity noise seen through M(q) is what limits τ_ext's noise at a given
+    bandwidth; the positions pin down the integral of v = M⁻¹·p, so the
+    momentum drifts less between samples and τ_ext = ṗ − u is less noisy.
 
     Noise, from the measurement noise of the robot (defaults: the validation
-    plant's σ_τ = 0.02 N·m and σ_v = 1e-3 rad/s):
+    plant's σ_τ = 0.02 N·m, σ_v = 1e-3 rad/s and its 20-bit encoders):
 
     - momentum process noise per step Q_p = (h·σ_τm)²·I + σ_p²·h·I: the
       measured torque's noise integrated over one step, plus a model-error
@@ -278,30 +298,28 @@ class EkfContactWrenchObserver(_ContactObserver):
       wrench on E that random-walks with intensities W = diag(σ_m² ×3,
       σ_f² ×3) (``ekf_moment_process_std``, ``ekf_force_process_std``), seen
       through the Jacobian J₀ at the start pose, plus a joint-space floor σ_τ
-      (``ekf_torque_process_std``: joint friction changes). σ_f sets the
-      estimate's bandwidth; modelled in task space, the wrist joints (short
-      levers) get the small gains their torques deserve, which keeps their
-      velocity noise, amplified by A, out of the wrench;
-    - measurement noise R = σ_v²·M₀·M₀ᵀ + σ_z²·I: the velocity noise seen
-      through the mass matrix M₀ at the plant's default (start) positions,
-      plus a floor σ_z (``ekf_measurement_std``).
+      (``ekf_torque_process_std``). σ_f sets the estimate's bandwidth;
+    - position process noise per step σ_qp²·h·I (``ekf_position_process_std``);
+    - measurement noise R = blockdiag(σ_v²·M₀·M₀ᵀ + σ_z²·I, σ_q²·I): the
+      velocity noise seen through M₀ (start pose) plus a floor σ_z
+      (``ekf_measurement_std``), and the position noise σ_q
+      (``ekf_position_noise_std``).
 
     ``process_covariance``/``measurement_covariance`` replace Q/R (checked for
     symmetry and (semi-)definiteness).
 
-    Start and cost: at the first valid measurement x = [M(q)·v; 0] and P is
-    the steady-state posterior P∞ of (F, H, Q, R) (discrete algebraic Riccati
-    equation), so the gain starts at its steady value instead of the large
-    transient gain of a vague prior (which turned velocity noise into a
-    start-up spike of tens of newtons on the arm). Because F, H, Q and R are
-    constant, P stays at P∞ and the gain at K∞ = P⁻∞Hᵀ(HP⁻∞Hᵀ + R)⁻¹: while a
-    flag in the Context says so, an update is x⁺ = x⁻ + K∞·(z − p⁻) with no
-    covariance algebra. A rejected measurement (NaN/inf) predicts only, which
-    grows P: the flag drops and filterpy's ``ExtendedKalmanFilter`` (one
-    object, its mean and covariance restored from the Context before and
-    written back after each step) runs the full predict/update until P is
-    back within 1e-9 (relative) of P∞. Extra outputs: the covariance of τ_ext
-    (nv·nv, row-major) and of F_E_W (36, row-major, A·Σ_τ·Aᵀ with A the
+    Start and cost: at the first valid measurement x = [M(q)·v; 0; (q)] and
+    P is the steady-state posterior P∞ of (F, H, Q, R) (discrete algebraic
+    Riccati equation), so the gain starts at its steady value. F, H, Q and R
+    are constant (the position row's Jacobian uses M₀), so P stays at P∞ and
+    the gain at K∞ = P⁻∞Hᵀ(HP⁻∞Hᵀ + R)⁻¹: while a flag in the Context says
+    so, an update is x⁺ = f(x, u) + K∞·(z − H·f(x, u)) with no covariance
+    algebra. A rejected measurement (NaN/inf) predicts only, which grows P:
+    the flag drops and filterpy's ``ExtendedKalmanFilter`` (one object, mean
+    and covariance restored from the Context before and written back after
+    each step; its mean prediction is f) runs the full predict/update until P
+    is back within 1e-9 (relative) of P∞. Extra outputs: the covariance of
+    τ_ext (nv·nv, row-major) and of F_E_W (36, row-major, A·Σ_τ·Aᵀ with A the
     damped pseudo-inverse).
     """
 
@@ -322,25 +340,25 @@ class EkfContactWrenchObserver(_ContactObserver):
             frame_E: frame where the wrench is reported.
             config: periods, noise levels, pinv damping.
             robot_instance: restrict q, v to this model instance.
-            process_covariance: optional (2nv, 2nv) per-step Q, PSD.
-            measurement_covariance: optional (nv, nv) R, positive definite.
+            process_covariance: optional (n, n) per-step Q, PSD (n = state size).
+            measurement_covariance: optional (m, m) R, positive definite
+                (m = nv, or 2·nv with positions).
         """
         self._Q_override = process_covariance
         self._R_override = measurement_covariance
         super().__init__(plant=plant, frame_E=frame_E, config=config, robot_instance=robot_instance)
-        nv, h = self._nv, self._config.period
-        eye = np.eye(nv)
-        F = np.block([[eye, h * eye], [np.zeros((nv, nv)), eye]])
-        self._H = np.hstack([eye, np.zeros((nv, nv))])
-        self._ekf = ExtendedKalmanFilter(dim_x=2 * nv, dim_z=nv)
-        self._ekf.F = F
-        self._ekf.B = np.vstack([h * eye, np.zeros((nv, nv))])
+        nv = self._nv
+        F, B, self._H = model_matrices(nv, self._config.period, self._M0_inv)
+        self._n = F.shape[0]
+        self._ekf = NonlinearPredictEkf(self._n, self._H.shape[0], self._predict_mean)
+        self._ekf.F, self._ekf.B = F, B
         self._ekf.Q = self._Q
         self._ekf.R = self._R
-        self._P0 = _steady_state_posterior(F, self._H, self._Q, self._R)
+        self._P0 = steady_state_posterior(F, self._H, self._Q, self._R)
         prior = F @ self._P0 @ F.T + self._Q
-        self._K_ss = np.linalg.solve(prior[:nv, :nv] + self._R, prior[:nv, :]).T
-        self._cov_tau_ss = self._P0[nv:, nv:].copy()
+        innovation = self._H @ prior @ self._H.T + self._R
+        self._K_ss = np.linalg.solve(innovation, self._H @ prior).T
+        self._cov_tau_ss = self._P0[nv : 2 * nv, nv : 2 * nv].copy()
         self._P0_tol = 1e-9 * float(np.max(np.abs(self._P0)))
         H = self._H
         self._H_of = lambda _x: H
@@ -359,53 +377,99 @@ class EkfContactWrenchObserver(_ContactObserver):
         )
 
     @property
+    def uses_positions(self) -> bool:
+        """True when q is part of the state and the measurement."""
+        return self._M0_inv is not None
+
+    @property
     def steady_state_gain(self) -> np.ndarray:
-        """(2nv, nv) Kalman gain K∞ at the steady-state covariance."""
+        """(n, m) Kalman gain K∞ at the steady-state covariance."""
         return self._K_ss.copy()
 
     @property
     def steady_state_covariance(self) -> np.ndarray:
-        """(2nv, 2nv) steady-state posterior covariance P∞."""
+        """(n, n) steady-state posterior covariance P∞."""
         return self._P0.copy()
 
     @property
     def noise_covariances(self) -> tuple[np.ndarray, np.ndarray]:
-        """(Q (2nv, 2nv) per step, R (nv, nv)) the filter uses."""
+        """(Q (n, n) per step, R (m, m)) the filter uses."""
         return self._Q.copy(), self._R.copy()
+
+    @property
+    def model(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(F, B, H) of the covariance propagation (see :mod:`.ekf_model`)."""
+        return self._ekf.F.copy(), self._ekf.B.copy(), self._H.copy()
 
     def _declare_filter_state(self) -> None:
         nv, c = self._nv, self._config
+        q0 = self._terms.default_positions()
+        M0 = self._terms.mass_matrix(q0)
+        self._M0_inv = None
+        if c.ekf_use_positions:
+            if self._nq != nv:
+                raise ValueError(
+                    f"observer.ekf_use_positions needs nq == nv, got nq = {self._nq}, nv = {nv}"
+                )
+            self._M0_inv = np.linalg.inv(M0)
+        m = nv if c.ekf_use_positions else 0
+        n = 2 * nv + m
         if self._Q_override is None:
-            Q = process_covariance(
+            Q = np.zeros((n, n))
+            Q[: 2 * nv, : 2 * nv] = process_covariance(
                 c.ekf_momentum_process_std, c.ekf_torque_process_std, nv, c.period
             )
             Q[:nv, :nv] += (c.period * c.ekf_torque_noise_std) ** 2 * np.eye(nv)
-            J0 = self._terms.jacobian(self._terms.default_positions())
+            J0 = self._terms.jacobian(q0)
             W = np.array([c.ekf_moment_process_std**2] * 3 + [c.ekf_force_process_std**2] * 3)
-            Q[nv:, nv:] += c.period * (J0.T * W) @ J0
+            Q[nv : 2 * nv, nv : 2 * nv] += c.period * (J0.T * W) @ J0
+            Q[2 * nv :, 2 * nv :] += c.period * c.ekf_position_process_std**2 * np.eye(m)
             self._Q = 0.5 * (Q + Q.T)
         else:
-            self._Q = check_covariance(
-                self._Q_override, 2 * nv, "process_covariance", definite=False
-            )
+            self._Q = check_covariance(self._Q_override, n, "process_covariance", definite=False)
         if self._R_override is None:
-            M0 = self._terms.mass_matrix(self._terms.default_positions())
-            self._R = c.ekf_velocity_noise_std**2 * (M0 @ M0.T)
-            self._R += c.ekf_measurement_std**2 * np.eye(nv)
-            self._R = 0.5 * (self._R + self._R.T)
+            R = np.zeros((nv + m, nv + m))
+            R[:nv, :nv] = c.ekf_velocity_noise_std**2 * (M0 @ M0.T)
+            R[:nv, :nv] += c.ekf_measurement_std**2 * np.eye(nv)
+            R[nv:, nv:] = c.ekf_position_noise_std**2 * np.eye(m)
+            self._R = 0.5 * (R + R.T)
         else:
             self._R = check_covariance(
-                self._R_override, nv, "measurement_covariance", definite=True
+                self._R_override, nv + m, "measurement_covariance", definite=True
             )
-        self._x_index = self.DeclareDiscreteState(2 * nv)
-        self._P_index = self.DeclareDiscreteState(4 * nv * nv)
+        self._x_index = self.DeclareDiscreteState(n)
+        self._P_index = self.DeclareDiscreteState(n * n)
         # Covariance of the wrench, updated with the mean (needs J at the update's q).
         self._wrench_cov_index = self.DeclareDiscreteState(36)
         # 1.0 while P equals the steady-state P∞ (the fast update applies).
         self._steady_index = self.DeclareDiscreteState(1)
 
+    def _predict_mean(self, x: np.ndarray, u_and_q) -> np.ndarray:
+        """x⁻ = f(x, u) (see the class docstring).
+
+        Args:
+            x: (n,) state.
+            u_and_q: (u (nv,), q_m (nq,) or None): the input and the positions
+                the mass matrix of the q row is evaluated at. Drake's discrete
+                plant steps q_k = q_{k-1} + h·v_k with p_k = M(q_k)·v_k, so the
+                measured q_k of the update is the right one; without one (a
+                rejected sample) the filter's own q̂ is used.
+        """
+        u, q_m = u_and_q
+        nv, h = self._nv, self._config.period
+        x = x.copy()
+        x[:nv] += h * (np.ravel(u) + x[nv : 2 * nv])
+        if self._M0_inv is not None:
+            q = x[2 * nv :]
+            mass = self._terms.mass_matrix(q if q_m is None else q_m)
+            x[2 * nv :] = q + h * np.linalg.solve(mass, x[:nv])
+        return x
+
+    def _measurement(self, p: np.ndarray, q: np.ndarray) -> np.ndarray:
+        return p if self._M0_inv is None else np.concatenate([p, q])
+
     def _restore(self, ctx: Context) -> None:
-        n = 2 * self._nv
+        n = self._n
         self._ekf.x = ctx.get_discrete_state(self._x_index).CopyToVector().reshape(n, 1)
         self._ekf.P = ctx.get_discrete_state(self._P_index).CopyToVector().reshape(n, n)
 
@@ -418,8 +482,10 @@ class EkfContactWrenchObserver(_ContactObserver):
         ds.get_mutable_vector(self._P_index).SetFromVector(P.ravel())
         ds.get_mutable_vector(self._steady_index).SetAtIndex(0, 1.0 if steady else 0.0)
 
-    def _initialize(self, ds: DiscreteValues, p: np.ndarray, A: np.ndarray) -> None:
+    def _initialize(self, ds: DiscreteValues, p: np.ndarray, A: np.ndarray, q: np.ndarray) -> None:
         x = np.concatenate([p, np.zeros(self._nv)])
+        if self._M0_inv is not None:
+            x = np.concatenate([x, q])
         ds.get_mutable_vector(self._x_index).SetFromVector(x)
         ds.get_mutable_vector(self._P_index).SetFromVector(self._P0.ravel())
         ds.get_mutable_vector(self._steady_index).SetAtIndex(0, 1.0)
@@ -428,44 +494,40 @@ class EkfContactWrenchObserver(_ContactObserver):
         )
 
     def _correct(
-        self, ctx: Context, ds: DiscreteValues, p: np.ndarray, u: np.ndarray, A: np.ndarray
+        self,
+        ctx: Context,
+        ds: DiscreteValues,
+        p: np.ndarray,
+        u: np.ndarray,
+        A: np.ndarray,
+        q: np.ndarray,
     ) -> np.ndarray:
         nv = self._nv
+        z = self._measurement(p, q)
         if ctx.get_discrete_state(self._steady_index).GetAtIndex(0) > 0.5:
-            x = ctx.get_discrete_state(self._x_index).CopyToVector()
-            x[:nv] += self._config.period * (u + x[nv:])
-            x += self._K_ss @ (p - x[:nv])
+            x = self._predict_mean(ctx.get_discrete_state(self._x_index).CopyToVector(), (u, q))
+            x += self._K_ss @ (z - self._H @ x)
             ds.get_mutable_vector(self._x_index).SetFromVector(x)
             cov_tau = self._cov_tau_ss
         else:
             self._restore(ctx)
-            self._ekf.predict(u.reshape(-1, 1))
-            self._ekf.update(p.reshape(-1, 1), self._H_of, self._h_of)
+            self._ekf.predict((u, q))
+            self._ekf.update(z.reshape(-1, 1), self._H_of, self._h_of)
             self._store(ds)
             x = self._ekf.x.ravel()
-            cov_tau = self._ekf.P[nv:, nv:]
+            cov_tau = self._ekf.P[nv : 2 * nv, nv : 2 * nv]
         ds.get_mutable_vector(self._wrench_cov_index).SetFromVector((A @ cov_tau @ A.T).ravel())
-        return x[nv:].copy()
+        return x[nv : 2 * nv].copy()
 
     def _predict_only(self, ctx: Context, ds: DiscreteValues, u: np.ndarray) -> None:
         self._restore(ctx)
-        self._ekf.predict(u.reshape(-1, 1))
+        self._ekf.predict((u, None))
         self._store(ds)
 
     def _calc_tau_ext_covariance_estimated(self, ctx: Context, output: BasicVector) -> None:
-        nv = self._nv
-        P = ctx.get_discrete_state(self._P_index).get_value().reshape(2 * nv, 2 * nv)
-        output.SetFromVector(P[nv:, nv:].ravel())
+        nv, n = self._nv, self._n
+        P = ctx.get_discrete_state(self._P_index).get_value().reshape(n, n)
+        output.SetFromVector(P[nv : 2 * nv, nv : 2 * nv].ravel())
 
     def _calc_F_E_W_covariance_estimated(self, ctx: Context, output: BasicVector) -> None:
         output.SetFromVector(ctx.get_discrete_state(self._wrench_cov_index).get_value())
-
-
-def _steady_state_posterior(
-    F: np.ndarray, H: np.ndarray, Q: np.ndarray, R: np.ndarray
-) -> np.ndarray:
-    """Steady-state posterior covariance of the Kalman filter (F, H, Q, R)."""
-    prior = scipy.linalg.solve_discrete_are(F.T, H.T, Q, R)
-    gain = prior @ H.T @ np.linalg.inv(H @ prior @ H.T + R)
-    posterior = (np.eye(F.shape[0]) - gain @ H) @ prior
-    return 0.5 * (posterior + posterior.T)

@@ -5,8 +5,9 @@
   observers' model does not contain it, so it shows up in τ_ext exactly as
   unmodelled friction does on a real arm.
 - :class:`AdditiveNoise`: seeded white Gaussian noise on a vector signal,
-  sampled and held at a period (joint-torque and joint-velocity measurement
-  noise).
+  sampled and held at a period, optionally quantised per channel
+  (joint-torque and joint-velocity measurement noise, joint-encoder
+  quantisation of the positions).
 - :class:`Disturbances` and :func:`add_arm_disturbances`: both, wired into a
   station diagram the way the validation and the friction calibration use them.
 """
@@ -60,7 +61,17 @@ class JointFriction(LeafSystem):
         self._fc = as_vector(coulomb, nv, "coulomb")
         if np.any(self._b < 0) or np.any(self._fc < 0):
             raise ValueError(f"friction must be >= 0, got viscous {viscous!r}, coulomb {coulomb!r}")
-        self._vs = check_period(stribeck_velocity, "stribeck_velocity")
+        if not (isinstance(stribeck_velocity, (int, float)) and 0 < stribeck_velocity < np.inf):
+            raise ValueError(
+                f"stribeck_velocity must be a finite speed > 0 rad/s, got {stribeck_velocity!r}"
+            )
+        self._vs = float(stribeck_velocity)
+        ok = isinstance(num_positions, (int, np.integer)) and not isinstance(num_positions, bool)
+        if not ok or num_positions < 0 or nv < 1:
+            raise ValueError(
+                f"num_positions must be an integer and viscous/coulomb name >= 1 joint, got "
+                f"num_positions {num_positions!r}, viscous {viscous!r}, coulomb {coulomb!r}"
+            )
         self._nq = int(num_positions)
         self._nv = nv
         self.DeclareVectorInputPort("robot_state_true", self._nq + nv)
@@ -76,7 +87,9 @@ class JointFriction(LeafSystem):
 
 
 class AdditiveNoise(LeafSystem):
-    """y(t) = u(t) + σ ⊙ n_k with k = ⌊t / period⌋ and n_k ~ N(0, I).
+    """y(t) = Δ ⊙ round((u(t) + σ ⊙ n_k) / Δ), k = ⌊t / period⌋, n_k ~ N(0, I).
+
+    Channels with Δ = 0 are not quantised (y = u + σ ⊙ n_k).
 
     .. pydrake_system::
 
@@ -92,7 +105,14 @@ class AdditiveNoise(LeafSystem):
     """
 
     def __init__(
-        self, *, std, period: float, seed: int, stream: int = 0, name: str = "signal"
+        self,
+        *,
+        std,
+        period: float,
+        seed: int,
+        stream: int = 0,
+        name: str = "signal",
+        resolution=None,
     ) -> None:
         """Build the noise source.
 
@@ -102,6 +122,8 @@ class AdditiveNoise(LeafSystem):
             seed: seed of the draws.
             stream: index that makes two noise sources with one seed independent.
             name: quantity name of the ports.
+            resolution: quantisation step Δ per channel, (size,) or scalar, in
+                the signal's unit, >= 0 (0 or None: not quantised).
         """
         super().__init__()
         std = np.asarray(std, dtype=float)
@@ -114,6 +136,10 @@ class AdditiveNoise(LeafSystem):
         self._stream = 1000 * STREAM_ADDITIVE_NOISE + check_seed(stream, "stream")
         self._period = check_period(period)
         self._size = self._std.size
+        step = 0.0 if resolution is None else resolution
+        self._step = as_vector(step, self._size, "resolution")
+        if np.any(self._step < 0):
+            raise ValueError(f"resolution must be >= 0, got {resolution!r}")
         self._input = self.DeclareVectorInputPort(f"{name}_true", self._size)
         self.DeclareVectorOutputPort(f"{name}_measured", self._size, self._calc_measured)
 
@@ -121,7 +147,12 @@ class AdditiveNoise(LeafSystem):
         step = int(np.floor(context.get_time() / self._period + 1e-6))
         u = np.asarray(self._input.Eval(context), dtype=float)
         noise = self._std * standard_normal(self._seed, self._stream, step, self._size)
-        output.SetFromVector(u + noise)
+        y = u + noise
+        quantised = self._step > 0
+        if np.any(quantised):
+            step = self._step[quantised]
+            y[quantised] = step * np.round(y[quantised] / step)
+        output.SetFromVector(y)
 
 
 @dataclass
@@ -133,6 +164,11 @@ class Disturbances:
     stribeck_velocity: float = 0.01  # rad/s
     torque_noise_std: float = 0.02  # N·m
     velocity_noise_std: float = 1e-3  # rad/s
+    # Joint encoders: 20-bit absolute encoder on the joint output (2π/2²⁰ ≈ 6.0e-6
+    # rad, the class of e.g. a 7-DOF torque-controlled arm's joint-side encoders),
+    # plus white noise for interpolation error; q was perfect before.
+    position_resolution: float = 2.0 * np.pi / 2**20  # rad
+    position_noise_std: float = 0.0  # rad
 
 
 def add_arm_disturbances(
@@ -148,6 +184,9 @@ def add_arm_disturbances(
     stream_offset: int = 0,
 ) -> tuple[OutputPort, OutputPort]:
     """Add joint friction to the plant and noise to the measured state and torque.
+
+    The measured positions are quantised with ``position_resolution`` (after
+    ``position_noise_std``), the measured velocities and torques get white noise.
 
     Args:
         builder: the diagram builder holding ``plant``.
@@ -187,11 +226,12 @@ def add_arm_disturbances(
     )
     state_noise = builder.AddSystem(
         AdditiveNoise(
-            std=[0.0] * n + [dist.velocity_noise_std] * n,
+            std=[dist.position_noise_std] * n + [dist.velocity_noise_std] * n,
             period=period,
             seed=seed,
             stream=2 + stream_offset,
             name="robot_state",
+            resolution=[dist.position_resolution] * n + [0.0] * n,
         )
     )
     builder.Connect(torque, torque_noise.get_input_port())

@@ -10,7 +10,8 @@ gentle approach (validation only). By default a free-motion calibration
 observers then subtract (``identify_friction=False`` leaves it unmodelled).
 Disturbances on the plant: joint friction (viscous 0.05 N·m·s/rad + Coulomb 0.1 N·m, tanh with
 v_s = 0.01 rad/s) on the plant; Gaussian noise on the measured joint torques
-(σ 0.02 N·m) and joint velocities (σ 1e-3 rad/s).
+(σ 0.02 N·m) and joint velocities (σ 1e-3 rad/s); the measured joint
+positions are quantised like a 20-bit encoder's (Δ = 2π/2²⁰ rad).
 """
 
 import copy

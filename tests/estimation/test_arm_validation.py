@@ -1,4 +1,4 @@
-"""Observers against the station's true contact wrench on the arm (slow: ~20 s)."""
+"""Observers against the station's true contact wrench on the arm (slow: ~60 s, 3 seeds)."""
 
 import numpy as np
 import pytest
@@ -49,10 +49,34 @@ def test_constant_contact_bias_and_rise_time(run):
         )
 
 
+def _assert_issue_4_criterion(rows, seed):
+    row = rows[("insertion", "ekf")]
+    limit = 0.05 * row["peak_force_N"]
+    assert row["rms_error_N"] <= limit, (
+        f"seed {seed}: insertion RMS {row['rms_error_N']} N > 5 % of peak ({limit} N)"
+    )
+    lag_ekf = rows[("constant_contact", "ekf")]["rise_time_s"]
+    lag_mom = rows[("constant_contact", "momentum")]["rise_time_s"]
+    assert lag_ekf is not None and lag_ekf <= 10e-3, f"seed {seed}: EKF lag {lag_ekf} s"
+    assert lag_mom is not None and lag_ekf <= lag_mom + 1e-9, (
+        f"seed {seed}: EKF lag {lag_ekf} s > momentum lag {lag_mom} s"
+    )
+    bias = rows[("constant_contact", "ekf")]["bias_N"]
+    assert bias <= 0.02 * abs(FORCE_STEP), f"seed {seed}: constant-contact bias {bias} N"
+
+
 def test_insertion_rms_within_five_percent_of_peak(run):
     _, rows = run
-    row = rows[("insertion", "ekf")]
-    assert row["rms_error_N"] <= 0.05 * row["peak_force_N"], f"insertion: {row}"
+    _assert_issue_4_criterion(rows, 0)
+
+
+@pytest.mark.parametrize("seed", [1, 2])
+def test_insertion_criterion_holds_on_other_seeds(seed):
+    # With the joint positions measured (20-bit encoders) the EKF meets the
+    # 5 % criterion at a 6 ms lag on seeds 0-4 (BENCHMARKS.md, Estimation);
+    # seeds 1 and 2 were the ones the velocity-only EKF missed (1.5 %, 2.5 %).
+    log = run_validation(make_scenario("shaft_bearing", seed=seed))
+    _assert_issue_4_criterion({(r["scenario"], r["observer"]): r for r in score(log)}, seed)
 
 
 def test_identified_friction_removes_the_free_motion_bias(run):

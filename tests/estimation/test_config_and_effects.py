@@ -83,3 +83,26 @@ def test_additive_noise_statistics_and_determinism():
     assert np.all(a[:, 1] == 2.0), "zero-σ channel is noisy"
     with pytest.raises(ValueError, match="std"):
         AdditiveNoise(std=[-1.0], period=1e-3, seed=0)
+
+
+def test_encoder_quantisation_step_and_error_statistics():
+    # A 20-bit encoder: readings are whole multiples of Δ, within Δ/2 of the
+    # truth, and on a slow ramp the error is uniform with σ = Δ/√12.
+    step = 2.0 * np.pi / 2**20
+    enc = AdditiveNoise(std=[0.0, 0.0], period=1e-3, seed=0, resolution=[step, 0.0])
+    ctx = enc.CreateDefaultContext()
+    truth = 0.3 + np.linspace(0.0, 500.0 * step, 4001)
+    errors = []
+    for k, q in enumerate(truth):
+        ctx.SetTime(k * 1e-3)
+        enc.get_input_port().FixValue(ctx, [q, q])
+        y = enc.get_output_port().Eval(ctx)
+        assert abs(y[0] / step - round(y[0] / step)) < 1e-6, f"{y[0]} is not a multiple of Δ"
+        assert y[1] == q, "unquantised channel changed"
+        errors.append(y[0] - q)
+    errors = np.array(errors)
+    assert np.abs(errors).max() <= 0.5 * step * (1 + 1e-9), f"error {np.abs(errors).max()} > Δ/2"
+    sigma = errors.std()
+    assert abs(sigma - step / np.sqrt(12.0)) < 0.05 * step, f"quantisation σ {sigma} vs Δ/√12"
+    with pytest.raises(ValueError, match="resolution.*-1"):
+        AdditiveNoise(std=[0.0], period=1e-3, seed=0, resolution=[-1.0])

@@ -157,10 +157,22 @@ def test_bad_inputs_raise_naming_the_field():
         )
     with pytest.raises(ValueError, match="measurement_covariance.*positive definite"):
         EkfContactWrenchObserver(
-            plant=plant, frame_E=frame_E, measurement_covariance=np.zeros((1, 1))
+            plant=plant, frame_E=frame_E, measurement_covariance=np.zeros((2, 2))
         )
+    # state [p; τ_ext; q] on the 1-DOF slider: 3x3 (2x2 without positions)
+    with pytest.raises(ValueError, match=r"process_covariance must be 3x3"):
+        EkfContactWrenchObserver(plant=plant, frame_E=frame_E, process_covariance=np.eye(2))
     with pytest.raises(ValueError, match=r"process_covariance must be 2x2"):
-        EkfContactWrenchObserver(plant=plant, frame_E=frame_E, process_covariance=np.eye(3))
+        EkfContactWrenchObserver(
+            plant=plant,
+            frame_E=frame_E,
+            config=ObserverConfig(ekf_use_positions=False),
+            process_covariance=np.eye(3),
+        )
+    with pytest.raises(ValueError, match="observer.ekf_position_noise_std.*0.0"):
+        EkfContactWrenchObserver(
+            plant=plant, frame_E=frame_E, config=ObserverConfig(ekf_position_noise_std=0.0)
+        )
     with pytest.raises(ValueError, match="observer.momentum_gain"):
         MomentumObserver(plant=plant, frame_E=frame_E, config=ObserverConfig(momentum_gain=-1.0))
     with pytest.raises(ValueError, match="observer.momentum_gain·period"):
