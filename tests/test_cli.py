@@ -209,3 +209,10 @@ def test_unexpected_exception_is_one_line_with_exit_1(monkeypatch, capsys):
 
     monkeypatch.setattr(strategies, "run_insertion", buggy)
     _one_line_exit(["demo"], 1, "internal error: KeyError", capsys)
+
+
+def test_gmr_benchmark_checks_output_paths_before_running(capsys, tmp_path):
+    code = main(["bench", "gmr_policy", "--save-policy", str(tmp_path / "no" / "p.npz")])
+    assert code == 2
+    assert "--save-policy" in capsys.readouterr().err
+    assert not (tmp_path / "no").exists(), "the benchmark created the missing folder"

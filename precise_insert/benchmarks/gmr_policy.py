@@ -28,6 +28,8 @@ import time
 
 import numpy as np
 
+from precise_insert.checks import output_file
+
 PAPER_INITIAL_POLICY_STEPS = 41
 
 
@@ -62,6 +64,10 @@ def _check_args(args: argparse.Namespace) -> None:
             f"--scenario-file is not supported here (use --scenario and --set), "
             f"got {args.scenario_file!r}"
         )
+    # Check output paths before minutes of simulation, not after.
+    for option, path in (("--save-policy", args.save_policy), ("--save-demos", args.save_demos)):
+        if path:
+            output_file(option, path)
 
 
 def _demonstrations(args, name: str, overrides: list[str], seed: int):

@@ -1,6 +1,5 @@
 """Input checks of the part generators (ValueError/TypeError naming the field)."""
 
-
 from precise_insert.checks import instance as _instance
 from precise_insert.checks import non_negative as _non_negative
 from precise_insert.checks import number as _number
