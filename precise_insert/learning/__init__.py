@@ -1,4 +1,4 @@
-"""Learning layer: rewards, GMM/GMR initial policies (and, later, learners).
+"""Learning layer: rewards, GMM/GMR initial policies, demonstrations (and, later, learners).
 
 Importing this package is cheap: submodules load on first attribute access,
 so ``import precise_insert.learning`` pulls in neither torch, scikit-learn nor
@@ -30,6 +30,13 @@ _LAZY = {
         "make_reward",
     ),
     "gmm_gmr": ("GmrPolicy", "GmrPolicySystem"),
+    "demos": (
+        "Demonstrations",
+        "DiscreteDemonstrator",
+        "StageStepDemonstrator",
+        "load_demonstrations",
+        "save_demonstrations",
+    ),
 }
 _OWNER = {name: module for module, names in _LAZY.items() for name in names}
 
