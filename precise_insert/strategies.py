@@ -1,11 +1,16 @@
-"""The built-in insertion strategy for the stage and a runner that records it.
+"""The built-in insertion strategies (stage and arm) and a runner that records them.
 
 ``StageForceGuidedInsertion`` is the simplest strategy that inserts a part
 with a stiff position-controlled stage: it steps the stage's joint targets
 down under an integral force law on the tared F/T reading (pushing with
-``push_force``), and lets the lateral force and the moment about the tip shift
-and tilt the targets (an admittance), so the chamfer guides the part in. It
-stops pushing once the part is ``insertion_depth`` deep.
+``push_force``), slowly through the chamfer band, and lets the lateral force
+and the moment about the tip shift and tilt the targets (an admittance), so
+the chamfer guides the part in. It stops pushing once the part is
+``insertion_depth`` deep.
+
+For the arm, ``add_arm_strategy`` wires the Cartesian impedance controller
+(seed 002 eq 5) to an ``ArmDescentTarget`` that moves down the hole axis,
+slowly near the top face, with its velocity fed forward.
 
 ``run_insertion`` builds station + strategy, simulates, and returns what
 happened with the trajectory of X_HE, so that benchmarks can measure travel
