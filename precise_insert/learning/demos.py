@@ -12,9 +12,13 @@ both are pure state feedback on the contact force on the part, in W:
   wall it presses on, so moving along it relieves it), and backs off on a
   large axial force.
 - :class:`DiscreteDemonstrator` (seed 000, :class:`~precise_insert.envs.DiscreteInsertionEnv`):
-  action 0 (straight down) while the radial force is small, else the lateral
-  action whose translation points along the dominant radial force component.
-  All five actions of seed 000 descend, so it cannot back off.
+  a discrete admittance over the coupled actions: each action's sign vector
+  [d_x, d_y, θ_x, θ_y] is scored against the normalised wrench [F_x/F_T,
+  F_y/F_T, M_x/M_T, M_y/M_T] (translate along the lateral force, rotate along
+  the moment), and the best action is taken when it scores above 1, else
+  action 0 (straight down). The moments dominate under the 1° start tilt, so
+  it mostly removes tilt. All five actions of seed 000 descend, so it cannot
+  back off.
 
 :func:`record_demonstrations` runs a demonstrator for seeded episodes and
 returns :class:`Demonstrations`: the transitions (s, a, r, s', terminated,
@@ -183,31 +187,52 @@ class StageStepDemonstrator:
         return np.array([lateral[0], lateral[1], d_z])
 
 
+# Signs of [d_x, d_y, θ_x, θ_y] of the five actions of seed 000 (the table of
+# precise_insert.controllers.discrete_actions); every action also descends.
+_DISCRETE_SIGNS = np.array(
+    [[0, 0, 0, 0], [1, 0, -1, 0], [-1, 0, 1, 0], [0, 1, 0, -1], [0, -1, 0, 1]], dtype=float
+)
+
+
 @dataclass
 class DiscreteDemoParams:
-    """Threshold of :class:`DiscreteDemonstrator`.
+    """Scales of :class:`DiscreteDemonstrator` (SI units).
 
     Attributes:
-        radial_force_threshold: radial force √(F_x² + F_y²) above which it
-            corrects laterally instead of going straight down, N.
+        radial_force_threshold: lateral force that counts as one unit of
+            "correct me" along x or y, N.
+        moment_threshold: moment M_x or M_y that counts as one unit of
+            "correct me" about x or y, N·m.
     """
 
     radial_force_threshold: float = 0.03
+    moment_threshold: float = 5e-4
 
     def validate(self, prefix: str = "demonstrator") -> DiscreteDemoParams:
         """Raise ValueError/TypeError naming the field; returns self."""
         _positive(f"{prefix}.radial_force_threshold", self.radial_force_threshold)
+        _positive(f"{prefix}.moment_threshold", self.moment_threshold)
         return self
 
 
 class DiscreteDemonstrator:
     """Seed 000's scripted demonstrator over the five actions (see module docstring).
 
-    Action translations (seed 000): 0 straight down, 1 +x, 2 −x, 3 +y, 4 −y,
-    each with the insertion step d_z.
+    Action table (seed 000, [x, y, θ_x, θ_y], each with the insertion step
+    −K d_z): 0 straight down, 1 [+d_x, −θ_x], 2 [−d_x, +θ_x], 3 [+d_y, −θ_y],
+    4 [−d_y, +θ_y].
+
+    The rule is a discrete admittance: the wrench on the part, normalised as
+    g = [F_x/F_T, F_y/F_T, M_x/M_T, M_y/M_T], says which way to move to relieve
+    it (translate along the lateral force, rotate along the moment — a tilted
+    peg is pushed back towards the hole axis by the wall it presses on). Each
+    action's score is the dot product of its sign vector with g; the best
+    action is taken when its score exceeds 1, otherwise action 0. Under a 1°
+    start tilt the moments dominate, so it mostly corrects the tilt, which is
+    what lets a 5 µm-clearance peg enter.
 
     Args:
-        params: threshold (validated, copied).
+        params: scales (validated, copied).
     """
 
     name = "discrete_force_guided"
@@ -218,18 +243,36 @@ class DiscreteDemonstrator:
             raise TypeError(f"params must be DiscreteDemoParams, got {type(p).__name__}")
         self.params = DiscreteDemoParams(**asdict(p)).validate()
 
-    def act(self, force: np.ndarray, depth: float | None = None) -> int:
-        """The action index for the contact force on the part ``force`` (3,), W, N.
+    def scores(self, force: np.ndarray, moment: np.ndarray | None = None) -> np.ndarray:
+        """(5,) scores of the actions, dimensionless (action 0 scores 0).
 
-        ``depth`` (m) is accepted for symmetry with :class:`StageStepDemonstrator`
-        and not used: every action descends by the same step.
+        Args:
+            force: (3,) contact force on the part [F_x, F_y, F_z] in W, N.
+            moment: (2,) contact moment on the part [M_x, M_y] in W, N·m;
+                None = not observed (zero).
         """
         f = _force3(force)
-        if math.hypot(f[0], f[1]) <= self.params.radial_force_threshold:
-            return 0
-        if abs(f[0]) >= abs(f[1]):
-            return 1 if f[0] > 0 else 2
-        return 3 if f[1] > 0 else 4
+        m = np.zeros(2) if moment is None else np.asarray(moment, dtype=float)
+        if m.shape != (2,) or not np.all(np.isfinite(m)):
+            raise ValueError(f"moment must be 2 finite values [M_x, M_y] in N·m, got {moment!r}")
+        p = self.params
+        g = np.concatenate([f[:2] / p.radial_force_threshold, m / p.moment_threshold])
+        return _DISCRETE_SIGNS @ g
+
+    def act(
+        self, force: np.ndarray, depth: float | None = None, moment: np.ndarray | None = None
+    ) -> int:
+        """The action index for the wrench on the part.
+
+        Args:
+            force: (3,) contact force on the part [F_x, F_y, F_z] in W, N.
+            depth: accepted for symmetry with :class:`StageStepDemonstrator`,
+                m; not used (every action descends by the same step).
+            moment: (2,) contact moment [M_x, M_y] in W, N·m; None = zero.
+        """
+        score = self.scores(force, moment)
+        best = int(np.argmax(score))
+        return best if score[best] > 1.0 else 0
 
 
 # ----------------------------------------------------------------------------
@@ -385,7 +428,8 @@ class _Adapter:
     def action(self, force: np.ndarray, depth: float | None, info: dict):
         """(env action, stage step (3,) m that it commands; None for the discrete env)."""
         if self.discrete:
-            return self.demonstrator.act(force, depth), None
+            moment = np.asarray(info["state"][3:5], dtype=float)
+            return self.demonstrator.act(force, depth, moment=moment), None
         base = np.asarray(info["base_action_si"], dtype=float)
         step = self.demonstrator.act(force, depth)
         action = np.clip((step - base) / self.scale, -1.0, 1.0).astype(np.float32)

@@ -106,6 +106,37 @@ def test_discrete_demonstrator_moves_along_the_radial_force(force, index):
     assert DiscreteDemonstrator().act(np.array(force)) == index
 
 
+def test_discrete_sign_table_matches_the_env_action_set():
+    from precise_insert.configs.controllers import DiscreteActionConfig
+    from precise_insert.controllers.discrete_actions import DiscreteActionSet
+    from precise_insert.learning.demos import _DISCRETE_SIGNS
+
+    table = np.array([DiscreteActionSet(DiscreteActionConfig()).action_vector(i) for i in range(5)])
+    assert np.array_equal(np.sign(table[:, [0, 1, 3, 4]]), _DISCRETE_SIGNS), table
+    assert np.all(table[:, 2] < 0), "seed 000: every action descends"
+
+
+@pytest.mark.parametrize(
+    ("moment", "index"),
+    [([1e-3, 0.0], 2), ([-1e-3, 0.0], 1), ([0.0, 1e-3], 4), ([0.0, -1e-3], 3), ([1e-4, 0.0], 0)],
+)
+def test_discrete_demonstrator_rotates_along_the_moment(moment, index):
+    # M_T = 0.5 mN·m: 1 mN·m is 2 units (act), 0.1 mN·m is 0.2 units (go straight down).
+    got = DiscreteDemonstrator().act(np.zeros(3), moment=np.array(moment))
+    assert got == index, f"moment {moment} N·m gave action {got}, expected {index}"
+
+
+def test_discrete_demonstrator_weighs_moment_against_coupled_translation():
+    demo = DiscreteDemonstrator()
+    # F_x = 2 units along +x (action 1 = +d_x, −θ_x); M_x = 4 units asks +θ_x
+    # (action 2): scores 2 − 4 = −2 and −2 + 4 = 2, so the tilt correction wins.
+    force, moment = np.array([0.06, 0.0, 0.0]), np.array([2e-3, 0.0])
+    assert np.allclose(demo.scores(force, moment), [0.0, -2.0, 2.0, 0.0, 0.0])
+    assert demo.act(force, moment=moment) == 2
+    # Only 1 unit of moment: action 1 scores 1 (not > 1), so straight down.
+    assert demo.act(force, moment=np.array([5e-4, 0.0])) == 0
+
+
 def test_demonstrators_reject_bad_force():
     with pytest.raises(ValueError, match="force"):
         StageStepDemonstrator().act(np.array([0.0, np.nan, 0.0]))
@@ -113,6 +144,10 @@ def test_demonstrators_reject_bad_force():
         DiscreteDemonstrator().act(np.zeros(2))
     with pytest.raises(ValueError, match="radial_force_threshold"):
         DiscreteDemonstrator(DiscreteDemoParams(radial_force_threshold=0.0))
+    with pytest.raises(ValueError, match=r"demonstrator.moment_threshold.*-1"):
+        DiscreteDemonstrator(DiscreteDemoParams(moment_threshold=-1.0))
+    with pytest.raises(ValueError, match="moment"):
+        DiscreteDemonstrator().act(np.zeros(3), moment=np.array([np.inf, 0.0]))
 
 
 # --------------------------------------------------------------- recording
@@ -280,3 +315,19 @@ def test_gmr_fitted_on_demonstrations_steps_down_at_zero_force(pin_demos):
     # Demonstrated steps at zero force are 15 µm (approach zone) or 40 µm down.
     assert -40e-6 - 1e-9 <= a[2] <= -15e-6 + 1e-9, f"GMR step at zero force {a}"
     assert np.hypot(a[0], a[1]) < 1e-6, f"GMR moves sideways at zero force: {a}"
+
+
+@pytest.mark.slow
+def test_discrete_demonstrator_inserts_full_micro_peg_seeds_0_to_5():
+    # Full seed-000 task: 5 µm radial clearance, <= 50 µm / <= 1° start error,
+    # 2 mm insertion, 60-step limit. Measured: 6/6 inserted in 26–44 steps
+    # (mean 33.7); the rule that ignored the moments inserted 1 of 2.
+    env = make_demo_env(DISCRETE_ENV_ID, scenario="micro_peg")
+    d = record_demonstrations(env, DiscreteDemonstrator(), episodes=6, seed=0)
+    env.close()
+    s = d.summary()
+    assert s["successes"] == 6, f"not every seeded episode inserted: {s}"
+    assert s["mean_steps"] <= 45, (
+        f"mean steps {s['mean_steps']} (seed 000: 28–33 learned, 54 classic)"
+    )
+    assert np.all(d.episode_lengths >= 10), "faster than 2.2 mm at <= K_max·70 µm per step allows"
