@@ -375,11 +375,11 @@ def _pin_header() -> Scenario:
             outer_half_width=6e-3,
             num_sides=48,
         ),
-        # Measured (BENCHMARKS.md): 5 GPa and a 4 µm margin give travel 1.02×
-        # the clearance and no penetration (0.5 GPa: 1.62×, 5.4 µm).
-        contact=ContactProperties(
-            peg_resolution_hint=0.1e-3, peg_hydroelastic_modulus=5e9, hydroelastic_margin=4e-6
-        ),
+        # The 0.5 GPa default contact is kept here: 5 GPa with a 4 µm margin cut
+        # travel to 1.03× and penetration to 0 (BENCHMARKS.md) but made the four
+        # rigidly held pins bind (radial forces of 1–6 N instead of
+        # ~20 mN), which the recorded demonstrations and GMR results predate.
+        contact=ContactProperties(peg_resolution_hint=0.1e-3),
         robot=RobotConfig(kind="stage", standoff=0.2e-3),
         pose_error=PoseErrorConfig(
             distribution="uniform", position_xy=30e-6, tilt=math.radians(0.5)
