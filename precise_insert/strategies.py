@@ -373,16 +373,15 @@ def add_arm_strategy(builder, h: StationHandles, scenario: Scenario):
     Returns:
         The ArmDescentTarget, whose outputs feed the controller.
     """
-    from precise_insert.controllers.impedance import add_cartesian_impedance_controller
+    from precise_insert.controllers.wiring import add_arm_controller
 
     gains = scenario.controller.impedance
-    controller = add_cartesian_impedance_controller(
+    controller = add_arm_controller(
         builder=builder,
-        plant=h.plant,
-        frame_E=h.frame_E,
+        station=h,
+        kind="impedance",
         gains=gains,
         control_period=scenario.control_period,
-        model_instance=h.robot_instance,
         q_posture=h.q0,
     )
     # Overdrive: the spring's stretch below the goal sets the axial push
@@ -399,14 +398,8 @@ def add_arm_strategy(builder, h: StationHandles, scenario: Scenario):
             slow_zone=1e-3,
         )
     )
-    builder.Connect(
-        h.ports["robot_state_measured"], controller.GetInputPort("robot_state_measured")
-    )
     builder.Connect(target.GetOutputPort("X_WE_desired"), controller.GetInputPort("X_WE_desired"))
     builder.Connect(target.GetOutputPort("V_WE_desired"), controller.GetInputPort("V_WE_desired"))
-    builder.Connect(
-        controller.GetOutputPort("arm_torque_commanded"), h.ports["arm_torque_commanded"]
-    )
     return target
 
 

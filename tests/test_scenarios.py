@@ -121,4 +121,5 @@ def test_pose_error_sampling_is_seeded_and_bounded():
 
 
 def test_default_scenario_is_valid():
-    Scenario().validate()
+    scenario = Scenario()
+    assert scenario.validate() is scenario, "validate() must return the scenario itself"

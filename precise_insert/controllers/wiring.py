@@ -21,6 +21,41 @@ from precise_insert.controllers.hybrid import add_hybrid_force_impedance_control
 from precise_insert.controllers.impedance import add_cartesian_impedance_controller
 
 
+def add_arm_controller(
+    *,
+    builder: DiagramBuilder,
+    station,
+    kind: str,
+    gains,
+    control_period: float,
+    q_posture: np.ndarray | None = None,
+):
+    """Add an arm controller ("impedance" or "hybrid") and connect it to the station.
+
+    Connects ``robot_state_measured`` and ``arm_torque_commanded``; the caller
+    drives ``X_WE_desired`` (and, for the hybrid, ``F_E_W_measured``).
+    """
+    adders = {
+        "impedance": add_cartesian_impedance_controller,
+        "hybrid": add_hybrid_force_impedance_controller,
+    }
+    if kind not in adders:
+        raise ValueError(f"arm controller kind must be one of {tuple(adders)}, got {kind!r}")
+    ctrl = adders[kind](
+        builder=builder,
+        plant=station.plant,
+        frame_E=station.frame_E,
+        gains=gains,
+        control_period=control_period,
+        model_instance=station.robot_instance,
+        q_posture=q_posture,
+    )
+    ports = station.ports
+    builder.Connect(ports["robot_state_measured"], ctrl.GetInputPort("robot_state_measured"))
+    builder.Connect(ctrl.GetOutputPort("arm_torque_commanded"), ports["arm_torque_commanded"])
+    return ctrl
+
+
 def add_default_controller(
     *,
     builder: DiagramBuilder,
@@ -52,28 +87,24 @@ def add_default_controller(
             builder.Connect(src.get_output_port(), ports["arm_torque_commanded"])
             return src
         if kind in ("default", "impedance"):
-            ctrl = add_cartesian_impedance_controller(
+            ctrl = add_arm_controller(
                 builder=builder,
-                plant=station.plant,
-                frame_E=station.frame_E,
+                station=station,
+                kind="impedance",
                 gains=cfg.impedance,
                 control_period=h,
-                model_instance=station.robot_instance,
             )
         elif kind == "hybrid":
-            ctrl = add_hybrid_force_impedance_controller(
+            ctrl = add_arm_controller(
                 builder=builder,
-                plant=station.plant,
-                frame_E=station.frame_E,
+                station=station,
+                kind="hybrid",
                 gains=cfg.hybrid,
                 control_period=h,
-                model_instance=station.robot_instance,
             )
             builder.Connect(ports["F_E_W_true"], ctrl.GetInputPort("F_E_W_measured"))
         else:
             raise ValueError(f"controller.kind {kind!r} does not drive an arm")
-        builder.Connect(ports["robot_state_measured"], ctrl.GetInputPort("robot_state_measured"))
-        builder.Connect(ctrl.GetOutputPort("arm_torque_commanded"), ports["arm_torque_commanded"])
         if connect_desired:
             ctx = station.plant.CreateDefaultContext()
             X0 = station.plant.CalcRelativeTransform(

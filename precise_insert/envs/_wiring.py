@@ -12,11 +12,6 @@ from precise_insert.scenarios import Scenario
 from precise_insert.station import StationHandles
 
 
-def _connect_arm(builder: DiagramBuilder, h: StationHandles, ctrl) -> None:
-    builder.Connect(h.ports["robot_state_measured"], ctrl.GetInputPort("robot_state_measured"))
-    builder.Connect(ctrl.GetOutputPort("arm_torque_commanded"), h.ports["arm_torque_commanded"])
-
-
 def _require(h: StationHandles, kind: str, what: str) -> None:
     if h.robot_kind != kind:
         raise ValueError(f"{what} needs a scenario with robot.kind {kind!r}, got {h.robot_kind!r}")
@@ -24,38 +19,34 @@ def _require(h: StationHandles, kind: str, what: str) -> None:
 
 def add_impedance(builder: DiagramBuilder, h: StationHandles, scenario: Scenario):
     """Cartesian impedance (seed 002 eq 5); the env drives ``X_WE_desired``."""
-    from precise_insert.controllers.impedance import add_cartesian_impedance_controller
+    from precise_insert.controllers.wiring import add_arm_controller
 
     _require(h, "arm", "the impedance controller")
-    ctrl = add_cartesian_impedance_controller(
+    ctrl = add_arm_controller(
         builder=builder,
-        plant=h.plant,
-        frame_E=h.frame_E,
+        station=h,
+        kind="impedance",
         gains=scenario.controller.impedance,
         control_period=scenario.control_period,
-        model_instance=h.robot_instance,
         q_posture=h.q0,
     )
-    _connect_arm(builder, h, ctrl)
     inputs = {"X_WE_desired": ctrl.GetInputPort("X_WE_desired")}
     return ctrl, inputs, None, []
 
 
 def add_hybrid(builder: DiagramBuilder, h: StationHandles, scenario: Scenario):
     """Hybrid force/impedance (seed 004); the env drives ``X_WE_desired`` and ``F_E_E_desired``."""
-    from precise_insert.controllers.hybrid import add_hybrid_force_impedance_controller
+    from precise_insert.controllers.wiring import add_arm_controller
 
     _require(h, "arm", "the hybrid controller")
-    ctrl = add_hybrid_force_impedance_controller(
+    ctrl = add_arm_controller(
         builder=builder,
-        plant=h.plant,
-        frame_E=h.frame_E,
+        station=h,
+        kind="hybrid",
         gains=scenario.controller.hybrid,
         control_period=scenario.control_period,
-        model_instance=h.robot_instance,
         q_posture=h.q0,
     )
-    _connect_arm(builder, h, ctrl)
     inputs = {
         "X_WE_desired": ctrl.GetInputPort("X_WE_desired"),
         "F_E_E_desired": ctrl.GetInputPort("F_E_E_desired"),
@@ -102,19 +93,17 @@ def add_blend_impedance(builder: DiagramBuilder, h: StationHandles, scenario: Sc
     hole frame's (E aligned with H).
     """
     from precise_insert.controllers.blend import add_decaying_blend
-    from precise_insert.controllers.impedance import add_cartesian_impedance_controller
+    from precise_insert.controllers.wiring import add_arm_controller
 
     _require(h, "arm", "the blend + impedance controller")
-    ctrl = add_cartesian_impedance_controller(
+    ctrl = add_arm_controller(
         builder=builder,
-        plant=h.plant,
-        frame_E=h.frame_E,
+        station=h,
+        kind="impedance",
         gains=scenario.controller.impedance,
         control_period=scenario.control_period,
-        model_instance=h.robot_instance,
         q_posture=h.q0,
     )
-    _connect_arm(builder, h, ctrl)
     blend = add_decaying_blend(
         builder=builder,
         config=scenario.controller.blend,
