@@ -32,7 +32,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def _linear_gmr():
-    from precise_insert.learning.gmm_gmr import GmrPolicy
+    from precise_insert.policies.gmr import GmrPolicy
 
     B = np.diag([-1e-5, -1e-5, 1e-5])
     cov = np.block([[B @ B.T + 1e-14 * np.eye(3), B], [B.T, np.eye(3)]])

@@ -3,7 +3,7 @@
 1. Record ``--demo-episodes`` (4, as in seed 001) scripted force-guided
    demonstrations on the continuous stage-step env (episode seeds ``--seed``,
    ``--seed + 1``, …), or read them from ``--demos FILE``.
-2. Fit :class:`~precise_insert.learning.gmm_gmr.GmrPolicy` on the samples
+2. Fit :class:`~precise_insert.policies.gmr.GmrPolicy` on the samples
    (s = [f_x, f_y, f_z] in N, a = [d_x, d_y, d_z] in m): k-means
    initialisation, EM and the smallest BIC over K = 1..``--k-max``.
 3. Run the GMR policy alone — InsertionEnv with base policy "gmr" and a zero
@@ -71,7 +71,7 @@ def _check_args(args: argparse.Namespace) -> None:
 
 
 def _demonstrations(args, name: str, overrides: list[str], seed: int):
-    from precise_insert.learning import demos
+    from precise_insert import demos
 
     if args.demos:
         recorded = demos.load_demonstrations(args.demos)
@@ -95,7 +95,7 @@ def _demonstrations(args, name: str, overrides: list[str], seed: int):
 
 def _episode(env, seed: int, act) -> dict:
     """One episode; ``act(obs, info) -> action``; radial force from the observation."""
-    from precise_insert.learning.demos import forces_from_observation
+    from precise_insert.envs.observation import forces_from_observation
 
     obs_cfg = env.config.observation
     obs, info = env.reset(seed=seed)
@@ -137,7 +137,8 @@ def _evaluate(env, seeds: list[int], act) -> tuple[list[dict], float]:
 
 
 def _demonstrator_rows(name, overrides, args, seeds):
-    from precise_insert.learning import demos
+    from precise_insert import demos
+    from precise_insert.envs.observation import depth_from_observation, forces_from_observation
 
     env = demos.make_demo_env(
         demos.CONTINUOUS_ENV_ID,
@@ -150,8 +151,8 @@ def _demonstrator_rows(name, overrides, args, seeds):
     cfg = env.config.observation
 
     def act(obs, info):
-        f = demos.forces_from_observation(obs, cfg)
-        step = demonstrator.act(f, demos.depth_from_observation(obs, cfg))
+        f = forces_from_observation(obs, cfg)
+        step = demonstrator.act(f, depth_from_observation(obs, cfg))
         return np.clip(step / scale, -1.0, 1.0).astype(np.float32)
 
     rows, wall = _evaluate(env, seeds, act)
@@ -163,7 +164,7 @@ def run(args: argparse.Namespace, scenario) -> dict:
     """Record, fit, evaluate (see the module docstring)."""
     from precise_insert.configs.envs import InsertionEnvConfig
     from precise_insert.envs.insertion import InsertionEnv
-    from precise_insert.learning.gmm_gmr import GmrPolicy
+    from precise_insert.policies.gmr import GmrPolicy
 
     _check_args(args)
     name = args.scenario or "pin_header"

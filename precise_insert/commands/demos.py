@@ -2,7 +2,7 @@
 
 ``demos record --scenario pin_header --episodes 4 --out FILE.npz [--env ID]``
 runs the scripted force-guided demonstrator of the task
-(:mod:`precise_insert.learning.demos`) for seeded episodes (``--seed`` is the
+(:mod:`precise_insert.demos`) for seeded episodes (``--seed`` is the
 first episode's seed) and writes the transitions atomically to FILE.npz.
 ``demos show --out FILE.npz`` loads (and so validates) a file and prints the
 same summary. The environment defaults to the seed-000 discrete env for
@@ -34,7 +34,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def _env_id(requested: str | None, scenario_name: str) -> str:
-    from precise_insert.learning.demos import CONTINUOUS_ENV_ID, DISCRETE_ENV_ID
+    from precise_insert.demos import CONTINUOUS_ENV_ID, DISCRETE_ENV_ID
 
     if requested is None:
         return DISCRETE_ENV_ID if scenario_name == "micro_peg" else CONTINUOUS_ENV_ID
@@ -47,7 +47,7 @@ def _env_id(requested: str | None, scenario_name: str) -> str:
 
 
 def _record(args: argparse.Namespace, scenario) -> dict:
-    from precise_insert.learning import demos
+    from precise_insert import demos
 
     if args.scenario_file:
         raise ValueError(
@@ -95,7 +95,7 @@ def run(args: argparse.Namespace, scenario) -> dict:
     """Record (``record``) or load and summarise (``show``) a demonstration file."""
     if args.action == "record":
         return _record(args, scenario)
-    from precise_insert.learning.demos import load_demonstrations
+    from precise_insert.demos import load_demonstrations
 
     result = load_demonstrations(args.out).summary()
     result.update(action="show", out=str(args.out))

@@ -24,7 +24,9 @@ from pydrake.systems.framework import BasicVector, DiagramBuilder, LeafSystem
 from precise_insert.configs.controllers import DiscreteActionConfig
 
 NUM_ACTIONS = 5
-_SIGNS = np.array(
+# Sign of each entry of [x, y, z, θx, θy] per action (the table above): the one
+# copy of seed 000's action table; the demonstrators read it too.
+ACTION_SIGNS = np.array(
     [
         [0, 0, -1, 0, 0],
         [1, 0, -1, -1, 0],
@@ -34,6 +36,7 @@ _SIGNS = np.array(
     ],
     dtype=float,
 )
+ACTION_SIGNS.setflags(write=False)
 
 
 class DiscreteActionSet:
@@ -67,7 +70,7 @@ class DiscreteActionSet:
         """(5,) [d_x, d_y, d_z, θ_x, θ_y] of action ``index`` (m, rad), signed."""
         if not isinstance(index, (int, np.integer)) or not 0 <= index < NUM_ACTIONS:
             raise ValueError(f"action index must be an int in [0, {NUM_ACTIONS}), got {index!r}")
-        a = _SIGNS[index] * self._scale
+        a = ACTION_SIGNS[index] * self._scale
         a[2] *= self.modulation(reward)
         return a
 

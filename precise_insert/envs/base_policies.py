@@ -15,7 +15,7 @@ applies base + residual by fixing the controller inputs for one policy period.
   (a numeric Parameter). The base action reported is a_ct − P_t at the
   policy step, in units of the residual limit.
 - :class:`GmrBase` (seed 001): the stage target moves by a_in + residual per
-  step, a_in = Π(s) from a fitted :class:`~precise_insert.learning.gmm_gmr.GmrPolicy`
+  step, a_in = Π(s) from a fitted :class:`~precise_insert.policies.gmr.GmrPolicy`
   with s = [f_x, f_y, f_z], the force of the observed contact wrench on the
   part in W (N), and a = [d_x, d_y, d_z], the stage target increment (m);
   the stage admittance controller tracks the target compliantly.
@@ -31,6 +31,7 @@ from pydrake.math import RigidTransform
 from precise_insert.configs.envs import InsertionEnvConfig
 from precise_insert.envs import _wiring
 from precise_insert.envs._core import StationSim
+from precise_insert.policies.gmr import GmrPolicy
 
 
 class _Base:
@@ -141,8 +142,6 @@ class GmrBase(_Base):
     add_controller = staticmethod(_wiring.add_admittance)
 
     def __init__(self, cfg: InsertionEnvConfig, scenario, policy) -> None:
-        from precise_insert.learning.gmm_gmr import GmrPolicy
-
         if policy is None:
             if not cfg.gmr_policy_path:
                 raise ValueError(

@@ -11,7 +11,7 @@ wrench on the part (``scenario.estimation.wrench_source``) in W, N and N·m,
 and the depth of the tip below the hole's top face, m — rescaled linearly by
 ``config.state_scale`` and returned as float32 in [−10, 10].
 
-Reward: seed 000 eq 8, ``learning.rewards.log_ratio_force_reward`` of the
+Reward: seed 000 eq 8, ``rewards.log_ratio_force_reward`` of the
 radial force √(F_x² + F_y²) of the observed wrench.
 
 Terminations: "inserted" at ``insertion_depth`` (with
@@ -31,7 +31,8 @@ from precise_insert.controllers.discrete_actions import NUM_ACTIONS, DiscreteAct
 from precise_insert.envs import _wiring
 from precise_insert.envs._core import build_station_sim, load_env_scenario, policy_period
 from precise_insert.envs.episode import JamDetector
-from precise_insert.learning.rewards import log_ratio_force_reward
+from precise_insert.envs.observation import DISCRETE_STATE_NAMES
+from precise_insert.rewards import log_ratio_force_reward
 
 _OBS_CLIP = 10.0
 
@@ -71,6 +72,11 @@ class DiscreteInsertionEnv(gym.Env):
         self._steps = 0
         self._needs_reset = True
         self.np_random, _ = gym.utils.seeding.np_random(cfg.seed)
+
+    @property
+    def observation_names(self) -> tuple[str, ...]:
+        """Name of each state entry (before division by ``state_scale``)."""
+        return DISCRETE_STATE_NAMES
 
     @property
     def sim(self):

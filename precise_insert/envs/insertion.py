@@ -11,7 +11,7 @@ newest frame last when ``history`` > 1): the contact wrench on the part from
 the pose error P_gc − P_t to the *assumed* goal, in W; the depth of the tip.
 
 Reward: seed 002's sparse reward, ``step_reward`` per step and
-``success_reward`` on the inserting step (``learning.rewards.sparse_reward``).
+``success_reward`` on the inserting step (``rewards.sparse_reward``).
 
 Info: ``base_action`` — the base action at the returned state, in action
 units (residual learners add it; physical units in ``base_action_si``);
@@ -30,8 +30,13 @@ from precise_insert.configs.envs import InsertionEnvConfig
 from precise_insert.envs._core import build_station_sim, load_env_scenario, policy_period
 from precise_insert.envs.base_policies import make_base
 from precise_insert.envs.episode import JamDetector, check_action, check_termination
-from precise_insert.envs.observation import History, frame_size, observation_frame
-from precise_insert.learning.rewards import SparseRewardParams, sparse_reward
+from precise_insert.envs.observation import (
+    History,
+    frame_size,
+    observation_frame,
+    observation_names,
+)
+from precise_insert.rewards import SparseRewardParams, sparse_reward
 
 
 class InsertionEnv(gym.Env):
@@ -74,6 +79,11 @@ class InsertionEnv(gym.Env):
         self._needs_reset = True
         self._last_obs = np.zeros(size, np.float32)
         self.np_random, _ = gym.utils.seeding.np_random(cfg.seed)
+
+    @property
+    def observation_names(self) -> tuple[str, ...]:
+        """Name of each observation entry (before scaling); ``name[t-k]`` with a history."""
+        return tuple(observation_names(self.config.observation))
 
     @property
     def sim(self):

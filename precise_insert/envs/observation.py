@@ -1,4 +1,12 @@
-"""Observation helpers: wrench axis selection, scaling, history stacking."""
+"""Observation layout, in one place: wrench axis selection, scaling, history, names, decoding.
+
+An InsertionEnv frame is the selected wrench entries (about Eo, in W, in the
+order of :data:`WRENCH_INDEX`), the pose error ``e_x, e_y, e_z`` (P_gc − P_t,
+W) and ``depth``, each divided by its scale; a history of h frames is stacked
+oldest first. A DiscreteInsertionEnv state is :data:`DISCRETE_STATE_NAMES`,
+a SkillEnv observation :data:`SKILL_OBSERVATION_NAMES`. Each env exposes its
+names as ``env.unwrapped.observation_names``.
+"""
 
 from collections import deque
 
@@ -6,12 +14,21 @@ import numpy as np
 
 from precise_insert.configs.envs import ObservationConfig
 
-_WRENCH_INDEX = {"all": [0, 1, 2, 3, 4, 5], "force": [3, 4, 5], "xy": [3, 4, 0, 1]}
+# Entries of the Drake-order wrench [τx, τy, τz, fx, fy, fz] per
+# ObservationConfig.wrench_axes ("xy" is seed 004's [fx, fy, τx, τy]).
+WRENCH_INDEX = {"all": (0, 1, 2, 3, 4, 5), "force": (3, 4, 5), "xy": (3, 4, 0, 1)}
+DRAKE_WRENCH_NAMES = ("tau_x", "tau_y", "tau_z", "f_x", "f_y", "f_z")
+DISCRETE_STATE_NAMES = ("F_x", "F_y", "F_z", "M_x", "M_y", "M_z", "P_z")
+# SkillEnv (seed 003 eq 5): p_ideal, then ô = [F_xy, F_z, p_e] at these sample lags.
+SKILL_LAGS = (0, 4, 8, 12, 16)
+SKILL_OBSERVATION_NAMES = ("p_ideal_x", "p_ideal_y", "p_ideal_z") + tuple(
+    f"{n}[t-{lag}]" for lag in SKILL_LAGS for n in ("F_xy", "F_z", "p_e_x", "p_e_y", "p_e_z")
+)
 
 
 def frame_size(cfg: ObservationConfig) -> int:
     """Entries of one (un-stacked) observation frame."""
-    n = len(_WRENCH_INDEX[cfg.wrench_axes]) if cfg.wrench else 0
+    n = len(WRENCH_INDEX[cfg.wrench_axes]) if cfg.wrench else 0
     return n + (3 if cfg.pose_error else 0) + (1 if cfg.depth else 0)
 
 
@@ -32,7 +49,7 @@ def observation_frame(
     """
     parts = []
     if cfg.wrench:
-        idx = _WRENCH_INDEX[cfg.wrench_axes]
+        idx = list(WRENCH_INDEX[cfg.wrench_axes])
         scale = np.array([cfg.torque_scale] * 3 + [cfg.force_scale] * 3)
         parts.append(np.asarray(F_E_W, dtype=float)[idx] / scale[idx])
     if cfg.pose_error:
@@ -43,6 +60,60 @@ def observation_frame(
     if not np.all(np.isfinite(frame)):
         raise FloatingPointError(f"non-finite observation {frame!r}")
     return np.clip(frame, -cfg.clip, cfg.clip).astype(np.float32)
+
+
+def wrench_names(wrench_axes: str) -> tuple[str, ...]:
+    """Names of the wrench entries of a frame for ``wrench_axes`` ("all", "force", "xy")."""
+    return tuple(DRAKE_WRENCH_NAMES[i] for i in WRENCH_INDEX[wrench_axes])
+
+
+def frame_names(cfg: ObservationConfig) -> list[str]:
+    """Names of the entries of one (un-stacked) frame, in order."""
+    names = list(wrench_names(cfg.wrench_axes)) if cfg.wrench else []
+    names += ["e_x", "e_y", "e_z"] if cfg.pose_error else []
+    names += ["depth"] if cfg.depth else []
+    return names
+
+
+def observation_names(cfg: ObservationConfig) -> list[str]:
+    """Names of the entries of the stacked observation: ``name[t-k]``, oldest first.
+
+    With a history of 1 the names are the frame's names unchanged.
+    """
+    frame = frame_names(cfg)
+    if cfg.history == 1:
+        return frame
+    return [f"{n}[t-{cfg.history - 1 - i}]" for i in range(cfg.history) for n in frame]
+
+
+def forces_from_observation(observation: np.ndarray, cfg: ObservationConfig) -> np.ndarray:
+    """The contact force on the part in W, N, (3,), from an InsertionEnv observation.
+
+    Undoes the scaling of the newest frame (the last one of the history).
+    Precision is that of the float32 observation; values beyond the
+    observation clip saturate.
+
+    Raises:
+        ValueError: the layout holds no [f_x, f_y, f_z] (wrench off or "xy").
+    """
+    if not cfg.wrench or cfg.wrench_axes == "xy":
+        raise ValueError(
+            "env.observation must include the force [f_x, f_y, f_z] (wrench true, wrench_axes "
+            f"'all' or 'force'), got wrench={cfg.wrench!r}, wrench_axes={cfg.wrench_axes!r}"
+        )
+    frame = np.asarray(observation, dtype=float).reshape(-1)[-frame_size(cfg) :]
+    start = wrench_names(cfg.wrench_axes).index("f_x")
+    return frame[start : start + 3] * cfg.force_scale
+
+
+def depth_from_observation(observation: np.ndarray, cfg: ObservationConfig) -> float | None:
+    """Depth of the tip below the hole's top face, m, from an InsertionEnv observation.
+
+    None when the layout has no depth entry (the last entry of each frame).
+    """
+    if not cfg.depth:
+        return None
+    return float(np.asarray(observation, dtype=float).reshape(-1)[-1]) * cfg.position_scale
 
 
 class History:

@@ -28,7 +28,7 @@ observed wrench, W) and the tip position (m), sampled every
 ideal hole position (so p_ideal is the zero vector, kept for the layout).
 Forces are divided by ``force_scale``, positions by ``position_scale``.
 
-Reward: ``learning.rewards.distance_reward`` of the tip's planar distance to
+Reward: ``rewards.distance_reward`` of the tip's planar distance to
 the true hole centre after the skill. Terminations: "inserted" when the
 slide finds the hole (seed 003's search-phase transition; with
 ``join_after_found`` a push skill must then reach ``success_depth``, else
@@ -49,11 +49,12 @@ from precise_insert.configs.envs import SkillEnvConfig
 from precise_insert.controllers.skills import SkillObservation, SkillSpec, run_skill_sequence
 from precise_insert.envs import _wiring
 from precise_insert.envs._core import build_station_sim, load_env_scenario
-from precise_insert.learning.rewards import distance_out_of_zone, distance_reward
+from precise_insert.envs.observation import SKILL_LAGS, SKILL_OBSERVATION_NAMES
+from precise_insert.rewards import distance_out_of_zone, distance_reward
 from precise_insert.scenarios import sample_initial_pose_error
 from precise_insert.station import initial_X_HE
 
-LAGS = (0, 4, 8, 12, 16)
+LAGS = SKILL_LAGS
 OBS_SIZE = 3 + 5 * len(LAGS)
 _OBS_CLIP = 20.0
 _RANGES = (
@@ -112,6 +113,11 @@ class SkillEnv(gym.Env):
         self._last = np.zeros(OBS_SIZE, np.float32)
         self._X_cmd = RigidTransform()
         self.np_random, _ = gym.utils.seeding.np_random(cfg.seed)
+
+    @property
+    def observation_names(self) -> tuple[str, ...]:
+        """Name of each observation entry (before scaling), seed 003 eq 5."""
+        return SKILL_OBSERVATION_NAMES
 
     @property
     def sim(self):

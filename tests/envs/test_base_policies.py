@@ -6,7 +6,7 @@ from gymnasium.utils.env_checker import check_env
 
 from precise_insert.configs.envs import InsertionEnvConfig
 from precise_insert.envs.insertion import InsertionEnv
-from precise_insert.learning.gmm_gmr import GmrPolicy
+from precise_insert.policies.gmr import GmrPolicy
 
 A_FREE = np.array([0.0, 0.0, -20e-6])  # GMR step at zero force, m
 GAIN = 1e-5  # m/N: d_x = -GAIN·f_x by construction of the mixture

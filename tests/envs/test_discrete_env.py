@@ -8,7 +8,7 @@ from gymnasium.utils.env_checker import check_env
 
 from precise_insert.configs.envs import DiscreteEnvConfig
 from precise_insert.envs.discrete import DiscreteInsertionEnv
-from precise_insert.learning.rewards import log_ratio_force_reward
+from precise_insert.rewards import log_ratio_force_reward
 
 
 @pytest.fixture(scope="module")

@@ -6,7 +6,8 @@ from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import ConstantVectorSource, VectorLogSink
 
-from precise_insert.learning.gmm_gmr import GmrPolicy, GmrPolicySystem
+from precise_insert.policies.gmr import GmrPolicy
+from precise_insert.policies.gmr_system import GmrPolicySystem
 
 
 @pytest.fixture(scope="module")

@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 from scipy.stats import multivariate_normal
 
-from precise_insert.learning.gmm_gmr import GmrPolicy
+from precise_insert.policies.gmr import GmrPolicy
 
 TRUE_W = np.array([0.2, 0.3, 0.5])
 TRUE_MU = np.array([[-4.0, 0.0], [0.0, 3.0], [4.0, -1.0]])  # columns: a, s
@@ -253,10 +253,10 @@ def test_predict_bad_state():
 
 def test_module_keeps_torch_out():
     code = (
-        "import sys, precise_insert.learning as L; "
+        "import sys, precise_insert.rewards as R, precise_insert.policies.gmr as G; "
         "assert not {'torch', 'sklearn', 'pydrake'} & set(sys.modules), 'heavy import'; "
-        "L.GmrPolicy, L.make_reward; "
-        "assert 'torch' not in sys.modules, 'gmm_gmr imported torch'"
+        "G.GmrPolicy, R.make_reward; "
+        "assert 'torch' not in sys.modules, 'gmr imported torch'"
     )
     res = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
     assert res.returncode == 0, res.stderr

@@ -5,7 +5,7 @@ import math
 import numpy as np
 import pytest
 
-from precise_insert.learning import rewards as R
+from precise_insert import rewards as R
 
 # ---------------------------------------------------------------- seed 000
 

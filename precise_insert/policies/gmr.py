@@ -23,7 +23,8 @@ Responsibilities are computed in log space (log-sum-exp), and states more
 than 1e6 standard deviations from the data mean are clipped there, so
 prediction returns finite values for any finite state.
 
-This module imports numpy, scipy, scikit-learn and pydrake; never torch.
+This module imports numpy, scipy and scikit-learn; never torch. The Drake
+system form is :class:`~precise_insert.policies.gmr_system.GmrPolicySystem`.
 """
 
 from __future__ import annotations
@@ -34,13 +35,12 @@ from pathlib import Path
 
 import numpy as np
 from numpy.typing import ArrayLike
-from pydrake.systems.framework import BasicVector, Context, LeafSystem
 from scipy.linalg import cho_factor, cho_solve, solve_triangular
 from scipy.special import logsumexp
 
 from precise_insert.atomic import write_npz_atomically
 
-__all__ = ["GmrPolicy", "GmrPolicySystem", "FORMAT_VERSION"]
+__all__ = ["GmrPolicy", "FORMAT_VERSION"]
 
 FORMAT_VERSION = 1
 _Z_CLIP = 1e6  # standard deviations; keeps Mahalanobis distances finite
@@ -484,46 +484,3 @@ class GmrPolicy:
             )
         except (TypeError, ValueError) as err:
             raise ValueError(f"{target}: field {err}") from err
-
-
-class GmrPolicySystem(LeafSystem):
-    """Drake system wrapping a :class:`GmrPolicy`: a = Π(s), direct feedthrough.
-
-    .. pydrake_system::
-
-        name: GmrPolicySystem
-        input_ports:
-        - s
-        output_ports:
-        - a
-
-    Stateless: the output is a pure function of the input, so there is no
-    Context state; the mixture parameters are fixed at construction.
-
-    Args:
-        policy: the fitted policy.
-        clip: clip actions to the demonstrated range (see ``GmrPolicy.predict``).
-    """
-
-    def __init__(self, policy: GmrPolicy, *, clip: bool = True) -> None:
-        super().__init__()
-        if not isinstance(policy, GmrPolicy):
-            raise TypeError(f"policy must be a GmrPolicy, got {policy!r}")
-        self._policy = policy
-        self._clip = bool(clip)
-        self._s_port = self.DeclareVectorInputPort("s", policy.dim_s)
-        self._a_port = self.DeclareVectorOutputPort(
-            "a", policy.dim_a, self._calc_a, prerequisites_of_calc={self._s_port.ticket()}
-        )
-
-    def get_s_input_port(self):
-        """Input port ``s``: state, (dim_s,), data units."""
-        return self._s_port
-
-    def get_a_output_port(self):
-        """Output port ``a``: action, (dim_a,), data units."""
-        return self._a_port
-
-    def _calc_a(self, context: Context, output: BasicVector) -> None:
-        s = self._s_port.Eval(context)
-        output.SetFromVector(self._policy.predict(s, clip=self._clip))

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from precise_insert.cli import main
-from precise_insert.learning.demos import load_demonstrations
+from precise_insert.demos import load_demonstrations
 
 FAST = ["--set", "peg.num_pins=1", "--set", "robot.standoff=5e-5", "--set", "insertion_depth=3e-4"]
 
@@ -78,7 +78,7 @@ def test_bench_gmr_policy_json(recorded, capsys, tmp_path):
     assert 0.0 <= result["success_rate"] <= 1.0
     row = result["rows"][0]
     assert row["seed"] == 1000 and row["steps"] >= 1 and row["max_radial_force_N"] >= 0.0
-    from precise_insert.learning.gmm_gmr import GmrPolicy
+    from precise_insert.policies.gmr import GmrPolicy
 
     assert GmrPolicy.load(policy).n_components == result["gmm_components"]
     assert main([*bench, "--episodes", "0"]) == 2

@@ -6,21 +6,19 @@ import math
 import numpy as np
 import pytest
 
-from precise_insert.learning.demos import (
+from precise_insert.demos import (
     CONTINUOUS_ENV_ID,
     DISCRETE_ENV_ID,
     DiscreteDemonstrator,
     DiscreteDemoParams,
     StageStepDemonstrator,
     StageStepDemoParams,
-    depth_from_observation,
-    forces_from_observation,
     load_demonstrations,
     make_demo_env,
-    observation_names,
     record_demonstrations,
     save_demonstrations,
 )
+from precise_insert.envs.observation import depth_from_observation, forces_from_observation
 
 # A fast pin_header: one pin, 50 µm standoff, inserted at 0.3 mm (~0.15 s per step).
 FAST_PIN = ["peg.num_pins=1", "robot.standoff=5e-5", "insertion_depth=3e-4"]
@@ -106,14 +104,23 @@ def test_discrete_demonstrator_moves_along_the_radial_force(force, index):
     assert DiscreteDemonstrator().act(np.array(force)) == index
 
 
-def test_discrete_sign_table_matches_the_env_action_set():
+def test_discrete_demonstrator_scores_with_the_env_action_table():
     from precise_insert.configs.controllers import DiscreteActionConfig
     from precise_insert.controllers.discrete_actions import DiscreteActionSet
-    from precise_insert.learning.demos import _DISCRETE_SIGNS
 
+    # Seed 000's table [d_x, d_y, θ_x, θ_y] as printed in the paper (§IV-C).
+    paper = np.array(
+        [[0, 0, 0, 0], [1, 0, -1, 0], [-1, 0, 1, 0], [0, 1, 0, -1], [0, -1, 0, 1]], dtype=float
+    )
     table = np.array([DiscreteActionSet(DiscreteActionConfig()).action_vector(i) for i in range(5)])
-    assert np.array_equal(np.sign(table[:, [0, 1, 3, 4]]), _DISCRETE_SIGNS), table
+    assert np.array_equal(np.sign(table[:, [0, 1, 3, 4]]), paper), table
     assert np.all(table[:, 2] < 0), "seed 000: every action descends"
+    demo = DiscreteDemonstrator()
+    p = demo.params
+    force, moment = np.array([0.02, -0.05, 1.0]), np.array([3e-4, 7e-4])
+    g = np.array([0.02, -0.05, 0.0, 0.0]) / p.radial_force_threshold
+    g[2:] = moment / p.moment_threshold
+    np.testing.assert_allclose(demo.scores(force, moment), paper @ g, err_msg="scores != table @ g")
 
 
 @pytest.mark.parametrize(
@@ -173,7 +180,7 @@ def test_transitions_are_in_the_env_format(pin_env, pin_demos):
     # seed 002's sparse reward of the env: +100 on the inserting step, −1 otherwise.
     expected = np.where(np.isin(np.arange(n), ends), 100.0, -1.0)
     assert np.array_equal(d.rewards, expected), d.rewards
-    assert d.meta["observation_names"] == observation_names(pin_env)
+    assert d.meta["observation_names"] == list(pin_env.unwrapped.observation_names)
     assert d.meta["observation_names"][3:6] == ["f_x", "f_y", "f_z"]
     assert d.meta["scenario_overrides"] == FAST_PIN
     assert json.loads(d.meta["demonstrator_params"])["step_down"] == 40e-6
@@ -306,7 +313,7 @@ def test_save_rejects_bad_path(pin_demos, tmp_path):
 
 
 def test_gmr_fitted_on_demonstrations_steps_down_at_zero_force(pin_demos):
-    from precise_insert.learning.gmm_gmr import GmrPolicy
+    from precise_insert.policies.gmr import GmrPolicy
 
     states, actions = pin_demos.gmr_data()
     assert states.shape == actions.shape == (pin_demos.num_transitions, 3)

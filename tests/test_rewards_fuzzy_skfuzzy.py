@@ -17,7 +17,7 @@ import itertools
 import numpy as np
 import pytest
 
-from precise_insert.learning import rewards as R
+from precise_insert import rewards as R
 
 skfuzzy = pytest.importorskip("skfuzzy")
 ctrl = pytest.importorskip("skfuzzy.control")
