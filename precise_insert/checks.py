@@ -1,11 +1,14 @@
 """Argument checks shared by every config and builder.
 
 Each check raises TypeError (wrong kind) or ValueError (impossible value)
-with the dotted field name and the bad value quoted, and returns nothing
-else. This module imports nothing from the package, so every layer may use it.
+with the dotted field name and the bad value quoted; the array checks return
+the checked array. This module imports nothing from the package (numpy only),
+so every layer may use it.
 """
 
 import math
+
+import numpy as np
 
 
 def number(name: str, value: object) -> float:
@@ -43,12 +46,6 @@ def seed(name: str, value: object) -> None:
         raise ValueError(f"{name} must be a non-negative integer, got {value!r}")
 
 
-def one_of(name: str, value: object, choices: tuple) -> None:
-    """``value`` is one of ``choices``."""
-    if value not in choices:
-        raise ValueError(f"{name} must be one of {choices}, got {value!r}")
-
-
 def vector(name: str, value: object, size: int, *, positive_entries: bool = False) -> None:
     """A list/tuple of ``size`` finite numbers, each >= 0 (or > 0)."""
     if not isinstance(value, (list, tuple)) or len(value) != size:
@@ -56,6 +53,73 @@ def vector(name: str, value: object, size: int, *, positive_entries: bool = Fals
     check = positive if positive_entries else non_negative
     for i, v in enumerate(value):
         check(f"{name}[{i}]", v)
+
+
+def boolean(name: str, value: object) -> None:
+    """``value`` is True or False (not 0/1)."""
+    if not isinstance(value, bool):
+        raise TypeError(f"{name} must be true or false, got {value!r}")
+
+
+def non_negative_entries(name: str, values: object, size: int) -> None:
+    """``size`` finite numbers, each >= 0 (a list or an array)."""
+    v = np.asarray(values, dtype=float)
+    if v.shape != (size,) or not np.all(np.isfinite(v)) or np.any(v < 0):
+        raise ValueError(f"{name} must be {size} finite values >= 0, got {values!r}")
+
+
+def positive_entries(name: str, values: object) -> None:
+    """A flat list of finite numbers, each > 0 (empty allowed)."""
+    v = np.asarray(values, dtype=float)
+    if v.ndim != 1 or not np.all(np.isfinite(v)) or np.any(v <= 0):
+        raise ValueError(f"{name} must be a list of finite values > 0 (or empty), got {values!r}")
+
+
+def spd_matrix(name: str, matrix: object, size: int) -> np.ndarray:
+    """``matrix`` as a float array; it must be a finite size×size SPD matrix.
+
+    Args:
+        name: dotted field name used in the error message.
+        matrix: nested list or array, shape (size, size).
+        size: expected side length.
+    """
+    m = np.asarray(matrix, dtype=float)
+    if m.shape != (size, size) or not np.all(np.isfinite(m)):
+        raise ValueError(f"{name} must be a finite {size}x{size} matrix, got {matrix!r}")
+    if not np.allclose(m, m.T, rtol=1e-9, atol=1e-12):
+        raise ValueError(f"{name} must be symmetric positive definite, got {matrix!r}")
+    if np.min(np.linalg.eigvalsh(m)) <= 0.0:
+        raise ValueError(f"{name} must be symmetric positive definite, got {matrix!r}")
+    return m
+
+
+def finite_array(name: str, value: object) -> np.ndarray:
+    """``value`` as a float array (any shape); every entry finite."""
+    try:
+        arr = np.asarray(value, dtype=float)
+    except (TypeError, ValueError) as err:
+        raise TypeError(f"{name} must be numeric, got {value!r}") from err
+    if not np.all(np.isfinite(arr)):
+        raise ValueError(f"{name} must be finite, got {value!r}")
+    return arr
+
+
+def non_negative_array(name: str, value: object) -> np.ndarray:
+    """``value`` as a float array (any shape); every entry finite and >= 0."""
+    arr = finite_array(name, value)
+    if np.any(arr < 0.0):
+        raise ValueError(f"{name} must be >= 0, got {value!r}")
+    return arr
+
+
+def bool_array(name: str, value: object) -> np.ndarray:
+    """``value`` as a bool array (any shape); numbers must be 0 or 1."""
+    arr = np.asarray(value)
+    if arr.dtype != bool:
+        if not np.issubdtype(arr.dtype, np.number) or not np.all(np.isin(arr, (0, 1))):
+            raise TypeError(f"{name} must be boolean (or 0/1), got {value!r}")
+        arr = arr.astype(bool)
+    return arr
 
 
 def instance(name: str, value: object, kind: type) -> None:

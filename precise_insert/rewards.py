@@ -34,6 +34,8 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike
 
+from precise_insert import checks
+
 __all__ = [
     "DistanceRewardParams",
     "DistanceReward",
@@ -71,43 +73,6 @@ __all__ = [
 # ----------------------------------------------------------------------------
 
 
-def _as_finite(name: str, value: ArrayLike) -> np.ndarray:
-    """Return ``value`` as a float array; ValueError naming ``name`` if not finite."""
-    try:
-        arr = np.asarray(value, dtype=float)
-    except (TypeError, ValueError) as err:
-        raise TypeError(f"{name} must be numeric, got {value!r}") from err
-    if not np.all(np.isfinite(arr)):
-        raise ValueError(f"{name} must be finite, got {value!r}")
-    return arr
-
-
-def _nonnegative(name: str, value: ArrayLike) -> np.ndarray:
-    arr = _as_finite(name, value)
-    if np.any(arr < 0.0):
-        raise ValueError(f"{name} must be >= 0, got {value!r}")
-    return arr
-
-
-def _as_bool(name: str, value: ArrayLike) -> np.ndarray:
-    arr = np.asarray(value)
-    if arr.dtype != bool:
-        if not np.issubdtype(arr.dtype, np.number) or not np.all(np.isin(arr, (0, 1))):
-            raise TypeError(f"{name} must be boolean (or 0/1), got {value!r}")
-        arr = arr.astype(bool)
-    return arr
-
-
-def _check_positive(owner: str, name: str, value: float) -> None:
-    if not (isinstance(value, (int, float)) and np.isfinite(value) and value > 0.0):
-        raise ValueError(f"{owner}.{name} must be a finite number > 0, got {value!r}")
-
-
-def _check_finite(owner: str, name: str, value: float) -> None:
-    if not (isinstance(value, (int, float)) and np.isfinite(value)):
-        raise ValueError(f"{owner}.{name} must be a finite number, got {value!r}")
-
-
 # ----------------------------------------------------------------------------
 # seed 000, eq 8: log-ratio radial-force reward and step modulation K = e^r
 # ----------------------------------------------------------------------------
@@ -129,18 +94,19 @@ class LogRatioRewardParams:
     delta: float = 0.020
     beta: float = 1.0
 
-    def validate(self) -> None:
+    def validate(self) -> LogRatioRewardParams:
         """Raise ValueError naming the field on an impossible value."""
-        _check_positive("LogRatioRewardParams", "F_T", self.F_T)
-        _check_finite("LogRatioRewardParams", "delta", self.delta)
+        checks.positive("LogRatioRewardParams.F_T", self.F_T)
+        checks.number("LogRatioRewardParams.delta", self.delta)
         if self.delta < 0.0:
             raise ValueError(f"LogRatioRewardParams.delta must be >= 0, got {self.delta!r}")
-        _check_positive("LogRatioRewardParams", "beta", self.beta)
+        checks.positive("LogRatioRewardParams.beta", self.beta)
+        return self
 
 
 def radial_force(f_x: ArrayLike, f_y: ArrayLike) -> np.ndarray:
     """Radial force F_R = sqrt(f_x² + f_y²), N; inputs in N, broadcast."""
-    return np.hypot(_as_finite("f_x", f_x), _as_finite("f_y", f_y))
+    return np.hypot(checks.finite_array("f_x", f_x), checks.finite_array("f_y", f_y))
 
 
 def log_ratio_force_reward(
@@ -165,7 +131,7 @@ def log_ratio_force_reward(
     """
     p = LogRatioRewardParams() if params is None else params
     p.validate()
-    f_r = _nonnegative("f_radial", f_radial)
+    f_r = checks.non_negative_array("f_radial", f_radial)
     with np.errstate(divide="ignore"):
         ratio_low = np.where(f_r > 0.0, p.F_T / np.where(f_r > 0.0, f_r, 1.0), np.inf)
     positive = np.minimum(1.0, np.log1p(p.beta * ratio_low))
@@ -175,7 +141,7 @@ def log_ratio_force_reward(
 
 def step_modulation(reward: ArrayLike) -> np.ndarray:
     """Seed 000's insertion step-length factor K = e^r, elementwise (dimensionless)."""
-    return np.exp(_as_finite("reward", reward))
+    return np.exp(checks.finite_array("reward", reward))
 
 
 # ----------------------------------------------------------------------------
@@ -246,7 +212,7 @@ class FuzzyRewardParams:
         """Upper end of the axial-feed range, m."""
         return float(self.d_z_peaks[-1])
 
-    def validate(self) -> None:
+    def validate(self) -> FuzzyRewardParams:
         """Raise ValueError naming the field on an impossible value."""
         _check_peaks("f_r_peaks", self.f_r_peaks)
         _check_peaks("d_z_peaks", self.d_z_peaks)
@@ -267,6 +233,7 @@ class FuzzyRewardParams:
             raise ValueError(
                 f"FuzzyRewardParams.rule_table entries must lie in [-1, 0], got {self.rule_table!r}"
             )
+        return self
 
 
 def fuzzy_memberships(x: ArrayLike, peaks: Sequence[float]) -> np.ndarray:
@@ -303,7 +270,9 @@ def fuzzy_firing_strengths(
     """
     p = FuzzyRewardParams() if params is None else params
     p.validate()
-    f_r, dz = np.broadcast_arrays(_as_finite("f_radial", f_radial), _as_finite("d_z", d_z))
+    f_r, dz = np.broadcast_arrays(
+        checks.finite_array("f_radial", f_radial), checks.finite_array("d_z", d_z)
+    )
     mu_f = fuzzy_memberships(np.clip(f_r, 0.0, p.f_r_max), p.f_r_peaks)
     mu_d = fuzzy_memberships(np.clip(dz, 0.0, p.d_z_max), p.d_z_peaks)
     return np.minimum(mu_f[..., :, None], mu_d[..., None, :])
@@ -333,7 +302,7 @@ def fuzzy_reward(
         Reward in [−1, 0] of the broadcast shape.
     """
     p = FuzzyRewardParams() if params is None else params
-    _nonnegative("f_radial", f_radial)
+    checks.non_negative_array("f_radial", f_radial)
     zeta = fuzzy_firing_strengths(f_radial, d_z, p)
     table = np.asarray(p.rule_table, dtype=float)
     total = zeta.sum(axis=(-2, -1))
@@ -354,7 +323,7 @@ class HierarchicalRewardParams:
     k_max: int = 50
     fuzzy: FuzzyRewardParams = field(default_factory=FuzzyRewardParams)
 
-    def validate(self) -> None:
+    def validate(self) -> HierarchicalRewardParams:
         """Raise ValueError naming the field on an impossible value."""
         if isinstance(self.k_max, bool) or not isinstance(self.k_max, (int, np.integer)):
             raise ValueError(f"HierarchicalRewardParams.k_max must be an int, got {self.k_max!r}")
@@ -365,6 +334,7 @@ class HierarchicalRewardParams:
                 f"HierarchicalRewardParams.fuzzy must be a FuzzyRewardParams, got {self.fuzzy!r}"
             )
         self.fuzzy.validate()
+        return self
 
 
 def hierarchical_violation(
@@ -382,8 +352,8 @@ def hierarchical_violation(
     """
     p = HierarchicalRewardParams() if params is None else params
     p.validate()
-    f_r = _nonnegative("f_radial", f_radial)
-    ks = _nonnegative("k", k)
+    f_r = checks.non_negative_array("f_radial", f_radial)
+    ks = checks.non_negative_array("k", k)
     return (f_r > p.fuzzy.f_r_max) | (ks > p.k_max)
 
 
@@ -414,8 +384,8 @@ def hierarchical_reward(
     """
     p = HierarchicalRewardParams() if params is None else params
     violation = hierarchical_violation(f_radial, k, p)
-    done = _as_bool("success", success)
-    r1 = 1.0 - _as_finite("k", k) / p.k_max
+    done = checks.bool_array("success", success)
+    r1 = 1.0 - checks.finite_array("k", k) / p.k_max
     r2 = fuzzy_reward(f_radial, d_z, p.fuzzy)
     return np.where(violation, -1.0, np.where(done, r1, r2))
 
@@ -437,14 +407,15 @@ class SparseRewardParams:
     step: float = -1.0
     success: float = 100.0
 
-    def validate(self) -> None:
+    def validate(self) -> SparseRewardParams:
         """Raise ValueError naming the field on an impossible value."""
-        _check_finite("SparseRewardParams", "step", self.step)
-        _check_finite("SparseRewardParams", "success", self.success)
+        checks.number("SparseRewardParams.step", self.step)
+        checks.number("SparseRewardParams.success", self.success)
         if self.success <= self.step:
             raise ValueError(
                 f"SparseRewardParams.success must exceed step ({self.step!r}), got {self.success!r}"
             )
+        return self
 
 
 SEED002_SPARSE = SparseRewardParams(step=-1.0, success=100.0)
@@ -463,7 +434,7 @@ def sparse_reward(success: ArrayLike, params: SparseRewardParams | None = None) 
     """
     p = SEED002_SPARSE if params is None else params
     p.validate()
-    return np.where(_as_bool("success", success), float(p.success), float(p.step))
+    return np.where(checks.bool_array("success", success), float(p.success), float(p.step))
 
 
 # ----------------------------------------------------------------------------
@@ -482,9 +453,10 @@ class DistanceRewardParams:
 
     K: float = 0.070
 
-    def validate(self) -> None:
+    def validate(self) -> DistanceRewardParams:
         """Raise ValueError naming the field on an impossible value."""
-        _check_positive("DistanceRewardParams", "K", self.K)
+        checks.positive("DistanceRewardParams.K", self.K)
+        return self
 
 
 def distance_reward(d_xy: ArrayLike, params: DistanceRewardParams | None = None) -> np.ndarray:
@@ -499,14 +471,14 @@ def distance_reward(d_xy: ArrayLike, params: DistanceRewardParams | None = None)
     """
     p = DistanceRewardParams() if params is None else params
     p.validate()
-    return np.expm1(-2.0 * _nonnegative("d_xy", d_xy) / p.K)
+    return np.expm1(-2.0 * checks.non_negative_array("d_xy", d_xy) / p.K)
 
 
 def distance_out_of_zone(d_xy: ArrayLike, params: DistanceRewardParams | None = None) -> np.ndarray:
     """True where the tip left seed 003's termination zone (d_xy > K)."""
     p = DistanceRewardParams() if params is None else params
     p.validate()
-    return _nonnegative("d_xy", d_xy) > p.K
+    return checks.non_negative_array("d_xy", d_xy) > p.K
 
 
 # ----------------------------------------------------------------------------
@@ -526,10 +498,11 @@ class PoseRewardParams:
     sigma_P: float = 0.015
     sigma_R: float = 0.7
 
-    def validate(self) -> None:
+    def validate(self) -> PoseRewardParams:
         """Raise ValueError naming the field on an impossible value."""
-        _check_positive("PoseRewardParams", "sigma_P", self.sigma_P)
-        _check_positive("PoseRewardParams", "sigma_R", self.sigma_R)
+        checks.positive("PoseRewardParams.sigma_P", self.sigma_P)
+        checks.positive("PoseRewardParams.sigma_R", self.sigma_R)
+        return self
 
 
 def pose_error_norms(p_TE: ArrayLike, R_TE: ArrayLike) -> tuple[np.ndarray, np.ndarray]:
@@ -548,8 +521,8 @@ def pose_error_norms(p_TE: ArrayLike, R_TE: ArrayLike) -> tuple[np.ndarray, np.n
     """
     from scipy.spatial.transform import Rotation
 
-    p = _as_finite("p_TE", p_TE)
-    R = _as_finite("R_TE", R_TE)
+    p = checks.finite_array("p_TE", p_TE)
+    R = checks.finite_array("R_TE", R_TE)
     if p.shape[-1:] != (3,):
         raise ValueError(f"p_TE must have shape (..., 3), got shape {p.shape}")
     if R.shape[-2:] != (3, 3):
@@ -575,8 +548,8 @@ def pose_reward(
     """
     p = PoseRewardParams() if params is None else params
     p.validate()
-    dp = _nonnegative("position_error", position_error)
-    dr = _nonnegative("rotation_error", rotation_error)
+    dp = checks.non_negative_array("position_error", position_error)
+    dr = checks.non_negative_array("rotation_error", rotation_error)
     return 0.5 * (np.exp(-dr / p.sigma_R) + np.exp(-dp / p.sigma_P)) - 1.0
 
 
@@ -689,7 +662,7 @@ class WeightedSum:
         for i, pair in enumerate(self.terms):
             if not (isinstance(pair, tuple) and len(pair) == 2 and callable(pair[1])):
                 raise TypeError(f"WeightedSum.terms[{i}] must be (weight, callable), got {pair!r}")
-            _check_finite("WeightedSum", f"terms[{i}].weight", pair[0])
+            checks.number(f"WeightedSum.terms[{i}].weight", pair[0])
 
     @property
     def signals(self) -> tuple[str, ...]:

@@ -17,16 +17,16 @@ happened with the trajectory of X_HE, so that benchmarks can measure travel
 and penetration geometrically.
 """
 
-import time
 from dataclasses import dataclass, field
 
 import numpy as np
 from pydrake.math import RigidTransform
 from pydrake.systems.analysis import Simulator
-from pydrake.systems.framework import BasicVector, DiagramBuilder, EventStatus, LeafSystem
+from pydrake.systems.framework import BasicVector, DiagramBuilder, LeafSystem
 
 from precise_insert.checks import non_negative as _non_negative
 from precise_insert.checks import positive as _positive
+from precise_insert.run_monitor import InsertionMonitor, run_monitored
 from precise_insert.scenarios import InitialPoseError, Scenario
 from precise_insert.station import StationHandles, add_insertion_station
 
@@ -61,7 +61,7 @@ class StageStrategyGains:
     slow_zone: float = 0.1e-3
     slow_depth: float = 0.3e-3
 
-    def validate(self) -> None:
+    def validate(self) -> "StageStrategyGains":
         for name in ("push_force", "axial_gain", "max_speed", "force_limit", "contact_speed"):
             value = getattr(self, name)
             if not np.isfinite(value) or value <= 0:
@@ -70,6 +70,7 @@ class StageStrategyGains:
             value = getattr(self, name)
             if not np.isfinite(value) or value < 0:
                 raise ValueError(f"strategy.{name} must be >= 0, got {value!r}")
+        return self
 
 
 class StageForceGuidedInsertion(LeafSystem):
@@ -166,7 +167,7 @@ def stage_strategy_step(q_cmd, tare, wrench, depth, *, p_SE, insertion_depth, ga
     q = np.array(q_cmd, dtype=float)
     delta = np.asarray(wrench, dtype=float) - np.asarray(tare, dtype=float)
     torque_S, force_S = delta[:3], delta[3:]
-    torque_tip = torque_S - _cross(p_SE, force_S)
+    torque_tip = torque_S - cross3(p_SE, force_S)
     push = 0.0 if depth >= insertion_depth else gains.push_force
     step = gains.axial_gain * (push - force_S[2])
     slow = -gains.slow_zone < depth < gains.slow_depth
@@ -179,8 +180,8 @@ def stage_strategy_step(q_cmd, tare, wrench, depth, *, p_SE, insertion_depth, ga
     return q
 
 
-def _cross(a, b) -> np.ndarray:
-    # np.cross costs tens of µs on 3-vectors; this runs every control step.
+def cross3(a, b) -> np.ndarray:
+    """a × b of two 3-vectors, (3,) (np.cross costs tens of µs on 3-vectors)."""
     return np.array(
         [a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]]
     )
@@ -367,11 +368,20 @@ def _descent_profile(z0, z_end, fast, slow, zone, ramp, dt=1e-3):
     return np.array(t), np.array(z), np.array(v)
 
 
-def add_arm_strategy(builder, h: StationHandles, scenario: Scenario):
-    """Add the arm's built-in strategy (impedance controller + descent target).
+def add_arm_strategy(builder, h: StationHandles, scenario: Scenario, *, target=None):
+    """Add the arm's built-in strategy (impedance controller + a target source).
+
+    Args:
+        builder: the builder holding the station ``h``.
+        h: StationHandles (an arm station).
+        scenario: the Scenario (impedance gains, control period, depths).
+        target: the system that sets the controller's target: a LeafSystem
+            with output ports ``X_WE_desired`` (abstract RigidTransform) and
+            ``V_WE_desired`` (6, Drake order [ω; v], rad/s, m/s), not yet in
+            ``builder``; None = the built-in :class:`ArmDescentTarget`.
 
     Returns:
-        The ArmDescentTarget, whose outputs feed the controller.
+        The target system (added to ``builder``), whose outputs feed the controller.
     """
     from precise_insert.controllers.wiring import add_arm_controller
 
@@ -388,8 +398,8 @@ def add_arm_strategy(builder, h: StationHandles, scenario: Scenario):
     # (S_z · overdrive) once the part bottoms out or jams.
     k_z = float(gains.stiffness[5][5])
     overdrive = ARM_PUSH_FORCE / k_z
-    target = builder.AddSystem(
-        ArmDescentTarget(
+    if target is None:
+        target = ArmDescentTarget(
             X_WH=h.X_WH,
             z0=scenario.robot.standoff,
             z_end=-(scenario.insertion_depth + overdrive),
@@ -397,7 +407,7 @@ def add_arm_strategy(builder, h: StationHandles, scenario: Scenario):
             slow_speed=ARM_INSERTION_SPEED,
             slow_zone=1e-3,
         )
-    )
+    builder.AddSystem(target)
     builder.Connect(target.GetOutputPort("X_WE_desired"), controller.GetInputPort("X_WE_desired"))
     builder.Connect(target.GetOutputPort("V_WE_desired"), controller.GetInputPort("V_WE_desired"))
     return target
@@ -408,8 +418,6 @@ ARM_PUSH_FORCE = 5.0
 #: Approach and in-hole speeds of the arm strategy's target, m/s.
 ARM_APPROACH_SPEED = 0.01
 ARM_INSERTION_SPEED = 0.004
-#: The monitor checks depth and force every this many plant steps.
-MONITOR_STRIDE = 10
 
 
 def run_insertion(
@@ -427,7 +435,7 @@ def run_insertion(
 
     The trajectory is logged at every plant step; the monitor that ends the
     run (inserted, force limit, non-finite state) looks every
-    ``MONITOR_STRIDE`` steps, so a run ends at most that many steps late.
+    ``run_monitor.MONITOR_STRIDE`` steps, so a run ends at most that many steps late.
 
     Args:
         scenario: validated scenario.
@@ -449,43 +457,21 @@ def run_insertion(
         scenario, seed=seed, meshcat=meshcat, gains=gains, initial_pose_error=initial_pose_error
     )
     simulator = Simulator(diagram)
-    X_WE_port, F_port = h.ports["X_WE"], h.ports["F_E_W_true"]
-    X_HW = h.X_WH.inverse()
-    state = {"inserted_at": None, "reason": "time_limit", "calls": 0}
-
-    def monitor(context):
-        state["calls"] += 1
-        if state["calls"] % MONITOR_STRIDE:
-            return EventStatus.Succeeded()
-        X_HE = X_HW @ X_WE_port.Eval(X_WE_port.get_system().GetMyContextFromRoot(context))
-        F = F_port.Eval(F_port.get_system().GetMyContextFromRoot(context))
-        if not (np.all(np.isfinite(F)) and np.all(np.isfinite(X_HE.translation()))):
-            state["reason"] = "non_finite"
-            return EventStatus.ReachedTermination(diagram, "non-finite state")
-        if np.linalg.norm(F[3:]) > force_limit:
-            state["reason"] = "force_limit"
-            return EventStatus.ReachedTermination(diagram, "force limit")
-        t = context.get_time()
-        if state["inserted_at"] is None and -X_HE.translation()[2] >= scenario.insertion_depth:
-            state["inserted_at"] = t
-        if stop_when_inserted and state["inserted_at"] is not None:
-            if t - state["inserted_at"] >= settle_time:
-                state["reason"] = "inserted"
-                return EventStatus.ReachedTermination(diagram, "inserted")
-        return EventStatus.Succeeded()
-
-    simulator.set_monitor(monitor)
-    simulator.Initialize()
-    start = time.perf_counter()
-    simulator.AdvanceTo(duration)
-    wall = time.perf_counter() - start
+    monitor = InsertionMonitor(
+        diagram=diagram,
+        handles=h,
+        insertion_depth=scenario.insertion_depth,
+        force_limit=force_limit,
+        settle_time=settle_time,
+        stop_when_inserted=stop_when_inserted,
+    )
+    wall = run_monitored(simulator, monitor, duration)
     root = simulator.get_context()
     t_end = root.get_time()
     t, X_HE = part_trajectory(h, loggers["plant_state"].FindLog(root))
     F = loggers["F_E_W_true"].FindLog(root).data().T
-    inserted = state["inserted_at"] is not None
-    if state["reason"] == "time_limit" and inserted:
-        state["reason"] = "inserted"
+    inserted = monitor.inserted_at is not None
+    reason = "inserted" if monitor.reason == "time_limit" and inserted else monitor.reason
     return InsertionRun(
         scenario=scenario.name,
         inserted=inserted,
@@ -494,7 +480,7 @@ def run_insertion(
         sim_time_s=float(t_end),
         wall_time_s=float(wall),
         real_time_factor=float(t_end / wall) if wall > 0 else float("inf"),
-        termination=state["reason"],
+        termination=reason,
         t=t,
         X_HE=X_HE,
         F_E_W=F,

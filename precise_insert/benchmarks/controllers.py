@@ -78,7 +78,7 @@ def _step_cost(scenario_name: str, kind: str, repeats: int) -> float:
     times = []
     for _ in range(repeats):
         t0 = time.perf_counter()
-        ctrl._update(cctx, values)  # the periodic update handler, as the simulator calls it
+        ctrl.calc_discrete_update(cctx, values)  # as the simulator calls it
         times.append(time.perf_counter() - t0)
     return float(np.median(times))
 
@@ -87,8 +87,8 @@ def _allocation_cost(scenario_name: str, repeats: int) -> float:
     """Median wall time of one OSQP allocation with binding limits on the arm, s."""
     from pydrake.systems.framework import DiagramBuilder
 
-    from precise_insert.controllers._arm_model import ArmModel
     from precise_insert.controllers.allocation import TorqueAllocator
+    from precise_insert.controllers.arm_model import ArmModel
     from precise_insert.scenarios import make_scenario
     from precise_insert.station import add_insertion_station
 

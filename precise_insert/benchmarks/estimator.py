@@ -75,12 +75,11 @@ def run(args: argparse.Namespace, scenario) -> dict:
 
 def write_plot(log, path: Path) -> None:
     """Write true vs sensed vs estimated forces (x, z of W) as a PNG, atomically."""
-    import matplotlib
+    from matplotlib.figure import Figure
 
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    fig, axes = plt.subplots(2, 1, sharex=True, figsize=(9, 6))
+    # A bare Figure (no pyplot) renders with Agg without touching the user's backend.
+    fig = Figure(figsize=(9, 6))
+    axes = fig.subplots(2, 1, sharex=True)
     for ax, (axis, label) in zip(axes, ((3, "f_x"), (5, "f_z")), strict=True):
         ax.plot(log.t, log.truth[axis], "k", lw=1.5, label="true (contact results)")
         ax.plot(
@@ -113,7 +112,6 @@ def write_plot(log, path: Path) -> None:
         os.chmod(tmp, 0o644)  # mkstemp creates 0600; the image is for the README
         os.replace(tmp, path)
     finally:
-        plt.close(fig)
         if os.path.exists(tmp):
             os.remove(tmp)
 

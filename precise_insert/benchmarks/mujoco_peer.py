@@ -42,7 +42,7 @@ import numpy as np
 
 from precise_insert.benchmarks.sim import ProbeConfig, Trial, measure
 from precise_insert.scenarios import InitialPoseError, Scenario, sample_initial_pose_error
-from precise_insert.strategies import StageStrategyGains, _cross, stage_strategy_step
+from precise_insert.strategies import StageStrategyGains, cross3, stage_strategy_step
 
 SETTINGS = {
     "default": {"option": "", "solref": None},
@@ -472,7 +472,7 @@ def _contact_wrench(model, data, peg_id: int) -> np.ndarray:
         f_W = frame.T @ local[:3]  # force on geom2 (by geom1)... sign below
         f_on_peg = f_W if b2 == peg_id else -f_W
         total[3:] += f_on_peg
-        total[:3] += _cross(con.pos - p_E, f_on_peg)
+        total[:3] += cross3(con.pos - p_E, f_on_peg)
     return total
 
 

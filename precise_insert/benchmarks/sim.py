@@ -267,9 +267,9 @@ def _insertion_phase(
     simulated until the part has been ``insertion_depth`` deep for
     ``settle_time`` ("settled"), or a time/force limit or a non-finite state."""
     from pydrake.systems.analysis import Simulator
-    from pydrake.systems.framework import EventStatus
 
-    from precise_insert.strategies import MONITOR_STRIDE, build_demo_diagram
+    from precise_insert.run_monitor import MONITOR_STRIDE, InsertionMonitor, run_monitored
+    from precise_insert.strategies import build_demo_diagram
 
     t0 = time.perf_counter()
     diagram, h, strategy, loggers = build_demo_diagram(
@@ -277,60 +277,22 @@ def _insertion_phase(
     )
     simulator = Simulator(diagram)
     build = time.perf_counter() - t0
-    X_port, F_port = h.ports["X_WE"], h.ports["F_E_W_true"]
-    X_HW = h.X_WH.inverse()
-    state = {"calls": 0, "inserted_at": None, "reason": "time_limit"}
-
-    def stop(reason):
-        state["reason"] = reason
-        return EventStatus.ReachedTermination(diagram, reason)
-
-    def monitor(root):
-        state["calls"] += 1
-        if state["calls"] % MONITOR_STRIDE:
-            return EventStatus.Succeeded()
-        X_HE = (X_HW @ X_port.Eval(X_port.get_system().GetMyContextFromRoot(root))).GetAsMatrix4()
-        F = F_port.Eval(F_port.get_system().GetMyContextFromRoot(root))
-        if not (np.all(np.isfinite(X_HE)) and np.all(np.isfinite(F))):
-            return stop("non_finite")
-        if np.linalg.norm(F[3:]) > force_limit:
-            return stop("force_limit")
-        t = root.get_time()
-        if state["inserted_at"] is None and -X_HE[2, 3] >= scenario.insertion_depth:
-            state["inserted_at"] = t
-        if state["inserted_at"] is not None:
-            done = t - state["inserted_at"] >= settle_time
-            return stop("settled") if done else EventStatus.Succeeded()
-        return stop("time_limit") if t >= duration else EventStatus.Succeeded()
-
-    simulator.set_monitor(monitor)
-    simulator.Initialize()
-    t0 = time.perf_counter()
-    simulator.AdvanceTo(duration + settle_time + 2 * MONITOR_STRIDE * scenario.time_step)
-    wall = time.perf_counter() - t0
-    return _Phase(diagram, h, simulator, strategy, loggers, state["reason"], wall, build)
+    monitor = InsertionMonitor(
+        diagram=diagram,
+        handles=h,
+        insertion_depth=scenario.insertion_depth,
+        force_limit=force_limit,
+        settle_time=settle_time,
+        settled_reason="settled",
+        time_limit=duration,
+    )
+    end = duration + settle_time + 2 * MONITOR_STRIDE * scenario.time_step
+    wall = run_monitored(simulator, monitor, end)
+    return _Phase(diagram, h, simulator, strategy, loggers, monitor.reason, wall, build)
 
 
 #: Name the impedance controller gives itself (CartesianImpedanceController).
 _CONTROLLER = "cartesian_impedance_controller"
-
-
-def _replace_arm_target(builder, h, scenario: Scenario, probe_system) -> None:
-    """The demo's arm strategy (``strategies.add_arm_strategy``: the same
-    controller and gains) with its descent target replaced by ``probe_system``,
-    whose output ports carry the target's port names."""
-    from precise_insert.strategies import add_arm_strategy
-
-    target = add_arm_strategy(builder, h, scenario)
-    fed = [
-        (dst, index, src.get_output_port(out).get_name())
-        for (dst, index), (src, out) in builder.connection_map().items()
-        if src is target
-    ]
-    builder.RemoveSystem(target)
-    builder.AddNamedSystem("lateral_probe", probe_system)
-    for dst, index, name in fed:
-        builder.Connect(probe_system.GetOutputPort(name), dst.get_input_port(index))
 
 
 def _copy_state(src_system, src_root, dst_system, dst_root) -> None:
@@ -378,10 +340,12 @@ def _probe_phase(scenario: Scenario, first: _Phase, probe: ProbeConfig) -> _Phas
         source = builder.AddNamedSystem("lateral_probe", StageLateralProbe(q_frozen=q, **ramp))
         builder.Connect(source.get_output_port(), h.ports["stage_position_commanded"])
     else:
+        from precise_insert.strategies import add_arm_strategy
+
         X = first.strategy.GetOutputPort("X_WE_desired").Eval(strategy_context)
-        _replace_arm_target(
-            builder, h, scenario, ArmLateralProbe(X_WE_frozen=X, X_WH=h.X_WH, **ramp)
-        )
+        probe_target = ArmLateralProbe(X_WE_frozen=X, X_WH=h.X_WH, **ramp)
+        probe_target.set_name("lateral_probe")
+        add_arm_strategy(builder, h, scenario, target=probe_target)
         carried.append(_CONTROLLER)
     period = scenario.time_step  # the demo's loggers sample every plant step too
     loggers = {

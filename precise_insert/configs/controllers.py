@@ -13,52 +13,14 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from precise_insert import checks
+
 CONTROLLER_KINDS = ("default", "impedance", "hybrid", "admittance", "zero")
 ALLOCATIONS = ("clip", "qp")
 
 
 def _diag6(values: Sequence[float]) -> list[list[float]]:
     return np.diag(np.asarray(values, dtype=float)).tolist()
-
-
-def check_spd(name: str, matrix, size: int) -> np.ndarray:
-    """Return ``matrix`` as a float array; raise unless it is size×size SPD.
-
-    Args:
-        name: dotted field name used in the error message.
-        matrix: nested list or array, shape (size, size).
-        size: expected side length.
-    """
-    m = np.asarray(matrix, dtype=float)
-    if m.shape != (size, size) or not np.all(np.isfinite(m)):
-        raise ValueError(f"{name} must be a finite {size}x{size} matrix, got {matrix!r}")
-    if not np.allclose(m, m.T, rtol=1e-9, atol=1e-12):
-        raise ValueError(f"{name} must be symmetric positive definite, got {matrix!r}")
-    if np.min(np.linalg.eigvalsh(m)) <= 0.0:
-        raise ValueError(f"{name} must be symmetric positive definite, got {matrix!r}")
-    return m
-
-
-def _check_psd_diag(name: str, values, size: int) -> None:
-    v = np.asarray(values, dtype=float)
-    if v.shape != (size,) or not np.all(np.isfinite(v)) or np.any(v < 0):
-        raise ValueError(f"{name} must be {size} finite values >= 0, got {values!r}")
-
-
-def _nonneg(name: str, value: float) -> None:
-    if not isinstance(value, (int, float)) or not math.isfinite(value) or value < 0:
-        raise ValueError(f"{name} must be a finite number >= 0, got {value!r}")
-
-
-def _positive(name: str, value: float) -> None:
-    if not isinstance(value, (int, float)) or not math.isfinite(value) or value <= 0:
-        raise ValueError(f"{name} must be a finite number > 0, got {value!r}")
-
-
-def _limits(name: str, values: list[float]) -> None:
-    v = np.asarray(values, dtype=float)
-    if v.ndim != 1 or not np.all(np.isfinite(v)) or np.any(v <= 0):
-        raise ValueError(f"{name} must be a list of finite values > 0 (or empty), got {values!r}")
 
 
 @dataclass
@@ -102,15 +64,15 @@ class ImpedanceGains:
 
     def validate(self, prefix: str = "controller.impedance") -> "ImpedanceGains":
         """Raise ValueError naming the field on an impossible value."""
-        check_spd(f"{prefix}.stiffness", self.stiffness, 6)
+        checks.spd_matrix(f"{prefix}.stiffness", self.stiffness, 6)
         if len(self.damping):
-            check_spd(f"{prefix}.damping", self.damping, 6)
-        _nonneg(f"{prefix}.damping_ratio", self.damping_ratio)
-        _nonneg(f"{prefix}.damping_refresh_tolerance", self.damping_refresh_tolerance)
-        _nonneg(f"{prefix}.nullspace_stiffness", self.nullspace_stiffness)
-        _nonneg(f"{prefix}.nullspace_damping", self.nullspace_damping)
-        _limits(f"{prefix}.torque_limit", self.torque_limit)
-        _nonneg(f"{prefix}.torque_rate_limit", self.torque_rate_limit)
+            checks.spd_matrix(f"{prefix}.damping", self.damping, 6)
+        checks.non_negative(f"{prefix}.damping_ratio", self.damping_ratio)
+        checks.non_negative(f"{prefix}.damping_refresh_tolerance", self.damping_refresh_tolerance)
+        checks.non_negative(f"{prefix}.nullspace_stiffness", self.nullspace_stiffness)
+        checks.non_negative(f"{prefix}.nullspace_damping", self.nullspace_damping)
+        checks.positive_entries(f"{prefix}.torque_limit", self.torque_limit)
+        checks.non_negative(f"{prefix}.torque_rate_limit", self.torque_rate_limit)
         if self.allocation not in ALLOCATIONS:
             raise ValueError(
                 f"{prefix}.allocation must be one of {ALLOCATIONS}, got {self.allocation!r}"
@@ -196,13 +158,13 @@ class HybridGains:
             "nullspace_damping",
             "torque_rate_limit",
         ):
-            _nonneg(f"{prefix}.{name}", getattr(self, name))
-        _positive(f"{prefix}.force_limit", self.force_limit)
-        _positive(f"{prefix}.integrator_limit", self.integrator_limit)
-        _check_psd_diag(f"{prefix}.stiffness", self.stiffness, 6)
+            checks.non_negative(f"{prefix}.{name}", getattr(self, name))
+        checks.positive(f"{prefix}.force_limit", self.force_limit)
+        checks.positive(f"{prefix}.integrator_limit", self.integrator_limit)
+        checks.non_negative_entries(f"{prefix}.stiffness", self.stiffness, 6)
         if not (0.0 < self.tilt_limit <= math.pi):
             raise ValueError(f"{prefix}.tilt_limit must be in (0, π] rad, got {self.tilt_limit!r}")
-        _limits(f"{prefix}.torque_limit", self.torque_limit)
+        checks.positive_entries(f"{prefix}.torque_limit", self.torque_limit)
         if self.allocation not in ALLOCATIONS:
             raise ValueError(
                 f"{prefix}.allocation must be one of {ALLOCATIONS}, got {self.allocation!r}"
@@ -240,8 +202,8 @@ class AdmittanceGains:
                 raise ValueError(
                     f"{prefix}.{name} must be 6 finite values > 0, got {getattr(self, name)!r}"
                 )
-        _check_psd_diag(f"{prefix}.stiffness", self.stiffness, 6)
-        _check_psd_diag(f"{prefix}.damping", self.damping, 6)
+        checks.non_negative_entries(f"{prefix}.stiffness", self.stiffness, 6)
+        checks.non_negative_entries(f"{prefix}.damping", self.damping, 6)
         return self
 
 
@@ -270,7 +232,7 @@ class BlendConfig:
         c = np.asarray(self.clip, dtype=float)
         if c.shape != (3,) or not np.all(np.isfinite(c)) or np.any(c <= 0):
             raise ValueError(f"{prefix}.clip must be 3 finite values > 0, got {self.clip!r}")
-        _positive(f"{prefix}.horizon", self.horizon)
+        checks.positive(f"{prefix}.horizon", self.horizon)
         return self
 
 
@@ -301,7 +263,7 @@ class DiscreteActionConfig:
     def validate(self, prefix: str = "controller.discrete") -> "DiscreteActionConfig":
         """Raise ValueError naming the field on an impossible value."""
         for name in ("d_x", "d_y", "d_z", "theta_x", "theta_y", "k_min", "k_max"):
-            _positive(f"{prefix}.{name}", getattr(self, name))
+            checks.positive(f"{prefix}.{name}", getattr(self, name))
         if self.k_min > self.k_max:
             raise ValueError(f"{prefix}.k_min {self.k_min!r} must not exceed k_max {self.k_max!r}")
         return self
@@ -374,8 +336,8 @@ class SkillConfig:
             "found_depth",
             "success_depth",
         ):
-            _positive(f"{prefix}.{name}", getattr(self, name))
-        _nonneg(f"{prefix}.slide_tilt_time", self.slide_tilt_time)
+            checks.positive(f"{prefix}.{name}", getattr(self, name))
+        checks.non_negative(f"{prefix}.slide_tilt_time", self.slide_tilt_time)
         for name in ("slide_tilt", "pivot_angle"):
             v = getattr(self, name)
             if not isinstance(v, (int, float)) or not abs(v) < math.pi / 2:
@@ -408,7 +370,7 @@ class ControllerConfig:
     discrete: DiscreteActionConfig = field(default_factory=DiscreteActionConfig)
     skills: SkillConfig = field(default_factory=SkillConfig)
 
-    def validate(self) -> None:
+    def validate(self) -> "ControllerConfig":
         """Raise ValueError naming the field on an impossible value."""
         if self.kind not in CONTROLLER_KINDS:
             raise ValueError(
@@ -420,3 +382,4 @@ class ControllerConfig:
         self.blend.validate()
         self.discrete.validate()
         self.skills.validate()
+        return self

@@ -30,6 +30,8 @@ Defaults and where they come from:
 import math
 from dataclasses import dataclass, field
 
+from precise_insert import checks
+
 WRENCH_SOURCES = ("true", "sensed", "estimated")
 _SENSOR_SWITCHES = (
     "saturation_enabled",
@@ -39,29 +41,6 @@ _SENSOR_SWITCHES = (
     "drift_enabled",
     "latency_enabled",
 )
-
-
-def _check_number(name: str, value: object) -> float:
-    if isinstance(value, bool) or not isinstance(value, (int, float)):
-        raise TypeError(f"{name} must be a number, got {value!r}")
-    if not math.isfinite(value):
-        raise ValueError(f"{name} must be finite, got {value!r}")
-    return float(value)
-
-
-def _check_positive(name: str, value: object) -> None:
-    if _check_number(name, value) <= 0:
-        raise ValueError(f"{name} must be > 0, got {value!r}")
-
-
-def _check_non_negative(name: str, value: object) -> None:
-    if _check_number(name, value) < 0:
-        raise ValueError(f"{name} must be >= 0, got {value!r}")
-
-
-def _check_bool(name: str, value: object) -> None:
-    if not isinstance(value, bool):
-        raise TypeError(f"{name} must be true or false, got {value!r}")
 
 
 @dataclass
@@ -105,11 +84,11 @@ class SensorConfig:
     drift_enabled: bool = True
     latency_enabled: bool = True
 
-    def validate(self, prefix: str = "estimation.sensor") -> None:
+    def validate(self, prefix: str = "estimation.sensor") -> "SensorConfig":
         """Raise ValueError/TypeError naming the dotted field and its value."""
-        _check_positive(f"{prefix}.period", self.period)
+        checks.positive(f"{prefix}.period", self.period)
         for name in ("force_range", "torque_range", "force_resolution", "torque_resolution"):
-            _check_positive(f"{prefix}.{name}", getattr(self, name))
+            checks.positive(f"{prefix}.{name}", getattr(self, name))
         for name in (
             "force_noise_std",
             "torque_noise_std",
@@ -117,13 +96,14 @@ class SensorConfig:
             "drift_torque_std",
             "latency",
         ):
-            _check_non_negative(f"{prefix}.{name}", getattr(self, name))
+            checks.non_negative(f"{prefix}.{name}", getattr(self, name))
         if not isinstance(self.bias, (list, tuple)) or len(self.bias) != 6:
             raise ValueError(f"{prefix}.bias must have 6 entries, got {self.bias!r}")
         for i, value in enumerate(self.bias):
-            _check_number(f"{prefix}.bias[{i}]", value)
+            checks.number(f"{prefix}.bias[{i}]", value)
         for name in _SENSOR_SWITCHES:
-            _check_bool(f"{prefix}.{name}", getattr(self, name))
+            checks.boolean(f"{prefix}.{name}", getattr(self, name))
+        return self
 
     @property
     def latency_steps(self) -> int:
@@ -148,20 +128,21 @@ class LowpassConfig:
     cutoff_hz: float = 50.0
     period: float = 1e-3
 
-    def validate(self, prefix: str = "estimation.lowpass") -> None:
+    def validate(self, prefix: str = "estimation.lowpass") -> "LowpassConfig":
         """Raise ValueError/TypeError naming the dotted field and its value."""
         if isinstance(self.order, bool) or not isinstance(self.order, int):
             raise TypeError(f"{prefix}.order must be an integer, got {self.order!r}")
         if not 1 <= self.order <= 12:
             raise ValueError(f"{prefix}.order must be in [1, 12], got {self.order!r}")
-        _check_positive(f"{prefix}.period", self.period)
-        _check_positive(f"{prefix}.cutoff_hz", self.cutoff_hz)
+        checks.positive(f"{prefix}.period", self.period)
+        checks.positive(f"{prefix}.cutoff_hz", self.cutoff_hz)
         nyquist = 0.5 / self.period
         if self.cutoff_hz >= nyquist:
             raise ValueError(
                 f"{prefix}.cutoff_hz must be below the Nyquist frequency {nyquist!r} Hz "
                 f"(period {self.period!r} s), got {self.cutoff_hz!r}"
             )
+        return self
 
 
 @dataclass
@@ -228,27 +209,28 @@ class ObserverConfig:
     friction_coulomb: list[float] = field(default_factory=list)
     friction_stribeck_velocity: float = 0.01
 
-    def validate(self, prefix: str = "estimation.observer") -> None:
+    def validate(self, prefix: str = "estimation.observer") -> "ObserverConfig":
         """Raise ValueError/TypeError naming the dotted field and its value."""
-        _check_positive(f"{prefix}.period", self.period)
-        _check_positive(f"{prefix}.momentum_gain", self.momentum_gain)
+        checks.positive(f"{prefix}.period", self.period)
+        checks.positive(f"{prefix}.momentum_gain", self.momentum_gain)
         if self.momentum_gain * self.period >= 1.0:
             raise ValueError(
                 f"{prefix}.momentum_gain·period must be < 1 for a stable discrete observer, "
                 f"got {self.momentum_gain!r}·{self.period!r}"
             )
-        _check_non_negative(f"{prefix}.ekf_momentum_process_std", self.ekf_momentum_process_std)
-        _check_positive(f"{prefix}.ekf_torque_process_std", self.ekf_torque_process_std)
-        _check_positive(f"{prefix}.ekf_measurement_std", self.ekf_measurement_std)
-        _check_non_negative(f"{prefix}.ekf_force_process_std", self.ekf_force_process_std)
-        _check_non_negative(f"{prefix}.ekf_moment_process_std", self.ekf_moment_process_std)
-        _check_non_negative(f"{prefix}.ekf_torque_noise_std", self.ekf_torque_noise_std)
-        _check_non_negative(f"{prefix}.ekf_velocity_noise_std", self.ekf_velocity_noise_std)
-        _check_bool(f"{prefix}.ekf_use_positions", self.ekf_use_positions)
-        _check_positive(f"{prefix}.ekf_position_noise_std", self.ekf_position_noise_std)
-        _check_non_negative(f"{prefix}.ekf_position_process_std", self.ekf_position_process_std)
-        _check_non_negative(f"{prefix}.pinv_damping", self.pinv_damping)
+        checks.non_negative(f"{prefix}.ekf_momentum_process_std", self.ekf_momentum_process_std)
+        checks.positive(f"{prefix}.ekf_torque_process_std", self.ekf_torque_process_std)
+        checks.positive(f"{prefix}.ekf_measurement_std", self.ekf_measurement_std)
+        checks.non_negative(f"{prefix}.ekf_force_process_std", self.ekf_force_process_std)
+        checks.non_negative(f"{prefix}.ekf_moment_process_std", self.ekf_moment_process_std)
+        checks.non_negative(f"{prefix}.ekf_torque_noise_std", self.ekf_torque_noise_std)
+        checks.non_negative(f"{prefix}.ekf_velocity_noise_std", self.ekf_velocity_noise_std)
+        checks.boolean(f"{prefix}.ekf_use_positions", self.ekf_use_positions)
+        checks.positive(f"{prefix}.ekf_position_noise_std", self.ekf_position_noise_std)
+        checks.non_negative(f"{prefix}.ekf_position_process_std", self.ekf_position_process_std)
+        checks.non_negative(f"{prefix}.pinv_damping", self.pinv_damping)
         self._validate_friction(prefix)
+        return self
 
     def _validate_friction(self, prefix: str) -> None:
         for name in ("friction_viscous", "friction_coulomb"):
@@ -256,13 +238,13 @@ class ObserverConfig:
             if not isinstance(values, (list, tuple)):
                 raise TypeError(f"{prefix}.{name} must be a list of numbers, got {values!r}")
             for i, value in enumerate(values):
-                _check_non_negative(f"{prefix}.{name}[{i}]", value)
+                checks.non_negative(f"{prefix}.{name}[{i}]", value)
         if len(self.friction_viscous) != len(self.friction_coulomb):
             raise ValueError(
                 f"{prefix}.friction_viscous and {prefix}.friction_coulomb must have the same "
                 f"length, got {self.friction_viscous!r} and {self.friction_coulomb!r}"
             )
-        _check_positive(f"{prefix}.friction_stribeck_velocity", self.friction_stribeck_velocity)
+        checks.positive(f"{prefix}.friction_stribeck_velocity", self.friction_stribeck_velocity)
 
 
 @dataclass
@@ -282,7 +264,7 @@ class EstimationConfig:
     lowpass: LowpassConfig = field(default_factory=LowpassConfig)
     observer: ObserverConfig = field(default_factory=ObserverConfig)
 
-    def validate(self) -> None:
+    def validate(self) -> "EstimationConfig":
         """Raise ValueError/TypeError naming the dotted field and its value."""
         if self.wrench_source not in WRENCH_SOURCES:
             raise ValueError(
@@ -292,3 +274,4 @@ class EstimationConfig:
         self.sensor.validate("estimation.sensor")
         self.lowpass.validate("estimation.lowpass")
         self.observer.validate("estimation.observer")
+        return self

@@ -29,8 +29,8 @@ from pydrake.multibody.plant import MultibodyPlant
 from pydrake.multibody.tree import Frame, ModelInstanceIndex
 from pydrake.systems.framework import BasicVector, LeafSystem
 
-from precise_insert.controllers._arm_model import ArmModel, ArmTerms
 from precise_insert.controllers.allocation import TorqueAllocator
+from precise_insert.controllers.arm_model import ArmModel, ArmTerms
 from precise_insert.controllers.limits import torque_bounds
 
 _CACHE_KEY = "damping_cache"
@@ -117,7 +117,7 @@ class ArmTorqueController(LeafSystem):
         self._sat_index = self.DeclareDiscreteState(1)
         self._dual_index = self.DeclareDiscreteState(n)  # OSQP box duals (warm start)
         self._fail_index = self.DeclareDiscreteState(2)  # [failed last update, count]
-        self.DeclarePeriodicDiscreteUpdateEvent(self._h, 0.0, self._update)
+        self.DeclarePeriodicDiscreteUpdateEvent(self._h, 0.0, self.calc_discrete_update)
         self.DeclareStateOutputPort("arm_torque_commanded", self._tau_index)
         self.DeclareStateOutputPort("torque_saturated", self._sat_index)
         self.DeclareStateOutputPort("allocation_failed", self._fail_index)
@@ -145,7 +145,7 @@ class ArmTorqueController(LeafSystem):
         """(6, 6) damping: from the Context's cache while the robot stays within tolerance.
 
         ``compute(terms)`` gives the exact matrix; a freshly computed one is
-        left in ``terms.extras`` for ``_update`` to store.
+        left in ``terms.extras`` for ``calc_discrete_update`` to store.
         """
         if self._cache_index is None or terms.q is None:
             return compute(terms)
@@ -226,7 +226,13 @@ class ArmTorqueController(LeafSystem):
         terms.extras[_ALLOCATION_KEY] = result
         return result.u, result.saturated, terms, q, v
 
-    def _update(self, context, discrete_state) -> None:
+    def calc_discrete_update(self, context, discrete_state) -> None:
+        """The periodic update handler: the next discrete state of this controller.
+
+        What the Simulator runs every period; public so that its cost can be
+        timed in isolation. Writes into ``discrete_state`` (from
+        ``AllocateDiscreteVariables()``); ``context`` is this system's Context.
+        """
         u, saturated, terms, q, v = self.compute_torque(context)
         discrete_state.get_mutable_vector(self._tau_index).SetFromVector(u)
         discrete_state.get_mutable_vector(self._sat_index).SetAtIndex(0, float(saturated))

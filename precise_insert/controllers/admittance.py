@@ -13,7 +13,7 @@ neglected, a documented approximation).
 """
 
 import numpy as np
-from pydrake.systems.framework import BasicVector, DiagramBuilder, LeafSystem
+from pydrake.systems.framework import BasicVector, Context, DiagramBuilder, LeafSystem
 
 from precise_insert.configs.controllers import AdmittanceGains
 from precise_insert.controllers.limits import MAX_DAMPING_H_OVER_I, MAX_OMEGA_H
@@ -22,32 +22,6 @@ from precise_insert.controllers.limits import MAX_DAMPING_H_OVER_I, MAX_OMEGA_H
 def quantize(x: np.ndarray, resolution: np.ndarray) -> np.ndarray:
     """Round each joint command to its resolution (same units as x)."""
     return np.round(x / resolution) * resolution
-
-
-def admittance_step(
-    x: np.ndarray,
-    xd: np.ndarray,
-    f_ext: np.ndarray,
-    x_des: np.ndarray,
-    gains: AdmittanceGains,
-    h: float,
-) -> tuple[np.ndarray, np.ndarray]:
-    """One semi-implicit Euler step of the virtual dynamics (reference form).
-
-    Args:
-        x: (6,) virtual position, m / rad.
-        xd: (6,) virtual velocity, m/s / rad/s.
-        f_ext: (6,) external joint-space force [f; τ], N / N·m.
-        x_des: (6,) desired stage position.
-        gains: AdmittanceGains.
-        h: period, s.
-
-    Returns:
-        (x_next, xd_next), each (6,).
-    """
-    M, K, D = (np.asarray(getattr(gains, n), dtype=float) for n in ("mass", "stiffness", "damping"))
-    vmax = np.asarray(gains.max_speed, dtype=float)
-    return _step(x, xd, f_ext, x_des, h / M, K, D, vmax, h)
 
 
 def _step(x, xd, f_ext, x_des, h_over_m, K, D, vmax, h):
@@ -117,10 +91,32 @@ class StageAdmittanceController(LeafSystem):
         self._des_port = self.DeclareVectorInputPort("stage_position_desired", 6)
         self._x_index = self.DeclareDiscreteState(BasicVector(np.concatenate([q0, np.zeros(6)])))
         self._out_index = self.DeclareDiscreteState(BasicVector(quantize(q0, self._res)))
-        self.DeclarePeriodicDiscreteUpdateEvent(self._h, 0.0, self._update)
+        self.DeclarePeriodicDiscreteUpdateEvent(self._h, 0.0, self.calc_discrete_update)
         self.DeclareStateOutputPort("stage_position_commanded", self._out_index)
 
-    def _update(self, context, discrete_state) -> None:
+    def set_initial_state(self, context: Context, q0: np.ndarray) -> None:
+        """Start at rest at ``q0`` in this system's ``context``.
+
+        Sets the virtual position to ``q0`` with zero velocity and the held
+        command to ``q0`` quantised to the stage resolution.
+
+        Args:
+            context: this system's Context (``GetMyMutableContextFromRoot``).
+            q0: (6,) stage joint positions, m / rad.
+        """
+        q0 = np.asarray(q0, dtype=float)
+        if q0.shape != (6,) or not np.all(np.isfinite(q0)):
+            raise ValueError(f"q0 must be 6 finite values, got {q0!r}")
+        context.SetDiscreteState(self._x_index, np.concatenate([q0, np.zeros(6)]))
+        context.SetDiscreteState(self._out_index, quantize(q0, self._res))
+
+    def calc_discrete_update(self, context, discrete_state) -> None:
+        """The periodic update handler: the next virtual state and held command.
+
+        What the Simulator runs every period; public so that its cost can be
+        timed in isolation. Writes into ``discrete_state`` (from
+        ``AllocateDiscreteVariables()``); ``context`` is this system's Context.
+        """
         s = context.get_discrete_state(self._x_index).get_value()
         F = self._F_port.Eval(context)
         f_ext = F[[3, 4, 5, 0, 1, 2]]

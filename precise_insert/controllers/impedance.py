@@ -22,9 +22,10 @@ from pydrake.multibody.tree import Frame, ModelInstanceIndex
 from pydrake.systems.framework import DiagramBuilder
 from scipy.linalg import lapack
 
-from precise_insert.configs.controllers import ImpedanceGains, check_spd
+from precise_insert import checks
+from precise_insert.configs.controllers import ImpedanceGains
 from precise_insert.controllers._arm_base import ArmTorqueController
-from precise_insert.controllers._arm_model import ArmTerms
+from precise_insert.controllers.arm_model import ArmTerms
 from precise_insert.controllers.limits import check_discrete_bound, pose_error_matrix
 
 
@@ -125,8 +126,10 @@ class CartesianImpedanceController(ArmTorqueController):
             prefix=prefix,
         )
         self.set_name("cartesian_impedance_controller")
-        self._S = check_spd(f"{prefix}.stiffness", gains.stiffness, 6)
-        self._D = check_spd(f"{prefix}.damping", gains.damping, 6) if len(gains.damping) else None
+        self._S = checks.spd_matrix(f"{prefix}.stiffness", gains.stiffness, 6)
+        self._D = (
+            checks.spd_matrix(f"{prefix}.damping", gains.damping, 6) if len(gains.damping) else None
+        )
         self._F_ff_port = self.DeclareVectorInputPort("F_E_W_desired", 6)
         if self._D is None:
             self._declare_damping_cache()

@@ -14,7 +14,6 @@ period), so no Python runs between controller ticks except the controllers.
 """
 
 import copy
-import math
 from collections.abc import Callable
 from dataclasses import dataclass, field
 
@@ -23,7 +22,12 @@ from pydrake.math import RigidTransform
 from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import Context, DiagramBuilder, InputPort
 
-from precise_insert.envs.wrench import WrenchSource, add_wrench_source, reset_wrench_source
+from precise_insert.controllers.wiring import ControllerWiring
+from precise_insert.estimation.wrench_source import (
+    WrenchSource,
+    add_wrench_source,
+    reset_wrench_source,
+)
 from precise_insert.scenarios import (
     InitialPoseError,
     Scenario,
@@ -187,22 +191,23 @@ class StationSim:
 def build_station_sim(
     *,
     scenario: Scenario,
-    add_controller: Callable[[DiagramBuilder, StationHandles, Scenario], tuple],
+    add_controller: Callable[[DiagramBuilder, StationHandles, Scenario], ControllerWiring],
 ) -> StationSim:
     """Build station + controller + wrench source into one diagram with a Simulator.
 
     Args:
         scenario: validated Scenario (copied; not mutated).
-        add_controller: ``f(builder, handles, scenario) -> (controller,
-            inputs, connect_wrench, reset_hooks)``; ``inputs`` maps export
-            names to controller input ports to export, ``connect_wrench`` is
-            an input port to feed with the wrench source (or None), and
-            ``reset_hooks`` run on every reset.
+        add_controller: an env adder of :mod:`precise_insert.controllers.wiring`,
+            ``f(builder, handles, scenario) -> ControllerWiring``; its inputs
+            are exported by name, its ``wrench_input`` is fed with the wrench
+            source, and its ``reset_hooks`` run on every reset.
     """
     scenario = copy.deepcopy(scenario).validate()
     builder = DiagramBuilder()
     handles = add_insertion_station(builder=builder, scenario=scenario)
-    controller, inputs, wrench_input, hooks = add_controller(builder, handles, scenario)
+    wiring = add_controller(builder, handles, scenario)
+    controller, inputs, wrench_input = wiring.controller, wiring.inputs, wiring.wrench_input
+    hooks = wiring.reset_hooks
     torque = None
     if handles.robot_kind == "arm":
         torque = controller.GetOutputPort("arm_torque_commanded")
@@ -241,9 +246,3 @@ def policy_period(policy_hz: float, scenario: Scenario, field_name: str) -> floa
             f"({1.0 / scenario.control_period!r} Hz)"
         )
     return round(ratio) * scenario.control_period
-
-
-def lateral_distance(X_HE: RigidTransform) -> float:
-    """Distance of the tip from the hole axis in H's xy plane, m."""
-    p = X_HE.translation()
-    return math.hypot(p[0], p[1])

@@ -29,7 +29,7 @@ import numpy as np
 from pydrake.math import RigidTransform
 
 from precise_insert.configs.envs import InsertionEnvConfig
-from precise_insert.envs import _wiring
+from precise_insert.controllers import wiring
 from precise_insert.envs._core import StationSim
 from precise_insert.policies.gmr import GmrPolicy
 
@@ -75,7 +75,7 @@ class _Base:
 class BlendBase(_Base):
     """Seed 002's decaying nominal controller over Cartesian impedance (arm)."""
 
-    add_controller = staticmethod(_wiring.add_blend_impedance)
+    add_controller = staticmethod(wiring.add_blend_impedance)
 
     def __init__(self, cfg: InsertionEnvConfig, scenario) -> None:
         self._blend = scenario.controller.blend.validate()
@@ -85,7 +85,7 @@ class BlendBase(_Base):
     @staticmethod
     def _system(sim: StationSim):
         """(DecayingBlend, its context) in the env diagram."""
-        blend = sim.diagram.GetSubsystemByName(_wiring.BLEND_NAME)
+        blend = sim.diagram.GetSubsystemByName(wiring.BLEND_NAME)
         return blend, blend.GetMyMutableContextFromRoot(sim.context)
 
     def reset(self, sim, rng, q0):
@@ -115,7 +115,7 @@ class BlendBase(_Base):
 class HybridBase(_Base):
     """Seed 004's constant force + hybrid force/impedance controller (arm)."""
 
-    add_controller = staticmethod(_wiring.add_hybrid)
+    add_controller = staticmethod(wiring.add_hybrid)
 
     def __init__(self, cfg: InsertionEnvConfig, scenario) -> None:
         gains = scenario.controller.hybrid
@@ -139,7 +139,7 @@ class HybridBase(_Base):
 class GmrBase(_Base):
     """Seed 001's GMM/GMR initial policy of stage steps over the stage admittance."""
 
-    add_controller = staticmethod(_wiring.add_admittance)
+    add_controller = staticmethod(wiring.add_admittance)
 
     def __init__(self, cfg: InsertionEnvConfig, scenario, policy) -> None:
         if policy is None:

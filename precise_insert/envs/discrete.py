@@ -27,8 +27,8 @@ import gymnasium as gym
 import numpy as np
 
 from precise_insert.configs.envs import DiscreteEnvConfig
+from precise_insert.controllers import wiring
 from precise_insert.controllers.discrete_actions import NUM_ACTIONS, DiscreteActionSet
-from precise_insert.envs import _wiring
 from precise_insert.envs._core import build_station_sim, load_env_scenario, policy_period
 from precise_insert.envs.episode import JamDetector
 from precise_insert.envs.observation import DISCRETE_STATE_NAMES
@@ -60,7 +60,7 @@ class DiscreteInsertionEnv(gym.Env):
         discrete = copy.deepcopy(scenario.controller.discrete)
         discrete.modulate = cfg.modulate
         self.actions = DiscreteActionSet(discrete)
-        self._sim = build_station_sim(scenario=scenario, add_controller=_wiring.add_admittance)
+        self._sim = build_station_sim(scenario=scenario, add_controller=wiring.add_admittance)
         self.policy_period = policy_period(cfg.policy_hz, scenario, "env.policy_hz")
         self._scale = np.asarray(cfg.state_scale, dtype=float)
         self._jam = JamDetector(cfg.jam_steps, 1e-6, cfg.jam_force)

@@ -46,8 +46,8 @@ import numpy as np
 from pydrake.math import RigidTransform
 
 from precise_insert.configs.envs import SkillEnvConfig
+from precise_insert.controllers import wiring
 from precise_insert.controllers.skills import SkillObservation, SkillSpec, run_skill_sequence
-from precise_insert.envs import _wiring
 from precise_insert.envs._core import build_station_sim, load_env_scenario
 from precise_insert.envs.observation import SKILL_LAGS, SKILL_OBSERVATION_NAMES
 from precise_insert.rewards import distance_out_of_zone, distance_reward
@@ -98,7 +98,7 @@ class SkillEnv(gym.Env):
         scenario = load_env_scenario(cfg.scenario, cfg.scenario_overrides)
         self.scenario = scenario
         self._skills = scenario.controller.skills.validate()
-        self._sim = build_station_sim(scenario=scenario, add_controller=_wiring.add_impedance)
+        self._sim = build_station_sim(scenario=scenario, add_controller=wiring.add_impedance)
         ratio = cfg.sample_period / scenario.control_period
         self._period = max(1, round(ratio)) * scenario.control_period
         self._p_WH = self._sim.handles.X_WH.translation().copy()

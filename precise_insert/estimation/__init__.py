@@ -10,5 +10,9 @@ Modules (import them directly; this package imports nothing at load time):
 - :mod:`.plant_effects`: joint friction and measurement noise for validation.
 - :mod:`.friction_id`, :mod:`.friction_calibration`: friction model, its
   least-squares identification and the free-motion calibration run.
+- :mod:`.wrench_source`: :func:`add_wrench_source`, the contact wrench for a
+  controller or an env from the scenario's ``estimation.wrench_source`` ("true",
+  "sensed" = sensor → low-pass → :class:`.sensed_wrench.SensedContactWrench`,
+  "estimated" = EKF), and :func:`reset_wrench_source` for an episode start.
 - :mod:`.validation`: the phased arm run scored against ``F_E_W_true``.
 """

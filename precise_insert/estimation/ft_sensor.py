@@ -122,6 +122,23 @@ class FTSensorModel(LeafSystem):
         """The seed parameter in this system's ``context``."""
         return int(context.get_numeric_parameter(self._seed_index).GetAtIndex(0))
 
+    def set_steady_state(self, context: Context, reading: np.ndarray) -> None:
+        """Start as if the sensor had read ``reading`` for its whole delay line.
+
+        Every delay-line entry holds ``reading`` with a clear status, and the
+        last valid raw input is ``reading``; drift and step counter are kept.
+
+        Args:
+            context: this system's Context (``GetMyMutableContextFromRoot``).
+            reading: (6,) wrench in S, Drake order [τ; f], N·m / N.
+        """
+        reading = np.asarray(reading, dtype=float)
+        if reading.shape != (6,) or not np.all(np.isfinite(reading)):
+            raise ValueError(f"reading must be 6 finite values, got {reading!r}")
+        entry = np.concatenate([reading, np.zeros(_ENTRY - 6)])
+        context.SetDiscreteState(self._buffer_index, np.tile(entry, self._delay + 1))
+        context.SetDiscreteState(self._last_input_index, reading)
+
     def sample(
         self, raw: np.ndarray, drift: np.ndarray, step: int, seed: int | None = None
     ) -> tuple[np.ndarray, np.ndarray]:

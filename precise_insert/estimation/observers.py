@@ -95,7 +95,7 @@ class _ContactObserver(LeafSystem):
         # status: [last measurement rejected, rejected count, initialised]
         self._status_index = self.DeclareDiscreteState(3)
         self._declare_filter_state()
-        self.DeclarePeriodicDiscreteUpdateEvent(config.period, 0.0, self._update)
+        self.DeclarePeriodicDiscreteUpdateEvent(config.period, 0.0, self.calc_discrete_update)
         ticket = {self.xd_ticket()}
         self.DeclareVectorOutputPort("tau_ext_estimated", nv, self._calc_tau_ext_estimated, ticket)
         self.DeclareVectorOutputPort("F_E_W_estimated", 6, self._calc_F_E_W_estimated, ticket)
@@ -144,7 +144,13 @@ class _ContactObserver(LeafSystem):
         """Number of observed generalised velocities nv."""
         return self._nv
 
-    def _update(self, ctx: Context, ds: DiscreteValues) -> None:
+    def calc_discrete_update(self, ctx: Context, ds: DiscreteValues) -> None:
+        """The periodic update handler: the next discrete state of this observer.
+
+        What the Simulator runs every period; public so that its cost can be
+        timed in isolation. Writes into ``ds`` (from
+        ``AllocateDiscreteVariables()``); ``ctx`` is this system's Context.
+        """
         x = np.asarray(self._state_input.Eval(ctx), dtype=float)
         tau = np.asarray(self._torque_input.Eval(ctx), dtype=float)
         status = ctx.get_discrete_state(self._status_index).CopyToVector()

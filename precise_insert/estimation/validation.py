@@ -203,7 +203,7 @@ def _cost_per_update(observer, context: Context, repeats: int = 200) -> float:
     values = observer.AllocateDiscreteVariables()
     start = time.perf_counter()
     for _ in range(repeats):
-        observer._update(context, values)
+        observer.calc_discrete_update(context, values)
     return (time.perf_counter() - start) / repeats
 
 

@@ -1,4 +1,4 @@
-"""Per-episode F/T noise seeds through envs.wrench.reset_wrench_source."""
+"""Per-episode F/T noise seeds through estimation.wrench_source.reset_wrench_source."""
 
 import numpy as np
 import pytest
@@ -6,7 +6,11 @@ from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import DiagramBuilder
 
 from precise_insert.controllers.wiring import add_default_controller
-from precise_insert.envs.wrench import add_wrench_source, episode_sensor_seed, reset_wrench_source
+from precise_insert.estimation.wrench_source import (
+    add_wrench_source,
+    episode_sensor_seed,
+    reset_wrench_source,
+)
 from precise_insert.scenarios import make_scenario
 from precise_insert.station import add_insertion_station
 
