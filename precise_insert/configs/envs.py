@@ -1,13 +1,16 @@
 """Environment configs: one dataclass per environment, each with ``validate()``.
 
-An env config is not nested in :class:`~precise_insert.scenarios.Scenario`: it
-names a scenario preset (``scenario``) and holds ``dotted.key=value``
-overrides (``scenario_overrides``, the syntax of ``--set``) applied on top of
-it. Units are SI: m, N, N·m, s, Hz. ``validate()`` raises ValueError or
-TypeError naming the dotted field and quoting the bad value; it never mutates
-the config.
+An env config is not nested in :class:`~precise_insert.scenarios.Scenario`: its
+``scenario`` is a preset name, the path of a scenario YAML file (ending in
+``.yaml``/``.yml``, or an ``os.PathLike``) or a ``Scenario`` object, and it
+holds ``dotted.key=value`` overrides (``scenario_overrides``, the syntax of
+``--set``) applied on top of it. ``reward`` picks one of the seeds' rewards
+(:data:`ENV_REWARDS`; empty = the env's own seed's). Units are SI: m, N,
+N·m, s, Hz. ``validate()`` raises ValueError or TypeError naming the dotted
+field and quoting the bad value; it never mutates the config.
 """
 
+import os
 from dataclasses import dataclass, field
 
 from precise_insert.checks import int_at_least as _int_at_least
@@ -21,7 +24,27 @@ BASE_POLICIES = ("blend", "gmr", "hybrid")
 SKILL_ACTION_SETS = ("slide2", "slide4")
 OBSERVATION_WRENCH_AXES = ("all", "force", "xy")
 
+#: Rewards an env can use (names of ``precise_insert.rewards.make_reward``):
+#: seed 002/004 sparse, seed 004 dense pose, seed 001 hierarchical + fuzzy,
+#: seed 003 distance, seed 000 log-ratio.
+ENV_REWARDS = ("sparse", "pose", "hierarchical", "distance", "log_ratio")
+
 _DEFAULT_SCENARIO = {"blend": "frame_insert", "gmr": "pin_header", "hybrid": "shaft_bearing"}
+
+
+def _scenario(name: str, value: object, *, allow_empty: bool = False) -> None:
+    """A preset name, a YAML path or a Scenario (duck-typed: configs sit below scenarios)."""
+    if isinstance(value, os.PathLike) or hasattr(value, "robot") and hasattr(value, "validate"):
+        return
+    if not isinstance(value, str) or (not value and not allow_empty):
+        raise ValueError(
+            f"{name} must be a preset name, a scenario YAML file or a Scenario, got {value!r}"
+        )
+
+
+def _reward(name: str, value: object) -> None:
+    if value != "" and value not in ENV_REWARDS:
+        raise ValueError(f"{name} must be '' or one of {ENV_REWARDS}, got {value!r}")
 
 
 def _overrides(name: str, value: object) -> None:
@@ -126,8 +149,8 @@ class InsertionEnvConfig:
             a fitted GMM/GMR policy of stage steps; stage) or "hybrid"
             (seed 004: constant −15 N along the tool axis + hybrid
             force/impedance controller, residual tool torques; arm).
-        scenario: scenario preset; empty = the base policy's task
-            (frame_insert, pin_header, shaft_bearing).
+        scenario: scenario preset, YAML file or Scenario; empty = the base
+            policy's task (frame_insert, pin_header, shaft_bearing).
         scenario_overrides: ``dotted.key=value`` assignments on the preset.
         policy_hz: policy rate, Hz; the 1 kHz controller runs underneath.
         max_episode_steps: policy steps before the "time_limit" truncation.
@@ -147,11 +170,13 @@ class InsertionEnvConfig:
         termination: termination thresholds.
         success_reward: reward of the step that inserts (seed 002: +100).
         step_reward: reward of every other step (seed 002: −1).
+        reward: one of :data:`ENV_REWARDS`; empty = seed 002's sparse reward
+            with ``success_reward`` and ``step_reward``.
         seed: default seed of the env's generator (used when reset gets none).
     """
 
     base_policy: str = "blend"
-    scenario: str = ""
+    scenario: object = ""
     scenario_overrides: list[str] = field(default_factory=list)
     policy_hz: float = 15.0
     max_episode_steps: int = 100
@@ -163,11 +188,12 @@ class InsertionEnvConfig:
     termination: TerminationConfig = field(default_factory=TerminationConfig)
     success_reward: float = 100.0
     step_reward: float = -1.0
+    reward: str = ""
     seed: int = 0
 
     @property
-    def scenario_name(self) -> str:
-        """The preset used: ``scenario`` or the base policy's default task."""
+    def scenario_name(self):
+        """The scenario used: ``scenario`` or the base policy's default preset."""
         return self.scenario or _DEFAULT_SCENARIO.get(self.base_policy, "")
 
     @property
@@ -187,11 +213,11 @@ class InsertionEnvConfig:
             raise ValueError(
                 f"{prefix}.base_policy must be one of {BASE_POLICIES}, got {self.base_policy!r}"
             )
-        if not isinstance(self.scenario, str):
-            raise TypeError(f"{prefix}.scenario must be a preset name, got {self.scenario!r}")
+        _scenario(f"{prefix}.scenario", self.scenario, allow_empty=True)
         _overrides(f"{prefix}.scenario_overrides", self.scenario_overrides)
         _positive(f"{prefix}.policy_hz", self.policy_hz)
         _int_at_least(f"{prefix}.max_episode_steps", self.max_episode_steps, 1)
+        _reward(f"{prefix}.reward", self.reward)
         if len(self.residual_limit):
             _checks_vector(
                 f"{prefix}.residual_limit",
@@ -223,7 +249,7 @@ class DiscreteEnvConfig:
     face, m) is rescaled linearly: s_scaled = s / state_scale.
 
     Attributes:
-        scenario: scenario preset (seed 000: micro_peg).
+        scenario: scenario preset, YAML file or Scenario (seed 000: micro_peg).
         scenario_overrides: ``dotted.key=value`` assignments on the preset.
         policy_hz: action rate, Hz (one stage step per action).
         max_episode_steps: actions before the "time_limit" truncation.
@@ -238,10 +264,12 @@ class DiscreteEnvConfig:
         jam_steps: consecutive actions without depth progress while
             |f| > ``jam_force`` that terminate with "jammed" (0: off).
         jam_force: N.
+        reward: one of :data:`ENV_REWARDS`; empty = seed 000's log-ratio
+            reward (eq 8), which also sets the step modulation K = e^r.
         seed: default seed.
     """
 
-    scenario: str = "micro_peg"
+    scenario: object = "micro_peg"
     scenario_overrides: list[str] = field(default_factory=list)
     policy_hz: float = 10.0
     max_episode_steps: int = 60
@@ -254,12 +282,12 @@ class DiscreteEnvConfig:
     force_limit: float = 10.0
     jam_steps: int = 10
     jam_force: float = 2.0
+    reward: str = ""
     seed: int = 0
 
     def validate(self, prefix: str = "env") -> "DiscreteEnvConfig":
         """Raise ValueError/TypeError naming the field; returns self."""
-        if not isinstance(self.scenario, str) or not self.scenario:
-            raise ValueError(f"{prefix}.scenario must be a preset name, got {self.scenario!r}")
+        _scenario(f"{prefix}.scenario", self.scenario)
         _overrides(f"{prefix}.scenario_overrides", self.scenario_overrides)
         _positive(f"{prefix}.policy_hz", self.policy_hz)
         _int_at_least(f"{prefix}.max_episode_steps", self.max_episode_steps, 1)
@@ -272,6 +300,7 @@ class DiscreteEnvConfig:
         for name in ("inserted_force", "force_limit", "jam_force"):
             _positive(f"{prefix}.{name}", getattr(self, name))
         _int_at_least(f"{prefix}.jam_steps", self.jam_steps, 0)
+        _reward(f"{prefix}.reward", self.reward)
         _seed(f"{prefix}.seed", self.seed)
         return self
 
@@ -281,7 +310,7 @@ class SkillEnvConfig:
     """Seed 003's skill-parameter environment (one step = one slide skill).
 
     Attributes:
-        scenario: scenario preset (seed 003: peg_skill, arm).
+        scenario: scenario preset, YAML file or Scenario (seed 003: peg_skill, arm).
         scenario_overrides: ``dotted.key=value`` assignments on the preset;
             default: the ±5 mm start of seed 003 (``pose_error.position_xy``).
         action_set: "slide2" [ω, v_xy] or "slide4" [ω, v_xy, k, F_z]; each
@@ -301,10 +330,11 @@ class SkillEnvConfig:
         force_scale: N per unit of the observed forces.
         position_scale: m per unit of the observed positions (relative to
             the ideal hole position).
+        reward: one of :data:`ENV_REWARDS`; empty = seed 003's distance reward.
         seed: default seed.
     """
 
-    scenario: str = "peg_skill"
+    scenario: object = "peg_skill"
     # Seed 003 varies the start by ±5 mm around the ideal hole position.
     scenario_overrides: list[str] = field(default_factory=lambda: ["pose_error.position_xy=0.005"])
     action_set: str = "slide2"
@@ -314,6 +344,7 @@ class SkillEnvConfig:
     join_after_found: bool = False
     force_scale: float = 20.0
     position_scale: float = 0.02
+    reward: str = ""
     seed: int = 0
 
     @property
@@ -323,8 +354,7 @@ class SkillEnvConfig:
 
     def validate(self, prefix: str = "env") -> "SkillEnvConfig":
         """Raise ValueError/TypeError naming the field; returns self."""
-        if not isinstance(self.scenario, str) or not self.scenario:
-            raise ValueError(f"{prefix}.scenario must be a preset name, got {self.scenario!r}")
+        _scenario(f"{prefix}.scenario", self.scenario)
         _overrides(f"{prefix}.scenario_overrides", self.scenario_overrides)
         if self.action_set not in SKILL_ACTION_SETS:
             raise ValueError(
@@ -339,5 +369,6 @@ class SkillEnvConfig:
             )
         for name in ("force_scale", "position_scale"):
             _positive(f"{prefix}.{name}", getattr(self, name))
+        _reward(f"{prefix}.reward", self.reward)
         _seed(f"{prefix}.seed", self.seed)
         return self

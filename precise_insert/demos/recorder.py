@@ -178,7 +178,7 @@ def _metadata(env, demonstrator, discrete: bool, seed: int) -> dict[str, np.ndar
         "action_kind": np.array("discrete" if discrete else "continuous"),
         "demonstrator": np.array(demonstrator.name),
         "demonstrator_params": np.array(json.dumps(asdict(demonstrator.params), sort_keys=True)),
-        "env_config": np.array(json.dumps(asdict(cfg), sort_keys=True)),
+        "env_config": np.array(json.dumps(asdict(cfg), sort_keys=True, default=str)),
         "scenario_overrides": np.array(list(cfg.scenario_overrides), dtype=str),
         "observation_names": np.array(list(env.unwrapped.observation_names), dtype=str),
         "action_names": np.array(actions, dtype=str),

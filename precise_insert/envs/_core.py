@@ -14,6 +14,7 @@ period), so no Python runs between controller ticks except the controllers.
 """
 
 import copy
+import os
 from collections.abc import Callable
 from dataclasses import dataclass, field
 
@@ -32,6 +33,7 @@ from precise_insert.scenarios import (
     InitialPoseError,
     Scenario,
     apply_overrides,
+    load_scenario,
     make_scenario,
     sample_initial_pose_error,
 )
@@ -43,17 +45,36 @@ from precise_insert.station import (
 )
 
 
-def load_env_scenario(
-    name: str, overrides: list[str], field_name: str = "env.scenario"
-) -> Scenario:
-    """The preset ``name`` with ``dotted.key=value`` overrides, validated.
+def load_env_scenario(source, overrides: list[str], field_name: str = "env.scenario") -> Scenario:
+    """The scenario of an env config, with ``dotted.key=value`` overrides, validated.
+
+    Args:
+        source: a preset name, the path of a scenario YAML file (a string
+            ending in ``.yaml``/``.yml``, or an ``os.PathLike``), or a
+            Scenario (copied, never mutated).
+        overrides: ``dotted.key=value`` assignments applied on top.
+        field_name: the config field named in errors.
 
     Raises:
-        ValueError: unknown preset (naming ``field_name``) or a bad override.
+        ValueError: unknown preset or unreadable file (naming ``field_name``),
+            or a bad override.
     """
-    if not isinstance(name, str) or not name:
-        raise ValueError(f"{field_name} must be a preset name, got {name!r}")
-    scenario = make_scenario(name)
+    if isinstance(source, Scenario):
+        scenario = copy.deepcopy(source).validate()
+    elif isinstance(source, os.PathLike) or (
+        isinstance(source, str) and source.endswith((".yaml", ".yml"))
+    ):
+        try:
+            scenario = load_scenario(source)
+        except ValueError as err:
+            raise ValueError(f"{field_name}: {err}") from None
+    elif isinstance(source, str) and source:
+        scenario = make_scenario(source)
+    else:
+        raise ValueError(
+            f"{field_name} must be a preset name, a scenario YAML file or a Scenario, "
+            f"got {source!r}"
+        )
     if overrides:
         scenario = apply_overrides(scenario, list(overrides))
     return scenario

@@ -11,7 +11,9 @@ wrench on the part (``scenario.estimation.wrench_source``) in W, N and N·m,
 and the depth of the tip below the hole's top face, m — rescaled linearly by
 ``config.state_scale`` and returned as float32 in [−10, 10].
 
-Reward: seed 000 eq 8, ``rewards.log_ratio_force_reward`` of the
+Reward (unless ``config.reward`` picks another seed's, see
+:mod:`precise_insert.envs.reward_choice`): seed 000 eq 8,
+``rewards.log_ratio_force_reward`` of the
 radial force √(F_x² + F_y²) of the observed wrench.
 
 Terminations: "inserted" at ``insertion_depth`` (with
@@ -32,12 +34,14 @@ from precise_insert.controllers.discrete_actions import NUM_ACTIONS, DiscreteAct
 from precise_insert.envs._core import build_station_sim, load_env_scenario, policy_period
 from precise_insert.envs.episode import JamDetector
 from precise_insert.envs.observation import DISCRETE_STATE_NAMES
+from precise_insert.envs.reward_choice import chosen_reward, step_signals
+from precise_insert.envs.spec import EpisodeLimitSpec
 from precise_insert.rewards import log_ratio_force_reward
 
 _OBS_CLIP = 10.0
 
 
-class DiscreteInsertionEnv(gym.Env):
+class DiscreteInsertionEnv(EpisodeLimitSpec, gym.Env):
     """Seed 000's discrete-action insertion on the micro stage (see module docstring).
 
     Args:
@@ -46,6 +50,7 @@ class DiscreteInsertionEnv(gym.Env):
     """
 
     metadata = {"render_modes": []}
+    env_id = "precise_insert/DiscreteInsertion-v0"
 
     def __init__(self, config: DiscreteEnvConfig | None = None, *, render_mode=None) -> None:
         super().__init__()
@@ -72,6 +77,13 @@ class DiscreteInsertionEnv(gym.Env):
         self._steps = 0
         self._needs_reset = True
         self.np_random, _ = gym.utils.seeding.np_random(cfg.seed)
+        self._reward_fn = chosen_reward(cfg.reward, "log_ratio")
+        self._prev_depth = 0.0
+        self._set_default_spec(self.config)
+
+    def episode_limit(self) -> int:
+        """``config.max_episode_steps``."""
+        return self.config.max_episode_steps
 
     @property
     def observation_names(self) -> tuple[str, ...]:
@@ -95,6 +107,7 @@ class DiscreteInsertionEnv(gym.Env):
         self._steps, self._last_reward, self._needs_reset = 0, None, False
         state = self._state()
         self._jam.reset(state[6])
+        self._prev_depth = float(state[6])
         self._last_obs = self._scaled(state)
         return self._last_obs, {"state": state, "modulation": 1.0}
 
@@ -122,10 +135,16 @@ class DiscreteInsertionEnv(gym.Env):
             info.update(truncation_reason="simulator_failure", error=failure, is_success=False)
             return self._last_obs, -1.0, False, True, info
         state = self._state()
-        reward = float(log_ratio_force_reward(np.hypot(state[0], state[1])))
-        self._last_reward = reward
         force = float(np.linalg.norm(sim.F_true()[3:]))
         reason = self._termination(state, force)
+        if self._reward_fn is None:
+            reward = float(log_ratio_force_reward(np.hypot(state[0], state[1])))
+        else:
+            success, d_z = reason == "inserted", state[6] - self._prev_depth
+            signals = step_signals(sim, success=success, steps=self._steps, d_z=d_z)
+            reward = float(self._reward_fn(signals))
+        self._last_reward = reward
+        self._prev_depth = float(state[6])
         terminated = reason is not None
         truncated = not terminated and self._steps >= self.config.max_episode_steps
         self._last_obs = self._scaled(state)

@@ -11,7 +11,8 @@ newest frame last when ``history`` > 1): the contact wrench on the part from
 the pose error P_gc − P_t to the *assumed* goal, in W; the depth of the tip.
 
 Reward: seed 002's sparse reward, ``step_reward`` per step and
-``success_reward`` on the inserting step (``rewards.sparse_reward``).
+``success_reward`` on the inserting step (``rewards.sparse_reward``), or
+another seed's by ``config.reward`` (:mod:`precise_insert.envs.reward_choice`).
 
 Info: ``base_action`` — the base action at the returned state, in action
 units (residual learners add it; physical units in ``base_action_si``);
@@ -36,10 +37,12 @@ from precise_insert.envs.observation import (
     observation_frame,
     observation_names,
 )
+from precise_insert.envs.reward_choice import chosen_reward, step_signals
+from precise_insert.envs.spec import EpisodeLimitSpec
 from precise_insert.rewards import SparseRewardParams, sparse_reward
 
 
-class InsertionEnv(gym.Env):
+class InsertionEnv(EpisodeLimitSpec, gym.Env):
     """Residual insertion environment over a Drake station (see module docstring).
 
     Args:
@@ -50,6 +53,7 @@ class InsertionEnv(gym.Env):
     """
 
     metadata = {"render_modes": []}
+    env_id = "precise_insert/Insertion-v0"
 
     def __init__(
         self, config: InsertionEnvConfig | None = None, *, gmr_policy=None, render_mode=None
@@ -68,6 +72,8 @@ class InsertionEnv(gym.Env):
         self.policy_period = policy_period(cfg.policy_hz, scenario, "env.policy_hz")
         self._reward = SparseRewardParams(step=cfg.step_reward, success=cfg.success_reward)
         self._reward.validate()
+        self._reward_fn = chosen_reward(cfg.reward, "sparse")
+        self._prev_depth = 0.0
         term = cfg.termination
         self._jam = JamDetector(term.jam_steps, term.jam_progress, term.jam_force)
         obs = cfg.observation
@@ -79,6 +85,11 @@ class InsertionEnv(gym.Env):
         self._needs_reset = True
         self._last_obs = np.zeros(size, np.float32)
         self.np_random, _ = gym.utils.seeding.np_random(cfg.seed)
+        self._set_default_spec(self.config)
+
+    def episode_limit(self) -> int:
+        """``config.max_episode_steps``."""
+        return self.config.max_episode_steps
 
     @property
     def observation_names(self) -> tuple[str, ...]:
@@ -108,6 +119,7 @@ class InsertionEnv(gym.Env):
         self._needs_reset = False
         depth = sim.depth()
         self._jam.reset(depth)
+        self._prev_depth = depth
         obs = self._history.reset(self._frame(depth))
         self._last_obs = obs
         base = self._base.base_action(sim)
@@ -149,7 +161,13 @@ class InsertionEnv(gym.Env):
             jammed=self._jam.update(depth, force),
         )
         success = reason == "inserted"
-        reward = float(sparse_reward(success, self._reward))
+        if self._reward_fn is None:
+            reward = float(sparse_reward(success, self._reward))
+        else:
+            d_z = depth - self._prev_depth
+            signals = step_signals(sim, success=success, steps=self._steps, d_z=d_z)
+            reward = float(self._reward_fn(signals))
+        self._prev_depth = depth
         terminated = reason is not None
         truncated = not terminated and self._steps >= self.config.max_episode_steps
         obs = self._history.push(self._frame(depth))

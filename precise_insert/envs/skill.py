@@ -29,8 +29,8 @@ ideal hole position (so p_ideal is the zero vector, kept for the layout).
 Forces are divided by ``force_scale``, positions by ``position_scale``.
 
 Reward: ``rewards.distance_reward`` of the tip's planar distance to
-the true hole centre after the skill. Terminations: "inserted" when the
-slide finds the hole (seed 003's search-phase transition; with
+the true hole centre after the skill (or another seed's by ``config.reward``).
+Terminations: "inserted" when the slide finds the hole (seed 003's search-phase transition; with
 ``join_after_found`` a push skill must then reach ``success_depth``, else
 "jammed"), "force_limit" from the skill monitor, "left_workspace" outside
 the K = 70 mm zone. Truncations: "time_limit" after ``max_skills`` slides,
@@ -50,6 +50,8 @@ from precise_insert.controllers import wiring
 from precise_insert.controllers.skills import SkillObservation, SkillSpec, run_skill_sequence
 from precise_insert.envs._core import build_station_sim, load_env_scenario
 from precise_insert.envs.observation import SKILL_LAGS, SKILL_OBSERVATION_NAMES
+from precise_insert.envs.reward_choice import chosen_reward, step_signals
+from precise_insert.envs.spec import EpisodeLimitSpec
 from precise_insert.rewards import distance_out_of_zone, distance_reward
 from precise_insert.scenarios import sample_initial_pose_error
 from precise_insert.station import initial_X_HE
@@ -77,7 +79,7 @@ def skill_parameters(action: np.ndarray) -> dict:
     return out
 
 
-class SkillEnv(gym.Env):
+class SkillEnv(EpisodeLimitSpec, gym.Env):
     """Seed 003's slide-skill parameter environment (see module docstring).
 
     Args:
@@ -86,6 +88,7 @@ class SkillEnv(gym.Env):
     """
 
     metadata = {"render_modes": []}
+    env_id = "precise_insert/Skill-v0"
 
     def __init__(self, config: SkillEnvConfig | None = None, *, render_mode=None) -> None:
         super().__init__()
@@ -113,6 +116,13 @@ class SkillEnv(gym.Env):
         self._last = np.zeros(OBS_SIZE, np.float32)
         self._X_cmd = RigidTransform()
         self.np_random, _ = gym.utils.seeding.np_random(cfg.seed)
+        self._reward_fn = chosen_reward(cfg.reward, "distance")
+        self._prev_depth = 0.0
+        self._set_default_spec(self.config)
+
+    def episode_limit(self) -> int:
+        """``config.max_skills``."""
+        return self.config.max_skills
 
     @property
     def observation_names(self) -> tuple[str, ...]:
@@ -153,6 +163,7 @@ class SkillEnv(gym.Env):
         except _SimulatorFailure as err:
             info["approach_outcome"] = f"simulator_failure: {err}"
         self._last = self._observation()
+        self._prev_depth = sim.depth()
         return self._last, info
 
     def step(self, action):
@@ -182,12 +193,23 @@ class SkillEnv(gym.Env):
             info.update(truncation_reason="simulator_failure", error=str(err), is_success=False)
             return self._last, -1.0, False, True, info
         d_xy = float(np.hypot(*(self._sim.X_WE().translation() - self._p_WH)[:2]))
-        reward = float(distance_reward(d_xy))
         reason = {"found": "inserted", "force_limit": "force_limit", "jammed": "jammed"}.get(
             outcome
         )
         if reason is None and bool(distance_out_of_zone(d_xy)):
             reason = "left_workspace"
+        if self._reward_fn is None:
+            reward = float(distance_reward(d_xy))
+        else:
+            depth = self._sim.depth()
+            signals = step_signals(
+                self._sim,
+                success=reason == "inserted",
+                steps=self._steps,
+                d_z=depth - self._prev_depth,
+            )
+            reward = float(self._reward_fn(signals))
+        self._prev_depth = self._sim.depth()
         terminated = reason is not None
         truncated = not terminated and self._steps >= self.config.max_skills
         self._last = self._observation()

@@ -77,7 +77,7 @@ def test_bad_action_rejected(env):
 def test_straight_pushing_inserts():
     # Aligned start: with micro_peg's stiff contact, a peg tilted by the preset's
     # ≤ 1° in the 5 µm gap jams under straight pushing (as a real one would);
-    # the tilt-correcting demonstrator handles that case (tests/learning).
+    # the tilt-correcting demonstrator handles that case (tests/demos).
     aligned = ["pose_error.position_xy=0", "pose_error.tilt=0", "pose_error.yaw=0"]
     env = DiscreteInsertionEnv(
         DiscreteEnvConfig(max_episode_steps=80, force_limit=30.0, scenario_overrides=aligned)
