@@ -62,14 +62,11 @@ class StageStrategyGains:
     slow_depth: float = 0.3e-3
 
     def validate(self) -> "StageStrategyGains":
+        """Raise ValueError/TypeError naming the field; returns self."""
         for name in ("push_force", "axial_gain", "max_speed", "force_limit", "contact_speed"):
-            value = getattr(self, name)
-            if not np.isfinite(value) or value <= 0:
-                raise ValueError(f"strategy.{name} must be > 0, got {value!r}")
+            _positive(f"strategy.{name}", getattr(self, name))
         for name in ("lateral_gain", "tilt_gain", "slow_zone", "slow_depth"):
-            value = getattr(self, name)
-            if not np.isfinite(value) or value < 0:
-                raise ValueError(f"strategy.{name} must be >= 0, got {value!r}")
+            _non_negative(f"strategy.{name}", getattr(self, name))
         return self
 
 

@@ -20,6 +20,7 @@ discrete state group [q at which D was computed; D row-major]) and refreshed
 once the robot moved more than ``gains.damping_refresh_tolerance``.
 """
 
+import copy
 import math
 
 import numpy as np
@@ -127,6 +128,11 @@ class ArmTorqueController(LeafSystem):
     def num_joints(self) -> int:
         """Number of robot joints n."""
         return self._n
+
+    @property
+    def gains(self):
+        """A copy of the validated gains (ImpedanceGains or HybridGains)."""
+        return copy.deepcopy(self._gains)
 
     @property
     def arm_model(self) -> ArmModel:

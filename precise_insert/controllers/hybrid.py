@@ -137,6 +137,18 @@ class HybridForceImpedanceController(ArmTorqueController):
         terms = self.arm_model.terms(self.arm_model.default_positions(), np.zeros(self.num_joints))
         self.discrete_bound = self._check_gains(terms)
 
+    def set_force_integral(self, context, xi: np.ndarray) -> None:
+        """Set the force integral state (output ``force_integral_estimated``).
+
+        Args:
+            context: this system's Context.
+            xi: (6,) integral action k_i ξ per E axis, N (as the output reports it).
+        """
+        xi = np.asarray(xi, dtype=float)
+        if xi.shape != (6,) or not np.all(np.isfinite(xi)):
+            raise ValueError(f"xi must be 6 finite values, got {xi!r}")
+        context.SetDiscreteState(self._xi_index, xi)
+
     def _modal_damping_E(self, terms) -> np.ndarray:
         """(6, 6) modal damping of the impedance axes in E, from Λ_E = R_b Λ R_bᵀ."""
         Rb = _block(terms.T_WE[:3, :3].T)
