@@ -52,6 +52,7 @@ def _monitor(**kwargs):
         stride=1,
     )
     args.update(kwargs)
+    h.ports["X_WE"].value = _at_depth(X_WH, -0.01)  # 10 mm above the hole
     return InsertionMonitor(**args), h, X_WH
 
 

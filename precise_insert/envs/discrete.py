@@ -79,7 +79,7 @@ class DiscreteInsertionEnv(EpisodeLimitSpec, gym.Env):
         self.np_random, _ = gym.utils.seeding.np_random(cfg.seed)
         self._reward_fn = chosen_reward(cfg.reward, "log_ratio")
         self._prev_depth = 0.0
-        self._set_default_spec(self.config)
+        self._set_default_spec(config=self.config)
 
     def episode_limit(self) -> int:
         """``config.max_episode_steps``."""

@@ -85,7 +85,7 @@ class InsertionEnv(EpisodeLimitSpec, gym.Env):
         self._needs_reset = True
         self._last_obs = np.zeros(size, np.float32)
         self.np_random, _ = gym.utils.seeding.np_random(cfg.seed)
-        self._set_default_spec(self.config)
+        self._set_default_spec(config=self.config, gmr_policy=gmr_policy)
 
     def episode_limit(self) -> int:
         """``config.max_episode_steps``."""

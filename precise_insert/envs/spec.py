@@ -31,12 +31,13 @@ class EpisodeLimitSpec:
             value = dataclasses.replace(value, max_episode_steps=self.episode_limit())
         self.__dict__["_episode_spec"] = value
 
-    def _set_default_spec(self, config) -> None:
+    def _set_default_spec(self, **kwargs) -> None:
+        """A spec that remakes this env: ``kwargs`` are the constructor's arguments."""
         cls = type(self)
         self.spec = EnvSpec(
             id=self.env_id,
             entry_point=f"{cls.__module__}:{cls.__name__}",
             max_episode_steps=self.episode_limit(),
             disable_env_checker=True,
-            kwargs={"config": config},
+            kwargs=kwargs,
         )
