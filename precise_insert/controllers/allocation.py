@@ -106,7 +106,9 @@ class TorqueAllocator:
             u=np.ones(n),
             eps_abs=eps,
             eps_rel=eps,
-            polishing=True,
+            # OSQP's polish prints "Polishing not needed" to stdout whatever
+            # `verbose` says; the active-set refinement below does its job.
+            polishing=False,
             verbose=False,
             max_iter=max_iter,
             adaptive_rho=1,  # iteration-based adaptation (never wall-time based)
@@ -164,7 +166,51 @@ class TorqueAllocator:
             return self._fallback(u_des, clipped, str(result.info.status))
         u = np.clip(np.asarray(result.x, dtype=float) / scale, lower, upper)
         y = np.asarray(result.y, dtype=float) * scale  # duals of lo ≤ u ≤ hi
+        refined = _refine_active_set(P, u_des, lower, upper, u, y)
+        if refined is not None:
+            u, y = refined
         return Allocation(u, True, y, False, str(result.info.status))
 
     def _fallback(self, u_des: np.ndarray, clipped: np.ndarray, status: str) -> Allocation:
         return Allocation(clipped, True, np.zeros(self.n), True, status)
+
+
+def _refine_active_set(
+    P: np.ndarray,
+    u_des: np.ndarray,
+    lower: np.ndarray,
+    upper: np.ndarray,
+    u: np.ndarray,
+    y: np.ndarray,
+) -> tuple[np.ndarray, np.ndarray] | None:
+    """Exact solution on the active set that ADMM found (OSQP's polish, done here).
+
+    Fixes the components whose dual is non-zero at their bound and solves the
+    free components' equality-constrained problem exactly. Returns ``(u, y)``
+    (N·m, and duals with OSQP's sign: y < 0 at a lower bound, y > 0 at an upper)
+    when the result satisfies the KKT conditions of the box QP, else None (the
+    ADMM solution stands).
+    """
+    at_lower = (y < 0) & (u <= lower + 1e-9 * (1 + np.abs(lower)))
+    at_upper = (y > 0) & (u >= upper - 1e-9 * (1 + np.abs(upper)))
+    fixed = at_lower | at_upper
+    refined = np.where(at_lower, lower, np.where(at_upper, upper, u))
+    free = ~fixed
+    if free.any():
+        rhs = P[free] @ u_des - P[np.ix_(free, fixed)] @ refined[fixed]
+        try:
+            refined[free] = np.linalg.solve(P[np.ix_(free, free)], rhs)
+        except np.linalg.LinAlgError:
+            return None
+    gradient = P @ (refined - u_des)
+    tol = 1e-9 * (1 + np.abs(gradient).max())
+    kkt = (
+        np.all(refined[free] >= lower[free] - tol)
+        and np.all(refined[free] <= upper[free] + tol)
+        and np.all(gradient[at_lower] >= -tol)
+        and np.all(gradient[at_upper] <= tol)
+    )
+    if not kkt:
+        return None
+    return np.clip(refined, lower, upper), np.where(fixed, -gradient, 0.0)
+

@@ -154,3 +154,32 @@ def test_osqp_failure_in_the_loop_is_flagged_not_raised():
     assert count[-1] > 0 and count[-1] == flags.sum(), f"fallback count {count[-1]} vs flags"
     u = out["arm_torque_commanded"]
     assert np.all(np.isfinite(u)) and np.abs(u).max() <= 4.0 + 1e-12, "fallback left the box"
+
+
+def test_refined_solution_matches_scipy_to_solver_precision_over_many_problems():
+    alloc = TorqueAllocator(7, regularization=1e-4)
+    worst = 0.0
+    for seed in range(20, 40):
+        J_bar, u_des = _problem(seed)
+        lo, hi = -5 * np.ones(7), 5 * np.ones(7)
+        res = alloc.solve(u_des, J_bar, lo, hi, np.zeros(7))
+        A = np.vstack([J_bar.T, np.sqrt(1e-4) * np.eye(7)])
+        ref = scipy.optimize.lsq_linear(A, A @ u_des, bounds=(lo, hi), tol=1e-12).x
+        worst = max(worst, float(np.abs(res.u - ref).max()))
+    # OSQP's ADMM alone is accurate to ~eps (1e-4 relative); the active-set
+    # refinement makes it exact up to the reference's own tolerance.
+    assert worst < 1e-7, f"allocation differs from scipy's bounded least squares by {worst:.2e}"
+
+
+def test_solves_write_nothing_to_stdout_or_stderr(capfd):
+    alloc = TorqueAllocator(7)
+    rng = np.random.default_rng(0)
+    for _ in range(50):
+        J_bar = rng.normal(size=(7, 6))
+        u_des = rng.normal(scale=3.0, size=7)
+        # A bound exceeded by a hair: the dual is so small that OSQP's own polish
+        # saw no active set and printed "Polishing not needed" (osqp 1.1.3).
+        u_des[0] = 5.0 + 10 ** rng.uniform(-9, -3)
+        alloc.solve(u_des, J_bar, -5 * np.ones(7), 5 * np.ones(7), np.zeros(7))
+    out, err = capfd.readouterr()
+    assert out == "" and err == "", f"allocator printed: stdout={out!r} stderr={err!r}"
