@@ -183,6 +183,19 @@ class Scenario:
 # ---------------------------------------------------------------- validation
 
 
+#: Upper bounds on the geometry (see _validate_peg / _validate_hole).
+MAX_PEG_RADIUS = 0.1  # m
+MAX_PEG_LENGTH = 0.5  # m
+MAX_PEG_MASS = 5.0  # kg
+MAX_DEPTH_OVER_PEG_LENGTH = 10.0
+MAX_WIDTH_OVER_EXTENT = 100.0
+
+
+def _at_most(name: str, value: float, limit: float, unit: str) -> None:
+    if value > limit:
+        raise ValueError(f"{name} must be <= {limit!r} {unit}, got {value!r}")
+
+
 def _validate_peg(peg: PegGeometry) -> None:
     if peg.shape not in PEG_SHAPES:
         raise ValueError(f"peg.shape must be one of {PEG_SHAPES}, got {peg.shape!r}")
@@ -198,6 +211,11 @@ def _validate_peg(peg: PegGeometry) -> None:
         raise ValueError(f"peg.num_pins must be an integer >= 1, got {peg.num_pins!r}")
     if peg.num_pins > 1:
         _positive("peg.pitch", peg.pitch)
+    # The robots reach a few hundred mm and carry a few kg: parts beyond these
+    # limits are typos (a unit slip), not insertion tasks.
+    _at_most("peg.radius", peg.radius, MAX_PEG_RADIUS, "m")
+    _at_most("peg.length", peg.length, MAX_PEG_LENGTH, "m")
+    _at_most("peg.mass", peg.mass, MAX_PEG_MASS, "kg")
 
 
 def _validate_hole(hole: HoleGeometry, peg: PegGeometry) -> None:
@@ -213,6 +231,10 @@ def _validate_hole(hole: HoleGeometry, peg: PegGeometry) -> None:
     _positive("hole.depth", hole.depth)
     _non_negative("hole.chamfer", hole.chamfer)
     _positive("hole.outer_half_width", hole.outer_half_width)
+    _at_most("hole.clearance", hole.clearance, peg.radius, "m (peg.radius)")
+    _at_most("hole.depth", hole.depth, MAX_DEPTH_OVER_PEG_LENGTH * peg.length,
+             f"m ({MAX_DEPTH_OVER_PEG_LENGTH:g} x peg.length)")
+    _at_most("hole.chamfer", hole.chamfer, peg.radius, "m (peg.radius)")
     if isinstance(hole.num_sides, bool) or not isinstance(hole.num_sides, int):
         raise ValueError(f"hole.num_sides must be an integer, got {hole.num_sides!r}")
     if hole.num_sides < 8:
@@ -227,6 +249,9 @@ def _validate_hole(hole: HoleGeometry, peg: PegGeometry) -> None:
             f"2·(radius + clearance + hole chamfer) = {2.0 * mouth!r} m"
         )
     half_extent = mouth + 0.5 * (peg.num_pins - 1) * peg.pitch
+    _at_most("hole.outer_half_width", hole.outer_half_width,
+             MAX_WIDTH_OVER_EXTENT * half_extent,
+             f"m ({MAX_WIDTH_OVER_EXTENT:g} x the hole pattern's half extent)")
     if hole.outer_half_width <= half_extent * (math.sqrt(2.0) if peg.shape == "square" else 1):
         raise ValueError(
             f"hole.outer_half_width {hole.outer_half_width!r} m leaves no material around "

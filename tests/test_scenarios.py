@@ -79,6 +79,14 @@ def test_missing_file_names_it(tmp_path):
         ("robot.kind=tank", "robot.kind"),
         ("pose_error.distribution=cauchy", "pose_error.distribution"),
         ("hole.depth=nan", "hole.depth"),
+        # Absurdly large geometry (unit slips) is rejected too.
+        ("hole.depth=1e9", "hole.depth"),
+        ("hole.outer_half_width=50", "hole.outer_half_width"),
+        ("hole.clearance=1e-2", "hole.clearance"),
+        ("hole.chamfer=1e-3", "hole.chamfer"),
+        ("peg.radius=3", "peg.radius"),
+        ("peg.length=20", "peg.length"),
+        ("peg.mass=1e4", "peg.mass"),
     ],
 )
 def test_impossible_values_are_rejected_naming_the_field(assignment, field):

@@ -64,7 +64,7 @@ def test_hybrid_env_is_bitwise_reproducible_without_allocator_workaround():
 def test_slide_finds_the_hole_on_peg_skill_in_most_episodes(params, min_found):
     env = SkillEnv(SkillEnvConfig(action_set="slide4", max_skills=15))
     action = slide_action(*params)
-    found, fallbacks = 0, 0
+    found = 0
     for seed in range(10):
         env.reset(seed=100 + seed)
         for _ in range(15):
@@ -73,5 +73,4 @@ def test_slide_finds_the_hole_on_peg_skill_in_most_episodes(params, min_found):
                 break
         assert info.get("truncation_reason") != "simulator_failure", info
         found += info.get("termination_reason") == "inserted"
-        fallbacks += info.get("allocation_fallbacks", 0)
     assert found >= min_found, f"slide {params} found the hole in {found}/10 episodes"

@@ -3,7 +3,7 @@
 import pickle
 import subprocess
 import sys
-import time
+import warnings
 
 import gymnasium as gym
 import numpy as np
@@ -62,11 +62,22 @@ def test_async_vector_env_with_two_workers_steps():
         vec.close()
 
 
-def test_stable_baselines3_td3_runs_unchanged():  # ~15 s here, under the 30 s slow bar
+def test_stable_baselines3_env_checker_accepts_the_insertion_env():
+    from stable_baselines3.common.env_checker import check_env
+
+    env = env_factory(ENV_IDS[0], InsertionEnvConfig(max_episode_steps=25))()
+    # Raises on a space/obs mismatch, a wrong reset/step signature or dtype;
+    # warns on what SB3 would handle badly: both are failures here.
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        check_env(env, warn=True, skip_render_check=True)
+
+
+@pytest.mark.slow
+def test_stable_baselines3_td3_trains_on_the_env_unchanged():
     from stable_baselines3 import TD3
 
     env = env_factory(ENV_IDS[0], InsertionEnvConfig(max_episode_steps=25))()
-    start = time.perf_counter()
     model = TD3(
         "MlpPolicy",
         env,
@@ -77,8 +88,11 @@ def test_stable_baselines3_td3_runs_unchanged():  # ~15 s here, under the 30 s s
         policy_kwargs={"net_arch": [32, 32]},
         device="cpu",
     )
+    before = [p.detach().clone() for p in model.actor.parameters()]
     model.learn(total_timesteps=300)
-    action, _ = model.predict(env.reset(seed=0)[0], deterministic=True)
-    assert env.action_space.contains(action.astype(np.float32))
-    assert model.num_timesteps >= 300
-    assert time.perf_counter() - start < 300
+    stored = model.replay_buffer.observations[: model.replay_buffer.size()]
+    assert np.isfinite(stored).all(), "non-finite observations reached the replay buffer"
+    assert np.ptp(stored[:, 0, :], axis=0).max() > 0, "the env's observations never changed"
+    pairs = zip(model.actor.parameters(), before, strict=True)
+    moved = max(float((p - b).abs().max()) for p, b in pairs)
+    assert moved > 0, "250 gradient steps left the actor's weights unchanged"
