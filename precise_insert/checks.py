@@ -32,6 +32,12 @@ def non_negative(name: str, value: object) -> None:
         raise ValueError(f"{name} must be >= 0, got {value!r}")
 
 
+def at_most(name: str, value: object, limit: float, unit: str = "") -> None:
+    """A finite number <= ``limit`` (``unit`` names the limit's unit in the message)."""
+    if number(name, value) > limit:
+        raise ValueError(f"{name} must be <= {limit!r}{' ' + unit if unit else ''}, got {value!r}")
+
+
 def int_at_least(name: str, value: object, low: int) -> None:
     """An integer (not a bool) >= ``low``."""
     if isinstance(value, bool) or not isinstance(value, int):

@@ -17,6 +17,7 @@ from pathlib import Path
 import numpy as np
 
 from precise_insert.atomic import write_text_atomically
+from precise_insert.checks import at_most as _at_most
 from precise_insert.checks import non_negative as _non_negative
 from precise_insert.checks import number as _finite
 from precise_insert.checks import positive as _positive
@@ -189,11 +190,6 @@ MAX_PEG_LENGTH = 0.5  # m
 MAX_PEG_MASS = 5.0  # kg
 MAX_DEPTH_OVER_PEG_LENGTH = 10.0
 MAX_WIDTH_OVER_EXTENT = 100.0
-
-
-def _at_most(name: str, value: float, limit: float, unit: str) -> None:
-    if value > limit:
-        raise ValueError(f"{name} must be <= {limit!r} {unit}, got {value!r}")
 
 
 def _validate_peg(peg: PegGeometry) -> None:
