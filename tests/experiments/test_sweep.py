@@ -1,0 +1,76 @@
+"""The sweep runner: local pool and Ray give the same results for the same seeds."""
+
+import importlib.util
+import json
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from precise_insert.experiments.sweep import Trial, run_sweep
+
+sys.path.insert(0, str(Path(__file__).parent))
+FN = "_trials:noisy_quadratic"
+
+
+def _expected(seed, scale):
+    return float(np.mean(scale * np.random.default_rng(seed).normal(size=1000) ** 2))
+
+
+def _trials():
+    return [Trial(f"q/seed{s}", FN, s, {"scale": 2.0}) for s in (0, 1)]
+
+
+def test_local_pool_runs_each_trial_in_its_folder_with_its_seed(tmp_path):
+    results = run_sweep(_trials(), out_dir=tmp_path, workers=2)
+    for seed, result in zip((0, 1), results, strict=True):
+        assert result["seed"] == seed and result["trial"] == f"q/seed{seed}"
+        assert result["value"] == _expected(seed, 2.0), "trial did not get its own seed/params"
+        stored = json.loads((tmp_path / f"q/seed{seed}" / "result.json").read_text())
+        assert stored == result
+        assert (tmp_path / f"q/seed{seed}" / "progress.csv").exists()
+
+
+def test_finished_trials_are_not_run_again(tmp_path):
+    first = run_sweep(_trials(), out_dir=tmp_path, workers=1)
+    marker = tmp_path / "q/seed0" / "progress.csv"
+    marker.unlink()
+    again = run_sweep(_trials(), out_dir=tmp_path, workers=1)
+    assert again == first and not marker.exists(), "a finished trial ran again on resume"
+
+
+@pytest.mark.parametrize(
+    ("trial", "match"),
+    [
+        (Trial("../escape", FN, 0), "trial.name"),
+        (Trial("a", "no_colon", 0), "trial.fn"),
+        (Trial("a", FN, -1), "trial.seed"),
+        (Trial("a", "_trials:missing", 0), "no function"),
+        (Trial("a", "nowhere_module:f", 0), "no module"),
+    ],
+)
+def test_bad_trials_are_rejected_naming_the_field(tmp_path, trial, match):
+    with pytest.raises(ValueError, match=match):
+        run_sweep([trial], out_dir=tmp_path)
+
+
+def test_duplicate_names_and_unknown_backend_are_rejected(tmp_path):
+    with pytest.raises(ValueError, match="unique"):
+        run_sweep([Trial("a", FN, 0), Trial("a", FN, 1)], out_dir=tmp_path)
+    with pytest.raises(ValueError, match="backend"):
+        run_sweep(_trials(), out_dir=tmp_path, backend="slurm")
+
+
+def test_a_failing_trial_stops_the_sweep_with_its_reason(tmp_path):
+    with pytest.raises(RuntimeError, match="seed 3 failed on purpose"):
+        run_sweep([Trial("bad", "_trials:fails", 3)], out_dir=tmp_path, workers=1)
+    assert not (tmp_path / "bad" / "result.json").exists(), "a failed trial left a result"
+
+
+@pytest.mark.slow
+@pytest.mark.skipif(importlib.util.find_spec("ray") is None, reason="ray extra not installed")
+def test_ray_backend_gives_the_local_results(tmp_path):
+    local = run_sweep(_trials(), out_dir=tmp_path / "local", workers=2)
+    ray_results = run_sweep(_trials(), out_dir=tmp_path / "ray", backend="ray", workers=2)
+    assert ray_results == local, f"ray {ray_results} vs local {local}"
