@@ -38,9 +38,7 @@ def run_with_ray(
         import ray
         from ray import tune
     except ImportError:
-        raise ValueError(
-            'backend "ray" needs ray: pip install -e ".[distributed]"'
-        ) from None
+        raise ValueError('backend "ray" needs ray: pip install -e ".[distributed]"') from None
     started_here = not ray.is_initialized()
     if started_here:
         if address == "local":
@@ -58,8 +56,10 @@ def run_with_ray(
         trainable = tune.with_resources(_trainable, {"cpu": 1})
         storage, name = str(out_dir / "ray"), "sweep"
         configs = [
-            {"trial": {"name": t.name, "fn": t.fn, "seed": t.seed, "params": t.params},
-             "out_dir": str(out_dir)}
+            {
+                "trial": {"name": t.name, "fn": t.fn, "seed": t.seed, "params": t.params},
+                "out_dir": str(out_dir),
+            }
             for t in trials
         ]
         path = Path(storage) / name

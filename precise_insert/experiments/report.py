@@ -86,16 +86,3 @@ def save_figure(figure, path: str | Path) -> str:
     """Save a ``matplotlib.figure.Figure`` as PNG atomically; returns the path."""
     write_atomically(path, lambda f: figure.savefig(f, format="png", dpi=110))
     return str(path)
-
-
-def format_table(report: ExperimentReport) -> str:
-    """The rows as a fixed-width text table (ours beside the paper)."""
-    lines = [f"{report.experiment} ({'quick' if report.quick else 'full'}, seeds {report.seeds}, "
-             f"{report.wall_time_s:.0f} s)"]
-    lines.append(f"{'method':34s} {'task':16s} {'metric':30s} {'ours':>10s} {'paper':>10s}")
-    for r in report.rows:
-        ours = "-" if r.ours is None else f"{r.ours:.4g}"
-        paper = "-" if r.paper is None else f"{r.paper:.4g}"
-        lines.append(f"{r.method:34s} {r.task:16s} {r.metric:30s} {ours:>10s} {paper:>10s}")
-    lines.extend(f"figure: {f}" for f in report.figures)
-    return "\n".join(lines)

@@ -1,0 +1,75 @@
+"""``precise-insert experiment sNNN``: one seed paper's headline experiment.
+
+``experiment s000|s001|s002|s003|s004 [--quick] [--seeds N] [--out DIR]
+[--ray ADDRESS|local] [--json]`` runs the experiment of
+:mod:`precise_insert.experiments` with our learners on our tasks and writes
+into DIR the per-run logs (each run's ``progress.csv``), the evaluation table
+(``table.csv``, ``table.json``) and PNG figures. ``--json`` prints
+``{"experiment", "quick", "wall_time_s", "seeds", "rows", "figures"}``; each row
+has the paper's number beside ours (``paper`` null where the paper gives
+none). The scenario options are not used: each experiment fixes its tasks.
+"""
+
+import argparse
+import importlib
+import time
+from pathlib import Path
+
+from precise_insert.experiments import EXPERIMENTS
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    """Options of ``experiment``."""
+    parser.add_argument("name", choices=sorted(EXPERIMENTS), help="which seed paper")
+    parser.add_argument("--quick", action="store_true", help="a short run (minutes) of every part")
+    parser.add_argument(
+        "--seeds", type=int, default=None, help="learner seeds (default: the paper's)"
+    )
+    parser.add_argument("--out", metavar="DIR", required=True, help="output folder (resumable)")
+    parser.add_argument(
+        "--ray",
+        metavar="ADDRESS",
+        default=None,
+        help='run the sweep on Ray Tune: "local" or a cluster address (needs the distributed extra)',
+    )
+
+
+def run(args: argparse.Namespace, scenario) -> dict:
+    """Run the experiment; returns the report's JSON object."""
+    del scenario  # each experiment fixes its own tasks
+    if args.seeds is not None and args.seeds < 1:
+        raise ValueError(f"--seeds must be >= 1, got {args.seeds}")
+    out = Path(args.out)
+    if out.exists() and not out.is_dir():
+        raise ValueError(f"--out {args.out!r} exists and is not a directory")
+    out.mkdir(parents=True, exist_ok=True)
+    module = importlib.import_module(EXPERIMENTS[args.name])
+    start = time.perf_counter()
+    report = module.run(
+        quick=args.quick,
+        seeds=args.seeds,
+        out_dir=out,
+        backend="ray" if args.ray else "local",
+        ray_address=args.ray,
+    )
+    report.wall_time_s = time.perf_counter() - start
+    from precise_insert.experiments.report import write_report
+
+    write_report(report, out)
+    return report.to_json()
+
+
+def format_human(result: dict) -> str:
+    """The table, ours beside the paper."""
+    lines = [
+        f"{result['experiment']} ({'quick' if result['quick'] else 'full'}), "
+        f"seeds {result['seeds']}, {result['wall_time_s']:.0f} s"
+    ]
+    for r in result["rows"]:
+        ours = "-" if r["ours"] is None else f"{r['ours']:.4g}"
+        paper = "-" if r["paper"] is None else f"{r['paper']:.4g}"
+        lines.append(
+            f"  {r['method']:34s} {r['task']:14s} {r['metric']:28s} {ours:>9s} {paper:>9s}"
+        )
+    lines.extend(f"  figure: {f}" for f in result["figures"])
+    return "\n".join(lines)
