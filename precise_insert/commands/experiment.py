@@ -30,7 +30,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         "--ray",
         metavar="ADDRESS",
         default=None,
-        help='run the sweep on Ray Tune: "local" or a cluster address (needs the distributed extra)',
+        help='Ray Tune sweep: "local" or a cluster address (the distributed extra)',
     )
 
 
