@@ -379,7 +379,7 @@ def add_arm_strategy(builder, h: StationHandles, scenario: Scenario):
     controller = add_arm_controller(
         builder=builder,
         station=h,
-        kind="impedance",
+        kind="joint_pd" if scenario.controller.arm_mode == "joint_pd" else "impedance",
         gains=gains,
         control_period=scenario.control_period,
         q_posture=h.q0,

@@ -394,7 +394,7 @@ def run_trial(
     travel = probe.travel(scenario.hole.clearance)
     ramp_time = probe.ramp_duration(scenario.hole.clearance)
     end_probe = probe.duration(scenario.hole.clearance)
-    start = time.perf_counter()
+    start, start_cpu = time.perf_counter(), time.process_time()
     while True:
         t = float(data.time)
         X_HE = _X_HE(data, peg_id)
@@ -441,7 +441,7 @@ def run_trial(
                 gains=gains,
                 period=h,
             )
-    wall = time.perf_counter() - start
+    wall, cpu = time.perf_counter() - start, time.process_time() - start_cpu
     return Trial(
         inserted=bool(inserted),
         termination=reason,
@@ -452,6 +452,7 @@ def run_trial(
         sim_time_s=float(data.time),
         wall_time_s=wall,
         build_time_s=build,
+        cpu_time_s=cpu,
     )
 
 

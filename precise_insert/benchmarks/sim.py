@@ -38,6 +38,17 @@ from precise_insert.scenarios import Scenario, apply_overrides, make_scenario, p
 
 REFERENCE = "round_peg_20um"
 
+#: ``--set`` assignments that restore the defaults every preset had before
+#: issue 14 (1 ms plant step and control period, the "primitive" contact
+#: geometry, the arm's torque-level impedance law): the "before" rows of
+#: ``--baseline-defaults`` (here and in ``bench env``).
+BASELINE_OVERRIDES = [
+    "time_step=0.001",
+    "control_period=0.001",
+    "contact.model=primitive",
+    "controller.arm_mode=torque",
+]
+
 #: Sweeps around the ``round_peg_20um`` preset (peg hint 0.5 mm, modulus 5e9 Pa,
 #: hydroelastic margin 10 µm, 64-sided hole): (label, --set list), one change
 #: per row, then the older defaults (5e8 Pa, no margin) for comparison.
@@ -223,6 +234,8 @@ class Trial:
         sim_time_s, wall_time_s: simulated and wall time of the simulation
             loops (AdvanceTo; strategy, controller and probe included), s.
         build_time_s: wall time to build the diagrams, s.
+        cpu_time_s: CPU time of this process during the simulation loops, s
+            (steadier than wall time on a shared machine).
     """
 
     inserted: bool
@@ -234,6 +247,7 @@ class Trial:
     sim_time_s: float
     wall_time_s: float
     build_time_s: float
+    cpu_time_s: float = float("nan")
 
 
 @dataclass
@@ -248,6 +262,7 @@ class _Phase:
     reason: str
     wall_time_s: float
     build_time_s: float
+    cpu_time_s: float = 0.0
 
     def logs(self, since: float = -math.inf):
         """(t (N,), X_HE (N, 4, 4), F_E_W (N, 6)) of the samples after ``since`` s."""
@@ -305,14 +320,17 @@ def _insertion_phase(
 
     simulator.set_monitor(monitor)
     simulator.Initialize()
-    t0 = time.perf_counter()
+    t0, c0 = time.perf_counter(), time.process_time()
     simulator.AdvanceTo(duration + settle_time + 2 * MONITOR_STRIDE * scenario.time_step)
-    wall = time.perf_counter() - t0
-    return _Phase(diagram, h, simulator, strategy, loggers, state["reason"], wall, build)
+    wall, cpu = time.perf_counter() - t0, time.process_time() - c0
+    return _Phase(diagram, h, simulator, strategy, loggers, state["reason"], wall, build, cpu)
 
 
-#: Name the impedance controller gives itself (CartesianImpedanceController).
-_CONTROLLER = "cartesian_impedance_controller"
+#: Name the arm strategy's impedance controller gives itself, per controller.arm_mode.
+_CONTROLLERS = {
+    "torque": "cartesian_impedance_controller",
+    "joint_pd": "joint_pd_impedance_controller",
+}
 
 
 def _replace_arm_target(builder, h, scenario: Scenario, probe_system) -> None:
@@ -382,7 +400,7 @@ def _probe_phase(scenario: Scenario, first: _Phase, probe: ProbeConfig) -> _Phas
         _replace_arm_target(
             builder, h, scenario, ArmLateralProbe(X_WE_frozen=X, X_WH=h.X_WH, **ramp)
         )
-        carried.append(_CONTROLLER)
+        carried.append(_CONTROLLERS[scenario.controller.arm_mode])
     period = scenario.time_step  # the demo's loggers sample every plant step too
     loggers = {
         "plant_state": LogVectorOutput(h.plant.get_state_output_port(), builder, period),
@@ -401,10 +419,10 @@ def _probe_phase(scenario: Scenario, first: _Phase, probe: ProbeConfig) -> _Phas
         )
     simulator.Initialize()
     build = time.perf_counter() - t0
-    t0 = time.perf_counter()
+    t0, c0 = time.perf_counter(), time.process_time()
     simulator.AdvanceTo(t_switch + probe.duration(clearance))
-    wall = time.perf_counter() - t0
-    return _Phase(diagram, h, simulator, None, loggers, "probed", wall, build)
+    wall, cpu = time.perf_counter() - t0, time.process_time() - c0
+    return _Phase(diagram, h, simulator, None, loggers, "probed", wall, build, cpu)
 
 
 def run_trial(
@@ -480,6 +498,7 @@ def run_trial(
         sim_time_s=float(phases[-1].simulator.get_context().get_time()),
         wall_time_s=float(sum(p.wall_time_s for p in phases)),
         build_time_s=float(sum(p.build_time_s for p in phases)),
+        cpu_time_s=float(sum(p.cpu_time_s for p in phases)),
     )
 
 
@@ -502,6 +521,8 @@ def measure(scenario: Scenario, trial, *, name: str, engine: str) -> dict:
     sides = 4 if scenario.peg.shape == "square" else scenario.hole.num_sides
     forces = np.linalg.norm(trial.F_E_W[:, 3:], axis=1) if len(trial.F_E_W) else np.zeros(1)
     rtf = trial.sim_time_s / trial.wall_time_s if trial.wall_time_s > 0 else float("inf")
+    cpu = getattr(trial, "cpu_time_s", float("nan"))
+    cpu_rtf = trial.sim_time_s / cpu if cpu > 0 else float("nan")
     return {
         "name": name,
         "engine": engine,
@@ -516,6 +537,7 @@ def measure(scenario: Scenario, trial, *, name: str, engine: str) -> dict:
         "max_penetration_m": pen.max_penetration_m,
         "penetration_over_clearance": pen.max_penetration_m / abs(clearance),
         "real_time_factor": float(rtf),
+        "cpu_real_time_factor": float(cpu_rtf),
         "inserted": bool(trial.inserted),
         "termination": trial.termination,
         "depth_m": float(-trial.X_HE[-1, 2, 3]) if len(trial.X_HE) else 0.0,
@@ -523,6 +545,10 @@ def measure(scenario: Scenario, trial, *, name: str, engine: str) -> dict:
         "sim_time_s": float(trial.sim_time_s),
         "wall_time_s": float(trial.wall_time_s),
         "time_step_s": float(scenario.time_step),
+        "plant_time_step_s": float(scenario.time_step),
+        "control_period_s": float(scenario.control_period),
+        "contact_model": scenario.contact.model,
+        "arm_mode": scenario.controller.arm_mode if scenario.robot.kind == "arm" else None,
         "seed": int(scenario.seed),
     }
 
@@ -634,6 +660,12 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         default=ProbeConfig.travel_factor,
         help="lateral probe step in units of the clearance (default 3)",
     )
+    parser.add_argument(
+        "--baseline-defaults",
+        action="store_true",
+        help="run every scenario twice, side by side: '/before' with the pre-issue-14 "
+        "defaults (--set " + " ".join(BASELINE_OVERRIDES) + ") and '/after' as given",
+    )
 
 
 def _selected(args, scenario: Scenario) -> list[Scenario]:
@@ -655,17 +687,57 @@ def _selected(args, scenario: Scenario) -> list[Scenario]:
     return chosen
 
 
+def _bench_rows(scenario: Scenario, probe: ProbeConfig, baseline: bool) -> list[dict]:
+    """One row, or with ``baseline`` the "/before" (BASELINE_OVERRIDES) and "/after" rows."""
+    if not baseline:
+        return [bench_drake(scenario, probe=probe)]
+    before = apply_overrides(scenario, BASELINE_OVERRIDES)
+    rows = [
+        bench_drake(before, name=f"{scenario.name}/before", probe=probe),
+        bench_drake(scenario, name=f"{scenario.name}/after", probe=probe),
+    ]
+    for row, variant in zip(rows, ("before", "after"), strict=True):
+        row["variant"] = variant
+    return rows
+
+
+def _is_reference(row: dict) -> bool:
+    return row.get("engine") == "drake" and row["name"].split("/")[0] == REFERENCE
+
+
+def add_peer_ratio(rows: list[dict]) -> None:
+    """Give each Drake ``round_peg_20um`` row ``drake_over_peer_rtf``: its RTF over
+    that of the first peer row (MuJoCo defaults), and ``drake_over_peer_rtf_by_peer``
+    (peer row name -> ratio); also the CPU-time ratios. Rows are changed in place."""
+    peers = [r for r in rows if r.get("engine") not in (None, "drake") and "error" not in r]
+    if not peers:
+        return
+    for row in rows:
+        if not _is_reference(row) or "error" in row:
+            continue
+        ratios = {p["name"]: row["real_time_factor"] / p["real_time_factor"] for p in peers}
+        row["drake_over_peer_rtf"] = ratios[peers[0]["name"]]
+        row["drake_over_peer_rtf_by_peer"] = ratios
+        peer_cpu = peers[0].get("cpu_real_time_factor", float("nan"))
+        row["drake_over_peer_cpu_rtf"] = row.get("cpu_real_time_factor", math.nan) / peer_cpu
+
+
 def run(args: argparse.Namespace, scenario: Scenario) -> dict:
     """Run the benchmark; returns ``{"machine", "scenarios", ["sweep"]}``."""
     probe = ProbeConfig(travel_factor=args.travel_factor).validate()
-    rows = [bench_drake(s, probe=probe) for s in _selected(args, scenario)]
+    baseline = bool(getattr(args, "baseline_defaults", False))
+    chosen = _selected(args, scenario)
+    rows = [row for s in chosen for row in _bench_rows(s, probe, baseline)]
     reference = make_scenario(REFERENCE)
     if args.seed is not None:
         reference.seed = args.seed
     if args.peer == "mujoco":
         from precise_insert.benchmarks import mujoco_peer
 
+        if not any(_is_reference(r) for r in rows):
+            rows += _bench_rows(reference, probe, baseline)
         rows += mujoco_peer.bench_rows(reference, probe=probe)
+        add_peer_ratio(rows)
     result = {"machine": machine_info(), "scenarios": rows}
     if args.sweep:
         result["sweep"] = [
@@ -695,7 +767,8 @@ def format_human(result: dict) -> str:
     """The rows as a fixed-width table (µm for lengths)."""
     head = (
         f"{'scenario':34s} {'engine':7s} {'clear µm':>8s} {'facet µm':>8s} "
-        f"{'travel µm':>9s} {'pen µm':>7s} {'RTF':>6s} {'zero-err':>8s}  inserted"
+        f"{'travel µm':>9s} {'pen µm':>7s} {'h ms':>5s} {'RTF':>6s} {'cpuRTF':>6s} "
+        f"{'zero-err':>8s}  inserted"
     )
     lines = [f"machine: {result['machine']['nproc']} × {result['machine']['cpu_model']}", head]
     for row in result["scenarios"] + result.get("sweep", []):
@@ -705,7 +778,12 @@ def format_human(result: dict) -> str:
         lines.append(
             f"{row['name']:34s} {row['engine']:7s} {_fmt(row['clearance_m'], 1e6):>8s} "
             f"{_fmt(row['facet_error_m'], 1e6):>8s} {_fmt(row['lateral_travel_m'], 1e6):>9s} "
-            f"{_fmt(row['max_penetration_m'], 1e6):>7s} {row['real_time_factor']:6.2f} "
+            f"{_fmt(row['max_penetration_m'], 1e6):>7s} "
+            f"{_fmt(row.get('plant_time_step_s'), 1e3):>5s} {row['real_time_factor']:6.2f} "
+            f"{row.get('cpu_real_time_factor', math.nan):6.2f} "
             f"{_zero(row):>8s}  {row['inserted']} ({row['termination']})"
         )
+        if "drake_over_peer_rtf" in row:
+            ratio = row["drake_over_peer_rtf"]
+            lines.append(f"{'':34s} Drake / MuJoCo (defaults) RTF: {ratio:.3f}")
     return "\n".join(lines)

@@ -15,6 +15,7 @@ import numpy as np
 
 CONTROLLER_KINDS = ("default", "impedance", "hybrid", "admittance", "zero")
 ALLOCATIONS = ("clip", "qp")
+ARM_MODES = ("torque", "joint_pd")
 
 
 def _diag6(values: Sequence[float]) -> list[list[float]]:
@@ -398,6 +399,14 @@ class ControllerConfig:
         blend: nominal controller + decaying blend.
         discrete: discrete stage action set.
         skills: skill parameters and monitors.
+        arm_mode: how the arm's Cartesian impedance is applied: "torque"
+            (the eq 5 torque law, explicit, one update per control period;
+            seed 002's exact controller) or "joint_pd" (the same S and D as
+            joint stiffness/damping on the arm's implicit PD actuators with
+            targets from differential IK,
+            :mod:`precise_insert.controllers.joint_pd_impedance`). Applies
+            to the impedance controller (the arm strategy's); the hybrid
+            controller is torque-level only.
     """
 
     kind: str = "default"
@@ -407,6 +416,7 @@ class ControllerConfig:
     blend: BlendConfig = field(default_factory=BlendConfig)
     discrete: DiscreteActionConfig = field(default_factory=DiscreteActionConfig)
     skills: SkillConfig = field(default_factory=SkillConfig)
+    arm_mode: str = "torque"
 
     def validate(self) -> None:
         """Raise ValueError naming the field on an impossible value."""
@@ -420,3 +430,7 @@ class ControllerConfig:
         self.blend.validate()
         self.discrete.validate()
         self.skills.validate()
+        if self.arm_mode not in ARM_MODES:
+            raise ValueError(
+                f"controller.arm_mode must be one of {ARM_MODES}, got {self.arm_mode!r}"
+            )

@@ -19,6 +19,7 @@ from pydrake.systems.primitives import ConstantValueSource, ConstantVectorSource
 from precise_insert.controllers.admittance import add_stage_admittance_controller
 from precise_insert.controllers.hybrid import add_hybrid_force_impedance_controller
 from precise_insert.controllers.impedance import add_cartesian_impedance_controller
+from precise_insert.controllers.joint_pd_impedance import add_joint_pd_impedance_controller
 
 
 def add_arm_controller(
@@ -30,7 +31,10 @@ def add_arm_controller(
     control_period: float,
     q_posture: np.ndarray | None = None,
 ):
-    """Add an arm controller ("impedance" or "hybrid") and connect it to the station.
+    """Add an arm controller ("impedance", "hybrid" or "joint_pd") and connect it.
+
+    "joint_pd" is the impedance on the implicit joint PD actuators
+    (:mod:`.joint_pd_impedance`; it connects the plant's desired state itself).
 
     Connects ``robot_state_measured`` and ``arm_torque_commanded``; the caller
     drives ``X_WE_desired`` (and, for the hybrid, ``F_E_W_measured``).
@@ -38,6 +42,7 @@ def add_arm_controller(
     adders = {
         "impedance": add_cartesian_impedance_controller,
         "hybrid": add_hybrid_force_impedance_controller,
+        "joint_pd": add_joint_pd_impedance_controller,
     }
     if kind not in adders:
         raise ValueError(f"arm controller kind must be one of {tuple(adders)}, got {kind!r}")
