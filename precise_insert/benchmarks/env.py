@@ -9,6 +9,11 @@ cost per call is the same). Then the AsyncVectorEnv speed-up with 2 workers
 on the default InsertionEnv, side by side in the same run: (2·N steps /
 t_vector) / (N steps / t_single).
 
+``--baseline-defaults`` times every env twice, one after the other in this
+process: "before" with the pre-issue-14 defaults (the env config's
+``scenario_overrides`` = :data:`precise_insert.benchmarks.sim.BASELINE_OVERRIDES`)
+and "after" with today's; rows carry ``"defaults": "before" | "after"``.
+
 JSON: ``{"envs": [{"id", "scenario", "policy_hz", "steps_per_s", ...}, ...],
 "vector_speedup_2": float}``.
 """
@@ -29,6 +34,11 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         "--variants", nargs="*", choices=_VARIANTS, help="envs to time (default: all)"
     )
     parser.add_argument("--vector-steps", type=int, default=60, help="steps per worker")
+    parser.add_argument(
+        "--baseline-defaults",
+        action="store_true",
+        help="time each env with the pre-issue-14 defaults ('before') and today's ('after')",
+    )
 
 
 def _linear_gmr():
@@ -40,16 +50,21 @@ def _linear_gmr():
     return GmrPolicy.from_mixture(weights=[1.0], means=[mean], covariances=[cov], dim_a=3)
 
 
-def _make(variant: str):
+def _make(variant: str, overrides: list[str] | None = None):
+    """(env id, env) of ``variant``; ``overrides`` become its ``scenario_overrides``."""
     from precise_insert.configs.envs import DiscreteEnvConfig, InsertionEnvConfig, SkillEnvConfig
     from precise_insert.envs import ENV_IDS, make_env
 
     if variant == "discrete":
-        return ENV_IDS[1], make_env(ENV_IDS[1], DiscreteEnvConfig())
-    if variant == "skill":
-        return ENV_IDS[2], make_env(ENV_IDS[2], SkillEnvConfig())
-    kwargs = {"gmr_policy": _linear_gmr()} if variant == "gmr" else {}
-    return ENV_IDS[0], make_env(ENV_IDS[0], InsertionEnvConfig(base_policy=variant), **kwargs)
+        env_id, config, kwargs = ENV_IDS[1], DiscreteEnvConfig(), {}
+    elif variant == "skill":
+        env_id, config, kwargs = ENV_IDS[2], SkillEnvConfig(), {}
+    else:
+        kwargs = {"gmr_policy": _linear_gmr()} if variant == "gmr" else {}
+        env_id, config = ENV_IDS[0], InsertionEnvConfig(base_policy=variant)
+    # after the config's own overrides (the skill env's default pose error)
+    config.scenario_overrides = [*config.scenario_overrides, *(overrides or [])]
+    return env_id, make_env(env_id, config, **kwargs)
 
 
 def _zero_action(env):
@@ -72,13 +87,14 @@ def _time_env(env, steps: int) -> tuple[float, dict]:
     return steps / (time.perf_counter() - start), reasons
 
 
-def _vector_speedup(steps: int) -> dict:
+def _vector_speedup(steps: int, overrides: list[str] | None = None) -> dict:
     import gymnasium as gym
 
     from precise_insert.configs.envs import InsertionEnvConfig
     from precise_insert.envs import ENV_IDS, env_factory
 
-    factory = env_factory(ENV_IDS[0], InsertionEnvConfig())
+    config = InsertionEnvConfig(scenario_overrides=list(overrides or []))
+    factory = env_factory(ENV_IDS[0], config)
     single, _ = _time_env(factory(), steps)
     vec = gym.vector.AsyncVectorEnv([factory, factory])
     try:
@@ -105,37 +121,65 @@ def run(args: argparse.Namespace, scenario) -> dict:
             f"--steps, --skill-steps and --vector-steps must be >= 1, got "
             f"{args.steps}, {args.skill_steps}, {args.vector_steps}"
         )
+    from precise_insert.benchmarks.sim import BASELINE_OVERRIDES
+
+    settings = [("after", [])]
+    if getattr(args, "baseline_defaults", False):
+        settings = [("before", list(BASELINE_OVERRIDES)), ("after", [])]
     rows = []
     for variant in args.variants or _VARIANTS:
-        env_id, env = _make(variant)
+        for label, overrides in settings:
+            rows.append(_env_row(variant, args, overrides))
+            rows[-1]["defaults"] = label
+    result: dict = {}
+    for label, overrides in settings:
+        vector = _vector_speedup(args.vector_steps, overrides)
+        result[label] = vector
+    return {
+        "envs": rows,
+        "vector_speedup_2": result["after"]["speedup"],
+        "vector": result["after"],
+        **({"vector_before": result["before"]} if "before" in result else {}),
+    }
+
+
+def _env_row(variant: str, args: argparse.Namespace, overrides: list[str]) -> dict:
+    env_id, env = _make(variant, overrides)
+    try:
         steps = args.skill_steps if variant == "skill" else args.steps
         rate, reasons = _time_env(env, steps)
         period = getattr(env, "policy_period", None)
-        rows.append(
-            {
-                "id": env_id,
-                "variant": variant,
-                "scenario": env.scenario.name,
-                "policy_hz": None if period is None else 1.0 / period,
-                "steps_per_s": rate,
-                "real_time_factor": None if period is None else rate * period,
-                "episode_ends": reasons,
-            }
-        )
+        return {
+            "id": env_id,
+            "variant": variant,
+            "scenario": env.scenario.name,
+            "plant_time_step_s": env.scenario.time_step,
+            "control_period_s": env.scenario.control_period,
+            "policy_hz": None if period is None else 1.0 / period,
+            "steps_per_s": rate,
+            "real_time_factor": None if period is None else rate * period,
+            "episode_ends": reasons,
+        }
+    finally:
         env.close()
-    vector = _vector_speedup(args.vector_steps)
-    return {"envs": rows, "vector_speedup_2": vector["speedup"], "vector": vector}
 
 
 def format_human(result: dict) -> str:
     """A table of the JSON result."""
-    lines = [f"{'id':38s} {'variant':9s} {'scenario':14s} {'Hz':>6s} {'steps/s':>8s} {'RTF':>6s}"]
+    lines = [
+        f"{'id':38s} {'variant':9s} {'defaults':8s} {'scenario':14s} {'h ms':>5s} {'Hz':>6s} "
+        f"{'steps/s':>8s} {'RTF':>6s}"
+    ]
     for row in result["envs"]:
         hz = "-" if row["policy_hz"] is None else f"{row['policy_hz']:.2f}"
         rtf = "-" if row["real_time_factor"] is None else f"{row['real_time_factor']:.2f}"
         lines.append(
-            f"{row['id']:38s} {row['variant']:9s} {row['scenario']:14s} {hz:>6s} "
+            f"{row['id']:38s} {row['variant']:9s} {row.get('defaults', ''):8s} "
+            f"{row['scenario']:14s} {row['plant_time_step_s'] * 1e3:5.1f} {hz:>6s} "
             f"{row['steps_per_s']:8.2f} {rtf:>6s}"
         )
+    if "vector_before" in result:
+        before = result["vector_before"]["speedup"]
+        lines.append(f"AsyncVectorEnv speed-up with 2 workers, before: {before:.2f}x")
     lines.append(f"AsyncVectorEnv speed-up with 2 workers: {result['vector_speedup_2']:.2f}x")
     return "\n".join(lines)
