@@ -18,19 +18,22 @@ stiffness S and damping D (Drake order [rot; trans]):
   pose error of E from the desired pose (:func:`.limits.pose_error_matrix`)
   and J⁺ = Jᵀ (J Jᵀ + λ² I)⁻¹ (damped least squares, λ = ``IK_DAMPING``);
   v_d = J⁺ V_WE_desired;
-- feed-forward u_ff = −τ_g + C v + Jᵀ F_E_W_desired − (K(q) − diag K(q₀))
-  (q − q_d): gravity, Coriolis, the force feed-forward, and the off-diagonal
-  (coupling) part of the joint stiffness, which the diagonal actuators cannot
-  carry, held over the period.
+- feed-forward u_ff = τ_spring + diag K(q₀) (q − q_d) − τ_g + C v + Jᵀ
+  F_E_W_desired, with τ_spring = −Jᵀ S e + N(−k₀ (q − q_posture)) eq 5's
+  spring and posture torque (N the dynamically consistent null-space
+  projector), held over the period.
 
-At an update instant the actuators then apply −K(q)(q − q_d) − diag B (v −
-v_d) + gravity terms, i.e. the eq 5 spring to first order in e (J J⁺ ≈ I);
-between updates the diagonal part reacts to motion implicitly, which is what
-lets the plant step and the control period grow. What differs from eq 5: the
-damping is the diagonal of B at q₀ (its off-diagonal coupling would be an
-explicit damping term again, the one the discrete bound forbids), the spring
-is linearised about the target, and there are no torque-rate limits or QP
-allocation (the plant clips each actuator at its effort limit).
+At an update instant the actuators then apply exactly eq 5's spring, posture
+and gravity/Coriolis torques, plus the implicit damping −diag B (v − v_d);
+between updates the diagonal stiffness and damping react to motion
+implicitly (the spring's change over a period is diag K(q₀) δq instead of
+J(q)ᵀ S J(q) δq), which is what lets the plant step and the control period
+grow. What differs from eq 5: the damping is the diagonal of B at q₀ (its
+off-diagonal coupling would be an explicit damping term again, the one the
+discrete bound forbids), the off-diagonal stiffness K − diag K acts only
+through the held feed-forward (checked against ω·h ≪ 1), and there are no
+torque-rate limits or QP allocation (the plant clips each actuator at its
+effort limit).
 BENCHMARKS.md ("Arm: joint PD mode") measures both modes on the same episodes.
 
 .. pydrake_system::
@@ -197,9 +200,10 @@ class JointPdImpedanceController(LeafSystem):
         v_d = np.zeros(n)
         if self._V_des_port.HasValue(context):
             v_d = J_pinv @ self._V_des_port.Eval(context)
-        K = J.T @ self._S @ J + self._gains.nullspace_stiffness * np.eye(n)
-        K[np.diag_indices(n)] -= self.kp
-        u_ff = terms.Cv - terms.tau_g - K @ (q - q_d)
+        spring = -(J.T @ (self._S @ e)) + terms.project_nullspace(
+            -self._gains.nullspace_stiffness * (q - self._q_posture)
+        )
+        u_ff = spring + self.kp * (q - q_d) + terms.Cv - terms.tau_g
         if self._F_ff_port.HasValue(context):
             u_ff = u_ff + J.T @ self._F_ff_port.Eval(context)
         x_d = np.concatenate([q_d, v_d])
