@@ -347,6 +347,12 @@ def _micro_peg() -> Scenario:
         ),
         robot=RobotConfig(kind="stage", standoff=0.2e-3),
         pose_error=PoseErrorConfig(distribution="uniform", position_xy=50e-6, tilt=math.radians(1)),
+        # Issue 14 (BENCHMARKS.md, "Speed: per-preset steps"): any plant step above
+        # 1 ms deepens the probe's penetration (3.78 µm at 1 ms, 3.85 at 2 ms, 3.91 at
+        # 3 ms; "convex" 4.09–4.18 at 2–4 ms), so the plant keeps 1 ms and only the
+        # strategy/controller runs at 5 ms (3.78 µm, travel 1.18×, inserted).
+        time_step=1e-3,
+        control_period=5e-3,
         duration=3.0,
         insertion_depth=2e-3,
     )
@@ -384,6 +390,11 @@ def _pin_header() -> Scenario:
         pose_error=PoseErrorConfig(
             distribution="uniform", position_xy=30e-6, tilt=math.radians(0.5)
         ),
+        # Issue 14 (BENCHMARKS.md): the stage's implicit PD and SAP keep the
+        # fidelity figures at 10 ms (penetration 5.59 µm vs 5.69 at 1 ms, travel
+        # 1.64× vs 1.66×, inserted from the seeded start and at zero error).
+        time_step=10e-3,
+        control_period=10e-3,
         duration=1.5,
         insertion_depth=1.0e-3,
     )
@@ -413,6 +424,10 @@ def _frame_insert() -> Scenario:
         pose_error=PoseErrorConfig(
             distribution="uniform", position_xy=0.5e-3, tilt=math.radians(1)
         ),
+        # Issue 14: 5 ms keeps the torque law's margins (ω·h 0.10, d·h/I 0.21;
+        # 10 ms: 0.20, 0.41) and the fidelity figures (BENCHMARKS.md).
+        time_step=5e-3,
+        control_period=5e-3,
         duration=3.0,
         insertion_depth=10e-3,
     )
@@ -432,6 +447,10 @@ def _peg_skill() -> Scenario:
         pose_error=PoseErrorConfig(
             distribution="uniform", position_xy=0.3e-3, tilt=math.radians(1)
         ),
+        # Issue 14: 5 ms keeps the torque law's margins (ω·h 0.10, d·h/I 0.21;
+        # 10 ms: 0.20, 0.41) and the fidelity figures (BENCHMARKS.md).
+        time_step=5e-3,
+        control_period=5e-3,
         duration=5.0,
         insertion_depth=20e-3,
     )
@@ -469,11 +488,18 @@ def _round_peg_20um() -> Scenario:
         # Measured (BENCHMARKS.md, sweep): a stiff peg (5 GPa) with a 10 µm
         # hydroelastic margin keeps penetration at 0 and travel at 1.02 ×
         # clearance; the 0.5 GPa default penetrated 13 µm.
-        contact=ContactProperties(peg_hydroelastic_modulus=5e9, hydroelastic_margin=1e-5),
+        # Issue 14: one compliant convex piece at a 5 ms step keeps penetration at
+        # 0.46 µm (2.3 %) and travel at 0.98×; 8 ms penetrates 6.1 µm (31 %), 6 ms
+        # stops the probe at 0.80× (BENCHMARKS.md).
+        contact=ContactProperties(
+            peg_hydroelastic_modulus=5e9, hydroelastic_margin=1e-5, model="convex"
+        ),
         robot=RobotConfig(kind="stage", standoff=0.2e-3),
         pose_error=PoseErrorConfig(
             distribution="uniform", position_xy=50e-6, tilt=math.radians(0.5)
         ),
+        time_step=5e-3,
+        control_period=5e-3,
         duration=1.5,
         insertion_depth=3e-3,
     )

@@ -94,6 +94,8 @@ class StageForceGuidedInsertion(LeafSystem):
         insertion_depth: depth at which pushing stops, m.
         period: update period, s.
         gains: StageStrategyGains.
+        servo_stiffness: the stage's z servo stiffness k, N/m, or None; see
+            :func:`stage_strategy_step`.
     """
 
     def __init__(
@@ -105,9 +107,13 @@ class StageForceGuidedInsertion(LeafSystem):
         insertion_depth: float,
         period: float,
         gains: StageStrategyGains,
+        servo_stiffness: float | None = None,
     ):
         super().__init__()
         gains.validate()
+        if servo_stiffness is not None and not (0 < servo_stiffness < np.inf):
+            raise ValueError(f"servo_stiffness must be > 0 N/m, got {servo_stiffness!r}")
+        self._servo_stiffness = servo_stiffness
         self._gains = gains
         self._X_WH = X_WH
         self._p_SE = X_SE.translation()
@@ -142,12 +148,24 @@ class StageForceGuidedInsertion(LeafSystem):
             insertion_depth=self._depth,
             gains=self._gains,
             period=self._period,
+            servo_stiffness=self._servo_stiffness,
         )
         discrete_state.set_value(self._state, x)
 
 
-def stage_strategy_step(q_cmd, tare, wrench, depth, *, p_SE, insertion_depth, gains, period):
+def stage_strategy_step(
+    q_cmd, tare, wrench, depth, *, p_SE, insertion_depth, gains, period, servo_stiffness=None
+):
     """One update of :class:`StageForceGuidedInsertion`'s law (pure function).
+
+    The z target integrates the axial force error, axial_gain·(push − f_z)·h
+    per update. Pressed against a part (f_z > push/2), the per-update loop
+    gain is axial_gain·k·h (k: the stage servo's stiffness, stiffer contact in
+    series); the default gains give 1 at h = 1 ms and 5 at 5 ms, where the
+    push limit-cycles (2.3 N held instead of 1 N, issue 14). With
+    ``servo_stiffness`` k given, a pressing step is bounded by the deadbeat
+    step |push − f_z|/k, which the 1 ms law equals exactly (5e-3·1e-3·2e5 = 1),
+    so only longer periods are changed.
 
     Args:
         q_cmd: joint targets (m, rad), (6,).
@@ -159,6 +177,7 @@ def stage_strategy_step(q_cmd, tare, wrench, depth, *, p_SE, insertion_depth, ga
         insertion_depth: depth at which pushing stops, m.
         gains: StageStrategyGains.
         period: update period, s.
+        servo_stiffness: the stage z servo's stiffness k, N/m; None: no bound.
 
     Returns:
         The new joint targets, (6,).
@@ -171,7 +190,11 @@ def stage_strategy_step(q_cmd, tare, wrench, depth, *, p_SE, insertion_depth, ga
     step = gains.axial_gain * (push - force_S[2])
     slow = -gains.slow_zone < depth < gains.slow_depth
     limit = gains.contact_speed if slow else gains.max_speed
-    q[2] -= min(max(step, -limit), limit) * period
+    dz = min(max(step, -limit), limit) * period
+    if servo_stiffness is not None and force_S[2] > 0.5 * push:
+        bound = abs(push - force_S[2]) / servo_stiffness
+        dz = min(max(dz, -bound), bound)
+    q[2] -= dz
     q[0] += gains.lateral_gain * force_S[0] * period
     q[1] += gains.lateral_gain * force_S[1] * period
     q[3] += gains.tilt_gain * torque_tip[0] * period
@@ -271,6 +294,7 @@ def build_demo_diagram(
                 insertion_depth=scenario.insertion_depth,
                 period=scenario.control_period,
                 gains=gains or StageStrategyGains(),
+                servo_stiffness=scenario.robot.stage_kp_linear,
             )
         )
         builder.Connect(h.ports["wrench_sensor_measured"], strategy.get_input_port(0))

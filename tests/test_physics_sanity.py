@@ -256,7 +256,7 @@ def test_benchmark_insertion_phase_is_the_demo_run():
     trial = run_trial(scenario, initial_pose_error=start, probe=NO_PROBE, duration=0.05)
     demo = run_insertion(scenario, initial_pose_error=start, duration=0.05)
     n = min(len(trial.t), len(demo.t))
-    assert n > 40, f"only {n} common samples"
+    assert n > 0.8 * 0.05 / scenario.time_step, f"only {n} common samples"
     np.testing.assert_array_equal(trial.t[:n], demo.t[:n], err_msg="sample times differ")
     np.testing.assert_array_equal(
         trial.X_HE[:n], demo.X_HE[:n], err_msg="benchmark and demo trajectories differ"
@@ -290,7 +290,8 @@ def test_stage_probe_handoff_continues_the_state_exactly():
     drift = strategy_command.Eval(first.strategy.GetMyContextFromRoot(root)) - q_switch
     t1, X1, _ = first.logs(since=t_switch)
     t2, X2, _ = second.logs(since=t_switch)
-    assert len(t2) >= 19 and np.array_equal(t1, t2), f"sample times differ: {t1} vs {t2}"
+    samples = round(probe.hold_time / scenario.time_step) - 1  # one log sample per plant step
+    assert len(t2) >= samples and np.array_equal(t1, t2), f"sample times differ: {t1} vs {t2}"
     gap = np.abs(X1[:, :3, 3] - X2[:, :3, 3]).max(axis=1)
     assert gap[0] < 1e-12, f"the probe phase starts {gap[0]:.3e} m away from the insertion"
     # Afterwards the only difference is the strategy's command creeping on
@@ -381,7 +382,12 @@ def test_mujoco_and_drake_follow_the_same_free_space_commands():
     from precise_insert.benchmarks import mujoco_peer
     from precise_insert.strategies import build_demo_diagram
 
-    scenario, steps, h = make_scenario("round_peg_20um"), 30, 1e-3
+    # the peer runs at its own 1 ms step (bench sim --peer mujoco does the same)
+    h = 1e-3
+    scenario, steps = (
+        apply_overrides(make_scenario("round_peg_20um"), [f"time_step={h}", f"control_period={h}"]),
+        30,
+    )
     start = InitialPoseError()
     diagram, handles, strategy, loggers = build_demo_diagram(
         scenario, initial_pose_error=start, log=True

@@ -440,6 +440,7 @@ def run_trial(
                 insertion_depth=scenario.insertion_depth,
                 gains=gains,
                 period=h,
+                servo_stiffness=scenario.robot.stage_kp_linear,
             )
     wall, cpu = time.perf_counter() - start, time.process_time() - start_cpu
     return Trial(

@@ -736,7 +736,9 @@ def run(args: argparse.Namespace, scenario: Scenario) -> dict:
 
         if not any(_is_reference(r) for r in rows):
             rows += _bench_rows(reference, probe, baseline)
-        rows += mujoco_peer.bench_rows(reference, probe=probe)
+        # the peer keeps its own 1 ms step (MuJoCo's defaults, the number to beat)
+        peer_scene = apply_overrides(reference, ["time_step=0.001", "control_period=0.001"])
+        rows += mujoco_peer.bench_rows(peer_scene, probe=probe)
         add_peer_ratio(rows)
     result = {"machine": machine_info(), "scenarios": rows}
     if args.sweep:
