@@ -350,9 +350,10 @@ def _micro_peg() -> Scenario:
         # Issue 14 (BENCHMARKS.md, "Speed: per-preset steps"): any plant step above
         # 1 ms deepens the probe's penetration (3.78 µm at 1 ms, 3.85 at 2 ms, 3.91 at
         # 3 ms; "convex" 4.09–4.18 at 2–4 ms), so the plant keeps 1 ms and only the
-        # strategy/controller runs at 5 ms (3.78 µm, travel 1.18×, inserted).
+        # strategy/controller runs slower: 2 ms, the stage admittance's bound
+        # (d·h/M = 0.32 ≤ 0.5; at 5 ms 0.8 is refused).
         time_step=1e-3,
-        control_period=5e-3,
+        control_period=2e-3,
         duration=3.0,
         insertion_depth=2e-3,
     )
@@ -391,10 +392,11 @@ def _pin_header() -> Scenario:
             distribution="uniform", position_xy=30e-6, tilt=math.radians(0.5)
         ),
         # Issue 14 (BENCHMARKS.md): the stage's implicit PD and SAP keep the
-        # fidelity figures at 10 ms (penetration 5.59 µm vs 5.69 at 1 ms, travel
-        # 1.64× vs 1.66×, inserted from the seeded start and at zero error).
-        time_step=10e-3,
-        control_period=10e-3,
+        # fidelity figures up to 10 ms (penetration 5.59–5.67 µm vs 5.69 at 1 ms,
+        # travel 1.64–1.65× vs 1.66×), but the env's stage admittance (seed 001's
+        # base) refuses control periods above ~3 ms (d·h/M = 160/s·h ≤ 0.5): 2 ms.
+        time_step=2e-3,
+        control_period=2e-3,
         duration=1.5,
         insertion_depth=1.0e-3,
     )
