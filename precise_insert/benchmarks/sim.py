@@ -737,7 +737,7 @@ def run(args: argparse.Namespace, scenario: Scenario) -> dict:
         if not any(_is_reference(r) for r in rows):
             rows += _bench_rows(reference, probe, baseline)
         # the peer keeps its own 1 ms step (MuJoCo's defaults, the number to beat)
-        peer_scene = apply_overrides(reference, ["time_step=0.001", "control_period=0.001"])
+        peer_scene = apply_overrides(reference, BASELINE_OVERRIDES)
         rows += mujoco_peer.bench_rows(peer_scene, probe=probe)
         add_peer_ratio(rows)
     result = {"machine": machine_info(), "scenarios": rows}
