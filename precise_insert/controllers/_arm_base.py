@@ -133,6 +133,21 @@ class ArmTorqueController(LeafSystem):
         """The kinematics/dynamics helper (private plant context)."""
         return self._arm
 
+    @property
+    def gains(self):
+        """The validated gains this controller was built with (read-only by convention)."""
+        return self._gains
+
+    @property
+    def control_period(self) -> float:
+        """Update period h, s."""
+        return self._h
+
+    @property
+    def torque_state_index(self):
+        """Discrete state group holding the commanded torque (n,), N·m (the output's value)."""
+        return self._tau_index
+
     def _declare_damping_cache(self) -> None:
         """Subclasses with a state-dependent (modal) damping call this once."""
         if self._damping_tol > 0:

@@ -137,6 +137,18 @@ class HybridForceImpedanceController(ArmTorqueController):
         terms = self.arm_model.terms(self.arm_model.default_positions(), np.zeros(self.num_joints))
         self.discrete_bound = self._check_gains(terms)
 
+    @property
+    def force_integral_index(self):
+        """Discrete state group of the integral action k_i·ξ per E axis (6,), N."""
+        return self._xi_index
+
+    def set_force_integral(self, context, integral) -> None:
+        """Set the integral action k_i·ξ (6 values, N, Drake order in E) in ``context``."""
+        value = np.asarray(integral, dtype=float)
+        if value.shape != (6,) or not np.isfinite(value).all():
+            raise ValueError(f"force integral must be 6 finite values in N, got {integral!r}")
+        context.SetDiscreteState(self._xi_index, value)
+
     def _modal_damping_E(self, terms) -> np.ndarray:
         """(6, 6) modal damping of the impedance axes in E, from Λ_E = R_b Λ R_bᵀ."""
         Rb = _block(terms.T_WE[:3, :3].T)
