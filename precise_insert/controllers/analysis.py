@@ -1,187 +1,72 @@
-"""Controller analysis: Drake linearisation, python-control margins, passivity, CasADi design.
+"""Controller analysis: the sampled-data loop of each shipped controller on its scenario.
 
-Analysis model (not the simulation model): Drake cannot linearise through SAP
-contact, so contact is replaced by a linear environment spring of stiffness
-``k_env`` acting on Eo along world z (with a preload for the hybrid case, the
-force the controller pushes with). The arm is a continuous-time plant,
-linearised with Drake's ``Linearize`` about the equilibrium; the shipped
-controller's own law (``compute_torque`` of the LeafSystem) and the spring's
-generalized force are linearised by central differences; the loop is closed
-in state space and analysed with python-control. Results carry this note
-under ``"model"``.
+The loop analysed is the one the simulation closes: the controller samples the
+plant every control period h and holds its command (ZOH); the command acts one
+plant step after its sample (Drake's simultaneous discrete updates); the
+measured force passes through the scenario's force path (true wrench, F/T
+sensor with latency and Butterworth filter, or observer lag). Stability is
+that of this discrete closed loop (spectral radius < 1); margins are those of
+a named SISO loop gain (:mod:`.analysis_loop`). The plant is the scenario's
+robot with its part at the start pose (:mod:`.analysis_model`), contact is a
+linear spring of stiffness k_env on Eo along world z — by default the
+stiffness identified from the scenario's own simulation
+(:mod:`.contact_stiffness`). The continuous idealisation (no sampling, no
+latency) is still reported as ``continuous_stable`` for comparison.
 
 Units: rad/s, s, N, N/m, dB, degrees.
 """
 
-import dataclasses
 import math
-from dataclasses import dataclass
 
+import control as ct
 import numpy as np
-from pydrake.math import RigidTransform, RotationMatrix
-from pydrake.multibody.parsing import Parser
-from pydrake.multibody.plant import MultibodyPlant
-from pydrake.multibody.tree import FixedOffsetFrame, JacobianWrtVariable
-from pydrake.systems.primitives import Linearize
 
-from precise_insert.configs.controllers import HybridGains, ImpedanceGains
-from precise_insert.controllers.hybrid import HybridForceImpedanceController
-from precise_insert.controllers.impedance import CartesianImpedanceController
-from precise_insert.controllers.limits import MAX_DAMPING_H_OVER_I, MAX_OMEGA_H
+from precise_insert.configs.controllers import AdmittanceGains, HybridGains, ImpedanceGains
+from precise_insert.controllers.analysis_linearize import (
+    LinearController,
+    linearize_admittance,
+    linearize_arm_controller,
+)
+from precise_insert.controllers.analysis_loop import (
+    TRUE_FORCE,
+    MeasurementModel,
+    build_loop,
+    measurement_model,
+)
+from precise_insert.controllers.analysis_model import (
+    AnalysisModel,
+    LinearPlant,
+    linear_plant,
+    scenario_analysis_model,
+)
+from precise_insert.controllers.analysis_result import LoopAnalysis, bode_figure
+from precise_insert.controllers.analysis_sampled import Timing, loop_margins, spectral_radius
 
 MODEL_NOTE = (
-    "analysis model: continuous-time arm, contact replaced by a linear spring k_env on Eo "
-    "along world z (Drake cannot linearise through SAP contact); plant linearised with "
-    "Drake Linearize, controller law and spring by central differences; limits inactive"
+    "analysis model: the scenario's robot and part at the start pose, continuous, linearised "
+    "with Drake Linearize; contact replaced by a linear spring k_env on Eo along world z "
+    "(Drake cannot linearise through SAP contact); controller law linearised through its own "
+    "discrete update by central differences, limits inactive; loop sampled at the control "
+    "period with ZOH and one plant step of actuation latency"
 )
-_EPS = 1e-6
 
-
-@dataclass
-class AnalysisModel:
-    """A finalized continuous plant, the controlled frame and the equilibrium.
-
-    Attributes:
-        plant: continuous MultibodyPlant (time_step 0).
-        frame_E: controlled frame (+z along the tool axis, away from the part).
-        instance: robot model instance.
-        q0: (n,) equilibrium configuration, rad / m.
-    """
-
-    plant: MultibodyPlant
-    frame_E: object
-    instance: object
-    q0: np.ndarray
-
-
-def arm_analysis_model() -> AnalysisModel:
-    """The shipped 7-DOF arm at ``ARM_HOME_Q``; E on ``ft_sensor`` flipped so +z points up."""
-    from precise_insert import models_sdf
-
-    plant = MultibodyPlant(0.0)
-    parser = Parser(plant)
-    models_sdf.add_models_package(parser)
-    (robot,) = parser.AddModels(url=models_sdf.ARM_URL)
-    plant.WeldFrames(plant.world_frame(), plant.GetFrameByName("arm_link0", robot))
-    sensor = plant.GetFrameByName("ft_sensor", robot)
-    frame_E = plant.AddFrame(
-        FixedOffsetFrame(
-            "analysis_E", sensor, RigidTransform(RotationMatrix.MakeXRotation(math.pi))
-        )
-    )
-    plant.Finalize()
-    q0 = np.asarray(models_sdf.ARM_HOME_Q, dtype=float)
-    plant.SetDefaultPositions(robot, q0)
-    return AnalysisModel(plant, frame_E, robot, q0)
-
-
-def _analysis_gains(gains, n: int):
-    return dataclasses.replace(
-        gains, torque_limit=[1e9] * n, torque_rate_limit=0.0, allocation="clip"
-    )
-
-
-class _Loop:
-    """Closed-loop linearisation about q0 (v = 0) of plant + controller + spring."""
-
-    def __init__(self, model: AnalysisModel, ctrl, k_env: float, preload: float) -> None:
-        self.m, self.ctrl, self.k_env, self.preload = model, ctrl, float(k_env), float(preload)
-        plant = model.plant
-        self.n = plant.num_velocities(model.instance)
-        self.pctx = plant.CreateDefaultContext()
-        plant.SetPositions(self.pctx, model.instance, model.q0)
-        self.z0 = self._p_WE(model.q0)[2]
-        self.cctx = ctrl.CreateDefaultContext()
-        self.X_WE0 = plant.CalcRelativeTransform(self.pctx, plant.world_frame(), model.frame_E)
-        ctrl.GetInputPort("X_WE_desired").FixValue(self.cctx, self.X_WE0)
-
-    def _p_WE(self, q):
-        self.m.plant.SetPositions(self.pctx, self.m.instance, q)
-        return self.m.plant.CalcRelativeTransform(
-            self.pctx, self.m.plant.world_frame(), self.m.frame_E
-        ).translation()
-
-    def spring_F(self, q) -> np.ndarray:
-        """(6,) spring spatial force on E at Eo in W, Drake order."""
-        F = np.zeros(6)
-        F[5] = self.preload - self.k_env * (self._p_WE(q)[2] - self.z0)
-        return F
-
-    def spring_tau(self, q) -> np.ndarray:
-        plant = self.m.plant
-        self._p_WE(q)
-        J = plant.CalcJacobianSpatialVelocity(
-            self.pctx,
-            JacobianWrtVariable.kV,
-            self.m.frame_E,
-            np.zeros(3),
-            plant.world_frame(),
-            plant.world_frame(),
-        )
-        return J.T @ self.spring_F(q)
-
-    def u(self, x: np.ndarray) -> np.ndarray:
-        """Controller torque at state x = [q, v] (and the hybrid integral, if any)."""
-        n, ctrl, ctx = self.n, self.ctrl, self.cctx
-        ctrl.GetInputPort("robot_state_measured").FixValue(ctx, x[: 2 * n])
-        if isinstance(ctrl, HybridForceImpedanceController):
-            ctrl.GetInputPort("F_E_W_measured").FixValue(ctx, self.spring_F(x[:n]))
-            xi = np.zeros(6)
-            xi[5] = x[2 * n]
-            ctx.SetDiscreteState(ctrl._xi_index, xi)
-        return ctrl.compute_torque(ctx)[0]
-
-    def matrices(self):
-        """(A_cl, B_f, C_z, J_z): B_f inputs a world-z force on Eo, C_z reads its z speed."""
-        n, plant = self.n, self.m.plant
-        hybrid = isinstance(self.ctrl, HybridForceImpedanceController)
-        nx = 2 * n + (1 if hybrid else 0)
-        x0 = np.concatenate([self.m.q0, np.zeros(n), np.zeros(nx - 2 * n)])
-        u0 = self.u(x0) + self.spring_tau(self.m.q0)
-        ctx = plant.CreateDefaultContext()
-        plant.SetPositions(ctx, self.m.instance, self.m.q0)
-        plant.get_actuation_input_port().FixValue(ctx, u0)
-        lin = Linearize(
-            plant,
-            ctx,
-            plant.get_actuation_input_port().get_index(),
-            plant.get_state_output_port().get_index(),
-            equilibrium_check_tolerance=1e-6 * (1 + np.abs(u0).max()),
-        )
-        A, B = lin.A(), lin.B()
-        K = np.zeros((n, nx))
-        for i in range(nx):
-            dx = np.zeros(nx)
-            step = _EPS * (1.0 if i < 2 * n else 1e3)
-            dx[i] = step
-            du = self.u(x0 + dx) - self.u(x0 - dx)
-            if i < n:
-                du += self.spring_tau(x0[:n] + dx[:n]) - self.spring_tau(x0[:n] - dx[:n])
-            K[:, i] = du / (2 * step)
-        A_cl = np.zeros((nx, nx))
-        A_cl[: 2 * n, : 2 * n] = A
-        A_cl[: 2 * n, :] += B @ K
-        J = plant.CalcJacobianSpatialVelocity(
-            ctx,
-            JacobianWrtVariable.kV,
-            self.m.frame_E,
-            np.zeros(3),
-            plant.world_frame(),
-            plant.world_frame(),
-        )
-        Jz = J[5]
-        if hybrid:  # İ = k_i (f_ref − f_app), f_app = −F_z = k_env Δz − preload (E up = W up)
-            g = self.ctrl._gains
-            A_cl[2 * n, :n] = -g.force_ki * self.k_env * Jz
-        B_f = np.zeros((nx, 1))
-        B_f[: 2 * n, 0] = B @ Jz
-        C_z = np.zeros((1, nx))
-        C_z[0, n : 2 * n] = Jz
-        return A_cl, B_f, C_z, Jz
+__all__ = [
+    "AnalysisModel",
+    "LoopAnalysis",
+    "MODEL_NOTE",
+    "analyze_admittance",
+    "analyze_hybrid",
+    "analyze_impedance",
+    "analyze_loop",
+    "analyze_scenario",
+    "damping_of",
+    "passivity_check",
+    "scenario_analysis_model",
+]
 
 
 def damping_of(poles: np.ndarray) -> np.ndarray:
-    """Damping ratio of each pole (−Re/|p|; 1 for a pole at 0)."""
+    """Damping ratio of each continuous pole (−Re/|p|; 1 for a pole at 0)."""
     mag = np.abs(poles)
     return np.where(mag > 0, -poles.real / np.where(mag > 0, mag, 1.0), 1.0)
 
@@ -203,297 +88,294 @@ def passivity_check(A, B, C, omegas) -> dict:
     }
 
 
-def force_loop(m_z: float, k_env: float, gains: HybridGains, h: float):
-    """Force PI loop along z (1-DOF reduction) with a one-period delay (Padé) and ZOH.
+def _timing(control_period: float, plant_step: float | None) -> Timing:
+    return Timing(plant_step=control_period if plant_step is None else plant_step,
+                  control_period=control_period)
 
-    Plant f_app/f_cmd = k_env/(m s² + d_f s + k_env); controller k_p + k_i/s.
 
-    Returns:
-        (L continuous loop transfer function, discrete closed loop at h).
+def _continuous_idealisation(lp: LinearPlant, lc: LinearController, h: float) -> np.ndarray:
+    """A of the loop with the law applied continuously (ξ̇ = (ξ⁺ − ξ)/h), true force."""
+    nx, m = lp.A.shape[0], lc.A.shape[0]
+    n_in = len(lc.input_names)
+    R = np.zeros((n_in, nx))  # r = R x (references zero)
+    for i, name in enumerate(lc.input_names):
+        if name in lp.output_names:
+            R[i] = lp.C[lp.output_names.index(name)]
+        elif name == "F_meas":
+            R[i] = lp.C[lp.output_names.index("f_contact")]
+    A = np.zeros((nx + m, nx + m))
+    A[:nx, :nx] = lp.A + lp.B_u @ lc.D @ R
+    A[:nx, nx:] = lp.B_u @ lc.C
+    A[nx:, :nx] = lc.B @ R / h
+    A[nx:, nx:] = (lc.A - np.eye(m)) / h
+    return A
+
+
+def _loop_text(timing: Timing, measurement: MeasurementModel, k_env: float, uses_force: bool):
+    h, d = timing.control_period, timing.plant_step
+    text = (
+        f"sampled-data closed loop: controller every h = {h * 1e3:g} ms with zero-order hold, "
+        f"plant step {d * 1e3:g} ms, command acting one plant step after its sample; contact "
+        f"spring k_env = {k_env:.4g} N/m on Eo along world z"
+    )
+    return text + (f"; force path: {measurement.description}" if uses_force else "")
+
+
+def analyze_loop(
+    controller: str,
+    lp: LinearPlant,
+    lc: LinearController,
+    timing: Timing,
+    *,
+    measurement: MeasurementModel = TRUE_FORCE,
+    break_point: str,
+    break_dirs,
+    k_env: float,
+    k_env_source: str = "given",
+    description: str = "user plant",
+) -> LoopAnalysis:
+    """Analyse the sampled-data loop of a linear plant and a discrete law (any plant).
+
+    Args:
+        controller: label of the law.
+        lp: continuous plant with the spring inside (``J`` may be None: no passivity).
+        lc: discrete law.
+        timing: plant step and control period.
+        measurement: force path (used when the law reads a force).
+        break_point, break_dirs: see :func:`~.analysis_loop.build_loop`.
+        k_env: stiffness in ``lp``, N/m (for the record).
+        description: what the plant is.
     """
-    import control
+    loops = build_loop(
+        lp, lc, timing, measurement=measurement, break_point=break_point, break_dirs=break_dirs
+    )
+    poles = np.linalg.eigvals(loops.closed_loop.A)
+    poles = poles[np.argsort(np.abs(poles))]
+    rho = spectral_radius(loops.closed_loop)
+    A_c = _continuous_idealisation(lp, lc, timing.control_period)
+    passivity = None
+    if lp.J is not None:
+        n = lp.B_u.shape[1]
+        v_row = np.zeros((1, A_c.shape[0]))
+        v_row[0, n : 2 * n] = lp.J[5]
+        B_w = np.zeros((A_c.shape[0], 1))
+        B_w[: lp.A.shape[0]] = lp.B_w
+        omegas = np.logspace(-1, math.log10(math.pi / timing.control_period), 300)
+        passivity = passivity_check(A_c, B_w, v_row, omegas)
+        passivity["port"] = "world-z force on Eo -> z velocity of Eo, continuous idealisation"
+    result = LoopAnalysis(
+        controller=controller,
+        loop=_loop_text(timing, measurement, k_env, lc.uses_force),
+        break_point=break_point,
+        k_env=float(k_env),
+        k_env_source=k_env_source,
+        control_period=timing.control_period,
+        plant_step=timing.plant_step,
+        stable=bool(rho < 1.0 - 1e-9),
+        spectral_radius=rho,
+        continuous_stable=bool(np.all(np.linalg.eigvals(A_c).real < 0)),
+        margins=loop_margins(loops.loop_gain),
+        poles=poles,
+        plant=loops.plant,
+        controller_model=loops.controller,
+        sensor=loops.sensor,
+        loop_gain=loops.loop_gain,
+        closed_loop=loops.closed_loop,
+        model=description,
+        measurement=measurement.description if lc.uses_force else "no force feedback",
+        passivity=passivity,
+    )
+    result.extras["loop_gain_stable"] = bool(spectral_radius(loops.loop_gain) < 1.0 + 1e-9)
+    return result
 
-    P = control.tf([k_env], [m_z, gains.force_damping, k_env])
-    C = control.tf([gains.force_kp, gains.force_ki], [1.0, 0.0])
-    num, den = control.pade(h, 3)
-    L = C * P * control.tf(num, den)
-    Pd = control.c2d(P, h, "zoh")
-    Cd = control.c2d(C, h, "tustin")
-    delay = control.tf([1.0], [1.0, 0.0], h)
-    cl_d = control.feedback(Cd * Pd * delay, 1)
-    return L, cl_d
+
+def _task_force_dirs(lp: LinearPlant) -> tuple[np.ndarray, np.ndarray]:
+    """(b, c) of the task-space world-z force in the torque command: b = J_zᵀ, c = (Λ J M⁻¹)_z."""
+    Minv = np.linalg.inv(lp.M)
+    Lam = np.linalg.inv(lp.J @ Minv @ lp.J.T)
+    return lp.J[5].copy(), (Lam @ lp.J @ Minv)[5]
 
 
-def _discrete_check(A_cl: np.ndarray, h: float, nv: int) -> dict:
-    """ω·h bound from the fastest closed-loop pole and the discrete map's spectral radius."""
-    import scipy.linalg
+def _servo_dirs(lp: LinearPlant) -> tuple[np.ndarray, np.ndarray]:
+    """(b, c) of the z displacement commanded to a position servo: c = J_z, b = c/|c|²."""
+    c = lp.J[5].copy()
+    return c / float(c @ c), c
 
-    poles = np.linalg.eigvals(A_cl)
-    omega_h = float(np.abs(poles).max() * h)
-    rho = float(np.abs(np.linalg.eigvals(scipy.linalg.expm(A_cl * h))).max())
-    return {
-        "omega_h_max": omega_h,
-        "omega_h_bound": MAX_OMEGA_H,
-        "damping_h_over_inertia_bound": MAX_DAMPING_H_OVER_I,
-        "spectral_radius_at_h": rho,
-        "ok": bool(omega_h <= MAX_OMEGA_H and rho <= 1.0 + 1e-12),
-    }
+
+def task_mass_z(lp: LinearPlant) -> float:
+    """Apparent mass of Eo along world z, 1/(J M⁻¹ Jᵀ)_zz, kg."""
+    return float(1.0 / (lp.J @ np.linalg.inv(lp.M) @ lp.J.T)[5, 5])
 
 
 def analyze_impedance(
-    model: AnalysisModel, gains: ImpedanceGains, *, k_env: float, control_period: float
-) -> dict:
-    """Closed-loop poles, damping, passivity and discrete check of the impedance controller."""
-    _check_k_env(k_env)
-    n = model.plant.num_velocities(model.instance)
-    ctrl = CartesianImpedanceController(
-        plant=model.plant,
-        frame_E=model.frame_E,
-        gains=_analysis_gains(gains, n),
-        control_period=control_period,
-        model_instance=model.instance,
-        q_posture=model.q0,
+    model: AnalysisModel,
+    gains: ImpedanceGains,
+    *,
+    k_env: float,
+    control_period: float,
+    plant_step: float | None = None,
+    k_env_source: str = "given",
+) -> LoopAnalysis:
+    """Impedance controller against the spring; L broken at the task-space z force command."""
+    if not isinstance(gains, ImpedanceGains):
+        raise TypeError(f"gains must be ImpedanceGains, got {type(gains).__name__}")
+    timing = _timing(control_period, plant_step)
+    lp = linear_plant(model, k_env=k_env, preload=0.0)
+    lc = linearize_arm_controller(model, lp, gains, control_period, preload=0.0)
+    res = analyze_loop(
+        "impedance", lp, lc, timing, description=f"{MODEL_NOTE}; {model.description}", measurement=TRUE_FORCE,
+        break_point="command_z", break_dirs=_task_force_dirs(lp),
+        k_env=k_env, k_env_source=k_env_source,
     )
-    loop = _Loop(model, ctrl, k_env, 0.0)
-    A, B, C, _ = loop.matrices()
-    poles = np.linalg.eigvals(A)
-    free = _Loop(model, ctrl, 0.0, 0.0).matrices()
-    omegas = np.logspace(-1, math.log10(math.pi / control_period), 400)
-    result = _pole_report(poles)
-    result.update(passivity_check(*free[:3], omegas))
-    result["discrete"] = _discrete_check(A, control_period, n)
-    result.update(
-        {
-            "k_env": k_env,
-            "model": MODEL_NOTE,
-            "gain_margin_db": None,
-            "phase_margin_deg": None,
-            "_ss": (A, B, C),
-        }
-    )
-    return result
+    res.extras["task_mass_z"] = task_mass_z(lp)
+    res.figures["bode"] = bode_figure(res)
+    return res
 
 
 def analyze_hybrid(
-    model: AnalysisModel, gains: HybridGains, *, k_env: float, control_period: float
-) -> dict:
-    """Hybrid loop poles against the spring, force-loop margins, passivity, discrete check."""
-    import control
-
-    _check_k_env(k_env)
-    n = model.plant.num_velocities(model.instance)
-    ctrl = HybridForceImpedanceController(
-        plant=model.plant,
-        frame_E=model.frame_E,
-        gains=_analysis_gains(gains, n),
-        control_period=control_period,
-        model_instance=model.instance,
-        q_posture=model.q0,
-    )
-    loop = _Loop(model, ctrl, k_env, -gains.force_reference)
-    A, B, C, Jz = loop.matrices()
-    poles = np.linalg.eigvals(A)
-    terms = ctrl.arm_model.terms(model.q0, np.zeros(n))
-    # Apparent mass along z with the other task directions free: 1 / (J M⁻¹ Jᵀ)_zz.
-    m_z = float(1.0 / np.linalg.inv(terms.Lambda)[5, 5])
-    L, cl_d = force_loop(m_z, k_env, gains, control_period)
-    gm, pm, _, _ = control.margin(L)
-    result = _pole_report(poles)
-    # Out of contact the force axis is not at rest (it pushes f_ref), so passivity is checked
-    # at the interaction port of the loop in contact (robot + controller + spring).
-    omegas = np.logspace(-1, math.log10(math.pi / control_period), 400)
-    result.update(passivity_check(A, B, C, omegas))
-    result["passivity_port"] = "external world-z force on Eo -> z velocity, in contact"
-    d_poles = np.asarray(control.poles(cl_d))
-    result["discrete"] = _discrete_check(A, control_period, n)
-    result["discrete"]["force_loop_max_abs_pole"] = float(np.abs(d_poles).max())
-    result["discrete"]["ok"] = bool(result["discrete"]["ok"] and np.abs(d_poles).max() < 1.0)
-    result.update(
-        {
-            "k_env": k_env,
-            "model": MODEL_NOTE,
-            "task_mass_z": m_z,
-            "gain_margin_db": _db(gm),
-            "phase_margin_deg": _finite(pm),
-            "_ss": (A, B, C),
-            "_L": L,
-        }
-    )
-    return result
-
-
-def _check_k_env(k_env: float) -> None:
-    if not (isinstance(k_env, (int, float)) and math.isfinite(k_env) and k_env >= 0):
-        raise ValueError(f"k_env must be a finite stiffness >= 0 N/m, got {k_env!r}")
-
-
-def _db(gm) -> float | None:
-    return 20.0 * math.log10(gm) if gm is not None and math.isfinite(gm) and gm > 0 else None
-
-
-def _finite(x) -> float | None:
-    return float(x) if x is not None and math.isfinite(x) else None
-
-
-def _pole_report(poles: np.ndarray) -> dict:
-    order = np.argsort(np.abs(poles))
-    poles = poles[order]
-    return {
-        "stable": bool(np.all(poles.real < 0)),
-        "poles": [[float(p.real), float(p.imag)] for p in poles],
-        "damping_ratios": [float(z) for z in damping_of(poles)],
-        "min_damping_ratio": float(damping_of(poles).min()),
-    }
-
-
-def save_plots(result: dict, directory, prefix: str) -> list[str]:
-    """Bode (loop or driving-point admittance) and step response PNGs; returns the paths."""
-    import os
-    from pathlib import Path
-
-    import control
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    out = Path(directory)
-    out.mkdir(parents=True, exist_ok=True)
-    A, B, C = result["_ss"]
-    sys = control.ss(A, B, C, np.zeros((1, 1)))
-    paths = []
-    omegas = np.logspace(-1, 3.5, 300)
-    L = result.get("_L", sys)
-    mag, phase, w = control.frequency_response(L, omegas)[:3]
-    fig, ax = plt.subplots(2, 1, sharex=True)
-    ax[0].semilogx(w, 20 * np.log10(np.abs(mag)))
-    ax[0].set_ylabel("magnitude, dB")
-    ax[1].semilogx(w, np.degrees(phase))
-    ax[1].set_ylabel("phase, deg")
-    ax[1].set_xlabel("ω, rad/s")
-    ax[0].set_title(f"{prefix}: {'force loop L(jω)' if '_L' in result else 'admittance ż/F'}")
-    paths.append(_save(fig, out / f"{prefix}_bode.png", plt, os))
-    t = np.linspace(0, 1.0, 1000)
-    resp = control.step_response(control.ss(A, B, _position_row(C, A), np.zeros((1, 1))), t)
-    fig, ax = plt.subplots()
-    ax.plot(resp.time, np.squeeze(resp.outputs))
-    ax.set_xlabel("t, s")
-    ax.set_ylabel("z of E per unit force, m/N")
-    ax.set_title(f"{prefix}: step response to an external force on E")
-    paths.append(_save(fig, out / f"{prefix}_step.png", plt, os))
-    return paths
-
-
-def _position_row(C_vel: np.ndarray, A: np.ndarray) -> np.ndarray:
-    """Row reading z of Eo from the state [q, v(, ξ)]: the velocity row moved onto q."""
-    nx = A.shape[0]
-    nv = nx // 2  # nx = 2n or 2n + 1 (hybrid integrator)
-    row = np.zeros((1, nx))
-    row[0, :nv] = C_vel[0, nv : 2 * nv]
-    return row
-
-
-def _save(fig, path, plt, os) -> str:
-    tmp = path.with_suffix(".tmp.png")
-    fig.savefig(tmp, dpi=90)
-    plt.close(fig)
-    os.replace(tmp, path)
-    return str(path)
-
-
-def design_gains(
+    model: AnalysisModel,
+    gains: HybridGains,
     *,
-    m_z: float,
-    k_env_range: tuple[float, float],
+    k_env: float,
     control_period: float,
-    max_overshoot: float = 0.05,
-    max_peak_force: float = 30.0,
-    approach_step: float = 1e-3,
-) -> dict:
-    """CasADi gain design over an environment stiffness range (1-DOF reduction along z).
+    plant_step: float | None = None,
+    measurement: MeasurementModel = TRUE_FORCE,
+    k_env_source: str = "given",
+) -> LoopAnalysis:
+    """Hybrid controller in contact (preload −force_reference); L broken at the measured force."""
+    if not isinstance(gains, HybridGains):
+        raise TypeError(f"gains must be HybridGains, got {type(gains).__name__}")
+    if not k_env > 0:
+        raise ValueError(f"k_env must be > 0 N/m for the force loop in contact, got {k_env!r}")
+    timing = _timing(control_period, plant_step)
+    preload = -float(gains.force_reference)
+    lp = linear_plant(model, k_env=k_env, preload=preload)
+    lc = linearize_arm_controller(model, lp, gains, control_period, preload=preload)
+    res = analyze_loop(
+        "hybrid", lp, lc, timing, description=f"{MODEL_NOTE}; {model.description}", measurement=measurement,
+        break_point="force_measured_z", break_dirs=None,
+        k_env=k_env, k_env_source=k_env_source,
+    )
+    res.extras["task_mass_z"] = task_mass_z(lp)
+    res.figures["bode"] = bode_figure(res)
+    return res
 
-    Impedance (k, d): mode ω_e = √((k + k_env)/m), ζ_e = d / (2√((k + k_env) m)) for every
-    k_env sample; settling time modelled smoothly as 4(1/ζ_e + ζ_e)/ω_e (≥ 4/(ζω) when
-    underdamped, ~ the slow pole when overdamped; the certificate reports the simulated
-    2 % settling time); overshoot exp(−πζ/√(1−ζ²)) ≤ ``max_overshoot`` (ζ_e ≥ ζ_min, ≤ 5);
-    peak contact force of a position step
-    ``approach_step`` into the environment, k k_env/(k + k_env)·Δ·(1 + max_overshoot) ≤
-    ``max_peak_force``; discrete bounds ω_e h ≤ MAX_OMEGA_H and d h/m ≤ MAX_DAMPING_H_OVER_I.
-    Force PI (k_p, k_i) with damping d_f = d on m s³ + d s² + k_env(1+k_p) s + k_env k_i:
-    Routh-Hurwitz stable with a factor-2 margin (k_i ≤ d (1+k_p) / (2 m)), ω h bound on
-    √(k_env (1+k_p)/m); force settling ≈ 4 (1+k_p)/k_i. Minimises the worst impedance plus
-    force settling time.
+
+def analyze_admittance(
+    model: AnalysisModel,
+    gains: AdmittanceGains,
+    *,
+    k_env: float,
+    control_period: float,
+    plant_step: float | None = None,
+    measurement: MeasurementModel = TRUE_FORCE,
+    k_env_source: str = "given",
+) -> LoopAnalysis:
+    """Stage admittance on its servoed stage against the spring; L at the measured force."""
+    if model.servo_kp is None:
+        raise ValueError("the admittance drives a position-servoed stage: model.servo_kp is None")
+    if not k_env > 0:
+        raise ValueError(f"k_env must be > 0 N/m for the admittance in contact, got {k_env!r}")
+    timing = _timing(control_period, plant_step)
+    lp = linear_plant(model, k_env=k_env, preload=0.0)
+    lc = linearize_admittance(lp, gains, control_period)
+    res = analyze_loop(
+        "admittance", lp, lc, timing, description=f"{MODEL_NOTE}; {model.description}", measurement=measurement,
+        break_point="force_measured_z", break_dirs=None,
+        k_env=k_env, k_env_source=k_env_source,
+    )
+    res.figures["bode"] = bode_figure(res)
+    return res
+
+
+def default_targets(scenario) -> tuple[str, ...]:
+    """Controllers that drive the scenario's robot: the stage's admittance, the arm's two."""
+    return ("admittance",) if scenario.robot.kind == "stage" else ("impedance", "hybrid")
+
+
+def analyze_scenario(
+    scenario,
+    target: str,
+    *,
+    k_env: float | None = None,
+    model: AnalysisModel | None = None,
+    gains=None,
+) -> LoopAnalysis:
+    """Analyse ``target`` of the scenario at k_env (default: its identified stiffness).
+
+    Args:
+        scenario: a validated Scenario.
+        target: "impedance" | "hybrid" (arm) or "admittance" (stage).
+        k_env: N/m; None looks up the stiffness identified from the scenario's
+            simulation (:func:`~.contact_stiffness.identified_stiffness`).
+        model: a prebuilt :func:`scenario_analysis_model` (saves its build).
+        gains: override of the scenario's gains for ``target``.
+    """
+    allowed = default_targets(scenario)
+    if target not in allowed:
+        raise ValueError(
+            f"target {target!r} does not drive a {scenario.robot.kind}; choose one of {allowed}"
+        )
+    source = "given"
+    if k_env is None:
+        from precise_insert.controllers.contact_stiffness import identified_stiffness
+
+        ident = identified_stiffness(scenario)
+        k_env = ident.k_normal
+        source = f"identified from the {scenario.name!r} simulation ({ident.method})"
+    model = model or scenario_analysis_model(scenario)
+    gains = gains if gains is not None else getattr(scenario.controller, target)
+    h, d = scenario.control_period, scenario.time_step
+    kwargs = dict(k_env=k_env, control_period=h, plant_step=d, k_env_source=source)
+    if target == "impedance":
+        return analyze_impedance(model, gains, **kwargs)
+    meas = measurement_model(scenario.estimation, h)
+    if target == "hybrid":
+        return analyze_hybrid(model, gains, measurement=meas, **kwargs)
+    return analyze_admittance(model, gains, measurement=meas, **kwargs)
+
+
+def step_prediction(result: LoopAnalysis, output: str, reference: str, amplitude: float,
+                    duration: float) -> dict:
+    """Linear step response of ``output`` to a step ``amplitude`` of ``reference``.
 
     Returns:
-        {"gains": {...}, "predicted": {...}, "solver": status}.
+        {"time" (k,), "response" (k,) deviation, "info": overshoot (%), rise time
+        (10–90 %, s), settling time (2 %, s), steady-state value and error}.
     """
-    import casadi as ca
+    sys = result.closed_loop[[output], [reference]]
+    n = int(round(duration / result.control_period)) + 1
+    t = np.arange(n) * result.control_period
+    resp = ct.step_response(sys, t)
+    y = amplitude * np.squeeze(resp.outputs)
+    return {"time": t, "response": y, "info": step_metrics(t, y, amplitude)}
 
-    lo, hi = (float(k) for k in k_env_range)
-    if not (0 < lo <= hi and math.isfinite(hi)):
-        raise ValueError(f"k_env_range must be 0 < low <= high, got {k_env_range!r}")
-    if not m_z > 0:
-        raise ValueError(f"m_z must be > 0 kg, got {m_z!r}")
-    h = float(control_period)
-    zeta_min = -math.log(max_overshoot) / math.sqrt(math.pi**2 + math.log(max_overshoot) ** 2)
-    envs = np.geomspace(lo, hi, 5)
-    opti = ca.Opti()
-    k, d, kp, ki, T = (opti.variable() for _ in range(5))
-    opti.subject_to([k >= 1.0, d >= 0.1, kp >= 0.0, ki >= 1e-3])
-    for ke in envs:
-        w = ca.sqrt((k + ke) / m_z)
-        z = d / (2 * ca.sqrt((k + ke) * m_z))
-        opti.subject_to([z >= zeta_min, z <= 5.0, w * h <= MAX_OMEGA_H])
-        # ζ ≥ ζ_min bounds the overshoot by max_overshoot: a smooth, conservative peak bound.
-        opti.subject_to(k * ke / (k + ke) * approach_step * (1 + max_overshoot) <= max_peak_force)
-        opti.subject_to(ca.sqrt(ke * (1 + kp) / m_z) * h <= MAX_OMEGA_H)
-        opti.subject_to(4 * (1 / z + z) / w + 4 * (1 + kp) / ki <= T)
-    opti.subject_to(d * h / m_z <= MAX_DAMPING_H_OVER_I)
-    opti.subject_to(ki <= d * (1 + kp) / (2 * m_z))
-    opti.minimize(T)
-    opti.set_initial(k, 100.0)
-    opti.set_initial(d, 2 * math.sqrt(100.0 * m_z))
-    opti.set_initial(kp, 0.1)
-    opti.set_initial(ki, 1.0)
-    opti.set_initial(T, 100.0)
-    opti.solver("ipopt", {"print_time": False}, {"print_level": 0, "sb": "yes"})
-    sol = opti.solve()
-    kv, dv, kpv, kiv = (float(sol.value(x)) for x in (k, d, kp, ki))
+
+def step_metrics(t: np.ndarray, y: np.ndarray, target: float, final: float | None = None) -> dict:
+    """Overshoot (% of the final value), 10–90 % rise, 2 % settling, steady-state error.
+
+    Args:
+        t: (k,) s. y: (k,) deviation from the start value. target: commanded step.
+        final: steady value (default: the mean of the last 5 % of y).
+    """
+    t, y = np.asarray(t, float), np.asarray(y, float)
+    if final is None:
+        tail = max(1, len(y) // 20)
+        final = float(np.mean(y[-tail:]))
+    if final == 0 or not np.isfinite(final):
+        return {"overshoot_pct": None, "rise_time": None, "settling_time": None,
+                "final_value": final, "steady_state_error": target - final}
+    s = y / final
+    peak = float(s.max())
+    i10 = np.argmax(s >= 0.1)
+    i90 = np.argmax(s >= 0.9)
+    outside = np.flatnonzero(np.abs(s - 1.0) > 0.02)
+    settle = float(t[outside[-1] + 1]) if outside.size and outside[-1] + 1 < len(t) else (
+        float(t[0]) if not outside.size else None)
     return {
-        "gains": {"stiffness_z": kv, "damping_z": dv, "force_kp": kpv, "force_ki": kiv},
-        "predicted": _certificate(kv, dv, kpv, kiv, m_z, envs, h, approach_step),
-        "solver": str(sol.stats().get("return_status", "unknown")),
+        "overshoot_pct": 100.0 * max(peak - 1.0, 0.0),
+        "rise_time": float(t[i90] - t[i10]) if s.max() >= 0.9 else None,
+        "settling_time": settle,
+        "final_value": final,
+        "steady_state_error": float(target - final),
     }
-
-
-def _certificate(k, d, kp, ki, m, envs, h, step) -> dict:
-    """Evaluate the designed gains on every environment sample (worst case figures)."""
-    import control
-
-    rows = []
-    for ke in (float(e) for e in envs):
-        w = math.sqrt((k + ke) / m)
-        z = d / (2 * math.sqrt((k + ke) * m))
-        os_ = math.exp(-math.pi * z / math.sqrt(max(1 - z**2, 1e-12))) if z < 1 else 0.0
-        imp = control.tf([1.0], [m, d, k + ke])
-        force = control.feedback(control.tf([kp, ki], [1, 0]) * control.tf([ke], [m, d, ke]), 1)
-        info = control.step_info(control.tf([k + ke], [m, d, k + ke]))
-        rows.append(
-            {
-                "k_env": float(ke),
-                "overshoot": os_,
-                "damping_ratio": z,
-                "settling_time_simulated": float(info["SettlingTime"]),
-                "peak_force": float(k * ke / (k + ke) * step * (1 + os_)),
-                "force_loop_stable": bool(np.all(np.real(control.poles(force)) < 0)),
-                "impedance_stable": bool(np.all(np.real(control.poles(imp)) < 0)),
-                "omega_h": w * h,
-            }
-        )
-    worst = {
-        "overshoot": max(r["overshoot"] for r in rows),
-        "settling_time": max(r["settling_time_simulated"] for r in rows),
-        "peak_force": max(r["peak_force"] for r in rows),
-        "stable": all(r["force_loop_stable"] and r["impedance_stable"] for r in rows),
-    }
-    return {"worst": worst, "per_environment": rows}

@@ -152,11 +152,12 @@ def linearize_arm_controller(
         cols_D.append(Dz)
         cols_B.append(Bz)
         inputs += ["z_des"]
+    D = np.hstack(cols_D)
     return LinearController(
         A=A.reshape(m, m),
-        B=np.hstack(cols_B).reshape(m, -1),
+        B=np.hstack(cols_B).reshape(m, D.shape[1]),
         C=C.reshape(n, m),
-        D=np.hstack(cols_D),
+        D=D,
         input_names=inputs,
         state_names=[f"integral[{i}]" for i in upd.sel],
         uses_force=upd.hybrid,

@@ -164,13 +164,15 @@ def linear_plant(model: AnalysisModel, *, k_env: float, preload: float) -> Linea
     tau0 = -tau_g - spring0  # actuation (generalized force) holding the equilibrium
     B_act = plant.MakeActuationMatrix()
     u_act0 = np.linalg.lstsq(B_act, tau0, rcond=None)[0]
-    plant.get_actuation_input_port().FixValue(ctx, u_act0)
+    # The spring is not in the Drake plant: linearise it at rest under gravity alone and add
+    # the spring's stiffness (with the preload's ∂Jᵀ/∂q term) below.
+    plant.get_actuation_input_port().FixValue(ctx, np.linalg.lstsq(B_act, -tau_g, rcond=None)[0])
     lin = Linearize(
         plant,
         ctx,
         plant.get_actuation_input_port().get_index(),
         plant.get_state_output_port().get_index(),
-        equilibrium_check_tolerance=1e-6 * (1.0 + np.abs(u_act0).max()),
+        equilibrium_check_tolerance=1e-6 * (1.0 + np.abs(tau_g).max()),
     )
     A = np.array(lin.A())
     B = np.array(lin.B())  # (2n, n_act): M⁻¹ B_act in the v rows

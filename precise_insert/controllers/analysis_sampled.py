@@ -261,14 +261,82 @@ def _finite(x) -> float | None:
     return float(x) if x is not None and np.isfinite(x) else None
 
 
-def loop_margins(L: ct.StateSpace) -> Margins:
-    """Margins of a discrete or continuous SISO loop gain (python-control ``stability_margins``)."""
-    gm, pm, sm, wpc, wgc, _ = ct.stability_margins(L)
-    gm_db = 20.0 * math.log10(gm) if gm is not None and np.isfinite(gm) and gm > 0 else None
+def frequency_response(L: ct.StateSpace, omegas: np.ndarray) -> np.ndarray:
+    """(k,) complex L(e^{jωh}) (discrete) or L(jω) (continuous) of a SISO state space."""
+    omegas = np.asarray(omegas, dtype=float)
+    s = np.exp(1j * omegas * L.dt) if L.isdtime(strict=True) else 1j * omegas
+    n = L.nstates
+    D = complex(np.asarray(L.D)[0, 0])
+    if n == 0:
+        return np.full(omegas.shape, D)
+    A, B, C = (np.asarray(m, dtype=complex) for m in (L.A, L.B, L.C))
+    M = s[:, None, None] * np.eye(n)[None] - A[None]
+    X = np.linalg.solve(M, np.broadcast_to(B, (s.size, n, 1)))
+    return (C[None] @ X)[:, 0, 0] + D
+
+
+def _refine(f, a: float, b: float) -> float:
+    from scipy.optimize import brentq
+
+    return float(brentq(f, a, b, xtol=1e-12 * max(b, 1.0), maxiter=200))
+
+
+def loop_margins(L: ct.StateSpace, *, points: int = 6000, omega_min: float = 1e-4) -> Margins:
+    """Margins of a SISO loop gain L (negative feedback), from a dense frequency grid.
+
+    Every gain crossover (|L| = 1) and phase crossover (∠L = −180°) between
+    ``omega_min`` and Nyquist π/h (discrete; 1e6 rad/s continuous) is located on
+    a log grid and refined by Brent's method; a discrete L(−1) < 0 counts as a
+    phase crossover at Nyquist. Phase margin: the smallest
+    180° + ∠L over the gain crossovers. Gain margin: at the phase crossovers
+    with −1 < Re L < 0, the smallest factor −1/Re L > 1 (upward margin);
+    where there is none but some crossover has Re L < −1, the largest factor
+    below 1 (negative dB: the gain must drop by that much to reach the
+    stability boundary); None when L never crosses −180°.
+    """
+    if L.ninputs != 1 or L.noutputs != 1:
+        raise ValueError(f"loop gain must be SISO, got {L.noutputs}x{L.ninputs}")
+    w_hi = math.pi / L.dt * (1 - 1e-9) if L.isdtime(strict=True) else 1e6
+    w = np.geomspace(omega_min, w_hi, points)
+    g = frequency_response(L, w)
+    logmag = np.log(np.maximum(np.abs(g), 1e-300))
+
+    def f_mag(x):
+        return float(np.log(max(abs(frequency_response(L, [x])[0]), 1e-300)))
+
+    def f_im(x):
+        return float(frequency_response(L, [x])[0].imag)
+
+    gain_x = [_refine(f_mag, w[i], w[i + 1]) for i in np.flatnonzero(np.diff(np.sign(logmag)))]
+    im = g.imag
+    phase_x = [
+        _refine(f_im, w[i], w[i + 1])
+        for i in np.flatnonzero(np.diff(np.sign(im)) != 0)
+        if (g[i].real + g[i + 1].real) < 0
+    ]
+    if L.isdtime(strict=True):  # L(e^{jπ}) = L(−1) is real: a phase crossover if negative
+        nyq = frequency_response(L, [math.pi / L.dt])[0]
+        if nyq.real < 0 and abs(nyq.imag) <= 1e-9 * max(abs(nyq.real), 1e-300):
+            phase_x.append(math.pi / L.dt)
+    pm, wgc = None, None
+    for x in gain_x:
+        v = frequency_response(L, [x])[0]
+        margin = 180.0 + math.degrees(math.atan2(v.imag, v.real))
+        margin = (margin + 180.0) % 360.0 - 180.0
+        if pm is None or abs(margin) < abs(pm):
+            pm, wgc = margin, x
+    up, down = [], []
+    for x in phase_x:
+        re = frequency_response(L, [x])[0].real
+        if -1.0 < re < 0.0:
+            up.append((-1.0 / re, x))
+        elif re <= -1.0:
+            down.append((-1.0 / re, x))
+    gm, wpc = (min(up) if up else (max(down) if down else (None, None)))
     return Margins(
-        gain_margin_db=gm_db,
-        phase_margin_deg=_finite(pm),
-        gain_crossover_rad_s=_finite(wgc),
-        phase_crossover_rad_s=_finite(wpc),
-        stability_margin=_finite(sm),
+        gain_margin_db=None if gm is None else 20.0 * math.log10(gm),
+        phase_margin_deg=pm,
+        gain_crossover_rad_s=wgc,
+        phase_crossover_rad_s=wpc,
+        stability_margin=float(np.abs(1.0 + g).min()),
     )
