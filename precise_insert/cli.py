@@ -18,7 +18,10 @@ from collections.abc import Sequence
 
 COMMANDS = {
     "demo": ("precise_insert.commands.demo", "run one insertion with the built-in strategy"),
-    "analyze": ("precise_insert.commands.analyze", "controller analysis: impedance|hybrid|design"),
+    "analyze": (
+        "precise_insert.commands.analyze",
+        "controller analysis: impedance|hybrid|admittance|design|contact|validate",
+    ),
     "demos": ("precise_insert.commands.demos", "record scripted demonstrations"),
 }
 BENCHMARKS = {

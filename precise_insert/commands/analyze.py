@@ -1,107 +1,205 @@
-"""``precise-insert analyze impedance|hybrid|design``: controller analysis.
+"""``precise-insert analyze TARGET``: sampled-data controller analysis of a scenario.
 
-Analyses the arm controllers of the scenario's ``controller`` config (the
-shipped 7-DOF arm model, whatever the scenario's robot) on the linear analysis
-model of :mod:`precise_insert.controllers.analysis`.
+Targets:
+
+- ``impedance`` | ``hybrid`` (arm) | ``admittance`` (stage): the controller's
+  sampled-data loop on the scenario's robot at its start pose, contact
+  stiffness = the scenario's identified one unless ``--k-env`` is given
+  (:mod:`precise_insert.controllers.analysis`);
+- ``design``: robust gains over [k/10, 10 k] (``--k-env-min/--k-env-max``)
+  for the scenario's force-loop controller (``--controller`` to choose);
+- ``contact``: the identified contact stiffness (stored table, or
+  ``--simulate``; ``--store`` merges a simulation into the table);
+- ``validate``: linear predictions beside simulated step responses
+  (impedance and hybrid on the arm scenario, default shaft_bearing; the
+  admittance on the stage scenario, default micro_peg), table and figure.
 """
 
 import argparse
 import math
 
+TARGETS = ("impedance", "hybrid", "admittance", "design", "contact", "validate")
+
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     """Add the target and the analysis options."""
-    parser.add_argument("target", choices=("impedance", "hybrid", "design"))
+    parser.add_argument("target", choices=TARGETS)
     parser.add_argument(
-        "--k-env", type=float, default=1e4, help="environment spring stiffness, N/m (default 1e4)"
+        "--k-env", type=float, help="contact stiffness, N/m (default: the identified one)"
     )
+    parser.add_argument("--k-env-min", type=float, help="design: lower stiffness (default k/10)")
+    parser.add_argument("--k-env-max", type=float, help="design: upper stiffness (default 10 k)")
     parser.add_argument(
-        "--k-env-max",
-        type=float,
-        default=1e5,
-        help="upper environment stiffness for design, N/m (default 1e5)",
+        "--controller",
+        choices=("impedance", "hybrid", "admittance"),
+        help="design: controller to tune (default: hybrid on an arm, admittance on the stage)",
     )
-    parser.add_argument("--plots", metavar="DIR", help="write Bode and step PNGs here")
+    parser.add_argument("--candidates", type=int, default=40, help="design: random draws")
+    parser.add_argument(
+        "--discretization",
+        choices=("zoh", "sap"),
+        default="zoh",
+        help="plant between samples: exact ZOH (default) or Drake's semi-implicit step",
+    )
+    parser.add_argument("--simulate", action="store_true", help="contact: identify by simulation")
+    parser.add_argument("--store", action="store_true", help="contact: store in the table")
+    parser.add_argument("--plots", metavar="DIR", help="write PNG figures here")
+
+
+def _positive(name: str, value) -> float | None:
+    if value is None:
+        return None
+    v = float(value)
+    if not (math.isfinite(v) and v > 0):
+        raise ValueError(f"{name} must be a finite stiffness > 0 N/m, got {value!r}")
+    return v
 
 
 def run(args: argparse.Namespace, scenario) -> dict:
     """Run the analysis; returns a JSON-ready dict."""
-    from precise_insert.controllers import analysis
+    from precise_insert.controllers import analysis, contact_stiffness
 
     if args.plots:
         from precise_insert.checks import output_dir
 
         output_dir("--plots", args.plots)
-    k_env = float(args.k_env)
-    if not (math.isfinite(k_env) and k_env > 0):
-        raise ValueError(f"--k-env must be a finite stiffness > 0 N/m, got {args.k_env!r}")
-    h = scenario.control_period
-    model = analysis.arm_analysis_model()
-    if args.target == "design":
-        k_max = float(args.k_env_max)
-        if not (math.isfinite(k_max) and k_max >= k_env):
-            raise ValueError(f"--k-env-max must be >= --k-env, got {args.k_env_max!r}")
-        hyb = analysis.analyze_hybrid(
-            model, scenario.controller.hybrid, k_env=k_env, control_period=h
-        )
-        design = analysis.design_gains(
-            m_z=hyb["task_mass_z"], k_env_range=(k_env, k_max), control_period=h
-        )
-        worst = design["predicted"]["worst"]
-        result = {
-            "target": "design",
-            "model": analysis.MODEL_NOTE + "; 1-DOF reduction along z",
-            "task_mass_z": hyb["task_mass_z"],
-            "k_env_range": [k_env, k_max],
-            "gains": design["gains"],
-            "predicted_overshoot": worst["overshoot"],
-            "predicted_settling_time": worst["settling_time"],
-            "predicted_peak_force": worst["peak_force"],
-            "stable": worst["stable"],
-            "per_environment": design["predicted"]["per_environment"],
-            "solver": design["solver"],
-            "poles": [],
-            "gain_margin_db": None,
-            "phase_margin_deg": None,
-            "passive": None,
-        }
-        return result
-    if args.target == "impedance":
-        result = analysis.analyze_impedance(
-            model, scenario.controller.impedance, k_env=k_env, control_period=h
-        )
+    k_env = _positive("--k-env", args.k_env)
+    if args.target == "contact":
+        return _contact(args, scenario, contact_stiffness)
+    if args.target == "validate":
+        return _validate(args, scenario)
+    if k_env is None:
+        ident = contact_stiffness.identified_stiffness(scenario)
+        k_env, source = ident.k_normal, f"identified ({ident.method})"
     else:
-        result = analysis.analyze_hybrid(
-            model, scenario.controller.hybrid, k_env=k_env, control_period=h
-        )
+        source = "given (--k-env)"
+    if args.target == "design":
+        return _design(args, scenario, k_env, source)
+    result = analysis.analyze_scenario(
+        scenario, args.target, k_env=k_env, discretization=args.discretization
+    )
+    result.k_env_source = source
     if args.plots:
-        result["plots"] = analysis.save_plots(result, args.plots, args.target)
-    result["target"] = args.target
-    result["control_period"] = h
-    return {k: v for k, v in result.items() if not k.startswith("_")}
+        from precise_insert.controllers.analysis_result import save_figures
+
+        save_figures(result, args.plots, f"{scenario.name}_{args.target}")
+    out = result.to_json()
+    out.update({"target": args.target, "scenario": scenario.name})
+    return out
+
+
+def _contact(args, scenario, cs) -> dict:
+    ident = cs.identify_contact_stiffness(scenario) if args.simulate or args.store else (
+        cs.identified_stiffness(scenario)
+    )
+    if args.store:
+        cs.save_table([ident])
+    out = ident.to_json()
+    out.update({"target": "contact", "stored": bool(args.store)})
+    return out
+
+
+def _design(args, scenario, k_env: float, source: str) -> dict:
+    from precise_insert.controllers.analysis_design import design_robust
+
+    lo = _positive("--k-env-min", args.k_env_min) or k_env / 10.0
+    hi = _positive("--k-env-max", args.k_env_max) or k_env * 10.0
+    if hi < k_env or lo > k_env:
+        raise ValueError(
+            f"--k-env-min/--k-env-max must contain k_env = {k_env:.4g} N/m, "
+            f"got [{lo:.4g}, {hi:.4g}]"
+        )
+    if args.candidates < 0:
+        raise ValueError(f"--candidates must be >= 0, got {args.candidates!r}")
+    target = args.controller or ("admittance" if scenario.robot.kind == "stage" else "hybrid")
+    factor = math.sqrt(hi / lo)
+    out = design_robust(
+        scenario, target, k_nominal=math.sqrt(hi * lo), factor=factor,
+        candidates=args.candidates, discretization=args.discretization,
+    )
+    out.update({"scenario": scenario.name, "k_env": k_env, "k_env_source": source})
+    out["target"] = "design"
+    out["controller"] = target
+    return out
+
+
+def _validate(args, scenario) -> dict:
+    from precise_insert.controllers import analysis_validate as V
+    from precise_insert.controllers.contact_stiffness import identified_stiffness, operating_force
+    from precise_insert.scenarios import make_scenario
+
+    user = getattr(args, "scenario", None) is not None or bool(getattr(args, "scenario_file", None))
+    arm = scenario if (user and scenario.robot.kind == "arm") else make_scenario("shaft_bearing")
+    stage = scenario if (user and scenario.robot.kind == "stage") else make_scenario("micro_peg")
+    cases = []
+    if not user or scenario.robot.kind == "arm":
+        k_arm = identified_stiffness(arm).k_normal
+        cases += [V.impedance_case(arm), V.hybrid_case(arm, k_env=k_arm)]
+    if not user or scenario.robot.kind == "stage":
+        k_st = identified_stiffness(stage).k_normal
+        cases.append(V.admittance_case(stage, k_env=k_st, force=operating_force(stage)))
+    out = {"target": "validate", "cases": [c.to_json() for c in cases], "table": _table(cases)}
+    if args.plots:
+        from pathlib import Path
+
+        from precise_insert.controllers.analysis_result import save_figure
+
+        out["plots"] = [
+            save_figure(V.validation_figure(cases), Path(args.plots) / "validate.png")
+        ]
+    return out
+
+
+def _table(cases) -> list[dict]:
+    rows = []
+    for c in cases:
+        for metric in ("overshoot_pct", "rise_time", "settling_time", "steady_state_error"):
+            rows.append({
+                "case": f"{c.scenario}/{c.name}",
+                "metric": metric,
+                "simulated": c.metrics["simulated"].get(metric),
+                **{f"predicted_{d}": c.metrics[d].get(metric) for d in c.predicted},
+                **{f"within_20pct_{d}": c.agreement[d][metric] for d in c.predicted},
+            })
+    return rows
+
+
+def _fmt(x) -> str:
+    return "-" if x is None else (f"{x:.4g}" if isinstance(x, float) else str(x))
 
 
 def format_human(result: dict) -> str:
     """A few lines for the terminal."""
-    lines = [f"analysis: {result['target']}  ({result['model']})"]
-    if result["target"] == "design":
-        lines.append(f"gains: {result['gains']}")
-        lines.append(
-            f"predicted: overshoot {result['predicted_overshoot']:.3f}, settling "
-            f"{result['predicted_settling_time']:.3f} s, peak force "
-            f"{result['predicted_peak_force']:.2f} N, stable {result['stable']}"
+    t = result["target"]
+    if t == "contact":
+        return (
+            f"{result['scenario']}: k_normal {result['k_normal']:.4g} N/m, k_lateral "
+            f"{_fmt(result['k_lateral'])} N/m at {result['operating_force']:g} N ({result['method']})"
         )
-        return "\n".join(lines)
-    gm, pm = result.get("gain_margin_db"), result.get("phase_margin_deg")
-    lines.append(f"stable: {result['stable']}  min damping ratio {result['min_damping_ratio']:.3f}")
-    if gm is not None or pm is not None:
-        lines.append(f"force loop: gain margin {gm} dB, phase margin {pm} deg")
-    lines.append(f"passive: {result['passive']} (worst at {result['worst_frequency']:.3g} rad/s)")
-    d = result["discrete"]
-    lines.append(
-        f"discrete check at h={result['control_period']} s: ok {d['ok']}, "
-        f"max ω·h {d['omega_h_max']:.3g}"
-    )
-    for path in result.get("plots", []):
-        lines.append(f"plot: {path}")
-    return "\n".join(lines)
+    if t == "validate":
+        lines = ["case | metric | simulated | zoh | sap | within 20 % (zoh, sap)"]
+        for r in result["table"]:
+            lines.append(
+                f"{r['case']} | {r['metric']} | {_fmt(r['simulated'])} | "
+                f"{_fmt(r.get('predicted_zoh'))} | {_fmt(r.get('predicted_sap'))} | "
+                f"{r.get('within_20pct_zoh')}, {r.get('within_20pct_sap')}"
+            )
+        return "\n".join(lines + [f"plot: {p}" for p in result.get("plots", [])])
+    if t == "design":
+        head = "found" if result["found"] else "NONE found in the bounds; best"
+        return (
+            f"design {result['controller']} on {result['scenario']} over k_env "
+            f"{result['k_env_interval'][0]:.3g}..{result['k_env_interval'][1]:.3g} N/m: {head} "
+            f"{result['gains']} (shipped {result['shipped_gains']}, meets: "
+            f"{result['shipped_meets']})"
+        )
+    lines = [
+        f"{result['scenario']} {t}: stable {result['stable']} ({result['stability_checked']}), "
+        f"spectral radius {result['spectral_radius']:.4f}, continuous idealisation stable "
+        f"{result['continuous_stable']}",
+        f"loop: {result['loop']}",
+        f"margins at {result['break_point']}: PM {_fmt(result['phase_margin_deg'])} deg, "
+        f"GM {_fmt(result['gain_margin_db'])} dB; meets 45 deg / 6 dB: {result['meets_margins']}",
+        f"k_env {result['k_env']:.4g} N/m, {result['k_env_source']}",
+    ]
+    return "\n".join(lines + [f"plot: {p}" for p in result.get("plots", [])])

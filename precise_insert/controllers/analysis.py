@@ -111,12 +111,17 @@ def _continuous_idealisation(lp: LinearPlant, lc: LinearController, h: float) ->
     return A
 
 
-def _loop_text(timing: Timing, measurement: MeasurementModel, k_env: float, uses_force: bool):
+def _loop_text(timing, measurement, k_env: float, uses_force: bool, discretization: str):
     h, d = timing.control_period, timing.plant_step
+    plant = (
+        "exact continuous plant between samples"
+        if discretization == "zoh"
+        else "plant integrated by Drake's semi-implicit step (implicit contact and stage PD)"
+    )
     text = (
         f"sampled-data closed loop: controller every h = {h * 1e3:g} ms with zero-order hold, "
-        f"plant step {d * 1e3:g} ms, command acting one plant step after its sample; contact "
-        f"spring k_env = {k_env:.4g} N/m on Eo along world z"
+        f"plant step {d * 1e3:g} ms ({plant}), command acting one plant step after its sample; "
+        f"contact spring k_env = {k_env:.4g} N/m on Eo along world z"
     )
     return text + (f"; force path: {measurement.description}" if uses_force else "")
 
@@ -133,6 +138,7 @@ def analyze_loop(
     k_env: float,
     k_env_source: str = "given",
     description: str = "user plant",
+    discretization: str = "zoh",
 ) -> LoopAnalysis:
     """Analyse the sampled-data loop of a linear plant and a discrete law (any plant).
 
@@ -145,9 +151,12 @@ def analyze_loop(
         break_point, break_dirs: see :func:`~.analysis_loop.build_loop`.
         k_env: stiffness in ``lp``, N/m (for the record).
         description: what the plant is.
+        discretization: "zoh" (exact continuous plant between samples) or "sap"
+            (Drake's semi-implicit step, implicit in contact and stage PD).
     """
     loops = build_loop(
-        lp, lc, timing, measurement=measurement, break_point=break_point, break_dirs=break_dirs
+        lp, lc, timing, measurement=measurement, break_point=break_point,
+        break_dirs=break_dirs, discretization=discretization,
     )
     poles = np.linalg.eigvals(loops.closed_loop.A)
     poles = poles[np.argsort(np.abs(poles))]
@@ -165,7 +174,7 @@ def analyze_loop(
         passivity["port"] = "world-z force on Eo -> z velocity of Eo, continuous idealisation"
     result = LoopAnalysis(
         controller=controller,
-        loop=_loop_text(timing, measurement, k_env, lc.uses_force),
+        loop=_loop_text(timing, measurement, k_env, lc.uses_force, discretization),
         break_point=break_point,
         k_env=float(k_env),
         k_env_source=k_env_source,
@@ -215,6 +224,7 @@ def analyze_impedance(
     control_period: float,
     plant_step: float | None = None,
     k_env_source: str = "given",
+    discretization: str = "zoh",
 ) -> LoopAnalysis:
     """Impedance controller against the spring; L broken at the task-space z force command."""
     if not isinstance(gains, ImpedanceGains):
@@ -225,7 +235,7 @@ def analyze_impedance(
     res = analyze_loop(
         "impedance", lp, lc, timing, description=f"{MODEL_NOTE}; {model.description}", measurement=TRUE_FORCE,
         break_point="command_z", break_dirs=_task_force_dirs(lp),
-        k_env=k_env, k_env_source=k_env_source,
+        k_env=k_env, k_env_source=k_env_source, discretization=discretization,
     )
     res.extras["task_mass_z"] = task_mass_z(lp)
     res.figures["bode"] = bode_figure(res)
@@ -241,6 +251,7 @@ def analyze_hybrid(
     plant_step: float | None = None,
     measurement: MeasurementModel = TRUE_FORCE,
     k_env_source: str = "given",
+    discretization: str = "zoh",
 ) -> LoopAnalysis:
     """Hybrid controller in contact (preload −force_reference); L broken at the measured force."""
     if not isinstance(gains, HybridGains):
@@ -254,7 +265,7 @@ def analyze_hybrid(
     res = analyze_loop(
         "hybrid", lp, lc, timing, description=f"{MODEL_NOTE}; {model.description}", measurement=measurement,
         break_point="force_measured_z", break_dirs=None,
-        k_env=k_env, k_env_source=k_env_source,
+        k_env=k_env, k_env_source=k_env_source, discretization=discretization,
     )
     res.extras["task_mass_z"] = task_mass_z(lp)
     res.figures["bode"] = bode_figure(res)
@@ -270,6 +281,7 @@ def analyze_admittance(
     plant_step: float | None = None,
     measurement: MeasurementModel = TRUE_FORCE,
     k_env_source: str = "given",
+    discretization: str = "zoh",
 ) -> LoopAnalysis:
     """Stage admittance on its servoed stage against the spring; L at the measured force."""
     if model.servo_kp is None:
@@ -282,7 +294,7 @@ def analyze_admittance(
     res = analyze_loop(
         "admittance", lp, lc, timing, description=f"{MODEL_NOTE}; {model.description}", measurement=measurement,
         break_point="force_measured_z", break_dirs=None,
-        k_env=k_env, k_env_source=k_env_source,
+        k_env=k_env, k_env_source=k_env_source, discretization=discretization,
     )
     res.figures["bode"] = bode_figure(res)
     return res
@@ -300,6 +312,7 @@ def analyze_scenario(
     k_env: float | None = None,
     model: AnalysisModel | None = None,
     gains=None,
+    discretization: str = "zoh",
 ) -> LoopAnalysis:
     """Analyse ``target`` of the scenario at k_env (default: its identified stiffness).
 
@@ -310,6 +323,7 @@ def analyze_scenario(
             simulation (:func:`~.contact_stiffness.identified_stiffness`).
         model: a prebuilt :func:`scenario_analysis_model` (saves its build).
         gains: override of the scenario's gains for ``target``.
+        discretization: "zoh" or "sap" (see :func:`analyze_loop`).
     """
     allowed = default_targets(scenario)
     if target not in allowed:
@@ -326,7 +340,10 @@ def analyze_scenario(
     model = model or scenario_analysis_model(scenario)
     gains = gains if gains is not None else getattr(scenario.controller, target)
     h, d = scenario.control_period, scenario.time_step
-    kwargs = dict(k_env=k_env, control_period=h, plant_step=d, k_env_source=source)
+    kwargs = dict(
+        k_env=k_env, control_period=h, plant_step=d, k_env_source=source,
+        discretization=discretization,
+    )
     if target == "impedance":
         return analyze_impedance(model, gains, **kwargs)
     meas = measurement_model(scenario.estimation, h)

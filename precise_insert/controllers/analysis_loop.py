@@ -142,6 +142,7 @@ def build_loop(
     measurement: MeasurementModel = TRUE_FORCE,
     break_point: str,
     break_dirs: tuple[np.ndarray, np.ndarray] | None = None,
+    discretization: str = "zoh",
 ) -> LoopModels:
     """Closed loop and loop gain; ``break_dirs`` = (b, c) for ``"command_z"``."""
     if break_point not in BREAK_POINTS:
@@ -157,6 +158,8 @@ def build_loop(
         input_name="u",
         disturbance_name="w",
         output_names=lp.output_names,
+        discretization=discretization,
+        A_implicit=lp.A_implicit,
     )
     ctrl = controller_ss(lc, h, n_u)
     sensor = None
@@ -173,7 +176,8 @@ def build_loop(
     refs = [s for s in lc.input_names if s in ("z_des", "f_ref")]
     outs = ["z_E", "f_contact"] + (["F_meas"] if sensor is not None else []) + names("u", n_u)
     closed = ct.interconnect(
-        blocks, inplist=["w"] + refs, outlist=outs, name="closed_loop", check_unused=False
+        blocks, inplist=["w"] + refs, outlist=outs, inputs=["w"] + refs, outputs=outs,
+        name="closed_loop", check_unused=False,
     )
     if break_point == "force_measured_z":
         if sensor is None:

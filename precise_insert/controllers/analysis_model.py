@@ -113,6 +113,8 @@ class LinearPlant:
         u0: (n,) equilibrium command (torque, or servo target).
         J: (6, n) spatial velocity Jacobian of Eo in W at q0.
         M: (n, n) mass matrix at q0.
+        A_implicit: (2n, 2n) the part of A that Drake's SAP step treats
+            implicitly (contact spring, stage PD actuators); None = all explicit.
     """
 
     A: np.ndarray
@@ -124,6 +126,7 @@ class LinearPlant:
     u0: np.ndarray
     J: np.ndarray
     M: np.ndarray
+    A_implicit: np.ndarray | None = None
 
 
 def _jacobian(plant, ctx, frame_E) -> np.ndarray:
@@ -187,11 +190,15 @@ def linear_plant(model: AnalysisModel, *, k_env: float, preload: float) -> Linea
         ) / (2 * _EPS_Q)
     Minv = np.linalg.inv(M)
     A[n:, :n] += Minv @ K_s
+    A_imp = np.zeros_like(A)
+    A_imp[n:, :n] = Minv @ K_s
     J = _jacobian(plant, ctx, model.frame_E)
     if model.servo_kp is not None:
         kp, kd = np.asarray(model.servo_kp, float), np.asarray(model.servo_kd, float)
         A[:, :n] -= B @ np.diag(kp)
         A[:, n:] -= B @ np.diag(kd)
+        A_imp[:, :n] -= B @ np.diag(kp)
+        A_imp[:, n:] -= B @ np.diag(kd)
         B_u = B @ np.diag(kp)
         u0 = q0 + np.linalg.lstsq(B_act, tau0, rcond=None)[0] / kp
     else:
@@ -213,4 +220,5 @@ def linear_plant(model: AnalysisModel, *, k_env: float, preload: float) -> Linea
         u0=u0,
         J=J,
         M=M,
+        A_implicit=A_imp,
     )

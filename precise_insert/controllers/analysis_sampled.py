@@ -64,6 +64,32 @@ def zoh(A: np.ndarray, B: np.ndarray, dt: float) -> tuple[np.ndarray, np.ndarray
     return F[:n, :n], F[:n, n:]
 
 
+DISCRETIZATIONS = ("zoh", "sap")
+
+
+def semi_implicit_step(
+    A: np.ndarray, A_implicit: np.ndarray, B: np.ndarray, dt: float
+) -> tuple[np.ndarray, np.ndarray]:
+    """One step (Φ, Γ) of Drake's discrete scheme for x = [q; v] (nq = nv = n).
+
+    v⁺ = v + dt (a_e(q, v) + a_i(q⁺, v⁺) + B u), q⁺ = q + dt v⁺, where the
+    rows of ``A_implicit`` (the contact spring and the stage's PD actuators,
+    which SAP treats implicitly) give a_i and the rest of A gives a_e
+    (explicit, like the actuation and the arm's own dynamics).
+    """
+    n = A.shape[0] // 2
+    Ae, Ai = A - A_implicit, A_implicit
+    Kq, Kv = Ai[n:, :n], Ai[n:, n:]
+    S = np.eye(n) - dt * Kv - dt * dt * Kq
+    Mq = dt * (Ae[n:, :n] + Kq)
+    Mv = np.eye(n) + dt * Ae[n:, n:]
+    Sinv = np.linalg.inv(S)
+    Vq, Vv, Vu = Sinv @ Mq, Sinv @ Mv, Sinv @ (dt * B[n:])
+    Phi = np.block([[np.eye(n) + dt * Vq, dt * Vv], [Vq, Vv]])
+    Gam = np.vstack([dt * Vu, Vu])
+    return Phi, Gam
+
+
 def names(prefix: str, count: int) -> list[str]:
     """``[prefix[0], ..., prefix[count-1]]`` (a single name when count is 1)."""
     return [prefix] if count == 1 else [f"{prefix}[{i}]" for i in range(count)]
@@ -81,6 +107,8 @@ def sampled_plant(
     disturbance_name: str,
     output_names: list[str],
     name: str = "plant",
+    discretization: str = "zoh",
+    A_implicit: np.ndarray | None = None,
 ) -> ct.StateSpace:
     """Lifted discrete plant (dt = h) with ZOH and one plant step of actuation latency.
 
@@ -94,17 +122,29 @@ def sampled_plant(
         input_name: prefix of the nu command inputs (the command computed at t_k).
         disturbance_name: prefix of the nw disturbance inputs.
         output_names: ny names.
+        discretization: "zoh" (exact: the physical continuous plant) or "sap"
+            (Drake's semi-implicit step, :func:`semi_implicit_step`, implicit in
+            the ``A_implicit`` terms: what the simulation integrates).
+        A_implicit: (nx, nx) implicit part of A for "sap".
 
     Returns:
         StateSpace with states [x; u_held], inputs [u; w], outputs y = C x.
     """
     nx, nu, nw = A.shape[0], B_u.shape[1], B_w.shape[1]
     N, delta, h = timing.substeps, timing.plant_step, timing.control_period
-    Phi, Gam = zoh(A, B_u, delta)
+    if discretization not in DISCRETIZATIONS:
+        raise ValueError(f"discretization must be one of {DISCRETIZATIONS}, got {discretization!r}")
+    if discretization == "zoh":
+        Phi, Gam = zoh(A, B_u, delta)
+        _, G_w = zoh(A, B_w, h)
+    else:
+        Ai = np.zeros_like(A) if A_implicit is None else A_implicit
+        Phi, Gam = semi_implicit_step(A, Ai, B_u, delta)
+        _, Gw1 = semi_implicit_step(A, Ai, B_w, delta)
+        G_w = sum((np.linalg.matrix_power(Phi, j) @ Gw1 for j in range(N)), np.zeros((nx, nw)))
     Phi_h = np.linalg.matrix_power(Phi, N)
     G_held = np.linalg.matrix_power(Phi, N - 1) @ Gam
     G_new = sum((np.linalg.matrix_power(Phi, j) @ Gam for j in range(N - 1)), np.zeros((nx, nu)))
-    _, G_w = zoh(A, B_w, h)
     Ad = np.block([[Phi_h, G_held], [np.zeros((nu, nx)), np.zeros((nu, nu))]])
     Bd = np.block([[G_new, G_w], [np.eye(nu), np.zeros((nu, nw))]])
     Cd = np.hstack([C, np.zeros((C.shape[0], nu))])

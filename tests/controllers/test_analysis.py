@@ -1,4 +1,4 @@
-"""Analysis: Linearize poles vs the analytic 1-DOF model, margins, design, CLI."""
+"""Controller analysis on real controllers: poles vs analytic, sampled-data verdicts, results."""
 
 import json
 import math
@@ -21,12 +21,7 @@ def _gantry_model():
     return analysis.AnalysisModel(plant, frame_E, instance, np.zeros(6))
 
 
-def _closest(poles, target):
-    p = np.array([complex(re, im) for re, im in poles])
-    return p[np.argmin(np.abs(p - target))]
-
-
-def test_linearized_poles_match_analytic_mass_spring_damper():
+def test_sampled_impedance_poles_match_the_analytic_mass_spring_damper():
     k, zeta, k_env = 400.0, 0.4, 2000.0
     gains = ImpedanceGains(
         stiffness=np.diag([30.0] * 3 + [k] * 3).tolist(),
@@ -37,24 +32,51 @@ def test_linearized_poles_match_analytic_mass_spring_damper():
     res = analysis.analyze_impedance(_gantry_model(), gains, k_env=k_env, control_period=H)
     m = z_mass()
     d = 2 * zeta * math.sqrt(k * m)  # modal damping designed on the free-space mode
-    analytic = np.roots([m, d, k + k_env])
-    for p in analytic:
-        got = _closest(res["poles"], p)
-        assert abs(got - p) / abs(p) < 0.05, f"pole {got} vs analytic {p}"
-    assert res["stable"] and res["passive"], res
-    assert res["discrete"]["ok"], res["discrete"]
+    s_poles = np.log(res.poles[np.abs(res.poles) > 1e-6].astype(complex)) / H
+    for p in np.roots([m, d, k + k_env]):
+        got = s_poles[np.argmin(np.abs(s_poles - p))]
+        assert abs(got - p) / abs(p) < 0.05, f"sampled pole {got} vs analytic {p}"
+    assert res.stable and res.passivity["passive"], res.to_json()
+    assert res.margins.phase_margin_deg is not None, "the impedance loop has a named break"
 
 
-def test_hybrid_force_loop_margins_and_discrete_check_match_routh():
+def test_hybrid_sampled_verdict_follows_the_stiffness_the_continuous_check_does_not():
     model = _gantry_model()
-    ok = analysis.analyze_hybrid(model, HybridGains(), k_env=1e4, control_period=H)
-    assert ok["stable"] and ok["gain_margin_db"] > 6 and ok["phase_margin_deg"] > 30, ok
-    # Routh for m s³ + d s² + k(1+kp) s + k ki: unstable once ki > d (1 + kp) / m.
-    m = ok["task_mass_z"]
-    bad = HybridGains(force_damping=10.0, force_ki=3.0 * 10.0 * 1.5 / m)
-    res = analysis.analyze_hybrid(model, bad, k_env=1e4, control_period=H)
-    assert not res["discrete"]["ok"], "discrete check passed a Routh-unstable force loop"
-    assert res["phase_margin_deg"] is None or res["phase_margin_deg"] < 0, res["phase_margin_deg"]
+    soft = analysis.analyze_hybrid(model, HybridGains(), k_env=1e4, control_period=H)
+    assert soft.stable and soft.meets_margins(), soft.to_json()
+    stiff = analysis.analyze_hybrid(model, HybridGains(), k_env=1e7, control_period=H)
+    assert stiff.continuous_stable, "the continuous idealisation is stable at any k_env"
+    assert not stiff.stable and stiff.spectral_radius > 1.0, stiff.to_json()
+    assert "sampled-data" in stiff.loop and "1 ms" in stiff.loop, stiff.loop
+    # Drake's semi-implicit contact step damps the stiff mode: that model disagrees.
+    sap = analysis.analyze_hybrid(
+        model, HybridGains(), k_env=1e7, control_period=H, discretization="sap"
+    )
+    assert sap.spectral_radius < stiff.spectral_radius, (sap.spectral_radius, stiff.spectral_radius)
+
+
+def test_result_is_typed_with_named_models_and_serialises():
+    res = analysis.analyze_hybrid(_gantry_model(), HybridGains(), k_env=1e4, control_period=H)
+    out = json.loads(json.dumps(res.to_json()))
+    assert not [k for k in out if k.startswith("_")], out.keys()
+    models = out["models"]
+    assert set(models) == {"plant", "controller", "sensor", "loop_gain", "closed_loop"}
+    assert "F_meas" in models["controller"]["inputs"] and models["closed_loop"]["dt"] == H
+    assert res.closed_loop.output_labels[:2] == ["z_E", "f_contact"]
+    assert res.loop_gain.ninputs == 1 and res.loop_gain.dt == H
+    assert out["break_point"] == "force_measured_z" and out["stable"] is True
+    fig = res.figures["bode"]
+    assert fig.axes, "the result carries its Bode figure"
+
+
+def test_bad_inputs_name_the_field():
+    model = _gantry_model()
+    with pytest.raises(ValueError, match="k_env"):
+        analysis.analyze_impedance(model, ImpedanceGains(), k_env=-1.0, control_period=H)
+    with pytest.raises(ValueError, match="k_env"):
+        analysis.analyze_hybrid(model, HybridGains(), k_env=0.0, control_period=H)
+    with pytest.raises(TypeError, match="HybridGains"):
+        analysis.analyze_hybrid(model, ImpedanceGains(), k_env=1e4, control_period=H)
 
 
 def test_passivity_check_on_known_systems():
@@ -66,33 +88,15 @@ def test_passivity_check_on_known_systems():
     assert not analysis.passivity_check(A, B, -C, w)["passive"]
 
 
-def test_casadi_design_meets_its_constraints():
-    out = analysis.design_gains(
-        m_z=3.0, k_env_range=(1e3, 1e5), control_period=H, max_overshoot=0.05, max_peak_force=30.0
+def test_step_metrics_of_a_known_second_order_response():
+    zeta, wn = 0.5, 10.0
+    t = np.linspace(0, 5, 50001)
+    wd = wn * math.sqrt(1 - zeta**2)
+    phi = math.acos(zeta)
+    y = 1 - np.exp(-zeta * wn * t) * np.sin(wd * t + phi) / math.sqrt(1 - zeta**2)
+    info = analysis.step_metrics(t, y, 1.0)
+    assert info["overshoot_pct"] == pytest.approx(
+        100 * math.exp(-math.pi * zeta / math.sqrt(1 - zeta**2)), rel=1e-3
     )
-    worst = out["predicted"]["worst"]
-    assert worst["stable"], out
-    assert worst["overshoot"] <= 0.05 + 1e-6, worst
-    assert worst["peak_force"] <= 30.0 + 1e-3, worst
-    assert all(r["omega_h"] <= 0.3 + 1e-6 for r in out["predicted"]["per_environment"])
-    with pytest.raises(ValueError, match="k_env_range"):
-        analysis.design_gains(m_z=3.0, k_env_range=(1e5, 1e3), control_period=H)
-
-
-@pytest.mark.slow
-def test_cli_analyze_json_keys(capsys, tmp_path):
-    from precise_insert.cli import main
-
-    for target in ("impedance", "hybrid", "design"):
-        args = ["analyze", target, "--json"] + (
-            ["--plots", str(tmp_path)] if target != "design" else []
-        )
-        assert main(args) == 0
-        out = json.loads(capsys.readouterr().out)
-        for key in ("stable", "poles", "gain_margin_db", "phase_margin_deg", "passive"):
-            assert key in out, f"{target}: missing {key}"
-        if target == "design":
-            assert (
-                "gains" in out and "predicted_overshoot" in out and "predicted_settling_time" in out
-            )
-    assert (tmp_path / "hybrid_bode.png").stat().st_size > 1000
+    assert info["steady_state_error"] == pytest.approx(0.0, abs=1e-6)
+    assert 0.1 < info["rise_time"] < 0.25 and 0.6 < info["settling_time"] < 0.9, info

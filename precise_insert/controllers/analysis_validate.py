@@ -1,0 +1,289 @@
+"""Linear predictions beside the simulated station response (``analyze validate``).
+
+Three step experiments, each simulated on the scenario's station with the
+shipped controller and predicted by the sampled-data linear model of
+:mod:`.analysis` (exact-ZOH plant and Drake's semi-implicit step, both):
+
+- ``impedance``: free-space step of the target, +``impedance_step`` m along
+  world z (away from the part), arm preset at its start pose (k_env = 0);
+- ``hybrid``: the force reference −15 N (the preset's own) applied from rest
+  with the tip touching the hole part's top face beside the hole (the press
+  spot of :mod:`.contact_stiffness`), k_env = the identified stiffness;
+- ``admittance``: a stage preset touching the same way, its z target stepped
+  down by f_op/K_z (so the static push is the operating force f_op).
+
+Figures of merit (:func:`~.analysis.step_metrics`): overshoot (% of the final
+value), 10–90 % rise time, 2 % settling time and steady-state error. A
+prediction agrees when within 20 % of the simulated figure (or within a floor:
+1 percentage point of overshoot, two control periods, 1 % of the step).
+"""
+
+import copy
+import dataclasses
+from dataclasses import dataclass, field
+
+import numpy as np
+from pydrake.common.value import AbstractValue
+from pydrake.math import RigidTransform
+from pydrake.systems.analysis import Simulator
+from pydrake.systems.framework import DiagramBuilder, LeafSystem
+from pydrake.systems.primitives import LogVectorOutput
+
+from precise_insert.controllers import analysis
+
+METRICS = ("overshoot_pct", "rise_time", "settling_time", "steady_state_error")
+REL_TOL = 0.2
+
+
+@dataclass
+class StepCase:
+    """One experiment: simulated and predicted responses and the comparison table."""
+
+    name: str
+    scenario: str
+    description: str
+    step: float
+    unit: str
+    time: np.ndarray
+    simulated: np.ndarray
+    predicted: dict  # discretization -> (k,) response
+    metrics: dict  # "simulated" | discretization -> step_metrics dict
+    agreement: dict = field(default_factory=dict)  # discretization -> metric -> bool
+    stable: dict = field(default_factory=dict)  # discretization -> bool
+    notes: list = field(default_factory=list)
+
+    def to_json(self) -> dict:
+        """JSON-ready dict (responses subsampled to at most 200 points)."""
+        step = max(1, len(self.time) // 200)
+        return {
+            "name": self.name,
+            "scenario": self.scenario,
+            "description": self.description,
+            "step": self.step,
+            "unit": self.unit,
+            "metrics": self.metrics,
+            "agreement": self.agreement,
+            "linear_model_stable": self.stable,
+            "notes": self.notes,
+            "time": self.time[::step].tolist(),
+            "simulated": self.simulated[::step].tolist(),
+            "predicted": {k: v[::step].tolist() for k, v in self.predicted.items()},
+        }
+
+
+def _floor(metric: str, step: float, h: float) -> float:
+    return {"overshoot_pct": 1.0, "rise_time": 2 * h, "settling_time": 2 * h}.get(
+        metric, 0.01 * abs(step)
+    )
+
+
+def compare(sim: dict, pred: dict, step: float, h: float) -> dict:
+    """metric -> True where the prediction is within 20 % (or the floor) of the simulation."""
+    out = {}
+    for m in METRICS:
+        a, b = sim.get(m), pred.get(m)
+        if a is None or b is None:
+            out[m] = a is None and b is None
+            continue
+        out[m] = bool(abs(a - b) <= max(REL_TOL * abs(a), _floor(m, step, h)))
+    return out
+
+
+def _simulate(diagram, ctx_setup, output: str, duration: float, period: float):
+    sim = Simulator(diagram)
+    ctx = sim.get_mutable_context()
+    ctx_setup(diagram, ctx)
+    sim.AdvanceTo(duration)
+    log = diagram.GetSubsystemByName(output).FindLog(ctx)
+    return log.sample_times().copy(), log.data().copy()
+
+
+def _touching(scenario):
+    from precise_insert.controllers.contact_stiffness import _press_offset
+    from precise_insert.scenarios import InitialPoseError
+
+    s = copy.deepcopy(scenario)
+    s.robot.standoff = 0.0
+    return s.validate(), InitialPoseError(p_xy=(0.0, _press_offset(scenario)))
+
+
+def _arm_diagram(scenario, kind: str, error=None):
+    from precise_insert.controllers.wiring import add_arm_controller
+    from precise_insert.station import add_insertion_station
+
+    b = DiagramBuilder()
+    st = add_insertion_station(builder=b, scenario=scenario, initial_pose_error=error)
+    gains = getattr(scenario.controller, kind)
+    ctrl = add_arm_controller(
+        builder=b, station=st, kind=kind, gains=gains, control_period=scenario.control_period
+    )
+    if kind == "hybrid":
+        b.Connect(st.ports["F_E_W_true"], ctrl.GetInputPort("F_E_W_measured"))
+    b.ExportInput(ctrl.GetInputPort("X_WE_desired"), "X_des")
+    logger = _log(b, st, scenario)
+    return b.Build(), st, logger
+
+
+def _log(b, st, scenario):
+    sel = b.AddSystem(_ZAndForce())
+    b.Connect(st.ports["X_WE"], sel.GetInputPort("X_WE"))
+    b.Connect(st.ports["F_E_W_true"], sel.GetInputPort("F"))
+    logger = LogVectorOutput(sel.get_output_port(), b, scenario.control_period)
+    logger.set_name("log")
+    return logger
+
+
+class _ZAndForce(LeafSystem):
+    """Output [z of Eo (m), world-z contact force on E (N)] from X_WE and F_E_W_true."""
+
+    def __init__(self):
+        super().__init__()
+        self.DeclareAbstractInputPort("X_WE", AbstractValue.Make(RigidTransform()))
+        self.DeclareVectorInputPort("F", 6)
+        self.DeclareVectorOutputPort("z_and_force", 2, self._calc_z_and_force)
+
+    def _calc_z_and_force(self, context, output):
+        z = self.GetInputPort("X_WE").Eval(context).translation()[2]
+        output.SetFromVector([z, self.GetInputPort("F").Eval(context)[5]])
+
+
+def _predict(result_by_disc: dict, output: str, reference: str, amp: float, dur: float) -> dict:
+    return {d: analysis.step_prediction(r, output, reference, amp, dur) for d, r in
+            result_by_disc.items()}
+
+
+def _finish(case: StepCase, preds: dict, h: float) -> StepCase:
+    for d, p in preds.items():
+        n = min(len(p["response"]), len(case.time))
+        case.predicted[d] = p["response"][:n]
+        case.metrics[d] = p["info"]
+        case.agreement[d] = compare(case.metrics["simulated"], p["info"], case.step, h)
+    return case
+
+
+def impedance_case(scenario, *, step: float = 5e-3, duration: float = 1.5) -> StepCase:
+    """Free-space target step of the impedance controller (arm preset)."""
+    diagram, st, _ = _arm_diagram(scenario, "impedance")
+    pctx = st.plant.CreateDefaultContext()
+    X0 = st.plant.CalcRelativeTransform(pctx, st.plant.world_frame(), st.frame_E)
+    X1 = RigidTransform(X0.rotation(), X0.translation() + [0.0, 0.0, step])
+
+    def setup(d, ctx):
+        d.GetInputPort("X_des").FixValue(ctx, AbstractValue.Make(X1))
+
+    t, data = _simulate(diagram, setup, "log", duration, scenario.control_period)
+    y = data[0] - data[0, 0]
+    model = analysis.scenario_analysis_model(scenario)
+    res = {
+        d: analysis.analyze_scenario(scenario, "impedance", k_env=0.0, model=model,
+                                     discretization=d)
+        for d in ("zoh", "sap")
+    }
+    case = StepCase(
+        "impedance", scenario.name, f"free-space target step +{step * 1e3:g} mm along world z",
+        step, "m", t, y, {}, {"simulated": analysis.step_metrics(t, y, step)},
+        stable={d: r.stable for d, r in res.items()},
+    )
+    return _finish(case, _predict(res, "z_E", "z_des", step, duration), scenario.control_period)
+
+
+def hybrid_case(scenario, *, k_env: float, duration: float = 2.0) -> StepCase:
+    """Force-reference step from rest, tip touching the hole part's top face."""
+    touching, error = _touching(scenario)
+    diagram, st, _ = _arm_diagram(touching, "hybrid", error)
+    pctx = st.plant.CreateDefaultContext()
+    X0 = st.plant.CalcRelativeTransform(pctx, st.plant.world_frame(), st.frame_E)
+
+    def setup(d, ctx):
+        d.GetInputPort("X_des").FixValue(ctx, AbstractValue.Make(X0))
+
+    t, data = _simulate(diagram, setup, "log", duration, scenario.control_period)
+    f_ref = scenario.controller.hybrid.force_reference
+    y = data[1] - data[1, 0]
+    model = analysis.scenario_analysis_model(touching)
+    res = {
+        d: analysis.analyze_scenario(touching, "hybrid", k_env=k_env, model=model,
+                                     discretization=d)
+        for d in ("zoh", "sap")
+    }
+    case = StepCase(
+        "hybrid", scenario.name,
+        f"force reference {f_ref:g} N from rest, touching the top face (k_env {k_env:.3g} N/m)",
+        -f_ref, "N", t, y, {}, {"simulated": analysis.step_metrics(t, y, -f_ref)},
+        stable={d: r.stable for d, r in res.items()},
+    )
+    return _finish(case, _predict(res, "f_contact", "f_ref", f_ref, duration),
+                   scenario.control_period)
+
+
+def admittance_case(scenario, *, k_env: float, force: float, duration: float = 0.6) -> StepCase:
+    """Stage admittance touching the top face, z target stepped down by force/K_z."""
+    from precise_insert.controllers.admittance import add_stage_admittance_controller
+    from precise_insert.station import add_insertion_station
+
+    touching, error = _touching(scenario)
+    b = DiagramBuilder()
+    st = add_insertion_station(builder=b, scenario=touching, initial_pose_error=error)
+    gains = touching.controller.admittance
+    ctrl = add_stage_admittance_controller(
+        builder=b, gains=gains, control_period=touching.control_period, q0=st.q0
+    )
+    b.Connect(st.ports["F_E_W_true"], ctrl.GetInputPort("F_E_W_measured"))
+    b.Connect(ctrl.GetOutputPort("stage_position_commanded"), st.ports["stage_position_commanded"])
+    b.ExportInput(ctrl.GetInputPort("stage_position_desired"), "q_des")
+    _log(b, st, touching)
+    diagram = b.Build()
+    dz = force / gains.stiffness[2]
+    q_des = np.array(st.q0, dtype=float)
+    q_des[2] -= dz
+
+    def setup(d, ctx):
+        d.GetInputPort("q_des").FixValue(ctx, q_des)
+
+    t, data = _simulate(diagram, setup, "log", duration, touching.control_period)
+    y = data[1] - data[1, 0]
+    model = analysis.scenario_analysis_model(touching)
+    res = {
+        d: analysis.analyze_scenario(touching, "admittance", k_env=k_env, model=model,
+                                     discretization=d)
+        for d in ("zoh", "sap")
+    }
+    target = float(k_env * gains.stiffness[2] / (k_env + gains.stiffness[2]) * dz)
+    case = StepCase(
+        "admittance", scenario.name,
+        f"stage z target −{dz * 1e6:.0f} µm while touching (push ≈ {force:g} N, "
+        f"k_env {k_env:.3g} N/m)",
+        target, "N", t, y, {}, {"simulated": analysis.step_metrics(t, y, target)},
+        stable={d: r.stable for d, r in res.items()},
+    )
+    return _finish(case, _predict(res, "f_contact", "z_des", -dz, duration),
+                   touching.control_period)
+
+
+def validation_figure(cases: list[StepCase]):
+    """One figure: a row per case, simulated vs predicted (zoh, sap)."""
+    from matplotlib.figure import Figure
+
+    fig = Figure(figsize=(7.0, 2.6 * len(cases)))
+    axes = np.atleast_1d(fig.subplots(len(cases), 1))
+    for ax, c in zip(axes, cases):
+        ax.plot(c.time, c.simulated, "k", lw=1.5, label="simulated (station)")
+        for d, style in (("zoh", "--"), ("sap", ":")):
+            if d in c.predicted:
+                y = c.predicted[d]
+                ok = "stable" if c.stable.get(d) else "UNSTABLE"
+                ax.plot(c.time[: len(y)], np.clip(y, -5 * abs(c.step), 5 * abs(c.step)),
+                        style, label=f"linear, {d} ({ok})")
+        ax.set_title(f"{c.scenario} {c.name}: {c.description}", fontsize=8)
+        ax.set_ylabel(c.unit)
+        ax.legend(fontsize=7)
+    axes[-1].set_xlabel("t, s")
+    fig.tight_layout()
+    return fig
+
+
+def with_gains(scenario, target: str, **changes):
+    """Copy of ``scenario`` with ``controller.<target>`` fields replaced."""
+    s = copy.deepcopy(scenario)
+    setattr(s.controller, target, dataclasses.replace(getattr(s.controller, target), **changes))
+    return s.validate()
