@@ -89,8 +89,10 @@ def run(args: argparse.Namespace, scenario) -> dict:
 
 
 def _contact(args, scenario, cs) -> dict:
-    ident = cs.identify_contact_stiffness(scenario) if args.simulate or args.store else (
-        cs.identified_stiffness(scenario)
+    ident = (
+        cs.identify_contact_stiffness(scenario)
+        if args.simulate or args.store
+        else (cs.identified_stiffness(scenario))
     )
     if args.store:
         cs.save_table([ident])
@@ -114,8 +116,12 @@ def _design(args, scenario, k_env: float, source: str) -> dict:
     target = args.controller or ("admittance" if scenario.robot.kind == "stage" else "hybrid")
     factor = math.sqrt(hi / lo)
     out = design_robust(
-        scenario, target, k_nominal=math.sqrt(hi * lo), factor=factor,
-        candidates=args.candidates, discretization=args.discretization,
+        scenario,
+        target,
+        k_nominal=math.sqrt(hi * lo),
+        factor=factor,
+        candidates=args.candidates,
+        discretization=args.discretization,
     )
     out.update({"scenario": scenario.name, "k_env": k_env, "k_env_source": source})
     out["target"] = "design"
@@ -144,9 +150,7 @@ def _validate(args, scenario) -> dict:
 
         from precise_insert.controllers.analysis_result import save_figure
 
-        out["plots"] = [
-            save_figure(V.validation_figure(cases), Path(args.plots) / "validate.png")
-        ]
+        out["plots"] = [save_figure(V.validation_figure(cases), Path(args.plots) / "validate.png")]
     return out
 
 
@@ -154,13 +158,15 @@ def _table(cases) -> list[dict]:
     rows = []
     for c in cases:
         for metric in ("overshoot_pct", "rise_time", "settling_time", "steady_state_error"):
-            rows.append({
-                "case": f"{c.scenario}/{c.name}",
-                "metric": metric,
-                "simulated": c.metrics["simulated"].get(metric),
-                **{f"predicted_{d}": c.metrics[d].get(metric) for d in c.predicted},
-                **{f"within_20pct_{d}": c.agreement[d][metric] for d in c.predicted},
-            })
+            rows.append(
+                {
+                    "case": f"{c.scenario}/{c.name}",
+                    "metric": metric,
+                    "simulated": c.metrics["simulated"].get(metric),
+                    **{f"predicted_{d}": c.metrics[d].get(metric) for d in c.predicted},
+                    **{f"within_20pct_{d}": c.agreement[d][metric] for d in c.predicted},
+                }
+            )
     return rows
 
 
@@ -174,7 +180,8 @@ def format_human(result: dict) -> str:
     if t == "contact":
         return (
             f"{result['scenario']}: k_normal {result['k_normal']:.4g} N/m, k_lateral "
-            f"{_fmt(result['k_lateral'])} N/m at {result['operating_force']:g} N ({result['method']})"
+            f"{_fmt(result['k_lateral'])} N/m at {result['operating_force']:g} N "
+            f"({result['method']})"
         )
     if t == "validate":
         lines = ["case | metric | simulated | zoh | sap | within 20 % (zoh, sap)"]

@@ -89,8 +89,10 @@ def passivity_check(A, B, C, omegas) -> dict:
 
 
 def _timing(control_period: float, plant_step: float | None) -> Timing:
-    return Timing(plant_step=control_period if plant_step is None else plant_step,
-                  control_period=control_period)
+    return Timing(
+        plant_step=control_period if plant_step is None else plant_step,
+        control_period=control_period,
+    )
 
 
 def _continuous_idealisation(lp: LinearPlant, lc: LinearController, h: float) -> np.ndarray:
@@ -155,8 +157,13 @@ def analyze_loop(
             (Drake's semi-implicit step, implicit in contact and stage PD).
     """
     loops = build_loop(
-        lp, lc, timing, measurement=measurement, break_point=break_point,
-        break_dirs=break_dirs, discretization=discretization,
+        lp,
+        lc,
+        timing,
+        measurement=measurement,
+        break_point=break_point,
+        break_dirs=break_dirs,
+        discretization=discretization,
     )
     poles = np.linalg.eigvals(loops.closed_loop.A)
     poles = poles[np.argsort(np.abs(poles))]
@@ -233,9 +240,17 @@ def analyze_impedance(
     lp = linear_plant(model, k_env=k_env, preload=0.0)
     lc = linearize_arm_controller(model, lp, gains, control_period, preload=0.0)
     res = analyze_loop(
-        "impedance", lp, lc, timing, description=f"{MODEL_NOTE}; {model.description}", measurement=TRUE_FORCE,
-        break_point="command_z", break_dirs=_task_force_dirs(lp),
-        k_env=k_env, k_env_source=k_env_source, discretization=discretization,
+        "impedance",
+        lp,
+        lc,
+        timing,
+        description=f"{MODEL_NOTE}; {model.description}",
+        measurement=TRUE_FORCE,
+        break_point="command_z",
+        break_dirs=_task_force_dirs(lp),
+        k_env=k_env,
+        k_env_source=k_env_source,
+        discretization=discretization,
     )
     res.extras["task_mass_z"] = task_mass_z(lp)
     res.figures["bode"] = bode_figure(res)
@@ -263,9 +278,17 @@ def analyze_hybrid(
     lp = linear_plant(model, k_env=k_env, preload=preload)
     lc = linearize_arm_controller(model, lp, gains, control_period, preload=preload)
     res = analyze_loop(
-        "hybrid", lp, lc, timing, description=f"{MODEL_NOTE}; {model.description}", measurement=measurement,
-        break_point="force_measured_z", break_dirs=None,
-        k_env=k_env, k_env_source=k_env_source, discretization=discretization,
+        "hybrid",
+        lp,
+        lc,
+        timing,
+        description=f"{MODEL_NOTE}; {model.description}",
+        measurement=measurement,
+        break_point="force_measured_z",
+        break_dirs=None,
+        k_env=k_env,
+        k_env_source=k_env_source,
+        discretization=discretization,
     )
     res.extras["task_mass_z"] = task_mass_z(lp)
     res.figures["bode"] = bode_figure(res)
@@ -292,9 +315,17 @@ def analyze_admittance(
     lp = linear_plant(model, k_env=k_env, preload=0.0)
     lc = linearize_admittance(lp, gains, control_period)
     res = analyze_loop(
-        "admittance", lp, lc, timing, description=f"{MODEL_NOTE}; {model.description}", measurement=measurement,
-        break_point="force_measured_z", break_dirs=None,
-        k_env=k_env, k_env_source=k_env_source, discretization=discretization,
+        "admittance",
+        lp,
+        lc,
+        timing,
+        description=f"{MODEL_NOTE}; {model.description}",
+        measurement=measurement,
+        break_point="force_measured_z",
+        break_dirs=None,
+        k_env=k_env,
+        k_env_source=k_env_source,
+        discretization=discretization,
     )
     res.figures["bode"] = bode_figure(res)
     return res
@@ -341,7 +372,10 @@ def analyze_scenario(
     gains = gains if gains is not None else getattr(scenario.controller, target)
     h, d = scenario.control_period, scenario.time_step
     kwargs = dict(
-        k_env=k_env, control_period=h, plant_step=d, k_env_source=source,
+        k_env=k_env,
+        control_period=h,
+        plant_step=d,
+        k_env_source=source,
         discretization=discretization,
     )
     if target == "impedance":
@@ -352,9 +386,18 @@ def analyze_scenario(
     return analyze_admittance(model, gains, measurement=meas, **kwargs)
 
 
-def step_prediction(result: LoopAnalysis, output: str, reference: str, amplitude: float,
-                    duration: float) -> dict:
+def step_prediction(
+    result: LoopAnalysis,
+    output: str,
+    reference: str,
+    amplitude: float,
+    duration: float,
+    target: float | None = None,
+) -> dict:
     """Linear step response of ``output`` to a step ``amplitude`` of ``reference``.
+
+    ``target`` is the commanded change of ``output`` for the steady-state error
+    (default ``amplitude``, for a reference in the output's own units).
 
     Returns:
         {"time" (k,), "response" (k,) deviation, "info": overshoot (%), rise time
@@ -365,7 +408,8 @@ def step_prediction(result: LoopAnalysis, output: str, reference: str, amplitude
     t = np.arange(n) * result.control_period
     resp = ct.step_response(sys, t)
     y = amplitude * np.squeeze(resp.outputs)
-    return {"time": t, "response": y, "info": step_metrics(t, y, amplitude)}
+    goal = amplitude if target is None else target
+    return {"time": t, "response": y, "info": step_metrics(t, y, goal)}
 
 
 def step_metrics(t: np.ndarray, y: np.ndarray, target: float, final: float | None = None) -> dict:
@@ -380,15 +424,23 @@ def step_metrics(t: np.ndarray, y: np.ndarray, target: float, final: float | Non
         tail = max(1, len(y) // 20)
         final = float(np.mean(y[-tail:]))
     if final == 0 or not np.isfinite(final):
-        return {"overshoot_pct": None, "rise_time": None, "settling_time": None,
-                "final_value": final, "steady_state_error": target - final}
+        return {
+            "overshoot_pct": None,
+            "rise_time": None,
+            "settling_time": None,
+            "final_value": final,
+            "steady_state_error": target - final,
+        }
     s = y / final
     peak = float(s.max())
     i10 = np.argmax(s >= 0.1)
     i90 = np.argmax(s >= 0.9)
     outside = np.flatnonzero(np.abs(s - 1.0) > 0.02)
-    settle = float(t[outside[-1] + 1]) if outside.size and outside[-1] + 1 < len(t) else (
-        float(t[0]) if not outside.size else None)
+    settle = (
+        float(t[outside[-1] + 1])
+        if outside.size and outside[-1] + 1 < len(t)
+        else (float(t[0]) if not outside.size else None)
+    )
     return {
         "overshoot_pct": 100.0 * max(peak - 1.0, 0.0),
         "rise_time": float(t[i90] - t[i10]) if s.max() >= 0.9 else None,

@@ -15,6 +15,7 @@ import math
 
 import numpy as np
 
+from precise_insert.controllers.admittance import StageAdmittanceController
 from precise_insert.controllers.analysis import (
     _task_force_dirs,
     _timing,
@@ -35,7 +36,7 @@ from precise_insert.controllers.analysis_result import (
 BOUNDS = {
     "hybrid": {"force_kp": (0.01, 3.0), "force_ki": (0.1, 50.0), "force_damping": (10.0, 5000.0)},
     "impedance": {"stiffness_z": (20.0, 5000.0), "damping_ratio": (0.3, 3.0)},
-    "admittance": {"mass_z": (0.05, 50.0), "damping_z": (5.0, 2e4), "stiffness_z": (50.0, 2e4)},
+    "admittance": {"mass_z": (0.05, 1e3), "damping_z": (5.0, 1e6), "stiffness_z": (50.0, 2e4)},
 }
 _BISECTIONS = 6
 
@@ -79,7 +80,9 @@ def _surplus(res) -> float:
         return -100.0 - 100.0 * (res.spectral_radius - 1.0)
     m = res.margins
     pm = math.inf if m.phase_margin_deg is None else m.phase_margin_deg - REQUIRED_PHASE_MARGIN_DEG
-    gm = math.inf if m.gain_margin_db is None else 7.5 * (m.gain_margin_db - REQUIRED_GAIN_MARGIN_DB)
+    gm = (
+        math.inf if m.gain_margin_db is None else 7.5 * (m.gain_margin_db - REQUIRED_GAIN_MARGIN_DB)
+    )
     return float(min(pm, gm, 1e3))
 
 
@@ -87,13 +90,13 @@ class _Evaluator:
     def __init__(self, scenario, target, k_values, discretization):
         self.s, self.target, self.disc = scenario, target, discretization
         self.model = scenario_analysis_model(scenario)
-        self.h, self.timing = scenario.control_period, _timing(
-            scenario.control_period, scenario.time_step
+        self.h, self.timing = (
+            scenario.control_period,
+            _timing(scenario.control_period, scenario.time_step),
         )
         g = getattr(scenario.controller, target)
         self.preload = -float(g.force_reference) if target == "hybrid" else 0.0
-        self.plants = {k: linear_plant(self.model, k_env=k, preload=self.preload)
-                       for k in k_values}
+        self.plants = {k: linear_plant(self.model, k_env=k, preload=self.preload) for k in k_values}
         self.meas = measurement_model(scenario.estimation, self.h)
 
     def rows(self, gains) -> list[dict]:
@@ -103,6 +106,10 @@ class _Evaluator:
         """
         lp0 = next(iter(self.plants.values()))
         if self.target == "admittance":
+            try:  # the LeafSystem's own discrete-time bound (ω·h, d·h/m)
+                StageAdmittanceController(gains=gains, control_period=self.h, q0=np.zeros(6))
+            except ValueError:
+                return []
             lc = linearize_admittance(lp0, gains, self.h)
         else:
             try:
@@ -113,17 +120,25 @@ class _Evaluator:
         out = []
         for k, lp in self.plants.items():
             res = analyze_loop(
-                self.target, lp, lc, self.timing, measurement=self.meas, break_point=brk,
+                self.target,
+                lp,
+                lc,
+                self.timing,
+                measurement=self.meas,
+                break_point=brk,
                 break_dirs=_task_force_dirs(lp) if brk == "command_z" else None,
-                k_env=k, discretization=self.disc,
+                k_env=k,
+                discretization=self.disc,
             )
-            out.append({
-                "k_env": float(k),
-                "stable": res.stable,
-                "phase_margin_deg": res.margins.phase_margin_deg,
-                "gain_margin_db": res.margins.gain_margin_db,
-                "surplus": _surplus(res),
-            })
+            out.append(
+                {
+                    "k_env": float(k),
+                    "stable": res.stable,
+                    "phase_margin_deg": res.margins.phase_margin_deg,
+                    "gain_margin_db": res.margins.gain_margin_db,
+                    "surplus": _surplus(res),
+                }
+            )
         return out
 
 
@@ -141,6 +156,7 @@ def design_robust(
     candidates: int = 40,
     seed: int = 0,
     discretization: str = "zoh",
+    bounds: dict | None = None,
 ) -> dict:
     """Robust gains for ``target`` over [k_nominal/factor, k_nominal·factor]; see the module.
 
@@ -160,13 +176,17 @@ def design_robust(
     ev = _Evaluator(scenario, target, ks, discretization)
     base = getattr(scenario.controller, target)
     v0 = gains_values(target, base)
-    bounds = BOUNDS[target]
+    bounds = BOUNDS[target] if bounds is None else bounds
+    if set(bounds) != set(BOUNDS[target]):
+        raise ValueError(f"bounds must name {sorted(BOUNDS[target])}, got {sorted(bounds)!r}")
     rng = np.random.default_rng(seed)
     shipped_rows = ev.rows(base)
     tried = [(v0, shipped_rows)]
     for _ in range(candidates):
-        v = {n: float(math.exp(rng.uniform(math.log(lo), math.log(hi))))
-             for n, (lo, hi) in bounds.items()}
+        v = {
+            n: float(math.exp(rng.uniform(math.log(lo), math.log(hi))))
+            for n, (lo, hi) in bounds.items()
+        }
         tried.append((v, ev.rows(gains_with(target, base, v))))
 
     def dist(v):

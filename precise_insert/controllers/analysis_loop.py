@@ -176,16 +176,19 @@ def build_loop(
     refs = [s for s in lc.input_names if s in ("z_des", "f_ref")]
     outs = ["z_E", "f_contact"] + (["F_meas"] if sensor is not None else []) + names("u", n_u)
     closed = ct.interconnect(
-        blocks, inplist=["w"] + refs, outlist=outs, inputs=["w"] + refs, outputs=outs,
-        name="closed_loop", check_unused=False,
+        blocks,
+        inplist=["w"] + refs,
+        outlist=outs,
+        inputs=["w"] + refs,
+        outputs=outs,
+        name="closed_loop",
+        check_unused=False,
     )
     if break_point == "force_measured_z":
         if sensor is None:
             raise ValueError("break_point 'force_measured_z' needs a law that reads a force")
         opened = [plant, rename_inputs(ctrl, {"F_meas": "F_meas_in"}), sensor]
-        G = ct.interconnect(
-            opened, inplist=["F_meas_in"], outlist=["F_meas"], check_unused=False
-        )
+        G = ct.interconnect(opened, inplist=["F_meas_in"], outlist=["F_meas"], check_unused=False)
     else:
         if break_dirs is None:
             raise ValueError("break_point 'command_z' needs break_dirs = (b, c)")
@@ -194,7 +197,14 @@ def build_loop(
         opened = [plant, rename_outputs(ctrl, raw), brk] + ([sensor] if sensor else [])
         G = ct.interconnect(opened, inplist=["s_in"], outlist=["s"], check_unused=False)
     L = ct.ss(  # L = −G: the loop closes with +1 at the break, i.e. 1/(1 + L)
-        G.A, G.B, -G.C, -G.D, h, inputs=["e"], outputs=["L_e"], states=list(G.state_labels),
+        G.A,
+        G.B,
+        -G.C,
+        -G.D,
+        h,
+        inputs=["e"],
+        outputs=["L_e"],
+        states=list(G.state_labels),
         name="loop_gain",
     )
     return LoopModels(plant, ctrl, sensor, closed, L, break_point)

@@ -372,7 +372,7 @@ def loop_margins(L: ct.StateSpace, *, points: int = 6000, omega_min: float = 1e-
             up.append((-1.0 / re, x))
         elif re <= -1.0:
             down.append((-1.0 / re, x))
-    gm, wpc = (min(up) if up else (max(down) if down else (None, None)))
+    gm, wpc = min(up) if up else (max(down) if down else (None, None))
     return Margins(
         gain_margin_db=None if gm is None else 20.0 * math.log10(gm),
         phase_margin_deg=pm,

@@ -6,9 +6,10 @@ shipped controller and predicted by the sampled-data linear model of
 
 - ``impedance``: free-space step of the target, +``impedance_step`` m along
   world z (away from the part), arm preset at its start pose (k_env = 0);
-- ``hybrid``: the force reference −15 N (the preset's own) applied from rest
-  with the tip touching the hole part's top face beside the hole (the press
-  spot of :mod:`.contact_stiffness`), k_env = the identified stiffness;
+- ``hybrid``: on the hole part's top face beside the hole (the press spot of
+  :mod:`.contact_stiffness`), settled at 10 % of the preset's force reference,
+  then the reference itself (−15 N on shaft_bearing): a −13.5 N step in
+  steady contact, k_env = the identified stiffness;
 - ``admittance``: a stage preset touching the same way, its z target stepped
   down by f_op/K_z (so the static push is the operating force f_op).
 
@@ -120,8 +121,8 @@ def _arm_diagram(scenario, kind: str, error=None):
     if kind == "hybrid":
         b.Connect(st.ports["F_E_W_true"], ctrl.GetInputPort("F_E_W_measured"))
     b.ExportInput(ctrl.GetInputPort("X_WE_desired"), "X_des")
-    logger = _log(b, st, scenario)
-    return b.Build(), st, logger
+    _log(b, st, scenario)
+    return b.Build(), st, ctrl
 
 
 def _log(b, st, scenario):
@@ -147,9 +148,18 @@ class _ZAndForce(LeafSystem):
         output.SetFromVector([z, self.GetInputPort("F").Eval(context)[5]])
 
 
-def _predict(result_by_disc: dict, output: str, reference: str, amp: float, dur: float) -> dict:
-    return {d: analysis.step_prediction(r, output, reference, amp, dur) for d, r in
-            result_by_disc.items()}
+def _predict(
+    result_by_disc: dict,
+    output: str,
+    reference: str,
+    amp: float,
+    dur: float,
+    target: float | None = None,
+) -> dict:
+    return {
+        d: analysis.step_prediction(r, output, reference, amp, dur, target=target)
+        for d, r in result_by_disc.items()
+    }
 
 
 def _finish(case: StepCase, preds: dict, h: float) -> StepCase:
@@ -158,6 +168,17 @@ def _finish(case: StepCase, preds: dict, h: float) -> StepCase:
         case.predicted[d] = p["response"][:n]
         case.metrics[d] = p["info"]
         case.agreement[d] = compare(case.metrics["simulated"], p["info"], case.step, h)
+    half = case.simulated[len(case.simulated) // 2 :]
+    ptp = float(np.ptp(half)) if half.size else 0.0
+    case.metrics["simulated"]["peak_to_peak_last_half"] = ptp
+    for d in preds:
+        if not case.stable.get(d, True):
+            case.notes.append(
+                f"{d}: the linear sampled-data loop is unstable while the simulation stays "
+                f"bounded (peak-to-peak {ptp:.3g} {case.unit} over the last half): a limit "
+                "cycle held by what the linear model lacks (command quantisation and speed "
+                "clamp of the stage, contact onset and friction, torque limits)"
+            )
     return case
 
 
@@ -175,45 +196,93 @@ def impedance_case(scenario, *, step: float = 5e-3, duration: float = 1.5) -> St
     y = data[0] - data[0, 0]
     model = analysis.scenario_analysis_model(scenario)
     res = {
-        d: analysis.analyze_scenario(scenario, "impedance", k_env=0.0, model=model,
-                                     discretization=d)
+        d: analysis.analyze_scenario(
+            scenario, "impedance", k_env=0.0, model=model, discretization=d
+        )
         for d in ("zoh", "sap")
     }
     case = StepCase(
-        "impedance", scenario.name, f"free-space target step +{step * 1e3:g} mm along world z",
-        step, "m", t, y, {}, {"simulated": analysis.step_metrics(t, y, step)},
+        "impedance",
+        scenario.name,
+        f"free-space target step +{step * 1e3:g} mm along world z",
+        step,
+        "m",
+        t,
+        y,
+        {},
+        {"simulated": analysis.step_metrics(t, y, step)},
         stable={d: r.stable for d, r in res.items()},
     )
     return _finish(case, _predict(res, "z_E", "z_des", step, duration), scenario.control_period)
 
 
-def hybrid_case(scenario, *, k_env: float, duration: float = 2.0) -> StepCase:
-    """Force-reference step from rest, tip touching the hole part's top face."""
+def hybrid_case(
+    scenario,
+    *,
+    k_env: float,
+    preload_fraction: float = 0.1,
+    settle: float = 1.0,
+    duration: float = 1.5,
+) -> StepCase:
+    """Force-reference step in steady contact on the hole part's top face.
+
+    Phase 1: the hybrid with force_reference = preload_fraction × the preset's
+    reference pushes from rest (tip touching) for ``settle`` s. Phase 2: the
+    preset's own reference (−15 N on shaft_bearing) from the settled state
+    (plant state, integral and held torque carried over): the step analysed.
+    """
     touching, error = _touching(scenario)
-    diagram, st, _ = _arm_diagram(touching, "hybrid", error)
+    f_ref = scenario.controller.hybrid.force_reference
+    first = with_gains(touching, "hybrid", force_reference=preload_fraction * f_ref)
+    diagram, st, ctrl = _arm_diagram(first, "hybrid", error)
     pctx = st.plant.CreateDefaultContext()
     X0 = st.plant.CalcRelativeTransform(pctx, st.plant.world_frame(), st.frame_E)
+    sim = Simulator(diagram)
+    ctx = sim.get_mutable_context()
+    diagram.GetInputPort("X_des").FixValue(ctx, AbstractValue.Make(X0))
+    sim.AdvanceTo(settle)
+    cctx = ctrl.GetMyContextFromRoot(ctx)
+    carried = (
+        st.plant.GetPositionsAndVelocities(st.plant.GetMyContextFromRoot(ctx)).copy(),
+        cctx.get_discrete_state(ctrl.force_integral_index).CopyToVector(),
+        cctx.get_discrete_state(ctrl.torque_state_index).CopyToVector(),
+    )
+    diagram2, st2, ctrl2 = _arm_diagram(touching, "hybrid", error)
 
-    def setup(d, ctx):
-        d.GetInputPort("X_des").FixValue(ctx, AbstractValue.Make(X0))
+    def setup(d, c):
+        d.GetInputPort("X_des").FixValue(c, AbstractValue.Make(X0))
+        st2.plant.SetPositionsAndVelocities(st2.plant.GetMyMutableContextFromRoot(c), carried[0])
+        cc = ctrl2.GetMyMutableContextFromRoot(c)
+        ctrl2.set_force_integral(cc, carried[1])
+        cc.SetDiscreteState(ctrl2.torque_state_index, carried[2])
 
-    t, data = _simulate(diagram, setup, "log", duration, scenario.control_period)
-    f_ref = scenario.controller.hybrid.force_reference
+    t, data = _simulate(diagram2, setup, "log", duration, scenario.control_period)
+    step = -(1.0 - preload_fraction) * f_ref  # change of the contact force on E, N
     y = data[1] - data[1, 0]
     model = analysis.scenario_analysis_model(touching)
     res = {
-        d: analysis.analyze_scenario(touching, "hybrid", k_env=k_env, model=model,
-                                     discretization=d)
+        d: analysis.analyze_scenario(touching, "hybrid", k_env=k_env, model=model, discretization=d)
         for d in ("zoh", "sap")
     }
     case = StepCase(
-        "hybrid", scenario.name,
-        f"force reference {f_ref:g} N from rest, touching the top face (k_env {k_env:.3g} N/m)",
-        -f_ref, "N", t, y, {}, {"simulated": analysis.step_metrics(t, y, -f_ref)},
+        "hybrid",
+        scenario.name,
+        f"force reference {preload_fraction * f_ref:g} -> {f_ref:g} N in steady contact on the "
+        f"top face (k_env {k_env:.3g} N/m)",
+        step,
+        "N",
+        t,
+        y,
+        {},
+        {"simulated": analysis.step_metrics(t, y, step)},
         stable={d: r.stable for d, r in res.items()},
     )
-    return _finish(case, _predict(res, "f_contact", "f_ref", f_ref, duration),
-                   scenario.control_period)
+    case.notes.append(f"contact force before the step: {data[1, 0]:.3f} N")
+    preds = {
+        d: analysis.step_prediction(r, "f_contact", "f_ref", -step, duration, target=step)
+        for d, r in res.items()
+    }
+    return _finish(case, preds, scenario.control_period)
 
 
 def admittance_case(scenario, *, k_env: float, force: float, duration: float = 0.6) -> StepCase:
@@ -244,20 +313,30 @@ def admittance_case(scenario, *, k_env: float, force: float, duration: float = 0
     y = data[1] - data[1, 0]
     model = analysis.scenario_analysis_model(touching)
     res = {
-        d: analysis.analyze_scenario(touching, "admittance", k_env=k_env, model=model,
-                                     discretization=d)
+        d: analysis.analyze_scenario(
+            touching, "admittance", k_env=k_env, model=model, discretization=d
+        )
         for d in ("zoh", "sap")
     }
     target = float(k_env * gains.stiffness[2] / (k_env + gains.stiffness[2]) * dz)
     case = StepCase(
-        "admittance", scenario.name,
+        "admittance",
+        scenario.name,
         f"stage z target −{dz * 1e6:.0f} µm while touching (push ≈ {force:g} N, "
         f"k_env {k_env:.3g} N/m)",
-        target, "N", t, y, {}, {"simulated": analysis.step_metrics(t, y, target)},
+        target,
+        "N",
+        t,
+        y,
+        {},
+        {"simulated": analysis.step_metrics(t, y, target)},
         stable={d: r.stable for d, r in res.items()},
     )
-    return _finish(case, _predict(res, "f_contact", "z_des", -dz, duration),
-                   touching.control_period)
+    return _finish(
+        case,
+        _predict(res, "f_contact", "z_des", -dz, duration, target=target),
+        touching.control_period,
+    )
 
 
 def validation_figure(cases: list[StepCase]):
@@ -266,14 +345,18 @@ def validation_figure(cases: list[StepCase]):
 
     fig = Figure(figsize=(7.0, 2.6 * len(cases)))
     axes = np.atleast_1d(fig.subplots(len(cases), 1))
-    for ax, c in zip(axes, cases):
+    for ax, c in zip(axes, cases, strict=True):
         ax.plot(c.time, c.simulated, "k", lw=1.5, label="simulated (station)")
         for d, style in (("zoh", "--"), ("sap", ":")):
             if d in c.predicted:
                 y = c.predicted[d]
                 ok = "stable" if c.stable.get(d) else "UNSTABLE"
-                ax.plot(c.time[: len(y)], np.clip(y, -5 * abs(c.step), 5 * abs(c.step)),
-                        style, label=f"linear, {d} ({ok})")
+                ax.plot(
+                    c.time[: len(y)],
+                    np.clip(y, -5 * abs(c.step), 5 * abs(c.step)),
+                    style,
+                    label=f"linear, {d} ({ok})",
+                )
         ax.set_title(f"{c.scenario} {c.name}: {c.description}", fontsize=8)
         ax.set_ylabel(c.unit)
         ax.legend(fontsize=7)

@@ -160,8 +160,13 @@ def test_continuous_stable_but_sampled_unstable_loop_is_reported_unstable():
         uses_force=False,
     )
     res = analyze_loop(
-        "PD", lp, law, Timing(H, H), break_point="command_z",
-        break_dirs=(np.ones(1), np.ones(1)), k_env=0.0,
+        "PD",
+        lp,
+        law,
+        Timing(H, H),
+        break_point="command_z",
+        break_dirs=(np.ones(1), np.ones(1)),
+        k_env=0.0,
     )
     assert _brute_force_growth(lp, kp, kd) > 1e3, "ground truth: the sampled loop must diverge"
     assert res.continuous_stable, "the continuous idealisation of a PD on a mass is stable"
@@ -170,8 +175,13 @@ def test_continuous_stable_but_sampled_unstable_loop_is_reported_unstable():
     # and a soft PD that the brute-force stepping finds decaying is reported stable
     soft = LinearController(**{**law.__dict__, "D": np.array([[-1e3, -60.0, 0.0, 0.0]])})
     ok = analyze_loop(
-        "PD", lp, soft, Timing(H, H), break_point="command_z",
-        break_dirs=(np.ones(1), np.ones(1)), k_env=0.0,
+        "PD",
+        lp,
+        soft,
+        Timing(H, H),
+        break_point="command_z",
+        break_dirs=(np.ones(1), np.ones(1)),
+        k_env=0.0,
     )
     assert _brute_force_growth(lp, 1e3, 60.0) < 1e-3 and ok.stable, ok.to_json()
 
