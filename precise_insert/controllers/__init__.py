@@ -12,5 +12,9 @@ Modules (imported lazily by the caller; nothing heavy here):
 - :mod:`.skills`: approach / slide / pivot / push, monitors and sequencer (seed 003).
 - :mod:`.allocation`: OSQP torque allocation.
 - :mod:`.wiring`: ``add_default_controller`` for a station and a scenario.
-- :mod:`.analysis`: linearisation, margins, passivity, CasADi gain design.
+- :mod:`.analysis`: sampled-data loop analysis of each controller on its scenario
+  (:mod:`.analysis_model`, :mod:`.analysis_linearize`, :mod:`.analysis_sampled`,
+  :mod:`.analysis_loop`, :mod:`.analysis_result`), robust design
+  (:mod:`.analysis_design`), checks against the simulation (:mod:`.analysis_validate`).
+- :mod:`.contact_stiffness`: contact stiffness identified from the station simulation.
 """
