@@ -100,3 +100,109 @@ def test_step_metrics_of_a_known_second_order_response():
     )
     assert info["steady_state_error"] == pytest.approx(0.0, abs=1e-6)
     assert 0.1 < info["rise_time"] < 0.25 and 0.6 < info["settling_time"] < 0.9, info
+
+
+class _Spring:
+    """Builds a LeafSystem: a world-z spring on Eo of a continuous plant (force and port)."""
+
+    @staticmethod
+    def make(plant, frame_E, k_env: float, preload: float):
+        from pydrake.common.value import AbstractValue
+        from pydrake.multibody.math import SpatialForce
+        from pydrake.multibody.plant import ExternallyAppliedSpatialForce
+        from pydrake.systems.framework import LeafSystem
+
+        ctx = plant.CreateDefaultContext()
+        z0 = plant.CalcRelativeTransform(ctx, plant.world_frame(), frame_E).translation()[2]
+        body = frame_E.body().index()
+
+        class Spring(LeafSystem):
+            def __init__(self):
+                super().__init__()
+                self.DeclareVectorInputPort("state", plant.num_multibody_states())
+                self.DeclareVectorOutputPort("F_E_W", 6, self._calc_F)
+                self.DeclareAbstractOutputPort(
+                    "applied",
+                    lambda: AbstractValue.Make([ExternallyAppliedSpatialForce()]),
+                    self._calc_applied,
+                )
+
+            def _F(self, context):
+                plant.SetPositionsAndVelocities(ctx, self.get_input_port().Eval(context))
+                z = plant.CalcRelativeTransform(ctx, plant.world_frame(), frame_E).translation()[2]
+                F = np.zeros(6)
+                F[5] = preload - k_env * (z - z0)
+                return F
+
+            def _calc_F(self, context, output):
+                output.SetFromVector(self._F(context))
+
+            def _calc_applied(self, context, output):
+                f = ExternallyAppliedSpatialForce()
+                f.body_index = body
+                f.p_BoBq_B = np.zeros(3)
+                F = self._F(context)
+                f.F_Bq_W = SpatialForce(F[:3], F[3:])
+                output.set_value([f])
+
+        return Spring()
+
+
+def _simulated_force_spread(k_env: float, duration: float = 0.25) -> float:
+    """Real hybrid controller (1 ms) on the continuous gantry + spring, integrated by Drake's
+    error-controlled RK3, from its equilibrium with a small kick: the largest deviation of the
+    contact force from the reference, N (inf if it blew up)."""
+    from pydrake.common.value import AbstractValue
+    from pydrake.systems.analysis import Simulator
+    from pydrake.systems.framework import DiagramBuilder
+    from pydrake.systems.primitives import ConstantValueSource, LogVectorOutput
+
+    from precise_insert.controllers.analysis_linearize import make_arm_controller
+
+    b = DiagramBuilder()
+    plant = b.AddSystem(MultibodyPlant(0.0))
+    instance, frame_E = add_gantry(plant)
+    plant.Finalize()
+    model = analysis.AnalysisModel(plant, frame_E, instance, np.zeros(6))
+    gains = HybridGains()
+    ctrl = b.AddSystem(make_arm_controller(model, gains, H))
+    spring = b.AddSystem(_Spring.make(plant, frame_E, k_env, -gains.force_reference))
+    X0 = plant.CalcRelativeTransform(plant.CreateDefaultContext(), plant.world_frame(), frame_E)
+    src = b.AddSystem(ConstantValueSource(AbstractValue.Make(X0)))
+    b.Connect(src.get_output_port(), ctrl.GetInputPort("X_WE_desired"))
+    b.Connect(plant.get_state_output_port(), ctrl.GetInputPort("robot_state_measured"))
+    b.Connect(plant.get_state_output_port(), spring.get_input_port())
+    b.Connect(spring.GetOutputPort("F_E_W"), ctrl.GetInputPort("F_E_W_measured"))
+    b.Connect(spring.GetOutputPort("applied"), plant.get_applied_spatial_force_input_port())
+    b.Connect(ctrl.GetOutputPort("arm_torque_commanded"), plant.get_actuation_input_port())
+    log = LogVectorOutput(spring.GetOutputPort("F_E_W"), b, H)
+    diagram = b.Build()
+    sim = Simulator(diagram)
+    ctx = sim.get_mutable_context()
+    cctx = ctrl.GetMyMutableContextFromRoot(ctx)
+    # Start at the pushing equilibrium (held torque = the law's own output there), then
+    # perturb the z joint's speed by 0.1 mm/s.
+    tau_eq = ctrl.EvalUniquePeriodicDiscreteUpdate(cctx).get_vector(ctrl.torque_state_index)
+    cctx.SetDiscreteState(ctrl.torque_state_index, tau_eq.CopyToVector())
+    v = np.zeros(6)
+    v[2] = 1e-4
+    plant.SetVelocities(plant.GetMyMutableContextFromRoot(ctx), v)
+    try:
+        sim.AdvanceTo(duration)
+    except RuntimeError:  # the controller refuses a non-finite state: it diverged
+        return math.inf
+    f = log.FindLog(sim.get_context()).data()[5] + gains.force_reference
+    return float(np.abs(f).max()) if np.isfinite(f).all() else math.inf
+
+
+@pytest.mark.slow
+def test_sampled_data_verdict_matches_a_continuous_plant_simulation():
+    # Ground truth independent of the linear model: the shipped hybrid LeafSystem at 1 ms on
+    # the continuous gantry with an exact spring; the analysis must call both right.
+    model = _gantry_model()
+    for k_env, expect_stable in ((1e4, True), (1e7, False)):
+        res = analysis.analyze_hybrid(model, HybridGains(), k_env=k_env, control_period=H)
+        spread = _simulated_force_spread(k_env)
+        simulated_stable = spread < 5.0
+        assert simulated_stable is expect_stable, f"k={k_env:g}: simulated spread {spread} N"
+        assert res.stable is expect_stable, (k_env, res.spectral_radius)
