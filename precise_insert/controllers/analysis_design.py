@@ -75,9 +75,11 @@ def gains_values(target: str, gains) -> dict:
 
 
 def _surplus(res) -> float:
-    """min(PM − 45°, 7.5·(GM − 6 dB)); negative below the requirement, −100 − … if unstable."""
+    """min(PM − 45°, 7.5·(GM − 6 dB)); −50 with an unstable loop gain, −100 − … if unstable."""
     if not res.stable:
         return -100.0 - 100.0 * (res.spectral_radius - 1.0)
+    if not res.extras.get("loop_gain_stable", True):  # margins would not bound the loop
+        return -50.0
     m = res.margins
     pm = math.inf if m.phase_margin_deg is None else m.phase_margin_deg - REQUIRED_PHASE_MARGIN_DEG
     gm = (

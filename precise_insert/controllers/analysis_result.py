@@ -98,7 +98,14 @@ class LoopAnalysis:
         phase_margin_deg: float = REQUIRED_PHASE_MARGIN_DEG,
         gain_margin_db: float = REQUIRED_GAIN_MARGIN_DB,
     ) -> bool:
-        """Stable, PM >= phase_margin_deg and GM >= gain_margin_db (None GM: infinite)."""
+        """Stable, PM >= phase_margin_deg and GM >= gain_margin_db (None GM: infinite).
+
+        Conservative: a loop gain with unstable poles (the loop opened at the break
+        point is itself unstable) never meets the margins, since its classical
+        margins do not bound the closed loop.
+        """
+        if not self.extras.get("loop_gain_stable", True):
+            return False
         m = self.margins
         pm_ok = m.phase_margin_deg is None or m.phase_margin_deg >= phase_margin_deg
         gm_ok = m.gain_margin_db is None or m.gain_margin_db >= gain_margin_db
@@ -136,6 +143,12 @@ class LoopAnalysis:
             },
             "poles": [[float(p.real), float(p.imag)] for p in poles],
             "min_damping_ratio": float(damping_of_discrete(poles, self.control_period).min()),
+            "margins_note": (
+                "classical margins of a stable loop gain"
+                if self.extras.get("loop_gain_stable", True)
+                else "the loop gain has unstable poles (the loop opened at the break point is "
+                "unstable): its margins do not bound the closed loop; read 'stable'"
+            ),
             "model": self.model,
             "measurement": self.measurement,
             "passivity": self.passivity,

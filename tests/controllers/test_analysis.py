@@ -206,3 +206,38 @@ def test_sampled_data_verdict_matches_a_continuous_plant_simulation():
         simulated_stable = spread < 5.0
         assert simulated_stable is expect_stable, f"k={k_env:g}: simulated spread {spread} N"
         assert res.stable is expect_stable, (k_env, res.spectral_radius)
+
+
+def test_sensed_and_estimated_force_paths_add_their_lag_to_the_loop():
+    from precise_insert.configs.estimation import EstimationConfig
+    from precise_insert.controllers.analysis_loop import measurement_model
+
+    sensed = measurement_model(EstimationConfig(wrench_source="sensed"), H)
+    assert sensed.delay_steps == EstimationConfig().sensor.latency_steps + 2, sensed
+    b, a = sensed.filter_tf
+    assert sum(b) / sum(a) == pytest.approx(1.0), "the Butterworth path must pass DC"
+    observed = measurement_model(EstimationConfig(wrench_source="estimated"), H)
+    b, a = observed.filter_tf
+    assert sum(b) / sum(a) == pytest.approx(1.0) and observed.delay_steps == 1
+    from precise_insert.controllers.analysis_sampled import frequency_response
+
+    model = _gantry_model()
+    loops = {}
+    for name, path in (("true", None), ("sensed", sensed), ("estimated", observed)):
+        kwargs = {} if path is None else {"measurement": path}
+        res = analysis.analyze_hybrid(model, HybridGains(), k_env=1e5, control_period=H, **kwargs)
+        expected = path.description if path is not None else "true contact force sampled at t_k"
+        assert res.measurement == expected, (name, res.measurement)
+        loops[name] = res
+    w_c = loops["true"].margins.gain_crossover_rad_s
+    phase = {
+        k: float(
+            np.angle(
+                frequency_response(r.loop_gain, [w_c])[0]
+                / frequency_response(loops["true"].loop_gain, [w_c])[0]
+            )
+        )
+        for k, r in loops.items()
+    }
+    # The extra path is a low-pass with delay: it lags the true-force loop at its crossover.
+    assert phase["sensed"] < 0 and phase["estimated"] < 0, phase
