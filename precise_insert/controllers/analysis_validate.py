@@ -216,6 +216,57 @@ def impedance_case(scenario, *, step: float = 5e-3, duration: float = 1.5) -> St
     return _finish(case, _predict(res, "z_E", "z_des", step, duration), scenario.control_period)
 
 
+class _Select(LeafSystem):
+    """Output input ``a`` or ``b`` (n each) by the ``select`` input (0 → a, 1 → b)."""
+
+    def __init__(self, n: int):
+        super().__init__()
+        self.DeclareVectorInputPort("a", n)
+        self.DeclareVectorInputPort("b", n)
+        self.DeclareVectorInputPort("select", 1)
+        self.DeclareVectorOutputPort("out", n, self._calc_out)
+
+    def _calc_out(self, context, output):
+        pick = "b" if self.GetInputPort("select").Eval(context)[0] > 0.5 else "a"
+        output.SetFromVector(self.GetInputPort(pick).Eval(context))
+
+
+def _two_hybrids(scenario, error, gains_a, gains_b):
+    """Station with two hybrid controllers on the same measurements and a torque selector."""
+    from pydrake.systems.primitives import ConstantValueSource
+
+    from precise_insert.controllers.hybrid import add_hybrid_force_impedance_controller
+    from precise_insert.station import add_insertion_station
+
+    b = DiagramBuilder()
+    st = add_insertion_station(builder=b, scenario=scenario, initial_pose_error=error)
+    pctx = st.plant.CreateDefaultContext()
+    X0 = st.plant.CalcRelativeTransform(pctx, st.plant.world_frame(), st.frame_E)
+    src = b.AddSystem(ConstantValueSource(AbstractValue.Make(X0)))
+    ctrls = []
+    for label, gains in (("before", gains_a), ("after", gains_b)):
+        c = add_hybrid_force_impedance_controller(
+            builder=b,
+            plant=st.plant,
+            frame_E=st.frame_E,
+            gains=gains,
+            control_period=scenario.control_period,
+            model_instance=st.robot_instance,
+        )
+        c.set_name(f"hybrid_{label}_step")
+        b.Connect(st.ports["robot_state_measured"], c.GetInputPort("robot_state_measured"))
+        b.Connect(st.ports["F_E_W_true"], c.GetInputPort("F_E_W_measured"))
+        b.Connect(src.get_output_port(), c.GetInputPort("X_WE_desired"))
+        ctrls.append(c)
+    sel = b.AddSystem(_Select(ctrls[0].num_joints))
+    b.Connect(ctrls[0].GetOutputPort("arm_torque_commanded"), sel.GetInputPort("a"))
+    b.Connect(ctrls[1].GetOutputPort("arm_torque_commanded"), sel.GetInputPort("b"))
+    b.Connect(sel.get_output_port(), st.ports["arm_torque_commanded"])
+    b.ExportInput(sel.GetInputPort("select"), "select")
+    _log(b, st, scenario)
+    return b.Build(), ctrls
+
+
 def hybrid_case(
     scenario,
     *,
@@ -226,39 +277,35 @@ def hybrid_case(
 ) -> StepCase:
     """Force-reference step in steady contact on the hole part's top face.
 
-    Phase 1: the hybrid with force_reference = preload_fraction × the preset's
-    reference pushes from rest (tip touching) for ``settle`` s. Phase 2: the
-    preset's own reference (−15 N on shaft_bearing) from the settled state
-    (plant state, integral and held torque carried over): the step analysed.
+    Two hybrid controllers see the same measurements; the first (force
+    reference = ``preload_fraction`` × the preset's) drives the arm from rest,
+    tip touching, for ``settle`` s; then the second (the preset's reference,
+    −15 N on shaft_bearing) takes over with the first one's integral and held
+    torque: a step of the reference in steady contact, in one simulation (the
+    plant's sampled contact outputs stay valid across the switch).
     """
     touching, error = _touching(scenario)
-    f_ref = scenario.controller.hybrid.force_reference
-    first = with_gains(touching, "hybrid", force_reference=preload_fraction * f_ref)
-    diagram, st, ctrl = _arm_diagram(first, "hybrid", error)
-    pctx = st.plant.CreateDefaultContext()
-    X0 = st.plant.CalcRelativeTransform(pctx, st.plant.world_frame(), st.frame_E)
+    g = scenario.controller.hybrid
+    f_ref = g.force_reference
+    gains_a = dataclasses.replace(g, force_reference=preload_fraction * f_ref)
+    diagram, (ca, cb) = _two_hybrids(touching, error, gains_a, g)
     sim = Simulator(diagram)
     ctx = sim.get_mutable_context()
-    diagram.GetInputPort("X_des").FixValue(ctx, AbstractValue.Make(X0))
+    diagram.GetInputPort("select").FixValue(ctx, [0.0])
     sim.AdvanceTo(settle)
-    cctx = ctrl.GetMyContextFromRoot(ctx)
-    carried = (
-        st.plant.GetPositionsAndVelocities(st.plant.GetMyContextFromRoot(ctx)).copy(),
-        cctx.get_discrete_state(ctrl.force_integral_index).CopyToVector(),
-        cctx.get_discrete_state(ctrl.torque_state_index).CopyToVector(),
+    a_ctx, b_ctx = ca.GetMyContextFromRoot(ctx), cb.GetMyMutableContextFromRoot(ctx)
+    cb.set_force_integral(b_ctx, a_ctx.get_discrete_state(ca.force_integral_index).CopyToVector())
+    b_ctx.SetDiscreteState(
+        cb.torque_state_index, a_ctx.get_discrete_state(ca.torque_state_index).CopyToVector()
     )
-    diagram2, st2, ctrl2 = _arm_diagram(touching, "hybrid", error)
-
-    def setup(d, c):
-        d.GetInputPort("X_des").FixValue(c, AbstractValue.Make(X0))
-        st2.plant.SetPositionsAndVelocities(st2.plant.GetMyMutableContextFromRoot(c), carried[0])
-        cc = ctrl2.GetMyMutableContextFromRoot(c)
-        ctrl2.set_force_integral(cc, carried[1])
-        cc.SetDiscreteState(ctrl2.torque_state_index, carried[2])
-
-    t, data = _simulate(diagram2, setup, "log", duration, scenario.control_period)
+    diagram.GetInputPort("select").FixValue(ctx, [1.0])
+    sim.AdvanceTo(settle + duration)
+    log = diagram.GetSubsystemByName("log").FindLog(ctx)
+    keep = log.sample_times() >= settle - 1e-12
+    t = log.sample_times()[keep] - settle
+    f = log.data()[1, keep]
     step = -(1.0 - preload_fraction) * f_ref  # change of the contact force on E, N
-    y = data[1] - data[1, 0]
+    y = f - f[0]
     model = analysis.scenario_analysis_model(touching)
     res = {
         d: analysis.analyze_scenario(touching, "hybrid", k_env=k_env, model=model, discretization=d)
@@ -277,7 +324,7 @@ def hybrid_case(
         {"simulated": analysis.step_metrics(t, y, step)},
         stable={d: r.stable for d, r in res.items()},
     )
-    case.notes.append(f"contact force before the step: {data[1, 0]:.3f} N")
+    case.notes.append(f"contact force before the step: {f[0]:.3f} N")
     preds = {
         d: analysis.step_prediction(r, "f_contact", "f_ref", -step, duration, target=step)
         for d, r in res.items()
