@@ -54,8 +54,8 @@ class StepCase:
     notes: list = field(default_factory=list)
 
     def to_json(self) -> dict:
-        """JSON-ready dict (responses subsampled to at most 200 points)."""
-        step = max(1, len(self.time) // 200)
+        """JSON-ready dict (responses subsampled to at most 2000 points)."""
+        step = max(1, len(self.time) // 2000)
         return {
             "name": self.name,
             "scenario": self.scenario,
@@ -396,14 +396,12 @@ def validation_figure(cases: list[StepCase]):
         ax.plot(c.time, c.simulated, "k", lw=1.5, label="simulated (station)")
         for d, style in (("zoh", "--"), ("sap", ":")):
             if d in c.predicted:
-                y = c.predicted[d]
-                ok = "stable" if c.stable.get(d) else "UNSTABLE"
-                ax.plot(
-                    c.time[: len(y)],
-                    np.clip(y, -5 * abs(c.step), 5 * abs(c.step)),
-                    style,
-                    label=f"linear, {d} ({ok})",
-                )
+                y = np.array(c.predicted[d], dtype=float)
+                ok = "stable" if c.stable.get(d) else "UNSTABLE, drawn until |y| > 3 x step"
+                big = np.flatnonzero(np.abs(y) > 3 * abs(c.step))
+                if big.size:  # a diverging prediction: show its start only
+                    y[big[0] + 1 :] = np.nan
+                ax.plot(c.time[: len(y)], y, style, label=f"linear, {d} ({ok})")
         ax.set_title(f"{c.scenario} {c.name}: {c.description}", fontsize=8)
         ax.set_ylabel(c.unit)
         ax.legend(fontsize=7)
