@@ -404,6 +404,8 @@ def validation_figure(cases: list[StepCase]):
                 ax.plot(c.time[: len(y)], y, style, label=f"linear, {d} ({ok})")
         ax.set_title(f"{c.scenario} {c.name}: {c.description}", fontsize=8)
         ax.set_ylabel(c.unit)
+        if c.unit == "N":  # contact transients last milliseconds, integral tails seconds
+            ax.set_xscale("symlog", linthresh=0.02)
         ax.legend(fontsize=7)
     axes[-1].set_xlabel("t, s")
     fig.tight_layout()
