@@ -86,7 +86,8 @@ def compare(sim: dict, pred: dict, step: float, h: float) -> dict:
         if a is None or b is None:
             out[m] = a is None and b is None
             continue
-        out[m] = bool(abs(a - b) <= max(REL_TOL * abs(a), _floor(m, step, h)))
+        tol = max(REL_TOL * abs(a), _floor(m, step, h)) * (1 + 1e-9)  # float-safe edge
+        out[m] = bool(abs(a - b) <= tol)
     return out
 
 
