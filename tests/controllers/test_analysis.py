@@ -241,3 +241,27 @@ def test_sensed_and_estimated_force_paths_add_their_lag_to_the_loop():
     }
     # The extra path is a low-pass with delay: it lags the true-force loop at its crossover.
     assert phase["sensed"] < 0 and phase["estimated"] < 0, phase
+
+
+def test_validation_agreement_is_20_percent_or_the_floor():
+    from precise_insert.controllers.analysis_validate import compare
+
+    sim = {
+        "overshoot_pct": 10.0,
+        "rise_time": 0.010,
+        "settling_time": None,
+        "steady_state_error": 0.0,
+    }
+    pred = {
+        "overshoot_pct": 12.5,
+        "rise_time": 0.008,
+        "settling_time": 0.03,
+        "steady_state_error": 0.005,
+    }
+    got = compare(sim, pred, step=1.0, h=H)
+    assert got == {
+        "overshoot_pct": False,  # 2.5 pp > 20 % of 10 % (2 pp)
+        "rise_time": True,  # 2 ms: within the two-period floor
+        "settling_time": False,  # the simulation never settled, the model did
+        "steady_state_error": True,  # 0.5 % of the step: within the 1 % floor
+    }, got
