@@ -326,6 +326,13 @@ def hybrid_case(
         stable={d: r.stable for d, r in res.items()},
     )
     case.notes.append(f"contact force before the step: {f[0]:.3f} N")
+    lifted = int(np.count_nonzero(f[1:] < 0.05 * abs(f_ref)))
+    if lifted:
+        case.notes.append(
+            f"the part lifted off for {lifted} sample(s) after the step and re-impacted "
+            f"(peak {float(f.max()):.3g} N): the contact is unilateral, the linear spring "
+            "cannot separate, so the first milliseconds are not a linear response"
+        )
     preds = {
         d: analysis.step_prediction(r, "f_contact", "f_ref", -step, duration, target=step)
         for d, r in res.items()
