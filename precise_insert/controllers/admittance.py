@@ -24,6 +24,32 @@ def quantize(x: np.ndarray, resolution: np.ndarray) -> np.ndarray:
     return np.round(x / resolution) * resolution
 
 
+def admittance_step(
+    x: np.ndarray,
+    xd: np.ndarray,
+    f_ext: np.ndarray,
+    x_des: np.ndarray,
+    gains: AdmittanceGains,
+    h: float,
+) -> tuple[np.ndarray, np.ndarray]:
+    """One semi-implicit Euler step of the virtual dynamics (the analysis linearises it).
+
+    Args:
+        x: (6,) virtual position, m / rad.
+        xd: (6,) virtual velocity, m/s / rad/s.
+        f_ext: (6,) external joint-space force [f; τ], N / N·m.
+        x_des: (6,) desired stage position.
+        gains: AdmittanceGains.
+        h: period, s.
+
+    Returns:
+        (x_next, xd_next), each (6,).
+    """
+    M, K, D = (np.asarray(getattr(gains, n), dtype=float) for n in ("mass", "stiffness", "damping"))
+    vmax = np.asarray(gains.max_speed, dtype=float)
+    return _step(x, xd, f_ext, x_des, h / M, K, D, vmax, h)
+
+
 def _step(x, xd, f_ext, x_des, h_over_m, K, D, vmax, h):
     xd_next = np.clip(xd + h_over_m * (f_ext - D * xd - K * (x - x_des)), -vmax, vmax)
     return x + h * xd_next, xd_next

@@ -137,17 +137,17 @@ class HybridForceImpedanceController(ArmTorqueController):
         terms = self.arm_model.terms(self.arm_model.default_positions(), np.zeros(self.num_joints))
         self.discrete_bound = self._check_gains(terms)
 
-    def set_force_integral(self, context, xi: np.ndarray) -> None:
-        """Set the force integral state (output ``force_integral_estimated``).
+    @property
+    def force_integral_index(self):
+        """Discrete state group of the integral action k_i·ξ per E axis (6,), N."""
+        return self._xi_index
 
-        Args:
-            context: this system's Context.
-            xi: (6,) integral action k_i ξ per E axis, N (as the output reports it).
-        """
-        xi = np.asarray(xi, dtype=float)
-        if xi.shape != (6,) or not np.all(np.isfinite(xi)):
-            raise ValueError(f"xi must be 6 finite values, got {xi!r}")
-        context.SetDiscreteState(self._xi_index, xi)
+    def set_force_integral(self, context, integral) -> None:
+        """Set the integral action k_i·ξ (6 values, N, Drake order in E) in ``context``."""
+        value = np.asarray(integral, dtype=float)
+        if value.shape != (6,) or not np.isfinite(value).all():
+            raise ValueError(f"force integral must be 6 finite values in N, got {integral!r}")
+        context.SetDiscreteState(self._xi_index, value)
 
     def _modal_damping_E(self, terms) -> np.ndarray:
         """(6, 6) modal damping of the impedance axes in E, from Λ_E = R_b Λ R_bᵀ."""
