@@ -1,0 +1,527 @@
+"""Flat numpy replay storage with uniform, prioritized, n-step and sequence sampling.
+
+Layout: one set of flat arrays of S = D + C slots. Slots [0, D) are the
+*demonstration partition* (filled once by :meth:`ReplayBuffer.add_demonstrations`,
+never overwritten); slots [D, D + C) are the agent ring, written at the write
+pointer and wrapping around. Each slot holds one transition (obs, action,
+reward, next_obs, terminated, truncated, episode_id, step_in_episode,
+is_demo) plus the named ``extras`` given at construction.
+
+Sampling (:meth:`ReplayBuffer.sample`):
+
+- uniform over the stored transitions, or proportional prioritized on a
+  :class:`~precise_insert.learning.sum_tree.SumTree` over all S slots:
+  P(i) = p_i^α / Σ_k p_k^α with p_i = |δ_i| + ε (+ ε_d for demonstrations),
+  importance weights w_i = (N·P(i))^−β / max_batch w, new items at the running
+  maximum priority;
+- n-step returns computed at sample time, R = Σ_{k<m} γ^k r_{i+k}, where the
+  chain of m ≤ n transitions stops at the first terminated or truncated step
+  or at the newest stored step of the episode; the batch carries the
+  bootstrap observation s_{i+m}, the terminal flag of the last step and γ^m;
+- sequence windows of length L ending at the sampled index (for recurrent
+  nets with a zero initial state): the valid steps of the same episode, in
+  time order, left-aligned in the window (positions ≥ length are zero with
+  mask 0). A window never crosses an episode start, nor the ring's write
+  pointer: successor/predecessor slots count only when they hold the same
+  episode id and the adjacent step index, so overwritten data is never
+  stitched to newer data.
+
+Episode ids must be unique over the buffer's life (the loop counts episodes);
+demonstrations get their own ids (negative ones are fine, −1 is reserved for
+empty slots).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any, NamedTuple
+
+import numpy as np
+import torch
+
+from precise_insert.learning.sum_tree import SumTree
+
+__all__ = ["Batch", "PrioritySpec", "ReplayBuffer", "SequenceBatch"]
+
+_EMPTY = -(2**62)  # episode id of an empty slot
+
+
+@dataclass(frozen=True)
+class PrioritySpec:
+    """Proportional prioritization parameters.
+
+    Attributes:
+        alpha: exponent α on the priorities (0 = uniform).
+        eps: ε added to |δ| so nothing has zero probability.
+        demo_bonus: ε_d added to demonstration priorities (DQfD).
+    """
+
+    alpha: float = 0.6
+    eps: float = 1e-6
+    demo_bonus: float = 0.0
+
+    def __post_init__(self) -> None:
+        if not (np.isfinite(self.alpha) and self.alpha >= 0):
+            raise ValueError(f"alpha must be finite and >= 0, got {self.alpha!r}")
+        if not (np.isfinite(self.eps) and self.eps > 0):
+            raise ValueError(f"eps must be finite and > 0, got {self.eps!r}")
+        if not (np.isfinite(self.demo_bonus) and self.demo_bonus >= 0):
+            raise ValueError(f"demo_bonus must be finite and >= 0, got {self.demo_bonus!r}")
+
+
+class SequenceBatch(NamedTuple):
+    """Windows of L steps, left-aligned (see the module docstring).
+
+    Attributes:
+        obs: (B, L, *obs_shape) observations s_t of the window.
+        next_obs: (B, L, *obs_shape) s_{t+1} of the same steps.
+        action: (B, L, *action_shape).
+        reward: (B, L) float32.
+        mask: (B, L) float32, 1 on valid steps (a prefix of each row).
+        length: (B,) int64 valid steps, >= 1; the sampled step is at length − 1.
+        nstep_next_obs: (B, L, *obs_shape) observation window ending at the
+            n-step bootstrap state s_{i+m} (None when n = 1: it equals next_obs).
+        nstep_mask: (B, L) mask of that window; nstep_length (B,) its length.
+    """
+
+    obs: torch.Tensor
+    next_obs: torch.Tensor
+    action: torch.Tensor
+    reward: torch.Tensor
+    mask: torch.Tensor
+    length: torch.Tensor
+    nstep_next_obs: torch.Tensor | None
+    nstep_mask: torch.Tensor | None
+    nstep_length: torch.Tensor | None
+
+
+class Batch(NamedTuple):
+    """A sampled mini-batch of B transitions (torch tensors, CPU).
+
+    Attributes:
+        obs: (B, *obs_shape) float32 s_i.
+        action: (B, *action_shape) float32, or (B,) int64 for discrete actions.
+        reward: (B,) float32 one-step r_i.
+        next_obs: (B, *obs_shape) s_{i+1}.
+        terminated: (B,) float32 1 where step i terminated (no bootstrap).
+        truncated: (B,) float32 1 where step i was truncated (bootstrap).
+        is_demo: (B,) float32 1 for demonstration transitions.
+        nstep_reward: (B,) float32 Σ_{k<m} γ^k r_{i+k}.
+        nstep_next_obs: (B, *obs_shape) s_{i+m}.
+        nstep_terminated: (B,) float32 terminal flag of step i + m − 1.
+        nstep_discount: (B,) float32 γ^m.
+        weights: (B,) float32 importance weights (ones when uniform).
+        indices: (B,) int64 numpy slot indices (for priority updates).
+        extras: name → (B, ...) tensor of the extras given at construction.
+        sequences: the windows when ``seq_len`` was given, else None.
+    """
+
+    obs: torch.Tensor
+    action: torch.Tensor
+    reward: torch.Tensor
+    next_obs: torch.Tensor
+    terminated: torch.Tensor
+    truncated: torch.Tensor
+    is_demo: torch.Tensor
+    nstep_reward: torch.Tensor
+    nstep_next_obs: torch.Tensor
+    nstep_terminated: torch.Tensor
+    nstep_discount: torch.Tensor
+    weights: torch.Tensor
+    indices: np.ndarray
+    extras: dict[str, torch.Tensor]
+    sequences: SequenceBatch | None
+
+
+def _shape(name: str, value) -> tuple[int, ...]:
+    shape = tuple(int(v) for v in value)
+    if any(v < 1 for v in shape):
+        raise ValueError(f"{name} must have positive entries, got {value!r}")
+    return shape
+
+
+def _count(name: str, value, minimum: int) -> int:
+    if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < minimum:
+        raise ValueError(f"{name} must be an integer >= {minimum}, got {value!r}")
+    return int(value)
+
+
+class ReplayBuffer:
+    """Transition storage with a demonstration partition and optional PER.
+
+    Args:
+        capacity: agent ring size C, >= 1.
+        obs_shape: observation shape.
+        action_shape: action shape (``()`` for a discrete index).
+        rng: generator of every sampling draw (kept in checkpoints).
+        action_dtype: float32 (continuous) or int64 (discrete).
+        demo_capacity: size D of the demonstration partition, >= 0.
+        extras: name → dtype (or (dtype, shape)) of extra per-transition arrays.
+        priority: PrioritySpec for proportional prioritized sampling, None = uniform.
+    """
+
+    def __init__(
+        self,
+        capacity: int,
+        obs_shape,
+        action_shape,
+        *,
+        rng: np.random.Generator,
+        action_dtype=np.float32,
+        demo_capacity: int = 0,
+        extras: dict[str, Any] | None = None,
+        priority: PrioritySpec | None = None,
+    ) -> None:
+        if not isinstance(rng, np.random.Generator):
+            raise TypeError(f"rng must be a numpy Generator, got {type(rng).__name__}")
+        self.capacity = _count("capacity", capacity, 1)
+        self.demo_capacity = _count("demo_capacity", demo_capacity, 0)
+        self.obs_shape = _shape("obs_shape", obs_shape)
+        self.action_shape = _shape("action_shape", action_shape)
+        self.action_dtype = np.dtype(action_dtype)
+        if self.action_dtype not in (np.dtype(np.float32), np.dtype(np.int64)):
+            raise ValueError(f"action_dtype must be float32 or int64, got {action_dtype!r}")
+        self.rng = rng
+        self.priority = priority
+        size = self.demo_capacity + self.capacity
+        self._size_total = size
+        self.data: dict[str, np.ndarray] = {
+            "obs": np.zeros((size, *self.obs_shape), np.float32),
+            "action": np.zeros((size, *self.action_shape), self.action_dtype),
+            "reward": np.zeros(size, np.float64),
+            "next_obs": np.zeros((size, *self.obs_shape), np.float32),
+            "terminated": np.zeros(size, bool),
+            "truncated": np.zeros(size, bool),
+            "episode_id": np.full(size, _EMPTY, np.int64),
+            "step_in_episode": np.zeros(size, np.int64),
+            "is_demo": np.zeros(size, bool),
+        }
+        self.extra_names: tuple[str, ...] = ()
+        for name, spec in (extras or {}).items():
+            if name in self.data:
+                raise ValueError(f"extras name {name!r} clashes with a core field")
+            dtype, shape = (spec, ()) if not isinstance(spec, tuple) else spec
+            self.data[name] = np.zeros((size, *tuple(shape)), np.dtype(dtype))
+            self.extra_names += (name,)
+        self.num_demos = 0
+        self.ptr = 0  # next agent slot, relative to demo_capacity
+        self.agent_size = 0
+        self.tree = SumTree(size) if priority is not None else None
+        self.max_priority = 1.0
+
+    # ------------------------------------------------------------------ writing
+    def __len__(self) -> int:
+        return self.num_demos + self.agent_size
+
+    def add(
+        self,
+        obs,
+        action,
+        reward: float,
+        next_obs,
+        terminated: bool,
+        truncated: bool,
+        *,
+        episode_id: int,
+        step_in_episode: int,
+        extras: dict[str, Any] | None = None,
+    ) -> int:
+        """Store one agent transition at the write pointer; returns its slot."""
+        slot = self.demo_capacity + self.ptr
+        self._write(
+            np.array([slot]),
+            obs=np.asarray(obs)[None],
+            action=np.asarray(action)[None],
+            reward=np.asarray([reward]),
+            next_obs=np.asarray(next_obs)[None],
+            terminated=np.asarray([terminated]),
+            truncated=np.asarray([truncated]),
+            episode_id=np.asarray([episode_id]),
+            step_in_episode=np.asarray([step_in_episode]),
+            is_demo=np.zeros(1, bool),
+            extras={k: np.asarray(v)[None] for k, v in (extras or {}).items()},
+        )
+        self.ptr = (self.ptr + 1) % self.capacity
+        self.agent_size = min(self.agent_size + 1, self.capacity)
+        return slot
+
+    def add_demonstrations(
+        self,
+        obs,
+        action,
+        reward,
+        next_obs,
+        terminated,
+        truncated,
+        *,
+        episode_id,
+        step_in_episode,
+        extras: dict[str, Any] | None = None,
+    ) -> np.ndarray:
+        """Append N demonstration transitions (arrays with a leading N) to the partition.
+
+        Raises:
+            ValueError: the partition would overflow.
+        """
+        n = int(np.asarray(reward).shape[0])
+        if self.num_demos + n > self.demo_capacity:
+            raise ValueError(
+                f"demo_capacity {self.demo_capacity} is too small for "
+                f"{self.num_demos + n} demonstration transitions"
+            )
+        slots = np.arange(self.num_demos, self.num_demos + n)
+        self._write(
+            slots,
+            obs=obs,
+            action=action,
+            reward=reward,
+            next_obs=next_obs,
+            terminated=terminated,
+            truncated=truncated,
+            episode_id=episode_id,
+            step_in_episode=step_in_episode,
+            is_demo=np.ones(n, bool),
+            extras=extras or {},
+        )
+        self.num_demos += n
+        return slots
+
+    def _write(self, slots: np.ndarray, *, extras: dict, **fields) -> None:
+        n = slots.shape[0]
+        for name, value in fields.items():
+            arr = np.asarray(value)
+            target = self.data[name]
+            if arr.shape != (n, *target.shape[1:]):
+                raise ValueError(
+                    f"{name} must have shape {(n, *target.shape[1:])}, got {arr.shape}"
+                )
+            if arr.dtype.kind == "f" and not np.all(np.isfinite(arr)):
+                raise ValueError(f"{name} must be finite, got {value!r}")
+            target[slots] = arr
+        missing = set(self.extra_names) - set(extras)
+        unknown = set(extras) - set(self.extra_names)
+        if missing or unknown:
+            raise ValueError(
+                f"extras must be exactly {sorted(self.extra_names)}, "
+                f"missing {sorted(missing)}, unknown {sorted(unknown)}"
+            )
+        for name, value in extras.items():
+            arr = np.asarray(value)
+            target = self.data[name]
+            if arr.shape != (n, *target.shape[1:]):
+                raise ValueError(f"extras[{name!r}] must have shape {(n, *target.shape[1:])}")
+            target[slots] = arr
+        if self.tree is not None:
+            self.tree.set(slots, np.full(n, self.max_priority ** self.priority.alpha))
+
+    # ------------------------------------------------------------------ indices
+    def valid_indices(self) -> np.ndarray:
+        """Slots holding a transition, (N,) int64 (demos first)."""
+        return np.concatenate(
+            [np.arange(self.num_demos), self.demo_capacity + np.arange(self.agent_size)]
+        ).astype(np.int64)
+
+    def _neighbour(self, idx: np.ndarray, step: int) -> tuple[np.ndarray, np.ndarray]:
+        """Slot of the next (step=+1) or previous (−1) transition of the same episode.
+
+        Returns:
+            (slots, ok): ok is False where no such stored transition exists.
+        """
+        demo = idx < self.demo_capacity
+        ring = self.demo_capacity + (idx - self.demo_capacity + step) % self.capacity
+        cand = np.where(demo, idx + step, ring)
+        in_demo = (cand >= 0) & (cand < self.num_demos)
+        in_range = np.where(demo, in_demo, True)
+        cand = np.where(in_range, cand, idx)
+        ep, st = self.data["episode_id"], self.data["step_in_episode"]
+        ok = in_range & (ep[cand] == ep[idx]) & (st[cand] == st[idx] + step) & (ep[idx] != _EMPTY)
+        return cand, ok
+
+    def _nstep(self, idx: np.ndarray, n: int, gamma: float):
+        d = self.data
+        ret = d["reward"][idx].astype(np.float64)
+        last = idx.copy()
+        count = np.ones(idx.shape[0], np.int64)
+        active = ~(d["terminated"][idx] | d["truncated"][idx])
+        for k in range(1, n):
+            nxt, ok = self._neighbour(last, +1)
+            active &= ok
+            last = np.where(active, nxt, last)
+            ret = ret + np.where(active, gamma**k * d["reward"][nxt], 0.0)
+            count = count + active
+            active &= ~(d["terminated"][last] | d["truncated"][last])
+        return ret, last, count
+
+    def _window(self, end: np.ndarray, length: int) -> tuple[np.ndarray, np.ndarray]:
+        """Slots (B, L) of the window ending at ``end``, left-aligned, and the lengths (B,)."""
+        back = np.empty((end.shape[0], length), np.int64)
+        back[:, 0] = end
+        valid = np.ones(end.shape[0], bool)
+        n_valid = np.ones(end.shape[0], np.int64)
+        for k in range(1, length):
+            prev, ok = self._neighbour(back[:, k - 1], -1)
+            valid &= ok
+            back[:, k] = np.where(valid, prev, back[:, k - 1])
+            n_valid = n_valid + valid
+        # back[:, k] is k steps before `end`; left-align: position j holds n_valid-1-j steps back
+        pos = np.arange(length)[None, :]
+        src = np.clip(n_valid[:, None] - 1 - pos, 0, length - 1)
+        slots = np.take_along_axis(back, src, axis=1)
+        return slots, n_valid
+
+    # ------------------------------------------------------------------ sampling
+    def sample(
+        self,
+        batch_size: int,
+        *,
+        n_step: int = 1,
+        gamma: float = 0.99,
+        beta: float = 1.0,
+        seq_len: int | None = None,
+    ) -> Batch:
+        """Draw a mini-batch (see the module docstring for the law).
+
+        Args:
+            batch_size: B >= 1.
+            n_step: n >= 1 of the n-step fields.
+            gamma: discount γ in [0, 1] of the n-step return.
+            beta: importance exponent β in [0, 1] (ignored when uniform).
+            seq_len: window length L >= 1 for sequences, None = no windows.
+
+        Raises:
+            ValueError: empty buffer or a bad argument.
+        """
+        _count("batch_size", batch_size, 1)
+        _count("n_step", n_step, 1)
+        if not 0.0 <= gamma <= 1.0:
+            raise ValueError(f"gamma must lie in [0, 1], got {gamma!r}")
+        if not 0.0 <= beta <= 1.0:
+            raise ValueError(f"beta must lie in [0, 1], got {beta!r}")
+        n_items = len(self)
+        if n_items == 0:
+            raise ValueError("cannot sample from an empty replay buffer")
+        if self.tree is None:
+            k = self.rng.integers(0, n_items, size=batch_size)
+            idx = np.where(k < self.num_demos, k, k - self.num_demos + self.demo_capacity)
+            weights = np.ones(batch_size, np.float64)
+        else:
+            idx, p = self.tree.sample(batch_size, self.rng)
+            prob = p / self.tree.total
+            weights = (n_items * prob) ** (-beta)
+            weights = weights / weights.max()
+        return self._gather(idx.astype(np.int64), weights, n_step, gamma, seq_len)
+
+    def _gather(self, idx, weights, n_step, gamma, seq_len) -> Batch:
+        d = self.data
+        t = torch.from_numpy
+        ret, last, count = self._nstep(idx, n_step, gamma)
+        seqs = None
+        if seq_len is not None:
+            seqs = self._sequences(idx, last, _count("seq_len", seq_len, 1), n_step)
+        return Batch(
+            obs=t(d["obs"][idx]),
+            action=t(d["action"][idx]),
+            reward=t(d["reward"][idx].astype(np.float32)),
+            next_obs=t(d["next_obs"][idx]),
+            terminated=t(d["terminated"][idx].astype(np.float32)),
+            truncated=t(d["truncated"][idx].astype(np.float32)),
+            is_demo=t(d["is_demo"][idx].astype(np.float32)),
+            nstep_reward=t(ret.astype(np.float32)),
+            nstep_next_obs=t(d["next_obs"][last]),
+            nstep_terminated=t(d["terminated"][last].astype(np.float32)),
+            nstep_discount=t((gamma ** count.astype(np.float64)).astype(np.float32)),
+            weights=t(weights.astype(np.float32)),
+            indices=idx,
+            extras={name: t(d[name][idx]) for name in self.extra_names},
+            sequences=seqs,
+        )
+
+    def _sequences(self, idx, last, seq_len: int, n_step: int) -> SequenceBatch:
+        d = self.data
+        t = torch.from_numpy
+        slots, length = self._window(idx, seq_len)
+        mask = (np.arange(seq_len)[None, :] < length[:, None]).astype(np.float32)
+        obs = d["obs"][slots] * _bcast(mask, d["obs"])
+        next_obs = d["next_obs"][slots] * _bcast(mask, d["obs"])
+        action = d["action"][slots] * _bcast(mask, d["action"]).astype(d["action"].dtype)
+        reward = (d["reward"][slots] * mask).astype(np.float32)
+        nstep = (None, None, None)
+        if n_step > 1:
+            n_slots, n_len = self._window(last, seq_len)
+            n_mask = (np.arange(seq_len)[None, :] < n_len[:, None]).astype(np.float32)
+            n_obs = d["next_obs"][n_slots] * _bcast(n_mask, d["obs"])
+            nstep = (t(n_obs), t(n_mask), t(n_len))
+        return SequenceBatch(
+            t(obs), t(next_obs), t(action), t(reward), t(mask), t(length), *nstep
+        )
+
+    # ------------------------------------------------------------------ priorities
+    def update_priorities(self, indices: np.ndarray, td_errors: np.ndarray) -> None:
+        """Set p_i = |δ_i| + ε (+ ε_d for demonstrations) for the sampled slots.
+
+        Raises:
+            ValueError: uniform buffer, or a non-finite TD error.
+        """
+        if self.tree is None:
+            raise ValueError("update_priorities needs a prioritized buffer (priority=None here)")
+        idx = np.asarray(indices, dtype=np.int64).reshape(-1)
+        delta = np.asarray(td_errors, dtype=np.float64).reshape(-1)
+        if delta.shape != idx.shape:
+            raise ValueError(f"td_errors must have {idx.shape[0]} entries, got {delta.shape[0]}")
+        if not np.all(np.isfinite(delta)):
+            raise ValueError(f"td_errors must be finite, got {delta!r}")
+        spec = self.priority
+        p = np.abs(delta) + spec.eps + spec.demo_bonus * self.data["is_demo"][idx]
+        self.max_priority = max(self.max_priority, float(p.max(initial=0.0)))
+        self.tree.set(idx, p**spec.alpha)
+
+    def probabilities(self) -> np.ndarray:
+        """Sampling probability of every slot, (S,) float64 (zero on empty slots)."""
+        if self.tree is None:
+            out = np.zeros(self._size_total)
+            out[self.valid_indices()] = 1.0 / max(len(self), 1)
+            return out
+        p = self.tree.get(np.arange(self._size_total))
+        return p / p.sum()
+
+    # ------------------------------------------------------------------ state
+    def state_dict(self) -> dict[str, np.ndarray]:
+        """Stored arrays (trimmed to the used slots), counters and priorities."""
+        used = self.demo_capacity + self.agent_size
+        out = {f"data/{k}": v[:used].copy() for k, v in self.data.items()}
+        out["counters"] = np.array(
+            [self.num_demos, self.ptr, self.agent_size, self.capacity, self.demo_capacity],
+            np.int64,
+        )
+        out["max_priority"] = np.array(self.max_priority)
+        if self.tree is not None:
+            out["priorities"] = self.tree.state_dict()["priorities"][:used]
+        return out
+
+    def load_state_dict(self, state: dict[str, np.ndarray]) -> None:
+        """Restore :meth:`state_dict` output (same capacities and shapes)."""
+        num_demos, ptr, agent_size, cap, dcap = (int(v) for v in state["counters"])
+        if (cap, dcap) != (self.capacity, self.demo_capacity):
+            raise ValueError(
+                f"replay capacities differ: checkpoint (capacity={cap}, demo_capacity={dcap}), "
+                f"buffer (capacity={self.capacity}, demo_capacity={self.demo_capacity})"
+            )
+        used = dcap + agent_size
+        for k, v in self.data.items():
+            src = np.asarray(state[f"data/{k}"])
+            if src.shape[1:] != v.shape[1:]:
+                raise ValueError(
+                    f"replay field {k!r} has shape {src.shape[1:]}, want {v.shape[1:]}"
+                )
+            v[:used] = src
+            v[used:] = _EMPTY if k == "episode_id" else 0
+        self.num_demos, self.ptr, self.agent_size = num_demos, ptr, agent_size
+        self.max_priority = float(state["max_priority"])
+        if self.tree is not None:
+            full = np.zeros(self._size_total)
+            full[:used] = state["priorities"]
+            self.tree.load_state_dict({"priorities": full})
+
+
+def _bcast(mask: np.ndarray, like: np.ndarray) -> np.ndarray:
+    return mask.reshape(mask.shape + (1,) * (like.ndim - 1))
