@@ -70,27 +70,30 @@ class PrioritySpec:
 
 
 class SequenceBatch(NamedTuple):
-    """Windows of L steps, left-aligned (see the module docstring).
+    """Observation histories of up to L steps, left-aligned (see the module docstring).
 
     Attributes:
-        obs: (B, L, *obs_shape) observations s_t of the window.
-        next_obs: (B, L, *obs_shape) s_{t+1} of the same steps.
-        action: (B, L, *action_shape).
-        reward: (B, L) float32.
+        obs: (B, L, *obs_shape) the history s_{i−l+1} … s_i of the sampled step
+            (what the policy saw when it acted, with a window of L).
+        action: (B, L, *action_shape) the actions of those steps.
+        reward: (B, L) float32 their rewards.
         mask: (B, L) float32, 1 on valid steps (a prefix of each row).
         length: (B,) int64 valid steps, >= 1; the sampled step is at length − 1.
-        nstep_next_obs: (B, L, *obs_shape) observation window ending at the
-            n-step bootstrap state s_{i+m} (None when n = 1: it equals next_obs).
-        nstep_mask: (B, L) mask of that window; nstep_length (B,) its length.
+        next_obs, next_mask, next_length: the history of s_{i+1} (the last L − 1
+            observations of the episode up to s_i, then s_{i+1}).
+        nstep_obs, nstep_mask, nstep_length: the history of the n-step
+            bootstrap state s_{i+m} (None when n = 1: then it is ``next_obs``).
     """
 
     obs: torch.Tensor
-    next_obs: torch.Tensor
     action: torch.Tensor
     reward: torch.Tensor
     mask: torch.Tensor
     length: torch.Tensor
-    nstep_next_obs: torch.Tensor | None
+    next_obs: torch.Tensor
+    next_mask: torch.Tensor
+    next_length: torch.Tensor
+    nstep_obs: torch.Tensor | None
     nstep_mask: torch.Tensor | None
     nstep_length: torch.Tensor | None
 
@@ -440,20 +443,29 @@ class ReplayBuffer:
         d = self.data
         t = torch.from_numpy
         slots, length = self._window(idx, seq_len)
-        mask = (np.arange(seq_len)[None, :] < length[:, None]).astype(np.float32)
+        mask = _mask(length, seq_len)
         obs = d["obs"][slots] * _bcast(mask, d["obs"])
-        next_obs = d["next_obs"][slots] * _bcast(mask, d["obs"])
         action = d["action"][slots] * _bcast(mask, d["action"]).astype(d["action"].dtype)
         reward = (d["reward"][slots] * mask).astype(np.float32)
-        nstep = (None, None, None)
-        if n_step > 1:
-            n_slots, n_len = self._window(last, seq_len)
-            n_mask = (np.arange(seq_len)[None, :] < n_len[:, None]).astype(np.float32)
-            n_obs = d["next_obs"][n_slots] * _bcast(n_mask, d["obs"])
-            nstep = (t(n_obs), t(n_mask), t(n_len))
-        return SequenceBatch(
-            t(obs), t(next_obs), t(action), t(reward), t(mask), t(length), *nstep
-        )
+        nxt = self._next_history(idx, seq_len)
+        nstep = self._next_history(last, seq_len) if n_step > 1 else (None, None, None)
+        return SequenceBatch(t(obs), t(action), t(reward), t(mask), t(length), *nxt, *nstep)
+
+    def _next_history(self, end: np.ndarray, seq_len: int):
+        """History (obs (B, L, ...), mask, length) of next_obs[end]: L − 1 obs up to end, then it."""
+        d = self.data
+        out = np.zeros((end.shape[0], seq_len, *self.obs_shape), np.float32)
+        rows = np.arange(end.shape[0])
+        if seq_len == 1:
+            n_prev = np.zeros(end.shape[0], np.int64)
+        else:
+            slots, n_prev = self._window(end, seq_len - 1)
+            prev_mask = _mask(n_prev, seq_len - 1)
+            out[:, : seq_len - 1] = d["obs"][slots] * _bcast(prev_mask, d["obs"])
+        out[rows, n_prev] = d["next_obs"][end]
+        length = n_prev + 1
+        t = torch.from_numpy
+        return t(out), t(_mask(length, seq_len)), t(length)
 
     # ------------------------------------------------------------------ priorities
     def update_priorities(self, indices: np.ndarray, td_errors: np.ndarray) -> None:
@@ -521,6 +533,10 @@ class ReplayBuffer:
             full = np.zeros(self._size_total)
             full[:used] = state["priorities"]
             self.tree.load_state_dict({"priorities": full})
+
+
+def _mask(length: np.ndarray, seq_len: int) -> np.ndarray:
+    return (np.arange(seq_len)[None, :] < length[:, None]).astype(np.float32)
 
 
 def _bcast(mask: np.ndarray, like: np.ndarray) -> np.ndarray:

@@ -150,6 +150,12 @@ def test_windows_never_cross_episode_start_or_write_pointer(episodes, L, capacit
             np.testing.assert_array_equal(seq.obs[row, k].numpy(), log[first + k]["obs"])
         assert np.all(seq.obs[row, length:].numpy() == 0), "padding is not zero"
         np.testing.assert_array_equal(seq.obs[row, length - 1].numpy(), batch.obs[row].numpy())
+        # the history of s_{i+1}: the last L-1 stored obs of the episode up to s_i, then s_{i+1}
+        first_n = max(first, i - (L - 2)) if L > 1 else i + 1
+        want = [log[k]["obs"] for k in range(first_n, i + 1)] + [log[i]["next_obs"]]
+        assert seq.next_length[row].item() == len(want), f"next history at log {i}"
+        for k, o in enumerate(want):
+            np.testing.assert_array_equal(seq.next_obs[row, k].numpy(), o)
 
 
 # ---------------------------------------------------------------- demos + PER

@@ -1,0 +1,119 @@
+"""DQfD on a small chain MDP: pretraining imitates the demonstrator, DQN then solves it."""
+
+import gymnasium as gym
+import numpy as np
+import pytest
+import torch
+
+from precise_insert.learning.core import LoopConfig, OffPolicyTrainer, seed_everything
+from precise_insert.learning.dqfd import DQfD, DQfDConfig
+from precise_insert.learning.replay import PrioritySpec, ReplayBuffer
+
+N_STATES, N_ACTIONS = 6, 3
+
+
+class KeyChain(gym.Env):
+    """Chain of N states; in state i only action i % 3 moves on, others go back to 0.
+
+    Reward 1 and termination on reaching the last state; truncation after 3N steps.
+    Observation: one-hot state, float32.
+    """
+
+    observation_space = gym.spaces.Box(0.0, 1.0, (N_STATES,), np.float32)
+    action_space = gym.spaces.Discrete(N_ACTIONS)
+
+    def reset(self, *, seed=None, options=None):
+        super().reset(seed=seed)
+        self.i, self.t = 0, 0
+        return self._obs(), {}
+
+    def _obs(self):
+        o = np.zeros(N_STATES, np.float32)
+        o[self.i] = 1.0
+        return o
+
+    def step(self, action):
+        self.t += 1
+        self.i = self.i + 1 if int(action) == self.i % N_ACTIONS else 0
+        done = self.i == N_STATES - 1
+        return self._obs(), float(done), done, (not done) and self.t >= 3 * N_STATES, {
+            "is_success": done
+        }
+
+
+def _demos(buffer, episodes=3):
+    env = KeyChain()
+    for e in range(episodes):
+        obs, _ = env.reset(seed=e)
+        rows = []
+        for t in range(N_STATES):
+            a = env.i % N_ACTIONS
+            nxt, r, term, trunc, _ = env.step(a)
+            rows.append((obs, a, r, nxt, term, trunc, t))
+            obs = nxt
+            if term:
+                break
+        o, a, r, n, te, tr, t = map(np.array, zip(*rows, strict=True))
+        buffer.add_demonstrations(o, a, r, n, te, tr, episode_id=np.full(len(t), -1 - e),
+                                  step_in_episode=t)
+
+
+def _setup(torso, seed=0):
+    torch.set_num_threads(1)
+    seeds = seed_everything(seed)
+    cfg = DQfDConfig(gamma=0.9, n_step=3, torso=torso, seq_len=3, mlp_hidden=(32,),
+                     target_period=50, epsilon_start=0.3, epsilon_end=0.0, epsilon_steps=150)
+    learner = DQfD(N_STATES, N_ACTIONS, cfg)
+    buf = ReplayBuffer(2000, (N_STATES,), (), rng=seeds.buffer_rng, action_dtype=np.int64,
+                       demo_capacity=64, priority=PrioritySpec(alpha=0.4, demo_bonus=1.0))
+    _demos(buf)
+    loop = LoopConfig(learning_starts=1, batch_size=32, pretrain_updates=400, eval_episodes=1)
+    return learner, OffPolicyTrainer(KeyChain(), learner, buf, loop, seeds=seeds)
+
+
+def _agreement(learner):
+    env = KeyChain()
+    obs, _ = env.reset(seed=0)
+    history, agree = [obs], 0
+    for i in range(N_STATES - 1):  # walk the demonstrator's path, query the greedy action
+        window = np.stack(history[-3:]) if learner.recurrent else obs
+        agree += int(np.argmax(learner.q_values(window)) == i % N_ACTIONS)
+        obs, *_ = env.step(i % N_ACTIONS)
+        history.append(obs)
+    return agree / (N_STATES - 1)
+
+
+@pytest.mark.parametrize("torso", ["mlp", "lstm"])
+def test_pretraining_reproduces_demonstrator_then_dqn_solves_chain(torso):
+    learner, trainer = _setup(torso)
+    assert _agreement(learner) < 0.95 or torso == "mlp", "untrained net already agrees"
+    trainer.pretrain()
+    agree = _agreement(learner)
+    assert agree >= 0.95, f"{torso}: greedy actions agree with the demonstrator on {agree:.0%}"
+    trainer.learn(150)
+    result = trainer.evaluate(1)
+    assert result["success_rate"] == 1.0 and result["mean_steps"] == N_STATES - 1, (
+        f"{torso}: greedy policy after interaction did not solve the chain: {result}"
+    )
+
+
+def test_margin_loss_equals_the_margin_when_q_is_flat():
+    torch.set_num_threads(1)
+    seed_everything(0)
+    learner = DQfD(N_STATES, N_ACTIONS, DQfDConfig(torso="mlp", n_step=1, lambda_l2=0.0))
+    buf = ReplayBuffer(10, (N_STATES,), (), rng=np.random.default_rng(0), action_dtype=np.int64,
+                       demo_capacity=16)
+    _demos(buf, episodes=1)
+    batch = buf.sample(8, n_step=1)
+    with torch.no_grad():  # zero the last layers: Q(s, a) = 0 for every s, a
+        head = learner.q.head[1]
+        for lin in (head.value[-1], head.advantage[-1]):
+            lin.weight.zero_()
+            lin.bias.zero_()
+    q = learner.q(batch.obs).detach()
+    assert torch.all(q == 0)
+    margins = torch.full_like(q, 0.8).scatter_(1, batch.action[:, None].long(), 0.0)
+    j_e = ((q + margins).max(1).values - q.gather(1, batch.action[:, None].long()).squeeze(1))
+    np.testing.assert_allclose(j_e.numpy(), 0.8, err_msg="J_E must equal the margin at Q = 0")
+    result = learner.update(batch)
+    assert result.losses["j_e"] == pytest.approx(0.8, rel=1e-5), result.losses
