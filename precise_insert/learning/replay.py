@@ -452,7 +452,7 @@ class ReplayBuffer:
         return SequenceBatch(t(obs), t(action), t(reward), t(mask), t(length), *nxt, *nstep)
 
     def _next_history(self, end: np.ndarray, seq_len: int):
-        """History (obs (B, L, ...), mask, length) of next_obs[end]: L − 1 obs up to end, then it."""
+        """History (obs (B, L, ...), mask, length) of next_obs[end]: L − 1 obs to end, then it."""
         d = self.data
         out = np.zeros((end.shape[0], seq_len, *self.obs_shape), np.float32)
         rows = np.arange(end.shape[0])
