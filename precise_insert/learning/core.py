@@ -330,6 +330,7 @@ class OffPolicyTrainer:
         if isinstance(total_steps, bool) or not isinstance(total_steps, int) or total_steps < 1:
             raise ValueError(f"steps must be an integer >= 1, got {total_steps!r}")
         self.total_steps = total_steps
+        self._t0, self._updates_t0 = time.perf_counter(), self.counters.updates
         if self.out_dir is not None:
             from precise_insert.learning.progress import ProgressLog
 
@@ -345,6 +346,10 @@ class OffPolicyTrainer:
             while self.counters.steps < total_steps:
                 if not self._run_episode(total_steps):
                     break
+            if self.out_dir is not None:
+                from precise_insert.learning.checkpoint import save_checkpoint
+
+                save_checkpoint(self, self.out_dir, final=True)
         finally:
             if self._log is not None:
                 self._log.close()

@@ -1,0 +1,70 @@
+"""TD3 on the core: a learning check on Pendulum-v1 (slow), DDPG as a configuration, the bounds hook."""
+
+import gymnasium as gym
+import numpy as np
+import pytest
+import torch
+
+from precise_insert.learning.core import LoopConfig, OffPolicyTrainer, seed_everything
+from precise_insert.learning.replay import ReplayBuffer
+from precise_insert.learning.td3 import TD3, TD3Config
+
+
+def pendulum_run(steps=20000, seed=0, out_dir=None):
+    """TD3 (64-64 nets, γ = 0.98) for ``steps`` Pendulum-v1 steps; mean return of 10 eval episodes."""
+    torch.set_num_threads(1)
+    seeds = seed_everything(seed)
+    env = gym.make("Pendulum-v1")
+    learner = TD3(3, env.action_space.low, env.action_space.high,
+                  TD3Config(gamma=0.98, hidden=(64, 64)))
+    buf = ReplayBuffer(steps, (3,), (1,), rng=seeds.buffer_rng)
+    loop = LoopConfig(learning_starts=1000, random_steps=1000, batch_size=256, eval_episodes=10)
+    trainer = OffPolicyTrainer(env, learner, buf, loop, seeds=seeds, out_dir=out_dir)
+    trainer.learn(steps)
+    return trainer.evaluate()["mean_return"]
+
+
+@pytest.mark.slow
+def test_td3_solves_pendulum_within_20k_steps(tmp_path):
+    mean_return = pendulum_run(20000, out_dir=tmp_path)
+    assert mean_return >= -250.0, f"TD3 mean return on Pendulum-v1 after 20k steps: {mean_return}"
+
+
+def _batch(gamma=0.99):
+    buf = ReplayBuffer(64, (2,), (1,), rng=np.random.default_rng(0))
+    rng = np.random.default_rng(1)
+    for k in range(64):
+        buf.add(rng.normal(size=2), rng.uniform(-1, 1, 1), rng.normal(), rng.normal(size=2),
+                k % 9 == 8, False, episode_id=k // 9, step_in_episode=k % 9)
+    return buf.sample(32, gamma=gamma)  # the learner bootstraps with the batch's γ^m
+
+
+def test_ddpg_is_a_td3_configuration_and_target_matches_hand_computation():
+    seed_everything(0)
+    cfg = TD3Config.ddpg(gamma=0.9)
+    assert (cfg.twin, cfg.policy_delay, cfg.target_noise) == (False, 1, 0.0)
+    learner = TD3(2, [-1.0], [1.0], cfg, actor=None)
+    assert len(learner.critics) == 1
+    batch = _batch(gamma=0.9)
+    with torch.no_grad():
+        a = learner.actor_target(batch.next_obs)
+        q = learner.critics_target[0](batch.next_obs, a)
+    want = batch.reward + 0.9 * (1 - batch.terminated) * q
+    torch.testing.assert_close(learner.td_target(batch), want)
+    result = learner.update(batch)
+    assert result.update_targets and "actor" in result.losses  # no delay
+
+
+def test_td_target_bounds_hook_clips_the_target():
+    seed_everything(0)
+    learner = TD3(2, [-1.0], [1.0], TD3Config(target_noise=0.0))
+    batch = _batch()
+    free = learner.td_target(batch)
+    lo = torch.full_like(free, float(free.median()))
+    learner.td_target_bounds = lambda b: (lo, None)
+    clipped = learner.td_target(batch)
+    torch.testing.assert_close(clipped, torch.maximum(free, lo))
+    learner.td_target_bounds = lambda b: (None, lo)
+    torch.testing.assert_close(learner.td_target(batch), torch.minimum(free, lo))
+    res = learner.update(batch)
+    assert not res.update_targets and "actor" not in res.losses  # policy_delay = 2: critic only
