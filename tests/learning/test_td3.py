@@ -1,4 +1,4 @@
-"""TD3 on the core: a learning check on Pendulum-v1 (slow), DDPG as a configuration, the bounds hook."""
+"""TD3 on the core: Pendulum-v1 (slow), DDPG as a configuration, the TD-target bounds hook."""
 
 import gymnasium as gym
 import numpy as np
@@ -11,7 +11,7 @@ from precise_insert.learning.td3 import TD3, TD3Config
 
 
 def pendulum_run(steps=20000, seed=0, out_dir=None):
-    """TD3 (64-64 nets, γ = 0.98) for ``steps`` Pendulum-v1 steps; mean return of 10 eval episodes."""
+    """TD3 (64-64 nets, γ = 0.98), ``steps`` Pendulum-v1 steps; mean return of 10 eval episodes."""
     torch.set_num_threads(1)
     seeds = seed_everything(seed)
     env = gym.make("Pendulum-v1")
