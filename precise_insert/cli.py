@@ -20,6 +20,8 @@ COMMANDS = {
     "demo": ("precise_insert.commands.demo", "run one insertion with the built-in strategy"),
     "analyze": ("precise_insert.commands.analyze", "controller analysis: impedance|hybrid|design"),
     "demos": ("precise_insert.commands.demos", "record scripted demonstrations"),
+    "train": ("precise_insert.commands.train", "train a learner: dqfd|naf|td3"),
+    "evaluate": ("precise_insert.commands.evaluate", "evaluate a trained run folder"),
 }
 BENCHMARKS = {
     "sim": "simulation speed and physical fidelity per preset (and a MuJoCo peer)",
@@ -27,6 +29,7 @@ BENCHMARKS = {
     "estimator": "EKF vs momentum observer against the true contact wrench",
     "env": "environment steps per second and vector speed-up",
     "gmr_policy": "the GMR initial policy alone on pin_header (seed 001)",
+    "learners": "learner updates/s vs stable-baselines3; PER vs cpprb",
 }
 
 

@@ -334,6 +334,7 @@ class OffPolicyTrainer:
         if self.out_dir is not None:
             from precise_insert.learning.progress import ProgressLog
 
+            self.out_dir.mkdir(parents=True, exist_ok=True)
             self._log = ProgressLog(
                 self.out_dir,
                 keep_rows=resumed_rows,

@@ -1,0 +1,142 @@
+"""``precise-insert train ALGO --steps N --out DIR``: train a learner on the off-policy core.
+
+ALGO is ``dqfd`` (seed 000, DiscreteInsertion-v0 on micro_peg), ``naf``
+(seed 001, Insertion-v0 with the GMR base on pin_header) or ``td3``
+(Insertion-v0 residual); ``--env ID`` picks any gymnasium id for toy runs
+(Pendulum-v1, CartPole-v1). The run folder gets ``run.json`` (the run's
+spec), ``progress.csv``, ``checkpoints/`` every ``--checkpoint-every`` steps
+(at the next episode end) and ``final/``. ``--resume`` continues the newest
+checkpoint of DIR up to ``--steps`` steps in all; at most one checkpoint
+interval (plus the episode it fell due in) is recomputed after a crash.
+
+Errors (exit 2, one line): unknown algorithm, DIR exists without
+``--resume``, a checkpoint of another algorithm or observation size, a NaN
+loss (training stops; the last checkpoint stays intact).
+"""
+
+import argparse
+from pathlib import Path
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    """Options of ``train``."""
+    parser.add_argument("algo", metavar="ALGO", help="dqfd | naf | td3")
+    parser.add_argument("--steps", type=int, required=True, help="env steps in all")
+    parser.add_argument("--out", required=True, metavar="DIR", help="run folder (new)")
+    parser.add_argument("--env", metavar="ID", default="", help="env id (default: per ALGO)")
+    parser.add_argument("--checkpoint-every", type=int, default=0, metavar="N",
+                        help="checkpoint at the first episode end after every N steps")
+    parser.add_argument("--resume", action="store_true", help="continue DIR's newest checkpoint")
+    parser.add_argument("--demos", default="", metavar="FILE.npz",
+                        help="demonstrations (dqfd pretraining; naf GMR fit)")
+    parser.add_argument("--gmr-policy", default="", metavar="FILE.npz", help="naf base policy")
+    parser.add_argument("--max-episode-steps", type=int, default=0, metavar="N")
+    parser.add_argument("--learning-starts", type=int, metavar="N")
+    parser.add_argument("--pretrain-updates", type=int, metavar="N")
+    parser.add_argument("--batch-size", type=int, metavar="N")
+    parser.add_argument("--buffer-size", type=int, default=0, metavar="N")
+    parser.add_argument("--eval-every", type=int, metavar="N")
+    parser.add_argument("--progress-bar", action="store_true")
+    parser.add_argument("--learner-set", dest="learner_set", action="append", default=[],
+                        metavar="KEY=VALUE",
+                        help="algorithm config field, JSON value, e.g. hidden=[64,64] (repeatable)")
+
+
+def _learner_overrides(items: list[str]) -> dict:
+    import json
+
+    out = {}
+    for item in items:
+        key, sep, value = item.partition("=")
+        if not sep or not key:
+            raise ValueError(f"--learner-set must be KEY=VALUE, got {item!r}")
+        try:
+            out[key] = json.loads(value)
+        except json.JSONDecodeError:
+            out[key] = value
+    return out
+
+
+def _spec(args):
+    from precise_insert.learning.runs import RunSpec
+
+    loop = {}
+    for name in ("learning_starts", "pretrain_updates", "batch_size", "eval_every"):
+        if getattr(args, name) is not None:
+            loop[name] = getattr(args, name)
+    if args.checkpoint_every < 0:
+        raise ValueError(f"--checkpoint-every must be >= 0, got {args.checkpoint_every}")
+    loop["checkpoint_every"] = args.checkpoint_every
+    loop["progress_bar"] = bool(args.progress_bar)
+    return RunSpec(
+        algorithm=args.algo, env_id=args.env, scenario=args.scenario or "",
+        overrides=list(args.overrides), seed=args.seed or 0, demos=args.demos,
+        gmr_policy=args.gmr_policy, max_episode_steps=args.max_episode_steps, loop=loop,
+        buffer_size=args.buffer_size, learner=_learner_overrides(args.learner_set),
+    )
+
+
+def run(args: argparse.Namespace, scenario) -> dict:
+    """Train (or resume) and summarise the run."""
+    from precise_insert.learning.checkpoint import load_checkpoint
+    from precise_insert.learning.runs import build_run, read_spec, write_spec
+
+    if args.steps < 1:
+        raise ValueError(f"--steps must be >= 1, got {args.steps}")
+    out = Path(args.out)
+    spec = _spec(args)  # validates ALGO first
+    if args.resume:
+        saved = read_spec(out)
+        if saved.algorithm != spec.algorithm:
+            raise ValueError(
+                f"checkpoint in {str(out)!r} is of algorithm {saved.algorithm!r}, "
+                f"not {spec.algorithm!r}"
+            )
+        if args.env or args.scenario or args.overrides:  # explicit options win (and are checked)
+            saved.env_id, saved.scenario = spec.env_id, spec.scenario
+            saved.overrides = spec.overrides
+        saved.loop.update({k: v for k, v in spec.loop.items() if k != "checkpoint_every"})
+        saved.learner.update(spec.learner)
+        if args.checkpoint_every:
+            saved.loop["checkpoint_every"] = args.checkpoint_every
+        spec = saved
+    elif out.exists() and any(out.iterdir()):
+        raise ValueError(f"output dir {str(out)!r} exists; pass --resume to continue it")
+    else:
+        out.mkdir(parents=True, exist_ok=True)
+    built = build_run(spec)
+    trainer = built.trainer(out)
+    rows = load_checkpoint(trainer, out) if args.resume else None
+    if not args.resume:
+        write_spec(spec, out)
+    counters = trainer.learn(args.steps, resumed_rows=rows)
+    from precise_insert.learning.progress import read_progress
+
+    progress = read_progress(out / "progress.csv")
+    last = progress[-20:]
+    returns = [float(r["return"]) for r in last]
+    return {
+        "algorithm": spec.algorithm,
+        "env_id": spec.env_id,
+        "scenario": spec.scenario,
+        "seed": spec.seed,
+        "out": str(out),
+        "steps": counters.steps,
+        "episodes": counters.episodes,
+        "updates": counters.updates,
+        "pretrain_updates": counters.pretrain_done,
+        "mean_return_last_20": sum(returns) / len(returns) if returns else float("nan"),
+        "success_rate": float(last[-1]["success_rate"]) if last else 0.0,
+        "resumed": bool(args.resume),
+    }
+
+
+def format_human(result: dict) -> str:
+    """Two lines of summary."""
+    return (
+        f"{result['algorithm']} on {result['env_id']} {result['scenario']} "
+        f"(seed {result['seed']}): "
+        f"{result['steps']} steps, {result['episodes']} episodes, {result['updates']} updates\n"
+        f"  mean return (last 20 episodes) {result['mean_return_last_20']:.4g}, success rate "
+        f"{result['success_rate']:.2f} -> {result['out']}"
+    )

@@ -1,0 +1,210 @@
+"""Training runs: a JSON-able :class:`RunSpec` → env, learner, replay buffer and loop settings.
+
+Default env per algorithm: ``dqfd`` → ``precise_insert/DiscreteInsertion-v0``
+on micro_peg (seed 000), ``naf`` → ``precise_insert/Insertion-v0`` with the
+GMR base on pin_header (seed 001), ``td3`` → ``precise_insert/Insertion-v0``
+residual over its default base policy. Any gymnasium id (``Pendulum-v1``,
+``CartPole-v1``) works for toy runs; NAF's actions are rescaled to [−1, 1].
+On Insertion-v0 the learner's observation has ``info["base_action"]``
+appended (the env adds the base; the learner and replay hold the residual).
+"""
+
+from __future__ import annotations
+
+import json
+from dataclasses import asdict, dataclass, field, fields
+from pathlib import Path
+
+import numpy as np
+
+from precise_insert.learning.core import LoopConfig, OffPolicyTrainer, seed_everything
+from precise_insert.learning.replay import PrioritySpec, ReplayBuffer
+
+__all__ = ["ALGORITHMS", "Run", "RunSpec", "build_run", "read_spec", "write_spec"]
+
+ALGORITHMS = ("dqfd", "naf", "td3")
+INSERTION_ID = "precise_insert/Insertion-v0"
+DISCRETE_ID = "precise_insert/DiscreteInsertion-v0"
+_DEFAULT_ENV = {"dqfd": DISCRETE_ID, "naf": INSERTION_ID, "td3": INSERTION_ID}
+_DEFAULT_SCENARIO = {"dqfd": "micro_peg", "naf": "pin_header", "td3": ""}
+
+
+@dataclass
+class RunSpec:
+    """Everything that defines a run (written to ``OUT/run.json``).
+
+    Attributes:
+        algorithm: one of :data:`ALGORITHMS`.
+        env_id: env id ("" = the algorithm's default).
+        scenario: scenario preset of a precise_insert env ("" = the algorithm's default).
+        overrides: ``dotted.key=value`` scenario overrides.
+        seed: the run's seed.
+        demos: demonstration file (dqfd: pretraining data; naf: GMR fit data).
+        gmr_policy: GmrPolicy file of the naf base (else fitted to ``demos``).
+        max_episode_steps: env time limit (0 = the env's default).
+        loop: LoopConfig field overrides.
+        buffer_size: agent replay capacity (0 = the algorithm's default).
+        learner: the algorithm's config field overrides (e.g. ``{"hidden": [64, 64]}``).
+    """
+
+    algorithm: str
+    env_id: str = ""
+    scenario: str = ""
+    overrides: list[str] = field(default_factory=list)
+    seed: int = 0
+    demos: str = ""
+    gmr_policy: str = ""
+    max_episode_steps: int = 0
+    loop: dict = field(default_factory=dict)
+    buffer_size: int = 0
+    learner: dict = field(default_factory=dict)
+
+    def __post_init__(self) -> None:
+        if self.algorithm not in ALGORITHMS:
+            raise ValueError(f"unknown algorithm {self.algorithm!r}; choose one of {ALGORITHMS}")
+        self.env_id = self.env_id or _DEFAULT_ENV[self.algorithm]
+        if self.env_id.startswith("precise_insert/"):
+            self.scenario = self.scenario or _DEFAULT_SCENARIO[self.algorithm]
+        names = {f.name for f in fields(LoopConfig)}
+        unknown = sorted(set(self.loop) - names)
+        if unknown:
+            raise ValueError(f"unknown loop settings {unknown}")
+
+
+@dataclass
+class Run:
+    """A built run: env, learner, buffer, loop settings and seeds."""
+
+    spec: RunSpec
+    env: object
+    learner: object
+    buffer: ReplayBuffer | None
+    loop: LoopConfig
+    seeds: object
+    radial_force: object
+
+    def trainer(self, out_dir: str | Path | None) -> OffPolicyTrainer:
+        """The trainer of this run writing to ``out_dir``."""
+        return OffPolicyTrainer(self.env, self.learner, self.buffer, self.loop, seeds=self.seeds,
+                                out_dir=out_dir, radial_force=self.radial_force)
+
+
+def write_spec(spec: RunSpec, out_dir: str | Path) -> None:
+    """Write ``OUT/run.json`` atomically."""
+    from precise_insert.atomic import write_text_atomically
+
+    write_text_atomically(Path(out_dir) / "run.json", json.dumps(asdict(spec), indent=1))
+
+
+def read_spec(out_dir: str | Path) -> RunSpec:
+    """Read ``OUT/run.json``."""
+    path = Path(out_dir) / "run.json"
+    if not path.exists():
+        raise ValueError(f"{str(out_dir)!r} holds no training run (no run.json)")
+    return RunSpec(**json.loads(path.read_text()))
+
+
+def _make_env(spec: RunSpec, gmr):
+    if spec.env_id in (INSERTION_ID, DISCRETE_ID):
+        from precise_insert.configs.envs import DiscreteEnvConfig, InsertionEnvConfig
+        from precise_insert.envs import make_env
+
+        extra = {"max_episode_steps": spec.max_episode_steps} if spec.max_episode_steps else {}
+        common = dict(scenario=spec.scenario, scenario_overrides=list(spec.overrides), **extra)
+        if spec.env_id == DISCRETE_ID:
+            return make_env(DISCRETE_ID, DiscreteEnvConfig(**common))
+        if spec.algorithm == "naf":
+            return make_env(INSERTION_ID, InsertionEnvConfig(base_policy="gmr", **common),
+                            gmr_policy=gmr)
+        return make_env(INSERTION_ID, InsertionEnvConfig(**common))
+    import gymnasium as gym
+
+    try:
+        kwargs = {"max_episode_steps": spec.max_episode_steps} if spec.max_episode_steps else {}
+        env = gym.make(spec.env_id, **kwargs)
+    except gym.error.Error as err:
+        raise ValueError(f"unknown env {spec.env_id!r}: {err}") from None
+    if spec.algorithm == "naf" and isinstance(env.action_space, gym.spaces.Box):
+        env = gym.wrappers.RescaleAction(env, -1.0, 1.0)
+    return env
+
+
+def _gmr(spec: RunSpec, demos):
+    from precise_insert.learning import demo_data
+
+    if spec.algorithm != "naf" or spec.env_id != INSERTION_ID:
+        return None
+    if spec.gmr_policy:
+        return demo_data.load_gmr_policy(spec.gmr_policy)
+    if demos is None:
+        raise ValueError("naf on Insertion-v0 needs --gmr-policy FILE or --demos FILE (GMR fit)")
+    return demo_data.fit_gmr_policy(demos, seed=spec.seed)
+
+
+def build_run(spec: RunSpec, *, with_buffer: bool = True) -> Run:
+    """Seed everything, build the env, the learner and (optionally) the replay buffer."""
+    import gymnasium as gym
+
+    from precise_insert.learning import demo_data
+
+    seeds = seed_everything(spec.seed)
+    demos = demo_data.load_demos(spec.demos) if spec.demos else None
+    env = _make_env(spec, _gmr(spec, demos))
+    insertion = spec.env_id == INSERTION_ID
+    obs_dim = int(np.prod(env.observation_space.shape))
+    space = env.action_space
+    discrete = isinstance(space, gym.spaces.Discrete)
+    if (spec.algorithm == "dqfd") != discrete:
+        raise ValueError(
+            f"{spec.algorithm} needs a {'Discrete' if spec.algorithm == 'dqfd' else 'Box'} "
+            f"action space; {spec.env_id!r} has {space}"
+        )
+    a_dim = 1 if discrete else int(np.prod(space.shape))
+    if insertion:
+        obs_dim += a_dim  # base action appended
+    loop_kw, learner, capacity, priority = _algorithm(spec, obs_dim, space, a_dim, demos)
+    loop_kw.update(base_in_obs=insertion)
+    loop_kw.update(spec.loop)
+    loop = LoopConfig(**loop_kw)
+    buffer = None
+    if with_buffer:
+        n_demo = demos.num_transitions if demos is not None and spec.algorithm == "dqfd" else 0
+        buffer = ReplayBuffer(
+            spec.buffer_size or capacity, (obs_dim,), () if discrete else (a_dim,),
+            rng=seeds.buffer_rng, action_dtype=np.int64 if discrete else np.float32,
+            demo_capacity=n_demo, priority=priority,
+        )
+        if n_demo:
+            demo_data.fill_demo_partition(buffer, demos)
+    return Run(spec, env, learner, buffer, loop, seeds, demo_data.radial_force_fn(env))
+
+
+def _config(cls, overrides: dict):
+    names = {f.name for f in fields(cls)}
+    unknown = sorted(set(overrides) - names)
+    if unknown:
+        raise ValueError(f"unknown {cls.__name__} settings {unknown}; known: {sorted(names)}")
+    return cls(**{k: tuple(v) if isinstance(v, list) else v for k, v in overrides.items()})
+
+
+def _algorithm(spec: RunSpec, obs_dim, space, a_dim, demos):
+    if spec.algorithm == "dqfd":
+        from precise_insert.learning.dqfd import DQfD, DQfDConfig
+
+        learner = DQfD(obs_dim, int(space.n), _config(DQfDConfig, spec.learner))
+        pre = 8000 if demos is not None else 0
+        loop = dict(batch_size=64, learning_starts=1 if demos is not None else 64,
+                    pretrain_updates=pre)
+        return loop, learner, 10000, PrioritySpec(alpha=0.4, eps=1e-3, demo_bonus=1.0)
+    if spec.algorithm == "naf":
+        from precise_insert.learning.naf import NAF, NAFConfig
+
+        learner = NAF(obs_dim, a_dim, _config(NAFConfig, spec.learner))
+        return dict(batch_size=64, learning_starts=64), learner, 1_000_000, PrioritySpec()
+    from precise_insert.learning.td3 import TD3, TD3Config
+
+    low, high = np.broadcast_to(space.low, (a_dim,)), np.broadcast_to(space.high, (a_dim,))
+    learner = TD3(obs_dim, low, high, _config(TD3Config, spec.learner))
+    starts = 100 if spec.env_id == INSERTION_ID else 1000
+    rand = 0 if spec.env_id == INSERTION_ID else starts
+    return dict(batch_size=256, learning_starts=starts, random_steps=rand), learner, 1_000_000, None
