@@ -83,9 +83,9 @@ def save_checkpoint(trainer, out_dir: str | Path, *, final: bool = False) -> Pat
     root = out if final else out / "checkpoints"
     root.mkdir(parents=True, exist_ok=True)
     name = "final" if final else f"step_{trainer.counters.steps:09d}"
+    for stale in [*root.glob(".tmp-*"), *root.glob(".old-*")]:  # left by a killed writer
+        shutil.rmtree(stale, ignore_errors=True)
     tmp = root / f".tmp-{name}-{os.getpid()}"
-    if tmp.exists():
-        shutil.rmtree(tmp)
     tmp.mkdir()
     _write_files(trainer, tmp, include_replay=not final)
     _fsync_dir(tmp)
