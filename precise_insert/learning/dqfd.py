@@ -170,12 +170,8 @@ class DQfD(OffPolicyLearner):
         w = batch.weights
         j_dq = (w * (q_sa - y1) ** 2).mean()
         j_n = (w * (q_sa - yn) ** 2).mean() if self.n_step > 1 else q_sa.new_zeros(())
-        margins = torch.full_like(q_all, c.margin)
-        margins.scatter_(1, a[:, None], 0.0)
-        j_e_each = (q_all + margins).max(dim=1).values - q_sa
-        demo = batch.is_demo
-        j_e = (w * demo * j_e_each).sum() / demo.sum().clamp(min=1.0)
-        l2 = sum((p**2).sum() for p in self.q.parameters())
+        j_e = self._margin_loss(q_all, q_sa, a, batch) if c.lambda_e else q_sa.new_zeros(())
+        l2 = sum((p**2).sum() for p in self.q.parameters()) if c.lambda_l2 else q_sa.new_zeros(())
         loss = j_dq + c.lambda_n * j_n + c.lambda_e * j_e + c.lambda_l2 * l2
         self.opt.zero_grad(set_to_none=True)
         loss.backward()
@@ -188,6 +184,14 @@ class DQfD(OffPolicyLearner):
             "l2": l2.item(),
         }
         return UpdateResult(losses, td_errors=(q_sa.detach() - y1).numpy())
+
+    def _margin_loss(self, q_all, q_sa, a, batch) -> torch.Tensor:
+        """J_E over the demonstration rows of the batch (0 when there are none)."""
+        margins = torch.full_like(q_all, self.cfg.margin)
+        margins.scatter_(1, a[:, None], 0.0)
+        j_e_each = (q_all + margins).max(dim=1).values - q_sa
+        demo = batch.is_demo
+        return (batch.weights * demo * j_e_each).sum() / demo.sum().clamp(min=1.0)
 
     def _double_q(self, obs, seq, length) -> torch.Tensor:
         a_star = self._q(self.q, obs, seq, length).argmax(dim=1, keepdim=True)

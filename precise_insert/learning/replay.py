@@ -248,6 +248,40 @@ class ReplayBuffer:
         self.agent_size = min(self.agent_size + 1, self.capacity)
         return slot
 
+    def add_batch(
+        self,
+        obs,
+        action,
+        reward,
+        next_obs,
+        terminated,
+        truncated,
+        *,
+        episode_id,
+        step_in_episode,
+        extras: dict[str, Any] | None = None,
+    ) -> np.ndarray:
+        """Store N agent transitions (arrays with a leading N) in order at the write pointer.
+
+        Equivalent to N calls of :meth:`add`; when N > capacity only the last
+        ``capacity`` are kept. Returns the slots written.
+        """
+        n = int(np.asarray(reward).shape[0])
+        keep = slice(max(0, n - self.capacity), n)
+        n_keep = keep.stop - keep.start
+        self.ptr = (self.ptr + keep.start) % self.capacity
+        slots = self.demo_capacity + (self.ptr + np.arange(n_keep)) % self.capacity
+        cut = lambda v: np.asarray(v)[keep]  # noqa: E731
+        self._write(
+            slots, obs=cut(obs), action=cut(action), reward=cut(reward), next_obs=cut(next_obs),
+            terminated=cut(terminated), truncated=cut(truncated), episode_id=cut(episode_id),
+            step_in_episode=cut(step_in_episode), is_demo=np.zeros(n_keep, bool),
+            extras={k: cut(v) for k, v in (extras or {}).items()},
+        )
+        self.ptr = (self.ptr + n_keep) % self.capacity
+        self.agent_size = min(self.agent_size + n_keep, self.capacity)
+        return slots
+
     def add_demonstrations(
         self,
         obs,

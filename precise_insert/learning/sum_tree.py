@@ -1,11 +1,13 @@
-"""A vectorised numpy sum tree for proportional prioritized replay.
+"""A vectorised numpy sum tree (K-ary) for proportional prioritized replay.
 
-The tree is a flat float64 array of size 2·C (C = capacity rounded up to a
-power of two): node 1 is the root, node k has children 2k and 2k + 1, and the
-leaves C … 2C − 1 hold the priorities of items 0 … C − 1. Updates and
-prefix-sum searches run over a whole batch at once, one numpy operation per
-tree level (log₂ C levels), so a batch costs O(B log C) in vector form rather
-than B Python-level walks.
+Level 0 holds the priorities of items 0 … C − 1 (padded with zeros to a
+multiple of K); entry b of level l + 1 is the sum of block b (entries
+b·K … b·K + K − 1) of level l; the top level is one block of K entries whose
+sum is the total. With K = 32 a capacity of 10⁶ needs 4 levels, and a whole
+batch moves down one level per handful of numpy operations on (B, K)
+arrays (gather the block, cumulative sum, count), so sampling and updating
+B items cost O(B·K·log_K C) in vector form, not B Python-level walks. A
+binary tree would need 20 levels (and 5× the numpy calls) at 10⁶.
 """
 
 from __future__ import annotations
@@ -20,25 +22,31 @@ class SumTree:
 
     Args:
         capacity: number of items, >= 1.
+        branching: K, children per node, >= 2.
     """
 
-    def __init__(self, capacity: int) -> None:
+    def __init__(self, capacity: int, branching: int = 32) -> None:
         bad_type = isinstance(capacity, bool) or not isinstance(capacity, (int, np.integer))
         if bad_type or capacity < 1:
             raise ValueError(f"capacity must be an integer >= 1, got {capacity!r}")
+        if isinstance(branching, bool) or not isinstance(branching, int) or branching < 2:
+            raise ValueError(f"branching must be an integer >= 2, got {branching!r}")
         self.capacity = int(capacity)
-        self._leaves = 1 << max(0, (self.capacity - 1).bit_length())
-        self._depth = self._leaves.bit_length() - 1
-        self._tree = np.zeros(2 * self._leaves, dtype=np.float64)
+        self.K = k = branching
+        self._upper = np.triu(np.ones((k, k)))  # v @ upper = cumulative sums along a row
+        sizes = [-(-self.capacity // k) * k]
+        while sizes[-1] > k:
+            sizes.append(-(-(sizes[-1] // k) // k) * k)
+        self._levels = [np.zeros(n, dtype=np.float64) for n in sizes]
 
     @property
     def total(self) -> float:
         """Sum of all priorities."""
-        return float(self._tree[1])
+        return float(self._levels[-1].sum())
 
     def get(self, indices: np.ndarray) -> np.ndarray:
         """Priorities of ``indices`` (any int array shape), same shape, float64."""
-        return self._tree[self._leaves + self._checked(indices)]
+        return self._levels[0][self._checked(indices)]
 
     def set(self, indices: np.ndarray, priorities: np.ndarray) -> None:
         """Set the priorities of ``indices`` (1-D); with duplicates the last one wins.
@@ -57,11 +65,12 @@ class SumTree:
         # keep the last of duplicate indices, explicitly (fancy assignment order is not promised)
         _, last = np.unique(idx[::-1], return_index=True)
         keep = idx.size - 1 - last
-        nodes = idx[keep] + self._leaves
-        self._tree[nodes] = p[keep]
-        for _ in range(self._depth):
-            nodes = np.unique(nodes >> 1)
-            self._tree[nodes] = self._tree[2 * nodes] + self._tree[2 * nodes + 1]
+        b = idx[keep]
+        self._levels[0][b] = p[keep]
+        k = self.K
+        for lower, upper in zip(self._levels[:-1], self._levels[1:], strict=True):
+            b = b // k  # duplicates write the same sum: harmless
+            upper[b] = lower.reshape(-1, k)[b].sum(axis=1)
 
     def find(self, prefix: np.ndarray) -> np.ndarray:
         """Items whose cumulative-priority interval holds ``prefix`` (1-D), int64.
@@ -73,17 +82,23 @@ class SumTree:
         Raises:
             ValueError: the total priority is zero.
         """
-        if not self._tree[1] > 0:
+        if not self.total > 0:
             raise ValueError("cannot sample from a sum tree whose total priority is 0")
         u = np.array(prefix, dtype=np.float64).reshape(-1)
-        node = np.ones(u.shape[0], dtype=np.int64)
-        for _ in range(self._depth):
-            left = self._tree[2 * node]
-            right = self._tree[2 * node + 1]
-            go_right = ((u >= left) & (right > 0)) | (left <= 0)
-            u = np.where(go_right, u - left, u)
-            node = 2 * node + go_right
-        return node - self._leaves
+        rows = np.arange(u.shape[0])
+        b = np.zeros(u.shape[0], dtype=np.int64)
+        k = self.K
+        for level in reversed(self._levels):
+            vals = level.reshape(-1, k)[b]  # (B, K): the block of each row
+            cs = vals @ self._upper  # cumulative sums (one BLAS call beats np.cumsum here)
+            j = np.argmax(cs > u[:, None], axis=1)  # first entry whose cumulative sum exceeds u
+            over = cs[:, -1] <= u
+            if over.any():  # u beyond the block's sum (rounding): its last non-zero entry
+                j[over] = k - 1 - np.argmax(vals[over, ::-1] > 0, axis=1)
+            flat = rows * k + j
+            u = u - (cs.ravel()[flat] - vals.ravel()[flat])
+            b = b * k + j
+        return b
 
     def sample(self, batch_size: int, rng: np.random.Generator, *, stratified: bool = True):
         """Draw ``batch_size`` items with probability p_i / Σ p.
@@ -100,29 +115,31 @@ class SumTree:
         """
         if batch_size < 1:
             raise ValueError(f"batch_size must be >= 1, got {batch_size!r}")
-        total = self._tree[1]
+        total = self.total
         if stratified:
             u = (np.arange(batch_size) + rng.random(batch_size)) * (total / batch_size)
         else:
             u = rng.random(batch_size) * total
         idx = self.find(u)
-        return idx, self._tree[self._leaves + idx]
+        return idx, self._levels[0][idx]
 
     def state_dict(self) -> dict[str, np.ndarray]:
-        """The leaves (C,) float64 (the inner nodes are rebuilt on load)."""
-        return {"priorities": self._tree[self._leaves : self._leaves + self.capacity].copy()}
+        """The leaves (C,) float64 (the upper levels are rebuilt on load)."""
+        return {"priorities": self._levels[0][: self.capacity].copy()}
 
     def load_state_dict(self, state: dict[str, np.ndarray]) -> None:
         """Restore :meth:`state_dict` output (checks the capacity)."""
         p = np.asarray(state["priorities"], dtype=np.float64)
         if p.shape != (self.capacity,):
             raise ValueError(f"priorities must have shape ({self.capacity},), got {p.shape}")
-        self._tree[:] = 0.0
-        self._tree[self._leaves : self._leaves + self.capacity] = p
-        for level in range(self._depth - 1, -1, -1):
-            lo, hi = 1 << level, 2 << level
-            nodes = np.arange(lo, hi)
-            self._tree[nodes] = self._tree[2 * nodes] + self._tree[2 * nodes + 1]
+        if not np.all(np.isfinite(p)) or np.any(p < 0):
+            raise ValueError("priorities must be finite and >= 0")
+        self._levels[0][:] = 0.0
+        self._levels[0][: self.capacity] = p
+        for lower, upper in zip(self._levels[:-1], self._levels[1:], strict=True):
+            sums = lower.reshape(-1, self.K).sum(axis=1)
+            upper[:] = 0.0
+            upper[: sums.shape[0]] = sums
 
     def _checked(self, indices) -> np.ndarray:
         idx = np.asarray(indices)

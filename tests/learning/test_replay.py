@@ -237,3 +237,36 @@ def test_state_dict_roundtrip_and_bad_input():
                      extras={"graph_edge": np.int64}).load_state_dict(buf.state_dict())
     with pytest.raises(ValueError, match="empty"):
         ReplayBuffer(3, (1,), (1,), rng=np.random.default_rng(0)).sample(2)
+
+
+@pytest.mark.parametrize("capacity, branching", [(5000, 32), (777, 4), (1, 2)])
+def test_sum_tree_multi_level_find_matches_cumsum(capacity, branching):
+    rng = np.random.default_rng(capacity)
+    p = rng.random(capacity) * (rng.random(capacity) < 0.7)  # zeros scattered
+    p[-1] = 0.5
+    tree = SumTree(capacity, branching)
+    tree.set(np.arange(capacity), p)
+    u = np.sort(rng.random(500)) * p.sum()
+    np.testing.assert_array_equal(tree.find(u), np.searchsorted(np.cumsum(p), u, side="right"))
+    assert p[tree.find(np.array([p.sum() * (1 + 1e-12)]))[0]] > 0, "rounding past the total"
+    other = SumTree(capacity, branching)
+    other.load_state_dict(tree.state_dict())
+    np.testing.assert_array_equal(other.find(u), tree.find(u))
+
+
+@FAST
+@given(st.integers(1, 9), st.integers(1, 30), st.integers(0, 99))
+def test_add_batch_equals_repeated_add(capacity, n, seed):
+    rng = np.random.default_rng(seed)
+    cols = (rng.normal(size=(n, 2)), rng.normal(size=(n, 1)), rng.normal(size=n),
+            rng.normal(size=(n, 2)), rng.random(n) < 0.2, rng.random(n) < 0.2)
+    ep, st_ = np.arange(n) // 4, np.arange(n) % 4
+    one = ReplayBuffer(capacity, (2,), (1,), rng=np.random.default_rng(0), priority=PrioritySpec())
+    many = ReplayBuffer(capacity, (2,), (1,), rng=np.random.default_rng(0), priority=PrioritySpec())
+    for i in range(n):
+        one.add(*(c[i] for c in cols), episode_id=ep[i], step_in_episode=st_[i])
+    many.add_batch(*cols, episode_id=ep, step_in_episode=st_)
+    assert (one.ptr, one.agent_size) == (many.ptr, many.agent_size)
+    for k in one.data:
+        np.testing.assert_array_equal(one.data[k], many.data[k], err_msg=k)
+    np.testing.assert_array_equal(one.probabilities(), many.probabilities())
