@@ -185,6 +185,10 @@ def run(args: argparse.Namespace, scenario) -> dict:
 
     from precise_insert.benchmarks.sim import machine_info
 
+    if args.scenario or args.scenario_file or args.overrides:
+        raise ValueError(
+            "bench learners: --scenario, --scenario-file and --set do not apply (synthetic replay)"
+        )
     for name in ("updates", "rounds", "capacity", "per_ops", "threads"):
         if getattr(args, name) < 1:
             raise ValueError(f"--{name.replace('_', '-')} must be >= 1, got {getattr(args, name)}")

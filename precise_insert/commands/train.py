@@ -60,6 +60,16 @@ def _learner_overrides(items: list[str]) -> dict:
 def _spec(args):
     from precise_insert.learning.runs import RunSpec
 
+    if args.scenario_file:
+        raise ValueError(
+            f"--scenario-file is not supported by train (envs take a preset and --set), "
+            f"got {args.scenario_file!r}"
+        )
+    if args.env and not args.env.startswith("precise_insert/") and (
+        args.scenario or args.overrides
+    ):
+        raise ValueError(f"--scenario and --set do not apply to the gymnasium env {args.env!r}")
+
     loop = {}
     for name in ("learning_starts", "pretrain_updates", "batch_size", "eval_every"):
         if getattr(args, name) is not None:
