@@ -36,7 +36,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--batch-size", type=int, metavar="N")
     parser.add_argument("--buffer-size", type=int, default=0, metavar="N")
     parser.add_argument("--eval-every", type=int, metavar="N")
-    parser.add_argument("--progress-bar", action="store_true")
+    parser.add_argument("--progress-bar", action="store_true", help="tqdm bar (return, success)")
+    parser.add_argument("--tensorboard", action="store_true",
+                        help="also write TensorBoard scalars to DIR/tb (when installed)")
     parser.add_argument("--learner-set", dest="learner_set", action="append", default=[],
                         metavar="KEY=VALUE",
                         help="algorithm config field, JSON value, e.g. hidden=[64,64] (repeatable)")
@@ -78,6 +80,7 @@ def _spec(args):
         raise ValueError(f"--checkpoint-every must be >= 0, got {args.checkpoint_every}")
     loop["checkpoint_every"] = args.checkpoint_every
     loop["progress_bar"] = bool(args.progress_bar)
+    loop["tensorboard"] = bool(args.tensorboard)
     return RunSpec(
         algorithm=args.algo, env_id=args.env, scenario=args.scenario or "",
         overrides=list(args.overrides), seed=args.seed or 0, demos=args.demos,
