@@ -1,0 +1,151 @@
+"""A vectorised numpy sum tree (K-ary) for proportional prioritized replay.
+
+Level 0 holds the priorities of items 0 … C − 1 (padded with zeros to a
+multiple of K); entry b of level l + 1 is the sum of block b (entries
+b·K … b·K + K − 1) of level l; the top level is one block of K entries whose
+sum is the total. With K = 32 a capacity of 10⁶ needs 4 levels, and a whole
+batch moves down one level per handful of numpy operations on (B, K)
+arrays (gather the block, cumulative sum, count), so sampling and updating
+B items cost O(B·K·log_K C) in vector form, not B Python-level walks. A
+binary tree would need 20 levels (and 5× the numpy calls) at 10⁶.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+__all__ = ["SumTree"]
+
+
+class SumTree:
+    """Sum tree over ``capacity`` non-negative priorities (all zero at start).
+
+    Args:
+        capacity: number of items, >= 1.
+        branching: K, children per node, >= 2.
+    """
+
+    def __init__(self, capacity: int, branching: int = 32) -> None:
+        bad_type = isinstance(capacity, bool) or not isinstance(capacity, (int, np.integer))
+        if bad_type or capacity < 1:
+            raise ValueError(f"capacity must be an integer >= 1, got {capacity!r}")
+        if isinstance(branching, bool) or not isinstance(branching, int) or branching < 2:
+            raise ValueError(f"branching must be an integer >= 2, got {branching!r}")
+        self.capacity = int(capacity)
+        self.K = k = branching
+        self._upper = np.triu(np.ones((k, k)))  # v @ upper = cumulative sums along a row
+        sizes = [-(-self.capacity // k) * k]
+        while sizes[-1] > k:
+            sizes.append(-(-(sizes[-1] // k) // k) * k)
+        self._levels = [np.zeros(n, dtype=np.float64) for n in sizes]
+
+    @property
+    def total(self) -> float:
+        """Sum of all priorities."""
+        return float(self._levels[-1].sum())
+
+    def get(self, indices: np.ndarray) -> np.ndarray:
+        """Priorities of ``indices`` (any int array shape), same shape, float64."""
+        return self._levels[0][self._checked(indices)]
+
+    def set(self, indices: np.ndarray, priorities: np.ndarray) -> None:
+        """Set the priorities of ``indices`` (1-D); with duplicates the last one wins.
+
+        Raises:
+            ValueError: an index out of range, or a negative or non-finite priority.
+        """
+        idx = self._checked(np.asarray(indices).reshape(-1))
+        p = np.asarray(priorities, dtype=np.float64).reshape(-1)
+        if p.shape != idx.shape:
+            raise ValueError(f"priorities must have {idx.shape[0]} entries, got {p.shape[0]}")
+        if not np.all(np.isfinite(p)) or np.any(p < 0):
+            raise ValueError(f"priorities must be finite and >= 0, got {p!r}")
+        if idx.size == 0:
+            return
+        # keep the last of duplicate indices, explicitly (fancy assignment order is not promised)
+        _, last = np.unique(idx[::-1], return_index=True)
+        keep = idx.size - 1 - last
+        b = idx[keep]
+        self._levels[0][b] = p[keep]
+        k = self.K
+        for lower, upper in zip(self._levels[:-1], self._levels[1:], strict=True):
+            b = b // k  # duplicates write the same sum: harmless
+            upper[b] = lower.reshape(-1, k)[b].sum(axis=1)
+
+    def find(self, prefix: np.ndarray) -> np.ndarray:
+        """Items whose cumulative-priority interval holds ``prefix`` (1-D), int64.
+
+        Item i is returned for prefix values in [Σ_{j<i} p_j, Σ_{j≤i} p_j); a
+        value at or beyond the total (rounding) returns the last item with a
+        non-zero priority. Never returns an item of zero priority.
+
+        Raises:
+            ValueError: the total priority is zero.
+        """
+        if not self.total > 0:
+            raise ValueError("cannot sample from a sum tree whose total priority is 0")
+        u = np.array(prefix, dtype=np.float64).reshape(-1)
+        rows = np.arange(u.shape[0])
+        b = np.zeros(u.shape[0], dtype=np.int64)
+        k = self.K
+        for level in reversed(self._levels):
+            vals = level.reshape(-1, k)[b]  # (B, K): the block of each row
+            cs = vals @ self._upper  # cumulative sums (one BLAS call beats np.cumsum here)
+            j = np.argmax(cs > u[:, None], axis=1)  # first entry whose cumulative sum exceeds u
+            over = cs[:, -1] <= u
+            if over.any():  # u beyond the block's sum (rounding): its last non-zero entry
+                j[over] = k - 1 - np.argmax(vals[over, ::-1] > 0, axis=1)
+            flat = rows * k + j
+            u = u - (cs.ravel()[flat] - vals.ravel()[flat])
+            b = b * k + j
+        return b
+
+    def sample(self, batch_size: int, rng: np.random.Generator, *, stratified: bool = True):
+        """Draw ``batch_size`` items with probability p_i / Σ p.
+
+        Args:
+            batch_size: >= 1.
+            rng: the generator of the draw.
+            stratified: one uniform draw in each of ``batch_size`` equal
+                segments of [0, total) (lower variance; same marginal law), else
+                independent draws.
+
+        Returns:
+            (indices (B,) int64, priorities (B,) float64).
+        """
+        if batch_size < 1:
+            raise ValueError(f"batch_size must be >= 1, got {batch_size!r}")
+        total = self.total
+        if stratified:
+            u = (np.arange(batch_size) + rng.random(batch_size)) * (total / batch_size)
+        else:
+            u = rng.random(batch_size) * total
+        idx = self.find(u)
+        return idx, self._levels[0][idx]
+
+    def state_dict(self) -> dict[str, np.ndarray]:
+        """The leaves (C,) float64 (the upper levels are rebuilt on load)."""
+        return {"priorities": self._levels[0][: self.capacity].copy()}
+
+    def load_state_dict(self, state: dict[str, np.ndarray]) -> None:
+        """Restore :meth:`state_dict` output (checks the capacity)."""
+        p = np.asarray(state["priorities"], dtype=np.float64)
+        if p.shape != (self.capacity,):
+            raise ValueError(f"priorities must have shape ({self.capacity},), got {p.shape}")
+        if not np.all(np.isfinite(p)) or np.any(p < 0):
+            raise ValueError("priorities must be finite and >= 0")
+        self._levels[0][:] = 0.0
+        self._levels[0][: self.capacity] = p
+        for lower, upper in zip(self._levels[:-1], self._levels[1:], strict=True):
+            sums = lower.reshape(-1, self.K).sum(axis=1)
+            upper[:] = 0.0
+            upper[: sums.shape[0]] = sums
+
+    def _checked(self, indices) -> np.ndarray:
+        idx = np.asarray(indices)
+        if idx.dtype.kind not in "iu":
+            raise TypeError(f"indices must be integers, got dtype {idx.dtype}")
+        idx = idx.astype(np.int64, copy=False)
+        if idx.size and (idx.min() < 0 or idx.max() >= self.capacity):
+            raise ValueError(f"indices must lie in [0, {self.capacity}), got {idx!r}")
+        return idx
