@@ -131,8 +131,11 @@ def update_targets(pairs: Sequence[tuple[nn.Module, nn.Module]], spec: TargetSpe
                 target.load_state_dict(online.state_dict())
         return
     for online, target in pairs:
-        for p, tp in zip(online.parameters(), target.parameters(), strict=True):
-            tp.mul_(1.0 - spec.tau).add_(p, alpha=spec.tau)
+        params, targets = list(online.parameters()), list(target.parameters())
+        if len(params) != len(targets):
+            raise ValueError("online and target networks have different parameter lists")
+        torch._foreach_mul_(targets, 1.0 - spec.tau)  # θ' ← (1 − τ) θ' + τ θ, fused
+        torch._foreach_add_(targets, params, alpha=spec.tau)
         for b, tb in zip(online.buffers(), target.buffers(), strict=True):
             tb.copy_(b)
 

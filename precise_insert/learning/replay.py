@@ -451,22 +451,35 @@ class ReplayBuffer:
     def _gather(self, idx, weights, n_step, gamma, seq_len) -> Batch:
         d = self.data
         t = torch.from_numpy
-        ret, last, count = self._nstep(idx, n_step, gamma)
+        reward = t(d["reward"][idx].astype(np.float32))
+        next_obs = t(d["next_obs"][idx])
+        terminated = t(d["terminated"][idx].astype(np.float32))
+        if n_step == 1:  # the n-step fields are the one-step ones (same tensors)
+            last = idx
+            n_fields = (reward, next_obs, terminated, torch.full_like(reward, gamma))
+        else:
+            ret, last, count = self._nstep(idx, n_step, gamma)
+            n_fields = (
+                t(ret.astype(np.float32)),
+                t(d["next_obs"][last]),
+                t(d["terminated"][last].astype(np.float32)),
+                t((gamma ** count.astype(np.float64)).astype(np.float32)),
+            )
         seqs = None
         if seq_len is not None:
             seqs = self._sequences(idx, last, _count("seq_len", seq_len, 1), n_step)
         return Batch(
             obs=t(d["obs"][idx]),
             action=t(d["action"][idx]),
-            reward=t(d["reward"][idx].astype(np.float32)),
-            next_obs=t(d["next_obs"][idx]),
-            terminated=t(d["terminated"][idx].astype(np.float32)),
+            reward=reward,
+            next_obs=next_obs,
+            terminated=terminated,
             truncated=t(d["truncated"][idx].astype(np.float32)),
             is_demo=t(d["is_demo"][idx].astype(np.float32)),
-            nstep_reward=t(ret.astype(np.float32)),
-            nstep_next_obs=t(d["next_obs"][last]),
-            nstep_terminated=t(d["terminated"][last].astype(np.float32)),
-            nstep_discount=t((gamma ** count.astype(np.float64)).astype(np.float32)),
+            nstep_reward=n_fields[0],
+            nstep_next_obs=n_fields[1],
+            nstep_terminated=n_fields[2],
+            nstep_discount=n_fields[3],
             weights=t(weights.astype(np.float32)),
             indices=idx,
             extras={name: t(d[name][idx]) for name in self.extra_names},
