@@ -5,6 +5,8 @@ import subprocess
 import sys
 from pathlib import Path
 
+import pytest
+
 README = Path(__file__).resolve().parents[1] / "README.md"
 
 
@@ -33,3 +35,19 @@ def test_readme_env_example_runs():
     assert out.returncode == 0, out.stderr
     base = [float(v) for v in re.findall(r"[-0-9.e]+", out.stdout.strip().strip("[]"))]
     assert len(base) == 3, f"base action should be a 3-vector, got {out.stdout!r}"
+
+
+@pytest.mark.slow
+def test_readme_learner_example_trains_and_writes_its_run_folder(tmp_path):
+    blocks = re.findall(r"```python\n(.*?)```", README.read_text(), re.S)
+    assert len(blocks) >= 3, "README lost its learner example"
+    out = subprocess.run(
+        [sys.executable, "-c", blocks[2]], capture_output=True, text=True, timeout=900,
+        cwd=tmp_path,
+    )
+    assert out.returncode == 0, out.stderr
+    mean_return = float(re.search(r"mean return: ([-0-9.e]+)", out.stdout).group(1))
+    # Pendulum's return per 200-step episode lies in [-16.3·200, 0].
+    assert -3300 < mean_return <= 0, f"implausible Pendulum return {mean_return}"
+    run_dir = tmp_path / "runs" / "td3_pendulum"
+    assert (run_dir / "progress.csv").exists() and (run_dir / "final").is_dir()
