@@ -81,15 +81,27 @@ def check_termination(
     return None
 
 
+#: Slack on the [−1, 1] action box: float32 rounding of an in-range action, no more.
+ACTION_TOLERANCE = 1e-6
+
+
 def check_action(action, size: int) -> np.ndarray:
-    """A finite (size,) float action clipped to [−1, 1].
+    """A finite (size,) float action inside the [−1, 1] box.
+
+    One rule for every continuous env: an action outside the box is an error,
+    not something to clip silently (learners clip or squash into the box
+    themselves; stable-baselines3 clips before ``step``). Entries within
+    :data:`ACTION_TOLERANCE` of the box are float rounding and are set onto it.
 
     Raises:
-        ValueError: wrong shape or a non-finite entry (quoting the action).
+        ValueError: wrong shape, a non-finite entry or an entry outside
+            [−1, 1] (quoting the action).
     """
     a = np.asarray(action, dtype=float).reshape(-1)
     if a.shape != (size,):
         raise ValueError(f"action must have {size} entries, got {action!r}")
     if not np.all(np.isfinite(a)):
         raise ValueError(f"action must be finite, got {action!r}")
+    if np.any(np.abs(a) > 1.0 + ACTION_TOLERANCE):
+        raise ValueError(f"action must lie in the action space [-1, 1], got {action!r}")
     return np.clip(a, -1.0, 1.0)

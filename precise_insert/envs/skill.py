@@ -49,6 +49,7 @@ from precise_insert.configs.envs import SkillEnvConfig
 from precise_insert.controllers import wiring
 from precise_insert.controllers.skills import SkillObservation, SkillSpec, run_skill_sequence
 from precise_insert.envs._core import build_station_sim, load_env_scenario
+from precise_insert.envs.episode import check_action
 from precise_insert.envs.observation import SKILL_LAGS, SKILL_OBSERVATION_NAMES
 from precise_insert.envs.reward_choice import chosen_reward, step_signals
 from precise_insert.envs.spec import EpisodeLimitSpec
@@ -170,12 +171,7 @@ class SkillEnv(EpisodeLimitSpec, gym.Env):
         """Run one slide skill with the agent's parameters."""
         if self._needs_reset:
             raise RuntimeError("SkillEnv.step called before reset() or after the episode ended")
-        a = np.asarray(action, dtype=float).reshape(-1)
-        if a.shape != self.action_space.shape or not np.all(np.isfinite(a)):
-            raise ValueError(
-                f"action must be {self.action_space.shape[0]} finite values, got {action!r}"
-            )
-        params = skill_parameters(np.clip(a, -1.0, 1.0))
+        params = skill_parameters(check_action(action, self.action_space.shape[0]))
         self._steps += 1
         info = {"skill_parameters": params}
         try:
