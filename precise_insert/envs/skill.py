@@ -35,6 +35,10 @@ slide finds the hole (seed 003's search-phase transition; with
 "jammed"), "force_limit" from the skill monitor, "left_workspace" outside
 the K = 70 mm zone. Truncations: "time_limit" after ``max_skills`` slides,
 "simulator_failure".
+
+Info: reset gives ``hole_offset`` (true minus ideal hole position, x, y, m);
+each step gives ``max_radial_force``, the largest planar contact force sample
+of the skill, N (seed 001's figure of merit, logged for every learner).
 """
 
 import copy
@@ -139,6 +143,7 @@ class SkillEnv(gym.Env):
         sim.fix("X_WE_desired", self._X_cmd)
         sim.simulator.Initialize()
         self._samples.clear()
+        self._max_radial_force = 0.0
         self._steps, self._needs_reset = 0, False
         info = {"hole_offset": self.hole_offset}
         try:
@@ -160,6 +165,7 @@ class SkillEnv(gym.Env):
             )
         params = skill_parameters(np.clip(a, -1.0, 1.0))
         self._steps += 1
+        self._max_radial_force = 0.0
         info = {"skill_parameters": params}
         try:
             report = self._run([SkillSpec("slide", params)])
@@ -189,6 +195,7 @@ class SkillEnv(gym.Env):
             skill_outcome=outcome,
             d_xy=d_xy,
             is_success=reason == "inserted",
+            max_radial_force=self._max_radial_force,
             allocation_fallbacks=self._allocation_fallbacks(),
         )
         if terminated:
@@ -222,7 +229,9 @@ class SkillEnv(gym.Env):
         sim = self._sim
         X_WE, F = RigidTransform(sim.X_WE()), sim.F_observed()  # copy: X_WE() aliases a cache
         p_rel = X_WE.translation() - self._p_ideal
-        self._samples.append(np.array([math.hypot(F[3], F[4]), F[5], *p_rel]))
+        f_radial = math.hypot(F[3], F[4])
+        self._max_radial_force = max(self._max_radial_force, f_radial)
+        self._samples.append(np.array([f_radial, F[5], *p_rel]))
         return SkillObservation(
             t=sim.time, X_WE=X_WE, F_E_W=F, p_WH=self._p_WH, p_WH_ideal=self._p_ideal
         )

@@ -1,0 +1,139 @@
+"""Atomic checkpoint directories of the stable-baselines3 runner, RNG capture and restore.
+
+A checkpoint is a directory ``checkpoints/step_<num_timesteps>`` holding
+
+- ``model.zip``: ``model.save`` (policy, critics, optimisers, SB3 counters),
+- ``replay_buffer.pkl``: ``model.save_replay_buffer`` (SAC/TD3 only),
+- ``state.json``: the runner's counters, the RNG states (numpy's and
+  Python's global generators and torch's CPU generator, which SB3 draws from;
+  the action space's generator, used for the ``learning_starts`` random
+  actions; the training env's generator) and whether the checkpoint allows an
+  exact resume.
+
+It is written into a hidden temporary directory beside it, every file
+fsynced, then renamed into place, so a crash leaves either the complete
+directory or none (a temporary one left by a killed process is ignored and
+removed by the next save). One process writes a run directory at a time.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import random
+import shutil
+from pathlib import Path
+
+import numpy as np
+import torch
+
+from precise_insert.atomic import write_text_atomically
+
+_PREFIX = "step_"
+
+
+def capture_rng(model, env_rng_state: dict) -> dict:
+    """JSON-ready RNG states of this process, ``model``'s action space and the env.
+
+    Args:
+        model: the SB3 algorithm.
+        env_rng_state: ``env.np_random.bit_generator.state`` to store for the env.
+    """
+    kind, keys, pos, has_gauss, cached = np.random.get_state()  # noqa: NPY002 (SB3 draws from it)
+    py_version, py_state, py_gauss = random.getstate()
+    return {
+        "numpy": [kind, np.asarray(keys).tolist(), int(pos), int(has_gauss), float(cached)],
+        "python": [py_version, list(py_state), py_gauss],
+        "torch": torch.get_rng_state().tolist(),
+        "action_space": model.action_space.np_random.bit_generator.state,
+        "env": env_rng_state,
+    }
+
+
+def restore_rng(rng: dict, model, env_generator: np.random.Generator) -> None:
+    """Inverse of :func:`capture_rng` (sets the env's generator in place)."""
+    kind, keys, pos, has_gauss, cached = rng["numpy"]
+    np.random.set_state((kind, np.asarray(keys, dtype=np.uint32), pos, has_gauss, cached))  # noqa: NPY002
+    version, state, gauss = rng["python"]
+    random.setstate((version, tuple(state), gauss))
+    torch.set_rng_state(torch.tensor(rng["torch"], dtype=torch.uint8))
+    model.action_space.np_random.bit_generator.state = rng["action_space"]
+    env_generator.bit_generator.state = rng["env"]
+
+
+def save_checkpoint(*, root: Path, model, state: dict, with_replay: bool, keep: int) -> Path:
+    """Write ``root/step_<model.num_timesteps>`` atomically; keep the newest ``keep``.
+
+    Args:
+        root: the run's ``checkpoints`` directory (created if missing).
+        model: the SB3 algorithm.
+        state: JSON-ready runner state (counters, RNG states, flags).
+        with_replay: also save the replay buffer (off-policy algorithms).
+        keep: number of newest checkpoints to keep (≥ 1).
+
+    Returns:
+        The checkpoint directory.
+    """
+    root.mkdir(parents=True, exist_ok=True)
+    name = f"{_PREFIX}{int(model.num_timesteps):010d}"
+    final, tmp = root / name, root / f".tmp-{name}-{os.getpid()}"
+    if tmp.exists():
+        shutil.rmtree(tmp)
+    tmp.mkdir()
+    try:
+        model.save(tmp / "model.zip")
+        if with_replay:
+            model.save_replay_buffer(tmp / "replay_buffer.pkl")
+        for path in tmp.iterdir():
+            _fsync(path)
+        write_text_atomically(tmp / "state.json", json.dumps(state))
+        _fsync(tmp)
+    except BaseException:
+        shutil.rmtree(tmp, ignore_errors=True)
+        raise
+    old = root / f".old-{name}-{os.getpid()}"
+    if final.exists():
+        os.rename(final, old)
+    os.rename(tmp, final)
+    _fsync(root)
+    if old.exists():
+        shutil.rmtree(old)
+    _prune(root, keep)
+    return final
+
+
+def list_checkpoints(root: Path) -> list[Path]:
+    """Complete checkpoint directories under ``root``, oldest first."""
+    if not root.is_dir():
+        return []
+    found = [
+        p for p in root.iterdir() if p.name.startswith(_PREFIX) and (p / "state.json").is_file()
+    ]
+    return sorted(found, key=lambda p: p.name)
+
+
+def latest_checkpoint(root: Path) -> Path | None:
+    """The newest complete checkpoint under ``root``, or None."""
+    found = list_checkpoints(root)
+    return found[-1] if found else None
+
+
+def read_state(checkpoint: Path) -> dict:
+    """The ``state.json`` of a checkpoint directory."""
+    return json.loads((checkpoint / "state.json").read_text())
+
+
+def _prune(root: Path, keep: int) -> None:
+    for path in list_checkpoints(root)[:-keep]:
+        shutil.rmtree(path)
+    for path in root.iterdir():
+        if path.name.startswith((".tmp-", ".old-")):  # left by a killed process
+            shutil.rmtree(path, ignore_errors=True)
+
+
+def _fsync(path: Path) -> None:
+    fd = os.open(path, os.O_RDONLY)
+    try:
+        os.fsync(fd)
+    finally:
+        os.close(fd)

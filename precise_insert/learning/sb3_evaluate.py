@@ -1,0 +1,131 @@
+"""Policy rollouts on fixed seeds and seed 003's success-by-radius table (Table I).
+
+Seed 003 randomises the true hole uniformly in [−10, 10] mm per axis x, y and
+reports the success rate by "maximum randomization radius r_rnd" ≤ 2.5 /
+≤ 5 / ≤ 10 mm / total. We read r_rnd as the Euclidean norm of the drawn xy
+offset (``info["hole_offset"]`` of the env's reset) and the buckets as
+cumulative: ≤ 10 mm holds every episode of ≤ 5 mm, and "total" holds all
+episodes, including the corners of the square draw (r up to 10·√2 mm), the
+hardest ones, which is why Table I's "total" column is the lowest. An episode
+whose env exposes no hole offset (a stand-in env) counts in "total" only.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+
+import gymnasium as gym
+import numpy as np
+
+RADIUS_BUCKETS: tuple[tuple[str, float], ...] = (
+    ("le_2.5mm", 2.5e-3),
+    ("le_5mm", 5e-3),
+    ("le_10mm", 10e-3),
+    ("total", math.inf),
+)
+
+
+def success_by_radius(radius: Sequence[float], success: Sequence[bool]) -> dict[str, dict]:
+    """Seed 003 Table I: success rate of the episodes with hole radius ≤ each bound.
+
+    Args:
+        radius: (n,) hole offset radius of each episode, m (NaN: unknown, counts
+            in "total" only).
+        success: (n,) whether each episode succeeded.
+
+    Returns:
+        ``{bucket: {"episodes": int, "successes": int, "success_rate": float}}``
+        for the buckets of :data:`RADIUS_BUCKETS`; the rate is NaN for an
+        empty bucket.
+
+    Raises:
+        ValueError: lengths differ or a radius is negative.
+    """
+    r = np.asarray(radius, dtype=float).reshape(-1)
+    s = np.asarray(success, dtype=bool).reshape(-1)
+    if r.shape != s.shape:
+        raise ValueError(
+            f"radius and success must have one entry per episode, got {r.shape} and {s.shape}"
+        )
+    if np.any(r < 0):
+        raise ValueError(f"radius must be ≥ 0 m, got {r[r < 0]!r}")
+    out = {}
+    for name, bound in RADIUS_BUCKETS:
+        inside = np.ones_like(s) if math.isinf(bound) else (r <= bound)  # NaN <= x is False
+        n, k = int(inside.sum()), int((inside & s).sum())
+        out[name] = {"episodes": n, "successes": k, "success_rate": k / n if n else math.nan}
+    return out
+
+
+def rollout(model, env: gym.Env, seed: int) -> dict:
+    """One deterministic-policy episode of ``model`` on ``env`` reset with ``seed``.
+
+    Args:
+        model: a stable-baselines3 algorithm (``predict``).
+        env: an un-vectorised env.
+        seed: reset seed.
+
+    Returns:
+        Row: seed, hole_offset_x_m, hole_offset_y_m, hole_radius_m (NaN when the
+        env has no ``hole_offset``), episode_return, episode_length (skills
+        used), success, max_radial_force_N (NaN when the env reports none),
+        end_reason.
+
+    Raises:
+        FloatingPointError: the policy produced a non-finite action.
+    """
+    obs, info = env.reset(seed=int(seed))
+    offset = np.asarray(info.get("hole_offset", (math.nan, math.nan)), dtype=float)
+    total, length, f_max, success, reason = 0.0, 0, math.nan, False, "running"
+    while True:
+        action, _ = model.predict(obs, deterministic=True)
+        if not np.all(np.isfinite(action)):
+            raise FloatingPointError(f"policy action is not finite: {action!r}")
+        obs, reward, terminated, truncated, info = env.step(action)
+        total += float(reward)
+        length += 1
+        f_max = _nanmax(f_max, info.get("max_radial_force", math.nan))
+        if terminated or truncated:
+            success = bool(info.get("is_success", False))
+            reason = info.get("termination_reason", info.get("truncation_reason", "ended"))
+            break
+    return {
+        "seed": int(seed),
+        "hole_offset_x_m": float(offset[0]),
+        "hole_offset_y_m": float(offset[1]),
+        "hole_radius_m": float(np.hypot(*offset[:2])),
+        "episode_return": total,
+        "episode_length": length,
+        "success": success,
+        "max_radial_force_N": f_max,
+        "end_reason": str(reason),
+    }
+
+
+def summarize(rows: Sequence[dict]) -> dict:
+    """Success rate, mean return, skills used and the radius table of rollout rows.
+
+    ``mean_skills_used`` is seed 003's "number of skill executions until
+    successful task completion": the mean episode length of the successful
+    episodes (NaN if none); ``mean_episode_length`` averages all episodes.
+    """
+    if not rows:
+        raise ValueError("summarize needs at least one rollout row, got none")
+    success = np.array([bool(r["success"]) for r in rows])
+    length = np.array([r["episode_length"] for r in rows], dtype=float)
+    return {
+        "episodes": len(rows),
+        "success_rate": float(success.mean()),
+        "mean_return": float(np.mean([r["episode_return"] for r in rows])),
+        "mean_skills_used": float(length[success].mean()) if success.any() else math.nan,
+        "mean_episode_length": float(length.mean()),
+        "success_by_radius": success_by_radius([r["hole_radius_m"] for r in rows], success),
+    }
+
+
+def _nanmax(a: float, b) -> float:
+    b = float(b)
+    if math.isnan(a):
+        return b
+    return a if math.isnan(b) else max(a, b)
