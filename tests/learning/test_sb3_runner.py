@@ -13,20 +13,18 @@ from pathlib import Path
 import gymnasium as gym
 import numpy as np
 import pytest
+import torch
+from stable_baselines3 import PPO, SAC, TD3
 
-pytest.importorskip("stable_baselines3")
-import torch  # noqa: E402
-from stable_baselines3 import PPO, SAC, TD3  # noqa: E402
-
-from precise_insert.learning import sb3_checkpoint as ckpt  # noqa: E402
-from precise_insert.learning.sb3_config import (  # noqa: E402
+from precise_insert.learning import sb3_checkpoint as ckpt
+from precise_insert.learning.sb3_config import (
     PpoConfig,
     SacConfig,
     Td3Config,
     make_learner_config,
 )
-from precise_insert.learning.sb3_evaluate import success_by_radius, summarize  # noqa: E402
-from precise_insert.learning.sb3_runner import (  # noqa: E402
+from precise_insert.learning.sb3_evaluate import success_by_radius, summarize
+from precise_insert.learning.sb3_runner import (
     RunSettings,
     evaluate_run,
     progress_columns,
