@@ -66,3 +66,12 @@ def test_episode_ends_with_a_reason(env):
             break
     reason = info.get("termination_reason") or info.get("truncation_reason")
     assert reason in ("inserted", "force_limit", "left_workspace", "jammed", "time_limit"), info
+
+
+def test_step_reports_the_largest_radial_force_of_the_skill(env):
+    env.reset(seed=3)
+    obs, _, _, _, info = env.step(np.array([0.0, 0.5]))
+    f_max = info["max_radial_force"]
+    newest = float(obs[3]) * env.config.force_scale  # F_xy of the newest sample (lag 0)
+    assert math.isfinite(f_max) and f_max >= 0.0, info
+    assert f_max >= newest * (1 - 1e-6) - 1e-9, f"max {f_max} N below the newest sample {newest} N"
