@@ -117,7 +117,18 @@ class RunSettings:
 
 
 def progress_columns(algorithm: str) -> tuple[str, ...]:
-    """Columns of ``progress.csv`` for ``algorithm`` (losses as SB3 logs them)."""
+    """Columns of ``progress.csv`` for ``algorithm``; one row per finished training episode.
+
+    step: env steps (skill executions) at the episode's end; episode: 1-based
+    count; episode_return: undiscounted sum of rewards; episode_length: steps;
+    success: the last step's ``is_success`` (0/1); max_radial_force_N: max of
+    the env's ``max_radial_force`` over the episode (NaN if the env has none);
+    then the losses as SB3 logs them (``train/<key>``), averaged over the
+    update phases since the previous row (NaN if none, e.g. before
+    ``learning_starts`` or between PPO rollouts); updates_per_s: SB3
+    ``n_updates`` since the previous row per second spent in ``model.train``
+    (gradient steps for SAC/TD3, epochs over the rollout for PPO).
+    """
     return (*PROGRESS_BASE, *LOSS_KEYS[check_algorithm(algorithm)], "updates_per_s")
 
 

@@ -7,6 +7,7 @@ step costs microseconds); the slow test runs sb3-sac on Skill-v0.
 import csv
 import inspect
 import math
+import shutil
 import time
 from pathlib import Path
 
@@ -389,20 +390,42 @@ def test_existing_run_needs_resume_and_resume_must_agree(sac_run):
 # -------------------------------------------------------------- Skill-v0
 @pytest.mark.slow
 def test_sac_on_skill_env_30_skills_finite_and_resumable(tmp_path):
-    """30 skill executions of sb3-sac on Skill-v0, then one more after a resume."""
+    """30 skill executions of sb3-sac on Skill-v0; resume from the newest exact checkpoint.
+
+    The resume replays two skills from a checkpoint at an episode end: the
+    Drake env's reset must reproduce the stored observation (resume_exact).
+    """
     overrides = ["learner.learning_starts=10", "learner.batch_size=16", "learner.buffer_size=1000"]
-    settings = RunSettings(checkpoint_every=10, eval_every=0)
+    settings = RunSettings(checkpoint_every=10, keep_checkpoints=5, eval_every=0)
     t0 = time.perf_counter()
     kw = dict(out_dir=tmp_path / "skill", seed=0, settings=settings)
     result = train("sb3-sac", total_steps=30, learner_overrides=overrides, **kw)
+    t_train = time.perf_counter() - t0
     rows = _rows(tmp_path / "skill" / "progress.csv")
     assert result["steps"] == 30 and rows, "at least one finished episode"
     trained = [r for r in rows if int(r["step"]) > 10 + int(r["episode_length"])]
+    assert trained, "no episode after learning_starts"
     for r in trained:
         for key in ("actor_loss", "critic_loss", "ent_coef"):
             assert math.isfinite(float(r[key])), (key, r)
     for r in rows:
         assert math.isfinite(float(r["max_radial_force_N"])) and float(r["episode_return"]) <= 0
-    resumed = train("sb3-sac", total_steps=31, resume=True, **kw)
-    assert resumed["steps"] == 31 and resumed["resumed_from"] is not None
-    print(f"Skill-v0 sb3-sac: 31 skill executions in {time.perf_counter() - t0:.0f} s")
+    root = tmp_path / "skill" / "checkpoints"
+    exact = [p for p in ckpt.list_checkpoints(root) if ckpt.read_state(p)["exact_resume"]]
+    assert exact, "no checkpoint at an episode end"
+    for later in ckpt.list_checkpoints(root):
+        if later.name > exact[-1].name:
+            shutil.rmtree(later)
+    step0 = ckpt.read_state(exact[-1])["num_timesteps"]
+    resumed = train("sb3-sac", total_steps=step0 + 2, resume=True, **kw)
+    assert resumed["steps"] == step0 + 2 and resumed["resumed_from"] == str(exact[-1])
+    assert resumed["resume_exact"] is True, "Drake reset did not reproduce the checkpoint"
+    again = _rows(tmp_path / "skill" / "progress.csv")
+    drop = {"updates_per_s"}
+    same = [{k: v for k, v in r.items() if k not in drop} for r in again]
+    first = [{k: v for k, v in r.items() if k not in drop} for r in rows[: len(again)]]
+    assert same == first, "resumed episodes differ from the uninterrupted ones"
+    print(
+        f"Skill-v0 sb3-sac: 30 skills in {t_train:.0f} s; resume from step {step0} "
+        f"+2 skills, {len(again)} rows; total {time.perf_counter() - t0:.0f} s"
+    )
