@@ -17,6 +17,7 @@ from pathlib import Path
 import numpy as np
 
 from precise_insert.atomic import write_text_atomically
+from precise_insert.checks import at_most as _at_most
 from precise_insert.checks import non_negative as _non_negative
 from precise_insert.checks import number as _finite
 from precise_insert.checks import positive as _positive
@@ -183,6 +184,14 @@ class Scenario:
 # ---------------------------------------------------------------- validation
 
 
+#: Upper bounds on the geometry (see _validate_peg / _validate_hole).
+MAX_PEG_RADIUS = 0.1  # m
+MAX_PEG_LENGTH = 0.5  # m
+MAX_PEG_MASS = 5.0  # kg
+MAX_DEPTH_OVER_PEG_LENGTH = 10.0
+MAX_WIDTH_OVER_EXTENT = 100.0
+
+
 def _validate_peg(peg: PegGeometry) -> None:
     if peg.shape not in PEG_SHAPES:
         raise ValueError(f"peg.shape must be one of {PEG_SHAPES}, got {peg.shape!r}")
@@ -198,6 +207,11 @@ def _validate_peg(peg: PegGeometry) -> None:
         raise ValueError(f"peg.num_pins must be an integer >= 1, got {peg.num_pins!r}")
     if peg.num_pins > 1:
         _positive("peg.pitch", peg.pitch)
+    # The robots reach a few hundred mm and carry a few kg: parts beyond these
+    # limits are typos (a unit slip), not insertion tasks.
+    _at_most("peg.radius", peg.radius, MAX_PEG_RADIUS, "m")
+    _at_most("peg.length", peg.length, MAX_PEG_LENGTH, "m")
+    _at_most("peg.mass", peg.mass, MAX_PEG_MASS, "kg")
 
 
 def _validate_hole(hole: HoleGeometry, peg: PegGeometry) -> None:
@@ -213,6 +227,10 @@ def _validate_hole(hole: HoleGeometry, peg: PegGeometry) -> None:
     _positive("hole.depth", hole.depth)
     _non_negative("hole.chamfer", hole.chamfer)
     _positive("hole.outer_half_width", hole.outer_half_width)
+    _at_most("hole.clearance", hole.clearance, peg.radius, "m (peg.radius)")
+    _at_most("hole.depth", hole.depth, MAX_DEPTH_OVER_PEG_LENGTH * peg.length,
+             f"m ({MAX_DEPTH_OVER_PEG_LENGTH:g} x peg.length)")
+    _at_most("hole.chamfer", hole.chamfer, peg.radius, "m (peg.radius)")
     if isinstance(hole.num_sides, bool) or not isinstance(hole.num_sides, int):
         raise ValueError(f"hole.num_sides must be an integer, got {hole.num_sides!r}")
     if hole.num_sides < 8:
@@ -227,6 +245,9 @@ def _validate_hole(hole: HoleGeometry, peg: PegGeometry) -> None:
             f"2·(radius + clearance + hole chamfer) = {2.0 * mouth!r} m"
         )
     half_extent = mouth + 0.5 * (peg.num_pins - 1) * peg.pitch
+    _at_most("hole.outer_half_width", hole.outer_half_width,
+             MAX_WIDTH_OVER_EXTENT * half_extent,
+             f"m ({MAX_WIDTH_OVER_EXTENT:g} x the hole pattern's half extent)")
     if hole.outer_half_width <= half_extent * (math.sqrt(2.0) if peg.shape == "square" else 1):
         raise ValueError(
             f"hole.outer_half_width {hole.outer_half_width!r} m leaves no material around "
@@ -347,6 +368,13 @@ def _micro_peg() -> Scenario:
         ),
         robot=RobotConfig(kind="stage", standoff=0.2e-3),
         pose_error=PoseErrorConfig(distribution="uniform", position_xy=50e-6, tilt=math.radians(1)),
+        # Issue 14 (BENCHMARKS.md, "Speed: per-preset steps"): any plant step above
+        # 1 ms deepens the probe's penetration (3.78 µm at 1 ms, 3.85 at 2 ms, 3.91 at
+        # 3 ms; "convex" 4.09–4.18 at 2–4 ms), so the plant keeps 1 ms and only the
+        # strategy/controller runs slower: 2 ms, the stage admittance's bound
+        # (d·h/M = 0.32 ≤ 0.5; at 5 ms 0.8 is refused).
+        time_step=1e-3,
+        control_period=2e-3,
         duration=3.0,
         insertion_depth=2e-3,
     )
@@ -384,6 +412,12 @@ def _pin_header() -> Scenario:
         pose_error=PoseErrorConfig(
             distribution="uniform", position_xy=30e-6, tilt=math.radians(0.5)
         ),
+        # Issue 14 (BENCHMARKS.md): the stage's implicit PD and SAP keep the
+        # fidelity figures up to 10 ms (penetration 5.59–5.67 µm vs 5.69 at 1 ms,
+        # travel 1.64–1.65× vs 1.66×), but the env's stage admittance (seed 001's
+        # base) refuses control periods above ~3 ms (d·h/M = 160/s·h ≤ 0.5): 2 ms.
+        time_step=2e-3,
+        control_period=2e-3,
         duration=1.5,
         insertion_depth=1.0e-3,
     )
@@ -413,6 +447,10 @@ def _frame_insert() -> Scenario:
         pose_error=PoseErrorConfig(
             distribution="uniform", position_xy=0.5e-3, tilt=math.radians(1)
         ),
+        # Issue 14: 5 ms keeps the torque law's margins (ω·h 0.10, d·h/I 0.21;
+        # 10 ms: 0.20, 0.41) and the fidelity figures (BENCHMARKS.md).
+        time_step=5e-3,
+        control_period=5e-3,
         duration=3.0,
         insertion_depth=10e-3,
     )
@@ -432,6 +470,10 @@ def _peg_skill() -> Scenario:
         pose_error=PoseErrorConfig(
             distribution="uniform", position_xy=0.3e-3, tilt=math.radians(1)
         ),
+        # Issue 14: 5 ms keeps the torque law's margins (ω·h 0.10, d·h/I 0.21;
+        # 10 ms: 0.20, 0.41) and the fidelity figures (BENCHMARKS.md).
+        time_step=5e-3,
+        control_period=5e-3,
         duration=5.0,
         insertion_depth=20e-3,
     )
@@ -469,11 +511,18 @@ def _round_peg_20um() -> Scenario:
         # Measured (BENCHMARKS.md, sweep): a stiff peg (5 GPa) with a 10 µm
         # hydroelastic margin keeps penetration at 0 and travel at 1.02 ×
         # clearance; the 0.5 GPa default penetrated 13 µm.
-        contact=ContactProperties(peg_hydroelastic_modulus=5e9, hydroelastic_margin=1e-5),
+        # Issue 14: one compliant convex piece at a 5 ms step keeps penetration at
+        # 0.46 µm (2.3 %) and travel at 0.98×; 8 ms penetrates 6.1 µm (31 %), 6 ms
+        # stops the probe at 0.80× (BENCHMARKS.md).
+        contact=ContactProperties(
+            peg_hydroelastic_modulus=5e9, hydroelastic_margin=1e-5, model="convex"
+        ),
         robot=RobotConfig(kind="stage", standoff=0.2e-3),
         pose_error=PoseErrorConfig(
             distribution="uniform", position_xy=50e-6, tilt=math.radians(0.5)
         ),
+        time_step=5e-3,
+        control_period=5e-3,
         duration=1.5,
         insertion_depth=3e-3,
     )

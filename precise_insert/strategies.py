@@ -17,16 +17,16 @@ happened with the trajectory of X_HE, so that benchmarks can measure travel
 and penetration geometrically.
 """
 
-import time
 from dataclasses import dataclass, field
 
 import numpy as np
 from pydrake.math import RigidTransform
 from pydrake.systems.analysis import Simulator
-from pydrake.systems.framework import BasicVector, DiagramBuilder, EventStatus, LeafSystem
+from pydrake.systems.framework import BasicVector, DiagramBuilder, LeafSystem
 
 from precise_insert.checks import non_negative as _non_negative
 from precise_insert.checks import positive as _positive
+from precise_insert.run_monitor import InsertionMonitor, run_monitored
 from precise_insert.scenarios import InitialPoseError, Scenario
 from precise_insert.station import StationHandles, add_insertion_station
 
@@ -61,15 +61,13 @@ class StageStrategyGains:
     slow_zone: float = 0.1e-3
     slow_depth: float = 0.3e-3
 
-    def validate(self) -> None:
+    def validate(self) -> "StageStrategyGains":
+        """Raise ValueError/TypeError naming the field; returns self."""
         for name in ("push_force", "axial_gain", "max_speed", "force_limit", "contact_speed"):
-            value = getattr(self, name)
-            if not np.isfinite(value) or value <= 0:
-                raise ValueError(f"strategy.{name} must be > 0, got {value!r}")
+            _positive(f"strategy.{name}", getattr(self, name))
         for name in ("lateral_gain", "tilt_gain", "slow_zone", "slow_depth"):
-            value = getattr(self, name)
-            if not np.isfinite(value) or value < 0:
-                raise ValueError(f"strategy.{name} must be >= 0, got {value!r}")
+            _non_negative(f"strategy.{name}", getattr(self, name))
+        return self
 
 
 class StageForceGuidedInsertion(LeafSystem):
@@ -94,6 +92,8 @@ class StageForceGuidedInsertion(LeafSystem):
         insertion_depth: depth at which pushing stops, m.
         period: update period, s.
         gains: StageStrategyGains.
+        servo_stiffness: the stage's z servo stiffness k, N/m, or None; see
+            :func:`stage_strategy_step`.
     """
 
     def __init__(
@@ -105,9 +105,13 @@ class StageForceGuidedInsertion(LeafSystem):
         insertion_depth: float,
         period: float,
         gains: StageStrategyGains,
+        servo_stiffness: float | None = None,
     ):
         super().__init__()
         gains.validate()
+        if servo_stiffness is not None and not (0 < servo_stiffness < np.inf):
+            raise ValueError(f"servo_stiffness must be > 0 N/m, got {servo_stiffness!r}")
+        self._servo_stiffness = servo_stiffness
         self._gains = gains
         self._X_WH = X_WH
         self._p_SE = X_SE.translation()
@@ -142,12 +146,24 @@ class StageForceGuidedInsertion(LeafSystem):
             insertion_depth=self._depth,
             gains=self._gains,
             period=self._period,
+            servo_stiffness=self._servo_stiffness,
         )
         discrete_state.set_value(self._state, x)
 
 
-def stage_strategy_step(q_cmd, tare, wrench, depth, *, p_SE, insertion_depth, gains, period):
+def stage_strategy_step(
+    q_cmd, tare, wrench, depth, *, p_SE, insertion_depth, gains, period, servo_stiffness=None
+):
     """One update of :class:`StageForceGuidedInsertion`'s law (pure function).
+
+    The z target integrates the axial force error, axial_gain·(push − f_z)·h
+    per update. Pressed against a part (f_z > push/2), the per-update loop
+    gain is axial_gain·k·h (k: the stage servo's stiffness, stiffer contact in
+    series); the default gains give 1 at h = 1 ms and 5 at 5 ms, where the
+    push limit-cycles (2.3 N held instead of 1 N, issue 14). With
+    ``servo_stiffness`` k given, a pressing step is bounded by the deadbeat
+    step |push − f_z|/k, which the 1 ms law equals exactly (5e-3·1e-3·2e5 = 1),
+    so only longer periods are changed.
 
     Args:
         q_cmd: joint targets (m, rad), (6,).
@@ -159,6 +175,7 @@ def stage_strategy_step(q_cmd, tare, wrench, depth, *, p_SE, insertion_depth, ga
         insertion_depth: depth at which pushing stops, m.
         gains: StageStrategyGains.
         period: update period, s.
+        servo_stiffness: the stage z servo's stiffness k, N/m; None: no bound.
 
     Returns:
         The new joint targets, (6,).
@@ -166,12 +183,16 @@ def stage_strategy_step(q_cmd, tare, wrench, depth, *, p_SE, insertion_depth, ga
     q = np.array(q_cmd, dtype=float)
     delta = np.asarray(wrench, dtype=float) - np.asarray(tare, dtype=float)
     torque_S, force_S = delta[:3], delta[3:]
-    torque_tip = torque_S - _cross(p_SE, force_S)
+    torque_tip = torque_S - cross3(p_SE, force_S)
     push = 0.0 if depth >= insertion_depth else gains.push_force
     step = gains.axial_gain * (push - force_S[2])
     slow = -gains.slow_zone < depth < gains.slow_depth
     limit = gains.contact_speed if slow else gains.max_speed
-    q[2] -= min(max(step, -limit), limit) * period
+    dz = min(max(step, -limit), limit) * period
+    if servo_stiffness is not None and force_S[2] > 0.5 * push:
+        bound = abs(push - force_S[2]) / servo_stiffness
+        dz = min(max(dz, -bound), bound)
+    q[2] -= dz
     q[0] += gains.lateral_gain * force_S[0] * period
     q[1] += gains.lateral_gain * force_S[1] * period
     q[3] += gains.tilt_gain * torque_tip[0] * period
@@ -179,8 +200,8 @@ def stage_strategy_step(q_cmd, tare, wrench, depth, *, p_SE, insertion_depth, ga
     return q
 
 
-def _cross(a, b) -> np.ndarray:
-    # np.cross costs tens of µs on 3-vectors; this runs every control step.
+def cross3(a, b) -> np.ndarray:
+    """a × b of two 3-vectors, (3,) (np.cross costs tens of µs on 3-vectors)."""
     return np.array(
         [a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]]
     )
@@ -271,6 +292,7 @@ def build_demo_diagram(
                 insertion_depth=scenario.insertion_depth,
                 period=scenario.control_period,
                 gains=gains or StageStrategyGains(),
+                servo_stiffness=scenario.robot.stage_kp_linear,
             )
         )
         builder.Connect(h.ports["wrench_sensor_measured"], strategy.get_input_port(0))
@@ -367,11 +389,20 @@ def _descent_profile(z0, z_end, fast, slow, zone, ramp, dt=1e-3):
     return np.array(t), np.array(z), np.array(v)
 
 
-def add_arm_strategy(builder, h: StationHandles, scenario: Scenario):
-    """Add the arm's built-in strategy (impedance controller + descent target).
+def add_arm_strategy(builder, h: StationHandles, scenario: Scenario, *, target=None):
+    """Add the arm's built-in strategy (impedance controller + a target source).
+
+    Args:
+        builder: the builder holding the station ``h``.
+        h: StationHandles (an arm station).
+        scenario: the Scenario (impedance gains, control period, depths).
+        target: the system that sets the controller's target: a LeafSystem
+            with output ports ``X_WE_desired`` (abstract RigidTransform) and
+            ``V_WE_desired`` (6, Drake order [ω; v], rad/s, m/s), not yet in
+            ``builder``; None = the built-in :class:`ArmDescentTarget`.
 
     Returns:
-        The ArmDescentTarget, whose outputs feed the controller.
+        The target system (added to ``builder``), whose outputs feed the controller.
     """
     from precise_insert.controllers.wiring import add_arm_controller
 
@@ -379,7 +410,7 @@ def add_arm_strategy(builder, h: StationHandles, scenario: Scenario):
     controller = add_arm_controller(
         builder=builder,
         station=h,
-        kind="impedance",
+        kind="joint_pd" if scenario.controller.arm_mode == "joint_pd" else "impedance",
         gains=gains,
         control_period=scenario.control_period,
         q_posture=h.q0,
@@ -388,8 +419,8 @@ def add_arm_strategy(builder, h: StationHandles, scenario: Scenario):
     # (S_z · overdrive) once the part bottoms out or jams.
     k_z = float(gains.stiffness[5][5])
     overdrive = ARM_PUSH_FORCE / k_z
-    target = builder.AddSystem(
-        ArmDescentTarget(
+    if target is None:
+        target = ArmDescentTarget(
             X_WH=h.X_WH,
             z0=scenario.robot.standoff,
             z_end=-(scenario.insertion_depth + overdrive),
@@ -397,7 +428,7 @@ def add_arm_strategy(builder, h: StationHandles, scenario: Scenario):
             slow_speed=ARM_INSERTION_SPEED,
             slow_zone=1e-3,
         )
-    )
+    builder.AddSystem(target)
     builder.Connect(target.GetOutputPort("X_WE_desired"), controller.GetInputPort("X_WE_desired"))
     builder.Connect(target.GetOutputPort("V_WE_desired"), controller.GetInputPort("V_WE_desired"))
     return target
@@ -408,8 +439,6 @@ ARM_PUSH_FORCE = 5.0
 #: Approach and in-hole speeds of the arm strategy's target, m/s.
 ARM_APPROACH_SPEED = 0.01
 ARM_INSERTION_SPEED = 0.004
-#: The monitor checks depth and force every this many plant steps.
-MONITOR_STRIDE = 10
 
 
 def run_insertion(
@@ -427,7 +456,7 @@ def run_insertion(
 
     The trajectory is logged at every plant step; the monitor that ends the
     run (inserted, force limit, non-finite state) looks every
-    ``MONITOR_STRIDE`` steps, so a run ends at most that many steps late.
+    ``run_monitor.MONITOR_STRIDE`` steps, so a run ends at most that many steps late.
 
     Args:
         scenario: validated scenario.
@@ -449,43 +478,21 @@ def run_insertion(
         scenario, seed=seed, meshcat=meshcat, gains=gains, initial_pose_error=initial_pose_error
     )
     simulator = Simulator(diagram)
-    X_WE_port, F_port = h.ports["X_WE"], h.ports["F_E_W_true"]
-    X_HW = h.X_WH.inverse()
-    state = {"inserted_at": None, "reason": "time_limit", "calls": 0}
-
-    def monitor(context):
-        state["calls"] += 1
-        if state["calls"] % MONITOR_STRIDE:
-            return EventStatus.Succeeded()
-        X_HE = X_HW @ X_WE_port.Eval(X_WE_port.get_system().GetMyContextFromRoot(context))
-        F = F_port.Eval(F_port.get_system().GetMyContextFromRoot(context))
-        if not (np.all(np.isfinite(F)) and np.all(np.isfinite(X_HE.translation()))):
-            state["reason"] = "non_finite"
-            return EventStatus.ReachedTermination(diagram, "non-finite state")
-        if np.linalg.norm(F[3:]) > force_limit:
-            state["reason"] = "force_limit"
-            return EventStatus.ReachedTermination(diagram, "force limit")
-        t = context.get_time()
-        if state["inserted_at"] is None and -X_HE.translation()[2] >= scenario.insertion_depth:
-            state["inserted_at"] = t
-        if stop_when_inserted and state["inserted_at"] is not None:
-            if t - state["inserted_at"] >= settle_time:
-                state["reason"] = "inserted"
-                return EventStatus.ReachedTermination(diagram, "inserted")
-        return EventStatus.Succeeded()
-
-    simulator.set_monitor(monitor)
-    simulator.Initialize()
-    start = time.perf_counter()
-    simulator.AdvanceTo(duration)
-    wall = time.perf_counter() - start
+    monitor = InsertionMonitor(
+        diagram=diagram,
+        handles=h,
+        insertion_depth=scenario.insertion_depth,
+        force_limit=force_limit,
+        settle_time=settle_time,
+        stop_when_inserted=stop_when_inserted,
+    )
+    wall = run_monitored(simulator, monitor, duration)
     root = simulator.get_context()
     t_end = root.get_time()
     t, X_HE = part_trajectory(h, loggers["plant_state"].FindLog(root))
     F = loggers["F_E_W_true"].FindLog(root).data().T
-    inserted = state["inserted_at"] is not None
-    if state["reason"] == "time_limit" and inserted:
-        state["reason"] = "inserted"
+    inserted = monitor.inserted_at is not None
+    reason = "inserted" if monitor.reason == "time_limit" and inserted else monitor.reason
     return InsertionRun(
         scenario=scenario.name,
         inserted=inserted,
@@ -494,7 +501,7 @@ def run_insertion(
         sim_time_s=float(t_end),
         wall_time_s=float(wall),
         real_time_factor=float(t_end / wall) if wall > 0 else float("inf"),
-        termination=state["reason"],
+        termination=reason,
         t=t,
         X_HE=X_HE,
         F_E_W=F,

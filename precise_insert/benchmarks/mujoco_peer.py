@@ -42,7 +42,7 @@ import numpy as np
 
 from precise_insert.benchmarks.sim import ProbeConfig, Trial, measure
 from precise_insert.scenarios import InitialPoseError, Scenario, sample_initial_pose_error
-from precise_insert.strategies import StageStrategyGains, _cross, stage_strategy_step
+from precise_insert.strategies import StageStrategyGains, cross3, stage_strategy_step
 
 SETTINGS = {
     "default": {"option": "", "solref": None},
@@ -394,7 +394,7 @@ def run_trial(
     travel = probe.travel(scenario.hole.clearance)
     ramp_time = probe.ramp_duration(scenario.hole.clearance)
     end_probe = probe.duration(scenario.hole.clearance)
-    start = time.perf_counter()
+    start, start_cpu = time.perf_counter(), time.process_time()
     while True:
         t = float(data.time)
         X_HE = _X_HE(data, peg_id)
@@ -440,8 +440,9 @@ def run_trial(
                 insertion_depth=scenario.insertion_depth,
                 gains=gains,
                 period=h,
+                servo_stiffness=scenario.robot.stage_kp_linear,
             )
-    wall = time.perf_counter() - start
+    wall, cpu = time.perf_counter() - start, time.process_time() - start_cpu
     return Trial(
         inserted=bool(inserted),
         termination=reason,
@@ -452,6 +453,7 @@ def run_trial(
         sim_time_s=float(data.time),
         wall_time_s=wall,
         build_time_s=build,
+        cpu_time_s=cpu,
     )
 
 
@@ -472,7 +474,7 @@ def _contact_wrench(model, data, peg_id: int) -> np.ndarray:
         f_W = frame.T @ local[:3]  # force on geom2 (by geom1)... sign below
         f_on_peg = f_W if b2 == peg_id else -f_W
         total[3:] += f_on_peg
-        total[:3] += _cross(con.pos - p_E, f_on_peg)
+        total[:3] += cross3(con.pos - p_E, f_on_peg)
     return total
 
 

@@ -38,6 +38,17 @@ from precise_insert.scenarios import Scenario, apply_overrides, make_scenario, p
 
 REFERENCE = "round_peg_20um"
 
+#: ``--set`` assignments that restore the defaults every preset had before
+#: issue 14 (1 ms plant step and control period, the "primitive" contact
+#: geometry, the arm's torque-level impedance law): the "before" rows of
+#: ``--baseline-defaults`` (here and in ``bench env``).
+BASELINE_OVERRIDES = [
+    "time_step=0.001",
+    "control_period=0.001",
+    "contact.model=primitive",
+    "controller.arm_mode=torque",
+]
+
 #: Sweeps around the ``round_peg_20um`` preset (peg hint 0.5 mm, modulus 5e9 Pa,
 #: hydroelastic margin 10 µm, 64-sided hole): (label, --set list), one change
 #: per row, then the older defaults (5e8 Pa, no margin) for comparison.
@@ -223,6 +234,8 @@ class Trial:
         sim_time_s, wall_time_s: simulated and wall time of the simulation
             loops (AdvanceTo; strategy, controller and probe included), s.
         build_time_s: wall time to build the diagrams, s.
+        cpu_time_s: CPU time of this process during the simulation loops, s
+            (steadier than wall time on a shared machine).
     """
 
     inserted: bool
@@ -234,6 +247,7 @@ class Trial:
     sim_time_s: float
     wall_time_s: float
     build_time_s: float
+    cpu_time_s: float = float("nan")
 
 
 @dataclass
@@ -248,6 +262,7 @@ class _Phase:
     reason: str
     wall_time_s: float
     build_time_s: float
+    cpu_time_s: float = 0.0
 
     def logs(self, since: float = -math.inf):
         """(t (N,), X_HE (N, 4, 4), F_E_W (N, 6)) of the samples after ``since`` s."""
@@ -267,9 +282,9 @@ def _insertion_phase(
     simulated until the part has been ``insertion_depth`` deep for
     ``settle_time`` ("settled"), or a time/force limit or a non-finite state."""
     from pydrake.systems.analysis import Simulator
-    from pydrake.systems.framework import EventStatus
 
-    from precise_insert.strategies import MONITOR_STRIDE, build_demo_diagram
+    from precise_insert.run_monitor import MONITOR_STRIDE, InsertionMonitor, run_monitored
+    from precise_insert.strategies import build_demo_diagram
 
     t0 = time.perf_counter()
     diagram, h, strategy, loggers = build_demo_diagram(
@@ -277,60 +292,27 @@ def _insertion_phase(
     )
     simulator = Simulator(diagram)
     build = time.perf_counter() - t0
-    X_port, F_port = h.ports["X_WE"], h.ports["F_E_W_true"]
-    X_HW = h.X_WH.inverse()
-    state = {"calls": 0, "inserted_at": None, "reason": "time_limit"}
-
-    def stop(reason):
-        state["reason"] = reason
-        return EventStatus.ReachedTermination(diagram, reason)
-
-    def monitor(root):
-        state["calls"] += 1
-        if state["calls"] % MONITOR_STRIDE:
-            return EventStatus.Succeeded()
-        X_HE = (X_HW @ X_port.Eval(X_port.get_system().GetMyContextFromRoot(root))).GetAsMatrix4()
-        F = F_port.Eval(F_port.get_system().GetMyContextFromRoot(root))
-        if not (np.all(np.isfinite(X_HE)) and np.all(np.isfinite(F))):
-            return stop("non_finite")
-        if np.linalg.norm(F[3:]) > force_limit:
-            return stop("force_limit")
-        t = root.get_time()
-        if state["inserted_at"] is None and -X_HE[2, 3] >= scenario.insertion_depth:
-            state["inserted_at"] = t
-        if state["inserted_at"] is not None:
-            done = t - state["inserted_at"] >= settle_time
-            return stop("settled") if done else EventStatus.Succeeded()
-        return stop("time_limit") if t >= duration else EventStatus.Succeeded()
-
-    simulator.set_monitor(monitor)
-    simulator.Initialize()
-    t0 = time.perf_counter()
-    simulator.AdvanceTo(duration + settle_time + 2 * MONITOR_STRIDE * scenario.time_step)
-    wall = time.perf_counter() - t0
-    return _Phase(diagram, h, simulator, strategy, loggers, state["reason"], wall, build)
+    monitor = InsertionMonitor(
+        diagram=diagram,
+        handles=h,
+        insertion_depth=scenario.insertion_depth,
+        force_limit=force_limit,
+        settle_time=settle_time,
+        settled_reason="settled",
+        time_limit=duration,
+    )
+    end = duration + settle_time + 2 * MONITOR_STRIDE * scenario.time_step
+    c0 = time.process_time()
+    wall = run_monitored(simulator, monitor, end)
+    cpu = time.process_time() - c0
+    return _Phase(diagram, h, simulator, strategy, loggers, monitor.reason, wall, build, cpu)
 
 
-#: Name the impedance controller gives itself (CartesianImpedanceController).
-_CONTROLLER = "cartesian_impedance_controller"
-
-
-def _replace_arm_target(builder, h, scenario: Scenario, probe_system) -> None:
-    """The demo's arm strategy (``strategies.add_arm_strategy``: the same
-    controller and gains) with its descent target replaced by ``probe_system``,
-    whose output ports carry the target's port names."""
-    from precise_insert.strategies import add_arm_strategy
-
-    target = add_arm_strategy(builder, h, scenario)
-    fed = [
-        (dst, index, src.get_output_port(out).get_name())
-        for (dst, index), (src, out) in builder.connection_map().items()
-        if src is target
-    ]
-    builder.RemoveSystem(target)
-    builder.AddNamedSystem("lateral_probe", probe_system)
-    for dst, index, name in fed:
-        builder.Connect(probe_system.GetOutputPort(name), dst.get_input_port(index))
+#: Name the arm strategy's impedance controller gives itself, per controller.arm_mode.
+_CONTROLLERS = {
+    "torque": "cartesian_impedance_controller",
+    "joint_pd": "joint_pd_impedance_controller",
+}
 
 
 def _copy_state(src_system, src_root, dst_system, dst_root) -> None:
@@ -378,11 +360,13 @@ def _probe_phase(scenario: Scenario, first: _Phase, probe: ProbeConfig) -> _Phas
         source = builder.AddNamedSystem("lateral_probe", StageLateralProbe(q_frozen=q, **ramp))
         builder.Connect(source.get_output_port(), h.ports["stage_position_commanded"])
     else:
+        from precise_insert.strategies import add_arm_strategy
+
         X = first.strategy.GetOutputPort("X_WE_desired").Eval(strategy_context)
-        _replace_arm_target(
-            builder, h, scenario, ArmLateralProbe(X_WE_frozen=X, X_WH=h.X_WH, **ramp)
-        )
-        carried.append(_CONTROLLER)
+        probe_target = ArmLateralProbe(X_WE_frozen=X, X_WH=h.X_WH, **ramp)
+        probe_target.set_name("lateral_probe")
+        add_arm_strategy(builder, h, scenario, target=probe_target)
+        carried.append(_CONTROLLERS[scenario.controller.arm_mode])
     period = scenario.time_step  # the demo's loggers sample every plant step too
     loggers = {
         "plant_state": LogVectorOutput(h.plant.get_state_output_port(), builder, period),
@@ -401,10 +385,10 @@ def _probe_phase(scenario: Scenario, first: _Phase, probe: ProbeConfig) -> _Phas
         )
     simulator.Initialize()
     build = time.perf_counter() - t0
-    t0 = time.perf_counter()
+    t0, c0 = time.perf_counter(), time.process_time()
     simulator.AdvanceTo(t_switch + probe.duration(clearance))
-    wall = time.perf_counter() - t0
-    return _Phase(diagram, h, simulator, None, loggers, "probed", wall, build)
+    wall, cpu = time.perf_counter() - t0, time.process_time() - c0
+    return _Phase(diagram, h, simulator, None, loggers, "probed", wall, build, cpu)
 
 
 def run_trial(
@@ -480,6 +464,7 @@ def run_trial(
         sim_time_s=float(phases[-1].simulator.get_context().get_time()),
         wall_time_s=float(sum(p.wall_time_s for p in phases)),
         build_time_s=float(sum(p.build_time_s for p in phases)),
+        cpu_time_s=float(sum(p.cpu_time_s for p in phases)),
     )
 
 
@@ -502,6 +487,8 @@ def measure(scenario: Scenario, trial, *, name: str, engine: str) -> dict:
     sides = 4 if scenario.peg.shape == "square" else scenario.hole.num_sides
     forces = np.linalg.norm(trial.F_E_W[:, 3:], axis=1) if len(trial.F_E_W) else np.zeros(1)
     rtf = trial.sim_time_s / trial.wall_time_s if trial.wall_time_s > 0 else float("inf")
+    cpu = getattr(trial, "cpu_time_s", float("nan"))
+    cpu_rtf = trial.sim_time_s / cpu if cpu > 0 else float("nan")
     return {
         "name": name,
         "engine": engine,
@@ -516,6 +503,7 @@ def measure(scenario: Scenario, trial, *, name: str, engine: str) -> dict:
         "max_penetration_m": pen.max_penetration_m,
         "penetration_over_clearance": pen.max_penetration_m / abs(clearance),
         "real_time_factor": float(rtf),
+        "cpu_real_time_factor": float(cpu_rtf),
         "inserted": bool(trial.inserted),
         "termination": trial.termination,
         "depth_m": float(-trial.X_HE[-1, 2, 3]) if len(trial.X_HE) else 0.0,
@@ -523,6 +511,10 @@ def measure(scenario: Scenario, trial, *, name: str, engine: str) -> dict:
         "sim_time_s": float(trial.sim_time_s),
         "wall_time_s": float(trial.wall_time_s),
         "time_step_s": float(scenario.time_step),
+        "plant_time_step_s": float(scenario.time_step),
+        "control_period_s": float(scenario.control_period),
+        "contact_model": scenario.contact.model,
+        "arm_mode": scenario.controller.arm_mode if scenario.robot.kind == "arm" else None,
         "seed": int(scenario.seed),
     }
 
@@ -634,6 +626,12 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         default=ProbeConfig.travel_factor,
         help="lateral probe step in units of the clearance (default 3)",
     )
+    parser.add_argument(
+        "--baseline-defaults",
+        action="store_true",
+        help="run every scenario twice, side by side: '/before' with the pre-issue-14 "
+        "defaults (--set " + " ".join(BASELINE_OVERRIDES) + ") and '/after' as given",
+    )
 
 
 def _selected(args, scenario: Scenario) -> list[Scenario]:
@@ -655,17 +653,59 @@ def _selected(args, scenario: Scenario) -> list[Scenario]:
     return chosen
 
 
+def _bench_rows(scenario: Scenario, probe: ProbeConfig, baseline: bool) -> list[dict]:
+    """One row, or with ``baseline`` the "/before" (BASELINE_OVERRIDES) and "/after" rows."""
+    if not baseline:
+        return [bench_drake(scenario, probe=probe)]
+    before = apply_overrides(scenario, BASELINE_OVERRIDES)
+    rows = [
+        bench_drake(before, name=f"{scenario.name}/before", probe=probe),
+        bench_drake(scenario, name=f"{scenario.name}/after", probe=probe),
+    ]
+    for row, variant in zip(rows, ("before", "after"), strict=True):
+        row["variant"] = variant
+    return rows
+
+
+def _is_reference(row: dict) -> bool:
+    return row.get("engine") == "drake" and row["name"].split("/")[0] == REFERENCE
+
+
+def add_peer_ratio(rows: list[dict]) -> None:
+    """Give each Drake ``round_peg_20um`` row ``drake_over_peer_rtf``: its RTF over
+    that of the first peer row (MuJoCo defaults), and ``drake_over_peer_rtf_by_peer``
+    (peer row name -> ratio); also the CPU-time ratios. Rows are changed in place."""
+    peers = [r for r in rows if r.get("engine") not in (None, "drake") and "error" not in r]
+    if not peers:
+        return
+    for row in rows:
+        if not _is_reference(row) or "error" in row:
+            continue
+        ratios = {p["name"]: row["real_time_factor"] / p["real_time_factor"] for p in peers}
+        row["drake_over_peer_rtf"] = ratios[peers[0]["name"]]
+        row["drake_over_peer_rtf_by_peer"] = ratios
+        peer_cpu = peers[0].get("cpu_real_time_factor", float("nan"))
+        row["drake_over_peer_cpu_rtf"] = row.get("cpu_real_time_factor", math.nan) / peer_cpu
+
+
 def run(args: argparse.Namespace, scenario: Scenario) -> dict:
     """Run the benchmark; returns ``{"machine", "scenarios", ["sweep"]}``."""
     probe = ProbeConfig(travel_factor=args.travel_factor).validate()
-    rows = [bench_drake(s, probe=probe) for s in _selected(args, scenario)]
+    baseline = bool(getattr(args, "baseline_defaults", False))
+    chosen = _selected(args, scenario)
+    rows = [row for s in chosen for row in _bench_rows(s, probe, baseline)]
     reference = make_scenario(REFERENCE)
     if args.seed is not None:
         reference.seed = args.seed
     if args.peer == "mujoco":
         from precise_insert.benchmarks import mujoco_peer
 
-        rows += mujoco_peer.bench_rows(reference, probe=probe)
+        if not any(_is_reference(r) for r in rows):
+            rows += _bench_rows(reference, probe, baseline)
+        # the peer keeps its own 1 ms step (MuJoCo's defaults, the number to beat)
+        peer_scene = apply_overrides(reference, BASELINE_OVERRIDES)
+        rows += mujoco_peer.bench_rows(peer_scene, probe=probe)
+        add_peer_ratio(rows)
     result = {"machine": machine_info(), "scenarios": rows}
     if args.sweep:
         result["sweep"] = [
@@ -695,7 +735,8 @@ def format_human(result: dict) -> str:
     """The rows as a fixed-width table (µm for lengths)."""
     head = (
         f"{'scenario':34s} {'engine':7s} {'clear µm':>8s} {'facet µm':>8s} "
-        f"{'travel µm':>9s} {'pen µm':>7s} {'RTF':>6s} {'zero-err':>8s}  inserted"
+        f"{'travel µm':>9s} {'pen µm':>7s} {'h ms':>5s} {'RTF':>6s} {'cpuRTF':>6s} "
+        f"{'zero-err':>8s}  inserted"
     )
     lines = [f"machine: {result['machine']['nproc']} × {result['machine']['cpu_model']}", head]
     for row in result["scenarios"] + result.get("sweep", []):
@@ -705,7 +746,12 @@ def format_human(result: dict) -> str:
         lines.append(
             f"{row['name']:34s} {row['engine']:7s} {_fmt(row['clearance_m'], 1e6):>8s} "
             f"{_fmt(row['facet_error_m'], 1e6):>8s} {_fmt(row['lateral_travel_m'], 1e6):>9s} "
-            f"{_fmt(row['max_penetration_m'], 1e6):>7s} {row['real_time_factor']:6.2f} "
+            f"{_fmt(row['max_penetration_m'], 1e6):>7s} "
+            f"{_fmt(row.get('plant_time_step_s'), 1e3):>5s} {row['real_time_factor']:6.2f} "
+            f"{row.get('cpu_real_time_factor', math.nan):6.2f} "
             f"{_zero(row):>8s}  {row['inserted']} ({row['termination']})"
         )
+        if "drake_over_peer_rtf" in row:
+            ratio = row["drake_over_peer_rtf"]
+            lines.append(f"{'':34s} Drake / MuJoCo (defaults) RTF: {ratio:.3f}")
     return "\n".join(lines)

@@ -14,7 +14,7 @@ period), so no Python runs between controller ticks except the controllers.
 """
 
 import copy
-import math
+import os
 from collections.abc import Callable
 from dataclasses import dataclass, field
 
@@ -23,11 +23,17 @@ from pydrake.math import RigidTransform
 from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import Context, DiagramBuilder, InputPort
 
-from precise_insert.envs.wrench import WrenchSource, add_wrench_source, reset_wrench_source
+from precise_insert.controllers.wiring import ControllerWiring
+from precise_insert.estimation.wrench_source import (
+    WrenchSource,
+    add_wrench_source,
+    reset_wrench_source,
+)
 from precise_insert.scenarios import (
     InitialPoseError,
     Scenario,
     apply_overrides,
+    load_scenario,
     make_scenario,
     sample_initial_pose_error,
 )
@@ -39,17 +45,36 @@ from precise_insert.station import (
 )
 
 
-def load_env_scenario(
-    name: str, overrides: list[str], field_name: str = "env.scenario"
-) -> Scenario:
-    """The preset ``name`` with ``dotted.key=value`` overrides, validated.
+def load_env_scenario(source, overrides: list[str], field_name: str = "env.scenario") -> Scenario:
+    """The scenario of an env config, with ``dotted.key=value`` overrides, validated.
+
+    Args:
+        source: a preset name, the path of a scenario YAML file (a string
+            ending in ``.yaml``/``.yml``, or an ``os.PathLike``), or a
+            Scenario (copied, never mutated).
+        overrides: ``dotted.key=value`` assignments applied on top.
+        field_name: the config field named in errors.
 
     Raises:
-        ValueError: unknown preset (naming ``field_name``) or a bad override.
+        ValueError: unknown preset or unreadable file (naming ``field_name``),
+            or a bad override.
     """
-    if not isinstance(name, str) or not name:
-        raise ValueError(f"{field_name} must be a preset name, got {name!r}")
-    scenario = make_scenario(name)
+    if isinstance(source, Scenario):
+        scenario = copy.deepcopy(source).validate()
+    elif isinstance(source, os.PathLike) or (
+        isinstance(source, str) and source.endswith((".yaml", ".yml"))
+    ):
+        try:
+            scenario = load_scenario(source)
+        except ValueError as err:
+            raise ValueError(f"{field_name}: {err}") from None
+    elif isinstance(source, str) and source:
+        scenario = make_scenario(source)
+    else:
+        raise ValueError(
+            f"{field_name} must be a preset name, a scenario YAML file or a Scenario, "
+            f"got {source!r}"
+        )
     if overrides:
         scenario = apply_overrides(scenario, list(overrides))
     return scenario
@@ -187,22 +212,23 @@ class StationSim:
 def build_station_sim(
     *,
     scenario: Scenario,
-    add_controller: Callable[[DiagramBuilder, StationHandles, Scenario], tuple],
+    add_controller: Callable[[DiagramBuilder, StationHandles, Scenario], ControllerWiring],
 ) -> StationSim:
     """Build station + controller + wrench source into one diagram with a Simulator.
 
     Args:
         scenario: validated Scenario (copied; not mutated).
-        add_controller: ``f(builder, handles, scenario) -> (controller,
-            inputs, connect_wrench, reset_hooks)``; ``inputs`` maps export
-            names to controller input ports to export, ``connect_wrench`` is
-            an input port to feed with the wrench source (or None), and
-            ``reset_hooks`` run on every reset.
+        add_controller: an env adder of :mod:`precise_insert.controllers.wiring`,
+            ``f(builder, handles, scenario) -> ControllerWiring``; its inputs
+            are exported by name, its ``wrench_input`` is fed with the wrench
+            source, and its ``reset_hooks`` run on every reset.
     """
     scenario = copy.deepcopy(scenario).validate()
     builder = DiagramBuilder()
     handles = add_insertion_station(builder=builder, scenario=scenario)
-    controller, inputs, wrench_input, hooks = add_controller(builder, handles, scenario)
+    wiring = add_controller(builder, handles, scenario)
+    controller, inputs, wrench_input = wiring.controller, wiring.inputs, wiring.wrench_input
+    hooks = wiring.reset_hooks
     torque = None
     if handles.robot_kind == "arm":
         torque = controller.GetOutputPort("arm_torque_commanded")
@@ -241,9 +267,3 @@ def policy_period(policy_hz: float, scenario: Scenario, field_name: str) -> floa
             f"({1.0 / scenario.control_period!r} Hz)"
         )
     return round(ratio) * scenario.control_period
-
-
-def lateral_distance(X_HE: RigidTransform) -> float:
-    """Distance of the tip from the hole axis in H's xy plane, m."""
-    p = X_HE.translation()
-    return math.hypot(p[0], p[1])

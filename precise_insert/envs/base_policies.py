@@ -15,7 +15,7 @@ applies base + residual by fixing the controller inputs for one policy period.
   (a numeric Parameter). The base action reported is a_ct − P_t at the
   policy step, in units of the residual limit.
 - :class:`GmrBase` (seed 001): the stage target moves by a_in + residual per
-  step, a_in = Π(s) from a fitted :class:`~precise_insert.learning.gmm_gmr.GmrPolicy`
+  step, a_in = Π(s) from a fitted :class:`~precise_insert.policies.gmr.GmrPolicy`
   with s = [f_x, f_y, f_z], the force of the observed contact wrench on the
   part in W (N), and a = [d_x, d_y, d_z], the stage target increment (m);
   the stage admittance controller tracks the target compliantly.
@@ -29,8 +29,9 @@ import numpy as np
 from pydrake.math import RigidTransform
 
 from precise_insert.configs.envs import InsertionEnvConfig
-from precise_insert.envs import _wiring
+from precise_insert.controllers import wiring
 from precise_insert.envs._core import StationSim
+from precise_insert.policies.gmr import GmrPolicy
 
 
 class _Base:
@@ -74,7 +75,7 @@ class _Base:
 class BlendBase(_Base):
     """Seed 002's decaying nominal controller over Cartesian impedance (arm)."""
 
-    add_controller = staticmethod(_wiring.add_blend_impedance)
+    add_controller = staticmethod(wiring.add_blend_impedance)
 
     def __init__(self, cfg: InsertionEnvConfig, scenario) -> None:
         self._blend = scenario.controller.blend.validate()
@@ -84,7 +85,7 @@ class BlendBase(_Base):
     @staticmethod
     def _system(sim: StationSim):
         """(DecayingBlend, its context) in the env diagram."""
-        blend = sim.diagram.GetSubsystemByName(_wiring.BLEND_NAME)
+        blend = sim.diagram.GetSubsystemByName(wiring.BLEND_NAME)
         return blend, blend.GetMyMutableContextFromRoot(sim.context)
 
     def reset(self, sim, rng, q0):
@@ -114,7 +115,7 @@ class BlendBase(_Base):
 class HybridBase(_Base):
     """Seed 004's constant force + hybrid force/impedance controller (arm)."""
 
-    add_controller = staticmethod(_wiring.add_hybrid)
+    add_controller = staticmethod(wiring.add_hybrid)
 
     def __init__(self, cfg: InsertionEnvConfig, scenario) -> None:
         gains = scenario.controller.hybrid
@@ -138,11 +139,9 @@ class HybridBase(_Base):
 class GmrBase(_Base):
     """Seed 001's GMM/GMR initial policy of stage steps over the stage admittance."""
 
-    add_controller = staticmethod(_wiring.add_admittance)
+    add_controller = staticmethod(wiring.add_admittance)
 
     def __init__(self, cfg: InsertionEnvConfig, scenario, policy) -> None:
-        from precise_insert.learning.gmm_gmr import GmrPolicy
-
         if policy is None:
             if not cfg.gmr_policy_path:
                 raise ValueError(

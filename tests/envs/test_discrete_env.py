@@ -8,7 +8,7 @@ from gymnasium.utils.env_checker import check_env
 
 from precise_insert.configs.envs import DiscreteEnvConfig
 from precise_insert.envs.discrete import DiscreteInsertionEnv
-from precise_insert.learning.rewards import log_ratio_force_reward
+from precise_insert.rewards import log_ratio_force_reward
 
 
 @pytest.fixture(scope="module")
@@ -77,7 +77,7 @@ def test_bad_action_rejected(env):
 def test_straight_pushing_inserts():
     # Aligned start: with micro_peg's stiff contact, a peg tilted by the preset's
     # ≤ 1° in the 5 µm gap jams under straight pushing (as a real one would);
-    # the tilt-correcting demonstrator handles that case (tests/learning).
+    # the tilt-correcting demonstrator handles that case (tests/demos).
     aligned = ["pose_error.position_xy=0", "pose_error.tilt=0", "pose_error.yaw=0"]
     env = DiscreteInsertionEnv(
         DiscreteEnvConfig(max_episode_steps=80, force_limit=30.0, scenario_overrides=aligned)
