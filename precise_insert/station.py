@@ -381,7 +381,7 @@ def _add_ports(builder: DiagramBuilder, h: StationHandles, sensor_joint: JointIn
 
     sensor = builder.AddSystem(_SensorWrench(sensor_joint, _R_S_PART[kind]))
     builder.Connect(plant.get_reaction_forces_output_port(), sensor.get_input_port())
-    ports["wrench_sensor_measured"] = sensor.get_output_port()
+    ports["wrench_sensor_true"] = sensor.get_output_port()
 
     body = h.frame_E.body().index()
     kin = builder.AddSystem(_PartKinematics(body, h.X_WH))
@@ -427,7 +427,7 @@ class _SensorWrench(LeafSystem):
         self._joint = int(joint_index)
         self._R_SJc = R_SJc.matrix()
         self.DeclareAbstractInputPort("reaction_forces", _abstract_spatial_forces())
-        self.DeclareVectorOutputPort("wrench_sensor_measured", 6, self._calc_wrench)
+        self.DeclareVectorOutputPort("wrench_sensor_true", 6, self._calc_wrench)
 
     def _calc_wrench(self, context, output):
         forces = self.get_input_port().Eval(context)

@@ -77,7 +77,7 @@ class StageForceGuidedInsertion(LeafSystem):
 
         name: StageForceGuidedInsertion
         input_ports:
-        - wrench_sensor_measured
+        - wrench_sensor_true
         - X_WE
         output_ports:
         - stage_position_commanded
@@ -119,7 +119,7 @@ class StageForceGuidedInsertion(LeafSystem):
         self._period = period
         initial = np.concatenate([np.asarray(q0, float), np.zeros(6), [0.0]])
         self._state = self.DeclareDiscreteState(BasicVector(initial))
-        self.DeclareVectorInputPort("wrench_sensor_measured", 6)
+        self.DeclareVectorInputPort("wrench_sensor_true", 6)
         self.DeclareAbstractInputPort("X_WE", _rigid_transform_value())
         self.DeclarePeriodicDiscreteUpdateEvent(period, 0.0, self._update)
         self.DeclareVectorOutputPort(
@@ -295,7 +295,7 @@ def build_demo_diagram(
                 servo_stiffness=scenario.robot.stage_kp_linear,
             )
         )
-        builder.Connect(h.ports["wrench_sensor_measured"], strategy.get_input_port(0))
+        builder.Connect(h.ports["wrench_sensor_true"], strategy.get_input_port(0))
         builder.Connect(h.ports["X_WE"], strategy.get_input_port(1))
         builder.Connect(strategy.get_output_port(), h.ports["stage_position_commanded"])
     loggers = {}

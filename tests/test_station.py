@@ -9,7 +9,7 @@ from precise_insert.station import make_insertion_station
 
 PORTS_OUT = (
     "robot_state_measured",
-    "wrench_sensor_measured",
+    "wrench_sensor_true",
     "X_WE",
     "V_WE",
     "X_WH",
@@ -69,7 +69,7 @@ def test_sensor_reads_part_weight_in_sensor_frame(name):
     plant_context = plant.GetMyContextFromRoot(context)
     peg = plant.GetBodyByName("peg")
     weight = peg.get_mass(plant_context) * 9.81
-    wrench = station.GetOutputPort("wrench_sensor_measured").Eval(context)
+    wrench = station.GetOutputPort("wrench_sensor_true").Eval(context)
     frame_S = plant.GetFrameByName("ft_sensor")
     R_WS = frame_S.CalcPoseInWorld(plant_context).rotation()
     f_W = R_WS @ wrench[3:]

@@ -147,7 +147,7 @@ def run_validation(
         observers[name] = obs
     sensor = builder.AddSystem(FTSensorModel(est.sensor, seed=seed))
     lowpass = builder.AddSystem(ButterworthLowpass(est.lowpass, size=6))
-    builder.Connect(h.ports["wrench_sensor_measured"], sensor.get_input_port())
+    builder.Connect(h.ports["wrench_sensor_true"], sensor.get_input_port())
     builder.Connect(sensor.GetOutputPort("wrench_sensor_measured"), lowpass.get_input_port())
     logs = {
         "truth": LogVectorOutput(h.ports["F_E_W_true"], builder, period),

@@ -7,7 +7,7 @@ force on the part, about Eo, expressed in W, Drake order [τ; f] (N·m, N), for
 the scenario's ``estimation.wrench_source``:
 
 - "true": the station's ``F_E_W_true``;
-- "sensed": ``wrench_sensor_measured`` → :class:`FTSensorModel` →
+- "sensed": ``wrench_sensor_true`` → :class:`FTSensorModel` →
   :class:`ButterworthLowpass` → :class:`SensedContactWrench` (re-expressed in
   W, shifted to Eo, the part's weight removed analytically);
 - "estimated": :class:`EkfContactWrenchObserver` on the robot state and the
@@ -85,7 +85,7 @@ def add_wrench_source(
                 gravity_W=plant.gravity_field().gravity_vector(),
             )
         )
-        builder.Connect(station.ports["wrench_sensor_measured"], sensor.get_input_port())
+        builder.Connect(station.ports["wrench_sensor_true"], sensor.get_input_port())
         builder.Connect(sensor.GetOutputPort("wrench_sensor_measured"), lowpass.get_input_port())
         builder.Connect(lowpass.get_output_port(), convert.GetInputPort("wrench_sensor_estimated"))
         builder.Connect(station.ports["X_WE"], convert.GetInputPort("X_WE"))
