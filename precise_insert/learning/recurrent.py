@@ -1,0 +1,215 @@
+"""Recurrent (LSTM) actor and critic over observation windows, for seed 002's recurrent TD3.
+
+Seed 002 states the networks as "an RNN of size (200, 100, 40, 200, 100), 40
+the number of LSTM units, the rest fully connected hidden layers", built with
+TF-Agents. These are TF-Agents' defaults: the actor is
+``obs → FC 200 → FC 100 → LSTM 40 → FC 200 → FC 100 → action``; the critic
+embeds the observation (FC 200) and the action (FC 200), joins them (FC 100),
+runs the LSTM (40) and an output head (FC 200 → FC 100 → Q).
+
+Input contract (both networks):
+
+* ``obs``: float tensor (B, L, obs_dim), a window of the L latest
+  observations, oldest first; the last entry is the current observation.
+* ``mask``: bool tensor (B, L), True for real steps. Steps before the
+  episode's start are padding: the real steps form a suffix of the window
+  (False…False True…True) that includes the last entry.
+* ``action`` (critic only): float tensor (B, act_dim), the action taken at the
+  current (last) step.
+
+The LSTM starts from a zero state at the first real step; padded steps are
+excluded (packed sequences), so their content cannot change the output, and
+their gradient is zero. Reading chosen for the critic: TF-Agents feeds the
+action of every window step into the joint layer; the agreed contract gives
+only the current action, so the critic embeds the observation history with
+the LSTM and joins the current action after it (FC 200 on the action, then
+the joint FC 100 and the head). Past actions, where wanted, can be part of
+the observation window (obs_dim then includes the previous action).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import torch
+from torch import nn
+from torch.nn.utils.rnn import pack_padded_sequence
+
+
+@dataclass(frozen=True)
+class RecurrentSizes:
+    """Layer widths: FC layers before the LSTM, LSTM units, FC layers after it.
+
+    Defaults are seed 002's (200, 100, 40, 200, 100). For the critic
+    ``input_fc[0]`` is the width of the observation and action embeddings and
+    ``input_fc[1:]`` the joint layers.
+    """
+
+    input_fc: tuple[int, ...] = (200, 100)
+    lstm: int = 40
+    output_fc: tuple[int, ...] = (200, 100)
+
+    def __post_init__(self) -> None:
+        widths = (*self.input_fc, self.lstm, *self.output_fc)
+        if not self.input_fc or any(
+            isinstance(w, bool) or not isinstance(w, int) or w < 1 for w in widths
+        ):
+            raise ValueError(
+                f"layer widths must be positive ints with at least one input layer, got {self!r}"
+            )
+
+
+def _mlp(widths: list[int], *, last_activation: bool = True) -> nn.Sequential:
+    layers: list[nn.Module] = []
+    for i, (a, b) in enumerate(zip(widths[:-1], widths[1:], strict=True)):
+        layers.append(nn.Linear(a, b))
+        if last_activation or i < len(widths) - 2:
+            layers.append(nn.ReLU())
+    return nn.Sequential(*layers)
+
+
+def check_window(obs: torch.Tensor, mask: torch.Tensor, obs_dim: int) -> torch.Tensor:
+    """Validate an observation window and its mask; return the real-step counts (B,)."""
+    if not isinstance(obs, torch.Tensor) or obs.dim() != 3 or obs.shape[2] != obs_dim:
+        shape = tuple(obs.shape) if isinstance(obs, torch.Tensor) else type(obs)
+        raise ValueError(f"obs must be a tensor of shape (B, L, {obs_dim}), got {shape}")
+    if not isinstance(mask, torch.Tensor) or mask.dtype != torch.bool:
+        raise TypeError(f"mask must be a bool tensor, got {getattr(mask, 'dtype', type(mask))}")
+    if tuple(mask.shape) != tuple(obs.shape[:2]):
+        raise ValueError(f"mask must have shape {tuple(obs.shape[:2])}, got {tuple(mask.shape)}")
+    if not bool(mask[:, -1].all()):
+        bad = torch.nonzero(~mask[:, -1]).flatten()[:5].tolist()
+        raise ValueError(f"mask must be True at the last (current) step; rows {bad} are not")
+    if bool((mask[:, 1:].int() < mask[:, :-1].int()).any()):
+        raise ValueError("mask must be False...False True...True (padding only before the start)")
+    if not bool(torch.isfinite(obs[mask]).all()):
+        raise ValueError("obs holds NaN or inf at real (unmasked) steps")
+    return mask.sum(dim=1)
+
+
+def _left_align(x: torch.Tensor, lengths: torch.Tensor) -> torch.Tensor:
+    """Move each row's real suffix to the front and zero the rest (B, L, D)."""
+    L = x.shape[1]
+    if bool((lengths == L).all()):
+        return x
+    steps = torch.arange(L, device=x.device).unsqueeze(0)
+    src = (steps + (L - lengths).unsqueeze(1)).clamp(max=L - 1)
+    aligned = torch.gather(x, 1, src.unsqueeze(2).expand(-1, -1, x.shape[2]))
+    return torch.where((steps < lengths.unsqueeze(1)).unsqueeze(2), aligned, 0.0)
+
+
+class _LstmSummary(nn.Module):
+    """LSTM from a zero state over the real steps; returns the last hidden state (B, H)."""
+
+    def __init__(self, in_dim: int, hidden: int) -> None:
+        super().__init__()
+        self.lstm = nn.LSTM(in_dim, hidden, batch_first=True)
+
+    def forward(self, x: torch.Tensor, lengths: torch.Tensor) -> torch.Tensor:
+        if bool((lengths == x.shape[1]).all()):  # no padding: plain run, same result
+            _, (h_n, _) = self.lstm(x)
+            return h_n[-1]
+        packed = pack_padded_sequence(x, lengths.cpu(), batch_first=True, enforce_sorted=False)
+        _, (h_n, _) = self.lstm(packed)
+        return h_n[-1]
+
+
+class RecurrentActor(nn.Module):
+    """Deterministic LSTM policy over an observation window.
+
+    Args:
+        obs_dim: observation size.
+        act_dim: action size.
+        sizes: layer widths (default seed 002's).
+        action_scale: the output is ``action_scale · tanh(·)``, so each
+            component lies in [−action_scale, action_scale] (the action unit).
+
+    ``forward(obs (B, L, obs_dim), mask (B, L) bool) -> action (B, act_dim)``.
+    """
+
+    def __init__(
+        self, obs_dim: int, act_dim: int, sizes: RecurrentSizes | None = None,
+        action_scale: float = 1.0,
+    ) -> None:
+        super().__init__()
+        sizes = RecurrentSizes() if sizes is None else sizes
+        if obs_dim < 1 or act_dim < 1:
+            raise ValueError(f"obs_dim and act_dim must be >= 1, got {obs_dim!r}, {act_dim!r}")
+        if not action_scale > 0.0:
+            raise ValueError(f"action_scale must be > 0, got {action_scale!r}")
+        self.obs_dim, self.act_dim, self.action_scale = obs_dim, act_dim, float(action_scale)
+        self.input_fc = _mlp([obs_dim, *sizes.input_fc])
+        self.memory = _LstmSummary(sizes.input_fc[-1], sizes.lstm)
+        self.head = _mlp([sizes.lstm, *sizes.output_fc, act_dim], last_activation=False)
+
+    def forward(self, obs: torch.Tensor, mask: torch.Tensor) -> torch.Tensor:
+        lengths = check_window(obs, mask, self.obs_dim)
+        x = self.input_fc(_left_align(obs, lengths))
+        return self.action_scale * torch.tanh(self.head(self.memory(x, lengths)))
+
+
+class RecurrentCritic(nn.Module):
+    """LSTM Q-function: observation history plus the current action.
+
+    Args:
+        obs_dim: observation size.
+        act_dim: action size.
+        sizes: layer widths (default seed 002's): observation and action
+            embeddings of width ``input_fc[0]``, joint layers ``input_fc[1:]``
+            after the LSTM summary, then the output head.
+
+    ``forward(obs (B, L, obs_dim), mask (B, L) bool, action (B, act_dim)) -> Q (B, 1)``.
+    """
+
+    def __init__(self, obs_dim: int, act_dim: int, sizes: RecurrentSizes | None = None) -> None:
+        super().__init__()
+        sizes = RecurrentSizes() if sizes is None else sizes
+        if obs_dim < 1 or act_dim < 1:
+            raise ValueError(f"obs_dim and act_dim must be >= 1, got {obs_dim!r}, {act_dim!r}")
+        self.obs_dim, self.act_dim = obs_dim, act_dim
+        embed = sizes.input_fc[0]
+        self.obs_fc = _mlp([obs_dim, embed])
+        self.memory = _LstmSummary(embed, sizes.lstm)
+        self.action_fc = _mlp([act_dim, embed])
+        self.joint_fc = _mlp([sizes.lstm + embed, *sizes.input_fc[1:]])
+        joint_out = sizes.input_fc[-1] if len(sizes.input_fc) > 1 else sizes.lstm + embed
+        self.head = _mlp([joint_out, *sizes.output_fc, 1], last_activation=False)
+
+    def forward(self, obs: torch.Tensor, mask: torch.Tensor, action: torch.Tensor) -> torch.Tensor:
+        lengths = check_window(obs, mask, self.obs_dim)
+        if not isinstance(action, torch.Tensor) or tuple(action.shape) != (
+            obs.shape[0],
+            self.act_dim,
+        ):
+            shape = tuple(action.shape) if isinstance(action, torch.Tensor) else type(action)
+            raise ValueError(
+                f"action must have shape ({obs.shape[0]}, {self.act_dim}), got {shape}"
+            )
+        h = self.memory(self.obs_fc(_left_align(obs, lengths)), lengths)
+        joint = self.joint_fc(torch.cat([h, self.action_fc(action)], dim=1))
+        return self.head(joint)
+
+
+def make_window(observations: np.ndarray, window: int) -> tuple[np.ndarray, np.ndarray]:
+    """Window and mask for acting: the last ``window`` observations, left-padded.
+
+    Args:
+        observations: (T, obs_dim), the episode's observations so far, oldest
+            first (T >= 1).
+        window: window length L.
+
+    Returns:
+        ``(obs (L, obs_dim) float32, mask (L,) bool)``; padded rows are zero.
+    """
+    obs = np.asarray(observations, dtype=np.float32)
+    if obs.ndim != 2 or obs.shape[0] < 1:
+        raise ValueError(f"observations must have shape (T >= 1, obs_dim), got {obs.shape}")
+    if isinstance(window, bool) or not isinstance(window, int) or window < 1:
+        raise ValueError(f"window must be an int >= 1, got {window!r}")
+    recent = obs[-window:]
+    out = np.zeros((window, obs.shape[1]), dtype=np.float32)
+    out[window - len(recent):] = recent
+    mask = np.zeros(window, dtype=bool)
+    mask[window - len(recent):] = True
+    return out, mask
