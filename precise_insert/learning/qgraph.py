@@ -123,15 +123,23 @@ class QGraph:
             self.q_min if zero_action_reward is None else zero_action_reward / (1.0 - gamma)
         )
         self._node_of: dict[Hashable, int] = {}
-        self._value = GrowingArray(np.float64)  # V_G per node
-        self._terminal = GrowingArray(np.bool_)
-        self._out_degree = GrowingArray(np.int64)  # self-loops included
-        self._zero_edge = GrowingArray(np.int64)  # -1: none
+        # Python lists are the truth (cheap appends and scalar access in the
+        # propagation loop); numpy mirrors serve the vectorised look-ups and
+        # are brought up to date lazily by _sync().
+        self._value: list[float] = []  # V_G per node
+        self._terminal: list[bool] = []
+        self._out_degree: list[int] = []  # self-loops included
+        self._zero_edge: list[int] = []  # -1: none
         self._in_edges: list[list[int]] = []
-        self._src = GrowingArray(np.int64)
-        self._dst = GrowingArray(np.int64)
-        self._reward = GrowingArray(np.float64)
+        self._src: list[int] = []
+        self._dst: list[int] = []
+        self._reward: list[float] = []
         self._episode_steps: set[tuple[Hashable, int]] = set()
+        self._np_value = GrowingArray(np.float64)
+        self._np_terminal = GrowingArray(np.bool_)
+        self._np_dst = GrowingArray(np.int64)
+        self._np_reward = GrowingArray(np.float64)
+        self._dirty: set[int] = set()  # nodes whose value rose since the last sync
 
     # ------------------------------------------------------------------ sizes
     @property
@@ -252,23 +260,41 @@ class QGraph:
 
     def _raise(self, node: int, candidate: float) -> None:
         """Raise V_G(node) to ``candidate`` if higher and propagate backwards."""
-        value = self._value.data
+        value, dirty = self._value, self._dirty
         if not candidate > value[node] + self._tol:
             return
         value[node] = candidate
-        src, rew, gamma, tol = self._src.data, self._reward.data, self.gamma, self._tol
+        dirty.add(node)
+        src, rew, in_edges = self._src, self._reward, self._in_edges
+        gamma, tol = self.gamma, self._tol
         stack = [node]
         while stack:
             x = stack.pop()
             vx = value[x]
-            for e in self._in_edges[x]:
+            for e in in_edges[x]:
                 w = src[e]
                 if w == x:
                     continue  # a self-loop never raises its own node above r/(1-γ)
                 q = rew[e] + gamma * vx
                 if q > value[w] + tol:
                     value[w] = q
+                    dirty.add(w)
                     stack.append(w)
+
+    def _sync(self) -> None:
+        """Bring the numpy mirrors up to date with the lists."""
+        n_nodes, n_edges = len(self._np_value), len(self._np_dst)
+        if self._dirty:
+            old = [x for x in self._dirty if x < n_nodes]
+            if old:
+                self._np_value.data[old] = [self._value[x] for x in old]
+            self._dirty.clear()
+        if n_nodes < len(self._value):
+            self._np_value.extend(self._value[n_nodes:])
+            self._np_terminal.extend(self._terminal[n_nodes:])
+        if n_edges < len(self._dst):
+            self._np_dst.extend(self._dst[n_edges:])
+            self._np_reward.extend(self._reward[n_edges:])
 
     # ------------------------------------------------------------------ lookup
     def node(self, key: Hashable) -> int:
@@ -321,10 +347,11 @@ class QGraph:
             ``upper = r + γ r_max/(1−γ)`` (``r`` for a terminating edge).
         """
         ids = self._check_edges(edge_ids)
-        dst = self._dst.data[ids]
-        reward = self._reward.data[ids]
-        terminal = self._terminal.data[dst]
-        lower = reward + self.gamma * self._value.data[dst]
+        self._sync()
+        dst = self._np_dst.data[ids]
+        reward = self._np_reward.data[ids]
+        terminal = self._np_terminal.data[dst]
+        lower = reward + self.gamma * self._np_value.data[dst]
         upper = np.where(terminal, reward, reward + self.gamma * self.q_max)
         return lower, upper
 
@@ -375,10 +402,10 @@ class QGraph:
             Boolean array of shape (num_edges,).
         """
         n = self.num_nodes
-        terminal = self._terminal.data
-        bad = (~terminal) & (self._out_degree.data == 0)
-        stack = list(np.flatnonzero(bad))
-        src = self._src.data
+        terminal = np.array(self._terminal, dtype=bool)
+        bad = (~terminal) & (np.array(self._out_degree, dtype=np.int64) == 0)
+        stack = np.flatnonzero(bad).tolist()
+        src = self._src
         while stack:
             x = stack.pop()
             for e in self._in_edges[x]:
@@ -387,21 +414,20 @@ class QGraph:
                     bad[w] = True
                     stack.append(w)
         assert bad.shape == (n,)
-        return ~bad[self._dst.data]
+        return ~bad[np.array(self._dst, dtype=np.int64)]
 
     def edge_arrays(self) -> dict[str, np.ndarray]:
         """Copies of the edge table: ``source``, ``target`` (node indices),
         ``reward``, ``terminated`` (target terminal), ``zero_action`` (self-loop
         added as a zero action), each of shape (num_edges,)."""
-        ids = np.arange(self.num_edges)
-        dst = self._dst.data.copy()
+        dst = np.array(self._dst, dtype=np.int64)
         zero = np.zeros(self.num_edges, dtype=bool)
-        z = self._zero_edge.data
+        z = np.array(self._zero_edge, dtype=np.int64)
         zero[z[z >= 0]] = True
         return {
-            "source": self._src.data.copy(),
+            "source": np.array(self._src, dtype=np.int64),
             "target": dst,
-            "reward": self._reward.data.copy(),
-            "terminated": self._terminal.data[dst].copy(),
-            "zero_action": zero[ids],
+            "reward": np.array(self._reward, dtype=np.float64),
+            "terminated": np.array(self._terminal, dtype=bool)[dst],
+            "zero_action": zero,
         }

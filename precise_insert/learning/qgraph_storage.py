@@ -36,6 +36,17 @@ class GrowingArray:
         self._buf[self._n] = value
         self._n += 1
 
+    def extend(self, values: Any) -> None:
+        """Append a sequence of values at once."""
+        values = np.asarray(values, dtype=self._buf.dtype).reshape(-1)
+        need = self._n + values.shape[0]
+        if need > self._buf.shape[0]:
+            grown = np.zeros(max(need, 2 * self._buf.shape[0]), dtype=self._buf.dtype)
+            grown[: self._n] = self._buf[: self._n]
+            self._buf = grown
+        self._buf[self._n : need] = values
+        self._n = need
+
     def __getitem__(self, index: int) -> Any:
         if not 0 <= index < self._n:
             raise IndexError(f"index {index!r} out of range for length {self._n}")

@@ -70,9 +70,15 @@ def test_bounds_never_exceed_exact_q_and_are_exact_where_data_is_complete(case):
     V_star = value_iteration(truth, gamma)
 
     g = QGraph(gamma, (-1.0, 0.0), zero_action_reward=zero)
-    edges = [g.add_edge(u, v, r, v == TERMINAL) for u, v, r in data]
-    lower, upper = g.bounds(np.array(edges, dtype=np.int64))
     q_star = np.array([r + gamma * V_star[v] for _, v, r in data])
+    edges, previous = [], np.zeros(0)
+    for i, (u, v, r) in enumerate(data):  # bounds hold, and only rise, at every stage
+        edges.append(g.add_edge(u, v, r, v == TERMINAL))
+        now, _ = g.bounds(edges)
+        assert np.all(now <= q_star[: i + 1] + 1e-9), f"after edge {i}: lower bound above Q*"
+        assert np.all(now[:-1] >= previous - 1e-12), f"after edge {i}: a lower bound fell"
+        previous = now
+    lower, upper = g.bounds(np.array(edges, dtype=np.int64))
 
     assert np.all(lower <= q_star + 1e-9), f"lower bound above Q*: {lower - q_star}"
     assert np.all(upper >= q_star - 1e-9), f"upper bound below Q*: {upper - q_star}"
