@@ -356,15 +356,18 @@ class QGraph:
         return lower, upper
 
     def torch_bounds_hook(self, batch: Any) -> tuple[Any, Any]:
-        """TD-target bounds hook for the actor-critic core.
+        """TD-target bounds hook for the actor-critic core (``td_target_bounds``).
 
         Args:
             batch: any object with an ``extras`` dict holding ``"graph_edge"``,
                 an integer torch tensor of shape (B,) or (B, 1).
 
         Returns:
-            ``(lower, upper)`` float32 tensors of shape (B, 1) on the edges'
-            device: bounds on Q(s_t, a_t), to clip the TD target with.
+            ``(lower, upper)``, float32 tensors shaped like ``graph_edge`` on
+            its device: bounds on Q(s_t, a_t), valid for the one-step and the
+            n-step TD target alike (both estimate Q(s_t, a_t)). The core's TD3
+            target y is (B,): store ``graph_edge`` as a scalar extra so that
+            the bounds come back (B,) and never broadcast against y.
         """
         import torch
 
@@ -376,19 +379,14 @@ class QGraph:
         edges = extras["graph_edge"]
         if not isinstance(edges, torch.Tensor):
             raise TypeError(f"batch.extras['graph_edge'] must be a tensor, got {type(edges)!r}")
-        if edges.dim() == 2 and edges.shape[1] == 1:
-            edges = edges[:, 0]
-        if edges.dim() != 1:
+        if not (edges.dim() == 1 or (edges.dim() == 2 and edges.shape[1] == 1)):
             raise ValueError(
                 "batch.extras['graph_edge'] must have shape (B,) or (B, 1), "
                 f"got {tuple(edges.shape)}"
             )
         lower, upper = self.bounds(edges.detach().cpu().numpy())
         as_tensor = {"dtype": torch.float32, "device": edges.device}
-        return (
-            torch.as_tensor(lower, **as_tensor).unsqueeze(1),
-            torch.as_tensor(upper, **as_tensor).unsqueeze(1),
-        )
+        return torch.as_tensor(lower, **as_tensor), torch.as_tensor(upper, **as_tensor)
 
     # ------------------------------------------------------------------ structure
     def qgraph_mask(self) -> np.ndarray:

@@ -199,21 +199,31 @@ def test_edge_ids_outlive_many_later_episodes():
     np.testing.assert_array_equal(before[1], after[1])
 
 
-def test_torch_hook_returns_float32_column_bounds():
+class FakeBatch:
+    """The one thing the hook reads from the core's Batch: an ``extras`` dict."""
+
+    def __init__(self, extras):
+        self.extras = extras
+
+
+def test_torch_hook_returns_float32_bounds_shaped_like_the_edges():
     torch = pytest.importorskip("torch")
     g = QGraph(0.9, (-1.0, 0.0), zero_action_reward=-1.0)
     ids = [g.add_transition(3, t, -1.0 if t < 4 else 0.0, t == 4) for t in range(5)]
-
-    class Batch:
-        extras = {"graph_edge": torch.tensor(ids[::-1], dtype=torch.int64).unsqueeze(1)}
-
-    lower, upper = g.torch_bounds_hook(Batch())
     ref_lo, ref_up = g.bounds(np.array(ids[::-1]))
-    assert lower.shape == (5, 1) and upper.shape == (5, 1) and lower.dtype == torch.float32
-    np.testing.assert_allclose(lower[:, 0].numpy(), ref_lo, rtol=1e-6)
-    np.testing.assert_allclose(upper[:, 0].numpy(), ref_up, rtol=1e-6)
+    edges = torch.tensor(ids[::-1], dtype=torch.int64)
+    for shape in ((5,), (5, 1)):
+        lower, upper = g.torch_bounds_hook(FakeBatch({"graph_edge": edges.reshape(shape)}))
+        assert lower.shape == shape and upper.shape == shape and lower.dtype == torch.float32
+        np.testing.assert_allclose(lower.flatten().numpy(), ref_lo, rtol=1e-6)
+        np.testing.assert_allclose(upper.flatten().numpy(), ref_up, rtol=1e-6)
+    y = torch.full((5,), 5.0)  # a TD target above the bounds, shaped (B,) as in the core
+    lower, upper = g.torch_bounds_hook(FakeBatch({"graph_edge": edges}))
+    clipped = torch.minimum(torch.maximum(y, lower), upper)
+    assert clipped.shape == (5,), "bounds broadcast against the target"
+    np.testing.assert_allclose(clipped.numpy(), ref_up, rtol=1e-6)
     with pytest.raises(ValueError, match="graph_edge"):
-        g.torch_bounds_hook(type("NoEdges", (), {"extras": {}})())
+        g.torch_bounds_hook(FakeBatch({}))
 
 
 @pytest.mark.parametrize(
