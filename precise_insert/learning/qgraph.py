@@ -43,6 +43,13 @@ sparse reward. Self-loops are solved in closed form and never propagated.
 
 The graph outlives the replay memory: it keeps every edge ever added, and
 edge ids stay valid forever.
+
+The lower bounds are guaranteed for deterministic dynamics only (seed 004
+uses them on a real, mildly stochastic robot, as an empirical choice); the
+a-priori bounds hold for any dynamics. Cost (shared 2-core machine, medians):
+``add_transition`` about 8 µs, a goal reached after 1000 steps one backward
+pass of about 1 ms, ``bounds`` for a batch of 64 about 40 µs
+(:mod:`precise_insert.learning.qgraph_timing`).
 """
 
 from __future__ import annotations
@@ -63,6 +70,36 @@ def _finite_float(name: str, value: Any) -> float:
     if not math.isfinite(out):
         raise ValueError(f"{name} must be finite, got {value!r}")
     return out
+
+
+def _checked_args(
+    gamma: Any, reward_range: Any, zero_action_reward: Any, tolerance: Any
+) -> tuple[float, tuple[float, float], float | None, float]:
+    """Validate QGraph's arguments (ValueError/TypeError quoting the bad value)."""
+    gamma = _finite_float("gamma", gamma)
+    if not 0.0 < gamma < 1.0:
+        raise ValueError(f"gamma must lie in (0, 1), got {gamma!r}")
+    try:
+        r_min, r_max = reward_range
+    except (TypeError, ValueError):
+        raise TypeError(
+            f"reward_range must be a pair (r_min, r_max), got {reward_range!r}"
+        ) from None
+    r_min = _finite_float("reward_range[0]", r_min)
+    r_max = _finite_float("reward_range[1]", r_max)
+    if r_min > r_max:
+        raise ValueError(f"reward_range must have r_min <= r_max, got {reward_range!r}")
+    if zero_action_reward is not None:
+        zero_action_reward = _finite_float("zero_action_reward", zero_action_reward)
+        if not r_min <= zero_action_reward <= r_max:
+            raise ValueError(
+                f"zero_action_reward must lie in reward_range {reward_range!r}, "
+                f"got {zero_action_reward!r}"
+            )
+    tolerance = _finite_float("tolerance", tolerance)
+    if tolerance < 0.0:
+        raise ValueError(f"tolerance must be >= 0, got {tolerance!r}")
+    return gamma, (r_min, r_max), zero_action_reward, tolerance
 
 
 class QGraph:
@@ -90,29 +127,9 @@ class QGraph:
         *,
         tolerance: float = 1e-12,
     ) -> None:
-        gamma = _finite_float("gamma", gamma)
-        if not 0.0 < gamma < 1.0:
-            raise ValueError(f"gamma must lie in (0, 1), got {gamma!r}")
-        try:
-            r_min, r_max = reward_range
-        except (TypeError, ValueError):
-            raise TypeError(
-                f"reward_range must be a pair (r_min, r_max), got {reward_range!r}"
-            ) from None
-        r_min = _finite_float("reward_range[0]", r_min)
-        r_max = _finite_float("reward_range[1]", r_max)
-        if r_min > r_max:
-            raise ValueError(f"reward_range must have r_min <= r_max, got {reward_range!r}")
-        if zero_action_reward is not None:
-            zero_action_reward = _finite_float("zero_action_reward", zero_action_reward)
-            if not r_min <= zero_action_reward <= r_max:
-                raise ValueError(
-                    f"zero_action_reward must lie in reward_range {reward_range!r}, "
-                    f"got {zero_action_reward!r}"
-                )
-        tolerance = _finite_float("tolerance", tolerance)
-        if tolerance < 0.0:
-            raise ValueError(f"tolerance must be >= 0, got {tolerance!r}")
+        gamma, (r_min, r_max), zero_action_reward, tolerance = _checked_args(
+            gamma, reward_range, zero_action_reward, tolerance
+        )
         self.gamma = gamma
         self.reward_range = (r_min, r_max)
         self.zero_action_reward = zero_action_reward
