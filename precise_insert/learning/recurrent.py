@@ -9,13 +9,16 @@ runs the LSTM (40) and an output head (FC 200 → FC 100 → Q).
 
 Input contract (both networks):
 
-* ``obs``: float tensor (B, L, obs_dim), a window of the L latest
-  observations, oldest first; the last entry is the current observation.
-* ``mask``: bool tensor (B, L), True for real steps. Steps before the
-  episode's start are padding: the real steps form a suffix of the window
-  (False…False True…True) that includes the last entry.
+* ``obs``: float tensor (B, L, obs_dim), a window of up to L observations,
+  oldest first.
+* ``mask``: (B, L), bool or float 0/1, True/1 on real steps. The real steps of
+  a row form one contiguous run and the last of them is the current
+  observation. Both layouts in use are accepted: right-aligned (padding
+  before the episode start, False…False True…True, as
+  :func:`make_window` builds for acting) and left-aligned (a valid prefix,
+  True…True False…False, as the core's sequence replay samples).
 * ``action`` (critic only): float tensor (B, act_dim), the action taken at the
-  current (last) step.
+  current step.
 
 The LSTM starts from a zero state at the first real step; padded steps are
 excluded (packed sequences), so their content cannot change the output, and
@@ -69,32 +72,42 @@ def _mlp(widths: list[int], *, last_activation: bool = True) -> nn.Sequential:
     return nn.Sequential(*layers)
 
 
-def check_window(obs: torch.Tensor, mask: torch.Tensor, obs_dim: int) -> torch.Tensor:
-    """Validate an observation window and its mask; return the real-step counts (B,)."""
+def check_window(
+    obs: torch.Tensor, mask: torch.Tensor, obs_dim: int
+) -> tuple[torch.Tensor, torch.Tensor]:
+    """Validate a window and its mask; return each row's first real step and count (B,)."""
     if not isinstance(obs, torch.Tensor) or obs.dim() != 3 or obs.shape[2] != obs_dim:
         shape = tuple(obs.shape) if isinstance(obs, torch.Tensor) else type(obs)
         raise ValueError(f"obs must be a tensor of shape (B, L, {obs_dim}), got {shape}")
-    if not isinstance(mask, torch.Tensor) or mask.dtype != torch.bool:
-        raise TypeError(f"mask must be a bool tensor, got {getattr(mask, 'dtype', type(mask))}")
+    if not isinstance(mask, torch.Tensor):
+        raise TypeError(f"mask must be a tensor, got {type(mask)!r}")
     if tuple(mask.shape) != tuple(obs.shape[:2]):
         raise ValueError(f"mask must have shape {tuple(obs.shape[:2])}, got {tuple(mask.shape)}")
-    if not bool(mask[:, -1].all()):
-        bad = torch.nonzero(~mask[:, -1]).flatten()[:5].tolist()
-        raise ValueError(f"mask must be True at the last (current) step; rows {bad} are not")
-    if bool((mask[:, 1:].int() < mask[:, :-1].int()).any()):
-        raise ValueError("mask must be False...False True...True (padding only before the start)")
+    if mask.dtype != torch.bool:
+        if mask.dtype.is_complex or not bool(((mask == 0) | (mask == 1)).all()):
+            raise TypeError(f"mask must be bool or hold only 0 and 1, got {mask!r}")
+        mask = mask != 0
+    lengths = mask.sum(dim=1)
+    if not bool((lengths > 0).all()):
+        bad = torch.nonzero(lengths == 0).flatten()[:5].tolist()
+        raise ValueError(f"every mask row needs a real step; rows {bad} have none")
+    steps = torch.arange(mask.shape[1], device=mask.device).expand_as(mask)
+    first = torch.where(mask, steps, mask.shape[1]).min(dim=1).values
+    last = torch.where(mask, steps, -1).max(dim=1).values
+    if not bool((last - first + 1 == lengths).all()):
+        raise ValueError("the real steps of each mask row must be contiguous (one run)")
     if not bool(torch.isfinite(obs[mask]).all()):
         raise ValueError("obs holds NaN or inf at real (unmasked) steps")
-    return mask.sum(dim=1)
+    return first, lengths
 
 
-def _left_align(x: torch.Tensor, lengths: torch.Tensor) -> torch.Tensor:
-    """Move each row's real suffix to the front and zero the rest (B, L, D)."""
+def _left_align(x: torch.Tensor, first: torch.Tensor, lengths: torch.Tensor) -> torch.Tensor:
+    """Move each row's real run to the front and zero the rest (B, L, D)."""
     L = x.shape[1]
     if bool((lengths == L).all()):
         return x
     steps = torch.arange(L, device=x.device).unsqueeze(0)
-    src = (steps + (L - lengths).unsqueeze(1)).clamp(max=L - 1)
+    src = (steps + first.unsqueeze(1)).clamp(max=L - 1)
     aligned = torch.gather(x, 1, src.unsqueeze(2).expand(-1, -1, x.shape[2]))
     return torch.where((steps < lengths.unsqueeze(1)).unsqueeze(2), aligned, 0.0)
 
@@ -125,7 +138,7 @@ class RecurrentActor(nn.Module):
         action_scale: the output is ``action_scale · tanh(·)``, so each
             component lies in [−action_scale, action_scale] (the action unit).
 
-    ``forward(obs (B, L, obs_dim), mask (B, L) bool) -> action (B, act_dim)``.
+    ``forward(obs (B, L, obs_dim), mask (B, L)) -> action (B, act_dim)``.
     """
 
     def __init__(
@@ -144,8 +157,8 @@ class RecurrentActor(nn.Module):
         self.head = _mlp([sizes.lstm, *sizes.output_fc, act_dim], last_activation=False)
 
     def forward(self, obs: torch.Tensor, mask: torch.Tensor) -> torch.Tensor:
-        lengths = check_window(obs, mask, self.obs_dim)
-        x = self.input_fc(_left_align(obs, lengths))
+        first, lengths = check_window(obs, mask, self.obs_dim)
+        x = self.input_fc(_left_align(obs, first, lengths))
         return self.action_scale * torch.tanh(self.head(self.memory(x, lengths)))
 
 
@@ -159,7 +172,7 @@ class RecurrentCritic(nn.Module):
             embeddings of width ``input_fc[0]``, joint layers ``input_fc[1:]``
             after the LSTM summary, then the output head.
 
-    ``forward(obs (B, L, obs_dim), mask (B, L) bool, action (B, act_dim)) -> Q (B, 1)``.
+    ``forward(obs (B, L, obs_dim), mask (B, L), action (B, act_dim)) -> Q (B, 1)``.
     """
 
     def __init__(self, obs_dim: int, act_dim: int, sizes: RecurrentSizes | None = None) -> None:
@@ -177,7 +190,7 @@ class RecurrentCritic(nn.Module):
         self.head = _mlp([joint_out, *sizes.output_fc, 1], last_activation=False)
 
     def forward(self, obs: torch.Tensor, mask: torch.Tensor, action: torch.Tensor) -> torch.Tensor:
-        lengths = check_window(obs, mask, self.obs_dim)
+        first, lengths = check_window(obs, mask, self.obs_dim)
         if not isinstance(action, torch.Tensor) or tuple(action.shape) != (
             obs.shape[0],
             self.act_dim,
@@ -186,7 +199,7 @@ class RecurrentCritic(nn.Module):
             raise ValueError(
                 f"action must have shape ({obs.shape[0]}, {self.act_dim}), got {shape}"
             )
-        h = self.memory(self.obs_fc(_left_align(obs, lengths)), lengths)
+        h = self.memory(self.obs_fc(_left_align(obs, first, lengths)), lengths)
         joint = self.joint_fc(torch.cat([h, self.action_fc(action)], dim=1))
         return self.head(joint)
 

@@ -130,16 +130,33 @@ def test_lstm_actor_learns_a_cue_that_only_the_first_step_shows():
     assert loss.item() < 0.2, f"recurrent actor failed to remember the cue: mse {loss.item()}"
 
 
+def test_left_aligned_float_masks_give_the_same_output_as_right_aligned():
+    """The core's sequence replay puts the real steps first (float 0/1 mask)."""
+    torch.manual_seed(4)
+    obs, mask, lengths = window_batch()
+    actor, critic = RecurrentActor(3, 2, TINY), RecurrentCritic(3, 2, TINY)
+    left = torch.zeros_like(obs)
+    for i, n in enumerate(lengths.tolist()):
+        left[i, :n] = obs[i, -n:]
+    left_mask = (torch.arange(7).unsqueeze(0) < lengths.unsqueeze(1)).float()
+    action = torch.randn(6, 2)
+    torch.testing.assert_close(actor(left, left_mask), actor(obs, mask), rtol=1e-6, atol=1e-6)
+    torch.testing.assert_close(
+        critic(left, left_mask, action), critic(obs, mask, action), rtol=1e-6, atol=1e-6
+    )
+
+
 @pytest.mark.parametrize(
     ("mask_rows", "match"),
     [
-        ([[True, False, True]], "False...False True...True"),
-        ([[True, True, False]], "last"),
+        ([[True, False, True]], "contiguous"),
+        ([[False, False, False]], "needs a real step"),
+        ([[0.0, 0.5, 1.0]], "only 0 and 1"),
     ],
 )
 def test_bad_masks_are_rejected(mask_rows, match):
     actor = RecurrentActor(2, 1, TINY)
-    with pytest.raises(ValueError, match=match):
+    with pytest.raises((ValueError, TypeError), match=match):
         actor(torch.zeros(1, 3, 2), torch.tensor(mask_rows))
 
 
@@ -148,8 +165,8 @@ def test_bad_inputs_are_rejected():
     ones = torch.ones(1, 3, dtype=torch.bool)
     with pytest.raises(ValueError, match=r"\(B, L, 2\)"):
         actor(torch.zeros(1, 3, 4), ones)
-    with pytest.raises(TypeError, match="bool"):
-        actor(torch.zeros(1, 3, 2), ones.int())
+    with pytest.raises(TypeError, match="mask must be a tensor"):
+        actor(torch.zeros(1, 3, 2), [[True, True, True]])
     nan = torch.zeros(1, 3, 2)
     nan[0, 2, 0] = float("nan")
     with pytest.raises(ValueError, match="NaN"):
