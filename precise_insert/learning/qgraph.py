@@ -29,7 +29,9 @@ Reading chosen here (the paper gives no algorithm):
   ``ρ`` (``zero_action_reward``), every non-terminal node gets a self-loop edge
   with that reward. Staying forever is then worth ``ρ/(1−γ)``, so loose ends
   disappear and time-out ends get that value (tighter than the a-priori bound
-  when ``ρ > r_min``). The self-loops are edges with ids of their own
+  when ``ρ > r_min``). Where staying earns a state-dependent reward (seed
+  004's dense pose reward of the state reached), pass it per node
+  (``next_stay_reward``). The self-loops are edges with ids of their own
   (:meth:`QGraph.zero_action_edge`) so that a learner can also train on the
   zero-action transitions, as seed 004's Fig. 2 does.
 
@@ -136,9 +138,6 @@ class QGraph:
         self.q_min = r_min / (1.0 - gamma)
         self.q_max = r_max / (1.0 - gamma)
         self._tol = tolerance * max(1.0, abs(self.q_min), abs(self.q_max))
-        self._loose_value = (
-            self.q_min if zero_action_reward is None else zero_action_reward / (1.0 - gamma)
-        )
         self._node_of: dict[Hashable, int] = {}
         # Python lists are the truth (cheap appends and scalar access in the
         # propagation loop); numpy mirrors serve the vectorised look-ups and
@@ -171,7 +170,14 @@ class QGraph:
 
     # ------------------------------------------------------------------ adding
     def add_transition(
-        self, episode_id: Hashable, step: int, reward: float, terminated: bool
+        self,
+        episode_id: Hashable,
+        step: int,
+        reward: float,
+        terminated: bool,
+        *,
+        stay_reward: float | None = None,
+        next_stay_reward: float | None = None,
     ) -> int:
         """Add the transition taken at ``step`` of episode ``episode_id``.
 
@@ -183,6 +189,11 @@ class QGraph:
             reward: the reward received, within ``reward_range``.
             terminated: whether the next state is terminal (a time-out is
                 not a termination: pass False and simply stop adding).
+            stay_reward, next_stay_reward: reward of the zero action at this
+                step's state and at the next state, where it depends on the
+                state (a dense reward computed from the state reached: pass
+                ``next_stay_reward=reward``); None means the constructor's
+                ``zero_action_reward``. See :meth:`add_edge`.
 
         Returns:
             The new edge's id (int, dense from 0), to be stored with the
@@ -200,12 +211,22 @@ class QGraph:
         key = (episode_id, step)
         if key in self._episode_steps:
             raise ValueError(f"transition {step!r} of episode {episode_id!r} was already added")
-        edge = self.add_edge(key, (episode_id, step + 1), reward, terminated)
+        edge = self.add_edge(
+            key, (episode_id, step + 1), reward, terminated,
+            source_stay_reward=stay_reward, target_stay_reward=next_stay_reward,
+        )
         self._episode_steps.add(key)
         return edge
 
     def add_edge(
-        self, source: Hashable, target: Hashable, reward: float, terminated: bool
+        self,
+        source: Hashable,
+        target: Hashable,
+        reward: float,
+        terminated: bool,
+        *,
+        source_stay_reward: float | None = None,
+        target_stay_reward: float | None = None,
     ) -> int:
         """Add a transition between two nodes given by arbitrary hashable keys.
 
@@ -214,20 +235,23 @@ class QGraph:
             target: key of the state it reaches (``source`` itself for a stay).
             reward: the reward received, within ``reward_range``.
             terminated: whether ``target`` is terminal.
+            source_stay_reward, target_stay_reward: reward of the zero action
+                (self-loop) at that node, used when the node is new (None: the
+                constructor's ``zero_action_reward``); ignored at a terminal
+                target. Needs zero actions to be configured.
 
         Returns:
             The new edge's id.
 
         Raises:
             ValueError: leaving a terminal node, reaching a node both as
-                terminal and as non-terminal, a reward out of range.
+                terminal and as non-terminal, a reward out of range, a stay
+                reward without zero actions or differing from the one the node
+                already has. Nothing is changed when it raises.
         """
-        reward = _finite_float("reward", reward)
-        r_min, r_max = self.reward_range
-        if not r_min <= reward <= r_max:
-            raise ValueError(
-                f"reward must lie in reward_range {self.reward_range!r}, got {reward!r}"
-            )
+        reward = self._checked_reward("reward", reward)
+        source_stay = self._given_stay("source_stay_reward", source_stay_reward)
+        target_stay = self._given_stay("target_stay_reward", target_stay_reward)
         if not isinstance(terminated, (bool, np.bool_)):
             raise TypeError(f"terminated must be a bool, got {terminated!r}")
         terminated = bool(terminated)
@@ -242,11 +266,25 @@ class QGraph:
             )
         if terminated and source == target:
             raise ValueError(f"a terminating transition cannot stay at node {source!r}")
+        if source == target:
+            if None not in (source_stay, target_stay) and source_stay != target_stay:
+                raise ValueError(
+                    f"node {source!r} given two stay rewards: {source_stay!r}, {target_stay!r}"
+                )
+            source_stay = target_stay = source_stay if source_stay is not None else target_stay
+        self._check_stay(source, u, source_stay)
+        if not terminated:
+            self._check_stay(target, v, target_stay)
+        default = self.zero_action_reward
         if u is None:
-            u = self._new_node(source, terminal=False)
+            u = self._new_node(
+                source, terminal=False, stay=default if source_stay is None else source_stay
+            )
         v = self._node_of.get(target)  # source == target: the node just made
         if v is None:
-            v = self._new_node(target, terminal=terminated)
+            v = self._new_node(
+                target, terminal=terminated, stay=default if target_stay is None else target_stay
+            )
         edge = self._new_edge(u, v, reward)
         if u == v:
             self._raise(u, reward / (1.0 - self.gamma))
@@ -254,16 +292,47 @@ class QGraph:
             self._raise(u, reward + self.gamma * self._value[v])
         return edge
 
-    def _new_node(self, key: Hashable, *, terminal: bool) -> int:
+    def _checked_reward(self, name: str, value: Any) -> float:
+        value = _finite_float(name, value)
+        r_min, r_max = self.reward_range
+        if not r_min <= value <= r_max:
+            raise ValueError(
+                f"{name} must lie in reward_range {self.reward_range!r}, got {value!r}"
+            )
+        return value
+
+    def _given_stay(self, name: str, value: float | None) -> float | None:
+        """A stay reward passed by the caller, checked (None: not given)."""
+        if value is None:
+            return None
+        if self.zero_action_reward is None:
+            raise ValueError(f"{name}={value!r} given, but no zero action is configured")
+        return self._checked_reward(name, value)
+
+    def _check_stay(self, key: Hashable, node: int | None, stay: float | None) -> None:
+        """A stay reward given for an existing node must be the one it has."""
+        if node is None or stay is None:
+            return
+        edge = self._zero_edge[node]
+        if edge >= 0 and self._reward[edge] != stay:
+            raise ValueError(
+                f"node {key!r} already has stay reward {self._reward[edge]!r}, got {stay!r}"
+            )
+
+    def _new_node(self, key: Hashable, *, terminal: bool, stay: float | None) -> int:
         node = len(self._value)
         self._node_of[key] = node
-        self._value.append(0.0 if terminal else self._loose_value)
+        if terminal:
+            value = 0.0
+        else:
+            value = self.q_min if stay is None else stay / (1.0 - self.gamma)
+        self._value.append(value)
         self._terminal.append(terminal)
         self._out_degree.append(0)
         self._zero_edge.append(-1)
         self._in_edges.append([])
-        if not terminal and self.zero_action_reward is not None:
-            self._zero_edge[node] = self._new_edge(node, node, self.zero_action_reward)
+        if not terminal and stay is not None:
+            self._zero_edge[node] = self._new_edge(node, node, stay)
         return node
 
     def _new_edge(self, u: int, v: int, reward: float) -> int:

@@ -39,7 +39,7 @@ def value_iteration(actions, gamma, loose_value=None, iterations=None):
 def graph_cases(draw):
     n = draw(st.integers(2, 7))
     gamma = draw(st.sampled_from(GAMMAS))
-    zero = draw(st.sampled_from((None, -1.0, -0.25)))
+    zero = draw(st.sampled_from((None, -1.0, -0.25, "per-node")))
     targets = st.sampled_from(list(range(n)) + [TERMINAL] * 2)
     true_actions = {}
     for u in range(n):
@@ -49,15 +49,22 @@ def graph_cases(draw):
     keep = draw(st.lists(st.booleans(), min_size=len(flat), max_size=len(flat)))
     data = [e for e, k in zip(flat, keep, strict=True) if k]
     data = draw(st.permutations(data))
+    if zero == "per-node":  # a state-dependent zero-action reward (dense rewards)
+        zero = {u: draw(st.sampled_from(REWARDS)) for u in range(n)}
     return gamma, zero, true_actions, data
 
 
+def stay_of(zero, u):
+    """Zero-action reward at node u: constant, per node (dict), or None."""
+    return zero.get(u) if isinstance(zero, dict) else zero
+
+
 def with_zero(actions, nodes, zero):
-    """The same actions plus a stay action of reward ``zero`` at each node."""
+    """The same actions plus a stay action (reward ``stay_of(zero, u)``) at each node."""
     out = {u: list(actions.get(u, [])) for u in nodes}
     if zero is not None:
         for u in nodes:
-            out[u].append((u, zero))
+            out[u].append((u, stay_of(zero, u)))
     return out
 
 
@@ -69,11 +76,15 @@ def test_bounds_never_exceed_exact_q_and_are_exact_where_data_is_complete(case):
     truth = with_zero(true_actions, nodes, zero)
     V_star = value_iteration(truth, gamma)
 
-    g = QGraph(gamma, (-1.0, 0.0), zero_action_reward=zero)
+    per_node = isinstance(zero, dict)
+    g = QGraph(gamma, (-1.0, 0.0), zero_action_reward=-1.0 if per_node else zero)
     q_star = np.array([r + gamma * V_star[v] for _, v, r in data])
     edges, previous = [], np.zeros(0)
     for i, (u, v, r) in enumerate(data):  # bounds hold, and only rise, at every stage
-        edges.append(g.add_edge(u, v, r, v == TERMINAL))
+        stays = {}
+        if per_node:
+            stays = {"source_stay_reward": zero[u], "target_stay_reward": zero.get(v)}
+        edges.append(g.add_edge(u, v, r, v == TERMINAL, **stays))
         now, _ = g.bounds(edges)
         assert np.all(now <= q_star[: i + 1] + 1e-9), f"after edge {i}: lower bound above Q*"
         assert np.all(now[:-1] >= previous - 1e-12), f"after edge {i}: a lower bound fell"
@@ -89,8 +100,7 @@ def test_bounds_never_exceed_exact_q_and_are_exact_where_data_is_complete(case):
     data_actions = with_zero({}, seen, zero)
     for u, v, r in data:
         data_actions[u].append((v, r))
-    loose = g.q_min if zero is None else zero / (1 - gamma)
-    V_data = value_iteration(data_actions, gamma, loose_value=loose)
+    V_data = value_iteration(data_actions, gamma, loose_value=g.q_min)
     ref = np.array([r + gamma * V_data[v] for _, v, r in data])
     np.testing.assert_allclose(lower, ref, atol=1e-9, err_msg="incremental != batch VI")
 
@@ -173,6 +183,26 @@ def test_time_out_end_is_a_loose_end_without_zero_actions_and_bounded_with_them(
     assert za.node_value((7, 3)) == pytest.approx(rho / (1 - gamma))
     assert not plain.qgraph_mask().any(), "every edge leads to the loose end"
     assert za.qgraph_mask().all(), "self-loops remove the loose end"
+
+
+def test_state_dependent_stay_rewards_bound_a_dense_reward_time_out():
+    gamma = 0.9
+    g = QGraph(gamma, (-1.0, 0.0), zero_action_reward=-1.0)
+    rewards = [-0.8, -0.5, -0.3]  # a dense reward of the state reached: staying there earns it
+    edges = [g.add_transition(0, t, r, False, next_stay_reward=r) for t, r in enumerate(rewards)]
+    assert g.node_value((0, 3)) == pytest.approx(-0.3 / (1 - gamma)), "stay at the last state"
+    lo, _ = g.bounds(edges)
+    v3 = -0.3 / (1 - gamma)  # V of each node: max(stay forever, move on)
+    v2 = max(-0.5 / (1 - gamma), -0.3 + gamma * v3)
+    v1 = max(-0.8 / (1 - gamma), -0.5 + gamma * v2)
+    np.testing.assert_allclose(lo, [-0.8 + gamma * v1, -0.5 + gamma * v2, -0.3 + gamma * v3])
+    stay_lo, stay_up = g.bounds([g.zero_action_edge_at(0, 3)])
+    assert stay_lo[0] == pytest.approx(-0.3 / (1 - gamma)) and stay_up[0] == pytest.approx(-0.3)
+    with pytest.raises(ValueError, match="already has stay reward"):
+        g.add_transition(0, 3, -0.2, False, stay_reward=-0.1)
+    with pytest.raises(ValueError, match="no zero action"):
+        QGraph(gamma, (-1.0, 0.0)).add_transition(0, 0, -1.0, False, next_stay_reward=-1.0)
+    assert g.num_edges == 7, "a rejected call must not change the graph"
 
 
 def test_goal_reached_later_tightens_earlier_bounds_backwards():
