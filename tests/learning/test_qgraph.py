@@ -284,3 +284,16 @@ def test_bad_transitions_are_rejected():
         g.bounds([5])
     with pytest.raises(TypeError, match="integers"):
         g.bounds([0.5])
+
+
+def test_qgraph_module_is_numpy_only_until_the_torch_hook_is_used():
+    import subprocess
+    import sys
+
+    code = (
+        "import sys; from precise_insert.learning.qgraph import QGraph; "
+        "QGraph(0.9, (-1, 0)).add_transition(0, 0, -1.0, True); "
+        "print('torch' in sys.modules)"
+    )
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    assert out.stdout.strip() == "False", "importing or filling the QGraph pulled in torch"
