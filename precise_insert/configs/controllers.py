@@ -254,11 +254,15 @@ class BlendConfig:
             empty = the hole frame origin.
         clip: half-width of the clip of P_gc − P_t per axis, m.
         horizon: T of λ_t = max(0, (T − t)/T), s.
+        decay: True: eq 7's decaying blend; False: no decay (seed 002's
+            ablation "residual without decay"): λ_t = 0 and the env adds the
+            residual to the nominal, a′_t = a_ct + residual.
     """
 
     goal_guess: list[float] = field(default_factory=list)
     clip: list[float] = field(default_factory=lambda: [0.01, 0.01, 0.01])
     horizon: float = 3.0
+    decay: bool = True
 
     def validate(self, prefix: str = "controller.blend") -> "BlendConfig":
         """Raise ValueError naming the field on an impossible value."""
@@ -271,6 +275,8 @@ class BlendConfig:
         if c.shape != (3,) or not np.all(np.isfinite(c)) or np.any(c <= 0):
             raise ValueError(f"{prefix}.clip must be 3 finite values > 0, got {self.clip!r}")
         _positive(f"{prefix}.horizon", self.horizon)
+        if not isinstance(self.decay, bool):
+            raise TypeError(f"{prefix}.decay must be true or false, got {self.decay!r}")
         return self
 
 

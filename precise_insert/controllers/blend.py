@@ -146,12 +146,11 @@ class DecayingBlend(LeafSystem):
             if not np.isfinite(value).all():  # stop with the reason; never pass NaN on
                 raise RuntimeError(f"decaying blend: {name} is not finite: {value!r}")
         t = context.get_time() - self._t0
+        lam = blend_weight(t, self._cfg.horizon) if self._cfg.decay else 0.0
         discrete_state.get_mutable_vector(self._p_index).SetFromVector(
-            blended_action(a_t, a_ct, t, self._cfg.horizon)
+            (1.0 - lam) * np.asarray(a_t, dtype=float) + lam * a_ct  # eq 7
         )
-        discrete_state.get_mutable_vector(self._lam_index).SetFromVector(
-            [blend_weight(t, self._cfg.horizon)]
-        )
+        discrete_state.get_mutable_vector(self._lam_index).SetFromVector([lam])
 
     def _calc_X_WE_desired(self, context, output) -> None:
         p = context.get_discrete_state(self._p_index).get_value()

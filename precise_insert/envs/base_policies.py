@@ -108,6 +108,8 @@ class BlendBase(_Base):
 
     def apply(self, sim, base, residual):
         p_t = np.array(sim.X_WE().translation())
+        if not self._blend.decay:  # no decay: λ = 0 and a′ = a_ct + residual
+            p_t = p_t + np.asarray(base, dtype=float)
         sim.fix("residual_desired", p_t + residual * self.limit)
 
 

@@ -191,6 +191,16 @@ class OffPolicyLearner(abc.ABC):
     def observe(self, action: np.ndarray, reward: float, info: dict) -> None:  # noqa: B027
         """Called after each env step with the stored action, the reward and the info."""
 
+    def store(
+        self, buffer: ReplayBuffer, obs: np.ndarray, action: np.ndarray, reward: float,
+        next_obs: np.ndarray, terminated: bool, truncated: bool, *, episode_id: int,
+        step_in_episode: int,
+    ) -> None:
+        """Store one env step in ``buffer`` (override to add extras or extra transitions,
+        e.g. seed 004's graph edge ids and zero-action self-loops)."""
+        buffer.add(obs, action, reward, next_obs, terminated, truncated,
+                   episode_id=episode_id, step_in_episode=step_in_episode)
+
     def extra_state(self) -> dict[str, Any]:
         """Non-module state (JSON-able) a checkpoint keeps."""
         return {}
@@ -403,8 +413,9 @@ class OffPolicyTrainer:
                 env_action = action + np.asarray(info["base_action"], np.float32)
             next_obs, reward, terminated, truncated, info = env.step(env_action)
             next_lobs = self._learner_obs(next_obs, info)
-            self.buffer.add(lobs, action, float(reward), next_lobs, bool(terminated),
-                            bool(truncated), episode_id=c.episodes, step_in_episode=ep_len)
+            self.learner.store(self.buffer, lobs, action, float(reward), next_lobs,
+                               bool(terminated), bool(truncated), episode_id=c.episodes,
+                               step_in_episode=ep_len)
             self.learner.observe(action, float(reward), info)
             c.steps += 1
             ep_len += 1
