@@ -107,8 +107,11 @@ def scenario_from_args(args: argparse.Namespace):
     scenario = make_scenario(args.scenario or DEFAULT_SCENARIO)
     if args.scenario_file:
         scenario = load_scenario(args.scenario_file, defaults=scenario)
-    if args.overrides:
-        scenario = apply_overrides(scenario, args.overrides)
+    overrides = list(args.overrides or [])
+    if getattr(args, "command", "") == "train":  # learner.KEY=VALUE goes to the learner
+        overrides = [o for o in overrides if not o.startswith("learner.")]
+    if overrides:
+        scenario = apply_overrides(scenario, overrides)
     if args.seed is not None:
         if args.seed < 0:
             raise ValueError(f"--seed must be >= 0, got {args.seed}")

@@ -1,8 +1,10 @@
 """``precise-insert train ALGO --steps N --out DIR``: train a learner on the off-policy core.
 
 ALGO is ``dqfd`` (seed 000, DiscreteInsertion-v0 on micro_peg), ``naf``
-(seed 001, Insertion-v0 with the GMR base on pin_header) or ``td3``
-(Insertion-v0 residual); ``--env ID`` picks any gymnasium id for toy runs
+(seed 001, Insertion-v0 with the GMR base on pin_header), ``td3``
+(Insertion-v0 residual), ``td3-recurrent`` (seed 002), ``ddpg`` or ``qg-ddpg``
+(seed 004); defaults in :mod:`precise_insert.learning.runs`, ``--set
+learner.KEY=VALUE`` (JSON value) overrides an algorithm setting; ``--env ID`` picks any gymnasium id for toy runs
 (Pendulum-v1, CartPole-v1). The run folder gets ``run.json`` (the run's
 spec), ``progress.csv``, ``checkpoints/`` every ``--checkpoint-every`` steps
 (at the next episode end) and ``final/``. ``--resume`` continues the newest
@@ -20,7 +22,9 @@ from pathlib import Path
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     """Options of ``train``."""
-    parser.add_argument("algo", metavar="ALGO", help="dqfd | naf | td3")
+    from precise_insert.learning.runs import ALGORITHMS
+
+    parser.add_argument("algo", metavar="ALGO", help=" | ".join(ALGORITHMS))
     parser.add_argument("--steps", type=int, required=True, help="env steps in all")
     parser.add_argument("--out", required=True, metavar="DIR", help="run folder (new)")
     parser.add_argument("--env", metavar="ID", default="", help="env id (default: per ALGO)")
@@ -68,7 +72,7 @@ def _spec(args):
             f"got {args.scenario_file!r}"
         )
     if args.env and not args.env.startswith("precise_insert/") and (
-        args.scenario or args.overrides
+        args.scenario or any(not o.startswith("learner.") for o in args.overrides)
     ):
         raise ValueError(f"--scenario and --set do not apply to the gymnasium env {args.env!r}")
 
@@ -81,11 +85,13 @@ def _spec(args):
     loop["checkpoint_every"] = args.checkpoint_every
     loop["progress_bar"] = bool(args.progress_bar)
     loop["tensorboard"] = bool(args.tensorboard)
+    scenario_sets = [o for o in args.overrides if not o.startswith("learner.")]
+    learner_sets = [o[len("learner."):] for o in args.overrides if o.startswith("learner.")]
     return RunSpec(
         algorithm=args.algo, env_id=args.env, scenario=args.scenario or "",
-        overrides=list(args.overrides), seed=args.seed or 0, demos=args.demos,
+        overrides=scenario_sets, seed=args.seed or 0, demos=args.demos,
         gmr_policy=args.gmr_policy, max_episode_steps=args.max_episode_steps, loop=loop,
-        buffer_size=args.buffer_size, learner=_learner_overrides(args.learner_set),
+        buffer_size=args.buffer_size, learner=_learner_overrides([*learner_sets, *args.learner_set]),
     )
 
 
@@ -105,7 +111,7 @@ def run(args: argparse.Namespace, scenario) -> dict:
                 f"checkpoint in {str(out)!r} is of algorithm {saved.algorithm!r}, "
                 f"not {spec.algorithm!r}"
             )
-        if args.env or args.scenario or args.overrides:  # explicit options win (and are checked)
+        if args.env or args.scenario or spec.overrides:  # explicit options win (and are checked)
             saved.env_id, saved.scenario = spec.env_id, spec.scenario
             saved.overrides = spec.overrides
         saved.loop.update({k: v for k, v in spec.loop.items() if k != "checkpoint_every"})

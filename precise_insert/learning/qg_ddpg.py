@@ -48,7 +48,14 @@ _DDPG_DEFAULTS = dict(hidden=(100, 100), critic_lr=1e-3, actor_lr=1e-4, tau=1.0,
 
 
 def seed004_ddpg_config(cls=TD3Config, **kwargs):
-    """``cls.ddpg`` with seed 004's hyperparameters, ``kwargs`` overriding them."""
+    """``cls.ddpg`` with seed 004's hyperparameters, ``kwargs`` overriding them.
+
+    Raises:
+        ValueError: ``kwargs`` sets one of the switches that make it DDPG.
+    """
+    fixed = sorted({"twin", "policy_delay", "target_noise", "target_noise_clip"} & set(kwargs))
+    if fixed:
+        raise ValueError(f"ddpg fixes {fixed} (one critic, no smoothing, no delay); use td3")
     merged = {**_DDPG_DEFAULTS, **kwargs}
     cfg = cls(**merged)
     return replace(cfg, twin=False, policy_delay=1, target_noise=0.0)

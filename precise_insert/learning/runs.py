@@ -3,7 +3,10 @@
 Default env per algorithm: ``dqfd`` → ``precise_insert/DiscreteInsertion-v0``
 on micro_peg (seed 000), ``naf`` → ``precise_insert/Insertion-v0`` with the
 GMR base on pin_header (seed 001), ``td3`` → ``precise_insert/Insertion-v0``
-residual over its default base policy. Any gymnasium id (``Pendulum-v1``,
+residual over its default base policy, ``td3-recurrent`` → Insertion-v0 with
+the decaying blend on frame_insert (seed 002), ``ddpg`` / ``qg-ddpg`` →
+Insertion-v0 with the hybrid base on shaft_bearing, sparse −1/0 reward and a
+300-transition memory (seed 004). Any gymnasium id (``Pendulum-v1``,
 ``CartPole-v1``) works for toy runs; NAF's actions are rescaled to [−1, 1].
 On Insertion-v0 the learner's observation has ``info["base_action"]``
 appended (the env adds the base; the learner and replay hold the residual).
@@ -22,11 +25,15 @@ from precise_insert.learning.replay import PrioritySpec, ReplayBuffer
 
 __all__ = ["ALGORITHMS", "Run", "RunSpec", "build_run", "read_spec", "write_spec"]
 
-ALGORITHMS = ("dqfd", "naf", "td3")
+ALGORITHMS = ("dqfd", "naf", "td3", "td3-recurrent", "ddpg", "qg-ddpg")
 INSERTION_ID = "precise_insert/Insertion-v0"
 DISCRETE_ID = "precise_insert/DiscreteInsertion-v0"
-_DEFAULT_ENV = {"dqfd": DISCRETE_ID, "naf": INSERTION_ID, "td3": INSERTION_ID}
-_DEFAULT_SCENARIO = {"dqfd": "micro_peg", "naf": "pin_header", "td3": ""}
+_DEFAULT_ENV = {"dqfd": DISCRETE_ID, "naf": INSERTION_ID, "td3": INSERTION_ID,
+                "td3-recurrent": INSERTION_ID, "ddpg": INSERTION_ID, "qg-ddpg": INSERTION_ID}
+_DEFAULT_SCENARIO = {"dqfd": "micro_peg", "naf": "pin_header", "td3": "",
+                     "td3-recurrent": "frame_insert", "ddpg": "shaft_bearing",
+                     "qg-ddpg": "shaft_bearing"}
+_SEED004 = ("ddpg", "qg-ddpg")
 
 
 @dataclass
@@ -116,6 +123,11 @@ def _make_env(spec: RunSpec, gmr):
         if spec.algorithm == "naf":
             return make_env(INSERTION_ID, InsertionEnvConfig(base_policy="gmr", **common),
                             gmr_policy=gmr)
+        if spec.algorithm in _SEED004:  # seed 004: hybrid base, ±3 N·m, sparse −1/0
+            return make_env(INSERTION_ID, InsertionEnvConfig(
+                base_policy="hybrid", success_reward=0.0, step_reward=-1.0, **common))
+        if spec.algorithm == "td3-recurrent":  # seed 002: blend, 15 Hz, 100 steps, σ = 15 mm
+            return make_env(INSERTION_ID, InsertionEnvConfig(base_policy="blend", **common))
         return make_env(INSERTION_ID, InsertionEnvConfig(**common))
     import gymnasium as gym
 
@@ -173,6 +185,7 @@ def build_run(spec: RunSpec, *, with_buffer: bool = True) -> Run:
             spec.buffer_size or capacity, (obs_dim,), () if discrete else (a_dim,),
             rng=seeds.buffer_rng, action_dtype=np.int64 if discrete else np.float32,
             demo_capacity=n_demo, priority=priority,
+            extras={"graph_edge": np.int64} if spec.algorithm == "qg-ddpg" else None,
         )
         if n_demo:
             demo_data.fill_demo_partition(buffer, demos)
@@ -204,7 +217,35 @@ def _algorithm(spec: RunSpec, obs_dim, space, a_dim, demos):
     from precise_insert.learning.td3 import TD3, TD3Config
 
     low, high = np.broadcast_to(space.low, (a_dim,)), np.broadcast_to(space.high, (a_dim,))
+    if spec.algorithm != "td3":
+        return _seed_algorithm(spec, obs_dim, low, high)
     learner = TD3(obs_dim, low, high, _config(TD3Config, spec.learner))
     starts = 100 if spec.env_id == INSERTION_ID else 1000
     rand = 0 if spec.env_id == INSERTION_ID else starts
     return dict(batch_size=256, learning_starts=starts, random_steps=rand), learner, 1_000_000, None
+
+
+def _seed_algorithm(spec: RunSpec, obs_dim, low, high):
+    """td3-recurrent (seed 002), ddpg and qg-ddpg (seed 004) with their seeds' settings."""
+    if spec.algorithm == "td3-recurrent":
+        from precise_insert.learning.recurrent_td3 import RecurrentTD3, RecurrentTD3Config
+
+        learner = RecurrentTD3(obs_dim, low, high, _config(RecurrentTD3Config, spec.learner))
+        b = 500  # Algorithm 1's b random-policy steps (the paper gives no number)
+        return dict(batch_size=64, learning_starts=b, random_steps=b), learner, 1_000_000, None
+    from precise_insert.learning.qg_ddpg import QGDDPG, QGDDPGConfig, seed004_ddpg_config
+    from precise_insert.learning.td3 import TD3, TD3Config
+
+    # seed 004: train after every cycle of 20 steps, 10 iterations; memory 300 transitions
+    loop = dict(batch_size=64, learning_starts=64, train_freq=20, gradient_steps=10)
+    if spec.algorithm == "ddpg":
+        names = {f.name for f in fields(TD3Config)}
+        unknown = sorted(set(spec.learner) - names)
+        if unknown:
+            raise ValueError(f"unknown TD3Config settings {unknown}; known: {sorted(names)}")
+        kwargs = {k: tuple(v) if isinstance(v, list) else v for k, v in spec.learner.items()}
+        learner = TD3(obs_dim, low, high, seed004_ddpg_config(**kwargs))
+        learner.name = "ddpg"
+        return loop, learner, 300, None
+    learner = QGDDPG(obs_dim, low, high, _config(QGDDPGConfig, spec.learner))
+    return loop, learner, 300, None
