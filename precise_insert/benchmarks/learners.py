@@ -16,7 +16,8 @@ which also gathers the batch into torch tensors) vs cpprb's
 
 JSON: ``{"machine", "rows": [{"learner", "peer", "batch", "updates_per_s",
 "peer_updates_per_s", "ratio"}], "replay": [{"op", "capacity", "batch",
-"us_per_op", "peer", "peer_us_per_op"}]}``.
+"us_per_op", "peer", "peer_us_per_op"}], "qgraph": {...}}``; the recurrent TD3
+row and the ``qgraph`` costs: :mod:`precise_insert.benchmarks.learners_seed`.
 """
 
 from __future__ import annotations
@@ -194,9 +195,12 @@ def run(args: argparse.Namespace, scenario) -> dict:
             raise ValueError(f"--{name.replace('_', '-')} must be >= 1, got {getattr(args, name)}")
     torch.set_num_threads(args.threads)
     seed = scenario.seed
-    rows = [_td3_row(args, seed), _dqn_row(args, seed)]
+    from precise_insert.benchmarks.learners_seed import qgraph_row, recurrent_td3_row
+
+    rows = [_td3_row(args, seed), _dqn_row(args, seed),
+            recurrent_td3_row(args, seed, _interleave)]
     return {"machine": machine_info(), "threads": args.threads, "rows": rows,
-            "replay": _per_rows(args, seed)}
+            "replay": _per_rows(args, seed), "qgraph": qgraph_row(args, seed)}
 
 
 def format_human(result: dict) -> str:
@@ -210,4 +214,9 @@ def format_human(result: dict) -> str:
         lines.append(f"{r['op'] + ' @' + str(r['capacity']):32s} {r['us_per_op']:9.1f} "
                      f"{r['peer_us_per_op']:9.1f} {r['us_per_op'] / r['peer_us_per_op']:6.2f}  "
                      f"{r['peer']}")
+    q = result.get("qgraph")
+    if q:
+        lines.append(f"qgraph bounds (batch {q['batch']}): {q['bounds_torch_hook_us']:.1f} µs, "
+                     f"DDPG update {q['ddpg_update_us']:.1f} µs, share "
+                     f"{100 * q['bound_share_of_update']:.1f} %")
     return "\n".join(lines)

@@ -1,0 +1,103 @@
+"""Recurrent TD3 (seed 002) on the core: windows from the core's sequence replay, memory that pays.
+
+Ground truth (slow): on :class:`CueGoalEnv` the goal side is visible only in
+the first observation, so any memoryless policy succeeds with probability
+at most 1/2 (analytic, see the env's docstring); the recurrent TD3 learns to
+remember the cue. Over 100 evaluation episodes the feed-forward rate exceeds
+0.75 with probability below 1e-6 under the analytic bound, so the test
+cannot flake on that side; the recurrent side is seeded and deterministic.
+"""
+
+import numpy as np
+import pytest
+import torch
+
+from precise_insert.learning.core import (
+    LoopConfig,
+    OffPolicyTrainer,
+    evaluate_policy,
+    seed_everything,
+)
+from precise_insert.learning.recurrent_td3 import (
+    NominalPolicy,
+    RecurrentTD3,
+    RecurrentTD3Config,
+    pack_window,
+)
+from precise_insert.learning.replay import ReplayBuffer
+from precise_insert.learning.toy_envs import CueGoalEnv
+
+TINY = dict(window=2, input_fc=(32,), lstm=16, output_fc=(32,), hidden=(32, 32),
+            exploration_noise=0.5, gamma=0.5, policy_delay=1)
+
+
+def _cue_env():
+    return CueGoalEnv(step_size=1.0, max_episode_steps=4)
+
+
+def _train(recurrent: bool, steps: int, seed: int = 0):
+    seeds = seed_everything(seed)
+    learner = RecurrentTD3(2, np.array([-1.0]), np.array([1.0]),
+                           RecurrentTD3Config(recurrent=recurrent, **TINY))
+    buf = ReplayBuffer(10_000, (2,), (1,), rng=seeds.buffer_rng)
+    loop = LoopConfig(learning_starts=100, random_steps=100, batch_size=32)
+    trainer = OffPolicyTrainer(_cue_env(), learner, buf, loop, seeds=seeds)
+    trainer.learn(steps)
+    return learner, loop, trainer
+
+
+def _success(learner, loop, episodes=100):
+    ev = evaluate_policy(_cue_env(), learner, episodes=episodes, seed=7, config=loop)
+    return float(np.mean([row["return"] > 0 for row in ev["episodes"]]))  # +10 only on success
+
+
+def test_updates_read_sequence_windows_and_losses_stay_finite():
+    torch.set_num_threads(1)
+    learner, loop, trainer = _train(True, 150)
+    assert learner.seq_len == 2 and trainer.counters.updates == 50
+    batch = trainer.buffer.sample(8, seq_len=2)
+    result = learner.update(batch)
+    assert all(np.isfinite(v) for v in result.losses.values()), result.losses
+    with pytest.raises(ValueError, match="sequence windows"):
+        learner.update(trainer.buffer.sample(8))
+    a = learner.act(np.array([[0.0, 1.0], [0.0, 0.0]], np.float32), explore=True, step=0,
+                    rng=np.random.default_rng(0))
+    assert a.shape == (1,) and -1.0 <= a[0] <= 1.0
+
+
+def test_the_packed_mask_hides_padding():
+    learner = RecurrentTD3(2, np.array([-1.0]), np.array([1.0]),
+                           RecurrentTD3Config(**{**TINY, "window": 3}))
+    obs = torch.tensor([[[5.0, 5.0], [0.0, 1.0], [0.5, 0.0]]])
+    other = obs.clone()
+    other[0, 0] = torch.tensor([-7.0, 3.0])  # only the padded step differs
+    mask = torch.tensor([[False, True, True]])
+    with torch.no_grad():
+        assert torch.equal(learner.actor(pack_window(obs, mask)),
+                           learner.actor(pack_window(other, mask)))
+
+
+def test_nominal_policy_returns_the_appended_base_action():
+    policy = NominalPolicy(3)
+    obs = np.array([9.0, 8.0, 0.1, -0.2, 0.3], np.float32)
+    assert np.array_equal(policy.act(obs, explore=True, step=0, rng=None), obs[-3:])
+    with pytest.raises(ValueError, match="action_dim"):
+        NominalPolicy(0)
+
+
+def test_config_rejects_bad_values():
+    with pytest.raises(ValueError, match="window"):
+        RecurrentTD3Config(window=0)
+    with pytest.raises(ValueError, match="layer widths"):
+        RecurrentTD3Config(lstm=0)
+    with pytest.raises(TypeError, match="RecurrentTD3Config"):
+        RecurrentTD3(2, np.array([-1.0]), np.array([1.0]), object())
+
+
+@pytest.mark.slow
+def test_recurrent_td3_remembers_the_cue_where_feed_forward_cannot():
+    torch.set_num_threads(1)
+    recurrent = _success(*_train(True, 800)[:2])
+    feed_forward = _success(*_train(False, 800)[:2])
+    assert recurrent >= 0.9, f"recurrent TD3 succeeded in {recurrent:.2f} of episodes"
+    assert feed_forward <= 0.75, f"feed-forward TD3 succeeded in {feed_forward:.2f} (bound 1/2)"
