@@ -91,7 +91,8 @@ def _spec(args):
         algorithm=args.algo, env_id=args.env, scenario=args.scenario or "",
         overrides=scenario_sets, seed=args.seed or 0, demos=args.demos,
         gmr_policy=args.gmr_policy, max_episode_steps=args.max_episode_steps, loop=loop,
-        buffer_size=args.buffer_size, learner=_learner_overrides([*learner_sets, *args.learner_set]),
+        buffer_size=args.buffer_size,
+        learner=_learner_overrides([*learner_sets, *args.learner_set]),
     )
 
 
