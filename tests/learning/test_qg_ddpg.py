@@ -34,14 +34,20 @@ def _trained(steps=60, *, zero_actions=True, updates=True):
     return trainer, learner, buf
 
 
+@pytest.fixture(scope="module")
+def stored():
+    """A run without updates (storage only), shared by the storage tests."""
+    return _trained(updates=False)
+
+
 def _rows(buf):
     d, n = buf.data, len(buf)
     return {k: d[k][:n] for k in ("obs", "action", "reward", "next_obs", "terminated",
                                   "truncated", "episode_id", "graph_edge")}
 
 
-def test_every_stored_state_gets_a_zero_action_row_and_the_time_out_end_one_more():
-    trainer, learner, buf = _trained(updates=False)
+def test_every_stored_state_gets_a_zero_action_row_and_the_time_out_end_one_more(stored):
+    trainer, learner, buf = stored
     r = _rows(buf)
     real = r["episode_id"] >= 0
     za = ~real
@@ -81,8 +87,8 @@ def test_lower_bounds_never_exceed_q_star_and_the_td_target_lies_inside_the_boun
     assert torch.all(y <= torch.as_tensor(b_up, dtype=torch.float32) + 1e-6)
 
 
-def test_checkpoint_state_rebuilds_the_same_graph():
-    _, learner, buf = _trained(updates=False)
+def test_checkpoint_state_rebuilds_the_same_graph(stored):
+    _, learner, _ = stored
     state = json.loads(json.dumps(learner.extra_state()))
     fresh = QGDDPG(1, np.array([-1.0]), np.array([1.0]), learner.cfg)
     fresh.load_extra_state(state)
@@ -104,3 +110,23 @@ def test_ddpg_configuration_and_bad_settings():
         QGDDPGConfig(stay_reward=1.0)
     with pytest.raises(ValueError, match="zero action"):
         QGDDPG(1, np.array([0.5]), np.array([1.0]))
+
+
+def test_dense_rewards_give_each_state_the_reward_that_reached_it_as_its_stay_reward():
+    cfg = QGDDPGConfig(gamma=GAMMA, hidden=(8,), dense=True)
+    learner = QGDDPG(1, np.array([-1.0]), np.array([1.0]), cfg)
+    buf = ReplayBuffer(100, (1,), (1,), rng=np.random.default_rng(0),
+                       extras={"graph_edge": np.int64})
+    rewards = [-0.8, -0.5, -0.3]
+    for t, r in enumerate(rewards):
+        learner.store(buf, np.array([t], np.float32), np.array([0.5], np.float32), r,
+                      np.array([t + 1], np.float32), False, t == 2, episode_id=0,
+                      step_in_episode=t)
+    rows = _rows(buf)
+    za = rows["episode_id"] < 0
+    # no row for the first state (unknown stay reward); states 1, 2 and the time-out end 3
+    assert np.array_equal(rows["obs"][za, 0], [1.0, 2.0, 3.0]), rows["obs"][za]
+    assert np.allclose(rows["reward"][za], rewards), rows["reward"][za]
+    # staying forever at the time-out end is worth ρ/(1−γ): the lower bound of the last edge
+    lo, _ = learner.graph.bounds(rows["graph_edge"][~za])
+    assert np.isclose(lo[-1], -0.3 + GAMMA * (-0.3 / (1 - GAMMA)))
