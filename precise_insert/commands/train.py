@@ -1,15 +1,16 @@
 """``precise-insert train ALGO --steps N --out DIR``: train a learner on the off-policy core.
 
-ALGO is ``dqfd`` (seed 000, DiscreteInsertion-v0 on micro_peg), ``naf``
-(seed 001, Insertion-v0 with the GMR base on pin_header), ``td3``
-(Insertion-v0 residual), ``td3-recurrent`` (seed 002), ``ddpg`` or ``qg-ddpg``
-(seed 004); defaults in :mod:`precise_insert.learning.runs`, ``--set
-learner.KEY=VALUE`` (JSON value) overrides an algorithm setting; ``--env ID`` picks any gymnasium id for toy runs
-(Pendulum-v1, CartPole-v1). The run folder gets ``run.json`` (the run's
-spec), ``progress.csv``, ``checkpoints/`` every ``--checkpoint-every`` steps
-(at the next episode end) and ``final/``. ``--resume`` continues the newest
-checkpoint of DIR up to ``--steps`` steps in all; at most one checkpoint
-interval (plus the episode it fell due in) is recomputed after a crash.
+ALGO is ``dqfd`` (seed 000, DiscreteInsertion-v0 on micro_peg), ``naf`` (seed
+001, Insertion-v0 with the GMR base on pin_header), ``td3`` (Insertion-v0
+residual), ``td3-recurrent`` (seed 002), ``ddpg`` or ``qg-ddpg`` (seed 004);
+defaults in :mod:`precise_insert.learning.runs`, ``--set learner.KEY=VALUE``
+(JSON value) overrides an algorithm setting; ``--env ID`` picks any gymnasium
+id for toy runs (Pendulum-v1, CartPole-v1). The run folder gets ``run.json``
+(the run's spec), ``progress.csv``, ``checkpoints/`` every ``--checkpoint-
+every`` steps (at the next episode end) and ``final/``. ``--resume`` continues
+the newest checkpoint of DIR up to ``--steps`` steps in all; at most one
+checkpoint interval (plus the episode it fell due in) is recomputed after a
+crash.
 
 Errors (exit 2, one line): unknown algorithm, DIR exists without
 ``--resume``, a checkpoint of another algorithm or observation size, a NaN
