@@ -6,8 +6,8 @@ residual), ``td3-recurrent`` (seed 002), ``ddpg`` or ``qg-ddpg`` (seed 004);
 defaults in :mod:`precise_insert.learning.runs`, ``--set learner.KEY=VALUE``
 (JSON value) overrides an algorithm setting; ``--env ID`` picks any gymnasium
 id for toy runs (Pendulum-v1, CartPole-v1). The run folder gets ``run.json``
-(the run's spec), ``progress.csv``, ``checkpoints/`` every ``--checkpoint-
-every`` steps (at the next episode end) and ``final/``. ``--resume`` continues
+(the run's spec), ``progress.csv``, ``checkpoints/``
+every ``--checkpoint-every`` steps (at the next episode end) and ``final/``. ``--resume`` continues
 the newest checkpoint of DIR up to ``--steps`` steps in all; at most one
 checkpoint interval (plus the episode it fell due in) is recomputed after a
 crash.
