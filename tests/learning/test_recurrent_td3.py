@@ -27,7 +27,7 @@ from precise_insert.learning.recurrent_td3 import (
 from precise_insert.learning.replay import ReplayBuffer
 from precise_insert.learning.toy_envs import CueGoalEnv
 
-TINY = dict(window=2, input_fc=(32,), lstm=16, output_fc=(32,), hidden=(32, 32),
+TINY = dict(window=4, input_fc=(32,), lstm=16, output_fc=(32,), hidden=(32, 32),
             exploration_noise=0.5, gamma=0.5, policy_delay=1)
 
 
@@ -54,8 +54,8 @@ def _success(learner, loop, episodes=100):
 def test_updates_read_sequence_windows_and_losses_stay_finite():
     torch.set_num_threads(1)
     learner, loop, trainer = _train(True, 150)
-    assert learner.seq_len == 2 and trainer.counters.updates == 50
-    batch = trainer.buffer.sample(8, seq_len=2)
+    assert learner.seq_len == 4 and trainer.counters.updates == 51  # steps 100..150
+    batch = trainer.buffer.sample(8, seq_len=4)
     result = learner.update(batch)
     assert all(np.isfinite(v) for v in result.losses.values()), result.losses
     with pytest.raises(ValueError, match="sequence windows"):
