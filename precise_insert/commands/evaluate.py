@@ -25,6 +25,11 @@ def run(args: argparse.Namespace, scenario) -> dict:
     if args.episodes < 1:
         raise ValueError(f"--episodes must be >= 1, got {args.episodes}")
     out = Path(args.dir)
+    if _algorithm_of(out).startswith("sb3-"):
+        from precise_insert.learning.sb3_runner import evaluate_run
+
+        result = evaluate_run(out, args.episodes, seed=args.seed or 0)
+        return {"algorithm": _algorithm_of(out), **result}
     spec = read_spec(out)
     folder = out / "final" if (out / "final").is_dir() else latest_checkpoint(out)
     if folder is None:
@@ -39,8 +44,22 @@ def run(args: argparse.Namespace, scenario) -> dict:
     return result
 
 
+def _algorithm_of(out: Path) -> str:
+    import json
+
+    path = out / "run.json"
+    if not path.exists():
+        raise ValueError(f"{str(out)!r} holds no training run (no run.json)")
+    return str(json.loads(path.read_text()).get("algorithm", ""))
+
+
 def format_human(result: dict) -> str:
     """Summary line and the per-episode table."""
+    if result["algorithm"].startswith("sb3-"):
+        radius = ", ".join(f"{k} {v['success_rate']:.2f}"
+                           for k, v in result["success_by_radius"].items())
+        return (f"{result['algorithm']}: success rate {result['success_rate']:.2f}, mean skills "
+                f"{result['mean_skills_used']:.2f}; by hole radius: {radius}")
     lines = [
         f"{result['algorithm']} on {result['env_id']} {result['scenario']}: success rate "
         f"{result['success_rate']:.2f}, mean steps {result['mean_steps']:.1f}, mean return "

@@ -2,8 +2,11 @@
 
 ALGO is ``dqfd`` (seed 000, DiscreteInsertion-v0 on micro_peg), ``naf`` (seed
 001, Insertion-v0 with the GMR base on pin_header), ``td3`` (Insertion-v0
-residual), ``td3-recurrent`` (seed 002), ``ddpg`` or ``qg-ddpg`` (seed 004);
-defaults in :mod:`precise_insert.learning.runs`, ``--set learner.KEY=VALUE``
+residual), ``td3-recurrent`` (seed 002), ``ddpg`` or ``qg-ddpg`` (seed 004),
+on the off-policy core with defaults in :mod:`precise_insert.learning.runs`;
+``sb3-sac``, ``sb3-td3``, ``sb3-ppo`` (seed 003, stable-baselines3 unchanged on
+Skill-v0 through :mod:`precise_insert.learning.sb3_runner`, same run folder
+layout, checkpoints with the replay buffer); ``--set learner.KEY=VALUE``
 (JSON value) overrides an algorithm setting; ``--env ID`` picks any gymnasium
 id for toy runs (Pendulum-v1, CartPole-v1). The run folder gets ``run.json``
 (the run's spec), ``progress.csv``, ``checkpoints/``
@@ -20,12 +23,14 @@ loss (training stops; the last checkpoint stays intact).
 import argparse
 from pathlib import Path
 
+from precise_insert.learning.sb3_config import ALGORITHMS as SB3_ALGORITHMS
+
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     """Options of ``train``."""
     from precise_insert.learning.runs import ALGORITHMS
 
-    parser.add_argument("algo", metavar="ALGO", help=" | ".join(ALGORITHMS))
+    parser.add_argument("algo", metavar="ALGO", help=" | ".join((*ALGORITHMS, *SB3_ALGORITHMS)))
     parser.add_argument("--steps", type=int, required=True, help="env steps in all")
     parser.add_argument("--out", required=True, metavar="DIR", help="run folder (new)")
     parser.add_argument("--env", metavar="ID", default="", help="env id (default: per ALGO)")
@@ -104,6 +109,8 @@ def run(args: argparse.Namespace, scenario) -> dict:
 
     if args.steps < 1:
         raise ValueError(f"--steps must be >= 1, got {args.steps}")
+    if args.algo in SB3_ALGORITHMS:
+        return _run_sb3(args)
     out = Path(args.out)
     spec = _spec(args)  # validates ALGO first
     if args.resume:
@@ -152,8 +159,48 @@ def run(args: argparse.Namespace, scenario) -> dict:
     }
 
 
+def _run_sb3(args: argparse.Namespace) -> dict:
+    """Seed 003's SB3 learners on Skill-v0 (scenario options reach the env config)."""
+    from precise_insert.learning.sb3_runner import RunSettings, train
+
+    if args.scenario_file or args.demos or args.gmr_policy or args.learner_set:
+        raise ValueError(f"{args.algo} takes --scenario, --set and learner.KEY=VALUE only")
+    if args.checkpoint_every < 0:
+        raise ValueError(f"--checkpoint-every must be >= 0, got {args.checkpoint_every}")
+    learner = [o for o in args.overrides if o.startswith("learner.")]
+    scenario_sets = [o for o in args.overrides if not o.startswith("learner.")]
+    env_config = None
+    if not args.env or args.env == "precise_insert/Skill-v0":
+        from precise_insert.configs.envs import SkillEnvConfig
+
+        base = SkillEnvConfig()
+        env_config = SkillEnvConfig(
+            scenario=args.scenario or base.scenario,
+            scenario_overrides=[*base.scenario_overrides, *scenario_sets],
+        )
+    elif args.scenario or scenario_sets:
+        raise ValueError(f"--scenario and --set do not apply to the gymnasium env {args.env!r}")
+    given = {"checkpoint_every": args.checkpoint_every or None, "eval_every": args.eval_every}
+    settings = RunSettings(**{k: v for k, v in given.items() if v is not None})
+    result = train(
+        args.algo, out_dir=args.out, total_steps=args.steps, seed=args.seed,
+        learner_overrides=learner, env_id=args.env or None,
+        env_config=None if args.resume else env_config, settings=settings, resume=args.resume,
+    )
+    return {
+        "algorithm": args.algo, "env_id": args.env or "precise_insert/Skill-v0",
+        "scenario": args.scenario or "", "seed": args.seed or 0, "out": str(args.out),
+        "steps": result["steps"], "episodes": result["episodes"], "updates": None,
+        "evaluations": result["evaluations"], "resumed": bool(args.resume),
+        "resume_exact": result.get("resume_exact"),
+    }
+
+
 def format_human(result: dict) -> str:
     """Two lines of summary."""
+    if result["algorithm"] in SB3_ALGORITHMS:
+        return (f"{result['algorithm']} on {result['env_id']} (seed {result['seed']}): "
+                f"{result['steps']} steps, {result['episodes']} episodes -> {result['out']}")
     return (
         f"{result['algorithm']} on {result['env_id']} {result['scenario']} "
         f"(seed {result['seed']}): "

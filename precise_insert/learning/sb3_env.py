@@ -1,8 +1,9 @@
 """The runner's env plumbing: env specs stored in ``run.json``, and the episode tracker.
 
-An env spec is ``{"id": ...}`` plus either ``config_class``/``config_yaml``
-(a ``precise_insert/…`` id with its config dataclass, dumped with Drake's typed
-YAML so that nested configs round-trip) or ``kwargs`` (any other gymnasium id).
+An env spec is ``{"id": ...}`` plus either ``config_class``/``config`` (a
+``precise_insert/…`` id with its config dataclass as nested JSON dicts, rebuilt
+field by field so that nested configs round-trip) or ``kwargs`` (any other
+gymnasium id).
 """
 
 from __future__ import annotations
@@ -81,13 +82,17 @@ def env_spec(env_id: str, env_config: Any) -> dict:
             return {"id": env_id}
         if not dataclasses.is_dataclass(env_config) or isinstance(env_config, type):
             raise TypeError(f"env_config must be an env config dataclass, got {env_config!r}")
-        from pydrake.common.yaml import yaml_dump_typed
-
+        scenario = getattr(env_config, "scenario", "")
+        if not isinstance(scenario, str):
+            raise TypeError(
+                "env_config.scenario must be a preset name or YAML path for a run folder "
+                f"(run.json stores it), got a {type(scenario).__name__}"
+            )
         cls = type(env_config)
         return {
             "id": env_id,
             "config_class": f"{cls.__module__}:{cls.__qualname__}",
-            "config_yaml": yaml_dump_typed(env_config),
+            "config": _to_plain(env_config),
         }
     if env_config is not None and not isinstance(env_config, dict):
         raise TypeError(f"env_config of a gymnasium id must be a kwargs dict, got {env_config!r}")
@@ -100,7 +105,28 @@ def _load_env_config(env_spec: dict):
     module, name = env_spec["config_class"].split(":")
     if not module.startswith("precise_insert."):
         raise ValueError(f"env config class must live in precise_insert, got {module!r}")
-    from pydrake.common.yaml import yaml_load_typed
-
     cls = getattr(importlib.import_module(module), name)
-    return yaml_load_typed(schema=cls, data=env_spec["config_yaml"])
+    return _from_plain(cls, env_spec["config"])
+
+
+def _to_plain(config) -> dict:
+    """A config dataclass as JSON-able nested dicts (its fields, recursively)."""
+    return dataclasses.asdict(config)
+
+
+def _from_plain(cls, values: dict):
+    """Rebuild ``cls`` from :func:`_to_plain`'s dict; unknown keys fail naming them."""
+    import typing
+
+    hints = typing.get_type_hints(cls)
+    names = {f.name for f in dataclasses.fields(cls)}
+    unknown = sorted(set(values) - names)
+    if unknown:
+        raise ValueError(f"run.json env config has unknown {cls.__name__} keys {unknown}")
+    kwargs = {}
+    for key, value in values.items():
+        kind = hints.get(key)
+        if dataclasses.is_dataclass(kind) and isinstance(value, dict):
+            value = _from_plain(kind, value)
+        kwargs[key] = value
+    return cls(**kwargs)
