@@ -13,7 +13,8 @@ def test_train_sb3_td3_writes_a_run_folder_and_resumes_to_the_new_step_count(tmp
     first = json.loads(capsys.readouterr().out)
     assert first["steps"] == 210 and first["algorithm"] == "sb3-td3"
     assert json.loads((out / "run.json").read_text())["algorithm"] == "sb3-td3"
-    assert (out / "progress.csv").read_text().count("\n") >= 2, "no episode row after a 200-step episode"
+    rows = (out / "progress.csv").read_text().count("\n")
+    assert rows >= 2, "no episode row after a 200-step episode"
     assert main([*args, "--steps", "420", "--resume"]) == 0
     second = json.loads(capsys.readouterr().out)
     assert second["steps"] == 420 and second["resumed"], second
