@@ -1,0 +1,163 @@
+"""Experiment s001: seed 001's GMR initial policy and NAF residual on pin_header (and triode).
+
+1. Record scripted force-guided demonstrations (StageStepDemonstrator on
+   Insertion-v0; the paper used 4) and fit the GMR initial policy to them.
+2. Per learner seed, in parallel through the sweep runner: the GMR policy
+   alone (zero residual), NAF residual on GMR (the paper's method), DDPG
+   residual on GMR (the core's TD3 with one critic, no target smoothing, no
+   delayed actor: ``TD3Config.ddpg()``), and NAF without the initial policy
+   (the paper's ANAF: the learner's action is the whole stage step).
+3. Each trained policy is evaluated on the same fixed seeds: steps per
+   insertion and the mean over trials of the maximum radial force f_m.
+
+"Episodes until stable": the paper calls a run converged when its reward
+varies by less than 1; ours is the first training episode after which the
+success rate over every trailing window of 10 episodes stays >= 0.9 (None
+when a run never gets there; see ``trials.episodes_until_stable``).
+Paper figures: § IV-B-3 / Fig. 9 (episodes: NAF ~160, DDPG ~200, ANAF ~250),
+§ IV-C-1 / Fig. 10 (41 steps initial policy, 25 learned) and Table II
+(proposed 25 steps, f_m 12.24 mN; the 31 steps / 19.50 mN there are the paper's
+"Method [13]", not DDPG: the paper reports no DDPG steps or f_m).
+
+Scaled down: the fast pin_header variant (one pin, 50 µm standoff, 0.3 mm
+insertion, as in tests/learning/test_seed_tasks.py), far fewer episodes than
+the paper's 160-250, fewer seeds (paper 5) and evaluation trials (paper 20);
+the full run adds the triode (3 pins, fast variant) for GMR alone and NAF.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+from precise_insert.experiments.report import ExperimentReport, Row, save_figure
+from precise_insert.experiments.sweep import Trial, run_sweep
+
+FAST = ["robot.standoff=5e-5", "insertion_depth=3e-4"]
+FAST_PIN = ["peg.num_pins=1", *FAST]
+METHODS = {  # trial kind -> (label, algorithm, base)
+    "naf_gmr": ("NAF residual on GMR", "naf", "gmr"),
+    "ddpg_gmr": ("DDPG residual on GMR", "ddpg", "gmr"),
+    "naf_no_initial": ("NAF without initial policy (ANAF)", "naf", "none"),
+}
+PAPER_EPISODES = {"naf_gmr": 160.0, "ddpg_gmr": 200.0, "naf_no_initial": 250.0}  # Fig. 9
+PAPER_STEPS = {"gmr_alone": 41.0, "naf_gmr": 25.0}  # Fig. 10, Table II
+PAPER_FM_MN = {"naf_gmr": 12.24}  # Table II (mean of 4 trials)
+PAPER_TRIODE_STEPS = 42.0  # Fig. 12, the learned policy on the triode
+PAPER_SEEDS, PAPER_TRIALS = 5, 20
+
+BUDGET = {
+    True: dict(demos=2, steps=40, eval_episodes=2, max_steps=50, seeds=1, triode=False),
+    False: dict(demos=4, steps=400, eval_episodes=10, max_steps=50, seeds=3, triode=True),
+}
+LOOP = {"learning_starts": 32, "batch_size": 32}
+FN = "precise_insert.experiments.trials:"
+
+
+def _trials(seeds: list[int], b: dict, demos: dict[str, str]) -> list[Trial]:
+    out = []
+    tasks = [("pin_header", FAST_PIN)] + ([("triode", FAST)] if b["triode"] else [])
+    for task, overrides in tasks:
+        common = dict(demos=demos[task], scenario=task, overrides=overrides,
+                      max_steps=b["max_steps"])
+        for s in seeds:
+            out.append(Trial(f"{task}/gmr_alone/seed{s}", FN + "eval_gmr_alone", s,
+                             dict(common, episodes=b["eval_episodes"])))
+            kinds = METHODS if task == "pin_header" else {"naf_gmr": METHODS["naf_gmr"]}
+            for kind, (_, algorithm, base) in kinds.items():
+                if task == "triode" and s != seeds[0]:
+                    continue  # the triode runs once: it is the slowest task
+                out.append(Trial(f"{task}/{kind}/seed{s}", FN + "train_residual", s,
+                                 dict(common, algorithm=algorithm, base=base, steps=b["steps"],
+                                      eval_episodes=b["eval_episodes"], loop=LOOP)))
+    return out
+
+
+def _mean(values) -> float | None:
+    vals = [float(v) for v in values if v is not None]
+    return sum(vals) / len(vals) if vals else None
+
+
+def _mn(value: float | None) -> float | None:
+    return None if value is None else 1e3 * value
+
+
+def _rows(results: dict[tuple[str, str], list[dict]], b: dict) -> list[Row]:
+    scale = (f"scaled: fast variant (0.3 mm insertion), {b['steps']} training steps per run, "
+             f"{b['eval_episodes']} evaluation trials per seed (paper {PAPER_TRIALS})")
+    rows = []
+    for (task, kind), res in results.items():
+        label = "GMR initial policy alone" if kind == "gmr_alone" else METHODS[kind][0]
+        ev = [r if kind == "gmr_alone" else r["eval"] for r in res]
+        steps_paper = PAPER_STEPS.get(kind) if task == "pin_header" else (
+            PAPER_TRIODE_STEPS if kind == "naf_gmr" else None)
+        note = scale + (f", {len(res)} seeds (paper {PAPER_SEEDS})" if kind != "gmr_alone"
+                        else "")
+        if task == "pin_header" and kind == "ddpg_gmr":
+            note += "; the paper's 31 steps / 19.50 mN (Table II) are Method [13], not DDPG"
+        rows += [
+            Row(label, task, "steps per insertion",
+                _mean(e["steps_per_insertion"] for e in ev), steps_paper, note),
+            Row(label, task, "success rate", _mean(e["success_rate"] for e in ev), None, ""),
+            Row(label, task, "f_m mean max radial force (mN)",
+                _mn(_mean(e["mean_max_radial_force_N"] for e in ev)),
+                PAPER_FM_MN.get(kind) if task == "pin_header" else None,
+                "paper: Table II" if kind in PAPER_FM_MN and task == "pin_header" else ""),
+        ]
+        if kind != "gmr_alone":
+            stable = [r["episodes_until_stable"] for r in res]
+            reached = [s for s in stable if s is not None]
+            rows += [
+                Row(label, task, "episodes until stable", _mean(reached),
+                    PAPER_EPISODES.get(kind) if task == "pin_header" else None,
+                    f"{len(reached)}/{len(stable)} seeds reached a 10-episode success rate "
+                    f">= 0.9 (paper: reward variation < 1, Fig. 9)"),
+                Row(label, task, "training episodes", _mean(r["episodes"] for r in res), None,
+                    f"{b['steps']} env steps per run"),
+            ]
+    return rows
+
+
+def _figures(out_dir: Path, seeds: list[int]) -> list[str]:
+    from precise_insert.experiments.plots import curves_figure, progress_columns
+
+    runs = {}
+    for kind, (label, _, _) in METHODS.items():
+        path = out_dir / "runs" / "pin_header" / kind / f"seed{seeds[0]}" / "progress.csv"
+        runs[label] = progress_columns(path, ("return", "episode_length", "max_radial_force"))
+
+    def by_episode(name):
+        return {k: (range(1, v[name].size + 1), v[name]) for k, v in runs.items()}
+
+    fig = curves_figure(
+        [("episode", "reward (episode return)", by_episode("return")),
+         ("episode", "steps per episode", by_episode("episode_length")),
+         ("episode", "peak radial force (N)", by_episode("max_radial_force"))],
+        title=f"s001 Fig. 9: learning curves on pin_header (seed {seeds[0]}), "
+              "mean and 90 % band over 10 episodes",
+        band_window=10)
+    return [save_figure(fig, out_dir / "fig9_learning_curves.png")]
+
+
+def run(*, quick: bool, seeds: int | None, out_dir: Path, backend: str,
+        ray_address: str | None) -> ExperimentReport:
+    """Run s001 into ``out_dir`` (resumable); see the module docstring."""
+    b = BUDGET[bool(quick)]
+    seed_list = list(range(seeds if seeds is not None else b["seeds"]))
+    out_dir = Path(out_dir)
+    tasks = {"pin_header": FAST_PIN, **({"triode": FAST} if b["triode"] else {})}
+    demo_trials = [Trial(f"demos/{task}", FN + "record_demos", 100,
+                         dict(kind="continuous", scenario=task, overrides=ov,
+                              episodes=b["demos"], max_steps=b["max_steps"]))
+                   for task, ov in tasks.items()]
+    recorded = run_sweep(demo_trials, out_dir=out_dir, backend="local")
+    demos = {task: r["path"] for task, r in zip(tasks, recorded, strict=True)}
+    trials = _trials(seed_list, b, demos)
+    results = run_sweep(trials, out_dir=out_dir / "runs", backend=backend,
+                        ray_address=ray_address)
+    grouped: dict[tuple[str, str], list[dict]] = {}
+    for t, r in zip(trials, results, strict=True):
+        task, kind, _ = t.name.split("/")
+        grouped.setdefault((task, kind), []).append(r)
+    report = ExperimentReport("s001", bool(quick), seed_list, rows=_rows(grouped, b))
+    report.figures = _figures(out_dir, seed_list)
+    return report

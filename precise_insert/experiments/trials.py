@@ -1,0 +1,356 @@
+"""Trial functions of experiments s000 (DQfD, micro_peg) and s001 (GMR + NAF, pin_header).
+
+Each function has the sweep signature ``fn(*, out_dir: Path, seed: int, **params) -> dict``
+(JSON metrics) and writes its files into ``out_dir``: ``demos.npz`` (recorded
+demonstrations), ``progress.csv`` / ``checkpoints`` / ``final`` (training runs, from
+the learner core) and ``eval_<name>.json`` (one row per evaluation episode).
+
+Every evaluation — trained learner, scripted demonstrator, GMR policy alone —
+runs on the core's fixed evaluation seeds ``eval_seed(seed, j)``, so methods with
+the same seed meet the same initial pose errors.
+"""
+
+from __future__ import annotations
+
+import json
+from collections.abc import Callable
+from pathlib import Path
+
+import numpy as np
+
+from precise_insert.atomic import write_text_atomically
+
+__all__ = [
+    "episodes_until_stable",
+    "eval_classic_discrete",
+    "eval_gmr_alone",
+    "record_demos",
+    "summarize_episodes",
+    "train_dqfd",
+    "train_residual",
+]
+
+RESIDUAL_ALGORITHMS = ("naf", "ddpg")
+BASES = ("gmr", "none")
+
+
+def record_demos(
+    *, out_dir: Path, seed: int, kind: str, scenario: str, overrides: list[str],
+    episodes: int, max_steps: int,
+) -> dict:
+    """Record scripted force-guided demonstrations into ``out_dir/demos.npz``.
+
+    Args:
+        kind: "discrete" (DiscreteDemonstrator on DiscreteInsertion-v0, seed 000)
+            or "continuous" (StageStepDemonstrator on Insertion-v0, seed 001).
+        episodes: demonstration episodes (reset seeds ``seed + i``).
+        max_steps: actions before truncation.
+
+    Returns:
+        ``path`` of the file and the demonstrations' summary.
+    """
+    from precise_insert import demos as d
+
+    if kind not in ("discrete", "continuous"):
+        raise ValueError(f"kind must be 'discrete' or 'continuous', got {kind!r}")
+    env_id = d.DISCRETE_ENV_ID if kind == "discrete" else d.CONTINUOUS_ENV_ID
+    demonstrator = d.DiscreteDemonstrator() if kind == "discrete" else d.StageStepDemonstrator()
+    env = d.make_demo_env(env_id, scenario=scenario, scenario_overrides=list(overrides),
+                          max_episode_steps=max_steps)
+    recorded = d.record_demonstrations(env, demonstrator, episodes=episodes, seed=seed)
+    env.close()
+    path = d.save_demonstrations(recorded, Path(out_dir) / "demos.npz")
+    summary = recorded.summary()
+    return {"path": str(path), **{k: summary[k] for k in
+                                  ("episodes", "successes", "mean_steps", "transitions")}}
+
+
+# ---------------------------------------------------------------- evaluation helpers
+
+
+def summarize_episodes(rows: list[dict]) -> dict:
+    """Success rate, mean steps of the inserted episodes, mean and max of the peak radial force.
+
+    Args:
+        rows: per-episode dicts with ``success`` (bool), ``steps`` and
+            ``max_radial_force`` (N, NaN when unknown).
+
+    Returns:
+        ``success_rate``, ``steps_per_insertion`` (None when nothing inserted),
+        ``mean_max_radial_force_N`` and ``max_radial_force_N`` (None when unknown).
+    """
+    if not rows:
+        raise ValueError("rows must hold at least one episode, got []")
+    ok = [r["steps"] for r in rows if r["success"]]
+    forces = np.array([r["max_radial_force"] for r in rows], dtype=float)
+    finite = forces[np.isfinite(forces)]
+    return {
+        "episodes": len(rows),
+        "success_rate": float(np.mean([bool(r["success"]) for r in rows])),
+        "steps_per_insertion": float(np.mean(ok)) if ok else None,
+        "mean_max_radial_force_N": float(finite.mean()) if finite.size else None,
+        "max_radial_force_N": float(finite.max()) if finite.size else None,
+    }
+
+
+def _write_eval(out_dir: Path, name: str, rows: list[dict]) -> dict:
+    summary = summarize_episodes(rows)
+    clean = [{k: (None if isinstance(v, float) and not np.isfinite(v) else v)
+              for k, v in r.items()} for r in rows]
+    text = json.dumps({"summary": summary, "episodes": clean}, indent=1, allow_nan=False)
+    write_text_atomically(Path(out_dir) / f"eval_{name}.json", text)
+    return summary
+
+
+def _scripted_episodes(env, act: Callable, *, seed: int, episodes: int, radial) -> list[dict]:
+    """Run ``act(obs, info) -> action`` on the evaluation seeds ``eval_seed(seed, j)``."""
+    from precise_insert.learning.core import _radial_force_default, eval_seed
+
+    radial = radial or _radial_force_default
+    rows = []
+    for j in range(episodes):
+        s = eval_seed(seed, j)
+        obs, info = env.reset(seed=s)
+        steps, f_max = 0, float("nan")
+        while True:
+            obs, _, terminated, truncated, info = env.step(act(obs, info))
+            steps += 1
+            f_max = float(np.fmax(f_max, radial(obs, info)))
+            if terminated or truncated:
+                break
+        rows.append({"seed": s, "steps": steps, "success": bool(info.get("is_success", False)),
+                     "max_radial_force": f_max,
+                     "end_reason": str(info.get("termination_reason")
+                                       or info.get("truncation_reason") or "")})
+    return rows
+
+
+def _learner_episodes(env, run, *, seed: int, episodes: int) -> list[dict]:
+    from precise_insert.learning.core import evaluate_policy
+    from precise_insert.learning.demo_data import radial_force_fn
+
+    result = evaluate_policy(env, run.learner, episodes=episodes, seed=seed, config=run.loop,
+                             radial_force=radial_force_fn(env))
+    return result["episodes"]
+
+
+# ---------------------------------------------------------------- s000: DQfD on micro_peg
+
+
+def _discrete_env(overrides: list[str], *, modulate: bool, max_steps: int):
+    from precise_insert.configs.envs import DiscreteEnvConfig
+    from precise_insert.envs import make_env
+
+    cfg = DiscreteEnvConfig(scenario="micro_peg", scenario_overrides=list(overrides),
+                            modulate=modulate, max_episode_steps=max_steps)
+    return make_env("precise_insert/DiscreteInsertion-v0", cfg)
+
+
+def eval_classic_discrete(
+    *, out_dir: Path, seed: int, overrides: list[str], episodes: int, max_steps: int,
+    variants: dict[str, list[str]] | None = None,
+) -> dict:
+    """Seed 000's comparison method: the scripted force-guided strategy, fixed step (no K).
+
+    The DiscreteDemonstrator picks one of the five actions from the contact
+    wrench; the env's step modulation is off (the classic method has none).
+
+    Args:
+        overrides: scenario overrides of every evaluation.
+        episodes: evaluation episodes per variant.
+        variants: name → extra overrides (e.g. ``{"clearance_8um": ["hole.clearance=4e-6"]}``);
+            the base setting is always evaluated as ``"base"``.
+
+    Returns:
+        One summary per variant (see :func:`summarize_episodes`).
+    """
+    from precise_insert.demos import DiscreteDemonstrator
+
+    demonstrator = DiscreteDemonstrator()
+
+    def act(obs, info):
+        state = np.asarray(info["state"], dtype=float)
+        return demonstrator.act(state[:3], float(state[6]), moment=state[3:5])
+
+    out = {}
+    for name, extra in {"base": [], **(variants or {})}.items():
+        env = _discrete_env([*overrides, *extra], modulate=False, max_steps=max_steps)
+        rows = _scripted_episodes(env, act, seed=seed, episodes=episodes, radial=None)
+        env.close()
+        out[name] = _write_eval(out_dir, f"classic_{name}", rows)
+    return out
+
+
+def train_dqfd(
+    *, out_dir: Path, seed: int, demos: str, overrides: list[str], steps: int,
+    pretrain_updates: int, max_steps: int, eval_episodes: int, learner: dict | None = None,
+    variants: dict[str, list[str]] | None = None,
+) -> dict:
+    """Train DQfD (seed 000) on micro_peg, then evaluate with and without K = e^r.
+
+    Training runs on DiscreteInsertion-v0 with the step modulation on (the
+    env default). ``demos`` is the demonstration file; ``pretrain_updates = 0``
+    trains without pretraining (the demonstrations stay in the buffer's demo
+    partition only when pretraining is on: without it the buffer starts empty).
+
+    Args:
+        demos: ``demos.npz`` of :func:`record_demos` (discrete).
+        steps: env steps of interaction.
+        pretrain_updates: updates on the demonstrations before interaction.
+        eval_episodes: evaluation episodes per setting.
+        learner: DQfDConfig overrides.
+        variants: name → extra overrides, evaluated with K = e^r.
+
+    Returns:
+        Training counters and one evaluation summary per setting:
+        ``eval_modulated``, ``eval_fixed_step`` and ``eval_modulated_<variant>``.
+    """
+    from precise_insert.learning.runs import RunSpec, build_run, write_spec
+
+    spec = RunSpec(algorithm="dqfd", scenario="micro_peg", overrides=list(overrides), seed=seed,
+                   demos=demos if pretrain_updates else "", max_episode_steps=max_steps,
+                   loop={"pretrain_updates": pretrain_updates}, learner=dict(learner or {}))
+    out_dir = Path(out_dir)
+    write_spec(spec, out_dir)
+    run = build_run(spec)
+    counters = run.trainer(out_dir).learn(steps)
+    result = {"steps": counters.steps, "episodes": counters.episodes,
+              "updates": counters.updates, "pretrain_updates": counters.pretrain_done}
+    settings = {"modulated": ([], True), "fixed_step": ([], False)}
+    settings.update({f"modulated_{k}": (v, True) for k, v in (variants or {}).items()})
+    for name, (extra, modulate) in settings.items():
+        env = _discrete_env([*overrides, *extra], modulate=modulate, max_steps=max_steps)
+        rows = _learner_episodes(env, run, seed=seed, episodes=eval_episodes)
+        env.close()
+        result[f"eval_{name}"] = _write_eval(out_dir, name, rows)
+    run.env.close()
+    return result
+
+
+# ---------------------------------------------------------------- s001: residual learners
+
+
+def _insertion_env(scenario: str, overrides: list[str], *, base: str, gmr, max_steps: int):
+    from precise_insert.configs.envs import InsertionEnvConfig
+    from precise_insert.demos import zero_gmr_policy
+    from precise_insert.envs import make_env
+
+    cfg = InsertionEnvConfig(base_policy="gmr", scenario=scenario,
+                             scenario_overrides=list(overrides), max_episode_steps=max_steps)
+    if base == "none":  # no initial policy: the learner's action is the whole stage step
+        cfg.residual_limit = list(cfg.gmr_step_limit)
+        gmr = zero_gmr_policy()
+    return make_env("precise_insert/Insertion-v0", cfg, gmr_policy=gmr)
+
+
+def _fit_gmr(demos: str, seed: int):
+    from precise_insert.learning import demo_data
+
+    return demo_data.fit_gmr_policy(demo_data.load_demos(demos), seed=seed)
+
+
+def eval_gmr_alone(
+    *, out_dir: Path, seed: int, demos: str, scenario: str, overrides: list[str],
+    episodes: int, max_steps: int,
+) -> dict:
+    """Seed 001's initial policy alone: GMR fitted to the demonstrations, zero residual.
+
+    Returns:
+        The evaluation summary (see :func:`summarize_episodes`) and the GMM's K.
+    """
+    from precise_insert.learning.demo_data import radial_force_fn
+
+    gmr = _fit_gmr(demos, seed)
+    env = _insertion_env(scenario, overrides, base="gmr", gmr=gmr, max_steps=max_steps)
+    zero = np.zeros(env.action_space.shape, dtype=np.float32)
+    rows = _scripted_episodes(env, lambda obs, info: zero, seed=seed, episodes=episodes,
+                              radial=radial_force_fn(env))
+    env.close()
+    return {**_write_eval(out_dir, "gmr_alone", rows),
+            "gmm_components": int(gmr.n_components)}
+
+
+def episodes_until_stable(success: list[int], *, window: int = 10, rate: float = 0.9) -> int | None:
+    """First episode count after which the moving success rate never drops below ``rate``.
+
+    Args:
+        success: 0/1 per training episode, in order.
+        window: episodes of the moving window W.
+        rate: the stable success rate.
+
+    Returns:
+        k (episodes) such that every window of W episodes ending at or after
+        episode k (1-based) has a success rate >= ``rate``; None when the run
+        never got there (fewer than W episodes, or the last window is below).
+    """
+    if window < 1:
+        raise ValueError(f"window must be >= 1, got {window!r}")
+    s = np.asarray(success, dtype=float)
+    if s.size < window:
+        return None
+    means = np.convolve(s, np.ones(window) / window, mode="valid")  # window ending at i+W-1
+    below = np.flatnonzero(means < rate)
+    if below.size and below[-1] == means.size - 1:
+        return None
+    first = 0 if not below.size else below[-1] + 1
+    return int(first + window)
+
+
+def train_residual(
+    *, out_dir: Path, seed: int, algorithm: str, base: str, demos: str, scenario: str,
+    overrides: list[str], steps: int, max_steps: int, eval_episodes: int,
+    loop: dict | None = None, learner: dict | None = None,
+) -> dict:
+    """Train NAF or DDPG on Insertion-v0 (seed 001), over the GMR policy or from scratch.
+
+    Args:
+        algorithm: "naf" (seed 001's learner) or "ddpg" (the core's TD3 with
+            one critic, no target smoothing, no delayed actor).
+        base: "gmr" (residual on the GMR policy fitted to ``demos``) or "none"
+            (the learner's action is the whole stage step).
+        demos: continuous ``demos.npz`` of :func:`record_demos`.
+        steps: env steps of interaction.
+        loop: LoopConfig overrides; learner: config overrides.
+
+    Returns:
+        Training counters, ``episodes_until_stable`` (see
+        :func:`episodes_until_stable`) and the evaluation summary ``eval``.
+    """
+    from precise_insert.learning.demo_data import radial_force_fn
+    from precise_insert.learning.progress import read_progress
+    from precise_insert.learning.runs import RunSpec, build_run, write_spec
+
+    if algorithm not in RESIDUAL_ALGORITHMS:
+        raise ValueError(f"algorithm must be one of {RESIDUAL_ALGORITHMS}, got {algorithm!r}")
+    if base not in BASES:
+        raise ValueError(f"base must be one of {BASES}, got {base!r}")
+    learner = dict(learner or {})
+    if algorithm == "ddpg":
+        learner.update(twin=False, policy_delay=1, target_noise=0.0)  # TD3Config.ddpg()
+    spec = RunSpec(algorithm="naf" if algorithm == "naf" else "td3", scenario=scenario,
+                   overrides=list(overrides), seed=seed, demos=demos,
+                   max_episode_steps=max_steps, loop=dict(loop or {}), learner=learner)
+    out_dir = Path(out_dir)
+    write_spec(spec, out_dir)
+    run = build_run(spec)
+    # The core's default env is NAF over GMR / TD3 over the "blend" base; both
+    # experiments here need the GMR stage env (or its zero-policy variant).
+    env = _insertion_env(scenario, overrides, base=base, gmr=_fit_gmr(demos, seed),
+                         max_steps=max_steps)
+    if env.observation_space.shape != run.env.observation_space.shape or (
+            env.action_space.shape != run.env.action_space.shape):
+        raise ValueError(
+            f"the {base!r} env's spaces {env.observation_space.shape}/{env.action_space.shape} "
+            f"differ from the run's {run.env.observation_space.shape}/"
+            f"{run.env.action_space.shape}"
+        )
+    run.env.close()
+    run.env, run.radial_force = env, radial_force_fn(env)
+    counters = run.trainer(out_dir).learn(steps)
+    rows = read_progress(out_dir / "progress.csv")
+    success = [int(float(r["success"])) for r in rows]
+    evals = _learner_episodes(env, run, seed=seed, episodes=eval_episodes)
+    env.close()
+    return {"steps": counters.steps, "episodes": counters.episodes,
+            "updates": counters.updates, "episodes_until_stable": episodes_until_stable(success),
+            "eval": _write_eval(out_dir, "final", evals)}
