@@ -11,12 +11,26 @@ import numpy as np
 
 from precise_insert.learning.progress import read_progress
 
-__all__ = ["moving_band", "progress_columns", "curves_figure"]
+__all__ = ["curves_figure", "finished_episodes", "moving_band", "progress_columns"]
+
+
+def finished_episodes(path: str | Path) -> list[dict[str, str]]:
+    """Rows of a ``progress.csv`` of finished episodes only.
+
+    The core also writes a row for the episode cut off by the step budget;
+    its ``episodes`` count equals the previous row's, and it is dropped here.
+    """
+    rows, last = [], 0
+    for r in read_progress(path):
+        if int(r["episodes"]) > last:
+            rows.append(r)
+            last = int(r["episodes"])
+    return rows
 
 
 def progress_columns(path: str | Path, names: tuple[str, ...]) -> dict[str, np.ndarray]:
-    """Columns of a ``progress.csv`` as float arrays (NaN where a cell is empty)."""
-    rows = read_progress(path)
+    """Columns of the finished episodes of a ``progress.csv`` (NaN where a cell is empty)."""
+    rows = finished_episodes(path)
     out = {}
     for name in names:
         out[name] = np.array([float(r[name]) if r.get(name, "") != "" else np.nan for r in rows])

@@ -36,7 +36,7 @@ PAPER_STEPS_B = {"modulated": 30.0, "fixed_step": 36.0, "classic": 65.0}  # Tabl
 PAPER_DEMOS, PAPER_PRETRAIN, PAPER_TRIALS = 16, 8000, 50
 
 BUDGET = {
-    True: dict(demos=2, pretrain=100, steps=15, eval_episodes=2, max_steps=30, variants={}),
+    True: dict(demos=2, pretrain=50, steps=10, eval_episodes=2, max_steps=30, variants={}),
     False: dict(demos=8, pretrain=2000, steps=400, eval_episodes=10, max_steps=40,
                 variants=VARIANTS),
 }

@@ -288,12 +288,53 @@ def episodes_until_stable(success: list[int], *, window: int = 10, rate: float =
     s = np.asarray(success, dtype=float)
     if s.size < window:
         return None
-    means = np.convolve(s, np.ones(window) / window, mode="valid")  # window ending at i+W-1
-    below = np.flatnonzero(means < rate)
-    if below.size and below[-1] == means.size - 1:
+    counts = np.convolve(s, np.ones(window), mode="valid")  # window ending at episode i+W
+    below = np.flatnonzero(counts < rate * window - 1e-9)
+    if below.size and below[-1] == counts.size - 1:
         return None
     first = 0 if not below.size else below[-1] + 1
     return int(first + window)
+
+
+def _residual_run(algorithm: str, base: str, *, seed: int, demos: str, scenario: str,
+                  overrides: list[str], max_steps: int, loop: dict | None,
+                  learner: dict | None):
+    """A :class:`~precise_insert.learning.runs.Run` of NAF or DDPG on the GMR stage env.
+
+    Built here rather than by ``runs.build_run``, whose TD3 env is the "blend"
+    base (an arm controller): the same pieces, seeded the same way, on the env
+    of :func:`_insertion_env`; the learner sees the observation with the base
+    action appended, as the core's residual runs do.
+    """
+    from precise_insert.learning.core import LoopConfig, seed_everything
+    from precise_insert.learning.demo_data import radial_force_fn
+    from precise_insert.learning.replay import PrioritySpec, ReplayBuffer
+    from precise_insert.learning.runs import Run, RunSpec
+
+    seeds = seed_everything(seed)
+    env = _insertion_env(scenario, overrides, base=base, gmr=_fit_gmr(demos, seed),
+                         max_steps=max_steps)
+    a_dim = int(np.prod(env.action_space.shape))
+    obs_dim = int(np.prod(env.observation_space.shape)) + a_dim  # base action appended
+    kw = {k: tuple(v) if isinstance(v, list) else v for k, v in (learner or {}).items()}
+    if algorithm == "naf":
+        from precise_insert.learning.naf import NAF, NAFConfig
+
+        agent, priority = NAF(obs_dim, a_dim, NAFConfig(**kw)), PrioritySpec()
+    else:
+        from precise_insert.learning.td3 import TD3, TD3Config
+
+        low = np.broadcast_to(env.action_space.low, (a_dim,))
+        high = np.broadcast_to(env.action_space.high, (a_dim,))
+        agent, priority = TD3(obs_dim, low, high, TD3Config.ddpg(**kw)), None
+    cfg = LoopConfig(**{"batch_size": 64, "learning_starts": 64, **(loop or {}),
+                        "base_in_obs": True})
+    buffer = ReplayBuffer(100_000, (obs_dim,), (a_dim,), rng=seeds.buffer_rng,
+                          priority=priority)
+    spec = RunSpec(algorithm="naf" if algorithm == "naf" else "td3", scenario=scenario,
+                   overrides=list(overrides), seed=seed, demos=demos,
+                   max_episode_steps=max_steps, loop=dict(loop or {}), learner=dict(kw))
+    return Run(spec, env, agent, buffer, cfg, seeds, radial_force_fn(env))
 
 
 def train_residual(
@@ -316,41 +357,23 @@ def train_residual(
         Training counters, ``episodes_until_stable`` (see
         :func:`episodes_until_stable`) and the evaluation summary ``eval``.
     """
-    from precise_insert.learning.demo_data import radial_force_fn
-    from precise_insert.learning.progress import read_progress
-    from precise_insert.learning.runs import RunSpec, build_run, write_spec
+    from precise_insert.experiments.plots import finished_episodes
 
     if algorithm not in RESIDUAL_ALGORITHMS:
         raise ValueError(f"algorithm must be one of {RESIDUAL_ALGORITHMS}, got {algorithm!r}")
     if base not in BASES:
         raise ValueError(f"base must be one of {BASES}, got {base!r}")
-    learner = dict(learner or {})
-    if algorithm == "ddpg":
-        learner.update(twin=False, policy_delay=1, target_noise=0.0)  # TD3Config.ddpg()
-    spec = RunSpec(algorithm="naf" if algorithm == "naf" else "td3", scenario=scenario,
-                   overrides=list(overrides), seed=seed, demos=demos,
-                   max_episode_steps=max_steps, loop=dict(loop or {}), learner=learner)
     out_dir = Path(out_dir)
-    write_spec(spec, out_dir)
-    run = build_run(spec)
-    # The core's default env is NAF over GMR / TD3 over the "blend" base; both
-    # experiments here need the GMR stage env (or its zero-policy variant).
-    env = _insertion_env(scenario, overrides, base=base, gmr=_fit_gmr(demos, seed),
-                         max_steps=max_steps)
-    if env.observation_space.shape != run.env.observation_space.shape or (
-            env.action_space.shape != run.env.action_space.shape):
-        raise ValueError(
-            f"the {base!r} env's spaces {env.observation_space.shape}/{env.action_space.shape} "
-            f"differ from the run's {run.env.observation_space.shape}/"
-            f"{run.env.action_space.shape}"
-        )
-    run.env.close()
-    run.env, run.radial_force = env, radial_force_fn(env)
+    run = _residual_run(algorithm, base, seed=seed, demos=demos, scenario=scenario,
+                        overrides=overrides, max_steps=max_steps, loop=loop, learner=learner)
+    write_text_atomically(out_dir / "trial.json", json.dumps(
+        {"algorithm": algorithm, "base": base, "scenario": scenario, "overrides": overrides,
+         "demos": demos, "learner": run.learner.config()}, indent=1, default=str))
     counters = run.trainer(out_dir).learn(steps)
-    rows = read_progress(out_dir / "progress.csv")
+    rows = finished_episodes(out_dir / "progress.csv")
     success = [int(float(r["success"])) for r in rows]
-    evals = _learner_episodes(env, run, seed=seed, episodes=eval_episodes)
-    env.close()
+    evals = _learner_episodes(run.env, run, seed=seed, episodes=eval_episodes)
+    run.env.close()
     return {"steps": counters.steps, "episodes": counters.episodes,
             "updates": counters.updates, "episodes_until_stable": episodes_until_stable(success),
             "eval": _write_eval(out_dir, "final", evals)}

@@ -1,0 +1,78 @@
+"""``precise-insert experiment s000|s001 --quick`` end to end (slow): outputs exist, well-formed.
+
+Checks the files and keys, not the numbers (a quick run is far too short to learn).
+"""
+
+import csv
+import json
+
+import pytest
+
+from precise_insert.cli import main
+from precise_insert.learning.progress import COLUMNS, read_progress
+
+pytestmark = pytest.mark.slow
+
+PNG_MAGIC = b"\x89PNG\r\n\x1a\n"
+
+
+def _run_quick(name, out, capsys):
+    rc = main(["experiment", name, "--quick", "--out", str(out), "--json"])
+    assert rc in (0, None), f"experiment {name} --quick exited {rc}"
+    printed = json.loads(capsys.readouterr().out)
+    assert set(printed) == {"experiment", "quick", "wall_time_s", "seeds", "rows", "figures"}
+    assert printed["experiment"] == name and printed["quick"] is True
+    table = json.loads((out / "table.json").read_text())
+    assert table["rows"] == printed["rows"], "table.json differs from the printed report"
+    with open(out / "table.csv", newline="") as f:
+        csv_rows = list(csv.DictReader(f))
+    assert len(csv_rows) == len(printed["rows"]) > 0
+    for row in printed["rows"]:
+        assert set(row) == {"method", "task", "metric", "ours", "paper", "note"}, row
+        for key in ("ours", "paper"):
+            assert row[key] is None or isinstance(row[key], (int, float)), row
+    assert printed["figures"], "no figures"
+    for fig in printed["figures"]:
+        with open(fig, "rb") as f:
+            assert f.read(8) == PNG_MAGIC, f"{fig} is not a PNG"
+    return printed
+
+
+def _check_progress(folder):
+    rows = read_progress(folder / "progress.csv")
+    assert rows, f"{folder}/progress.csv has no episode rows"
+    assert set(COLUMNS) <= set(rows[0]), f"{folder}/progress.csv lacks columns"
+    assert (folder / "run.json").exists() or (folder / "trial.json").exists(), folder
+    assert (folder / "result.json").exists(), folder
+
+
+def test_s000_quick_writes_table_progress_and_figures(tmp_path, capsys):
+    out = tmp_path / "s000"
+    printed = _run_quick("s000", out, capsys)
+    for run in ("dqfd_pretrained", "dqfd_no_pretraining"):
+        _check_progress(out / "runs" / run / "seed0")
+        result = json.loads((out / "runs" / run / "seed0" / "result.json").read_text())
+        assert {"eval_modulated", "eval_fixed_step", "episodes"} <= set(result), result
+    assert (out / "runs" / "classic" / "seed0" / "eval_classic_base.json").exists()
+    metrics = {(r["method"], r["metric"]) for r in printed["rows"]}
+    for method in ("DQfD, K = e^r", "DQfD, fixed step (no K)", "classic force-guided [17]"):
+        assert (method, "steps per insertion") in metrics, method
+    papers = {r["method"]: r["paper"] for r in printed["rows"]
+              if r["metric"] == "steps per insertion"}
+    assert papers["DQfD, K = e^r"] == 28 and papers["classic force-guided [17]"] == 54
+
+
+def test_s001_quick_writes_table_progress_and_figures(tmp_path, capsys):
+    out = tmp_path / "s001"
+    printed = _run_quick("s001", out, capsys)
+    for kind in ("naf_gmr", "ddpg_gmr", "naf_no_initial"):
+        folder = out / "runs" / "pin_header" / kind / "seed0"
+        _check_progress(folder)
+        result = json.loads((folder / "result.json").read_text())
+        assert {"eval", "episodes_until_stable", "episodes"} <= set(result), result
+    gmr = json.loads((out / "runs" / "pin_header" / "gmr_alone" / "seed0" /
+                      "result.json").read_text())
+    assert {"success_rate", "steps_per_insertion", "gmm_components"} <= set(gmr), gmr
+    labels = {r["method"] for r in printed["rows"]}
+    assert {"GMR initial policy alone", "NAF residual on GMR", "DDPG residual on GMR",
+            "NAF without initial policy (ANAF)"} <= labels
