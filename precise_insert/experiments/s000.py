@@ -75,7 +75,8 @@ def _rows(results: dict[str, list[dict]], b: dict) -> list[Row]:
     rows = []
     for method, key, res, field in settings:
         ev = [r[field] for r in res]
-        note = f"Table II setting A (150 um, 0.5 deg, 10 um); {scale}"
+        note = (f"paper: Table II setting A (150 um, 0.5 deg, 10 um clearance); ours: pose "
+                f"error <= 50 um, <= 1 deg, 10 um; {scale}")
         rows += [Row(method, TASK, "steps per insertion", _mean([e["steps_per_insertion"]
                                                                  for e in ev]),
                      PAPER_STEPS[key], note),
