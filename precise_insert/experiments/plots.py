@@ -83,7 +83,8 @@ def curves_figure(panels: list[tuple[str, str, dict[str, tuple]]], *, title: str
             x, y = np.asarray(x, float), np.asarray(y, float)
             if band_window and y.size:
                 mean, low, high = moving_band(y, band_window)
-                line, = ax.plot(x, mean, label=f"{label} (mean of {band_window})")
+                line, = ax.plot(x, mean, marker="." if y.size < 3 else None,
+                                label=f"{label} (mean of {band_window})")
                 ax.fill_between(x, low, high, alpha=0.25, color=line.get_color())
             else:
                 ax.plot(x, y, marker=".", label=label)

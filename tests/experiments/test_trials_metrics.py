@@ -79,3 +79,17 @@ def test_finished_episodes_drops_the_row_of_the_episode_cut_off_by_the_budget(tm
     assert [r["steps"] for r in rows] == ["4", "9", "13"], rows
     cols = progress_columns(tmp_path / "progress.csv", ("return", "success"))
     np.testing.assert_array_equal(cols["return"], [3.5, -1.0, 4.0])
+
+
+def test_trial_functions_name_the_bad_field(tmp_path):
+    from precise_insert.experiments.trials import record_demos, train_residual
+
+    common = dict(out_dir=tmp_path, seed=0, demos="", scenario="pin_header", overrides=[],
+                  steps=1, max_steps=5, eval_episodes=1)
+    with pytest.raises(ValueError, match="algorithm.*'sac'"):
+        train_residual(algorithm="sac", base="gmr", **common)
+    with pytest.raises(ValueError, match="base.*'blend'"):
+        train_residual(algorithm="naf", base="blend", **common)
+    with pytest.raises(ValueError, match="kind.*'mixed'"):
+        record_demos(out_dir=tmp_path, seed=0, kind="mixed", scenario="micro_peg",
+                     overrides=[], episodes=1, max_steps=5)
