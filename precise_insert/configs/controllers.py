@@ -217,11 +217,15 @@ class BlendConfig:
             empty = the hole frame origin.
         clip: half-width of the clip of P_gc − P_t per axis, m.
         horizon: T of λ_t = max(0, (T − t)/T), s.
+        decay: True: eq 7's decaying blend; False: no decay (seed 002's
+            ablation "residual without decay"): λ_t = 0 and the env adds the
+            residual to the nominal, a′_t = a_ct + residual.
     """
 
     goal_guess: list[float] = field(default_factory=list)
     clip: list[float] = field(default_factory=lambda: [0.01, 0.01, 0.01])
     horizon: float = 3.0
+    decay: bool = True
 
     def validate(self, prefix: str = "controller.blend") -> "BlendConfig":
         """Raise ValueError naming the field on an impossible value."""
@@ -234,6 +238,7 @@ class BlendConfig:
         if c.shape != (3,) or not np.all(np.isfinite(c)) or np.any(c <= 0):
             raise ValueError(f"{prefix}.clip must be 3 finite values > 0, got {self.clip!r}")
         checks.positive(f"{prefix}.horizon", self.horizon)
+        checks.boolean(f"{prefix}.decay", self.decay)
         return self
 
 
