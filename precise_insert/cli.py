@@ -25,6 +25,7 @@ COMMANDS = {
     "demos": ("precise_insert.commands.demos", "record scripted demonstrations"),
     "train": ("precise_insert.commands.train", "train a learner: dqfd|naf|td3"),
     "evaluate": ("precise_insert.commands.evaluate", "evaluate a trained run folder"),
+    "experiment": ("precise_insert.commands.experiment", "run a seed paper's headline experiment"),
 }
 BENCHMARKS = {
     "sim": "simulation speed and physical fidelity per preset (and a MuJoCo peer)",
