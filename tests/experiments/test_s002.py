@@ -1,0 +1,71 @@
+"""Seed 002 experiment: the blind-controller estimate against brute force, the quick run's files."""
+
+import json
+import math
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+from precise_insert.experiments import s002
+
+
+@pytest.mark.parametrize("r, k, z_margin", [(3.5e-3, 2, 5e-3), (8e-3, 1, math.inf),
+                                             (12.5e-3, 2, 20e-3)])
+def test_blind_success_matches_monte_carlo(r, k, z_margin):
+    rng = np.random.default_rng(7)
+    e = s002.SIGMA * rng.standard_normal((400_000, 3))
+    hit = np.all(np.abs(e[:, :k]) < r, axis=1) & (e[:, 2] < z_margin)
+    p = s002.blind_success_probability(r, s002.SIGMA, k, z_margin)
+    se = math.sqrt(p * (1 - p) / len(e))
+    assert abs(hit.mean() - p) < 4 * se + 1e-4, f"analytic {p:.4f} vs Monte-Carlo {hit.mean():.4f}"
+
+
+def test_blind_success_paper_capture_widths():
+    # The brief's reading of the paper's 40 %: r ≈ 8 mm for one axis, ≈ 13.5 mm for two.
+    p = s002.blind_success_probability
+    assert p(8.0e-3, 0.015, 1, math.inf) == pytest.approx(0.41, abs=0.01)
+    assert p(13.5e-3, 0.015, 2, math.inf) == pytest.approx(0.40, abs=0.01)
+
+
+_BAD = [(dict(r=0.0), "r"), (dict(sigma=float("nan")), "sigma"), (dict(k=-1), "k"),
+        (dict(z_margin=float("nan")), "z_margin")]
+
+
+@pytest.mark.parametrize("kwargs, field", _BAD)
+def test_blind_success_rejects_bad_input(kwargs, field):
+    args = dict(r=1e-3, sigma=0.015, k=2, z_margin=1e-3) | kwargs
+    with pytest.raises(ValueError, match=field):
+        s002.blind_success_probability(**args)
+
+
+def test_capture_geometry_of_preset_and_funnel_variant():
+    base = s002.capture_geometry([])
+    assert base["r"] == pytest.approx(1.5e-3 + 1e-3 + 1e-3), base  # clearance + two chamfers
+    assert base["z_margin"] == pytest.approx(5e-3), base  # depth 15 mm − success at 10 mm
+    funnel = s002.capture_geometry(s002.FUNNEL)
+    assert funnel["r"] == pytest.approx(12.5e-3) and funnel["z_margin"] == pytest.approx(20e-3)
+
+
+@pytest.mark.slow
+def test_quick_experiment_writes_tables_logs_and_figures(tmp_path):
+    out = tmp_path / "s002"
+    res = subprocess.run([sys.executable, "-m", "precise_insert.cli", "experiment", "s002",
+                          "--quick", "--out", str(out), "--json"],
+                         capture_output=True, text=True, timeout=900)
+    assert res.returncode == 0, res.stderr[-2000:]
+    report = json.loads(res.stdout)
+    assert set(report) == {"experiment", "quick", "wall_time_s", "seeds", "rows", "figures"}
+    assert report["experiment"] == "s002" and report["quick"] is True
+    assert (out / "table.csv").read_text().startswith("method,task,metric,ours,paper,note")
+    assert json.loads((out / "table.json").read_text())["rows"] == report["rows"]
+    for key in s002._QUICK["methods"]:
+        assert (out / "runs" / key / "seed0" / "progress.csv").stat().st_size > 0, key
+    for row in report["rows"]:
+        assert {"method", "task", "metric", "ours", "paper"} <= set(row), row
+        assert row["ours"] is None or 0.0 <= row["ours"] <= 100.0, row
+    episodes = json.loads((out / "runs" / "ic" / "seed0" / "episodes.json").read_text())
+    assert len(episodes) == s002._QUICK["ic_episodes"] and len(episodes[0]["error"]) == 3
+    for fig in report["figures"]:
+        assert open(fig, "rb").read(8) == b"\x89PNG\r\n\x1a\n", fig
