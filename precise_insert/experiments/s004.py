@@ -9,14 +9,16 @@ Fig. 5 the best and worst test-time curves; Fig. 7 the sparse-reward and
 300-transition-memory variants; Fig. 2 the 100-state chain toy.
 
 Our env (runs.py's seed-004 defaults): Insertion-v0 with the hybrid base on
-shaft_bearing and the sparse −1/0 reward, so a test episode's time is
-−(its return) + 1 on success and −(its return) on failure; the curves read
-``eval_return`` of each run's ``progress.csv``. The random baseline replaces
+shaft_bearing and the sparse −1/0 reward. Test time is :func:`test_time`
+(an unsolved episode, also one ended early by a force limit or a jam, counts
+``max_steps``); the curves are tests after every ``eval_every`` training
+steps (``test_curve.json`` in each run folder). The random baseline replaces
 the actor by uniform residual torques in the same range.
 """
 
 from __future__ import annotations
 
+import json
 from pathlib import Path
 
 import numpy as np
@@ -27,10 +29,10 @@ from precise_insert.experiments.sweep import Trial, run_sweep
 TASK = "shaft_bearing"
 GRID = [(lr, it) for lr in (1e-5, 1e-4, 1e-3, 1e-2) for it in (10, 50)]
 ALGOS = {"ddpg": ("DDPG", 1.0), "qg-ddpg": ("QG-DDPG", 6.0)}  # paper settings beating random
-_FULL = dict(seeds=1, steps=1500, max_steps=200, eval_every=300, eval_episodes=2,
+_FULL = dict(seeds=1, steps=1500, max_steps=200, eval_every=300,
              test_episodes=4, grid=GRID, memory_steps=1500, fig2=dict(seeds=(0, 1, 2)))
-_QUICK = dict(seeds=1, steps=100, max_steps=50, eval_every=50, eval_episodes=1,
-              test_episodes=1, grid=[(1e-3, 10)], memory_steps=60,
+_QUICK = dict(seeds=1, steps=100, max_steps=50, eval_every=50,
+              test_episodes=1, grid=[(1e-3, 10)], memory_steps=50,
               fig2=dict(seeds=(0,), updates=800, snapshot_every=50))
 BIG_MEMORY = 100_000
 _FN = "precise_insert.experiments.s004:"
@@ -40,24 +42,52 @@ def _name(algo: str, lr: float, it: int) -> str:
     return f"{algo}/lr{lr:.0e}_it{it}"
 
 
+def test_time(episodes: list[dict], max_steps: int) -> float:
+    """Mean test time, steps: an episode's steps when it inserts, ``max_steps`` otherwise.
+
+    As in the paper (200 = not solved), an episode that ends early without
+    inserting (force limit, jam, workspace) counts as unsolved.
+    """
+    if not episodes:
+        raise ValueError("episodes must not be empty")
+    return float(np.mean([e["steps"] if e["success"] else max_steps for e in episodes]))
+
+
 def learner_trial(*, out_dir: Path, seed: int, algorithm: str, critic_lr: float,
                   gradient_steps: int, steps: int, max_steps: int, eval_every: int,
-                  eval_episodes: int, test_episodes: int, buffer_size: int) -> dict:
-    """Train DDPG or QG-DDPG with one grid setting; returns the final mean test time."""
+                  test_episodes: int, buffer_size: int) -> dict:
+    """Train DDPG or QG-DDPG with one grid setting, testing every ``eval_every`` steps.
+
+    Training runs in chunks of ``eval_every`` steps (a chunk's end cuts the
+    running episode); after each, ``test_episodes`` deterministic episodes on
+    the fixed evaluation seeds give one point of the test-time curve.
+    """
+    from precise_insert.atomic import write_text_atomically
+    from precise_insert.learning.progress import read_progress
     from precise_insert.learning.runs import RunSpec, build_run, write_spec
 
+    if not 1 <= eval_every <= steps:
+        raise ValueError(f"eval_every must be in [1, steps={steps}], got {eval_every!r}")
     spec = RunSpec(algorithm=algorithm, seed=seed, max_episode_steps=max_steps,
                    buffer_size=buffer_size,
                    learner={"critic_lr": critic_lr, "actor_lr": critic_lr / 10},
-                   loop={"gradient_steps": gradient_steps, "eval_every": eval_every,
-                         "eval_episodes": eval_episodes})
+                   loop={"gradient_steps": gradient_steps})
     write_spec(spec, out_dir)
     run = build_run(spec)
     trainer = run.trainer(out_dir)
-    trainer.learn(steps)
-    result = trainer.evaluate(test_episodes)
+    curve, reasons = [], {}
+    for done in range(eval_every, steps + 1, eval_every):
+        rows = len(read_progress(Path(out_dir) / "progress.csv")) if curve else None
+        trainer.learn(done, resumed_rows=rows)
+        result = trainer.evaluate(test_episodes)
+        curve.append({"steps": done, "episodes": trainer.counters.episodes,
+                      "test_time": test_time(result["episodes"], max_steps)})
+        for e in result["episodes"]:
+            reasons[e["end_reason"]] = reasons.get(e["end_reason"], 0) + 1
     run.env.close()
-    return {"test_time": result["mean_steps"], "success_rate": result["success_rate"]}
+    write_text_atomically(Path(out_dir) / "test_curve.json", json.dumps(curve, indent=1))
+    return {"test_time": curve[-1]["test_time"], "success_rate": result["success_rate"],
+            "curve": curve, "end_reasons": reasons}
 
 
 def random_trial(*, out_dir: Path, seed: int, max_steps: int, episodes: int) -> dict:
@@ -68,7 +98,7 @@ def random_trial(*, out_dir: Path, seed: int, max_steps: int, episodes: int) -> 
     run = build_run(RunSpec(algorithm="ddpg", seed=seed, max_episode_steps=max_steps),
                     with_buffer=False)
     env, rng = run.env, np.random.default_rng(seed)
-    times, successes = [], []
+    rows, reasons = [], {}
     for j in range(episodes):
         env.reset(seed=eval_seed(seed, j))
         steps, done, info = 0, False, {}
@@ -76,10 +106,12 @@ def random_trial(*, out_dir: Path, seed: int, max_steps: int, episodes: int) -> 
             action = rng.uniform(env.action_space.low, env.action_space.high).astype(np.float32)
             _, _, term, trunc, info = env.step(action)
             steps, done = steps + 1, term or trunc
-        times.append(steps)
-        successes.append(bool(info.get("is_success", False)))
+        rows.append({"steps": steps, "success": bool(info.get("is_success", False))})
+        reason = info.get("termination_reason", info.get("truncation_reason", ""))
+        reasons[reason] = reasons.get(reason, 0) + 1
     env.close()
-    return {"test_time": float(np.mean(times)), "success_rate": float(np.mean(successes))}
+    return {"test_time": test_time(rows, max_steps),
+            "success_rate": float(np.mean([r["success"] for r in rows])), "end_reasons": reasons}
 
 
 def fig2_trial(*, out_dir: Path, seed: int, seeds: list[int], **kwargs) -> dict:
@@ -101,12 +133,12 @@ def run(*, quick: bool, seeds: int | None, out_dir: Path, backend: str,
     up to 40 000 steps, 8 test episodes: ≥ 3× fewer seeds, ~10–25× fewer
     steps, 2× fewer test episodes). Quick: one setting (1e-3, 10) × 2
     algorithms × 100 steps (episodes ≤ 50), 1 test episode, memory variant
-    60 steps, Fig. 2 with 1 seed and 800 updates.
+    50 steps, Fig. 2 with 1 seed and 800 updates.
     """
     cfg = _QUICK if quick else _FULL
     n_seeds = seeds or cfg["seeds"]
     common = dict(max_steps=cfg["max_steps"], eval_every=cfg["eval_every"],
-                  eval_episodes=cfg["eval_episodes"], test_episodes=cfg["test_episodes"])
+                  test_episodes=cfg["test_episodes"])
     trials = []
     for algo in ALGOS:
         for lr, it in cfg["grid"]:
@@ -114,7 +146,7 @@ def run(*, quick: bool, seeds: int | None, out_dir: Path, backend: str,
                 trials.append(Trial(f"{_name(algo, lr, it)}/seed{s}", _FN + "learner_trial", s,
                                     dict(algorithm=algo, critic_lr=lr, gradient_steps=it,
                                          steps=cfg["steps"], buffer_size=BIG_MEMORY, **common)))
-            # the 300-transition memory variant at the paper's default setting (1e-3, 10)
+        # the 300-transition memory variant at the setting (1e-3, 10)
         trials.append(Trial(f"{algo}/memory300/seed0", _FN + "learner_trial", 0,
                             dict(algorithm=algo, critic_lr=1e-3, gradient_steps=10,
                                  steps=cfg["memory_steps"], buffer_size=300, **common)))
@@ -125,7 +157,7 @@ def run(*, quick: bool, seeds: int | None, out_dir: Path, backend: str,
                                                 backend=backend, ray_address=ray_address)}
     report = ExperimentReport("s004", quick, list(range(n_seeds)))
     report.rows.extend(_rows(results, cfg, n_seeds))
-    fig = _fig5(Path(out_dir) / "runs", results, cfg, n_seeds)
+    fig = _fig5(results, cfg, n_seeds)
     report.figures.append(save_figure(fig, Path(out_dir) / "fig5_test_time.png"))
     report.figures.append(str(Path(out_dir) / "runs" / "fig2" / "seed0" / "fig2_chain.png"))
     return report
@@ -166,11 +198,9 @@ def _rows(results, cfg, n_seeds) -> list[Row]:
     return rows
 
 
-def _fig5(runs: Path, results, cfg, n_seeds):
+def _fig5(results, cfg, n_seeds):
     """Fig. 5: test time over training episodes, best and worst setting per algorithm."""
     from matplotlib.figure import Figure
-
-    from precise_insert.learning.progress import read_progress
 
     fig = Figure(figsize=(6, 4))
     ax = fig.subplots()
@@ -178,15 +208,13 @@ def _fig5(runs: Path, results, cfg, n_seeds):
         times = {g: _mean_time(results, algo, *g, n_seeds) for g in cfg["grid"]}
         picks = {"best": min(times, key=times.get), "worst": max(times, key=times.get)}
         for which, (lr, it) in picks.items():
-            rows = [r for r in read_progress(runs / _name(algo, lr, it) / "seed0" / "progress.csv")
-                    if r["eval_return"] not in ("", "nan")]
-            if rows:
-                ax.plot([int(r["episodes"]) for r in rows],
-                        [-float(r["eval_return"]) for r in rows],
-                        "-" if algo == "qg-ddpg" else "--",
-                        label=f"{label} {which} ({lr:.0e}, {it})")
+            curves = [results[f"{_name(algo, lr, it)}/seed{k}"]["curve"] for k in range(n_seeds)]
+            x = [p["steps"] for p in curves[0]]
+            y = np.mean([[p["test_time"] for p in c] for c in curves], axis=0)
+            ax.plot(x, y, "-" if algo == "qg-ddpg" else "--", marker="o",
+                    label=f"{label} {which} ({lr:.0e}, {it})")
     ax.axhline(results["random/seed0"]["test_time"], color="grey", lw=0.8, label="random")
-    ax.set(xlabel="training episodes", ylabel="test time, steps (≈ −eval return)",
+    ax.set(xlabel="training steps", ylabel="mean test time, steps (max = not solved)",
            ylim=(0, cfg["max_steps"] * 1.05), title="s004 shaft_bearing (Fig. 5)")
     ax.legend(fontsize=7)
     fig.tight_layout()
