@@ -233,7 +233,7 @@ def _fig4(out: Path, methods, n_seeds):
             ys = [np.interp(grid, [float(r["steps"]) for r in c],
                             [float(r[col]) * scale for r in c]) for c in curves]
             ax.plot(grid, np.mean(ys, axis=0), label=METHODS[key][0])
-    ax_s.set(xlabel="training steps", ylabel="success rate (last 20 episodes), %")
+    ax_s.set(xlabel="training steps", ylabel="success rate (last 20 episodes), %", ylim=(-2, 102))
     ax_l.set(xlabel="training steps", ylabel="episode length, steps")
     ax_s.legend(fontsize=7)
     fig.suptitle(f"s002 frame_insert, σ = 15 mm, mean of {n_seeds} seed(s)")
