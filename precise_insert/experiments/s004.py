@@ -29,8 +29,8 @@ from precise_insert.experiments.sweep import Trial, run_sweep
 TASK = "shaft_bearing"
 GRID = [(lr, it) for lr in (1e-5, 1e-4, 1e-3, 1e-2) for it in (10, 50)]
 ALGOS = {"ddpg": ("DDPG", 1.0), "qg-ddpg": ("QG-DDPG", 6.0)}  # paper settings beating random
-_FULL = dict(seeds=1, steps=1500, max_steps=200, eval_every=300,
-             test_episodes=4, grid=GRID, memory_steps=1500, fig2=dict(seeds=(0, 1, 2)))
+_FULL = dict(seeds=1, steps=600, max_steps=200, eval_every=200,
+             test_episodes=2, grid=GRID, memory_steps=600, fig2=dict(seeds=(0, 1, 2)))
 _QUICK = dict(seeds=1, steps=100, max_steps=50, eval_every=50,
               test_episodes=1, grid=[(1e-3, 10)], memory_steps=50,
               fig2=dict(seeds=(0,), updates=800, snapshot_every=50))
@@ -128,10 +128,12 @@ def run(*, quick: bool, seeds: int | None, out_dir: Path, backend: str,
         ray_address: str | None) -> ExperimentReport:
     """Grid count, memory variant, Fig. 5 curves and the Fig. 2 toy.
 
-    Full: 8 settings × 2 algorithms × 1 seed × 1500 steps (episodes ≤ 200
-    steps), 4 test episodes (paper: 3 seeds, 40 episodes of ≤ 1000 steps ≈
-    up to 40 000 steps, 8 test episodes: ≥ 3× fewer seeds, ~10–25× fewer
-    steps, 2× fewer test episodes). Quick: one setting (1e-3, 10) × 2
+    Full: 8 settings × 2 algorithms × 1 seed × 600 training steps (episodes
+    ≤ 200 steps), 2 test episodes after every 200 steps (paper: 3 seeds, 40
+    training episodes of ≤ 1000 steps, i.e. up to 40 000 steps, 8 test
+    episodes: 3× fewer seeds, up to ~65× fewer steps, 4× fewer test
+    episodes), sized for ~7–40 env steps/s of the hybrid env on two cores.
+    Quick: one setting (1e-3, 10) × 2
     algorithms × 100 steps (episodes ≤ 50), 1 test episode, memory variant
     50 steps, Fig. 2 with 1 seed and 800 updates.
     """
