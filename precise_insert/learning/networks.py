@@ -144,8 +144,12 @@ class Actor(nn.Module):
         super().__init__()
         self.net = mlp(obs_dim, hidden, action_dim)
 
+    def preactivation(self, obs: torch.Tensor) -> torch.Tensor:
+        """The tanh's argument (B, A), for the actor's saturation penalty."""
+        return self.net(obs)
+
     def forward(self, obs: torch.Tensor) -> torch.Tensor:
-        return torch.tanh(self.net(obs))
+        return torch.tanh(self.preactivation(obs))
 
 
 class Critic(nn.Module):

@@ -156,10 +156,14 @@ class RecurrentActor(nn.Module):
         self.memory = _LstmSummary(sizes.input_fc[-1], sizes.lstm)
         self.head = _mlp([sizes.lstm, *sizes.output_fc, act_dim], last_activation=False)
 
-    def forward(self, obs: torch.Tensor, mask: torch.Tensor) -> torch.Tensor:
+    def preactivation(self, obs: torch.Tensor, mask: torch.Tensor) -> torch.Tensor:
+        """The tanh's argument (B, act_dim), for the actor's saturation penalty."""
         first, lengths = check_window(obs, mask, self.obs_dim)
         x = self.input_fc(_left_align(obs, first, lengths))
-        return self.action_scale * torch.tanh(self.head(self.memory(x, lengths)))
+        return self.head(self.memory(x, lengths))
+
+    def forward(self, obs: torch.Tensor, mask: torch.Tensor) -> torch.Tensor:
+        return self.action_scale * torch.tanh(self.preactivation(obs, mask))
 
 
 class RecurrentCritic(nn.Module):

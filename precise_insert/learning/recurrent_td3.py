@@ -99,6 +99,9 @@ class _PackedActor(nn.Module):
         super().__init__()
         self.net = net
 
+    def preactivation(self, x: torch.Tensor) -> torch.Tensor:
+        return self.net.preactivation(*_unpack(x))
+
     def forward(self, x: torch.Tensor) -> torch.Tensor:
         return self.net(*_unpack(x))
 

@@ -50,6 +50,13 @@ class TD3Config:
         target_noise_clip: c of the smoothing noise, same units.
         exploration_noise: σ of the Gaussian exploration noise, same units.
         n_step: n of the n-step target.
+        preactivation_penalty: weight ρ of ρ·mean(z²) added to the actor
+            loss, z the actor's tanh argument (0: plain TD3). Where Q's best
+            action lies at the Box edge, −Q alone drives z without bound and
+            the tanh saturates: its gradient (1 − tanh² z) vanishes and the
+            actor can no longer follow a critic that changes its mind (e.g.
+            one that learns a cue later). The penalty keeps z finite. Needs
+            an actor with a ``preactivation`` method.
     """
 
     gamma: float = 0.99
@@ -63,13 +70,15 @@ class TD3Config:
     target_noise_clip: float = 0.5
     exploration_noise: float = 0.1
     n_step: int = 1
+    preactivation_penalty: float = 0.0
 
     def __post_init__(self) -> None:
         if not 0.0 <= self.gamma <= 1.0:
             raise ValueError(f"gamma must lie in [0, 1], got {self.gamma!r}")
         if self.policy_delay < 1:
             raise ValueError(f"policy_delay must be >= 1, got {self.policy_delay!r}")
-        for name in ("target_noise", "target_noise_clip", "exploration_noise"):
+        for name in ("target_noise", "target_noise_clip", "exploration_noise",
+                     "preactivation_penalty"):
             if getattr(self, name) < 0:
                 raise ValueError(f"{name} must be >= 0, got {getattr(self, name)!r}")
 
@@ -174,13 +183,22 @@ class TD3(OffPolicyLearner):
         losses = {"critic": critic_loss.item()}
         delayed = self._critic_updates % self.cfg.policy_delay == 0
         if delayed:
-            actor_loss = -self.critics[0](batch.obs, self.scale(self.actor(batch.obs))).mean()
+            actor_loss = self._actor_loss(batch.obs)
             self.actor_opt.zero_grad(set_to_none=True)
             actor_loss.backward()
             self.actor_opt.step()
             losses["actor"] = actor_loss.item()
         td = (qs[0].detach() - y).numpy()
         return UpdateResult(losses, td_errors=td, update_targets=delayed)
+
+    def _actor_loss(self, obs: torch.Tensor) -> torch.Tensor:
+        """−mean Q_1(s, π(s)) plus the optional pre-activation penalty."""
+        rho = self.cfg.preactivation_penalty
+        if rho == 0:
+            return -self.critics[0](obs, self.scale(self.actor(obs))).mean()
+        z = self.actor.preactivation(obs)
+        q = self.critics[0](obs, self.scale(torch.tanh(z)))
+        return -q.mean() + rho * (z**2).mean()
 
     def target_pairs(self):
         return [(self.actor, self.actor_target), (self.critics, self.critics_target)]
