@@ -6,8 +6,13 @@ at most 1/2 (analytic, see the env's docstring); the recurrent TD3 learns to
 remember the cue. Over 100 evaluation episodes the feed-forward rate exceeds
 0.75 with probability below 1e-6 under the analytic bound, so the test
 cannot flake on that side; the recurrent side is seeded and deterministic.
-The slow test is marked xfail: the recurrent side does not reach 0.9 yet (see
-its reason); it stays as the target, not weakened.
+
+The actor needs TD3's ``preactivation_penalty``: the best action here is the
+Box edge, so without it the tanh saturates (pre-activation about −6.5 for
+both cues after 800 steps, seed 0) before the critic has learned the cue,
+its gradient vanishes and the actor stays on one side (success 0.52) while
+the critic already ranks the cued side first. With ρ = 0.01 the
+pre-activation stays near ±3 and success is 1.0 (seeds 0, 1 and 2, 800 steps).
 """
 
 import numpy as np
@@ -30,7 +35,7 @@ from precise_insert.learning.replay import ReplayBuffer
 from precise_insert.learning.toy_envs import CueGoalEnv
 
 TINY = dict(window=4, input_fc=(32,), lstm=16, output_fc=(32,), hidden=(32, 32),
-            exploration_noise=0.5, gamma=0.5, policy_delay=1)
+            exploration_noise=0.5, gamma=0.5, policy_delay=1, preactivation_penalty=0.01)
 
 
 def _cue_env():
@@ -97,11 +102,6 @@ def test_config_rejects_bad_values():
 
 
 @pytest.mark.slow
-@pytest.mark.xfail(strict=False, reason=(
-    "KNOWN OPEN (issue 10): measured 2026-12-16, the recurrent actor ignores the cue: success "
-    "0.48-0.52 (always one side) after 800/1200/2000 steps, seeds 0 and 1, window 4, random "
-    "steps 100 or 500; feed-forward 0.0. The recurrent critic does learn the cue-dependent Q "
-    "from random data (sign of Q(h1, +-1) follows the cue), so the open part is the actor."))
 def test_recurrent_td3_remembers_the_cue_where_feed_forward_cannot():
     torch.set_num_threads(1)
     recurrent = _success(*_train(True, 800)[:2])

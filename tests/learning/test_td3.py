@@ -68,3 +68,46 @@ def test_td_target_bounds_hook_clips_the_target():
     torch.testing.assert_close(learner.td_target(batch), torch.minimum(free, lo))
     res = learner.update(batch)
     assert not res.update_targets and "actor" not in res.losses  # policy_delay = 2: critic only
+
+
+class _LinearQ(torch.nn.Module):
+    """Q(s, a) = sign · 5 a: the best action is the Box edge a = sign."""
+
+    def __init__(self) -> None:
+        super().__init__()
+        self.sign = 1.0
+        self.slope = torch.nn.Parameter(torch.tensor(5.0), requires_grad=False)
+
+    def forward(self, obs, action):
+        return self.sign * self.slope * action.squeeze(-1) + 0.0 * obs.sum(-1)
+
+
+def _follow_flipped_critic(rho: float) -> float:
+    """Saturate the actor at +1 on a fixed critic, flip the critic; the action 500 steps later."""
+    torch.manual_seed(0)
+    learner = TD3(2, [-1.0], [1.0], TD3Config(hidden=(16,), twin=False, actor_lr=1e-2,
+                                             preactivation_penalty=rho),
+                  critics=[_LinearQ()])
+    obs = torch.zeros(8, 2)
+    for _ in range(1500):
+        loss = learner._actor_loss(obs)
+        learner.actor_opt.zero_grad()
+        loss.backward()
+        learner.actor_opt.step()
+    learner.critics[0].sign = -1.0
+    for _ in range(500):
+        loss = learner._actor_loss(obs)
+        learner.actor_opt.zero_grad()
+        loss.backward()
+        learner.actor_opt.step()
+    with torch.no_grad():
+        return float(learner.actor(obs[:1])[0, 0])
+
+
+def test_preactivation_penalty_keeps_the_actor_able_to_follow_the_critic():
+    """Ground truth: after the flip Q's best action is −1; only the unsaturated actor gets there."""
+    plain, penalised = _follow_flipped_critic(0.0), _follow_flipped_critic(0.01)
+    assert plain > 0.9, f"without the penalty the saturated actor should stay near +1, got {plain}"
+    assert penalised < -0.9, f"with the penalty the actor should follow to -1, got {penalised}"
+    with pytest.raises(ValueError, match="preactivation_penalty"):
+        TD3Config(preactivation_penalty=-1.0)
