@@ -126,6 +126,10 @@ class TD3(OffPolicyLearner):
         self.gamma, self.n_step = self.cfg.gamma, self.cfg.n_step
         self.target = TargetSpec("polyak", tau=self.cfg.tau)
         self.actor = actor or Actor(obs_dim, a_dim, self.cfg.hidden)
+        if self.cfg.preactivation_penalty > 0 and not hasattr(self.actor, "preactivation"):
+            raise TypeError(f"preactivation_penalty={self.cfg.preactivation_penalty!r} needs an "
+                            f"actor with a preactivation method; {type(self.actor).__name__} "
+                            "has none")
         n_critics = 2 if self.cfg.twin else 1
         self.critics = nn.ModuleList(
             critics or [Critic(obs_dim, a_dim, self.cfg.hidden) for _ in range(n_critics)]

@@ -111,3 +111,6 @@ def test_preactivation_penalty_keeps_the_actor_able_to_follow_the_critic():
     assert penalised < -0.9, f"with the penalty the actor should follow to -1, got {penalised}"
     with pytest.raises(ValueError, match="preactivation_penalty"):
         TD3Config(preactivation_penalty=-1.0)
+    with pytest.raises(TypeError, match="preactivation"):
+        TD3(2, [-1.0], [1.0], TD3Config(preactivation_penalty=0.01),
+            actor=torch.nn.Linear(2, 1))
