@@ -41,6 +41,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="demonstrations (dqfd pretraining; naf GMR fit)")
     parser.add_argument("--gmr-policy", default="", metavar="FILE.npz", help="naf base policy")
     parser.add_argument("--max-episode-steps", type=int, default=0, metavar="N")
+    parser.add_argument("--reward", default="", metavar="NAME",
+                        help="env reward: sparse|pose|hierarchical|distance|log_ratio "
+                        "(default: the algorithm's seed reward)")
     parser.add_argument("--learning-starts", type=int, metavar="N")
     parser.add_argument("--pretrain-updates", type=int, metavar="N")
     parser.add_argument("--batch-size", type=int, metavar="N")
@@ -97,6 +100,7 @@ def _spec(args):
         algorithm=args.algo, env_id=args.env, scenario=args.scenario or "",
         overrides=scenario_sets, seed=args.seed or 0, demos=args.demos,
         gmr_policy=args.gmr_policy, max_episode_steps=args.max_episode_steps, loop=loop,
+        reward=args.reward,
         buffer_size=args.buffer_size,
         learner=_learner_overrides([*learner_sets, *args.learner_set]),
     )
@@ -163,7 +167,7 @@ def _run_sb3(args: argparse.Namespace) -> dict:
     """Seed 003's SB3 learners on Skill-v0 (scenario options reach the env config)."""
     from precise_insert.learning.sb3_runner import RunSettings, train
 
-    if args.scenario_file or args.demos or args.gmr_policy or args.learner_set:
+    if args.scenario_file or args.demos or args.gmr_policy or args.learner_set or args.reward:
         raise ValueError(f"{args.algo} takes --scenario, --set and learner.KEY=VALUE only")
     if args.checkpoint_every < 0:
         raise ValueError(f"--checkpoint-every must be >= 0, got {args.checkpoint_every}")

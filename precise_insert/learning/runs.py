@@ -49,6 +49,9 @@ class RunSpec:
         demos: demonstration file (dqfd: pretraining data; naf: GMR fit data).
         gmr_policy: GmrPolicy file of the naf base (else fitted to ``demos``).
         max_episode_steps: env time limit (0 = the env's default).
+        reward: a precise_insert env's reward (``configs.envs.ENV_REWARDS``, e.g.
+            "pose" for seed 004's dense pose reward; "" = the algorithm's seed
+            default). A dense reward on ``qg-ddpg`` sets ``learner.dense``.
         loop: LoopConfig field overrides.
         buffer_size: agent replay capacity (0 = the algorithm's default).
         learner: the algorithm's config field overrides (e.g. ``{"hidden": [64, 64]}``).
@@ -62,6 +65,7 @@ class RunSpec:
     demos: str = ""
     gmr_policy: str = ""
     max_episode_steps: int = 0
+    reward: str = ""
     loop: dict = field(default_factory=dict)
     buffer_size: int = 0
     learner: dict = field(default_factory=dict)
@@ -76,6 +80,24 @@ class RunSpec:
         unknown = sorted(set(self.loop) - names)
         if unknown:
             raise ValueError(f"unknown loop settings {unknown}")
+        self._check_reward()
+
+    def _check_reward(self) -> None:
+        if not self.reward:
+            return
+        from precise_insert.configs.envs import ENV_REWARDS
+
+        if not self.env_id.startswith("precise_insert/"):
+            raise ValueError(f"reward applies to precise_insert envs only, not {self.env_id!r}")
+        if self.reward not in ENV_REWARDS:
+            raise ValueError(f"reward must be one of {ENV_REWARDS}, got {self.reward!r}")
+        if self.algorithm == "qg-ddpg" and self.reward != "sparse":
+            # The Qgraph's zero-action self-loops need the reward of staying: dense mode.
+            if self.learner.get("dense") is False:
+                raise ValueError(
+                    f"qg-ddpg with the dense reward {self.reward!r} needs learner.dense=true"
+                )
+            self.learner = {**self.learner, "dense": True}
 
 
 @dataclass
@@ -117,6 +139,8 @@ def _make_env(spec: RunSpec, gmr):
         from precise_insert.envs import make_env
 
         extra = {"max_episode_steps": spec.max_episode_steps} if spec.max_episode_steps else {}
+        if spec.reward:
+            extra["reward"] = spec.reward
         common = dict(scenario=spec.scenario, scenario_overrides=list(spec.overrides), **extra)
         if spec.env_id == DISCRETE_ID:
             return make_env(DISCRETE_ID, DiscreteEnvConfig(**common))
