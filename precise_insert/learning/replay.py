@@ -442,11 +442,10 @@ class ReplayBuffer:
             idx = np.where(k < self.num_demos, k, k - self.num_demos + self.demo_capacity)
             weights = np.ones(batch_size, np.float64)
         else:
-            idx, p = self.tree.sample(batch_size, self.rng)
-            prob = p / self.tree.total
-            weights = (n_items * prob) ** (-beta)
+            idx, p, total = self.tree._sample(batch_size, self.rng)
+            weights = (n_items * (p / total)) ** (-beta)
             weights = weights / weights.max()
-        return self._gather(idx.astype(np.int64), weights, n_step, gamma, seq_len)
+        return self._gather(idx.astype(np.int64, copy=False), weights, n_step, gamma, seq_len)
 
     def _gather(self, idx, weights, n_step, gamma, seq_len) -> Batch:
         d = self.data
@@ -456,7 +455,8 @@ class ReplayBuffer:
         terminated = t(d["terminated"][idx].astype(np.float32))
         if n_step == 1:  # the n-step fields are the one-step ones (same tensors)
             last = idx
-            n_fields = (reward, next_obs, terminated, torch.full_like(reward, gamma))
+            discount = t(np.full(idx.shape[0], gamma, np.float32))  # cheaper than full_like
+            n_fields = (reward, next_obs, terminated, discount)
         else:
             ret, last, count = self._nstep(idx, n_step, gamma)
             n_fields = (
@@ -527,10 +527,12 @@ class ReplayBuffer:
         delta = np.asarray(td_errors, dtype=np.float64).reshape(-1)
         if delta.shape != idx.shape:
             raise ValueError(f"td_errors must have {idx.shape[0]} entries, got {delta.shape[0]}")
-        if not np.all(np.isfinite(delta)):
+        if not np.isfinite(delta).all():
             raise ValueError(f"td_errors must be finite, got {delta!r}")
         spec = self.priority
-        p = np.abs(delta) + spec.eps + spec.demo_bonus * self.data["is_demo"][idx]
+        p = np.abs(delta) + spec.eps
+        if spec.demo_bonus and self.num_demos:  # else the bonus term is exactly + 0.0
+            p = p + spec.demo_bonus * self.data["is_demo"][idx]
         self.max_priority = max(self.max_priority, float(p.max(initial=0.0)))
         self.tree.set(idx, p**spec.alpha)
 

@@ -38,6 +38,8 @@ class SumTree:
         while sizes[-1] > k:
             sizes.append(-(-(sizes[-1] // k) // k) * k)
         self._levels = [np.zeros(n, dtype=np.float64) for n in sizes]
+        self._blocks = [lvl.reshape(-1, k) for lvl in self._levels]  # (n / K, K) views
+        self._row_base: dict[int, np.ndarray] = {}  # batch size -> arange(B) * K
 
     @property
     def total(self) -> float:
@@ -58,19 +60,23 @@ class SumTree:
         p = np.asarray(priorities, dtype=np.float64).reshape(-1)
         if p.shape != idx.shape:
             raise ValueError(f"priorities must have {idx.shape[0]} entries, got {p.shape[0]}")
-        if not np.all(np.isfinite(p)) or np.any(p < 0):
-            raise ValueError(f"priorities must be finite and >= 0, got {p!r}")
         if idx.size == 0:
             return
-        # keep the last of duplicate indices, explicitly (fancy assignment order is not promised)
-        _, last = np.unique(idx[::-1], return_index=True)
-        keep = idx.size - 1 - last
-        b = idx[keep]
-        self._levels[0][b] = p[keep]
+        # min is NaN when any entry is NaN, so one comparison each catches NaN, < 0 and inf
+        if not (p.min() >= 0.0 and p.max() < np.inf):
+            raise ValueError(f"priorities must be finite and >= 0, got {p!r}")
+        if idx.size > 1 and not (idx[1:] > idx[:-1]).all():
+            # duplicates possible: keep the last of each, explicitly (fancy assignment
+            # order is not promised); strictly increasing indices have none
+            _, last = np.unique(idx[::-1], return_index=True)
+            keep = idx.size - 1 - last
+            idx, p = idx[keep], p[keep]
+        self._levels[0][idx] = p
+        b = idx
         k = self.K
-        for lower, upper in zip(self._levels[:-1], self._levels[1:], strict=True):
+        for lower, upper in zip(self._blocks[:-1], self._levels[1:], strict=True):
             b = b // k  # duplicates write the same sum: harmless
-            upper[b] = lower.reshape(-1, k)[b].sum(axis=1)
+            upper[b] = lower[b].sum(axis=1)
 
     def find(self, prefix: np.ndarray) -> np.ndarray:
         """Items whose cumulative-priority interval holds ``prefix`` (1-D), int64.
@@ -84,20 +90,29 @@ class SumTree:
         """
         if not self.total > 0:
             raise ValueError("cannot sample from a sum tree whose total priority is 0")
-        u = np.array(prefix, dtype=np.float64).reshape(-1)
-        rows = np.arange(u.shape[0])
-        b = np.zeros(u.shape[0], dtype=np.int64)
-        k = self.K
-        for level in reversed(self._levels):
-            vals = level.reshape(-1, k)[b]  # (B, K): the block of each row
+        return self._find(np.array(prefix, dtype=np.float64).reshape(-1))
+
+    def _find(self, u: np.ndarray) -> np.ndarray:
+        """:meth:`find` without the checks; ``u`` (B,) float64 is not modified."""
+        n = u.shape[0]
+        base = self._row_base.get(n)
+        if base is None:
+            base = self._row_base[n] = np.arange(n, dtype=np.int64) * self.K
+        b = np.zeros(n, dtype=np.int64)
+        last = len(self._blocks) - 1
+        for depth, blocks in enumerate(reversed(self._blocks)):
+            vals = blocks[b]  # (B, K): the block of each row
             cs = vals @ self._upper  # cumulative sums (one BLAS call beats np.cumsum here)
-            j = np.argmax(cs > u[:, None], axis=1)  # first entry whose cumulative sum exceeds u
-            over = cs[:, -1] <= u
-            if over.any():  # u beyond the block's sum (rounding): its last non-zero entry
-                j[over] = k - 1 - np.argmax(vals[over, ::-1] > 0, axis=1)
-            flat = rows * k + j
-            u = u - (cs.ravel()[flat] - vals.ravel()[flat])
-            b = b * k + j
+            above = cs > u[:, None]
+            j = above.argmax(axis=1)  # first entry whose cumulative sum exceeds u
+            if not above[:, -1].all():
+                over = cs[:, -1] <= u  # u beyond the block's sum (rounding): last non-zero
+                if over.any():
+                    j[over] = self.K - 1 - np.argmax(vals[over, ::-1] > 0, axis=1)
+            if depth < last:  # the leaf level needs no remainder
+                flat = base + j
+                u = u - (cs.take(flat) - vals.take(flat))
+            b = b * self.K + j
         return b
 
     def sample(self, batch_size: int, rng: np.random.Generator, *, stratified: bool = True):
@@ -115,13 +130,20 @@ class SumTree:
         """
         if batch_size < 1:
             raise ValueError(f"batch_size must be >= 1, got {batch_size!r}")
+        idx, p, _ = self._sample(batch_size, rng, stratified)
+        return idx, p
+
+    def _sample(self, batch_size: int, rng: np.random.Generator, stratified: bool = True):
+        """:meth:`sample` without the batch-size check, also returning the total."""
         total = self.total
+        if not total > 0:
+            raise ValueError("cannot sample from a sum tree whose total priority is 0")
         if stratified:
             u = (np.arange(batch_size) + rng.random(batch_size)) * (total / batch_size)
         else:
             u = rng.random(batch_size) * total
-        idx = self.find(u)
-        return idx, self._levels[0][idx]
+        idx = self._find(u)
+        return idx, self._levels[0][idx], total
 
     def state_dict(self) -> dict[str, np.ndarray]:
         """The leaves (C,) float64 (the upper levels are rebuilt on load)."""
