@@ -450,9 +450,14 @@ class ReplayBuffer:
     def _gather(self, idx, weights, n_step, gamma, seq_len) -> Batch:
         d = self.data
         t = torch.from_numpy
-        reward = t(d["reward"][idx].astype(np.float32))
-        next_obs = t(d["next_obs"][idx])
-        terminated = t(d["terminated"][idx].astype(np.float32))
+
+        def rows(name, at=idx, dtype=None):  # d[name][at] (take is faster than fancy indexing)
+            out = d[name].take(at, axis=0)
+            return t(out if dtype is None else out.astype(dtype))
+
+        reward = rows("reward", dtype=np.float32)
+        next_obs = rows("next_obs")
+        terminated = rows("terminated", dtype=np.float32)
         if n_step == 1:  # the n-step fields are the one-step ones (same tensors)
             last = idx
             discount = t(np.full(idx.shape[0], gamma, np.float32))  # cheaper than full_like
@@ -461,28 +466,28 @@ class ReplayBuffer:
             ret, last, count = self._nstep(idx, n_step, gamma)
             n_fields = (
                 t(ret.astype(np.float32)),
-                t(d["next_obs"][last]),
-                t(d["terminated"][last].astype(np.float32)),
+                rows("next_obs", last),
+                rows("terminated", last, np.float32),
                 t((gamma ** count.astype(np.float64)).astype(np.float32)),
             )
         seqs = None
         if seq_len is not None:
             seqs = self._sequences(idx, last, _count("seq_len", seq_len, 1), n_step)
         return Batch(
-            obs=t(d["obs"][idx]),
-            action=t(d["action"][idx]),
+            obs=rows("obs"),
+            action=rows("action"),
             reward=reward,
             next_obs=next_obs,
             terminated=terminated,
-            truncated=t(d["truncated"][idx].astype(np.float32)),
-            is_demo=t(d["is_demo"][idx].astype(np.float32)),
+            truncated=rows("truncated", dtype=np.float32),
+            is_demo=rows("is_demo", dtype=np.float32),
             nstep_reward=n_fields[0],
             nstep_next_obs=n_fields[1],
             nstep_terminated=n_fields[2],
             nstep_discount=n_fields[3],
             weights=t(weights.astype(np.float32)),
             indices=idx,
-            extras={name: t(d[name][idx]) for name in self.extra_names},
+            extras={name: rows(name) for name in self.extra_names},
             sequences=seqs,
         )
 
@@ -519,7 +524,7 @@ class ReplayBuffer:
         """Set p_i = |δ_i| + ε (+ ε_d for demonstrations) for the sampled slots.
 
         Raises:
-            ValueError: uniform buffer, or a non-finite TD error.
+            ValueError: uniform buffer, an index out of range, or a non-finite TD error.
         """
         if self.tree is None:
             raise ValueError("update_priorities needs a prioritized buffer (priority=None here)")
@@ -527,14 +532,20 @@ class ReplayBuffer:
         delta = np.asarray(td_errors, dtype=np.float64).reshape(-1)
         if delta.shape != idx.shape:
             raise ValueError(f"td_errors must have {idx.shape[0]} entries, got {delta.shape[0]}")
-        if not np.isfinite(delta).all():
-            raise ValueError(f"td_errors must be finite, got {delta!r}")
+        if idx.size and (idx.min() < 0 or idx.max() >= self.tree.capacity):
+            raise ValueError(f"indices must lie in [0, {self.tree.capacity}), got {idx!r}")
         spec = self.priority
         p = np.abs(delta) + spec.eps
         if spec.demo_bonus and self.num_demos:  # else the bonus term is exactly + 0.0
             p = p + spec.demo_bonus * self.data["is_demo"][idx]
-        self.max_priority = max(self.max_priority, float(p.max(initial=0.0)))
-        self.tree.set(idx, p**spec.alpha)
+        p_max = float(p.max(initial=0.0))  # NaN or inf when a TD error is not finite
+        if not p_max < np.inf:
+            raise ValueError(f"td_errors must be finite, got {delta!r}")
+        p_alpha = p**spec.alpha  # finite for alpha <= 1 (p >= eps > 0 is finite)
+        if spec.alpha > 1.0 and not p_alpha.max(initial=0.0) < np.inf:
+            raise ValueError(f"priorities |td| + eps overflow under alpha={spec.alpha}: {p!r}")
+        self.max_priority = max(self.max_priority, p_max)
+        self.tree.set_unchecked(idx, p_alpha)
 
     def probabilities(self) -> np.ndarray:
         """Sampling probability of every slot, (S,) float64 (zero on empty slots)."""

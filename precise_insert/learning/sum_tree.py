@@ -39,12 +39,12 @@ class SumTree:
             sizes.append(-(-(sizes[-1] // k) // k) * k)
         self._levels = [np.zeros(n, dtype=np.float64) for n in sizes]
         self._blocks = [lvl.reshape(-1, k) for lvl in self._levels]  # (n / K, K) views
-        self._row_base: dict[int, np.ndarray] = {}  # batch size -> arange(B) * K
+        self._consts: dict[int, tuple[np.ndarray, ...]] = {}  # see _batch_consts
 
     @property
     def total(self) -> float:
         """Sum of all priorities."""
-        return float(self._levels[-1].sum())
+        return float(np.add.reduce(self._levels[-1]))  # = .sum(), without its wrapper
 
     def get(self, indices: np.ndarray) -> np.ndarray:
         """Priorities of ``indices`` (any int array shape), same shape, float64."""
@@ -65,6 +65,16 @@ class SumTree:
         # min is NaN when any entry is NaN, so one comparison each catches NaN, < 0 and inf
         if not (p.min() >= 0.0 and p.max() < np.inf):
             raise ValueError(f"priorities must be finite and >= 0, got {p!r}")
+        self.set_unchecked(idx, p)
+
+    def set_unchecked(self, indices: np.ndarray, priorities: np.ndarray) -> None:
+        """:meth:`set` for callers that have checked their input (the PER update path).
+
+        Args:
+            indices: (N,) int64, each in [0, capacity).
+            priorities: (N,) float64, finite and >= 0.
+        """
+        idx, p = indices, priorities
         if idx.size > 1 and not (idx[1:] > idx[:-1]).all():
             # duplicates possible: keep the last of each, explicitly (fancy assignment
             # order is not promised); strictly increasing indices have none
@@ -76,7 +86,7 @@ class SumTree:
         k = self.K
         for lower, upper in zip(self._blocks[:-1], self._levels[1:], strict=True):
             b = b // k  # duplicates write the same sum: harmless
-            upper[b] = lower[b].sum(axis=1)
+            upper[b] = lower.take(b, axis=0).sum(axis=1)
 
     def find(self, prefix: np.ndarray) -> np.ndarray:
         """Items whose cumulative-priority interval holds ``prefix`` (1-D), int64.
@@ -95,13 +105,12 @@ class SumTree:
     def _find(self, u: np.ndarray) -> np.ndarray:
         """:meth:`find` without the checks; ``u`` (B,) float64 is not modified."""
         n = u.shape[0]
-        base = self._row_base.get(n)
-        if base is None:
-            base = self._row_base[n] = np.arange(n, dtype=np.int64) * self.K
-        b = np.zeros(n, dtype=np.int64)
+        zeros, _, base = self._batch_consts(n)
+        b = zeros  # block of each row in the current level
         last = len(self._blocks) - 1
         for depth, blocks in enumerate(reversed(self._blocks)):
-            vals = blocks[b]  # (B, K): the block of each row
+            # (B, K): the block of each row (take is faster than fancy indexing)
+            vals = blocks.take(b, axis=0)
             cs = vals @ self._upper  # cumulative sums (one BLAS call beats np.cumsum here)
             above = cs > u[:, None]
             j = above.argmax(axis=1)  # first entry whose cumulative sum exceeds u
@@ -110,9 +119,8 @@ class SumTree:
                 if over.any():
                     j[over] = self.K - 1 - np.argmax(vals[over, ::-1] > 0, axis=1)
             if depth < last:  # the leaf level needs no remainder
-                flat = base + j
-                u = u - (cs.take(flat) - vals.take(flat))
-            b = b * self.K + j
+                u = u - (cs - vals).take(base + j)  # the sum before entry j
+            b = j if depth == 0 else b * self.K + j
         return b
 
     def sample(self, batch_size: int, rng: np.random.Generator, *, stratified: bool = True):
@@ -139,11 +147,11 @@ class SumTree:
         if not total > 0:
             raise ValueError("cannot sample from a sum tree whose total priority is 0")
         if stratified:
-            u = (np.arange(batch_size) + rng.random(batch_size)) * (total / batch_size)
+            u = (self._batch_consts(batch_size)[1] + rng.random(batch_size)) * (total / batch_size)
         else:
             u = rng.random(batch_size) * total
         idx = self._find(u)
-        return idx, self._levels[0][idx], total
+        return idx, self._levels[0].take(idx), total
 
     def state_dict(self) -> dict[str, np.ndarray]:
         """The leaves (C,) float64 (the upper levels are rebuilt on load)."""
@@ -162,6 +170,18 @@ class SumTree:
             sums = lower.reshape(-1, self.K).sum(axis=1)
             upper[:] = 0.0
             upper[: sums.shape[0]] = sums
+
+    def _batch_consts(self, n: int) -> tuple[np.ndarray, ...]:
+        """Read-only (zeros (n,) int64, arange (n,) float64, arange(n)·K int64), cached."""
+        consts = self._consts.get(n)
+        if consts is None:
+            ar = np.arange(n, dtype=np.int64)
+            consts = (np.zeros(n, np.int64), ar.astype(np.float64), ar * self.K)
+            for c in consts:
+                c.setflags(write=False)
+            if len(self._consts) < 16:  # a few batch sizes in practice
+                self._consts[n] = consts
+        return consts
 
     def _checked(self, indices) -> np.ndarray:
         idx = np.asarray(indices)
