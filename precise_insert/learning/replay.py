@@ -541,9 +541,13 @@ class ReplayBuffer:
         p_max = float(p.max(initial=0.0))  # NaN or inf when a TD error is not finite
         if not p_max < np.inf:
             raise ValueError(f"td_errors must be finite, got {delta!r}")
-        p_alpha = p**spec.alpha  # finite for alpha <= 1 (p >= eps > 0 is finite)
-        if spec.alpha > 1.0 and not p_alpha.max(initial=0.0) < np.inf:
-            raise ValueError(f"priorities |td| + eps overflow under alpha={spec.alpha}: {p!r}")
+        if spec.alpha > 1.0:  # p^alpha may overflow (for alpha <= 1 it is <= max(1, p))
+            with np.errstate(over="ignore"):
+                p_alpha = p**spec.alpha
+            if not p_alpha.max(initial=0.0) < np.inf:
+                raise ValueError(f"priorities |td| + eps overflow under alpha={spec.alpha}: {p!r}")
+        else:
+            p_alpha = p**spec.alpha
         self.max_priority = max(self.max_priority, p_max)
         self.tree.set_unchecked(idx, p_alpha)
 

@@ -86,7 +86,7 @@ class SumTree:
         k = self.K
         for lower, upper in zip(self._blocks[:-1], self._levels[1:], strict=True):
             b = b // k  # duplicates write the same sum: harmless
-            upper[b] = lower.take(b, axis=0).sum(axis=1)
+            upper[b] = np.add.reduce(lower.take(b, axis=0), axis=1)  # = .sum(axis=1)
 
     def find(self, prefix: np.ndarray) -> np.ndarray:
         """Items whose cumulative-priority interval holds ``prefix`` (1-D), int64.

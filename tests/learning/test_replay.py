@@ -270,3 +270,52 @@ def test_add_batch_equals_repeated_add(capacity, n, seed):
     for k in one.data:
         np.testing.assert_array_equal(one.data[k], many.data[k], err_msg=k)
     np.testing.assert_array_equal(one.probabilities(), many.probabilities())
+
+
+@FAST
+@given(st.integers(1, 3000), st.sampled_from([2, 4, 32]), st.integers(0, 2**31 - 1))
+def test_sum_tree_set_paths_keep_every_level_equal_to_a_rebuild(capacity, branching, seed):
+    """Sorted, duplicated and shuffled updates leave the same tree as a rebuild from the leaves."""
+    rng = np.random.default_rng(seed)
+    tree = SumTree(capacity, branching)
+    ref = np.zeros(capacity)
+    for step in range(12):
+        n = int(rng.integers(1, 80))
+        idx = rng.integers(0, capacity, n)
+        if step % 3 == 0:
+            idx = np.unique(idx)  # strictly increasing: the no-duplicate fast path
+        elif step % 3 == 1:
+            idx = np.sort(idx)  # sorted, duplicates likely at small capacities
+        p = rng.random(idx.size) * (rng.random(idx.size) < 0.8)
+        tree.set(idx, p)
+        for i, v in zip(idx, p, strict=True):  # brute force: sequential, the last one wins
+            ref[i] = v
+    np.testing.assert_array_equal(tree.get(np.arange(capacity)), ref, "leaves differ")
+    rebuilt = SumTree(capacity, branching)
+    rebuilt.load_state_dict({"priorities": ref})
+    for level, (got, want) in enumerate(zip(tree._levels, rebuilt._levels, strict=True)):
+        np.testing.assert_array_equal(got, want, f"level {level} is not the sum of its blocks")
+
+
+def test_update_priorities_rejects_bad_input_and_changes_nothing():
+    buf = ReplayBuffer(6, (1,), (1,), rng=np.random.default_rng(0),
+                       priority=PrioritySpec(alpha=2.0, eps=1e-6))
+    for k in range(6):
+        buf.add([k], [0.0], 0.0, [k], False, False, episode_id=0, step_in_episode=k)
+    before, max_before = buf.tree.get(np.arange(6)).copy(), buf.max_priority
+    bad = [
+        ([0, 1], [1.0, float("nan")], "td_errors must be finite"),
+        ([0, 1], [float("-inf"), 1.0], "td_errors must be finite"),
+        ([0, 6], [1.0, 1.0], r"indices must lie in \[0, 6\)"),
+        ([-1, 2], [1.0, 1.0], r"indices must lie in \[0, 6\)"),
+        ([0], [1e200], "overflow under alpha=2.0"),  # (1e200)^2 is inf
+        ([0, 1], [1.0], "td_errors must have 2 entries"),
+    ]
+    for idx, td, msg in bad:
+        with pytest.raises(ValueError, match=msg):
+            buf.update_priorities(np.array(idx), np.array(td))
+        np.testing.assert_array_equal(buf.tree.get(np.arange(6)), before, f"{msg} changed the tree")
+        assert buf.max_priority == max_before, f"{msg} changed the running max priority"
+    buf.update_priorities(np.array([3, 3, 1]), np.array([1.0, 2.0, 0.5]))  # duplicate: last wins
+    np.testing.assert_allclose(buf.tree.get(np.array([1, 3])), [(0.5 + 1e-6) ** 2, (2 + 1e-6) ** 2])
+    assert buf.max_priority == pytest.approx(2.0 + 1e-6)
