@@ -532,7 +532,8 @@ class ReplayBuffer:
         delta = np.asarray(td_errors, dtype=np.float64).reshape(-1)
         if delta.shape != idx.shape:
             raise ValueError(f"td_errors must have {idx.shape[0]} entries, got {delta.shape[0]}")
-        if idx.size and (idx.min() < 0 or idx.max() >= self.tree.capacity):
+        # as uint64 a negative index is huge: one comparison checks both bounds
+        if np.count_nonzero(idx.view(np.uint64) >= self.tree.capacity):
             raise ValueError(f"indices must lie in [0, {self.tree.capacity}), got {idx!r}")
         spec = self.priority
         p = np.abs(delta) + spec.eps

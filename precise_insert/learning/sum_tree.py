@@ -75,7 +75,7 @@ class SumTree:
             priorities: (N,) float64, finite and >= 0.
         """
         idx, p = indices, priorities
-        if idx.size > 1 and not (idx[1:] > idx[:-1]).all():
+        if idx.size > 1 and np.count_nonzero(idx[1:] <= idx[:-1]):
             # duplicates possible: keep the last of each, explicitly (fancy assignment
             # order is not promised); strictly increasing indices have none
             _, last = np.unique(idx[::-1], return_index=True)
@@ -114,7 +114,7 @@ class SumTree:
             cs = vals @ self._upper  # cumulative sums (one BLAS call beats np.cumsum here)
             above = cs > u[:, None]
             j = above.argmax(axis=1)  # first entry whose cumulative sum exceeds u
-            if not above[:, -1].all():
+            if np.count_nonzero(above[:, -1]) < n:  # (count_nonzero: cheaper than .all())
                 over = cs[:, -1] <= u  # u beyond the block's sum (rounding): last non-zero
                 if over.any():
                     j[over] = self.K - 1 - np.argmax(vals[over, ::-1] > 0, axis=1)
