@@ -36,8 +36,13 @@ def test_sum_tree_frequencies_follow_priorities_chi_square(priorities, seed):
         assert pval > 1e-4, f"frequencies {counts[nz]} vs expected {expected} (p={pval:.2e})"
 
 
+# Priorities are 0 or |δ| + ε (ε ≥ 1e-12): subnormal ones would make the reference's own
+# linspace round up to the total (hypothesis found capacity=1, priority 5e-324).
+PRIORITY = st.one_of(st.just(0.0), st.floats(1e-12, 5))
+
+
 @FAST
-@given(st.integers(1, 50), st.lists(st.tuples(st.integers(0, 49), st.floats(0, 5)), max_size=60))
+@given(st.integers(1, 50), st.lists(st.tuples(st.integers(0, 49), PRIORITY), max_size=60))
 def test_sum_tree_updates_match_brute_force(capacity, updates):
     tree = SumTree(capacity)
     ref = np.zeros(capacity)
