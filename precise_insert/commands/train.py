@@ -45,6 +45,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="env reward: sparse|pose|hierarchical|distance|log_ratio "
                         "(default: the algorithm's seed reward)")
     parser.add_argument("--learning-starts", type=int, metavar="N")
+    parser.add_argument("--learning-starts-episodes", type=int, metavar="N",
+                        help="finished episodes before the first update "
+                        "(dqfd default: E_threshold = 20)")
     parser.add_argument("--pretrain-updates", type=int, metavar="N")
     parser.add_argument("--batch-size", type=int, metavar="N")
     parser.add_argument("--buffer-size", type=int, default=0, metavar="N")
@@ -86,7 +89,8 @@ def _spec(args):
         raise ValueError(f"--scenario and --set do not apply to the gymnasium env {args.env!r}")
 
     loop = {}
-    for name in ("learning_starts", "pretrain_updates", "batch_size", "eval_every"):
+    for name in ("learning_starts", "learning_starts_episodes", "pretrain_updates",
+                 "batch_size", "eval_every"):
         if getattr(args, name) is not None:
             loop[name] = getattr(args, name)
     if args.checkpoint_every < 0:

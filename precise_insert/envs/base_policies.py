@@ -71,6 +71,17 @@ class _Base:
         """Base action in units of the residual limit (float32)."""
         return (np.asarray(base, dtype=float) / self.limit).astype(np.float32)
 
+    def axial_feeds(
+        self, sim: StationSim, base: np.ndarray, residual: np.ndarray
+    ) -> tuple[float, float] | None:
+        """Commanded axial feeds (executed, base alone) of one step, m; None when not defined.
+
+        Only a base whose action is a position step of the part defines them
+        (:class:`GmrBase`); the blend's reference is a blend over time and the
+        hybrid's action is a torque, so they return None.
+        """
+        return None
+
 
 class BlendBase(_Base):
     """Seed 002's decaying nominal controller over Cartesian impedance (arm)."""
@@ -176,6 +187,18 @@ class GmrBase(_Base):
     def apply(self, sim, base, residual):
         self._target[:3] += base + residual * self.limit
         sim.fix("stage_position_desired", self._target)
+
+    def axial_feeds(self, sim, base, residual):
+        """Feeds into the hole, −z_H · step (the stage's x, y, z axes are W's), m.
+
+        Returns:
+            (executed: base + residual·limit, base alone), each along the
+            insertion direction −z_H (positive = deeper), m.
+        """
+        down = -np.asarray(sim.handles.X_WH.rotation().matrix())[:, 2]
+        base = np.asarray(base, dtype=float)
+        executed = base + np.asarray(residual, dtype=float) * self.limit
+        return float(down @ executed), float(down @ base)
 
 
 def make_base(cfg: InsertionEnvConfig, scenario, gmr_policy=None) -> _Base:

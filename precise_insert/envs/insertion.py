@@ -18,11 +18,19 @@ Info: ``base_action`` — the base action at the returned state, in action
 units (residual learners add it; physical units in ``base_action_si``);
 ``base_action_applied`` — the one used for the step just taken;
 ``depth`` (m), ``contact_force`` (|f| of the true contact force, N),
-``is_success``, and ``termination_reason`` / ``truncation_reason`` when the
-episode ends (see :mod:`precise_insert.envs.episode`).
+``f_radial`` (‖(f_x, f_y)‖ of the observed contact force in W, N — the radial
+force the seeds' rewards read; also in the reset info), ``d_z`` (axial feed
+realised by the step: depth gained, m, < 0 when backing out — the feed the
+fuzzy reward reads), ``is_success``, and ``termination_reason`` /
+``truncation_reason`` when the episode ends (see
+:mod:`precise_insert.envs.episode`). With the GMR base (stage steps) also
+``feed_commanded`` and ``feed_base``: the commanded axial feed along the
+insertion direction −z_H of the executed step (base + residual) and of the
+base action alone, m (seed 001's a_t and a_in along the feed, for eq 26).
 """
 
 import copy
+import math
 
 import gymnasium as gym
 import numpy as np
@@ -97,6 +105,11 @@ class InsertionEnv(EpisodeLimitSpec, gym.Env):
         return tuple(observation_names(self.config.observation))
 
     @property
+    def reward_function(self):
+        """The reward callable chosen by ``config.reward`` (None = seed 002's sparse reward)."""
+        return self._reward_fn
+
+    @property
     def sim(self):
         """The StationSim (diagram, simulator, handles) behind this env."""
         return self._sim
@@ -127,6 +140,7 @@ class InsertionEnv(EpisodeLimitSpec, gym.Env):
             "base_action": self._base.normalised(base),
             "base_action_si": base,
             "depth": depth,
+            "f_radial": self._radial_force(),
             "goal_assumed": self._base.p_goal_assumed.copy(),
         }
         self._pending_base = base
@@ -142,6 +156,7 @@ class InsertionEnv(EpisodeLimitSpec, gym.Env):
         failure = sim.advance(self.policy_period)
         self._steps += 1
         info = {"base_action_applied": self._base.normalised(base)}
+        feeds = self._base.axial_feeds(sim, base, residual)
         if failure is not None:
             self._needs_reset = True
             info.update(truncation_reason="simulator_failure", error=failure, is_success=False)
@@ -161,10 +176,10 @@ class InsertionEnv(EpisodeLimitSpec, gym.Env):
             jammed=self._jam.update(depth, force),
         )
         success = reason == "inserted"
+        d_z = depth - self._prev_depth
         if self._reward_fn is None:
             reward = float(sparse_reward(success, self._reward))
         else:
-            d_z = depth - self._prev_depth
             signals = step_signals(sim, success=success, steps=self._steps, d_z=d_z)
             reward = float(self._reward_fn(signals))
         self._prev_depth = depth
@@ -179,8 +194,12 @@ class InsertionEnv(EpisodeLimitSpec, gym.Env):
             base_action_si=next_base,
             depth=depth,
             contact_force=force,
+            f_radial=self._radial_force(),
+            d_z=d_z,
             is_success=success,
         )
+        if feeds is not None:
+            info.update(feed_commanded=feeds[0], feed_base=feeds[1])
         if terminated:
             info["termination_reason"] = reason
         if truncated:
@@ -189,6 +208,11 @@ class InsertionEnv(EpisodeLimitSpec, gym.Env):
         return obs, reward, terminated, truncated, info
 
     # ----------------------------------------------------------------- helpers
+    def _radial_force(self) -> float:
+        """‖(f_x, f_y)‖ of the observed contact force in W, N (as ``step_signals``)."""
+        F = self._sim.F_observed()
+        return math.hypot(F[3], F[4])
+
     def _frame(self, depth: float) -> np.ndarray:
         cfg = self.config.observation
         wrench = self._sim.F_observed() if cfg.wrench else np.zeros(6)

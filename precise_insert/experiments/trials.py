@@ -230,13 +230,15 @@ def train_dqfd(
 # ---------------------------------------------------------------- s001: residual learners
 
 
-def _insertion_env(scenario: str, overrides: list[str], *, base: str, gmr, max_steps: int):
+def _insertion_env(scenario: str, overrides: list[str], *, base: str, gmr, max_steps: int,
+                   reward: str = ""):
     from precise_insert.configs.envs import InsertionEnvConfig
     from precise_insert.demos import zero_gmr_policy
     from precise_insert.envs import make_env
 
     cfg = InsertionEnvConfig(base_policy="gmr", scenario=scenario,
-                             scenario_overrides=list(overrides), max_episode_steps=max_steps)
+                             scenario_overrides=list(overrides), max_episode_steps=max_steps,
+                             reward=reward)
     if base == "none":  # no initial policy: the learner's action is the whole stage step
         cfg.residual_limit = list(cfg.gmr_step_limit)
         gmr = zero_gmr_policy()
@@ -298,13 +300,17 @@ def episodes_until_stable(success: list[int], *, window: int = 10, rate: float =
 
 def _residual_run(algorithm: str, base: str, *, seed: int, demos: str, scenario: str,
                   overrides: list[str], max_steps: int, loop: dict | None,
-                  learner: dict | None):
+                  learner: dict | None, reward: str = ""):
     """A :class:`~precise_insert.learning.runs.Run` of NAF or DDPG on the GMR stage env.
 
     Built here rather than by ``runs.build_run``, whose TD3 env is the "blend"
     base (an arm controller): the same pieces, seeded the same way, on the env
     of :func:`_insertion_env`; the learner sees the observation with the base
-    action appended, as the core's residual runs do.
+    action appended, as the core's residual runs do. ``reward`` is the env's
+    (``""`` = the env's sparse default); with "hierarchical" (seed 001's) NAF's
+    adaptive exploration gets r^in from
+    :func:`~precise_insert.learning.naf_exploration.fuzzy_baseline_for`, with
+    any other reward Δr = 0 and NAF's noise stays fixed.
     """
     from precise_insert.learning.core import LoopConfig, seed_everything
     from precise_insert.learning.demo_data import radial_force_fn
@@ -313,14 +319,16 @@ def _residual_run(algorithm: str, base: str, *, seed: int, demos: str, scenario:
 
     seeds = seed_everything(seed)
     env = _insertion_env(scenario, overrides, base=base, gmr=_fit_gmr(demos, seed),
-                         max_steps=max_steps)
+                         max_steps=max_steps, reward=reward)
     a_dim = int(np.prod(env.action_space.shape))
     obs_dim = int(np.prod(env.observation_space.shape)) + a_dim  # base action appended
     kw = {k: tuple(v) if isinstance(v, list) else v for k, v in (learner or {}).items()}
     if algorithm == "naf":
         from precise_insert.learning.naf import NAF, NAFConfig
+        from precise_insert.learning.naf_exploration import fuzzy_baseline_for
 
-        agent, priority = NAF(obs_dim, a_dim, NAFConfig(**kw)), PrioritySpec()
+        agent = NAF(obs_dim, a_dim, NAFConfig(**kw), baseline_reward=fuzzy_baseline_for(env))
+        priority = PrioritySpec()
     else:
         from precise_insert.learning.td3 import TD3, TD3Config
 
@@ -333,14 +341,15 @@ def _residual_run(algorithm: str, base: str, *, seed: int, demos: str, scenario:
                           priority=priority)
     spec = RunSpec(algorithm="naf" if algorithm == "naf" else "td3", scenario=scenario,
                    overrides=list(overrides), seed=seed, demos=demos,
-                   max_episode_steps=max_steps, loop=dict(loop or {}), learner=dict(kw))
+                   max_episode_steps=max_steps, reward=reward, loop=dict(loop or {}),
+                   learner=dict(kw))
     return Run(spec, env, agent, buffer, cfg, seeds, radial_force_fn(env))
 
 
 def train_residual(
     *, out_dir: Path, seed: int, algorithm: str, base: str, demos: str, scenario: str,
     overrides: list[str], steps: int, max_steps: int, eval_episodes: int,
-    loop: dict | None = None, learner: dict | None = None,
+    loop: dict | None = None, learner: dict | None = None, reward: str = "",
 ) -> dict:
     """Train NAF or DDPG on Insertion-v0 (seed 001), over the GMR policy or from scratch.
 
@@ -352,6 +361,8 @@ def train_residual(
         demos: continuous ``demos.npz`` of :func:`record_demos`.
         steps: env steps of interaction.
         loop: LoopConfig overrides; learner: config overrides.
+        reward: the env's reward ("" = sparse; "hierarchical" = seed 001's,
+            which gives NAF's adaptive exploration its r^in, see :func:`_residual_run`).
 
     Returns:
         Training counters, ``episodes_until_stable`` (see
@@ -365,10 +376,11 @@ def train_residual(
         raise ValueError(f"base must be one of {BASES}, got {base!r}")
     out_dir = Path(out_dir)
     run = _residual_run(algorithm, base, seed=seed, demos=demos, scenario=scenario,
-                        overrides=overrides, max_steps=max_steps, loop=loop, learner=learner)
+                        overrides=overrides, max_steps=max_steps, loop=loop, learner=learner,
+                        reward=reward)
     write_text_atomically(out_dir / "trial.json", json.dumps(
         {"algorithm": algorithm, "base": base, "scenario": scenario, "overrides": overrides,
-         "demos": demos, "learner": run.learner.config()}, indent=1, default=str))
+         "demos": demos, "reward": reward, "learner": run.learner.config()}, indent=1, default=str))
     counters = run.trainer(out_dir).learn(steps)
     rows = finished_episodes(out_dir / "progress.csv")
     success = [int(float(r["success"])) for r in rows]

@@ -188,8 +188,9 @@ class OffPolicyLearner(abc.ABC):
         """JSON-able hyperparameters (kept in checkpoints)."""
         return {}
 
-    def start_episode(self) -> None:  # noqa: B027 - optional hook
-        """Called before each episode (exploration state, e.g. NAF's adaptive noise)."""
+    def start_episode(self, info: dict | None = None) -> None:  # noqa: B027 - optional hook
+        """Called before each episode with the reset info (exploration state, e.g. NAF's
+        adaptive noise and its r^in builder)."""
 
     def observe(self, action: np.ndarray, reward: float, info: dict) -> None:  # noqa: B027
         """Called after each env step with the stored action, the reward and the info."""
@@ -218,6 +219,10 @@ class LoopConfig:
 
     Attributes:
         learning_starts: env steps before the first update.
+        learning_starts_episodes: finished episodes before the first update
+            after pretraining (seed 000's E_threshold: Algorithm 3 updates only
+            in episodes e > E_threshold, 1-based); both gates must be passed.
+            Pretraining updates are not gated.
         train_freq: update every this many env steps.
         gradient_steps: updates each time.
         batch_size: mini-batch size B.
@@ -237,6 +242,7 @@ class LoopConfig:
     """
 
     learning_starts: int = 1000
+    learning_starts_episodes: int = 0
     train_freq: int = 1
     gradient_steps: int = 1
     batch_size: int = 256
@@ -253,8 +259,8 @@ class LoopConfig:
     progress_bar: bool = False
 
     def __post_init__(self) -> None:
-        for name in ("learning_starts", "random_steps", "pretrain_updates", "eval_every",
-                     "checkpoint_every"):
+        for name in ("learning_starts", "learning_starts_episodes", "random_steps",
+                     "pretrain_updates", "eval_every", "checkpoint_every"):
             v = getattr(self, name)
             if isinstance(v, bool) or not isinstance(v, int) or v < 0:
                 raise ValueError(f"{name} must be an integer >= 0, got {v!r}")
@@ -405,7 +411,7 @@ class OffPolicyTrainer:
     def _run_episode(self, total_steps: int) -> bool:
         c, env, cfg = self.counters, self.env, self.config
         obs, info = env.reset(seed=episode_seed(self.seeds.seed, c.episodes))
-        self.learner.start_episode()
+        self.learner.start_episode(info)
         lobs = self._learner_obs(obs, info)
         history = deque([lobs], maxlen=self.learner.seq_len or 1)
         ep_return, ep_len, f_max, f_contact, success = 0.0, 0, float("nan"), float("nan"), False
@@ -428,7 +434,8 @@ class OffPolicyTrainer:
             success = bool(info.get("is_success", False))
             if self._log is not None:
                 self._log.advance()
-            if c.steps >= cfg.learning_starts and c.steps % cfg.train_freq == 0:
+            if (c.steps >= cfg.learning_starts and c.episodes >= cfg.learning_starts_episodes
+                    and c.steps % cfg.train_freq == 0):
                 for _ in range(cfg.gradient_steps):
                     self._update_once()
             lobs = next_lobs

@@ -28,7 +28,11 @@ would have earned, supplied by ``baseline_reward``):
 - eq 29: Γ saturates each entry of a^μ at ±a_m (the paper writes a_m for the
   upper case; the symmetric reading keeps the sign).
 
-Without ``baseline_reward`` Δr = 0 and the noise is a fixed N(0, σ0²).
+Without ``baseline_reward`` Δr = 0 and the noise is a fixed N(0, σ0²). Seed 001's
+r^in (eq 26 + the fuzzy reward) is
+:class:`~precise_insert.learning.naf_exploration.FuzzyBaselineReward`; a
+``baseline_reward`` with a ``reset(info)`` method is reset at every episode
+start with the reset info.
 """
 
 from __future__ import annotations
@@ -158,6 +162,11 @@ class NAF(OffPolicyLearner):
     def act(self, obs, *, explore, step, rng) -> np.ndarray:
         mu = self.mu(obs)
         return self.exploration.perturb(mu, rng) if explore else mu.astype(np.float32)
+
+    def start_episode(self, info=None) -> None:
+        reset = getattr(self.baseline_reward, "reset", None)
+        if reset is not None:
+            reset(info if info is not None else {})
 
     def observe(self, action, reward, info) -> None:
         if self.baseline_reward is not None:

@@ -1,8 +1,12 @@
 """Training runs: a JSON-able :class:`RunSpec` → env, learner, replay buffer and loop settings.
 
 Default env per algorithm: ``dqfd`` → ``precise_insert/DiscreteInsertion-v0``
-on micro_peg (seed 000), ``naf`` → ``precise_insert/Insertion-v0`` with the
-GMR base on pin_header (seed 001), ``td3`` → ``precise_insert/Insertion-v0``
+on micro_peg (seed 000; network updates wait for E_threshold = 20 finished
+episodes, Algorithm 3), ``naf`` → ``precise_insert/Insertion-v0`` with the
+GMR base on pin_header and seed 001's hierarchical reward (its adaptive
+exploration then gets r^in from
+:func:`~precise_insert.learning.naf_exploration.fuzzy_baseline_for`; with
+another ``reward`` Δr = 0 and the noise is fixed), ``td3`` → ``precise_insert/Insertion-v0``
 residual over its default base policy, ``td3-recurrent`` → Insertion-v0 with
 the decaying blend on frame_insert (seed 002), ``ddpg`` / ``qg-ddpg`` →
 Insertion-v0 with the hybrid base on shaft_bearing, sparse −1/0 reward and a
@@ -144,7 +148,8 @@ def _make_env(spec: RunSpec, gmr):
         common = dict(scenario=spec.scenario, scenario_overrides=list(spec.overrides), **extra)
         if spec.env_id == DISCRETE_ID:
             return make_env(DISCRETE_ID, DiscreteEnvConfig(**common))
-        if spec.algorithm == "naf":
+        if spec.algorithm == "naf":  # seed 001: GMR base, hierarchical + fuzzy reward
+            common.setdefault("reward", "hierarchical")
             return make_env(INSERTION_ID, InsertionEnvConfig(base_policy="gmr", **common),
                             gmr_policy=gmr)
         if spec.algorithm in _SEED004:  # seed 004: hybrid base, ±3 N·m, sparse −1/0
@@ -198,7 +203,7 @@ def build_run(spec: RunSpec, *, with_buffer: bool = True) -> Run:
     a_dim = 1 if discrete else int(np.prod(space.shape))
     if insertion:
         obs_dim += a_dim  # base action appended
-    loop_kw, learner, capacity, priority = _algorithm(spec, obs_dim, space, a_dim, demos)
+    loop_kw, learner, capacity, priority = _algorithm(spec, obs_dim, space, a_dim, demos, env)
     loop_kw.update(base_in_obs=insertion)
     loop_kw.update(spec.loop)
     loop = LoopConfig(**loop_kw)
@@ -224,19 +229,21 @@ def _config(cls, overrides: dict):
     return cls(**{k: tuple(v) if isinstance(v, list) else v for k, v in overrides.items()})
 
 
-def _algorithm(spec: RunSpec, obs_dim, space, a_dim, demos):
+def _algorithm(spec: RunSpec, obs_dim, space, a_dim, demos, env):
     if spec.algorithm == "dqfd":
         from precise_insert.learning.dqfd import DQfD, DQfDConfig
 
         learner = DQfD(obs_dim, int(space.n), _config(DQfDConfig, spec.learner))
         pre = 8000 if demos is not None else 0
         loop = dict(batch_size=64, learning_starts=1 if demos is not None else 64,
-                    pretrain_updates=pre)
+                    pretrain_updates=pre, learning_starts_episodes=20)  # E_threshold
         return loop, learner, 10000, PrioritySpec(alpha=0.4, eps=1e-3, demo_bonus=1.0)
     if spec.algorithm == "naf":
         from precise_insert.learning.naf import NAF, NAFConfig
+        from precise_insert.learning.naf_exploration import fuzzy_baseline_for
 
-        learner = NAF(obs_dim, a_dim, _config(NAFConfig, spec.learner))
+        learner = NAF(obs_dim, a_dim, _config(NAFConfig, spec.learner),
+                      baseline_reward=fuzzy_baseline_for(env))
         return dict(batch_size=64, learning_starts=64), learner, 1_000_000, PrioritySpec()
     from precise_insert.learning.td3 import TD3, TD3Config
 
