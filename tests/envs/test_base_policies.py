@@ -46,6 +46,23 @@ def test_gmr_step_moves_stage_target_by_base_plus_residual(gmr_env):
     assert np.array_equal(q1[3:], q0[3:]), "rotary targets must not move"
 
 
+def test_gmr_step_info_has_radial_force_realised_and_commanded_feeds(gmr_env):
+    _, info = gmr_env.reset(seed=1)
+    F = gmr_env.sim.F_observed()
+    assert info["f_radial"] == np.hypot(F[3], F[4]), "reset info f_radial is not |(f_x, f_y)|"
+    depth0 = info["depth"]
+    residual = np.array([0.5, -1.0, 0.25])
+    _, _, _, _, info = gmr_env.step(residual)
+    limit = np.array(gmr_env.config.gmr_step_limit)
+    down = -gmr_env.sim.handles.X_WH.rotation().matrix()[:, 2]  # insertion direction -z_H in W
+    assert info["feed_base"] == pytest.approx(down @ A_FREE, abs=1e-18)
+    assert info["feed_base"] == pytest.approx(20e-6, abs=1e-12), "A_FREE feeds 20 µm down"
+    assert info["feed_commanded"] == pytest.approx(down @ (A_FREE + residual * limit), abs=1e-18)
+    assert info["d_z"] == pytest.approx(info["depth"] - depth0, abs=1e-15)
+    F = gmr_env.sim.F_observed()
+    assert info["f_radial"] == pytest.approx(np.hypot(F[3], F[4]), abs=1e-15)
+
+
 def test_hybrid_residual_is_fed_forward_as_tool_torque():
     env = InsertionEnv(InsertionEnvConfig(base_policy="hybrid", max_episode_steps=3))
     check_env(env, skip_render_check=True)
