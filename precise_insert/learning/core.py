@@ -293,7 +293,7 @@ class Counters:
 
 def _radial_force_default(obs: np.ndarray, info: dict) -> float:
     state = info.get("state")  # DiscreteInsertionEnv: [F_x, F_y, F_z, M_x, M_y, M_z, P_z], SI
-    if state is not None and len(state) >= 2:
+    if state is not None and np.ndim(state) == 1 and len(state) >= 2:  # toy envs: an int
         return float(math.hypot(state[0], state[1]))
     return float("nan")
 

@@ -117,3 +117,74 @@ def test_margin_loss_equals_the_margin_when_q_is_flat():
     np.testing.assert_allclose(j_e.numpy(), 0.8, err_msg="J_E must equal the margin at Q = 0")
     result = learner.update(batch)
     assert result.losses["j_e"] == pytest.approx(0.8, rel=1e-5), result.losses
+
+
+# ---------------------------------------------------------------- E_threshold (Algorithm 3)
+E_THRESHOLD = 3
+
+
+def _gated_run(out_dir, steps, *, resume=False):
+    """DQfD on the toy DiscreteChainEnv, 4 pretraining updates, updates gated by E_threshold."""
+    from precise_insert.learning.toy_envs import DiscreteChainEnv
+
+    torch.set_num_threads(1)
+    seeds = seed_everything(5)
+    env = DiscreteChainEnv(n_states=8, goal=5, max_episode_steps=6)
+    learner = DQfD(8, 2, DQfDConfig(torso="mlp", n_step=2, mlp_hidden=(16,), epsilon_steps=50))
+    buf = ReplayBuffer(500, (8,), (), rng=seeds.buffer_rng, action_dtype=np.int64,
+                       demo_capacity=8, priority=PrioritySpec(alpha=0.4, demo_bonus=1.0))
+    eye = np.eye(8, dtype=np.float32)
+    states = np.array([0, 1, 2, 3, 4])  # the demonstrator walks right into the goal at 5
+    buf.add_demonstrations(eye[states], np.ones(5, np.int64), -(states < 4).astype(float),
+                           eye[states + 1], states == 4, np.zeros(5, bool),
+                           episode_id=np.full(5, -1), step_in_episode=states)
+    loop = LoopConfig(learning_starts=1, learning_starts_episodes=E_THRESHOLD, batch_size=4,
+                      pretrain_updates=4, checkpoint_every=1)
+    trainer = OffPolicyTrainer(env, learner, buf, loop, seeds=seeds, out_dir=out_dir)
+    rows = None
+    if resume:
+        from precise_insert.learning.checkpoint import load_checkpoint
+
+        rows = load_checkpoint(trainer, out_dir)
+    trainer.learn(steps, resumed_rows=rows)
+    return trainer
+
+
+def test_no_update_before_episode_e_threshold_plus_one_and_resume_keeps_the_gate(tmp_path):
+    from precise_insert.learning.progress import read_progress
+
+    full = _gated_run(tmp_path / "full", 40)
+    rows = read_progress(tmp_path / "full/progress.csv")
+    updates = [int(r["updates"]) for r in rows]
+    assert len(rows) > E_THRESHOLD + 1, f"need more than {E_THRESHOLD + 1} episodes, got {rows}"
+    # pretraining is not gated: its 4 updates come first; episodes 1..E_threshold add none
+    assert updates[:E_THRESHOLD] == [4] * E_THRESHOLD, (
+        f"updates at the ends of episodes 1..{E_THRESHOLD}: {updates[:E_THRESHOLD]} "
+        f"(only the 4 pretraining updates may have happened)")
+    # from episode E_threshold + 1 on: one update per env step (train_freq 1, learning_starts 1)
+    lengths = [int(r["episode_length"]) for r in rows]
+    for k in range(E_THRESHOLD, len(rows)):
+        assert updates[k] - updates[k - 1] == lengths[k], (
+            f"episode {k + 1}: {updates[k] - updates[k - 1]} updates in {lengths[k]} steps")
+    # resume from the checkpoint after episode 2 (inside the gate): the same run follows
+    ends = np.cumsum(lengths)
+    _gated_run(tmp_path / "cut", int(ends[1]) + 1)  # stops in episode 3, latest = after ep. 2
+    resumed = _gated_run(tmp_path / "cut", 40, resume=True)
+    assert resumed.counters.updates == full.counters.updates, (
+        f"{resumed.counters.updates} updates after resuming vs {full.counters.updates}")
+    for name, p in full.learner.q.state_dict().items():
+        assert torch.equal(p, resumed.learner.q.state_dict()[name]), f"weights {name} differ"
+    with pytest.raises(ValueError, match="learning_starts_episodes"):
+        LoopConfig(learning_starts_episodes=-1)
+
+
+def test_train_dqfd_defaults_to_seed_000_e_threshold_and_takes_an_override():
+    from precise_insert.learning.runs import RunSpec, build_run
+
+    run = build_run(RunSpec(algorithm="dqfd", max_episode_steps=3), with_buffer=False)
+    assert run.loop.learning_starts_episodes == 20, "seed 000: E_threshold = 20"
+    run.env.close()
+    run = build_run(RunSpec(algorithm="dqfd", max_episode_steps=3,
+                            loop={"learning_starts_episodes": 0}), with_buffer=False)
+    assert run.loop.learning_starts_episodes == 0
+    run.env.close()

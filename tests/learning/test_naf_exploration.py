@@ -137,3 +137,69 @@ def test_without_a_baseline_the_noise_stays_fixed():
     naf.start_episode({"f_radial": 0.01})
     naf.observe(np.zeros(3, np.float32), 1.0, _info(0.02, 1e-6, 1e-6, 1e-6))
     assert (naf.exploration.delta, naf.exploration.sigma) == (0.0, 0.3)
+
+
+# ---------------------------------------------------------------- wired runs on Insertion-v0
+FAST_PIN = ["peg.num_pins=1", "robot.standoff=5e-5", "insertion_depth=3e-4"]
+
+
+def _gmr_file(tmp_path):
+    """A one-Gaussian GMR: 20 µm down per step, steps away from the radial force (1e-5 m/N)."""
+    from precise_insert.policies.gmr import GmrPolicy
+
+    gain = 1e-5
+    B = np.diag([-gain, -gain, gain])
+    cov = np.block([[B @ B.T + 1e-14 * np.eye(3), B], [B.T, np.eye(3)]])
+    policy = GmrPolicy.from_mixture(weights=[1.0], means=[[0, 0, -20e-6, 0, 0, 0]],
+                                    covariances=[cov], dim_a=3)
+    return str(policy.save(tmp_path / "gmr.npz"))
+
+
+def test_train_naf_wires_r_in_only_with_the_hierarchical_reward(tmp_path):
+    from precise_insert.learning.runs import RunSpec, build_run
+
+    path = _gmr_file(tmp_path)
+    run = build_run(RunSpec(algorithm="naf", gmr_policy=path, max_episode_steps=3),
+                    with_buffer=False)
+    assert run.env.unwrapped.config.reward == "hierarchical", "naf's default is seed 001's"
+    assert isinstance(run.learner.baseline_reward, FuzzyBaselineReward)
+    assert run.learner.baseline_reward.fuzzy == run.env.unwrapped.reward_function.params.fuzzy
+    run.env.close()
+    sparse = build_run(RunSpec(algorithm="naf", gmr_policy=path, max_episode_steps=3,
+                               reward="sparse"), with_buffer=False)
+    assert sparse.learner.baseline_reward is None, "with another reward Δr must stay 0"
+    sparse.env.close()
+
+
+@pytest.mark.slow
+def test_wired_naf_run_on_pin_header_changes_its_exploration_state(tmp_path):
+    import torch
+
+    from precise_insert.learning.runs import RunSpec, build_run
+
+    torch.set_num_threads(1)
+    spec = RunSpec(algorithm="naf", scenario="pin_header", overrides=FAST_PIN, seed=0,
+                   gmr_policy=_gmr_file(tmp_path), max_episode_steps=12,
+                   loop={"learning_starts": 16, "batch_size": 16})
+    run = build_run(spec)
+    seen = []
+    baseline = run.learner.baseline_reward
+    observe = run.learner.observe
+
+    def spy(action, reward, info):
+        observe(action, reward, info)
+        seen.append((reward, dict(baseline.last), run.learner.exploration.delta,
+                     run.learner.exploration.sigma))
+
+    run.learner.observe = spy
+    run.trainer(None).learn(24)
+    assert len(seen) == 24
+    r_in = np.array([s[1]["r_in"] for s in seen])
+    dr = np.array([s[0] for s in seen]) - r_in
+    assert np.all(np.isfinite(dr)) and np.all((r_in >= -1) & (r_in <= 0)), r_in
+    assert np.count_nonzero(np.abs(dr) > 1e-9) >= 5, f"Δr is (almost) always 0: {dr}"
+    ex, cfg = run.learner.exploration, run.learner.cfg
+    assert ex.delta != 0.0 and ex.sigma != cfg.sigma0, (ex.delta, ex.sigma)
+    assert len({s[3] for s in seen}) > 5, "σ did not change from step to step"
+    print("Δr:", np.round(dr, 3), "δ:", round(ex.delta, 4), "σ:", round(ex.sigma, 4))
+    run.env.close()

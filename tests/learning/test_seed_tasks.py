@@ -59,7 +59,8 @@ def test_dqfd_pretrains_on_micro_peg_demonstrations_and_runs_200_steps(tmp_path)
                     tmp_path / "peg.npz")
     spec = RunSpec(algorithm="dqfd", scenario="micro_peg", overrides=FAST_PEG, seed=0,
                    demos=str(tmp_path / "peg.npz"), max_episode_steps=40,
-                   loop={"pretrain_updates": 300, "checkpoint_every": 50})
+                   loop={"pretrain_updates": 300, "checkpoint_every": 50,
+                         "learning_starts_episodes": 2})  # E_threshold 20 > this run's episodes
     run = build_run(spec)
     assert run.buffer.num_demos == demos.num_transitions
     trainer = run.trainer(None)
