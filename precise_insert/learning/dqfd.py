@@ -169,20 +169,24 @@ class DQfD(OffPolicyLearner):
                 ) * self._double_q(batch.nstep_next_obs, *nn_)
         w = batch.weights
         j_dq = (w * (q_sa - y1) ** 2).mean()
-        j_n = (w * (q_sa - yn) ** 2).mean() if self.n_step > 1 else q_sa.new_zeros(())
-        j_e = self._margin_loss(q_all, q_sa, a, batch) if c.lambda_e else q_sa.new_zeros(())
-        l2 = sum((p**2).sum() for p in self.q.parameters()) if c.lambda_l2 else q_sa.new_zeros(())
-        loss = j_dq + c.lambda_n * j_n + c.lambda_e * j_e + c.lambda_l2 * l2
+        # only the active terms enter the graph (a zero term still costs autograd nodes)
+        terms = {"j_dq": (1.0, j_dq)}
+        if self.n_step > 1:
+            terms["j_n"] = (c.lambda_n, (w * (q_sa - yn) ** 2).mean())
+        if c.lambda_e:
+            terms["j_e"] = (c.lambda_e, self._margin_loss(q_all, q_sa, a, batch))
+        if c.lambda_l2:
+            terms["l2"] = (c.lambda_l2, sum((p**2).sum() for p in self.q.parameters()))
+        loss = j_dq
+        for name, (weight, term) in terms.items():
+            if name != "j_dq":
+                loss = loss + weight * term
         self.opt.zero_grad(set_to_none=True)
         loss.backward()
         self.opt.step()
-        losses = {
-            "loss": loss.item(),
-            "j_dq": j_dq.item(),
-            "j_n": j_n.item(),
-            "j_e": j_e.item(),
-            "l2": l2.item(),
-        }
+        values = torch.stack([loss.detach()] + [t.detach() for _, t in terms.values()]).tolist()
+        active = dict(zip(("loss", *terms), values, strict=True))
+        losses = {k: active.get(k, 0.0) for k in ("loss", "j_dq", "j_n", "j_e", "l2")}
         return UpdateResult(losses, td_errors=(q_sa.detach() - y1).numpy())
 
     def _margin_loss(self, q_all, q_sa, a, batch) -> torch.Tensor:
