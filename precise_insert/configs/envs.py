@@ -10,6 +10,7 @@ N·m, s, Hz. ``validate()`` raises ValueError or TypeError naming the dotted
 field and quoting the bad value; it never mutates the config.
 """
 
+import math
 import os
 from dataclasses import dataclass, field
 
@@ -22,6 +23,9 @@ from precise_insert.checks import vector as _checks_vector
 
 BASE_POLICIES = ("blend", "gmr", "hybrid")
 SKILL_ACTION_SETS = ("slide2", "slide4")
+#: SkillEnvConfig's default overrides of peg_skill: the start is the env's own
+#: draw (no lateral pose error), and the plate covers the K = 70 mm zone.
+SKILL_SCENARIO_OVERRIDES = ("pose_error.position_xy=0", "hole.outer_half_width=0.1")
 OBSERVATION_WRENCH_AXES = ("all", "force", "xy")
 
 #: Rewards an env can use (names of ``precise_insert.rewards.make_reward``):
@@ -312,7 +316,16 @@ class SkillEnvConfig:
     Attributes:
         scenario: scenario preset, YAML file or Scenario (seed 003: peg_skill, arm).
         scenario_overrides: ``dotted.key=value`` assignments on the preset;
-            default: the ±5 mm start of seed 003 (``pose_error.position_xy``).
+            default :data:`SKILL_SCENARIO_OVERRIDES`: no lateral pose-error draw
+            (the start is drawn by ``start_*`` below; the preset's tilt error
+            stays) and a plate of inscribed half width 0.1 m, wide enough that
+            the whole K = 70 mm zone (plus the peg's radius) is plate surface.
+        start_distance: planar distance of the nominal start of the peg tip
+            from the *ideal* hole position, m (seed 003 Fig. 2: 45 mm).
+        start_angle: direction of the nominal start seen from the ideal hole
+            position, rad about +z_W from +x_W (seed 003 Fig. 2: 45°).
+        start_jitter: half width of the uniform draw added to the nominal
+            start per axis x and y, m (seed 003 §III-B: ±5 mm).
         action_set: "slide2" [ω, v_xy] or "slide4" [ω, v_xy, k, F_z]; each
             action entry in [−1, 1] maps linearly onto the SkillConfig range
             (ω ∈ [−π/4, π/4] rad, v_xy ∈ [2.5, 10] mm/s, k ∈ [1e-4, 1e-3]
@@ -335,8 +348,10 @@ class SkillEnvConfig:
     """
 
     scenario: object = "peg_skill"
-    # Seed 003 varies the start by ±5 mm around the ideal hole position.
-    scenario_overrides: list[str] = field(default_factory=lambda: ["pose_error.position_xy=0.005"])
+    scenario_overrides: list[str] = field(default_factory=lambda: list(SKILL_SCENARIO_OVERRIDES))
+    start_distance: float = 45e-3
+    start_angle: float = math.pi / 4
+    start_jitter: float = 5e-3
     action_set: str = "slide2"
     max_skills: int = 15
     hole_offset: float = 10e-3
@@ -361,6 +376,10 @@ class SkillEnvConfig:
                 f"{prefix}.action_set must be one of {SKILL_ACTION_SETS}, got {self.action_set!r}"
             )
         _int_at_least(f"{prefix}.max_skills", self.max_skills, 1)
+        _non_negative(f"{prefix}.start_distance", self.start_distance)
+        if not -math.pi <= _number(f"{prefix}.start_angle", self.start_angle) <= math.pi:
+            raise ValueError(f"{prefix}.start_angle must be in [-pi, pi] rad, got {self.start_angle!r}")
+        _non_negative(f"{prefix}.start_jitter", self.start_jitter)
         _non_negative(f"{prefix}.hole_offset", self.hole_offset)
         _positive(f"{prefix}.sample_period", self.sample_period)
         if not isinstance(self.join_after_found, bool):

@@ -1,17 +1,29 @@
 """SkillEnv: seed 003's skill-parameter learning; one step = one slide skill.
 
 Episode: on reset the true hole is offset from the ideal (nominal) hole
-position by a uniform draw of ±``hole_offset`` per axis x, y; the peg starts
-above the *ideal* position and the (not learned) approach skill brings it
-onto the surface. Each step runs one slide skill of
+position by a uniform draw of ±``hole_offset`` per axis x, y; the peg tip
+starts ``robot.standoff`` above the plate at the paper's start (seed 003
+Fig. 2): ``start_distance`` = 45 mm from the *ideal* hole position in the
+direction ``start_angle`` = 45° (about +z_W from +x_W), plus a uniform draw
+of ±``start_jitter`` = ±5 mm per axis x, y (§III-B). The (not learned)
+approach skill brings it onto the surface. Each step runs one slide skill of
 :mod:`precise_insert.controllers.skills` through ``run_skill_sequence`` with
 the agent's parameters until its monitors stop it (found, timeout, force).
 
+ω (seed 003 eq 6, "the angle between its linear movement and the ideal
+hole position"): the slide moves along the direction from the tip's
+measured position at the skill's start to the ideal hole position, rotated
+by ω about +z_W (counter-clockwise seen from above); ω = 0 slides straight
+at the ideal hole. With the slide's 3.5 s timeout and v_xy ≤ 10 mm/s one
+skill covers at most 35 mm, so from 45 mm the straight slide needs two.
+
 Geometry: the hole is welded in the station, so the draw moves the ideal
 position and the start pose instead of the hole; relative to the ideal hole
-this is the paper's setup. The start is the scenario's pose-error draw
-(``scenario.pose_error``: x, y, tilt, yaw; seed 003 varies the start by
-±5 mm in xy) about the point ``robot.standoff`` above the ideal position.
+this is the paper's setup. The scenario's pose-error draw
+(``scenario.pose_error``: x, y, tilt, yaw) is added on top of the start;
+the default overrides zero its xy part (``SKILL_SCENARIO_OVERRIDES``) and
+widen peg_skill's plate so that the K = 70 mm zone is plate surface (the
+constructor checks that every start lies on the plate).
 Each skill starts its reference from the pose commanded last, so the contact
 force the impedance controller holds carries over between skills. All
 observed positions are expressed relative to the ideal hole position, so
@@ -76,6 +88,42 @@ class _SimulatorFailure(Exception):
     pass
 
 
+def start_position(config: SkillEnvConfig, unit_draw: np.ndarray) -> np.ndarray:
+    """Planar start of the peg tip relative to the ideal hole position, m, (2,).
+
+    Args:
+        config: the env config (``start_distance``, ``start_angle``, ``start_jitter``).
+        unit_draw: (2,) uniform draw in [−1, 1] per axis x, y.
+
+    Returns:
+        start_distance·(cos a, sin a) + start_jitter·unit_draw.
+    """
+    a = config.start_angle
+    nominal = config.start_distance * np.array([math.cos(a), math.sin(a)])
+    return nominal + config.start_jitter * np.asarray(unit_draw, dtype=float)
+
+
+def check_start_on_plate(config: SkillEnvConfig, scenario) -> None:
+    """Raise ValueError if a start the config can draw leaves the peg off the plate.
+
+    The farthest start from the true hole is start_distance + √2·(start_jitter +
+    hole_offset + pose_error.position_xy); with the peg's radius it must lie
+    within the plate's inscribed half width (else the approach finds no surface).
+    """
+    pe = scenario.pose_error
+    lateral = pe.position_xy * (1.0 if pe.distribution == "uniform" else 3.0)
+    reach = config.start_distance + math.sqrt(2.0) * (
+        config.start_jitter + config.hole_offset + lateral
+    )
+    need = reach + scenario.peg.radius
+    if need > scenario.hole.outer_half_width:
+        raise ValueError(
+            f"hole.outer_half_width {scenario.hole.outer_half_width!r} m is too small for the "
+            f"skill env's start: the farthest start ({reach!r} m from the hole) plus the peg "
+            f"radius needs {need!r} m (set hole.outer_half_width in env.scenario_overrides)"
+        )
+
+
 def skill_parameters(action: np.ndarray) -> dict:
     """SkillConfig overrides of an action in [−1, 1]^2 or [−1, 1]^4 (linear maps)."""
     out = {}
@@ -105,6 +153,7 @@ class SkillEnv(EpisodeLimitSpec, gym.Env):
         self.config = cfg.validate()
         scenario = load_env_scenario(cfg.scenario, cfg.scenario_overrides)
         self.scenario = scenario
+        check_start_on_plate(cfg, scenario)
         self._skills = scenario.controller.skills.validate()
         self._sim = build_station_sim(scenario=scenario, add_controller=wiring.add_impedance)
         ratio = cfg.sample_period / scenario.control_period
@@ -145,14 +194,17 @@ class SkillEnv(EpisodeLimitSpec, gym.Env):
         return (self._p_WH - self._p_ideal)[:2].copy()
 
     def reset(self, *, seed: int | None = None, options: dict | None = None):
-        """New hole offset, start above the ideal position, run the approach skill."""
+        """New hole offset, the paper's start (45 mm at 45° from the ideal hole), approach."""
         super().reset(seed=seed)
-        offset = self.np_random.uniform(-1.0, 1.0, 2) * self.config.hole_offset
+        cfg = self.config
+        offset = self.np_random.uniform(-1.0, 1.0, 2) * cfg.hole_offset
         self._p_ideal = self._p_WH - np.array([offset[0], offset[1], 0.0])
-        # Start pose: the scenario's pose-error draw about the ideal position
-        # (seed 003 varies the start by ±5 mm: pose_error.position_xy=0.005).
+        # Start (seed 003 Fig. 2): start_distance from the ideal hole at
+        # start_angle, ± start_jitter per axis; the scenario's pose error on top.
+        p_start = start_position(cfg, self.np_random.uniform(-1.0, 1.0, 2))
         error = sample_initial_pose_error(self.scenario.pose_error, self.np_random)
-        start = RigidTransform([-offset[0], -offset[1], 0.0]) @ initial_X_HE(self.scenario, error)
+        p_HE = p_start - offset  # tip start relative to the true hole, m
+        start = RigidTransform([p_HE[0], p_HE[1], 0.0]) @ initial_X_HE(self.scenario, error)
         sim = self._sim
         q0, _ = sim.sample_q0(self.np_random, X_HE=start)
         sim.reset(q0)
