@@ -378,7 +378,9 @@ class SkillEnvConfig:
         _int_at_least(f"{prefix}.max_skills", self.max_skills, 1)
         _non_negative(f"{prefix}.start_distance", self.start_distance)
         if not -math.pi <= _number(f"{prefix}.start_angle", self.start_angle) <= math.pi:
-            raise ValueError(f"{prefix}.start_angle must be in [-pi, pi] rad, got {self.start_angle!r}")
+            raise ValueError(
+                f"{prefix}.start_angle must be in [-pi, pi] rad, got {self.start_angle!r}"
+            )
         _non_negative(f"{prefix}.start_jitter", self.start_jitter)
         _non_negative(f"{prefix}.hole_offset", self.hole_offset)
         _positive(f"{prefix}.sample_period", self.sample_period)

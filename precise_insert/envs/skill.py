@@ -48,6 +48,11 @@ Terminations: "inserted" when the slide finds the hole (seed 003's search-phase 
 the K = 70 mm zone. Truncations: "time_limit" after ``max_skills`` slides,
 "simulator_failure".
 
+Reset options: ``{"hole_offset": (dx, dy)}`` places the true hole at that
+offset from the ideal position (m, each within ±``hole_offset``) instead of
+the draw (the draw is still made, so the start is the same as without it):
+evaluations on chosen offsets (seed 003 Table I's radius bins).
+
 Info: reset gives ``hole_offset`` (true minus ideal hole position, x, y, m);
 each step gives ``max_radial_force``, the largest planar contact force sample
 of the skill, N (seed 001's figure of merit, logged for every learner).
@@ -198,6 +203,8 @@ class SkillEnv(EpisodeLimitSpec, gym.Env):
         super().reset(seed=seed)
         cfg = self.config
         offset = self.np_random.uniform(-1.0, 1.0, 2) * cfg.hole_offset
+        if options and options.get("hole_offset") is not None:
+            offset = self._given_offset(options["hole_offset"])  # the draw above is still made
         self._p_ideal = self._p_WH - np.array([offset[0], offset[1], 0.0])
         # Start (seed 003 Fig. 2): start_distance from the ideal hole at
         # start_angle, ± start_jitter per axis; the scenario's pose error on top.
@@ -282,6 +289,19 @@ class SkillEnv(EpisodeLimitSpec, gym.Env):
         return self._last, reward, terminated, truncated, info
 
     # ----------------------------------------------------------------- helpers
+    def _given_offset(self, value) -> np.ndarray:
+        """``options["hole_offset"]`` checked: finite (2,), each |entry| ≤ hole_offset, m."""
+        offset = np.asarray(value, dtype=float).reshape(-1)
+        bound = self.config.hole_offset
+        if offset.shape != (2,) or not np.all(np.isfinite(offset)):
+            raise ValueError(f"options['hole_offset'] must be 2 finite numbers (m), got {value!r}")
+        if np.any(np.abs(offset) > bound + 1e-12):
+            raise ValueError(
+                f"options['hole_offset'] must lie within ±env.hole_offset = {bound!r} m per "
+                f"axis, got {value!r}"
+            )
+        return offset
+
     def _run(self, specs: list[SkillSpec]):
         reports = run_skill_sequence(
             specs, self._skills, self._advance, self._observe(), X_commanded=self._X_cmd

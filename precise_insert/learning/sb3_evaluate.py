@@ -58,13 +58,15 @@ def success_by_radius(radius: Sequence[float], success: Sequence[bool]) -> dict[
     return out
 
 
-def rollout(model, env: gym.Env, seed: int) -> dict:
+def rollout(model, env: gym.Env, seed: int, options: dict | None = None) -> dict:
     """One deterministic-policy episode of ``model`` on ``env`` reset with ``seed``.
 
     Args:
-        model: a stable-baselines3 algorithm (``predict``).
+        model: a stable-baselines3 algorithm (``predict``), or any object
+            with ``predict(obs, deterministic=True) -> (action, state)``.
         env: an un-vectorised env.
         seed: reset seed.
+        options: reset options (Skill-v0: ``{"hole_offset": (dx, dy)}``).
 
     Returns:
         Row: seed, hole_offset_x_m, hole_offset_y_m, hole_radius_m (NaN when the
@@ -75,7 +77,7 @@ def rollout(model, env: gym.Env, seed: int) -> dict:
     Raises:
         FloatingPointError: the policy produced a non-finite action.
     """
-    obs, info = env.reset(seed=int(seed))
+    obs, info = env.reset(seed=int(seed), options=options)
     offset = np.asarray(info.get("hole_offset", (math.nan, math.nan)), dtype=float)
     total, length, f_max, success, reason = 0.0, 0, math.nan, False, "running"
     while True:

@@ -269,13 +269,17 @@ def _load_model(algorithm, config, start: Path, venv, tracker, seed: int):
     return model, state
 
 
-def evaluate_run(run_dir: str | Path, episodes: int, seed: int) -> dict:
+def evaluate_run(
+    run_dir: str | Path, episodes: int, seed: int, reset_options: Sequence[dict] | None = None
+) -> dict:
     """Roll out the newest checkpoint's policy of a run (deterministic actions).
 
     Args:
         run_dir: a directory written by :func:`train`.
         episodes: rollouts, reset seeds ``seed, seed + 1, …``.
         seed: first reset seed (≥ 0).
+        reset_options: one reset-options dict per episode (Skill-v0:
+            ``{"hole_offset": (dx, dy)}``), or None.
 
     Returns:
         ``{"run_dir", "algorithm", "checkpoint", "step", "episodes",
@@ -291,6 +295,11 @@ def evaluate_run(run_dir: str | Path, episodes: int, seed: int) -> dict:
     """
     _check_int("episodes", episodes, 1)
     _check_int("seed", seed, 0)
+    if reset_options is not None and len(reset_options) != episodes:
+        raise ValueError(
+            f"reset_options must hold one dict per episode ({episodes}), "
+            f"got {len(reset_options)}"
+        )
     run = _read_run(Path(run_dir))
     algorithm = check_algorithm(run["algorithm"])
     config = config_from_dict(algorithm, run["learner"])
@@ -301,7 +310,8 @@ def evaluate_run(run_dir: str | Path, episodes: int, seed: int) -> dict:
     model = _algorithm_class(algorithm).load(
         start / "model.zip", device=config.device, custom_objects={"seed": None}
     )  # seed None: loading must not re-seed the caller's global generators
-    rows = [rollout(model, env, seed + i) for i in range(episodes)]
+    options = [None] * episodes if reset_options is None else list(reset_options)
+    rows = [rollout(model, env, seed + i, options[i]) for i in range(episodes)]
     return {
         "run_dir": str(run_dir),
         "algorithm": algorithm,

@@ -1,4 +1,4 @@
-"""SkillEnv: checker, observation layout, action mapping, determinism."""
+"""SkillEnv: checker, observation layout, action mapping, determinism, the paper's start."""
 
 import math
 
@@ -6,10 +6,11 @@ import numpy as np
 import pytest
 from gymnasium.utils.env_checker import check_env
 
-from precise_insert.configs.envs import SkillEnvConfig
-from precise_insert.envs.skill import OBS_SIZE, SkillEnv, skill_parameters
+from precise_insert.configs.envs import SKILL_SCENARIO_OVERRIDES, SkillEnvConfig
+from precise_insert.envs.skill import OBS_SIZE, SkillEnv, skill_parameters, start_position
 
-FAST = ["controller.skills.timeout=0.1"]
+FAST = [*SKILL_SCENARIO_OVERRIDES, "controller.skills.timeout=0.1"]
+NOMINAL_START = 45e-3 * np.array([math.sqrt(0.5), math.sqrt(0.5)])  # seed 003 Fig. 2, m
 
 
 @pytest.fixture(scope="module")
@@ -75,3 +76,54 @@ def test_step_reports_the_largest_radial_force_of_the_skill(env):
     newest = float(obs[3]) * env.config.force_scale  # F_xy of the newest sample (lag 0)
     assert math.isfinite(f_max) and f_max >= 0.0, info
     assert f_max >= newest * (1 - 1e-6) - 1e-9, f"max {f_max} N below the newest sample {newest} N"
+
+
+def test_start_position_is_45_mm_at_45_degrees_plus_jitter():
+    cfg = SkillEnvConfig()
+    assert start_position(cfg, np.zeros(2)) == pytest.approx(NOMINAL_START)
+    assert np.hypot(*start_position(cfg, np.zeros(2))) == pytest.approx(45e-3)
+    assert start_position(cfg, np.array([1.0, -1.0])) == pytest.approx(
+        NOMINAL_START + [5e-3, -5e-3]
+    )
+
+
+def test_reset_starts_the_tip_at_the_papers_start_on_the_plate():
+    env = SkillEnv(SkillEnvConfig(max_skills=1))  # the approach needs the default 3.5 s timeout
+    for seed in (21,):
+        _, info = env.reset(seed=seed)
+        p_rel = env.sim.X_WE().translation() - env._p_ideal  # tip relative to the ideal hole
+        lateral = p_rel[:2] - NOMINAL_START
+        # ±5 mm jitter; the approach moves along −z only (0.5 mm slack for its drift)
+        assert np.all(np.abs(lateral) <= 5.5e-3), f"seed {seed}: start {p_rel[:2]} m"
+        assert info["approach_outcome"] == "done", info
+        assert abs(env.sim.depth()) < 1e-3, f"tip not on the plate surface: depth {env.sim.depth()}"
+        d_true = np.hypot(*(p_rel[:2] - info["hole_offset"]))
+        assert d_true < 70e-3, f"start {d_true} m outside the K = 70 mm zone"
+    env.close()
+
+
+def test_reset_option_places_the_hole(env):
+    _, info = env.reset(seed=23, options={"hole_offset": [4e-3, -2e-3]})
+    assert info["hole_offset"] == pytest.approx([4e-3, -2e-3])
+    with pytest.raises(ValueError, match="hole_offset"):
+        env.reset(seed=23, options={"hole_offset": [0.02, 0.0]})
+    with pytest.raises(ValueError, match="hole_offset"):
+        env.reset(seed=23, options={"hole_offset": [float("nan"), 0.0]})
+
+
+@pytest.mark.parametrize(
+    ("field", "value", "error"),
+    [
+        ("start_distance", -1e-3, ValueError),
+        ("start_angle", 4.0, ValueError),
+        ("start_jitter", "5 mm", TypeError),
+    ],
+)
+def test_bad_start_fields_are_named(field, value, error):
+    with pytest.raises(error, match=field):
+        SkillEnvConfig(**{field: value}).validate()
+
+
+def test_a_plate_too_small_for_the_start_is_refused():
+    with pytest.raises(ValueError, match="outer_half_width"):
+        SkillEnv(SkillEnvConfig(scenario_overrides=["hole.outer_half_width=0.04"]))

@@ -1,0 +1,158 @@
+"""Seed 003 experiment: Table I binning and weighting against hand values, rows, the quick run."""
+
+import json
+import math
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+from precise_insert.experiments import s003
+from precise_insert.experiments.s003_table import (
+    disc_in_square_area,
+    stratified_offsets,
+    stratum_of,
+    stratum_weights,
+    table_i,
+)
+
+
+def test_disc_in_square_area_hand_values():
+    assert disc_in_square_area(0.5, 1.0) == pytest.approx(math.pi / 4)
+    assert disc_in_square_area(1.0, 1.0) == pytest.approx(math.pi)
+    # b = 2/√3: acos(a/b) = π/6, √(b² − a²) = 1/√3 → 4π/9 + 4/√3
+    assert disc_in_square_area(2 / math.sqrt(3), 1.0) == pytest.approx(
+        4 * math.pi / 9 + 4 / math.sqrt(3)
+    )
+    assert disc_in_square_area(math.sqrt(2), 1.0) == pytest.approx(4.0)
+    assert disc_in_square_area(5.0, 1.0) == 4.0
+
+
+def test_stratum_weights_of_the_paper_square():
+    w = stratum_weights(10e-3)
+    hand = [math.pi * 6.25 / 400, math.pi * 18.75 / 400, math.pi * 75 / 400, 1 - math.pi / 4]
+    assert w == pytest.approx(hand), f"weights {w} vs hand {hand}"
+    assert w.sum() == pytest.approx(1.0)
+
+
+def test_stratum_of_bounds_are_inclusive():
+    r = [0.0, 2.5e-3, 2.5001e-3, 5e-3, 10e-3, 10.001e-3, 14e-3]
+    assert stratum_of(r).tolist() == [0, 0, 1, 1, 2, 3, 3]
+
+
+def test_table_i_weights_strata_by_area():
+    # strata 0..3 with rates 1, 1/2, 0, 1/2 (two episodes each)
+    radius = [1e-3, 2e-3, 3e-3, 4e-3, 6e-3, 9e-3, 11e-3, 13e-3]
+    success = [True, True, True, False, False, False, True, False]
+    t = table_i(radius, success)
+    rate = {k: v["success_rate"] for k, v in t.items()}
+    assert rate["le_2.5mm"] == pytest.approx(1.0)
+    assert rate["le_5mm"] == pytest.approx((6.25 + 0.5 * 18.75) / 25)  # 0.625
+    assert rate["le_10mm"] == pytest.approx((6.25 + 0.5 * 18.75) / 100)  # 0.15625
+    total = math.pi / 400 * (6.25 + 0.5 * 18.75) + 0.5 * (1 - math.pi / 4)
+    assert rate["total"] == pytest.approx(total)
+    assert [t[k]["episodes"] for k in ("le_2.5mm", "le_5mm", "le_10mm", "total")] == [2, 4, 6, 8]
+    assert t["total"]["successes"] == 4
+
+
+def test_table_i_empty_strata_and_bad_input():
+    t = table_i([6e-3, 7e-3], [True, False])
+    assert math.isnan(t["le_2.5mm"]["success_rate"]) and math.isnan(t["le_5mm"]["success_rate"])
+    assert t["le_10mm"]["success_rate"] == pytest.approx(0.5)
+    assert t["total"]["success_rate"] == pytest.approx(0.5)  # only one stratum observed
+    with pytest.raises(ValueError, match="one entry per episode"):
+        table_i([1e-3], [True, False])
+    with pytest.raises(ValueError, match="radius"):
+        table_i([-1e-3], [True])
+
+
+def test_stratified_estimate_matches_the_uniform_draw():
+    # success iff r < 6 mm: under the uniform ±10 mm draw P = 36π/400 in total, 0.36 within 10 mm
+    offsets = stratified_offsets(3000, np.random.default_rng(1))
+    r = np.hypot(offsets[:, 0], offsets[:, 1])
+    t = table_i(r, r < 6e-3)
+    assert t["le_2.5mm"]["success_rate"] == 1.0 and t["le_5mm"]["success_rate"] == 1.0
+    assert t["le_10mm"]["success_rate"] == pytest.approx(0.36, abs=0.02), t
+    assert t["total"]["success_rate"] == pytest.approx(36 * math.pi / 400, abs=0.02), t
+
+
+def test_stratified_offsets_lie_in_their_strata_and_are_seeded():
+    a = stratified_offsets(5, np.random.default_rng(4))
+    b = stratified_offsets(5, np.random.default_rng(4))
+    assert a.shape == (20, 2) and np.array_equal(a, b)
+    assert np.all(np.abs(a) <= 10e-3)
+    k = stratum_of(np.hypot(a[:, 0], a[:, 1]))
+    assert k.tolist() == [0] * 5 + [1] * 5 + [2] * 5 + [3] * 5
+    with pytest.raises(ValueError, match="per_stratum"):
+        stratified_offsets(0, np.random.default_rng(0))
+    with pytest.raises(TypeError, match="rng"):
+        stratified_offsets(1, 3)
+    with pytest.raises(ValueError, match="half_width"):
+        stratified_offsets(1, np.random.default_rng(0), half_width=4e-3)
+
+
+def test_method_rows_carry_table_i_of_the_paper():
+    bins = table_i([1e-3, 3e-3, 7e-3, 12e-3], [True, True, False, False])
+    run = {"bins": bins, "mean_skills_used": 2.5, "episodes": 4}
+    rows = s003.method_rows("SAC", "sac_t1", [run], s003._QUICK)
+    assert [r.paper for r in rows] == [100.0, 100.0, 98.36, 92.83, 3.0]
+    assert [r.ours for r in rows[:4]] == pytest.approx(
+        [100.0, 100.0, 100 * 25 / 100, 100 * math.pi * 25 / 400]
+    )
+    assert rows[4].ours == 2.5
+    assert s003.PAPER_LONG["td3_t1"][3] == 97.32 and s003.PAPER_SHORT["td3_t1"][3] == 67.62
+    ppo = s003.method_rows("PPO", "ppo_t1", [run], s003._QUICK)
+    assert all(r.paper is None for r in ppo)
+
+
+def test_straight_policy_is_omega_zero_at_top_speed():
+    from precise_insert.envs.skill import skill_parameters
+
+    action, _ = s003.StraightPolicy(4).predict(None)
+    p = skill_parameters(action)
+    assert p["slide_angle"] == 0.0 and p["slide_speed"] == pytest.approx(10e-3)
+
+
+def test_learner_overrides_fit_the_budget():
+    from precise_insert.learning.sb3_config import make_learner_config
+
+    for mode, cfg in (("full", s003._FULL), ("quick", s003._QUICK)):
+        ppo = make_learner_config("sb3-ppo", s003.learner_overrides("sb3-ppo", mode))
+        assert ppo.n_steps <= cfg["steps"], (mode, ppo.n_steps)
+        sac = make_learner_config("sb3-sac", s003.learner_overrides("sb3-sac", mode))
+        assert sac.learning_starts < cfg["steps"], (mode, sac.learning_starts)
+    with pytest.raises(ValueError, match="mode"):
+        s003.learner_overrides("sb3-sac", "long")
+
+
+@pytest.mark.slow
+def test_quick_experiment_writes_tables_logs_and_figures(tmp_path):
+    out = tmp_path / "s003"
+    res = subprocess.run([sys.executable, "-m", "precise_insert.cli", "experiment", "s003",
+                          "--quick", "--out", str(out), "--json"],
+                         capture_output=True, text=True, timeout=1200)
+    assert res.returncode == 0, res.stderr[-2000:]
+    report = json.loads(res.stdout)
+    assert set(report) == {"experiment", "quick", "wall_time_s", "seeds", "rows", "figures"}
+    assert report["experiment"] == "s003" and report["quick"] is True
+    assert (out / "table.csv").read_text().startswith("method,task,metric,ours,paper,note")
+    assert json.loads((out / "table.json").read_text())["rows"] == report["rows"]
+    n_offsets = 4 * s003._QUICK["per_stratum"]
+    for key in (*s003._QUICK["methods"], s003.SCRIPTED):
+        folder = out / "runs" / key / "seed0"
+        episodes = json.loads((folder / "final_episodes.json").read_text())
+        assert len(episodes) == n_offsets, (key, len(episodes))
+        if key != s003.SCRIPTED:
+            assert (folder / "progress.csv").stat().st_size > 0, key
+            assert (folder / "evaluations.csv").read_text().count("\n") >= 2, key
+    methods = {r["method"] for r in report["rows"]}
+    assert len(methods) == len(s003._QUICK["methods"]) + 1, methods
+    for row in report["rows"]:
+        assert {"method", "task", "metric", "ours", "paper"} <= set(row), row
+        if row["metric"].startswith("success"):
+            assert row["ours"] is None or 0.0 <= row["ours"] <= 100.0, row
+        else:
+            assert row["ours"] is None or 1.0 <= row["ours"] <= s003._QUICK["max_skills"], row
+    for fig in report["figures"]:
+        assert open(fig, "rb").read(8) == b"\x89PNG\r\n\x1a\n", fig
