@@ -33,6 +33,7 @@ from __future__ import annotations
 import csv
 import json
 import math
+import shutil
 from pathlib import Path
 
 import numpy as np
@@ -106,12 +107,18 @@ def learner_trial(*, out_dir: Path, seed: int, algorithm: str, action_set: str, 
                   max_skills: int, eval_every: int, eval_episodes: int, per_stratum: int,
                   overrides: list[str]) -> dict:
     """Train one SB3 learner on Skill-v0 (resuming a run in ``out_dir``), then Table I."""
+    from precise_insert.learning.sb3_checkpoint import latest_checkpoint
     from precise_insert.learning.sb3_runner import RunSettings, evaluate_run, train
 
     out = Path(out_dir)
     settings = RunSettings(checkpoint_every=steps, eval_every=eval_every,
                            eval_episodes=eval_episodes)
     resume = (out / "run.json").exists()
+    if resume and latest_checkpoint(out / "checkpoints") is None:
+        # interrupted before its first checkpoint: nothing to resume, start afresh
+        shutil.rmtree(out)
+        out.mkdir(parents=True)
+        resume = False
     train(algorithm, out_dir=out, total_steps=steps, seed=seed,
           learner_overrides=[] if resume else overrides,
           env_id=None if resume else ENV_ID,
