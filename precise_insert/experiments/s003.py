@@ -71,8 +71,10 @@ METHODS = {
     "td3_t2": (f"TD3, {_T2}", "sb3-td3", "slide4"),
     "ppo_t1": (f"PPO, {_T1}", "sb3-ppo", "slide2"),
 }
+BIN_METRICS = {"le_2.5mm": "success % r <= 2.5 mm", "le_5mm": "success % r <= 5 mm",
+               "le_10mm": "success % r <= 10 mm", "total": "success % total"}
 SCRIPTED = "straight"
-SCRIPTED_LABEL = "Scripted: straight at the ideal hole, 10 mm/s"
+SCRIPTED_LABEL = "Scripted straight, \u03c9 = 0, 10 mm/s"
 _OFF_POLICY = {"full": ["learner.learning_starts=20"], "quick": ["learner.learning_starts=3"]}
 _PPO = {"full": ["learner.n_steps=20", "learner.batch_size=10"],
         "quick": ["learner.n_steps=3", "learner.batch_size=3"]}
@@ -226,7 +228,7 @@ def method_rows(label: str, key: str, runs: list[dict], cfg: dict) -> list[Row]:
             note += f"; paper short runs (long: {long[j]:.2f} %)"
         elif key == "ppo_t1":
             note += "; paper: PPO 'did not yield any significant success' (no number)"
-        rows.append(Row(label, TASK, f"success % r {bin_name.replace('le_', '<= ')}", ours,
+        rows.append(Row(label, TASK, BIN_METRICS[bin_name], ours,
                         None if paper is None else paper[j], note))
     skills = [r["mean_skills_used"] for r in runs if r["mean_skills_used"] is not None]
     rows.append(Row(label, TASK, "mean skills (successful episodes)",

@@ -133,7 +133,11 @@ def test_quick_experiment_writes_tables_logs_and_figures(tmp_path):
                           "--quick", "--out", str(out), "--json"],
                          capture_output=True, text=True, timeout=1200)
     assert res.returncode == 0, res.stderr[-2000:]
-    report = json.loads(res.stdout)
+    check_quick_outputs(out, json.loads(res.stdout))
+
+
+def check_quick_outputs(out, report):
+    """What the quick run must leave in ``out`` and print (also run on a kept output folder)."""
     assert set(report) == {"experiment", "quick", "wall_time_s", "seeds", "rows", "figures"}
     assert report["experiment"] == "s003" and report["quick"] is True
     assert (out / "table.csv").read_text().startswith("method,task,metric,ours,paper,note")
