@@ -283,7 +283,8 @@ def fig4(out: Path, methods, n_seeds: int):
         ax.grid(True, alpha=0.3)
     axes[1].set_ylim(-2, 102)
     axes[-1].set_xlabel("skill executions")
-    axes[0].legend(fontsize=7)
+    if axes[0].get_lines():
+        axes[0].legend(fontsize=7)
     fig.suptitle(f"s003 peg_skill (Skill-v0), mean of {n_seeds} seed(s)", fontsize=9)
     fig.tight_layout()
     return fig

@@ -160,3 +160,25 @@ def check_quick_outputs(out, report):
             assert row["ours"] is None or 1.0 <= row["ours"] <= s003._QUICK["max_skills"], row
     for fig in report["figures"]:
         assert open(fig, "rb").read(8) == b"\x89PNG\r\n\x1a\n", fig
+
+
+def test_full_design_wires_every_method_and_the_reference(tmp_path, monkeypatch):
+    seen = {}
+
+    def fake_sweep(trials, *, out_dir, backend, ray_address):
+        seen["trials"] = trials
+        bins = table_i([1e-3, 3e-3, 7e-3, 12e-3], [True, True, True, False])
+        return [{"trial": t.name, "seed": t.seed, "bins": bins, "mean_skills_used": 2.0,
+                 "episodes": 4} for t in trials]
+
+    monkeypatch.setattr(s003, "run_sweep", fake_sweep)
+    report = s003.run(quick=False, seeds=2, out_dir=tmp_path, backend="local", ray_address=None)
+    names = [t.name for t in seen["trials"]]
+    assert names == [f"{k}/seed{s}" for k in s003.METHODS for s in range(2)] + ["straight/seed0"]
+    for t in seen["trials"][:-1]:
+        t.validate()
+        assert t.params["steps"] == 60 and t.params["max_skills"] == 15, t
+    assert len(report.rows) == 6 * 5, "4 bins + mean skills per method and the reference"
+    total = [r for r in report.rows if r.metric == "success % total"]
+    assert total[0].ours == pytest.approx(100 * math.pi / 4)  # every stratum but the corners
+    assert open(report.figures[0], "rb").read(4) == b"\x89PNG"
