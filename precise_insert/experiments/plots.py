@@ -62,29 +62,35 @@ def moving_band(values, window: int, q: float = 0.90) -> tuple[np.ndarray, ...]:
 
 
 def curves_figure(panels: list[tuple[str, str, dict[str, tuple]]], *, title: str,
-                  band_window: int = 0):
+                  band_window: int | list[int] = 0):
     """A column of panels, each with labelled curves.
 
     Args:
         panels: (x label, y label, {curve label: (x (N,), y (N,))}) per panel.
         title: figure title.
         band_window: > 0 draws each curve as the trailing-window mean with its
-            90 % band (see :func:`moving_band`); 0 draws the raw values.
+            90 % band (see :func:`moving_band`); 0 draws the raw values; a
+            list gives one such value per panel.
 
     Returns:
         The ``matplotlib.figure.Figure``.
     """
     from matplotlib.figure import Figure
 
+    windows = list(band_window) if isinstance(band_window, (list, tuple)) else (
+        [band_window] * len(panels))
+    if len(windows) != len(panels):
+        raise ValueError(f"band_window must give one window per panel ({len(panels)}), "
+                         f"got {band_window!r}")
     fig = Figure(figsize=(7.0, 2.6 * len(panels)))
-    for k, (xlabel, ylabel, curves) in enumerate(panels):
+    for k, ((xlabel, ylabel, curves), window) in enumerate(zip(panels, windows, strict=True)):
         ax = fig.add_subplot(len(panels), 1, k + 1)
         for label, (x, y) in curves.items():
             x, y = np.asarray(x, float), np.asarray(y, float)
-            if band_window and y.size:
-                mean, low, high = moving_band(y, band_window)
+            if window and y.size:
+                mean, low, high = moving_band(y, window)
                 line, = ax.plot(x, mean, marker="." if y.size < 3 else None,
-                                label=f"{label} (mean of {band_window})")
+                                label=f"{label} (mean of {window})")
                 ax.fill_between(x, low, high, alpha=0.25, color=line.get_color())
             else:
                 ax.plot(x, y, marker=".", label=label)

@@ -16,8 +16,10 @@ so absolute step counts are ~10× smaller than the paper's; fewer
 demonstrations, pretraining updates and evaluation trials (factors in each
 row's note). Fig. 6 plots the training episodes' return ("score") over env
 steps; Fig. 7 the return and the peak radial force per episode with the mean
-and 90 % band over a trailing window of 10 episodes. The action correctness
-rate of Fig. 7 is not measured here.
+and 90 % band over a trailing window of 10 episodes, and the action
+correctness rate (Fig. 7(b)): the running share of the greedy training
+actions that got a positive reward (``actions.csv`` of each DQfD run, see
+:mod:`precise_insert.experiments.action_log`).
 """
 
 from __future__ import annotations
@@ -97,13 +99,21 @@ def _rows(results: dict[str, list[dict]], b: dict) -> list[Row]:
                      Row(method, f"{TASK} {var}", "success rate",
                          _mean([e["success_rate"] for e in ev]), None, "")]
     for name in ("dqfd_pretrained", "dqfd_no_pretraining"):
-        rows.append(Row(f"DQfD {name.removeprefix('dqfd_').replace('_', ' ')}", TASK,
-                        "training episodes", _mean([r["episodes"] for r in results[name]]),
+        label = f"DQfD {name.removeprefix('dqfd_').replace('_', ' ')}"
+        res = results[name]
+        rows.append(Row(label, TASK, "training episodes", _mean([r["episodes"] for r in res]),
                         None, f"{b['steps']} env steps per seed"))
+        greedy = [r["greedy_actions"] for r in res]
+        rows.append(Row(label, TASK, "action correctness rate (final)",
+                        _mean([r["action_correctness_rate"] for r in res]), None,
+                        "paper Fig. 7(b) gives a curve, no number; share of greedy (non-"
+                        "exploratory) training actions with reward > 0 over all "
+                        f"{b['steps']} steps; greedy actions per seed {greedy} (epsilon-greedy)"))
     return rows
 
 
 def _figures(out_dir: Path, seeds: list[int]) -> list[str]:
+    from precise_insert.experiments.action_log import read_action_log
     from precise_insert.experiments.plots import curves_figure, progress_columns
 
     cols = ("steps", "return", "max_radial_force")
@@ -115,13 +125,21 @@ def _figures(out_dir: Path, seeds: list[int]) -> list[str]:
     fig6 = curves_figure([("env steps", "score (episode return)",
                            {k: (v["steps"], v["return"]) for k, v in runs.items()})],
                          title=f"s000 Fig. 6: DQfD score over training steps (seed {seeds[0]})")
+    rates = {}
+    for name, label in (("pretrained", "with pretraining"),
+                        ("no_pretraining", "without pretraining")):
+        log = read_action_log(out_dir / "runs" / f"dqfd_{name}" / f"seed{seeds[0]}" /
+                              "actions.csv")
+        rates[label] = (log["step"], log["correctness_rate"])
     fig7 = curves_figure(
         [("episode", "reward (episode return)",
           {k: (range(1, v["return"].size + 1), v["return"]) for k, v in runs.items()}),
+         ("env step", "action correctness rate", rates),
          ("episode", "peak radial force (N)",
           {k: (range(1, v["return"].size + 1), v["max_radial_force"]) for k, v in runs.items()})],
-        title="s000 Fig. 7: reward and radial force, mean and 90 % band over 10 episodes",
-        band_window=10)
+        title="s000 Fig. 7: (a) reward, mean and 90 % band over 10 episodes; (b) running share "
+              "of greedy actions with reward > 0; (c) radial force, mean and band over 10",
+        band_window=[10, 0, 10])
     return [save_figure(fig6, out_dir / "fig6_score.png"),
             save_figure(fig7, out_dir / "fig7_reward_force.png")]
 

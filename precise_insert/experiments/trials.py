@@ -201,10 +201,16 @@ def train_dqfd(
         learner: DQfDConfig overrides.
         variants: name → extra overrides, evaluated with K = e^r.
 
+    Every training step's exploration flag and reward go to ``actions.csv``
+    (:mod:`precise_insert.experiments.action_log`, seed 000 Fig. 7(b)).
+
     Returns:
-        Training counters and one evaluation summary per setting:
+        Training counters, ``action_correctness_rate`` (final running rate of
+        positive-reward greedy actions; None without a greedy action),
+        ``greedy_actions`` and one evaluation summary per setting:
         ``eval_modulated``, ``eval_fixed_step`` and ``eval_modulated_<variant>``.
     """
+    from precise_insert.experiments.action_log import ActionRecorder
     from precise_insert.learning.runs import RunSpec, build_run, write_spec
 
     spec = RunSpec(algorithm="dqfd", scenario="micro_peg", overrides=list(overrides), seed=seed,
@@ -213,9 +219,12 @@ def train_dqfd(
     out_dir = Path(out_dir)
     write_spec(spec, out_dir)
     run = build_run(spec)
+    recorder = run.learner = ActionRecorder(run.learner)
     counters = run.trainer(out_dir).learn(steps)
     result = {"steps": counters.steps, "episodes": counters.episodes,
-              "updates": counters.updates, "pretrain_updates": counters.pretrain_done}
+              "updates": counters.updates, "pretrain_updates": counters.pretrain_done,
+              "action_correctness_rate": recorder.write(out_dir / "actions.csv"),
+              "greedy_actions": sum(not explored for _, explored, _ in recorder.steps)}
     settings = {"modulated": ([], True), "fixed_step": ([], False)}
     settings.update({f"modulated_{k}": (v, True) for k, v in (variants or {}).items()})
     for name, (extra, modulate) in settings.items():

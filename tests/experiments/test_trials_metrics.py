@@ -93,3 +93,79 @@ def test_trial_functions_name_the_bad_field(tmp_path):
     with pytest.raises(ValueError, match="kind.*'mixed'"):
         record_demos(out_dir=tmp_path, seed=0, kind="mixed", scenario="micro_peg",
                      overrides=[], episodes=1, max_steps=5)
+
+
+def test_correctness_rate_on_a_hand_made_sequence():
+    from precise_insert.experiments.action_log import correctness_rate
+
+    explored = [True, False, False, True, False, False]
+    rewards = [5.0, 1.0, -2.0, 3.0, 0.0, 0.5]
+    # greedy steps 2, 3, 5, 6 with rewards 1 (correct), -2, 0 (not > 0), 0.5 (correct);
+    # exploratory steps 1 and 4 never count, whatever their reward
+    want = [np.nan, 1 / 1, 1 / 2, 1 / 2, 1 / 3, 2 / 4]
+    got = correctness_rate(explored, rewards)
+    np.testing.assert_allclose(got, want, equal_nan=True,
+                               err_msg="running rate over greedy actions only")
+    assert np.isnan(correctness_rate([True], [1.0])[0]), "no greedy action yet: NaN"
+    with pytest.raises(ValueError, match="same length"):
+        correctness_rate([True, False], [1.0])
+
+
+def _dqfd(epsilon):
+    import torch
+
+    from precise_insert.learning.dqfd import DQfD, DQfDConfig
+
+    torch.manual_seed(0)
+    return DQfD(3, 5, DQfDConfig(torso="mlp", mlp_hidden=(8,), epsilon_start=epsilon,
+                                 epsilon_end=epsilon))
+
+
+@pytest.mark.parametrize("epsilon", [0.0, 0.4, 1.0])
+def test_action_recorder_flags_the_epsilon_draws_and_leaves_actions_unchanged(epsilon, tmp_path):
+    import copy
+
+    from precise_insert.experiments.action_log import ActionRecorder, read_action_log
+
+    bare = _dqfd(epsilon)
+    rec = ActionRecorder(copy.deepcopy(bare))
+    obs = np.random.default_rng(1).normal(size=(60, 3)).astype(np.float32)
+    rng_a, rng_b, rng_ref = (np.random.default_rng(7) for _ in range(3))
+    want_flags = []
+    for t, o in enumerate(obs):  # reference: DQfD's ε-greedy draws, replayed by hand
+        u = rng_ref.random()
+        want_flags.append(u < epsilon)
+        if u < epsilon:
+            rng_ref.integers(5)
+        if t % 20 == 0:
+            rec.start_episode()
+        a = rec.act(o, explore=True, step=t, rng=rng_a)
+        assert a == bare.act(o, explore=True, step=t, rng=rng_b), f"action changed at step {t}"
+        rec.observe(a, float(t % 3) - 1.0, {})  # rewards -1, 0, 1, -1, ...
+    assert rng_a.random() == rng_b.random(), "the recorder changed the random stream"
+    assert [s[1] for s in rec.steps] == want_flags
+    assert [s[0] for s in rec.steps] == [t // 20 for t in range(60)], "episode index"
+    final = rec.write(tmp_path / "actions.csv")
+    log = read_action_log(tmp_path / "actions.csv")
+    greedy = ~np.array(want_flags)
+    if greedy.any():
+        correct = greedy & (np.arange(60) % 3 == 2)
+        assert final == pytest.approx(correct.sum() / greedy.sum())
+        assert log["correctness_rate"][-1] == pytest.approx(final)
+    else:
+        assert final is None and np.isnan(log["correctness_rate"]).all()
+    np.testing.assert_array_equal(log["explored"], np.array(want_flags, float))
+    # evaluation (explore=False) passes through without recording
+    rec.act(obs[0], explore=False, step=0, rng=rng_a)
+    assert len(rec.steps) == 60 and rec.name == "dqfd" and rec.config() == bare.config()
+
+
+def test_action_recorder_counts_loop_random_steps_as_exploration_and_needs_epsilon():
+    from precise_insert.experiments.action_log import ActionRecorder
+
+    rec = ActionRecorder(_dqfd(0.0))
+    rec.start_episode()
+    rec.observe(np.int64(0), 2.0, {})  # no act(): a uniform random_steps action
+    assert rec.steps == [(0, True, 2.0)]
+    with pytest.raises(TypeError, match="epsilon"):
+        ActionRecorder(object())
