@@ -1,7 +1,8 @@
 """``precise-insert evaluate DIR --episodes N``: the trained policy on fixed evaluation seeds.
 
 Loads DIR's ``final/`` weights (else its newest checkpoint), rebuilds the env
-of DIR's ``run.json`` and runs the deterministic policy on the seeds of the
+of DIR's ``run.json`` (or of the ``trial.json`` of an experiment's residual
+trial, ``experiments.trials.train_residual``) and runs the deterministic policy on the seeds of the
 run's evaluations: success rate, mean steps, max radial force and one row per
 episode.
 """
@@ -25,6 +26,11 @@ def run(args: argparse.Namespace, scenario) -> dict:
     if args.episodes < 1:
         raise ValueError(f"--episodes must be >= 1, got {args.episodes}")
     out = Path(args.dir)
+    if not (out / "run.json").exists():
+        from precise_insert.experiments.trials import evaluate_residual_folder, is_residual_folder
+
+        if is_residual_folder(out):  # an experiment's residual trial (s001): trial.json
+            return evaluate_residual_folder(out, episodes=args.episodes)
     if _algorithm_of(out).startswith("sb3-"):
         from precise_insert.learning.sb3_runner import evaluate_run
 

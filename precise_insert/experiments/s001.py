@@ -10,10 +10,14 @@
 3. Each trained policy is evaluated on the same fixed seeds: steps per
    insertion and the mean over trials of the maximum radial force f_m.
 
-"Episodes until stable": the paper calls a run converged when its reward
-varies by less than 1; ours is the first training episode after which the
-success rate over every trailing window of 10 episodes stays >= 0.9 (None
-when a run never gets there; see ``trials.episodes_until_stable``).
+"Episodes until stable", two criteria, each its own row: the paper's (the
+reward "is considered to convergence if its variation is less than 1"; ours:
+the first episode after which max − min of the seed-mean episode return over
+every trailing window of 10 episodes stays < 1,
+``trials.episodes_until_reward_stable``) and a success criterion (the first
+episode after which every trailing 10-episode success rate stays >= 0.9,
+``trials.episodes_until_stable``), which saturates at its first window when
+the GMR base already inserts every episode. None when a run never gets there.
 Paper figures: § IV-B-3 / Fig. 9 (episodes: NAF ~160, DDPG ~200, ANAF ~250),
 § IV-C-1 / Fig. 10 (41 steps initial policy, 25 learned) and Table II
 (proposed 25 steps, f_m 12.24 mN; the 31 steps / 19.50 mN there are the paper's
@@ -44,6 +48,7 @@ PAPER_STEPS = {"gmr_alone": 41.0, "naf_gmr": 25.0}  # Fig. 10, Table II
 PAPER_FM_MN = {"naf_gmr": 12.24}  # Table II (mean of 4 trials)
 PAPER_TRIODE_STEPS = 42.0  # Fig. 12, the learned policy on the triode
 PAPER_SEEDS, PAPER_TRIALS = 5, 20
+STABLE_WINDOW, REWARD_TOLERANCE = 10, 1.0  # episodes; seed 001: "variation less than 1"
 
 BUDGET = {
     True: dict(demos=2, steps=40, eval_episodes=2, max_steps=50, seeds=1, triode=False),
@@ -104,17 +109,35 @@ def _rows(results: dict[tuple[str, str], list[dict]], b: dict) -> list[Row]:
                 "paper: Table II" if kind in PAPER_FM_MN and task == "pin_header" else ""),
         ]
         if kind != "gmr_alone":
-            stable = [r["episodes_until_stable"] for r in res]
-            reached = [s for s in stable if s is not None]
-            rows += [
-                Row(label, task, "episodes until stable", _mean(reached),
-                    PAPER_EPISODES.get(kind) if task == "pin_header" else None,
-                    f"{len(reached)}/{len(stable)} seeds reached a 10-episode success rate "
-                    f">= 0.9 (paper: reward variation < 1, Fig. 9)"),
-                Row(label, task, "training episodes", _mean(r["episodes"] for r in res), None,
-                    f"{b['steps']} env steps per run"),
-            ]
+            rows += _stability_rows(label, task, kind, res)
+            rows.append(Row(label, task, "training episodes", _mean(r["episodes"] for r in res),
+                            None, f"{b['steps']} env steps per run"))
     return rows
+
+
+def _stability_rows(label: str, task: str, kind: str, res: list[dict]) -> list[Row]:
+    """Both "episodes until stable" criteria: the paper's (reward) and ours (success)."""
+    from precise_insert.experiments.trials import episodes_until_reward_stable
+
+    stable = [r["episodes_until_stable"] for r in res]
+    reached = [s for s in stable if s is not None]
+    per_seed = [r["episodes_until_reward_stable"] for r in res]
+    n = min(len(r["returns"]) for r in res)
+    mean_curve = [sum(r["returns"][i] for r in res) / len(res) for i in range(n)]
+    paper = PAPER_EPISODES.get(kind) if task == "pin_header" else None
+    return [
+        Row(label, task, "episodes until stable, reward criterion (seed-mean return varies "
+            f"< {REWARD_TOLERANCE:g} over {STABLE_WINDOW})",
+            episodes_until_reward_stable(mean_curve, window=STABLE_WINDOW,
+                                         tolerance=REWARD_TOLERANCE), paper,
+            f"paper's criterion (Sec. IV-B-3: reward variation < 1; window ours) on the mean "
+            f"of {len(res)} seed(s) over their first {n} episodes; per seed {per_seed} "
+            "(None = not reached)"),
+        Row(label, task, f"episodes until stable, success criterion (rate >= 0.9 over "
+            f"{STABLE_WINDOW})", _mean(reached), None,
+            f"ours, not the paper's: {len(reached)}/{len(stable)} seeds reached it (mean over "
+            "those); saturates when the base policy already inserts every episode"),
+    ]
 
 
 def _figures(out_dir: Path, seeds: list[int]) -> list[str]:

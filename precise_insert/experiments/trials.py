@@ -21,9 +21,12 @@ import numpy as np
 from precise_insert.atomic import write_text_atomically
 
 __all__ = [
+    "episodes_until_reward_stable",
     "episodes_until_stable",
+    "evaluate_residual_folder",
     "eval_classic_discrete",
     "eval_gmr_alone",
+    "is_residual_folder",
     "record_demos",
     "summarize_episodes",
     "train_dqfd",
@@ -32,6 +35,7 @@ __all__ = [
 
 RESIDUAL_ALGORITHMS = ("naf", "ddpg")
 BASES = ("gmr", "none")
+TRIAL_FILE, RESIDUAL_KIND = "trial.json", "residual"
 
 
 def record_demos(
@@ -305,6 +309,44 @@ def episodes_until_stable(success: list[int], *, window: int = 10, rate: float =
     return int(first + window)
 
 
+def episodes_until_reward_stable(returns: list[float], *, window: int = 10,
+                                 tolerance: float = 1.0) -> int | None:
+    """Seed 001's criterion: the first episode after which the reward varies by less than 1.
+
+    Seed 001 § IV-B-3: "The reward is considered to convergence if its
+    variation is less than 1." Our reading (the paper gives no window): the
+    variation is max − min of the episode returns over a trailing window of
+    ``window`` episodes, and the run is stable from the first episode k
+    such that every window ending at or after k varies by less than
+    ``tolerance``. (The paper applies it to the mean curve of 5 seeds; pass
+    that mean to do the same.)
+
+    Args:
+        returns: episode returns in order.
+        window: episodes W of the trailing window.
+        tolerance: the variation bound (seed 001: 1).
+
+    Returns:
+        k (1-based episode count, >= W), or None when the run never gets
+        there (fewer than W episodes, or the last window varies by >= tolerance).
+    """
+    if isinstance(window, bool) or not isinstance(window, int) or window < 1:
+        raise ValueError(f"window must be an integer >= 1, got {window!r}")
+    if not tolerance > 0:
+        raise ValueError(f"tolerance must be > 0, got {tolerance!r}")
+    r = np.asarray(returns, dtype=float)
+    if not np.all(np.isfinite(r)):
+        raise ValueError(f"returns must be finite, got {returns!r}")
+    if r.size < window:
+        return None
+    windows = np.lib.stride_tricks.sliding_window_view(r, window)
+    unstable = np.flatnonzero(windows.max(axis=1) - windows.min(axis=1) >= tolerance)
+    if unstable.size and unstable[-1] == windows.shape[0] - 1:
+        return None
+    first = 0 if not unstable.size else unstable[-1] + 1
+    return int(first + window)
+
+
 def _residual_run(algorithm: str, base: str, *, seed: int, demos: str, scenario: str,
                   overrides: list[str], max_steps: int, loop: dict | None,
                   learner: dict | None):
@@ -362,9 +404,15 @@ def train_residual(
         steps: env steps of interaction.
         loop: LoopConfig overrides; learner: config overrides.
 
+    Writes ``trial.json`` (everything :func:`evaluate_residual_folder` needs to
+    rebuild the run, so ``precise-insert evaluate DIR`` works on the folder).
+
     Returns:
-        Training counters, ``episodes_until_stable`` (see
-        :func:`episodes_until_stable`) and the evaluation summary ``eval``.
+        Training counters, both stability criteria (``episodes_until_stable``:
+        success rate, :func:`episodes_until_stable`;
+        ``episodes_until_reward_stable``: seed 001's reward variation < 1,
+        :func:`episodes_until_reward_stable`), the finished episodes'
+        ``returns`` and the evaluation summary ``eval``.
     """
     from precise_insert.experiments.plots import finished_episodes
 
@@ -373,16 +421,75 @@ def train_residual(
     if base not in BASES:
         raise ValueError(f"base must be one of {BASES}, got {base!r}")
     out_dir = Path(out_dir)
+    demos = str(Path(demos).resolve())  # trial.json must work from any working directory
     run = _residual_run(algorithm, base, seed=seed, demos=demos, scenario=scenario,
                         overrides=overrides, max_steps=max_steps, loop=loop, learner=learner)
-    write_text_atomically(out_dir / "trial.json", json.dumps(
-        {"algorithm": algorithm, "base": base, "scenario": scenario, "overrides": overrides,
-         "demos": demos, "learner": run.learner.config()}, indent=1, default=str))
+    write_text_atomically(out_dir / TRIAL_FILE, json.dumps(
+        {"kind": RESIDUAL_KIND, "algorithm": algorithm, "base": base, "seed": seed,
+         "scenario": scenario, "overrides": list(overrides), "demos": demos,
+         "max_steps": max_steps, "loop": dict(loop or {}), "learner": dict(learner or {}),
+         "learner_config": run.learner.config()}, indent=1, default=str))
     counters = run.trainer(out_dir).learn(steps)
     rows = finished_episodes(out_dir / "progress.csv")
     success = [int(float(r["success"])) for r in rows]
+    returns = [float(r["return"]) for r in rows]
     evals = _learner_episodes(run.env, run, seed=seed, episodes=eval_episodes)
     run.env.close()
     return {"steps": counters.steps, "episodes": counters.episodes,
             "updates": counters.updates, "episodes_until_stable": episodes_until_stable(success),
-            "eval": _write_eval(out_dir, "final", evals)}
+            "episodes_until_reward_stable": episodes_until_reward_stable(returns),
+            "returns": returns, "eval": _write_eval(out_dir, "final", evals)}
+
+
+def is_residual_folder(folder: str | Path) -> bool:
+    """True when ``folder`` holds a :func:`train_residual` run (its ``trial.json``)."""
+    path = Path(folder) / TRIAL_FILE
+    if not path.exists():
+        return False
+    try:
+        return json.loads(path.read_text()).get("kind") == RESIDUAL_KIND
+    except (json.JSONDecodeError, AttributeError):
+        return False
+
+
+def evaluate_residual_folder(folder: str | Path, *, episodes: int) -> dict:
+    """``precise-insert evaluate DIR`` for a :func:`train_residual` run folder.
+
+    Rebuilds the run from ``trial.json`` (same env, GMR fit and seed), loads
+    ``final/`` (else the newest checkpoint) and runs the deterministic policy
+    on the run's evaluation seeds, as ``evaluate`` does for ``run.json`` runs.
+
+    Returns:
+        :func:`~precise_insert.learning.core.evaluate_policy`'s summary with
+        ``algorithm``, ``env_id``, ``scenario``, ``weights`` and ``obs_shape``.
+    """
+    from precise_insert.learning.checkpoint import latest_checkpoint, load_learner
+    from precise_insert.learning.core import evaluate_policy
+
+    folder = Path(folder)
+    if not is_residual_folder(folder):
+        raise ValueError(f"{str(folder)!r} holds no residual trial ({TRIAL_FILE} with kind "
+                         f"{RESIDUAL_KIND!r})")
+    t = json.loads((folder / TRIAL_FILE).read_text())
+    missing = sorted({"algorithm", "base", "seed", "scenario", "overrides", "demos",
+                      "max_steps"} - set(t))
+    if missing:
+        raise ValueError(f"{str(folder / TRIAL_FILE)!r} lacks {missing}")
+    if not Path(t["demos"]).exists():
+        raise ValueError(f"demonstrations {t['demos']!r} of {str(folder)!r} are missing "
+                         "(the GMR base is fitted to them)")
+    weights = folder / "final" if (folder / "final").is_dir() else latest_checkpoint(folder)
+    if weights is None:
+        raise ValueError(f"{str(folder)!r} holds no weights (no final/ and no checkpoint)")
+    run = _residual_run(t["algorithm"], t["base"], seed=int(t["seed"]), demos=t["demos"],
+                        scenario=t["scenario"], overrides=list(t["overrides"]),
+                        max_steps=int(t["max_steps"]), loop=t.get("loop"),
+                        learner=t.get("learner"))
+    state = load_learner(run.learner, weights)
+    result = evaluate_policy(run.env, run.learner, episodes=episodes, seed=int(t["seed"]),
+                             config=run.loop, radial_force=run.radial_force)
+    run.env.close()
+    result.update(algorithm=f"{t['algorithm']} residual on {t['base']}",
+                  env_id="precise_insert/Insertion-v0", scenario=t["scenario"],
+                  weights=str(weights), obs_shape=list(state["obs_shape"]))
+    return result

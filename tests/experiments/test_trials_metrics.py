@@ -6,7 +6,11 @@ import numpy as np
 import pytest
 
 from precise_insert.experiments.plots import moving_band
-from precise_insert.experiments.trials import episodes_until_stable, summarize_episodes
+from precise_insert.experiments.trials import (
+    episodes_until_reward_stable,
+    episodes_until_stable,
+    summarize_episodes,
+)
 
 
 def _stable_brute(success, window, rate):
@@ -37,6 +41,51 @@ def test_episodes_until_stable_on_a_learned_run():
     assert episodes_until_stable([1] * 20 + [0, 0], window=10) is None, "ends below the rate"
     with pytest.raises(ValueError, match="window"):
         episodes_until_stable([1], window=0)
+
+
+def _reward_stable_brute(returns, window, tol):
+    """Smallest k >= window with every trailing window ending at episode >= k varying < tol."""
+    n = len(returns)
+    for k in range(window, n + 1):
+        if all(max(returns[e - window:e]) - min(returns[e - window:e]) < tol
+               for e in range(k, n + 1)):
+            return k
+    return None
+
+
+@pytest.mark.parametrize("trial", range(200))
+def test_episodes_until_reward_stable_matches_brute_force(trial):
+    rng = np.random.default_rng(1000 + trial)
+    n = int(rng.integers(0, 40))
+    # returns that settle: noise shrinking over the episodes, some runs never settling
+    scale = rng.uniform(0.5, 4.0) * np.exp(-np.arange(n) / rng.uniform(3, 30))
+    returns = list(rng.normal(size=n) * scale + rng.uniform(-5, 5))
+    window = int(rng.integers(1, 12))
+    got = episodes_until_reward_stable(returns, window=window, tolerance=1.0)
+    assert got == _reward_stable_brute(returns, window, 1.0), (returns, window, got)
+
+
+def test_episodes_until_reward_stable_on_hand_made_returns():
+    # a learning curve: -20, -15, -10, -5, then flat at 3 with +-0.4 wiggles from episode 5
+    returns = [-20.0, -15.0, -10.0, -5.0] + [3.0, 3.4, 2.6, 3.0] * 4
+    # the first 10-window without the -5 (range 0.8 < 1) is episodes 5..14: stable from 14
+    assert episodes_until_reward_stable(returns, window=10) == 14
+    assert episodes_until_reward_stable(returns, window=4) == 8
+    # one late outlier (a failed insertion) makes the last window vary by >= 1: not stable
+    assert episodes_until_reward_stable(returns + [1.0], window=10) is None
+    # a variation of exactly 1 is not "less than 1"
+    assert episodes_until_reward_stable([0.0, 1.0] * 10, window=10) is None
+    assert episodes_until_reward_stable([0.0, 0.999] * 10, window=10) == 10
+    assert episodes_until_reward_stable([1.0] * 9, window=10) is None, "fewer than W episodes"
+    # success saturates where the reward does not: both criteria on one run
+    success = [1] * 16
+    assert episodes_until_stable(success, window=10) == 10
+    with pytest.raises(ValueError, match="window"):
+        episodes_until_reward_stable([1.0], window=0)
+    with pytest.raises(ValueError, match="tolerance"):
+        episodes_until_reward_stable([1.0], tolerance=0.0)
+    with pytest.raises(ValueError, match="finite"):
+        episodes_until_reward_stable([1.0, float("nan")], window=1)
 
 
 def test_summarize_episodes_counts_only_inserted_steps():
