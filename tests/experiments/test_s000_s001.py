@@ -76,3 +76,31 @@ def test_s001_quick_writes_table_progress_and_figures(tmp_path, capsys):
     labels = {r["method"] for r in printed["rows"]}
     assert {"GMR initial policy alone", "NAF residual on GMR", "DDPG residual on GMR",
             "NAF without initial policy (ANAF)"} <= labels
+
+
+def test_evaluate_command_reproduces_a_residual_trials_own_evaluation(tmp_path, capsys):
+    """A tiny s001 residual run: `precise-insert evaluate DIR` reads its trial.json folder
+    and, on the same evaluation seeds, reproduces the trial's final evaluation exactly."""
+    from precise_insert.experiments import s001
+    from precise_insert.experiments.trials import record_demos, train_residual
+
+    demos = record_demos(out_dir=tmp_path, seed=100, kind="continuous",
+                         scenario="pin_header", overrides=s001.FAST_PIN, episodes=2,
+                         max_steps=50)
+    run_dir = tmp_path / "naf"
+    run_dir.mkdir()
+    result = train_residual(out_dir=run_dir, seed=0, algorithm="naf", base="gmr",
+                            demos=demos["path"], scenario="pin_header",
+                            overrides=s001.FAST_PIN, steps=8, max_steps=50, eval_episodes=1,
+                            loop={"learning_starts": 4, "batch_size": 4})
+    assert (run_dir / "trial.json").exists() and (run_dir / "final").is_dir()
+    assert not (run_dir / "run.json").exists(), "the folder is a trial.json folder"
+    rc = main(["evaluate", str(run_dir), "--episodes", "1", "--json"])
+    assert rc in (0, None), f"evaluate exited {rc}"
+    printed = json.loads(capsys.readouterr().out)
+    own = json.loads((run_dir / "eval_final.json").read_text())["episodes"][0]
+    got = printed["episodes"][0]
+    assert (got["seed"], got["steps"], got["success"]) == (own["seed"], own["steps"],
+                                                          own["success"]), (got, own)
+    assert printed["success_rate"] == result["eval"]["success_rate"]
+    assert printed["algorithm"] == "naf residual on gmr" and printed["scenario"] == "pin_header"
