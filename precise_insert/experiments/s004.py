@@ -12,8 +12,24 @@ Our env (runs.py's seed-004 defaults): Insertion-v0 with the hybrid base on
 shaft_bearing and the sparse −1/0 reward. Test time is :func:`test_time`
 (an unsolved episode, also one ended early by a force limit or a jam, counts
 ``max_steps``); the curves are tests after every ``eval_every`` training
-steps (``test_curve.json`` in each run folder). The random baseline replaces
-the actor by uniform residual torques in the same range.
+steps (``test_curve.json`` in each run folder).
+
+Random baselines (§ VI-A): the actor replaced by random residual torques in
+the same ±3 N·m range, uniform, Gaussian ("normal") and Ornstein-Uhlenbeck
+(θ = 1, dt = 0.01) with several σ (the paper gives no σ; ours are in
+:data:`RANDOM_FULL` / :data:`RANDOM_QUICK`), see
+:mod:`precise_insert.experiments.random_residuals`. A setting "beats random"
+when its mean test time is below every random baseline's (Fig. 4: "entries
+beating all random baselines").
+
+Variants (Fig. 7) at each algorithm's best grid setting (lowest mean test
+time, found by the grid first): the other reward (the grid runs the sparse
+−1/0 reward of :data:`GRID_REWARD`; the variant the dense pose reward,
+``RunSpec.reward = "pose"``, which puts QG-DDPG's Qgraph in dense mode) and
+the 300-transition memory. The paper's grid used its dense reward and ran
+sparse as the variant; ours is the other way round (the grid's sparse reward
+is what the test time measures), so the dense row sits beside the grid's
+sparse one at the same setting.
 """
 
 from __future__ import annotations
@@ -23,17 +39,29 @@ from pathlib import Path
 
 import numpy as np
 
+from precise_insert.experiments.random_residuals import RandomResidual
 from precise_insert.experiments.report import ExperimentReport, Row, save_figure
 from precise_insert.experiments.sweep import Trial, run_sweep
 
 TASK = "shaft_bearing"
 GRID = [(lr, it) for lr in (1e-5, 1e-4, 1e-3, 1e-2) for it in (10, 50)]
 ALGOS = {"ddpg": ("DDPG", 1.0), "qg-ddpg": ("QG-DDPG", 6.0)}  # paper settings beating random
-_FULL = dict(seeds=1, steps=600, max_steps=200, eval_every=200,
-             test_episodes=2, grid=GRID, memory_steps=600, fig2=dict(seeds=(0, 1, 2)))
-_QUICK = dict(seeds=1, steps=100, max_steps=50, eval_every=50,
-              test_episodes=1, grid=[(1e-3, 10)], memory_steps=50,
-              fig2=dict(seeds=(0,), updates=800, snapshot_every=50))
+PAPER_BEST_RANDOM = 32.0  # § VI-A: uniform, the best random baseline, 32 steps on average
+GRID_REWARD, VARIANT_REWARD = "sparse", "pose"
+RANDOM_FULL = [RandomResidual("uniform"), RandomResidual("normal", 1.0),
+               RandomResidual("normal", 3.0), RandomResidual("ou", 1.0),
+               RandomResidual("ou", 3.0)]  # σ in N·m: 1/3 and 1 of the ±3 N·m range
+RANDOM_QUICK = [RandomResidual("uniform"), RandomResidual("normal", 1.0),
+                RandomResidual("ou", 3.0)]
+_FULL = dict(seeds=1, steps=600, max_steps=200, eval_every=200, test_episodes=2, grid=GRID,
+             variant_steps=600, random=RANDOM_FULL, random_episodes=4, loop={},
+             fig2=dict(seeds=(0, 1, 2)))
+# --quick checks the outputs only (<= 3 min on two idle cores): 40 training steps with
+# updates from step 20 on batches of 16, episodes and tests <= 20 steps.
+_QUICK = dict(seeds=1, steps=40, max_steps=20, eval_every=20, test_episodes=1,
+              grid=[(1e-3, 10)], variant_steps=20, random=RANDOM_QUICK, random_episodes=1,
+              loop=dict(learning_starts=20, batch_size=16),
+              fig2=dict(seeds=(0,), updates=400, snapshot_every=50))
 BIG_MEMORY = 100_000
 _FN = "precise_insert.experiments.s004:"
 
@@ -55,12 +83,17 @@ def test_time(episodes: list[dict], max_steps: int) -> float:
 
 def learner_trial(*, out_dir: Path, seed: int, algorithm: str, critic_lr: float,
                   gradient_steps: int, steps: int, max_steps: int, eval_every: int,
-                  test_episodes: int, buffer_size: int) -> dict:
+                  test_episodes: int, buffer_size: int, reward: str = "",
+                  loop: dict | None = None) -> dict:
     """Train DDPG or QG-DDPG with one grid setting, testing every ``eval_every`` steps.
 
     Training runs in chunks of ``eval_every`` steps (a chunk's end cuts the
     running episode); after each, ``test_episodes`` deterministic episodes on
     the fixed evaluation seeds give one point of the test-time curve.
+
+    Args:
+        reward: ``RunSpec.reward`` ("" = the seed-004 sparse −1/0, "pose" = dense).
+        loop: further LoopConfig overrides (the quick run's small batches).
     """
     from precise_insert.atomic import write_text_atomically
     from precise_insert.learning.progress import read_progress
@@ -69,9 +102,9 @@ def learner_trial(*, out_dir: Path, seed: int, algorithm: str, critic_lr: float,
     if not 1 <= eval_every <= steps:
         raise ValueError(f"eval_every must be in [1, steps={steps}], got {eval_every!r}")
     spec = RunSpec(algorithm=algorithm, seed=seed, max_episode_steps=max_steps,
-                   buffer_size=buffer_size,
+                   buffer_size=buffer_size, reward=reward,
                    learner={"critic_lr": critic_lr, "actor_lr": critic_lr / 10},
-                   loop={"gradient_steps": gradient_steps})
+                   loop={**(loop or {}), "gradient_steps": gradient_steps})
     write_spec(spec, out_dir)
     run = build_run(spec)
     trainer = run.trainer(out_dir)
@@ -90,27 +123,41 @@ def learner_trial(*, out_dir: Path, seed: int, algorithm: str, critic_lr: float,
             "curve": curve, "end_reasons": reasons}
 
 
-def random_trial(*, out_dir: Path, seed: int, max_steps: int, episodes: int) -> dict:
-    """Uniform random residual torques in the action range: the random baseline's test time."""
+def random_trial(*, out_dir: Path, seed: int, max_steps: int, episodes: int, kind: str,
+                 sigma: float = 0.0) -> dict:
+    """A random baseline's test time: random residual torques instead of the actor.
+
+    The torques of episode j come from :meth:`RandomResidual.episode` with a
+    generator seeded by (``seed``, j) on the evaluation seeds of the learners'
+    tests; ``episodes.json`` keeps each episode's steps, end and peak contact force.
+    """
+    from precise_insert.atomic import write_text_atomically
     from precise_insert.learning.core import eval_seed
     from precise_insert.learning.runs import RunSpec, build_run
 
+    process = RandomResidual(kind, sigma)
     run = build_run(RunSpec(algorithm="ddpg", seed=seed, max_episode_steps=max_steps),
                     with_buffer=False)
-    env, rng = run.env, np.random.default_rng(seed)
+    env = run.env
+    scale = process.limit / np.asarray(env.action_space.high, dtype=float)  # N·m per unit
     rows, reasons = [], {}
     for j in range(episodes):
         env.reset(seed=eval_seed(seed, j))
-        steps, done, info = 0, False, {}
+        torques = process.episode(max_steps, env.action_space.shape[0],
+                                  np.random.default_rng([seed, j]))
+        steps, done, info, f_max = 0, False, {}, 0.0
         while not done:
-            action = rng.uniform(env.action_space.low, env.action_space.high).astype(np.float32)
+            action = (torques[steps] / scale).astype(np.float32)
             _, _, term, trunc, info = env.step(action)
             steps, done = steps + 1, term or trunc
-        rows.append({"steps": steps, "success": bool(info.get("is_success", False))})
-        reason = info.get("termination_reason", info.get("truncation_reason", ""))
+            f_max = max(f_max, float(info.get("contact_force", 0.0)))
+        reason = str(info.get("termination_reason") or info.get("truncation_reason") or "")
+        rows.append({"steps": steps, "success": bool(info.get("is_success", False)),
+                     "end_reason": reason, "max_contact_force_N": f_max})
         reasons[reason] = reasons.get(reason, 0) + 1
     env.close()
-    return {"test_time": test_time(rows, max_steps),
+    write_text_atomically(Path(out_dir) / "episodes.json", json.dumps(rows, indent=1))
+    return {"test_time": test_time(rows, max_steps), "label": process.label,
             "success_rate": float(np.mean([r["success"] for r in rows])), "end_reasons": reasons}
 
 
@@ -126,43 +173,83 @@ def fig2_trial(*, out_dir: Path, seed: int, seeds: list[int], **kwargs) -> dict:
 
 def run(*, quick: bool, seeds: int | None, out_dir: Path, backend: str,
         ray_address: str | None) -> ExperimentReport:
-    """Grid count, memory variant, Fig. 5 curves and the Fig. 2 toy.
+    """Grid count, random baselines, the reward and memory variants, Fig. 5 and the Fig. 2 toy.
 
     Full: 8 settings × 2 algorithms × 1 seed × 600 training steps (episodes
     ≤ 200 steps), 2 test episodes after every 200 steps (paper: 3 seeds, 40
     training episodes of ≤ 1000 steps, i.e. up to 40 000 steps, 8 test
     episodes: 3× fewer seeds, up to ~65× fewer steps, 4× fewer test
-    episodes), sized for ~7–40 env steps/s of the hybrid env on two cores.
-    Quick: one setting (1e-3, 10) × 2
-    algorithms × 100 steps (episodes ≤ 50), 1 test episode, memory variant
-    50 steps, Fig. 2 with 1 seed and 800 updates.
+    episodes); five random baselines × 4 episodes; the variants at each
+    algorithm's best setting, 600 steps. Quick: one setting (1e-3, 10) × 2
+    algorithms × 40 steps (episodes ≤ 20), 1 test episode after every 20
+    steps, three random baselines × 1 episode, variants 20 steps, Fig. 2 with
+    1 seed and 400 updates.
+
+    Two sweeps: the grid, the random baselines and the toy first; then the
+    variants at the best setting each algorithm found.
     """
     cfg = _QUICK if quick else _FULL
     n_seeds = seeds or cfg["seeds"]
-    common = dict(max_steps=cfg["max_steps"], eval_every=cfg["eval_every"],
-                  test_episodes=cfg["test_episodes"])
-    trials = []
-    for algo in ALGOS:
-        for lr, it in cfg["grid"]:
-            for s in range(n_seeds):
-                trials.append(Trial(f"{_name(algo, lr, it)}/seed{s}", _FN + "learner_trial", s,
-                                    dict(algorithm=algo, critic_lr=lr, gradient_steps=it,
-                                         steps=cfg["steps"], buffer_size=BIG_MEMORY, **common)))
-        # the 300-transition memory variant at the setting (1e-3, 10)
-        trials.append(Trial(f"{algo}/memory300/seed0", _FN + "learner_trial", 0,
-                            dict(algorithm=algo, critic_lr=1e-3, gradient_steps=10,
-                                 steps=cfg["memory_steps"], buffer_size=300, **common)))
-    trials.append(Trial("random/seed0", _FN + "random_trial", 0,
-                        dict(max_steps=cfg["max_steps"], episodes=2 * cfg["test_episodes"])))
+    runs = Path(out_dir) / "runs"
+    trials = [Trial(f"{_name(algo, lr, it)}/seed{s}", _FN + "learner_trial", s,
+                    _learner_params(cfg, algo, lr, it, cfg["steps"], BIG_MEMORY, GRID_REWARD))
+              for algo in ALGOS for lr, it in cfg["grid"] for s in range(n_seeds)]
+    trials += [Trial(f"random/{p.name}/seed0", _FN + "random_trial", 0,
+                     dict(max_steps=cfg["max_steps"], episodes=cfg["random_episodes"],
+                          kind=p.kind, sigma=p.sigma)) for p in cfg["random"]]
     trials.append(Trial("fig2/seed0", _FN + "fig2_trial", 0, dict(cfg["fig2"])))
-    results = {r["trial"]: r for r in run_sweep(trials, out_dir=Path(out_dir) / "runs",
-                                                backend=backend, ray_address=ray_address)}
+    results = {r["trial"]: r for r in run_sweep(trials, out_dir=runs, backend=backend,
+                                                ray_address=ray_address)}
+    best = {algo: best_setting(results, cfg, algo, n_seeds) for algo in ALGOS}
+    variants = []
+    for algo, (lr, it) in best.items():
+        steps = cfg["variant_steps"]
+        variants += [
+            Trial(f"{algo}/{VARIANT_REWARD}_{_setting(lr, it)}/seed0", _FN + "learner_trial", 0,
+                  _learner_params(cfg, algo, lr, it, steps, BIG_MEMORY, VARIANT_REWARD)),
+            Trial(f"{algo}/memory300_{_setting(lr, it)}/seed0", _FN + "learner_trial", 0,
+                  _learner_params(cfg, algo, lr, it, steps, 300, GRID_REWARD)),
+        ]
+    results.update({r["trial"]: r for r in run_sweep(variants, out_dir=runs, backend=backend,
+                                                     ray_address=ray_address)})
     report = ExperimentReport("s004", quick, list(range(n_seeds)))
-    report.rows.extend(_rows(results, cfg, n_seeds))
+    report.rows.extend(_rows(results, cfg, n_seeds, best))
     fig = _fig5(results, cfg, n_seeds)
     report.figures.append(save_figure(fig, Path(out_dir) / "fig5_test_time.png"))
-    report.figures.append(str(Path(out_dir) / "runs" / "fig2" / "seed0" / "fig2_chain.png"))
+    report.figures.append(str(runs / "fig2" / "seed0" / "fig2_chain.png"))
     return report
+
+
+def _setting(lr: float, it: int) -> str:
+    return f"lr{lr:.0e}_it{it}"
+
+
+def _learner_params(cfg, algo, lr, it, steps, memory, reward) -> dict:
+    return dict(algorithm=algo, critic_lr=lr, gradient_steps=it, steps=steps,
+                buffer_size=memory, reward="" if reward == "sparse" else reward,
+                max_steps=cfg["max_steps"], eval_every=min(cfg["eval_every"], steps),
+                test_episodes=cfg["test_episodes"], loop=dict(cfg["loop"]))
+
+
+def best_setting(results: dict, cfg: dict, algo: str, n_seeds: int) -> tuple[float, int]:
+    """The grid setting (critic lr, iterations) of ``algo`` with the lowest mean test time.
+
+    Ties go to the first setting in grid order.
+    """
+    times = {g: _mean_time(results, algo, *g, n_seeds) for g in cfg["grid"]}
+    return min(times, key=times.get)
+
+
+def random_baselines(results: dict) -> dict[str, dict]:
+    """Trial name → result of every random baseline in ``results``."""
+    return {k: v for k, v in results.items() if k.startswith("random/")}
+
+
+def beats_every_baseline(test_time_steps: float, baseline_times: list[float]) -> bool:
+    """Seed 004 Fig. 4's rule: a setting beats random when it is faster than *every* baseline."""
+    if not baseline_times:
+        raise ValueError("baseline_times must not be empty")
+    return test_time_steps < min(baseline_times)
 
 
 def _mean_time(results, algo, lr, it, n_seeds) -> float:
@@ -170,26 +257,40 @@ def _mean_time(results, algo, lr, it, n_seeds) -> float:
                           for s in range(n_seeds)]))
 
 
-def _rows(results, cfg, n_seeds) -> list[Row]:
-    rand = results["random/seed0"]["test_time"]
+def _rows(results, cfg, n_seeds, best) -> list[Row]:
+    rand = random_baselines(results)
+    rand_times = [r["test_time"] for r in rand.values()]
     n = len(cfg["grid"])
-    rows = [Row("Uniform random residual", TASK, "mean test time, steps", rand, None,
-                f"{2 * cfg['test_episodes']} episodes ≤ {cfg['max_steps']} steps")]
+    rows = []
+    for r in rand.values():
+        uniform = r["label"].startswith("Random residual, uniform")
+        rows.append(Row(r["label"], TASK, "mean test time, steps", r["test_time"],
+                        PAPER_BEST_RANDOM if uniform else None,
+                        f"{cfg['random_episodes']} episodes <= {cfg['max_steps']} steps "
+                        f"(unsolved = {cfg['max_steps']}); ends {r['end_reasons']}"
+                        + ("; paper: 32 steps, episodes <= 1000 (Sec. VI-A, Fig. 3)"
+                           if uniform else "; paper: Fig. 3 only, sigma not given")))
     for algo, (label, paper) in ALGOS.items():
         times = {(lr, it): _mean_time(results, algo, lr, it, n_seeds) for lr, it in cfg["grid"]}
-        wins = sum(t < rand for t in times.values())
+        wins = sum(beats_every_baseline(t, rand_times) for t in times.values())
         detail = ", ".join(f"{lr:.0e}/{it}: {t:.0f}" for (lr, it), t in times.items())
-        rows.append(Row(label, TASK, f"settings beating random (of {n})", float(wins),
-                        paper if n == 8 else None,
-                        f"paper: of 8 (Fig. 4); test times {detail}; {cfg['steps']} steps, "
-                        f"{n_seeds} seed(s)"))
-        rows.append(Row(label, TASK, "best mean test time, steps", min(times.values()), None,
-                        "paper Fig. 5 gives curves, no single number"))
-        mem = results[f"{algo}/memory300/seed0"]["test_time"]
-        rows.append(Row(f"{label}, memory 300", TASK, "mean test time, steps", mem, None,
-                        f"setting 1e-3/10, {cfg['memory_steps']} steps; paper Fig. 7: QG better "
-                        "than random, DDPG not; grid rows use memory 1e5 and sparse reward "
-                        "(our only seed-004 reward)"))
+        rows.append(Row(label, TASK, f"settings beating every random baseline (of {n})",
+                        float(wins), paper if n == 8 else None,
+                        f"paper: of 8 (Fig. 4, 'beating all random baselines'); best random "
+                        f"{min(rand_times):.0f} of {len(rand_times)} baselines; test times "
+                        f"{detail}; {cfg['steps']} steps, {n_seeds} seed(s), sparse reward"))
+        lr, it = best[algo]
+        rows.append(Row(label, TASK, "best mean test time, steps", times[(lr, it)], None,
+                        f"setting {lr:.0e}/{it}, sparse reward (the grid's); paper Fig. 5 gives "
+                        "curves, no single number"))
+        for variant, what in ((VARIANT_REWARD, "dense pose reward (RunSpec.reward 'pose'"
+                               + ("; Qgraph in dense mode)" if algo == "qg-ddpg" else ")")),
+                              ("memory300", "300-transition memory, sparse reward")):
+            r = results[f"{algo}/{variant}_{_setting(lr, it)}/seed0"]
+            rows.append(Row(f"{label}, {what.split(' (')[0]}", TASK, "mean test time, steps",
+                            r["test_time"], None,
+                            f"{what}; best setting {lr:.0e}/{it}, {cfg['variant_steps']} steps, "
+                            f"seed 0; paper Fig. 7: QG better than random, DDPG not"))
     for cond, summary in results["fig2/seed0"].items():
         if cond in ("trial", "seed"):
             continue
@@ -215,7 +316,8 @@ def _fig5(results, cfg, n_seeds):
             y = np.mean([[p["test_time"] for p in c] for c in curves], axis=0)
             ax.plot(x, y, "-" if algo == "qg-ddpg" else "--", marker="o",
                     label=f"{label} {which} ({lr:.0e}, {it})")
-    ax.axhline(results["random/seed0"]["test_time"], color="grey", lw=0.8, label="random")
+    best_random = min(r["test_time"] for r in random_baselines(results).values())
+    ax.axhline(best_random, color="grey", lw=0.8, label="best random baseline")
     ax.set(xlabel="training steps", ylabel="mean test time, steps (max = not solved)",
            ylim=(0, cfg["max_steps"] * 1.05), title="s004 shaft_bearing (Fig. 5)")
     ax.legend(fontsize=7)

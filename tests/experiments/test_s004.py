@@ -23,6 +23,31 @@ def test_grid_is_the_papers_eight_settings():
     assert {it for _, it in s004.GRID} == {10, 50}
 
 
+def test_beating_random_means_beating_every_baseline():
+    # seed 004 Fig. 4: "entries beating all random baselines"; the best baseline decides
+    assert s004.beats_every_baseline(31.0, [32.0, 80.0, 200.0])
+    assert not s004.beats_every_baseline(40.0, [32.0, 80.0, 200.0]), "slower than uniform"
+    assert not s004.beats_every_baseline(32.0, [32.0]), "a tie does not beat"
+    with pytest.raises(ValueError, match="baseline_times"):
+        s004.beats_every_baseline(1.0, [])
+
+
+def test_best_setting_is_the_lowest_mean_test_time_over_seeds():
+    cfg = {"grid": [(1e-3, 10), (1e-2, 50), (1e-4, 10)]}
+    times = {(1e-3, 10): [30, 50], (1e-2, 50): [35, 36], (1e-4, 10): [10, 200]}
+    results = {f"ddpg/lr{lr:.0e}_it{it}/seed{k}": {"test_time": t}
+               for (lr, it), ts in times.items() for k, t in enumerate(ts)}
+    assert s004.best_setting(results, cfg, "ddpg", 2) == (1e-2, 50), "means 40, 35.5, 105"
+    assert s004.best_setting(results, cfg, "ddpg", 1) == (1e-4, 10), "seed 0 only"
+
+
+def test_random_baselines_cover_the_papers_three_kinds():
+    for spec in (s004.RANDOM_FULL, s004.RANDOM_QUICK):
+        assert {p.kind for p in spec} == {"uniform", "normal", "ou"}
+        assert all(p.limit == 3.0 for p in spec), "seed 004: residual torques in [-3, 3] N·m"
+        assert len({p.name for p in spec}) == len(spec)
+
+
 @pytest.mark.slow
 def test_quick_experiment_writes_tables_logs_and_figures(tmp_path):
     out = tmp_path / "s004"
@@ -38,9 +63,29 @@ def test_quick_experiment_writes_tables_logs_and_figures(tmp_path):
         run = out / "runs" / algo / "lr1e-03_it10" / "seed0"
         assert (run / "progress.csv").stat().st_size > 0, run
         curve = json.loads((run / "test_curve.json").read_text())
-        assert [p["steps"] for p in curve] == [50, 100], curve
-        assert all(0 < p["test_time"] <= 50 for p in curve), curve
-    methods = {r["method"] for r in report["rows"]}
-    assert {"DDPG", "QG-DDPG", "Uniform random residual", "Fig. 2 chain, ZA+QG"} <= methods
+        assert [p["steps"] for p in curve] == [20, 40], curve
+        assert all(0 < p["test_time"] <= 20 for p in curve), curve
+        for variant in ("pose", "memory300"):
+            folder = out / "runs" / algo / f"{variant}_lr1e-03_it10" / "seed0"
+            assert (folder / "result.json").exists(), folder
+        spec = json.loads((out / "runs" / algo / "pose_lr1e-03_it10" / "seed0" /
+                           "run.json").read_text())
+        assert spec["reward"] == "pose", spec
+        assert spec["learner"].get("dense") is (True if algo == "qg-ddpg" else None), spec
+    for p in s004.RANDOM_QUICK:
+        episodes = json.loads((out / "runs" / "random" / p.name / "seed0" /
+                               "episodes.json").read_text())
+        assert len(episodes) == 1 and 1 <= episodes[0]["steps"] <= 20, episodes
+    rows = {(r["method"], r["metric"]): r for r in report["rows"]}
+    for p in s004.RANDOM_QUICK:
+        assert (p.label, "mean test time, steps") in rows, p.label
+    assert rows[("Random residual, uniform ±3 N·m", "mean test time, steps")]["paper"] == 32
+    for label in ("DDPG", "QG-DDPG"):
+        wins = rows[(label, "settings beating every random baseline (of 1)")]["ours"]
+        assert wins in (0.0, 1.0)
+        assert (f"{label}, dense pose reward", "mean test time, steps") in rows
+        assert (f"{label}, 300-transition memory, sparse reward",
+                "mean test time, steps") in rows
+    assert ("Fig. 2 chain, ZA+QG", "Q spread, states k > 50") in rows
     for fig in report["figures"]:
         assert open(fig, "rb").read(8) == b"\x89PNG\r\n\x1a\n", fig
