@@ -5,10 +5,13 @@ Checks the files and keys, not the numbers (a quick run is far too short to lear
 
 import csv
 import json
+from pathlib import Path
 
+import numpy as np
 import pytest
 
 from precise_insert.cli import main
+from precise_insert.experiments.action_log import read_action_log
 from precise_insert.learning.progress import COLUMNS, read_progress
 
 pytestmark = pytest.mark.slow
@@ -52,11 +55,20 @@ def test_s000_quick_writes_table_progress_and_figures(tmp_path, capsys):
     for run in ("dqfd_pretrained", "dqfd_no_pretraining"):
         _check_progress(out / "runs" / run / "seed0")
         result = json.loads((out / "runs" / run / "seed0" / "result.json").read_text())
-        assert {"eval_modulated", "eval_fixed_step", "episodes"} <= set(result), result
+        assert {"eval_modulated", "eval_fixed_step", "episodes", "action_correctness_rate",
+                "greedy_actions"} <= set(result), result
+        log = read_action_log(out / "runs" / run / "seed0" / "actions.csv")
+        assert log["step"].size == result["steps"], "one action-log row per training step"
+        assert set(np.unique(log["explored"])) <= {0.0, 1.0}
+        assert int((log["explored"] == 0).sum()) == result["greedy_actions"]
+        rate = log["correctness_rate"]
+        assert np.all(np.isnan(rate) | ((rate >= 0) & (rate <= 1))), rate
     assert (out / "runs" / "classic" / "seed0" / "eval_classic_base.json").exists()
     metrics = {(r["method"], r["metric"]) for r in printed["rows"]}
     for method in ("DQfD, K = e^r", "DQfD, fixed step (no K)", "classic force-guided [17]"):
         assert (method, "steps per insertion") in metrics, method
+    for method in ("DQfD pretrained", "DQfD no pretraining"):
+        assert (method, "action correctness rate (final)") in metrics, method
     papers = {r["method"]: r["paper"] for r in printed["rows"]
               if r["metric"] == "steps per insertion"}
     assert papers["DQfD, K = e^r"] == 28 and papers["classic force-guided [17]"] == 54
@@ -69,13 +81,22 @@ def test_s001_quick_writes_table_progress_and_figures(tmp_path, capsys):
         folder = out / "runs" / "pin_header" / kind / "seed0"
         _check_progress(folder)
         result = json.loads((folder / "result.json").read_text())
-        assert {"eval", "episodes_until_stable", "episodes"} <= set(result), result
+        assert {"eval", "episodes_until_stable", "episodes_until_reward_stable", "returns",
+                "episodes"} <= set(result), result
+        assert len(result["returns"]) == result["episodes"], result
+        trial = json.loads((folder / "trial.json").read_text())
+        assert trial["kind"] == "residual" and Path(trial["demos"]).is_absolute(), trial
     gmr = json.loads((out / "runs" / "pin_header" / "gmr_alone" / "seed0" /
                       "result.json").read_text())
     assert {"success_rate", "steps_per_insertion", "gmm_components"} <= set(gmr), gmr
     labels = {r["method"] for r in printed["rows"]}
     assert {"GMR initial policy alone", "NAF residual on GMR", "DDPG residual on GMR",
             "NAF without initial policy (ANAF)"} <= labels
+    stable = {r["metric"]: r for r in printed["rows"] if r["method"] == "NAF residual on GMR"
+              and r["metric"].startswith("episodes until stable")}
+    reward_row = next(r for m, r in stable.items() if "reward criterion" in m)
+    success_row = next(r for m, r in stable.items() if "success criterion" in m)
+    assert reward_row["paper"] == 160 and success_row["paper"] is None, stable
 
 
 def test_evaluate_command_reproduces_a_residual_trials_own_evaluation(tmp_path, capsys):
