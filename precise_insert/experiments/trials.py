@@ -489,7 +489,8 @@ def evaluate_residual_folder(folder: str | Path, *, episodes: int) -> dict:
     result = evaluate_policy(run.env, run.learner, episodes=episodes, seed=int(t["seed"]),
                              config=run.loop, radial_force=run.radial_force)
     run.env.close()
-    result.update(algorithm=f"{t['algorithm']} residual on {t['base']}",
+    label = "without initial policy" if t["base"] == "none" else f"residual on {t['base']}"
+    result.update(algorithm=f"{t['algorithm']} {label}",
                   env_id="precise_insert/Insertion-v0", scenario=t["scenario"],
                   weights=str(weights), obs_shape=list(state["obs_shape"]))
     return result

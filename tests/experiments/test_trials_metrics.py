@@ -218,3 +218,18 @@ def test_action_recorder_counts_loop_random_steps_as_exploration_and_needs_epsil
     assert rec.steps == [(0, True, 2.0)]
     with pytest.raises(TypeError, match="epsilon"):
         ActionRecorder(object())
+
+
+def test_curves_figure_takes_one_band_window_per_panel():
+    from precise_insert.experiments.plots import curves_figure
+
+    panels = [("x", "a", {"c": ([1, 2, 3], [1.0, 2.0, 3.0])}),
+              ("x", "b", {"c": ([1, 2, 3], [0.5, np.nan, 0.25])})]
+    fig = curves_figure(panels, title="t", band_window=[2, 0])
+    banded, raw = fig.axes
+    np.testing.assert_allclose(banded.lines[0].get_ydata(), [1.0, 1.5, 2.5],
+                               err_msg="panel 1: trailing mean of 2")
+    np.testing.assert_allclose(raw.lines[0].get_ydata(), [0.5, np.nan, 0.25],
+                               err_msg="panel 2: raw values")
+    with pytest.raises(ValueError, match="band_window"):
+        curves_figure(panels, title="t", band_window=[2])
