@@ -137,8 +137,8 @@ def _figures(out_dir: Path, seeds: list[int]) -> list[str]:
          ("env step", "action correctness rate", rates),
          ("episode", "peak radial force (N)",
           {k: (range(1, v["return"].size + 1), v["max_radial_force"]) for k, v in runs.items()})],
-        title="s000 Fig. 7: (a) reward, mean and 90 % band over 10 episodes; (b) running share "
-              "of greedy actions with reward > 0; (c) radial force, mean and band over 10",
+        title="s000 Fig. 7: (a) reward and (c) peak radial force, mean and 90 % band over 10 "
+              "episodes;\n(b) running share of greedy (non-exploratory) actions with reward > 0",
         band_window=[10, 0, 10])
     return [save_figure(fig6, out_dir / "fig6_score.png"),
             save_figure(fig7, out_dir / "fig7_reward_force.png")]
