@@ -437,7 +437,8 @@ def train_residual(
     run.env.close()
     return {"steps": counters.steps, "episodes": counters.episodes,
             "updates": counters.updates, "episodes_until_stable": episodes_until_stable(success),
-            "episodes_until_reward_stable": episodes_until_reward_stable(returns),
+            "episodes_until_reward_stable": (episodes_until_reward_stable(returns)
+                                             if np.all(np.isfinite(returns)) else None),
             "returns": returns, "eval": _write_eval(out_dir, "final", evals)}
 
 
