@@ -38,9 +38,12 @@ PAPER_STEPS_B = {"modulated": 30.0, "fixed_step": 36.0, "classic": 65.0}  # Tabl
 PAPER_DEMOS, PAPER_PRETRAIN, PAPER_TRIALS = 16, 8000, 50
 
 BUDGET = {
-    True: dict(demos=2, pretrain=50, steps=10, eval_episodes=2, max_steps=30, variants={}),
+    True: dict(demos=2, pretrain=50, steps=10, eval_episodes=2, max_steps=30, variants={},
+               e_threshold=0),
+    # E_threshold scaled with the episode budget: the paper's 20 of E_m = 200 episodes;
+    # 400 steps here are a few tens of episodes
     False: dict(demos=8, pretrain=2000, steps=400, eval_episodes=10, max_steps=40,
-                variants=VARIANTS),
+                variants=VARIANTS, e_threshold=2),
 }
 FN = "precise_insert.experiments.trials:"
 
@@ -49,7 +52,8 @@ def _trials(seeds: list[int], b: dict, demos: str) -> list[Trial]:
     common = dict(overrides=FAST, max_steps=b["max_steps"])
     out = []
     for s in seeds:
-        dq = dict(common, demos=demos, steps=b["steps"], eval_episodes=b["eval_episodes"])
+        dq = dict(common, demos=demos, steps=b["steps"], eval_episodes=b["eval_episodes"],
+                  e_threshold=b["e_threshold"])
         out.append(Trial(f"dqfd_pretrained/seed{s}", FN + "train_dqfd", s,
                          dict(dq, pretrain_updates=b["pretrain"], variants=b["variants"])))
         out.append(Trial(f"dqfd_no_pretraining/seed{s}", FN + "train_dqfd", s,

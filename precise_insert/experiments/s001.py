@@ -55,6 +55,9 @@ BUDGET = {
     False: dict(demos=4, steps=400, eval_episodes=10, max_steps=50, seeds=3, triode=True),
 }
 LOOP = {"learning_starts": 32, "batch_size": 32}
+# seed 001's hierarchical reward (r1 = 1 - k/k_max, fuzzy r2): it also gives NAF's adaptive
+# exploration its r^in (learning/naf_exploration.py)
+REWARD = "hierarchical"
 FN = "precise_insert.experiments.trials:"
 
 
@@ -73,7 +76,8 @@ def _trials(seeds: list[int], b: dict, demos: dict[str, str]) -> list[Trial]:
                     continue  # the triode runs once: it is the slowest task
                 out.append(Trial(f"{task}/{kind}/seed{s}", FN + "train_residual", s,
                                  dict(common, algorithm=algorithm, base=base, steps=b["steps"],
-                                      eval_episodes=b["eval_episodes"], loop=LOOP)))
+                                      eval_episodes=b["eval_episodes"], loop=LOOP,
+                                      reward=REWARD)))
     return out
 
 

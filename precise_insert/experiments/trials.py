@@ -188,7 +188,7 @@ def eval_classic_discrete(
 def train_dqfd(
     *, out_dir: Path, seed: int, demos: str, overrides: list[str], steps: int,
     pretrain_updates: int, max_steps: int, eval_episodes: int, learner: dict | None = None,
-    variants: dict[str, list[str]] | None = None,
+    variants: dict[str, list[str]] | None = None, e_threshold: int | None = None,
 ) -> dict:
     """Train DQfD (seed 000) on micro_peg, then evaluate with and without K = e^r.
 
@@ -204,6 +204,9 @@ def train_dqfd(
         eval_episodes: evaluation episodes per setting.
         learner: DQfDConfig overrides.
         variants: name → extra overrides, evaluated with K = e^r.
+        e_threshold: finished episodes before the first interaction update
+            (seed 000's E_threshold, ``LoopConfig.learning_starts_episodes``);
+            None = the DQfD run's default (20, the paper's).
 
     Every training step's exploration flag and reward go to ``actions.csv``
     (:mod:`precise_insert.experiments.action_log`, seed 000 Fig. 7(b)).
@@ -219,7 +222,10 @@ def train_dqfd(
 
     spec = RunSpec(algorithm="dqfd", scenario="micro_peg", overrides=list(overrides), seed=seed,
                    demos=demos if pretrain_updates else "", max_episode_steps=max_steps,
-                   loop={"pretrain_updates": pretrain_updates}, learner=dict(learner or {}))
+                   loop={"pretrain_updates": pretrain_updates,
+                         **({} if e_threshold is None else
+                            {"learning_starts_episodes": e_threshold})},
+                   learner=dict(learner or {}))
     out_dir = Path(out_dir)
     write_spec(spec, out_dir)
     run = build_run(spec)
