@@ -38,6 +38,7 @@ _DEFAULT_SCENARIO = {"dqfd": "micro_peg", "naf": "pin_header", "td3": "",
                      "td3-recurrent": "frame_insert", "ddpg": "shaft_bearing",
                      "qg-ddpg": "shaft_bearing"}
 _SEED004 = ("ddpg", "qg-ddpg")
+SEED004_FORCE_LIMIT = 100.0  # N, the seed-004 env's force termination (see _make_env)
 
 
 @dataclass
@@ -139,7 +140,11 @@ def read_spec(out_dir: str | Path) -> RunSpec:
 
 def _make_env(spec: RunSpec, gmr):
     if spec.env_id in (INSERTION_ID, DISCRETE_ID):
-        from precise_insert.configs.envs import DiscreteEnvConfig, InsertionEnvConfig
+        from precise_insert.configs.envs import (
+            DiscreteEnvConfig,
+            InsertionEnvConfig,
+            TerminationConfig,
+        )
         from precise_insert.envs import make_env
 
         extra = {"max_episode_steps": spec.max_episode_steps} if spec.max_episode_steps else {}
@@ -153,8 +158,11 @@ def _make_env(spec: RunSpec, gmr):
             return make_env(INSERTION_ID, InsertionEnvConfig(base_policy="gmr", **common),
                             gmr_policy=gmr)
         if spec.algorithm in _SEED004:  # seed 004: hybrid base, ±3 N·m, sparse −1/0
+            # the paper has no force termination; at our default 50 N one-step peaks of
+            # ~53 N cut near-insertions of the ±3 N·m random baseline (1 of 4 probed)
             return make_env(INSERTION_ID, InsertionEnvConfig(
-                base_policy="hybrid", success_reward=0.0, step_reward=-1.0, **common))
+                base_policy="hybrid", success_reward=0.0, step_reward=-1.0,
+                termination=TerminationConfig(force_limit=SEED004_FORCE_LIMIT), **common))
         if spec.algorithm == "td3-recurrent":  # seed 002: blend, 15 Hz, 100 steps, σ = 15 mm
             return make_env(INSERTION_ID, InsertionEnvConfig(base_policy="blend", **common))
         return make_env(INSERTION_ID, InsertionEnvConfig(**common))

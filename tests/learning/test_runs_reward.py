@@ -11,6 +11,8 @@ def test_dense_pose_reward_reaches_the_env_and_sets_the_qgraph_dense_mode():
     run = build_run(spec)
     assert run.env.unwrapped.config.reward == "pose", "the env kept its default reward"
     assert run.learner.cfg.dense, "the learner did not get dense=True"
+    limit = run.env.unwrapped.config.termination.force_limit
+    assert limit == 100.0, f"seed 004 env: force termination 100 N expected, got {limit}"
 
 
 @pytest.mark.parametrize(
