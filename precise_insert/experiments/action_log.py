@@ -74,10 +74,10 @@ class ActionRecorder:
             raise AttributeError(name)
         return getattr(self._inner, name)
 
-    def start_episode(self) -> None:
+    def start_episode(self, info: dict | None = None) -> None:
         self._episode += 1
         self._pending = None
-        self._inner.start_episode()
+        self._inner.start_episode(info)
 
     def act(self, obs, *, explore, step, rng):
         if explore:

@@ -233,3 +233,14 @@ def test_curves_figure_takes_one_band_window_per_panel():
                                err_msg="panel 2: raw values")
     with pytest.raises(ValueError, match="band_window"):
         curves_figure(panels, title="t", band_window=[2])
+
+
+def test_action_recorder_forwards_the_reset_info_as_the_core_loop_calls_it():
+    from precise_insert.experiments.action_log import ActionRecorder
+
+    inner = _dqfd(0.0)
+    seen = []
+    inner.start_episode = seen.append  # the loop calls learner.start_episode(reset_info)
+    rec = ActionRecorder(inner)
+    rec.start_episode({"f_radial": 0.25})
+    assert seen == [{"f_radial": 0.25}], f"reset info not forwarded to the learner: {seen}"
