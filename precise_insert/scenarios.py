@@ -218,6 +218,8 @@ def _validate_hole(hole: HoleGeometry, peg: PegGeometry) -> None:
     if hole.style not in HOLE_STYLES:
         raise ValueError(f"hole.style must be one of {HOLE_STYLES}, got {hole.style!r}")
     _finite("hole.clearance", hole.clearance)
+    if not isinstance(hole.top_face_rings, bool):
+        raise TypeError(f"hole.top_face_rings must be a bool, got {hole.top_face_rings!r}")
     if hole.clearance <= 0 and not hole.interference:
         raise ValueError(
             f"hole.clearance must be > 0 unless hole.interference is true, got {hole.clearance!r} m"

@@ -131,3 +131,13 @@ def test_pose_error_sampling_is_seeded_and_bounded():
 def test_default_scenario_is_valid():
     scenario = Scenario()
     assert scenario.validate() is scenario, "validate() must return the scenario itself"
+
+
+def test_top_face_rings_override_and_type():
+    base = make_scenario("peg_skill")
+    assert base.hole.top_face_rings is False, "rings must stay opt-in (trajectories differ)"
+    ringed = apply_overrides(base, ["hole.top_face_rings=true"])
+    assert ringed.hole.top_face_rings is True and base.hole.top_face_rings is False
+    base.hole.top_face_rings = 1
+    with pytest.raises(TypeError, match=r"hole\.top_face_rings.*1"):
+        base.validate()

@@ -52,6 +52,16 @@ class HoleGeometry:
         num_sides: facets of a round hole's wall (polygon inscribed radius =
             hole radius, so the facets never narrow the hole).
         interference: permit clearance <= 0 (press fit), only when asked.
+        top_face_rings: split the top face of a single-mesh hole (the n-gon
+            ring between the chamfer and the outer edge) into rings of
+            near-equilateral triangles instead of 2n slivers that run from the
+            bore to the outer edge. Same surface, finer triangulation, so
+            fewer far triangles are contact candidates of a peg resting on a
+            wide plate: Skill-v0 (peg_skill, 0.1 m plate) ran 1.10× more slide
+            executions per CPU second, same skill outcomes, end poses within
+            ~20 µm (``BENCHMARKS_speed2_draft.md``). Off by default: the
+            contact polygons differ, so trajectories are not bitwise equal.
+            No effect on pin rows (convex pieces).
     """
 
     style: str = "plate"
@@ -61,6 +71,7 @@ class HoleGeometry:
     outer_half_width: float = 5e-3
     num_sides: int = 64
     interference: bool = False
+    top_face_rings: bool = False
 
 
 @dataclass

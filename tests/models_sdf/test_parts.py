@@ -190,6 +190,7 @@ CHANGES = {
         "outer_half_width": 7e-3,
         "num_sides": 32,
         "interference": True,
+        "top_face_rings": True,
     },
 }
 
@@ -317,3 +318,39 @@ def test_body_material_has_no_gaps(name, cache_dir):
         d = _signed_distance(plant, scene_graph, diagram, context, p, hole)
         assert d <= 0.0, f"{name}: point {p} in the body is {d} m outside all geometry"
         checked += 1
+
+
+def test_top_face_rings_keep_the_surface_and_shape_the_triangles():
+    """Rings re-triangulate the plate's top face only: same closed solid (volume,
+    centroid), every new vertex on the top plane z = 0, and the top triangles' long
+    edge at most ~2.5× their short one (the slivers it replaces are ~8×)."""
+    from precise_insert.models_sdf.parts import meshes
+    from precise_insert.models_sdf.parts.hole import HoleLayout, lathe_mesh
+
+    scenario = make_scenario("peg_skill")
+    scenario.hole.outer_half_width = 0.1
+    layout = HoleLayout(scenario.peg, scenario.hole)
+    V0, F0 = lathe_mesh(layout, scenario.hole)
+    ringed = dataclasses.replace(scenario.hole, top_face_rings=True)
+    V1, F1 = lathe_mesh(layout, ringed)
+    vol0, c0 = meshes.mass_properties(V0, F0)[:2]
+    vol1, c1 = meshes.mass_properties(V1, F1)[:2]
+    assert vol1 == pytest.approx(vol0, rel=1e-12), f"volume changed: {vol0!r} -> {vol1!r} m³"
+    assert np.allclose(c1, c0, atol=1e-12), f"centroid changed: {c0!r} -> {c1!r}"
+    assert len(F1) > len(F0), "no rings were added"
+    new = V1[len(V0) :]
+    assert np.abs(new[:, 2]).max() == 0.0, "a ring vertex left the top plane"
+
+    def worst_aspect(V, F):
+        top = F[np.all(np.abs(V[F][:, :, 2]) == 0.0, axis=1)]
+        edges = np.linalg.norm(V[top] - V[np.roll(top, 1, axis=1)], axis=2)
+        return float((edges.max(axis=1) / edges.min(axis=1)).max())
+
+    assert worst_aspect(V1, F1) < 2.5, f"ring triangles too thin: {worst_aspect(V1, F1):.2f}"
+    assert worst_aspect(V0, F0) > 5.0, "the test no longer sees the slivers it replaces"
+    with pytest.raises(TypeError, match=r"hole\.top_face_rings.*'yes'"):
+        write_hole(
+            peg=scenario.peg,
+            contact=scenario.contact,
+            hole=dataclasses.replace(scenario.hole, top_face_rings="yes"),
+        )

@@ -150,11 +150,17 @@ def _filler_boxes(layout: HoleLayout, hole: HoleGeometry) -> list[tuple[tuple, t
 def lathe_mesh(layout: HoleLayout, hole: HoleGeometry) -> tuple[np.ndarray, np.ndarray]:
     """One closed surface: the n-gon bore with its chamfer in an n-gon body of
     inscribed radius ``hole.outer_half_width`` (n = 4: a square hole in a square
-    plate), as (V m (k, 3), F (m, 3) outward triangles)."""
+    plate), as (V m (k, 3), F (m, 3) outward triangles).
+
+    With ``hole.top_face_rings`` the top face gets intermediate profile points
+    at radii growing by 1 + 2π/n (:func:`top_face_radii`), so its triangles are
+    about as long as they are wide; the surface is the same plane."""
     n, beta = layout.sides, layout.half_angle
     R, ch, d, W = layout.inscribed, hole.chamfer, hole.depth, hole.outer_half_width
     profile = [(W, 0.0), (W, -d), (R, -d)]
     profile += [(R, -ch), (R + ch, 0.0)] if ch > 0 else [(R, 0.0)]
+    if hole.top_face_rings:
+        profile += [(r, 0.0) for r in top_face_radii(profile[-1][0], W, n)]
     angles = layout.normals + beta
     scale = 1.0 / math.cos(beta)
     V = np.array(
@@ -174,6 +180,20 @@ def lathe_mesh(layout: HoleLayout, hole: HoleGeometry) -> tuple[np.ndarray, np.n
     if meshes.mass_properties(V, F)[0] < 0:
         F = F[:, ::-1]
     return V, F
+
+
+def top_face_radii(inner: float, outer: float, sides: int) -> list[float]:
+    """Inscribed radii strictly between ``inner`` and ``outer`` (m), growing by 1 + 2π/n.
+
+    A ring of n sides at inscribed radius r has edges ≈ 2πr/n long, so this
+    radial spacing keeps the top face's triangles near equilateral.
+    """
+    growth = 1.0 + 2.0 * math.pi / sides
+    radii, r = [], inner * growth
+    while r * growth < outer:
+        radii.append(r)
+        r *= growth
+    return radii
 
 
 def _single_mesh_items(layout, hole, props, files) -> list[str]:

@@ -63,6 +63,8 @@ def check_hole(hole: HoleGeometry, peg: PegGeometry) -> None:
         raise ValueError(f"hole.style must be one of {HOLE_STYLES}, got {hole.style!r}")
     if not isinstance(hole.interference, bool):
         raise TypeError(f"hole.interference must be a bool, got {hole.interference!r}")
+    if not isinstance(hole.top_face_rings, bool):
+        raise TypeError(f"hole.top_face_rings must be a bool, got {hole.top_face_rings!r}")
     clearance = _number("hole.clearance", hole.clearance)
     if clearance <= 0 and not hole.interference:
         raise ValueError(
