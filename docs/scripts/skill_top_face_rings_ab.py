@@ -2,7 +2,7 @@
 
 CPU time (time.process_time) of each env.step (one slide skill) only; resets excluded.
 Same seeds and actions for both variants, alternating A/B order per repeat.
-Usage: PYTHONPATH=. python BENCHMARKS_speed2_ab.py [repeats]
+Usage: PYTHONPATH=. python docs/scripts/skill_top_face_rings_ab.py [repeats]
 """
 
 import json
