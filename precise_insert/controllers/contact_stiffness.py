@@ -79,11 +79,18 @@ def operating_force(scenario) -> float:
     return STAGE_OPERATING_FORCE
 
 
+# fields added after identifications were stored: left out of the key while at these values
+_OPT_IN_DEFAULTS = {("hole", "top_face_rings"): False}
+
+
 def scenario_key(scenario) -> str:
     """Hash of peg, hole, contact, robot, time step and operating force."""
     fields = {
         k: dataclasses.asdict(getattr(scenario, k)) for k in ("peg", "hole", "contact", "robot")
     }
+    for (group, name), default in _OPT_IN_DEFAULTS.items():
+        if fields[group].get(name) == default:  # off = the geometry the stored keys were made on
+            del fields[group][name]
     fields["time_step"] = scenario.time_step
     fields["operating_force"] = operating_force(scenario)
     text = json.dumps(fields, sort_keys=True, default=float)

@@ -65,6 +65,9 @@ def test_key_follows_the_contact_and_the_stage_force_follows_the_strategy():
     t.controller.impedance.nullspace_damping += 1.0
     assert cs.scenario_key(s) == cs.scenario_key(t), "gains do not change the contact"
     assert cs.STAGE_OPERATING_FORCE == StageStrategyGains().push_force
+    t = copy.deepcopy(s)
+    t.hole.top_face_rings = True
+    assert cs.scenario_key(s) != cs.scenario_key(t), "a re-triangulated top face is new contact"
 
 
 @pytest.mark.slow
