@@ -18,6 +18,7 @@ from pathlib import Path
 
 import numpy as np
 
+from precise_insert import checks
 from precise_insert.atomic import write_text_atomically
 
 __all__ = [
@@ -304,16 +305,23 @@ def episodes_until_stable(success: list[int], *, window: int = 10, rate: float =
         episode k (1-based) has a success rate >= ``rate``; None when the run
         never got there (fewer than W episodes, or the last window is below).
     """
-    if window < 1:
-        raise ValueError(f"window must be >= 1, got {window!r}")
+    checks.int_at_least("window", window, 1)
     s = np.asarray(success, dtype=float)
     if s.size < window:
         return None
     counts = np.convolve(s, np.ones(window), mode="valid")  # window ending at episode i+W
-    below = np.flatnonzero(counts < rate * window - 1e-9)
-    if below.size and below[-1] == counts.size - 1:
+    return _stable_from(counts < rate * window - 1e-9, window)
+
+
+def _stable_from(bad: np.ndarray, window: int) -> int | None:
+    """1-based episode after the last bad trailing window (window j ends at episode j + W).
+
+    None when the last window is bad; W when none is.
+    """
+    bad_at = np.flatnonzero(bad)
+    if bad_at.size and bad_at[-1] == bad.size - 1:
         return None
-    first = 0 if not below.size else below[-1] + 1
+    first = 0 if not bad_at.size else bad_at[-1] + 1
     return int(first + window)
 
 
@@ -338,21 +346,13 @@ def episodes_until_reward_stable(returns: list[float], *, window: int = 10,
         k (1-based episode count, >= W), or None when the run never gets
         there (fewer than W episodes, or the last window varies by >= tolerance).
     """
-    if isinstance(window, bool) or not isinstance(window, int) or window < 1:
-        raise ValueError(f"window must be an integer >= 1, got {window!r}")
-    if not tolerance > 0:
-        raise ValueError(f"tolerance must be > 0, got {tolerance!r}")
-    r = np.asarray(returns, dtype=float)
-    if not np.all(np.isfinite(r)):
-        raise ValueError(f"returns must be finite, got {returns!r}")
+    checks.int_at_least("window", window, 1)
+    checks.positive("tolerance", tolerance)
+    r = checks.finite_array("returns", returns)
     if r.size < window:
         return None
     windows = np.lib.stride_tricks.sliding_window_view(r, window)
-    unstable = np.flatnonzero(windows.max(axis=1) - windows.min(axis=1) >= tolerance)
-    if unstable.size and unstable[-1] == windows.shape[0] - 1:
-        return None
-    first = 0 if not unstable.size else unstable[-1] + 1
-    return int(first + window)
+    return _stable_from(windows.max(axis=1) - windows.min(axis=1) >= tolerance, window)
 
 
 def _residual_run(algorithm: str, base: str, *, seed: int, demos: str, scenario: str,
