@@ -12,7 +12,6 @@ none). The scenario options are not used: each experiment fixes its tasks.
 
 import argparse
 import importlib
-import importlib.util
 import time
 from pathlib import Path
 
@@ -44,8 +43,6 @@ def run(args: argparse.Namespace, scenario) -> dict:
     if out.exists() and not out.is_dir():
         raise ValueError(f"--out {args.out!r} exists and is not a directory")
     out.mkdir(parents=True, exist_ok=True)
-    if importlib.util.find_spec(EXPERIMENTS[args.name]) is None:
-        raise ValueError(f"experiment {args.name!r} is not built yet in this version")
     module = importlib.import_module(EXPERIMENTS[args.name])
     start = time.perf_counter()
     report = module.run(

@@ -74,16 +74,3 @@ def test_ray_backend_gives_the_local_results(tmp_path):
     local = run_sweep(_trials(), out_dir=tmp_path / "local", workers=2)
     ray_results = run_sweep(_trials(), out_dir=tmp_path / "ray", backend="ray", workers=2)
     assert ray_results == local, f"ray {ray_results} vs local {local}"
-
-
-def test_experiment_command_names_an_experiment_that_is_not_built(tmp_path, capsys):
-    import importlib.util
-
-    from precise_insert.cli import main
-    from precise_insert.experiments import EXPERIMENTS
-
-    missing = [n for n, m in EXPERIMENTS.items() if importlib.util.find_spec(m) is None]
-    if not missing:
-        pytest.skip("every experiment is built")
-    assert main(["experiment", missing[0], "--out", str(tmp_path / "x")]) == 2
-    assert f"experiment {missing[0]!r} is not built yet" in capsys.readouterr().err
