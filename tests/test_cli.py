@@ -120,6 +120,7 @@ def _one_line_exit(args, code, needle, capsys):
         (["bench", "env", "--steps", "0"], "--steps"),
         (["bench", "env", "--variants", "bogus"], "bogus"),
         (["bench", "env", "--scenario", "micro_peg"], "do not apply"),
+        (["bench", "env", "--vector-envs", "1"], "--vector-envs"),
         (["bench", "controllers", "--set", "seed=2"], "do not apply"),
         (["bench", "gmr_policy", "--episodes", "0"], "--episodes"),
         (["bench", "gmr_policy", "--scenario", "frame_insert"], "'stage'"),

@@ -5,9 +5,13 @@ does not apply): steps per second of one env in this process (one core) at
 its default policy rate, zero actions (action 0 for the discrete env),
 resetting at episode ends and counting reset time. The GMR variant uses a
 synthetic one-component linear GMR policy (a stand-in for a fitted one; its
-cost per call is the same). Then the AsyncVectorEnv speed-up with 2 workers
-on the default InsertionEnv, side by side in the same run: (2·N steps /
-t_vector) / (N steps / t_single).
+cost per call is the same). Then the AsyncVectorEnv speed-up on the
+default InsertionEnv, side by side in the same run: (n·N steps / t_vector) /
+(N steps / t_single) for each ``--vector-envs`` n (default 2 and 4). With
+n = 2 on a 2-core machine each core runs one env in lockstep, so a vector
+step waits for the slower episode (one in contact, one not); with more envs
+than cores the OS hands a core that finished early another env's step, so
+the imbalance averages out (the issue-14 option "more envs than workers").
 
 ``--baseline-defaults`` times every env twice, one after the other in this
 process: "before" with the pre-issue-14 defaults (the env config's
@@ -15,7 +19,7 @@ process: "before" with the pre-issue-14 defaults (the env config's
 and "after" with today's; rows carry ``"defaults": "before" | "after"``.
 
 JSON: ``{"envs": [{"id", "scenario", "policy_hz", "steps_per_s", ...}, ...],
-"vector_speedup_2": float}``.
+"vector_speedup_2": float, "vector_speedups": {"2": float, "4": float, ...}}``.
 """
 
 import argparse
@@ -34,6 +38,13 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         "--variants", nargs="*", choices=_VARIANTS, help="envs to time (default: all)"
     )
     parser.add_argument("--vector-steps", type=int, default=60, help="steps per worker")
+    parser.add_argument(
+        "--vector-envs",
+        type=int,
+        nargs="+",
+        default=[2, 4],
+        help="AsyncVectorEnv sizes to time (each >= 2; default 2 4)",
+    )
     parser.add_argument(
         "--baseline-defaults",
         action="store_true",
@@ -87,7 +98,8 @@ def _time_env(env, steps: int) -> tuple[float, dict]:
     return steps / (time.perf_counter() - start), reasons
 
 
-def _vector_speedup(steps: int, overrides: list[str] | None = None) -> dict:
+def _vector_speedup(steps: int, overrides: list[str] | None = None, n_envs: int = 2) -> dict:
+    """Aggregate steps/s of an AsyncVectorEnv of ``n_envs`` over one env's, same run."""
     import gymnasium as gym
 
     from precise_insert.configs.envs import InsertionEnvConfig
@@ -95,18 +107,23 @@ def _vector_speedup(steps: int, overrides: list[str] | None = None) -> dict:
 
     config = InsertionEnvConfig(scenario_overrides=list(overrides or []))
     factory = env_factory(ENV_IDS[0], config)
-    single, _ = _time_env(factory(), steps)
-    vec = gym.vector.AsyncVectorEnv([factory, factory])
+    single_env = factory()
     try:
-        vec.reset(seed=[0, 1])
-        action = np.zeros((2, 3), np.float32)
+        single, _ = _time_env(single_env, steps)
+    finally:
+        single_env.close()
+    vec = gym.vector.AsyncVectorEnv([factory] * n_envs)
+    try:
+        vec.reset(seed=list(range(n_envs)))
+        action = np.zeros((n_envs, *vec.single_action_space.shape), np.float32)
         start = time.perf_counter()
         for _ in range(steps):
             vec.step(action)
-        vector = 2 * steps / (time.perf_counter() - start)
+        vector = n_envs * steps / (time.perf_counter() - start)
     finally:
         vec.close()
-    return {"single_steps_per_s": single, "vector_steps_per_s": vector, "speedup": vector / single}
+    return {"n_envs": n_envs, "single_steps_per_s": single, "vector_steps_per_s": vector,
+            "speedup": vector / single}
 
 
 def run(args: argparse.Namespace, scenario) -> dict:
@@ -121,6 +138,12 @@ def run(args: argparse.Namespace, scenario) -> dict:
             f"--steps, --skill-steps and --vector-steps must be >= 1, got "
             f"{args.steps}, {args.skill_steps}, {args.vector_steps}"
         )
+    sizes = list(getattr(args, "vector_envs", None) or [2])
+    bad = [n for n in sizes if isinstance(n, bool) or not isinstance(n, int) or n < 2]
+    if bad:
+        raise ValueError(f"--vector-envs must be integers >= 2, got {bad[0]!r}")
+    if 2 not in sizes:  # vector_speedup_2 is the issue's figure: always measured
+        sizes.insert(0, 2)
     from precise_insert.benchmarks.sim import BASELINE_OVERRIDES
 
     settings = [("after", [])]
@@ -133,13 +156,14 @@ def run(args: argparse.Namespace, scenario) -> dict:
             rows[-1]["defaults"] = label
     result: dict = {}
     for label, overrides in settings:
-        vector = _vector_speedup(args.vector_steps, overrides)
-        result[label] = vector
+        result[label] = {n: _vector_speedup(args.vector_steps, overrides, n) for n in sizes}
+    after = result["after"]
     return {
         "envs": rows,
-        "vector_speedup_2": result["after"]["speedup"],
-        "vector": result["after"],
-        **({"vector_before": result["before"]} if "before" in result else {}),
+        "vector_speedup_2": after[2]["speedup"],
+        "vector": after[2],
+        "vector_speedups": {str(n): v["speedup"] for n, v in after.items()},
+        **({"vector_before": result["before"][2]} if "before" in result else {}),
     }
 
 
@@ -181,5 +205,6 @@ def format_human(result: dict) -> str:
     if "vector_before" in result:
         before = result["vector_before"]["speedup"]
         lines.append(f"AsyncVectorEnv speed-up with 2 workers, before: {before:.2f}x")
-    lines.append(f"AsyncVectorEnv speed-up with 2 workers: {result['vector_speedup_2']:.2f}x")
+    for n, speedup in result.get("vector_speedups", {"2": result["vector_speedup_2"]}).items():
+        lines.append(f"AsyncVectorEnv speed-up with {n} envs: {speedup:.2f}x")
     return "\n".join(lines)
