@@ -209,6 +209,11 @@ class OffPolicyLearner(abc.ABC):
         """Non-module state (JSON-able) a checkpoint keeps."""
         return {}
 
+    def log_values(self) -> dict[str, float]:
+        """Scalars of the learner's own state written with each episode's progress row
+        (``learner_value_names`` / ``learner_values``), e.g. NAF's exploration δ, σ."""
+        return {}
+
     def load_extra_state(self, state: dict[str, Any]) -> None:  # noqa: B027
         """Restore :meth:`extra_state`."""
 
@@ -508,6 +513,7 @@ class OffPolicyTrainer:
             "eval_return": c.last_eval.get("mean_return", float("nan")),
             "eval_success_rate": c.last_eval.get("success_rate", float("nan")),
             "losses": self._flush_losses(),
+            "learner_values": self.learner.log_values(),
             "wall_s": now - self._t0,
             "updates_per_s": (c.updates - self._updates_t0) / max(now - self._t0, 1e-9),
         }

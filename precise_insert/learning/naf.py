@@ -172,6 +172,10 @@ class NAF(OffPolicyLearner):
         if self.baseline_reward is not None:
             self.exploration.update(reward - float(self.baseline_reward(action, reward, info)))
 
+    def log_values(self) -> dict[str, float]:
+        """δ and σ of the exploration noise (eqs 27–28) at the episode's end."""
+        return {"delta": self.exploration.delta, "sigma": self.exploration.sigma}
+
     def update(self, batch: Batch) -> UpdateResult:
         with torch.no_grad():
             _, v_next, _ = self.net_target.heads(batch.nstep_next_obs)

@@ -36,6 +36,8 @@ COLUMNS = (
     "eval_success_rate",
     "loss_names",
     "losses",
+    "learner_value_names",
+    "learner_values",
     "wall_s",
     "updates_per_s",
 )
@@ -73,7 +75,7 @@ class ProgressLog:
         writer = csv.writer(buf, lineterminator="\n")
         writer.writerow(COLUMNS)
         for row in rows:
-            writer.writerow([row[c] for c in COLUMNS])
+            writer.writerow([row.get(c, "") for c in COLUMNS])  # older files lack new columns
         write_text_atomically(self.path, buf.getvalue())
         self.rows = len(rows)
         self._file = open(self.path, "a", newline="")  # noqa: SIM115 - closed in close()
@@ -93,11 +95,14 @@ class ProgressLog:
             self._bar = tqdm(total=progress_bar_total, initial=initial_steps, unit="step")
 
     def write(self, row: dict) -> None:
-        """Append one row (keys of :data:`COLUMNS`; ``losses`` a name → float dict)."""
-        losses = row.get("losses", {})
+        """Append one row (keys of :data:`COLUMNS`; ``losses`` and ``learner_values``
+        name → float dicts, written as ``;``-joined names and values)."""
         values = dict(row)
-        values["loss_names"] = ";".join(losses)
-        values["losses"] = ";".join(_fmt(float(v)) for v in losses.values())
+        for names, key in (("loss_names", "losses"), ("learner_value_names", "learner_values")):
+            pairs = row.get(key, {})
+            values[names] = ";".join(pairs)
+            values[key] = ";".join(_fmt(float(v)) for v in pairs.values())
+        losses = row.get("losses", {})
         self._csv.writerow([_fmt(values.get(c, float("nan"))) for c in COLUMNS])
         self._file.flush()
         self.rows += 1
@@ -109,6 +114,8 @@ class ProgressLog:
                     self._tb.add_scalar(f"rollout/{key}", v, step)
             for name, v in losses.items():
                 self._tb.add_scalar(f"train/{name}", float(v), step)
+            for name, v in row.get("learner_values", {}).items():
+                self._tb.add_scalar(f"learner/{name}", float(v), step)
         if self._bar is not None:
             self._bar.set_postfix(ret=f"{row['return']:.3g}", success=f"{row['success_rate']:.2f}")
 

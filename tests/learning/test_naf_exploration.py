@@ -203,3 +203,31 @@ def test_wired_naf_run_on_pin_header_changes_its_exploration_state(tmp_path):
     assert len({s[3] for s in seen}) > 5, "σ did not change from step to step"
     print("Δr:", np.round(dr, 3), "δ:", round(ex.delta, 4), "σ:", round(ex.sigma, 4))
     run.env.close()
+
+
+def test_progress_rows_log_delta_and_sigma_at_each_episode_end(tmp_path):
+    """A constant Δr = +0.5 per step: after n steps δ = −n·κ·tanh(0.5) (within its bound) and
+    σ = σ0·(1 − ξ·tanh(0.25))^n; each progress row must carry the values at its episode's end."""
+    import gymnasium as gym
+    import torch
+
+    from precise_insert.learning.core import LoopConfig, OffPolicyTrainer, seed_everything
+    from precise_insert.learning.progress import read_progress
+    from precise_insert.learning.replay import ReplayBuffer
+
+    torch.set_num_threads(1)
+    seeds = seed_everything(0)
+    env = gym.wrappers.RescaleAction(gym.make("Pendulum-v1", max_episode_steps=3),
+                                      np.float32(-1.0), np.float32(1.0))
+    cfg = NAFConfig(hidden=(8, 8), sigma0=0.3, kappa=0.1, xi=0.5, delta_max=10.0)
+    naf = NAF(3, 1, cfg, baseline_reward=lambda action, reward, info: reward - 0.5)
+    buf = ReplayBuffer(100, (3,), (1,), rng=seeds.buffer_rng)
+    loop = LoopConfig(learning_starts=1000, batch_size=4)
+    OffPolicyTrainer(env, naf, buf, loop, seeds=seeds, out_dir=tmp_path).learn(6)
+    rows = read_progress(tmp_path / "progress.csv")
+    assert [r["learner_value_names"] for r in rows] == ["delta;sigma"] * 2, rows
+    for row in rows:
+        n = int(row["steps"])
+        delta, sigma = (float(v) for v in row["learner_values"].split(";"))
+        assert delta == pytest.approx(-n * 0.1 * math.tanh(0.5), rel=1e-12), (n, delta)
+        assert sigma == pytest.approx(0.3 * (1 - 0.5 * math.tanh(0.25)) ** n, rel=1e-12), (n, sigma)
