@@ -345,6 +345,24 @@ class SkillEnvConfig:
             the ideal hole position).
         reward: one of :data:`ENV_REWARDS`; empty = seed 003's distance reward.
         seed: default seed.
+        force_noise_std: σ of the zero-mean Gaussian noise added to each force
+            channel (f_x, f_y, f_z) of every wrench sample the skills and the
+            observation see, N; a fresh draw per sample (``sample_period``);
+            torques untouched. Seed 003 §IV-A: "a randomized component was
+            added to the simulated force values from N(0 N, 0.2² N²)" (0.2).
+            0 = off.
+        joint_noise_std: σ of the zero-mean Gaussian noise added to each
+            joint position the arm controller receives, rad; a fresh draw per
+            sample (``sample_period``), held in between. Seed 003 §III-B: "the
+            joint position signals that the robot controller receives are
+            randomized by adding a component ... N(0 rad, 0.02² rad²)" (the
+            sensor-noise reading; 0.02). 0 = off.
+        joint_offset_std: σ of a per-episode (per reset) Gaussian offset of
+            each joint position the arm controller receives, rad (the
+            "positioning inaccuracies" reading: the controller's forward
+            kinematics puts the tip elsewhere than it is). 0 = off (default:
+            0.02 rad per joint shifts the believed tip by ~19 mm RMS in xy on
+            the arm, more than the ±10 mm hole draw; see the env docstring).
     """
 
     scenario: object = "peg_skill"
@@ -361,6 +379,9 @@ class SkillEnvConfig:
     position_scale: float = 0.02
     reward: str = ""
     seed: int = 0
+    force_noise_std: float = 0.2
+    joint_noise_std: float = 0.02
+    joint_offset_std: float = 0.0
 
     @property
     def action_size(self) -> int:
@@ -392,4 +413,6 @@ class SkillEnvConfig:
             _positive(f"{prefix}.{name}", getattr(self, name))
         _reward(f"{prefix}.reward", self.reward)
         _seed(f"{prefix}.seed", self.seed)
+        for name in ("force_noise_std", "joint_noise_std", "joint_offset_std"):
+            _non_negative(f"{prefix}.{name}", getattr(self, name))
         return self

@@ -60,6 +60,12 @@ class SkillObservation:
         F_E_W: (6,) contact spatial force on E at Eo in W, Drake order, N·m / N.
         p_WH: (3,) true hole frame origin (top-face centre) in W, m (monitors only).
         p_WH_ideal: (3,) ideal (nominal) hole position in W, m (skills' input).
+        X_WE_true: true pose of E, for the success monitors only ("found",
+            push "success": physical outcomes judged against the true hole);
+            None = ``X_WE``. Differs from ``X_WE`` when the robot's measured
+            pose carries a positioning error (Skill-v0's joint noise): the
+            skills' references and directions use ``X_WE``, what the robot
+            believes.
     """
 
     t: float
@@ -67,6 +73,12 @@ class SkillObservation:
     F_E_W: np.ndarray
     p_WH: np.ndarray
     p_WH_ideal: np.ndarray
+    X_WE_true: RigidTransform | None = None
+
+
+def true_pose(obs: SkillObservation) -> RigidTransform:
+    """``obs.X_WE_true``, or ``obs.X_WE`` when the observation has no separate true pose."""
+    return obs.X_WE if obs.X_WE_true is None else obs.X_WE_true
 
 
 def axial_contact_force(obs: SkillObservation) -> float:
@@ -75,8 +87,11 @@ def axial_contact_force(obs: SkillObservation) -> float:
 
 
 def hole_found(obs: SkillObservation, cfg: SkillConfig) -> bool:
-    """Seed 003 transition: within ``found_radius`` in xy and ``found_depth`` deep."""
-    d = obs.X_WE.translation() - obs.p_WH
+    """Seed 003 transition: within ``found_radius`` in xy and ``found_depth`` deep.
+
+    Judged on the true pose (:func:`true_pose`) against the true hole.
+    """
+    d = true_pose(obs).translation() - obs.p_WH
     return bool(np.hypot(d[0], d[1]) <= cfg.found_radius and -d[2] >= cfg.found_depth)
 
 
@@ -245,7 +260,7 @@ class Push(Skill):
         return RigidTransform(self.X_ref0.rotation(), p)
 
     def goal_reached(self, obs):
-        depth = obs.p_WH[2] - obs.X_WE.translation()[2]
+        depth = obs.p_WH[2] - true_pose(obs).translation()[2]
         return "success" if depth >= self.cfg.success_depth else None
 
 

@@ -55,7 +55,39 @@ evaluations on chosen offsets (seed 003 Table I's radius bins).
 
 Info: reset gives ``hole_offset`` (true minus ideal hole position, x, y, m);
 each step gives ``max_radial_force``, the largest planar contact force sample
-of the skill, N (seed 001's figure of merit, logged for every learner).
+of the skill before the force noise below, N (seed 001's figure of merit,
+logged for every learner).
+
+Noise (seed 003's two simulation randomisations, all three σ in the config):
+
+- Force (§IV-A, "a randomized component was added to the simulated force
+  values from N(0 N, 0.2² N²)"): every wrench sample the skills and the
+  observation see gets independent N(0, ``force_noise_std``²) on f_x, f_y,
+  f_z (expressed in W; an isotropic draw has the same law in the sensor
+  frame). It is added here rather than by the F/T sensor model of
+  :mod:`precise_insert.estimation` (``estimation.wrench_source`` "sensed",
+  whose ``force_noise_std`` is also 0.2 N): that chain's 50 Hz Butterworth
+  leaves σ ≈ 0.07 N of it and its ±18 N range would clip the slide's
+  F_z ≤ 20 N. Skill-v0 reads ``F_E_W_true`` by default.
+- Joint positions (§III-B, "the joint position signals that the robot
+  controller receives are randomized by adding a component to them from
+  N(0 rad, 0.02² rad²) to model the positioning inaccuracies and the sensor
+  noise of the robot"): the arm controller's ``robot_state_measured`` input
+  is the plant's state plus an error on q (v untouched), the sum of a
+  per-episode offset N(0, ``joint_offset_std``²) ("positioning
+  inaccuracies") and a per-sample draw N(0, ``joint_noise_std``²) renewed
+  every ``sample_period`` and held in between ("sensor noise"). The robot
+  believes its tip is at the forward kinematics of the noisy q: the skills'
+  references and slide directions and the observation's p_e use that
+  believed pose; the success monitors ("found", push "success"), the reward
+  and the K zone use the true pose. Default reading: the per-sample one at
+  the paper's 0.02 rad, no offset. A per-episode offset of 0.02 rad per
+  joint moves the believed tip by ~19 mm RMS in xy on this arm (σ 12 / 15 mm
+  in x / y), more than the ±10 mm hole draw, which Table I's 100 % success
+  for hole offsets ≤ 2.5 mm rules out as the paper's reading.
+- The draws come from a generator of their own, seeded with the reset seed
+  (``reset(seed=s)``: same seed, same noise), so the hole offset and the
+  start of an episode are the same with and without noise.
 """
 
 import copy
@@ -65,9 +97,11 @@ from collections import deque
 import gymnasium as gym
 import numpy as np
 from pydrake.math import RigidTransform
+from pydrake.systems.primitives import Adder
 
 from precise_insert.configs.envs import SkillEnvConfig
 from precise_insert.controllers import wiring
+from precise_insert.controllers.impedance import add_cartesian_impedance_controller
 from precise_insert.controllers.skills import SkillObservation, SkillSpec, run_skill_sequence
 from precise_insert.envs._core import build_station_sim, load_env_scenario
 from precise_insert.envs.episode import check_action
@@ -89,8 +123,46 @@ _RANGES = (
 )
 
 
+#: Name of the exported input that adds an error to the arm controller's robot state.
+STATE_ERROR_INPUT = "robot_state_error"
+#: Second entry of the noise generator's seed (the first is the reset seed).
+_NOISE_STREAM = 3003
+
+
 class _SimulatorFailure(Exception):
     pass
+
+
+def add_impedance_with_state_error(builder, h, scenario) -> wiring.ControllerWiring:
+    """Cartesian impedance whose ``robot_state_measured`` is the plant's state + an error.
+
+    Like :func:`precise_insert.controllers.wiring.add_impedance`, with an
+    Adder between the station's ``robot_state_measured`` and the controller;
+    the Adder's second input is exported as :data:`STATE_ERROR_INPUT`
+    ([δq; δv], rad and rad/s, robot positions then velocities; zero =
+    the plant's state exactly).
+    """
+    wiring.require_robot(h, "arm", "the impedance controller")
+    ctrl = add_cartesian_impedance_controller(
+        builder=builder,
+        plant=h.plant,
+        frame_E=h.frame_E,
+        gains=scenario.controller.impedance,
+        control_period=scenario.control_period,
+        model_instance=h.robot_instance,
+        q_posture=h.q0,
+    )
+    n = h.plant.num_positions(h.robot_instance) + h.plant.num_velocities(h.robot_instance)
+    adder = builder.AddSystem(Adder(2, n))
+    adder.set_name("robot_state_error_adder")
+    builder.Connect(h.ports["robot_state_measured"], adder.get_input_port(0))
+    builder.Connect(adder.get_output_port(), ctrl.GetInputPort("robot_state_measured"))
+    builder.Connect(ctrl.GetOutputPort("arm_torque_commanded"), h.ports["arm_torque_commanded"])
+    inputs = {
+        "X_WE_desired": ctrl.GetInputPort("X_WE_desired"),
+        STATE_ERROR_INPUT: adder.get_input_port(1),
+    }
+    return wiring.ControllerWiring(ctrl, inputs)
 
 
 def start_position(config: SkillEnvConfig, unit_draw: np.ndarray) -> np.ndarray:
@@ -160,7 +232,16 @@ class SkillEnv(EpisodeLimitSpec, gym.Env):
         self.scenario = scenario
         check_start_on_plate(cfg, scenario)
         self._skills = scenario.controller.skills.validate()
-        self._sim = build_station_sim(scenario=scenario, add_controller=wiring.add_impedance)
+        self._sim = build_station_sim(
+            scenario=scenario, add_controller=add_impedance_with_state_error
+        )
+        plant = self._sim.handles.plant
+        self._fk_context = plant.CreateDefaultContext()
+        self._nq = plant.num_positions(self._sim.handles.robot_instance)
+        self._nv = plant.num_velocities(self._sim.handles.robot_instance)
+        self._q_offset = np.zeros(self._nq)
+        self._q_error = np.zeros(self._nq)
+        self._noise_rng = np.random.default_rng([cfg.seed, _NOISE_STREAM])
         ratio = cfg.sample_period / scenario.control_period
         self._period = max(1, round(ratio)) * scenario.control_period
         self._p_WH = self._sim.handles.X_WH.translation().copy()
@@ -198,10 +279,21 @@ class SkillEnv(EpisodeLimitSpec, gym.Env):
         """(2,) true hole position minus the ideal one in x, y of this episode, m."""
         return (self._p_WH - self._p_ideal)[:2].copy()
 
+    @property
+    def joint_error(self) -> np.ndarray:
+        """(nq,) error the arm controller adds to the robot's joint positions now, rad."""
+        return self._q_error.copy()
+
+    def believed_X_WE(self) -> RigidTransform:
+        """Pose of E the robot believes now: forward kinematics of q + :attr:`joint_error`."""
+        return self._believed_X_WE()
+
     def reset(self, *, seed: int | None = None, options: dict | None = None):
         """New hole offset, the paper's start (45 mm at 45° from the ideal hole), approach."""
         super().reset(seed=seed)
         cfg = self.config
+        if seed is not None:
+            self._noise_rng = np.random.default_rng([int(seed), _NOISE_STREAM])
         offset = self.np_random.uniform(-1.0, 1.0, 2) * cfg.hole_offset
         if options and options.get("hole_offset") is not None:
             offset = self._given_offset(options["hole_offset"])  # the draw above is still made
@@ -215,7 +307,10 @@ class SkillEnv(EpisodeLimitSpec, gym.Env):
         sim = self._sim
         q0, _ = sim.sample_q0(self.np_random, X_HE=start)
         sim.reset(q0)
-        self._X_cmd = RigidTransform(sim.X_WE())
+        self._q_offset = self._noise_rng.normal(0.0, 1.0, self._nq) * cfg.joint_offset_std
+        self._draw_joint_error()
+        # the controller starts at rest where it believes the tip is
+        self._X_cmd = self._believed_X_WE() if self._joint_noisy() else RigidTransform(sim.X_WE())
         sim.fix("X_WE_desired", self._X_cmd)
         sim.simulator.Initialize()
         self._samples.clear()
@@ -321,15 +416,43 @@ class SkillEnv(EpisodeLimitSpec, gym.Env):
             raise _SimulatorFailure(failure)
         return self._observe()
 
+    def _joint_noisy(self) -> bool:
+        return self.config.joint_noise_std > 0 or self.config.joint_offset_std > 0
+
+    def _draw_joint_error(self) -> None:
+        """New per-sample joint noise; fix the controller's state error [δq; 0]."""
+        noise = self._noise_rng.normal(0.0, 1.0, self._nq) * self.config.joint_noise_std
+        self._q_error = self._q_offset + noise
+        self._sim.fix(STATE_ERROR_INPUT, np.concatenate([self._q_error, np.zeros(self._nv)]))
+
+    def _believed_X_WE(self) -> RigidTransform:
+        """Pose of E the controller believes: forward kinematics of q + δq (a copy)."""
+        h = self._sim.handles
+        plant = h.plant
+        q = plant.GetPositions(plant.GetMyContextFromRoot(self._sim.context), h.robot_instance)
+        plant.SetPositions(self._fk_context, h.robot_instance, q + self._q_error)
+        return plant.CalcRelativeTransform(self._fk_context, plant.world_frame(), h.frame_E)
+
     def _observe(self) -> SkillObservation:
-        sim = self._sim
-        X_WE, F = RigidTransform(sim.X_WE()), sim.F_observed()  # copy: X_WE() aliases a cache
+        """One sample: new joint noise, believed pose, wrench + force noise (see module doc)."""
+        sim, cfg = self._sim, self.config
+        X_true, F = RigidTransform(sim.X_WE()), sim.F_observed()  # copy: X_WE() aliases a cache
+        self._max_radial_force = max(self._max_radial_force, math.hypot(F[3], F[4]))
+        if cfg.joint_noise_std > 0:
+            self._draw_joint_error()
+        X_WE = self._believed_X_WE() if self._joint_noisy() else X_true
+        if cfg.force_noise_std > 0:
+            F = F.copy()
+            F[3:] += self._noise_rng.normal(0.0, 1.0, 3) * cfg.force_noise_std
         p_rel = X_WE.translation() - self._p_ideal
-        f_radial = math.hypot(F[3], F[4])
-        self._max_radial_force = max(self._max_radial_force, f_radial)
-        self._samples.append(np.array([f_radial, F[5], *p_rel]))
+        self._samples.append(np.array([math.hypot(F[3], F[4]), F[5], *p_rel]))
         return SkillObservation(
-            t=sim.time, X_WE=X_WE, F_E_W=F, p_WH=self._p_WH, p_WH_ideal=self._p_ideal
+            t=sim.time,
+            X_WE=X_WE,
+            F_E_W=F,
+            p_WH=self._p_WH,
+            p_WH_ideal=self._p_ideal,
+            X_WE_true=X_true,
         )
 
     def _observation(self) -> np.ndarray:

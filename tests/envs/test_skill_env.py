@@ -28,7 +28,7 @@ def test_observation_layout_and_offset(env):
     assert np.array_equal(obs[:3], np.zeros(3)), "p_ideal is the origin of observed positions"
     off = info["hole_offset"]
     assert np.all(np.abs(off) <= 0.010), f"hole offset {off} outside ±10 mm"
-    p_rel = env.sim.X_WE().translation() - env._p_ideal
+    p_rel = env.believed_X_WE().translation() - env._p_ideal  # joint noise on by default
     scale = env.config.position_scale
     assert np.allclose(obs[5:8], p_rel / scale, atol=1e-6), "newest sample is the tip position"
 
