@@ -351,18 +351,21 @@ class SkillEnvConfig:
             torques untouched. Seed 003 §IV-A: "a randomized component was
             added to the simulated force values from N(0 N, 0.2² N²)" (0.2).
             0 = off.
-        joint_noise_std: σ of the zero-mean Gaussian noise added to each
-            joint position the arm controller receives, rad; a fresh draw per
-            sample (``sample_period``), held in between. Seed 003 §III-B: "the
-            joint position signals that the robot controller receives are
-            randomized by adding a component ... N(0 rad, 0.02² rad²)" (the
-            sensor-noise reading; 0.02). 0 = off.
         joint_offset_std: σ of a per-episode (per reset) Gaussian offset of
-            each joint position the arm controller receives, rad (the
-            "positioning inaccuracies" reading: the controller's forward
-            kinematics puts the tip elsewhere than it is). 0 = off (default:
-            0.02 rad per joint shifts the believed tip by ~19 mm RMS in xy on
-            the arm, more than the ±10 mm hole draw; see the env docstring).
+            each joint position the arm controller receives, rad: seed 003
+            §III-B's "joint position signals that the robot controller
+            receives are randomized by adding a component ... N(0 rad,
+            0.02² rad²) to model the positioning inaccuracies" read as a
+            positioning inaccuracy (the controller's forward kinematics puts
+            the tip elsewhere than it is; ~19 mm RMS in xy at 0.02 rad on
+            the shipped arm). Default 0.02, the paper's σ. 0 = off.
+        joint_noise_std: σ of a per-sample Gaussian draw added on top, rad,
+            renewed every ``sample_period`` and held in between (the "sensor
+            noise" reading). Default 0: at the paper's 0.02 rad the torque
+            impedance controller shakes the peg into the plate and the
+            approach trips the 50 N force limit (peaks 77 and 99 N, reset
+            seeds 21 and 22; 0.005 rad: approach peaks 19 and 13 N vs 5 and
+            10 N without). 0 = off.
     """
 
     scenario: object = "peg_skill"
@@ -380,8 +383,8 @@ class SkillEnvConfig:
     reward: str = ""
     seed: int = 0
     force_noise_std: float = 0.2
-    joint_noise_std: float = 0.02
-    joint_offset_std: float = 0.0
+    joint_offset_std: float = 0.02
+    joint_noise_std: float = 0.0
 
     @property
     def action_size(self) -> int:
@@ -413,6 +416,6 @@ class SkillEnvConfig:
             _positive(f"{prefix}.{name}", getattr(self, name))
         _reward(f"{prefix}.reward", self.reward)
         _seed(f"{prefix}.seed", self.seed)
-        for name in ("force_noise_std", "joint_noise_std", "joint_offset_std"):
+        for name in ("force_noise_std", "joint_offset_std", "joint_noise_std"):
             _non_negative(f"{prefix}.{name}", getattr(self, name))
         return self

@@ -66,9 +66,11 @@ Noise (seed 003's two simulation randomisations, all three σ in the config):
   f_z (expressed in W; an isotropic draw has the same law in the sensor
   frame). It is added here rather than by the F/T sensor model of
   :mod:`precise_insert.estimation` (``estimation.wrench_source`` "sensed",
-  whose ``force_noise_std`` is also 0.2 N): that chain's 50 Hz Butterworth
-  leaves σ ≈ 0.07 N of it and its ±18 N range would clip the slide's
-  F_z ≤ 20 N. Skill-v0 reads ``F_E_W_true`` by default.
+  whose ``force_noise_std`` is also 0.2 N): that chain's 2nd-order 50 Hz
+  Butterworth at 1 kHz leaves σ = 0.066 N of it (white noise filtered with
+  scipy) and its ±18 N range would clip the slide's F_z ≤ 20 N. Skill-v0's
+  scenario reads ``F_E_W_true`` (``estimation.wrench_source`` "true"), so
+  that model is not in its loop.
 - Joint positions (§III-B, "the joint position signals that the robot
   controller receives are randomized by adding a component to them from
   N(0 rad, 0.02² rad²) to model the positioning inaccuracies and the sensor
@@ -80,11 +82,16 @@ Noise (seed 003's two simulation randomisations, all three σ in the config):
   believes its tip is at the forward kinematics of the noisy q: the skills'
   references and slide directions and the observation's p_e use that
   believed pose; the success monitors ("found", push "success"), the reward
-  and the K zone use the true pose. Default reading: the per-sample one at
-  the paper's 0.02 rad, no offset. A per-episode offset of 0.02 rad per
-  joint moves the believed tip by ~19 mm RMS in xy on this arm (σ 12 / 15 mm
-  in x / y), more than the ±10 mm hole draw, which Table I's 100 % success
-  for hole offsets ≤ 2.5 mm rules out as the paper's reading.
+  and the K zone use the true pose. Default reading: the per-episode offset
+  at the paper's 0.02 rad, no per-sample draw. On this arm 0.02 rad per joint
+  moves the believed tip by ~19 mm RMS in xy (σ 12 / 15 mm in x / y, 2.7°
+  mean orientation error), so the hole the robot has to find is off by that
+  much on top of the ±10 mm draw. The per-sample reading at 0.02 rad breaks
+  the task physically: the torque impedance controller (600 N/m) turns ~2 cm
+  of apparent tip jitter at 100 Hz into ≈ 600 N/m × 19 mm ≈ 11 N of force
+  jitter and the
+  approach trips the 50 N force limit (peaks 77 and 99 N on reset seeds 21
+  and 22; 0.005 rad raises its peaks to 19 and 13 N from 5 and 10 N).
 - The draws come from a generator of their own, seeded with the reset seed
   (``reset(seed=s)``: same seed, same noise), so the hole offset and the
   start of an episode are the same with and without noise.

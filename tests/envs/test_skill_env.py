@@ -69,7 +69,10 @@ def test_episode_ends_with_a_reason(env):
     assert reason in ("inserted", "force_limit", "left_workspace", "jammed", "time_limit"), info
 
 
-def test_step_reports_the_largest_radial_force_of_the_skill(env):
+def test_step_reports_the_largest_radial_force_of_the_skill():
+    # noise off: max_radial_force is of the noise-free samples, the observation is noisy
+    quiet = dict(force_noise_std=0.0, joint_noise_std=0.0, joint_offset_std=0.0)
+    env = SkillEnv(SkillEnvConfig(max_skills=3, scenario_overrides=FAST, **quiet))
     env.reset(seed=3)
     obs, _, _, _, info = env.step(np.array([0.0, 0.5]))
     f_max = info["max_radial_force"]

@@ -29,13 +29,15 @@ def _fz_samples(obs: np.ndarray, scale: float) -> np.ndarray:
 def test_defaults_are_the_papers_reading():
     cfg = SkillEnvConfig()
     assert cfg.force_noise_std == 0.2, "seed 003 §IV-A: N(0 N, 0.2² N²)"
-    assert cfg.joint_noise_std == 0.02, "seed 003 §III-B: N(0 rad, 0.02² rad²)"
-    assert cfg.joint_offset_std == 0.0
+    assert cfg.joint_offset_std == 0.02, "seed 003 §III-B: N(0 rad, 0.02² rad²), per episode"
+    assert cfg.joint_noise_std == 0.0, "0.02 rad per sample trips the force limit"
 
 
 @pytest.mark.parametrize("field", ["force_noise_std", "joint_noise_std", "joint_offset_std"])
-@pytest.mark.parametrize(("value", "error"), [(-0.1, ValueError), (math.nan, ValueError),
-                                              ("0.2", TypeError), (True, TypeError)])
+@pytest.mark.parametrize(
+    ("value", "error"),
+    [(-0.1, ValueError), (math.nan, ValueError), ("0.2", TypeError), (True, TypeError)],
+)
 def test_bad_noise_fields_are_named(field, value, error):
     with pytest.raises(error, match=field):
         SkillEnvConfig(**{field: value}).validate()
