@@ -10,7 +10,11 @@ up to 97.32 %); the mean skill count "converged towards 3"; Fig. 4 the
 average return, success rate and skills used over training.
 
 Ours: ``Skill-v0`` (peg_skill, the paper's start 45 mm from the ideal hole
-at 45°, ±5 mm; hole ±10 mm; N = 15; K = 70 mm; γ = 0.99) with the SB3
+at 45°, ±5 mm; hole ±10 mm; N = 15; K = 70 mm; γ = 0.99; seed 003's two
+simulation randomisations, :data:`NOISE`: force noise N(0, 0.2² N²) per
+sample and a per-episode joint-position offset N(0, 0.02² rad²) per joint
+that the arm controller believes, see :mod:`precise_insert.envs.skill`)
+with the SB3
 learners of :mod:`precise_insert.learning.sb3_runner` unchanged except for
 the warm-up / rollout sizes the tiny budget forces (``_FULL``/``_QUICK``).
 Learning curves: the runner's evaluations (every ``eval_every`` skill
@@ -73,6 +77,11 @@ METHODS = {
 }
 BIN_METRICS = {"le_2.5mm": "success % r <= 2.5 mm", "le_5mm": "success % r <= 5 mm",
                "le_10mm": "success % r <= 10 mm", "total": "success % total"}
+#: Seed 003's randomisations (§III-B, §IV-A) as SkillEnvConfig fields, set
+#: explicitly so a run records them: force noise σ 0.2 N per sample; the
+#: 0.02 rad joint-position noise read as a per-episode offset (a per-sample
+#: draw of 0.02 rad trips the approach's force limit; see the env docstring).
+NOISE = {"force_noise_std": 0.2, "joint_offset_std": 0.02, "joint_noise_std": 0.0}
 SCRIPTED = "straight"
 SCRIPTED_LABEL = "Scripted straight, \u03c9 = 0, 10 mm/s"
 _OFF_POLICY = {"full": ["learner.learning_starts=20"], "quick": ["learner.learning_starts=3"]}
@@ -101,7 +110,7 @@ def evaluation_options(per_stratum: int) -> list[dict]:
 def _env_config(action_set: str, max_skills: int):
     from precise_insert.configs.envs import SkillEnvConfig
 
-    return SkillEnvConfig(action_set=action_set, max_skills=max_skills)
+    return SkillEnvConfig(action_set=action_set, max_skills=max_skills, **NOISE)
 
 
 # ------------------------------------------------------------------ trials

@@ -182,3 +182,12 @@ def test_full_design_wires_every_method_and_the_reference(tmp_path, monkeypatch)
     total = [r for r in report.rows if r.metric == "success % total"]
     assert total[0].ours == pytest.approx(100 * math.pi / 4)  # every stratum but the corners
     assert open(report.figures[0], "rb").read(4) == b"\x89PNG"
+
+
+def test_the_env_carries_seed_003s_randomisations():
+    cfg = s003._env_config("slide4", 15).validate()
+    assert cfg.force_noise_std == 0.2, "seed 003 §IV-A: N(0 N, 0.2² N²) force noise"
+    assert cfg.joint_offset_std == 0.02, "seed 003 §III-B: N(0 rad, 0.02² rad²) per joint"
+    assert cfg.joint_noise_std == 0.0, "per-sample reading off (it trips the force limit)"
+    assert cfg.hole_offset == 10e-3 and cfg.start_jitter == 5e-3, "§III-B: ±10 mm hole, ±5 mm start"
+    assert (cfg.action_set, cfg.max_skills) == ("slide4", 15)
