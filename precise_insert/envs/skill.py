@@ -35,7 +35,9 @@ k ∈ [1e-4, 1e-3] m/(N·s), F_z ∈ [1, 20] N.
 
 Observation (28, seed 003 eq 5): [p_ideal, ô_{t−i} for i in 0, 4, 8, 12, 16]
 with ô = [F_xy, F_z, p_e]: the planar and axial contact force on the tip (N,
-observed wrench, W) and the tip position (m), sampled every
+observed wrench plus the force noise, W) and the tip position the robot
+believes (m; the forward kinematics of its noisy joint positions, see
+Noise below), sampled every
 ``sample_period`` during the skills; p_ideal and p_e are relative to the
 ideal hole position (so p_ideal is the zero vector, kept for the layout).
 Forces are divided by ``force_scale``, positions by ``position_scale``.
@@ -92,6 +94,10 @@ Noise (seed 003's two simulation randomisations, all three σ in the config):
   jitter and the
   approach trips the 50 N force limit (peaks 77 and 99 N on reset seeds 21
   and 22; 0.005 rad raises its peaks to 19 and 13 N from 5 and 10 N).
+  Caveat: Table I's success falling with the hole radius (100 % at ≤ 2.5 mm)
+  suggests the paper's robot was not off by ~2 cm per episode; the offset
+  reading is the one of the two that runs at the paper's σ, and a smaller
+  ``joint_offset_std`` is the knob if it proves too hard.
 - The draws come from a generator of their own, seeded with the reset seed
   (``reset(seed=s)``: same seed, same noise), so the hole offset and the
   start of an episode are the same with and without noise.
