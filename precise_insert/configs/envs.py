@@ -345,6 +345,27 @@ class SkillEnvConfig:
             the ideal hole position).
         reward: one of :data:`ENV_REWARDS`; empty = seed 003's distance reward.
         seed: default seed.
+        force_noise_std: σ of the zero-mean Gaussian noise added to each force
+            channel (f_x, f_y, f_z) of every wrench sample the skills and the
+            observation see, N; a fresh draw per sample (``sample_period``);
+            torques untouched. Seed 003 §IV-A: "a randomized component was
+            added to the simulated force values from N(0 N, 0.2² N²)" (0.2).
+            0 = off.
+        joint_offset_std: σ of a per-episode (per reset) Gaussian offset of
+            each joint position the arm controller receives, rad: seed 003
+            §III-B's "joint position signals that the robot controller
+            receives are randomized by adding a component ... N(0 rad,
+            0.02² rad²) to model the positioning inaccuracies" read as a
+            positioning inaccuracy (the controller's forward kinematics puts
+            the tip elsewhere than it is; ~19 mm RMS in xy at 0.02 rad on
+            the shipped arm). Default 0.02, the paper's σ. 0 = off.
+        joint_noise_std: σ of a per-sample Gaussian draw added on top, rad,
+            renewed every ``sample_period`` and held in between (the "sensor
+            noise" reading). Default 0: at the paper's 0.02 rad the torque
+            impedance controller shakes the peg into the plate and the
+            approach trips the 50 N force limit (peaks 77 and 99 N, reset
+            seeds 21 and 22; 0.005 rad: approach peaks 19 and 13 N vs 5 and
+            10 N without). 0 = off.
     """
 
     scenario: object = "peg_skill"
@@ -361,6 +382,9 @@ class SkillEnvConfig:
     position_scale: float = 0.02
     reward: str = ""
     seed: int = 0
+    force_noise_std: float = 0.2
+    joint_offset_std: float = 0.02
+    joint_noise_std: float = 0.0
 
     @property
     def action_size(self) -> int:
@@ -392,4 +416,6 @@ class SkillEnvConfig:
             _positive(f"{prefix}.{name}", getattr(self, name))
         _reward(f"{prefix}.reward", self.reward)
         _seed(f"{prefix}.seed", self.seed)
+        for name in ("force_noise_std", "joint_offset_std", "joint_noise_std"):
+            _non_negative(f"{prefix}.{name}", getattr(self, name))
         return self

@@ -28,7 +28,7 @@ def test_observation_layout_and_offset(env):
     assert np.array_equal(obs[:3], np.zeros(3)), "p_ideal is the origin of observed positions"
     off = info["hole_offset"]
     assert np.all(np.abs(off) <= 0.010), f"hole offset {off} outside ±10 mm"
-    p_rel = env.sim.X_WE().translation() - env._p_ideal
+    p_rel = env.believed_X_WE().translation() - env._p_ideal  # joint noise on by default
     scale = env.config.position_scale
     assert np.allclose(obs[5:8], p_rel / scale, atol=1e-6), "newest sample is the tip position"
 
@@ -69,7 +69,10 @@ def test_episode_ends_with_a_reason(env):
     assert reason in ("inserted", "force_limit", "left_workspace", "jammed", "time_limit"), info
 
 
-def test_step_reports_the_largest_radial_force_of_the_skill(env):
+def test_step_reports_the_largest_radial_force_of_the_skill():
+    # noise off: max_radial_force is of the noise-free samples, the observation is noisy
+    quiet = dict(force_noise_std=0.0, joint_noise_std=0.0, joint_offset_std=0.0)
+    env = SkillEnv(SkillEnvConfig(max_skills=3, scenario_overrides=FAST, **quiet))
     env.reset(seed=3)
     obs, _, _, _, info = env.step(np.array([0.0, 0.5]))
     f_max = info["max_radial_force"]
