@@ -13,8 +13,9 @@ connect it to the station's robot ports. On top of them:
   the gravity torque at q0 (a literal zero torque lets the arm fall into the
   part and changes the physics being timed), for the stage its targets held at q0.
 
-The env adders (``add_impedance``, ``add_hybrid``, ``add_admittance``,
-``add_blend_impedance``) each add the controller of one environment and return
+The env adders (``add_impedance``, ``add_impedance_with_state_error`` — the
+skill env's, whose controller reads the robot state plus an exported error
+input —, ``add_hybrid``, ``add_admittance``, ``add_blend_impedance``) each add the controller of one environment and return
 a :class:`ControllerWiring`: the inputs the caller drives (by fixing exported
 input ports over a policy period), the input that wants a wrench source and
 the hooks that start the controller's state at an episode's q0.
@@ -26,7 +27,7 @@ from dataclasses import dataclass, field
 import numpy as np
 from pydrake.common.value import AbstractValue
 from pydrake.systems.framework import Context, DiagramBuilder, InputPort
-from pydrake.systems.primitives import ConstantValueSource, ConstantVectorSource
+from pydrake.systems.primitives import Adder, ConstantValueSource, ConstantVectorSource
 
 from precise_insert.controllers.admittance import add_stage_admittance_controller
 from precise_insert.controllers.hybrid import add_hybrid_force_impedance_controller
@@ -197,6 +198,42 @@ def add_impedance(builder: DiagramBuilder, h, scenario) -> ControllerWiring:
         q_posture=h.q0,
     )
     return ControllerWiring(ctrl, {"X_WE_desired": ctrl.GetInputPort("X_WE_desired")})
+
+
+#: Name of the exported input that adds an error to the arm controller's robot state.
+STATE_ERROR_INPUT = "robot_state_error"
+
+
+def add_impedance_with_state_error(builder: DiagramBuilder, h, scenario) -> ControllerWiring:
+    """Cartesian impedance whose ``robot_state_measured`` is the plant's state + an error.
+
+    Like :func:`precise_insert.controllers.wiring.add_impedance`, with an
+    Adder between the station's ``robot_state_measured`` and the controller;
+    the Adder's second input is exported as :data:`STATE_ERROR_INPUT`
+    ([δq; δv], rad and rad/s, robot positions then velocities; zero =
+    the plant's state exactly).
+    """
+    require_robot(h, "arm", "the impedance controller")
+    ctrl = add_cartesian_impedance_controller(
+        builder=builder,
+        plant=h.plant,
+        frame_E=h.frame_E,
+        gains=scenario.controller.impedance,
+        control_period=scenario.control_period,
+        model_instance=h.robot_instance,
+        q_posture=h.q0,
+    )
+    n = h.plant.num_positions(h.robot_instance) + h.plant.num_velocities(h.robot_instance)
+    adder = builder.AddSystem(Adder(2, n))
+    adder.set_name("robot_state_error_adder")
+    builder.Connect(h.ports["robot_state_measured"], adder.get_input_port(0))
+    builder.Connect(adder.get_output_port(), ctrl.GetInputPort("robot_state_measured"))
+    builder.Connect(ctrl.GetOutputPort("arm_torque_commanded"), h.ports["arm_torque_commanded"])
+    inputs = {
+        "X_WE_desired": ctrl.GetInputPort("X_WE_desired"),
+        STATE_ERROR_INPUT: adder.get_input_port(1),
+    }
+    return ControllerWiring(ctrl, inputs)
 
 
 def add_hybrid(builder: DiagramBuilder, h, scenario) -> ControllerWiring:

@@ -110,11 +110,9 @@ from collections import deque
 import gymnasium as gym
 import numpy as np
 from pydrake.math import RigidTransform
-from pydrake.systems.primitives import Adder
 
 from precise_insert.configs.envs import SkillEnvConfig
 from precise_insert.controllers import wiring
-from precise_insert.controllers.impedance import add_cartesian_impedance_controller
 from precise_insert.controllers.skills import SkillObservation, SkillSpec, run_skill_sequence
 from precise_insert.envs._core import build_station_sim, load_env_scenario
 from precise_insert.envs.episode import check_action
@@ -136,46 +134,12 @@ _RANGES = (
 )
 
 
-#: Name of the exported input that adds an error to the arm controller's robot state.
-STATE_ERROR_INPUT = "robot_state_error"
 #: Second entry of the noise generator's seed (the first is the reset seed).
 _NOISE_STREAM = 3003
 
 
 class _SimulatorFailure(Exception):
     pass
-
-
-def add_impedance_with_state_error(builder, h, scenario) -> wiring.ControllerWiring:
-    """Cartesian impedance whose ``robot_state_measured`` is the plant's state + an error.
-
-    Like :func:`precise_insert.controllers.wiring.add_impedance`, with an
-    Adder between the station's ``robot_state_measured`` and the controller;
-    the Adder's second input is exported as :data:`STATE_ERROR_INPUT`
-    ([δq; δv], rad and rad/s, robot positions then velocities; zero =
-    the plant's state exactly).
-    """
-    wiring.require_robot(h, "arm", "the impedance controller")
-    ctrl = add_cartesian_impedance_controller(
-        builder=builder,
-        plant=h.plant,
-        frame_E=h.frame_E,
-        gains=scenario.controller.impedance,
-        control_period=scenario.control_period,
-        model_instance=h.robot_instance,
-        q_posture=h.q0,
-    )
-    n = h.plant.num_positions(h.robot_instance) + h.plant.num_velocities(h.robot_instance)
-    adder = builder.AddSystem(Adder(2, n))
-    adder.set_name("robot_state_error_adder")
-    builder.Connect(h.ports["robot_state_measured"], adder.get_input_port(0))
-    builder.Connect(adder.get_output_port(), ctrl.GetInputPort("robot_state_measured"))
-    builder.Connect(ctrl.GetOutputPort("arm_torque_commanded"), h.ports["arm_torque_commanded"])
-    inputs = {
-        "X_WE_desired": ctrl.GetInputPort("X_WE_desired"),
-        STATE_ERROR_INPUT: adder.get_input_port(1),
-    }
-    return wiring.ControllerWiring(ctrl, inputs)
 
 
 def start_position(config: SkillEnvConfig, unit_draw: np.ndarray) -> np.ndarray:
@@ -246,7 +210,7 @@ class SkillEnv(EpisodeLimitSpec, gym.Env):
         check_start_on_plate(cfg, scenario)
         self._skills = scenario.controller.skills.validate()
         self._sim = build_station_sim(
-            scenario=scenario, add_controller=add_impedance_with_state_error
+            scenario=scenario, add_controller=wiring.add_impedance_with_state_error
         )
         plant = self._sim.handles.plant
         self._fk_context = plant.CreateDefaultContext()
@@ -436,7 +400,7 @@ class SkillEnv(EpisodeLimitSpec, gym.Env):
         """New per-sample joint noise; fix the controller's state error [δq; 0]."""
         noise = self._noise_rng.normal(0.0, 1.0, self._nq) * self.config.joint_noise_std
         self._q_error = self._q_offset + noise
-        self._sim.fix(STATE_ERROR_INPUT, np.concatenate([self._q_error, np.zeros(self._nv)]))
+        self._sim.fix(wiring.STATE_ERROR_INPUT, np.concatenate([self._q_error, np.zeros(self._nv)]))
 
     def _believed_X_WE(self) -> RigidTransform:
         """Pose of E the controller believes: forward kinematics of q + δq (a copy)."""

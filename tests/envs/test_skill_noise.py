@@ -9,7 +9,8 @@ from pydrake.math import RigidTransform
 from precise_insert.configs.controllers import SkillConfig
 from precise_insert.configs.envs import SKILL_SCENARIO_OVERRIDES, SkillEnvConfig
 from precise_insert.controllers.skills import SkillObservation, hole_found
-from precise_insert.envs.skill import STATE_ERROR_INPUT, SkillEnv
+from precise_insert.controllers.wiring import STATE_ERROR_INPUT
+from precise_insert.envs.skill import SkillEnv
 
 # 0.1 s skills: the approach ends in the air (5 mm standoff, 5 mm/s), so the true
 # contact wrench is zero and every observed force is noise.
