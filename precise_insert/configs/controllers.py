@@ -18,6 +18,8 @@ from precise_insert import checks
 CONTROLLER_KINDS = ("default", "impedance", "hybrid", "admittance", "zero")
 ALLOCATIONS = ("clip", "qp")
 ARM_MODES = ("torque", "joint_pd")
+#: How the stage admittance integrates its virtual dynamics over one control period.
+ADMITTANCE_DISCRETIZATIONS = ("semi_implicit", "exact")
 
 
 def _diag6(values: Sequence[float]) -> list[list[float]]:
@@ -185,6 +187,12 @@ class AdmittanceGains:
         damping: virtual damping, N·s/m and N·m·s/rad.
         resolution: command quantum per joint (seed 000: 1 µm, 0.02°).
         max_speed: bound on the commanded speed per joint, m/s and rad/s.
+        discretization: "semi_implicit" (symplectic Euler; free-space stable
+            only for ω·h ≤ 0.3 and d·h/m ≤ 0.5, ``controllers.limits``) or
+            "exact" (zero-order hold on f_ext and the target: the 2×2 per-joint
+            linear part's matrix exponential, exact in free space at any
+            period; the contact loop still bounds the period, see
+            ``precise-insert controller analysis admittance``).
     """
 
     mass: list[float] = field(default_factory=lambda: [0.5, 0.5, 0.5, 1e-3, 1e-3, 1e-3])
@@ -194,9 +202,15 @@ class AdmittanceGains:
         default_factory=lambda: [1e-6, 1e-6, 1e-6] + [math.radians(0.02)] * 3
     )
     max_speed: list[float] = field(default_factory=lambda: [5e-3, 5e-3, 5e-3, 0.1, 0.1, 0.1])
+    discretization: str = "semi_implicit"
 
     def validate(self, prefix: str = "controller.admittance") -> "AdmittanceGains":
         """Raise ValueError naming the field on an impossible value."""
+        if self.discretization not in ADMITTANCE_DISCRETIZATIONS:
+            raise ValueError(
+                f"{prefix}.discretization must be one of {ADMITTANCE_DISCRETIZATIONS}, "
+                f"got {self.discretization!r}"
+            )
         for name in ("mass", "resolution", "max_speed"):
             v = np.asarray(getattr(self, name), dtype=float)
             if v.shape != (6,) or not np.all(np.isfinite(v)) or np.any(v <= 0):

@@ -4,9 +4,22 @@ A virtual mass–spring–damper per stage joint (x, y, z in m; rx, ry, rz in ra
 
     M ẍ + D ẋ + K (x − x_desired) = f_ext
 
-integrated semi-implicitly once per control period, with the speed clamped to
-``max_speed`` and the command quantised to the stage resolution (seed 000:
-1 µm, 0.02°). f_ext is the contact wrench on the part mapped to the stage
+advanced once per control period h, with the speed clamped to ``max_speed``
+and the command quantised to the stage resolution (seed 000: 1 µm, 0.02°).
+``gains.discretization`` picks the step:
+
+- "semi_implicit": symplectic Euler, ẋ⁺ = ẋ + h/M·(f − Dẋ − K(x − x_d)),
+  x⁺ = x + h·ẋ⁺; stable in free space only for ω·h and d·h/M below the
+  bounds of :mod:`.limits` (checked at construction);
+- "exact": zero-order hold on f_ext and x_d over the period, so
+  [e; ẋ]⁺ = Φ [e; ẋ] + Γ f with e = x − x_d, Φ = exp(A h) and
+  Γ = ∫₀ʰ exp(A s) ds·B for A = [[0, 1], [−K/M, −D/M]], B = [0; 1/M] per
+  joint (one matrix exponential per joint, computed once per gains and
+  period). Exact in free space at any h; the contact loop (f_ext fed back
+  through the part's stiffness) still bounds h — see ``precise-insert
+  controller analysis admittance``. The speed clamp bounds both |ẋ⁺| and
+  the command's displacement |x⁺ − x| ≤ max_speed·h, as the Euler step does.
+ f_ext is the contact wrench on the part mapped to the stage
 joints as [f_x, f_y, f_z, τ_x, τ_y, τ_z] (forces in W; torques about Eo in
 W: the stage's rotation axes pass near the part, so moment arms are
 neglected, a documented approximation).
@@ -24,6 +37,33 @@ def quantize(x: np.ndarray, resolution: np.ndarray) -> np.ndarray:
     return np.round(x / resolution) * resolution
 
 
+def exact_coefficients(gains: AdmittanceGains, h: float) -> np.ndarray:
+    """Per-joint zero-order-hold transition of the virtual mass–spring–damper.
+
+    With e = x − x_d and A = [[0, 1], [−K/M, −D/M]], B = [0, 1/M]ᵀ, the
+    block exponential exp([[A, B], [0, 0]]·h) = [[Φ, Γ], [0, 1]] gives
+    [e; ẋ](t + h) = Φ [e; ẋ](t) + Γ f for f and x_d held over [t, t + h).
+
+    Args:
+        gains: AdmittanceGains (mass, stiffness, damping used).
+        h: period, s (> 0).
+
+    Returns:
+        (6, 6) array, one row per joint: [Φ₁₁, Φ₁₂, Φ₂₁, Φ₂₂, Γ₁, Γ₂]
+        (Φ₁₂ in s, Φ₂₁ in 1/s, Γ₁ in m/N or rad/(N·m), Γ₂ in m/(N·s) or
+        rad/(N·m·s)).
+    """
+    from scipy.linalg import expm
+
+    M, K, D = (np.asarray(getattr(gains, n), dtype=float) for n in ("mass", "stiffness", "damping"))
+    out = np.empty((6, 6))
+    for j in range(6):
+        F = np.array([[0.0, 1.0, 0.0], [-K[j] / M[j], -D[j] / M[j], 1.0 / M[j]], [0.0, 0.0, 0.0]])
+        E = expm(F * h)
+        out[j] = [E[0, 0], E[0, 1], E[1, 0], E[1, 1], E[0, 2], E[1, 2]]
+    return out
+
+
 def admittance_step(
     x: np.ndarray,
     xd: np.ndarray,
@@ -32,7 +72,7 @@ def admittance_step(
     gains: AdmittanceGains,
     h: float,
 ) -> tuple[np.ndarray, np.ndarray]:
-    """One semi-implicit Euler step of the virtual dynamics (the analysis linearises it).
+    """One step of the virtual dynamics per ``gains.discretization`` (the analysis linearises it).
 
     Args:
         x: (6,) virtual position, m / rad.
@@ -45,14 +85,25 @@ def admittance_step(
     Returns:
         (x_next, xd_next), each (6,).
     """
-    M, K, D = (np.asarray(getattr(gains, n), dtype=float) for n in ("mass", "stiffness", "damping"))
     vmax = np.asarray(gains.max_speed, dtype=float)
+    if gains.discretization == "exact":
+        return _exact_step(x, xd, f_ext, x_des, exact_coefficients(gains, h), vmax, h)
+    M, K, D = (np.asarray(getattr(gains, n), dtype=float) for n in ("mass", "stiffness", "damping"))
     return _step(x, xd, f_ext, x_des, h / M, K, D, vmax, h)
 
 
 def _step(x, xd, f_ext, x_des, h_over_m, K, D, vmax, h):
     xd_next = np.clip(xd + h_over_m * (f_ext - D * xd - K * (x - x_des)), -vmax, vmax)
     return x + h * xd_next, xd_next
+
+
+def _exact_step(x, xd, f_ext, x_des, c, vmax, h):
+    e = x - x_des
+    e_next = c[:, 0] * e + c[:, 1] * xd + c[:, 4] * f_ext
+    xd_next = c[:, 2] * e + c[:, 3] * xd + c[:, 5] * f_ext
+    step = vmax * h
+    dx = np.clip(e_next - e, -step, step)
+    return x + dx, np.clip(xd_next, -vmax, vmax)
 
 
 class StageAdmittanceController(LeafSystem):
@@ -79,7 +130,8 @@ class StageAdmittanceController(LeafSystem):
         q0: (6,) initial stage position, m / rad.
 
     Raises:
-        ValueError: bad gains or q0, or ω·h / d·h/m above the discrete bound.
+        ValueError: bad gains or q0, or (semi_implicit only) ω·h / d·h/m above
+            the discrete bound.
     """
 
     def __init__(self, *, gains: AdmittanceGains, control_period: float, q0) -> None:
@@ -95,20 +147,30 @@ class StageAdmittanceController(LeafSystem):
         M = np.asarray(gains.mass, dtype=float)
         omega_h = float(np.max(np.sqrt(np.asarray(gains.stiffness) / M)) * control_period)
         dhm = float(np.max(np.asarray(gains.damping) / M) * control_period)
-        if omega_h > MAX_OMEGA_H:
+        # The exact step is exact in free space at any period: the Euler bounds
+        # are reported but not enforced (the contact loop bounds it instead).
+        enforce = gains.discretization == "semi_implicit"
+        if enforce and omega_h > MAX_OMEGA_H:
             raise ValueError(
                 f"controller.admittance.stiffness violates the discrete-time bound: "
-                f"ω·h = {omega_h:.3g} > {MAX_OMEGA_H}"
+                f"ω·h = {omega_h:.3g} > {MAX_OMEGA_H} (semi_implicit step; "
+                f"controller.admittance.discretization=exact has no free-space bound)"
             )
-        if dhm > MAX_DAMPING_H_OVER_I:
+        if enforce and dhm > MAX_DAMPING_H_OVER_I:
             raise ValueError(
                 f"controller.admittance.damping violates the discrete-time bound: "
-                f"d·h/m = {dhm:.3g} > {MAX_DAMPING_H_OVER_I}"
+                f"d·h/m = {dhm:.3g} > {MAX_DAMPING_H_OVER_I} (semi_implicit step; "
+                f"controller.admittance.discretization=exact has no free-space bound)"
             )
-        self.discrete_bound = {"omega_h": omega_h, "damping_h_over_inertia": dhm}
+        self.discrete_bound = {
+            "omega_h": omega_h,
+            "damping_h_over_inertia": dhm,
+            "enforced": enforce,
+        }
         self._gains, self._h, self._q0 = gains, float(control_period), q0
         self._res = np.asarray(gains.resolution, dtype=float)
         # Gains as arrays once (the update runs every period).
+        self._exact = None if enforce else exact_coefficients(gains, self._h)
         self._h_over_m = self._h / M
         self._K = np.asarray(gains.stiffness, dtype=float)
         self._Dv = np.asarray(gains.damping, dtype=float)
@@ -150,9 +212,12 @@ class StageAdmittanceController(LeafSystem):
         for name, value in (("F_E_W_measured", F), ("stage_position_desired", x_des)):
             if not np.isfinite(value).all():  # stop with the reason; never pass NaN on
                 raise RuntimeError(f"stage admittance: {name} is not finite: {value!r}")
-        x, xd = _step(
-            s[:6], s[6:], f_ext, x_des, self._h_over_m, self._K, self._Dv, self._vmax, self._h
-        )
+        if self._exact is None:
+            x, xd = _step(
+                s[:6], s[6:], f_ext, x_des, self._h_over_m, self._K, self._Dv, self._vmax, self._h
+            )
+        else:
+            x, xd = _exact_step(s[:6], s[6:], f_ext, x_des, self._exact, self._vmax, self._h)
         state = np.concatenate([x, xd])
         if not np.isfinite(state).all():
             raise RuntimeError(f"admittance state became non-finite: {x!r}")

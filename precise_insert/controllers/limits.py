@@ -6,6 +6,8 @@ import numpy as np
 from pydrake.math import RigidTransform, RotationMatrix
 
 #: ω·h above this is rejected (ω: highest closed-loop frequency, h: control period).
+#: The stage admittance enforces it (and the next) for its semi-implicit step only;
+#: its "exact" (zero-order-hold) step is exact in free space at any period.
 MAX_OMEGA_H = 0.3
 #: d·h/I above this is rejected (explicit actuation; Drake integrates it explicitly).
 MAX_DAMPING_H_OVER_I = 0.5
