@@ -19,7 +19,7 @@ CONTROLLER_KINDS = ("default", "impedance", "hybrid", "admittance", "zero")
 ALLOCATIONS = ("clip", "qp")
 ARM_MODES = ("torque", "joint_pd")
 #: How the stage admittance integrates its virtual dynamics over one control period.
-ADMITTANCE_DISCRETIZATIONS = ("semi_implicit", "exact")
+ADMITTANCE_DISCRETIZATIONS = ("semi_implicit", "exact", "implicit")
 
 
 def _diag6(values: Sequence[float]) -> list[list[float]]:
@@ -191,8 +191,11 @@ class AdmittanceGains:
             only for ω·h ≤ 0.3 and d·h/m ≤ 0.5, ``controllers.limits``) or
             "exact" (zero-order hold on f_ext and the target: the 2×2 per-joint
             linear part's matrix exponential, exact in free space at any
-            period; the contact loop still bounds the period, see
-            ``precise-insert controller analysis admittance``).
+            period) or "implicit" (backward Euler in f_ext held over the
+            period: unconditionally stable and dissipative in free space).
+            Neither of the last two lifts the bound that the contact loop
+            (force fed back through the part and servo stiffness) puts on
+            the period: see ``precise-insert analyze admittance``.
     """
 
     mass: list[float] = field(default_factory=lambda: [0.5, 0.5, 0.5, 1e-3, 1e-3, 1e-3])

@@ -17,8 +17,12 @@ and the command quantised to the stage resolution (seed 000: 1 µm, 0.02°).
   joint (one matrix exponential per joint, computed once per gains and
   period). Exact in free space at any h; the contact loop (f_ext fed back
   through the part's stiffness) still bounds h — see ``precise-insert
-  controller analysis admittance``. The speed clamp bounds both |ẋ⁺| and
-  the command's displacement |x⁺ − x| ≤ max_speed·h, as the Euler step does.
+  analyze admittance``. The speed clamp bounds both |ẋ⁺| and the command's
+  displacement |x⁺ − x| ≤ max_speed·h, as the Euler step does;
+- "implicit": backward Euler with f_ext and x_d held,
+  ẋ⁺ = (M ẋ + h (f − K (x − x_d))) / (M + h D + h² K), x⁺ = x + h·ẋ⁺
+  (speed clamp on ẋ⁺ as in the Euler step); unconditionally stable and
+  dissipative in free space, the contact loop bounds h as for "exact".
  f_ext is the contact wrench on the part mapped to the stage
 joints as [f_x, f_y, f_z, τ_x, τ_y, τ_z] (forces in W; torques about Eo in
 W: the stage's rotation axes pass near the part, so moment arms are
@@ -89,11 +93,20 @@ def admittance_step(
     if gains.discretization == "exact":
         return _exact_step(x, xd, f_ext, x_des, exact_coefficients(gains, h), vmax, h)
     M, K, D = (np.asarray(getattr(gains, n), dtype=float) for n in ("mass", "stiffness", "damping"))
+    if gains.discretization == "implicit":
+        return _implicit_step(x, xd, f_ext, x_des, h / (M + h * D + h * h * K), M, K, vmax, h)
     return _step(x, xd, f_ext, x_des, h / M, K, D, vmax, h)
 
 
 def _step(x, xd, f_ext, x_des, h_over_m, K, D, vmax, h):
     xd_next = np.clip(xd + h_over_m * (f_ext - D * xd - K * (x - x_des)), -vmax, vmax)
+    return x + h * xd_next, xd_next
+
+
+def _implicit_step(x, xd, f_ext, x_des, h_over_den, M, K, vmax, h):
+    # h_over_den = h / (M + h D + h² K); M ẋ / (…) = h_over_den · (M/h) ẋ
+    xd_next = h_over_den * (M / h * xd + f_ext - K * (x - x_des))
+    xd_next = np.clip(xd_next, -vmax, vmax)
     return x + h * xd_next, xd_next
 
 
@@ -147,20 +160,21 @@ class StageAdmittanceController(LeafSystem):
         M = np.asarray(gains.mass, dtype=float)
         omega_h = float(np.max(np.sqrt(np.asarray(gains.stiffness) / M)) * control_period)
         dhm = float(np.max(np.asarray(gains.damping) / M) * control_period)
-        # The exact step is exact in free space at any period: the Euler bounds
-        # are reported but not enforced (the contact loop bounds it instead).
+        # The exact and implicit steps are stable in free space at any period:
+        # the Euler bounds are reported but not enforced (the contact loop
+        # bounds the period instead).
         enforce = gains.discretization == "semi_implicit"
         if enforce and omega_h > MAX_OMEGA_H:
             raise ValueError(
                 f"controller.admittance.stiffness violates the discrete-time bound: "
                 f"ω·h = {omega_h:.3g} > {MAX_OMEGA_H} (semi_implicit step; "
-                f"controller.admittance.discretization=exact has no free-space bound)"
+                f"'exact' and 'implicit' have no free-space bound)"
             )
         if enforce and dhm > MAX_DAMPING_H_OVER_I:
             raise ValueError(
                 f"controller.admittance.damping violates the discrete-time bound: "
                 f"d·h/m = {dhm:.3g} > {MAX_DAMPING_H_OVER_I} (semi_implicit step; "
-                f"controller.admittance.discretization=exact has no free-space bound)"
+                f"'exact' and 'implicit' have no free-space bound)"
             )
         self.discrete_bound = {
             "omega_h": omega_h,
@@ -170,11 +184,14 @@ class StageAdmittanceController(LeafSystem):
         self._gains, self._h, self._q0 = gains, float(control_period), q0
         self._res = np.asarray(gains.resolution, dtype=float)
         # Gains as arrays once (the update runs every period).
-        self._exact = None if enforce else exact_coefficients(gains, self._h)
+        self._disc = gains.discretization
+        self._exact = exact_coefficients(gains, self._h) if self._disc == "exact" else None
         self._h_over_m = self._h / M
         self._K = np.asarray(gains.stiffness, dtype=float)
         self._Dv = np.asarray(gains.damping, dtype=float)
         self._vmax = np.asarray(gains.max_speed, dtype=float)
+        self._M = M
+        self._h_over_den = self._h / (M + self._h * self._Dv + self._h**2 * self._K)
         self._F_port = self.DeclareVectorInputPort("F_E_W_measured", 6)
         self._des_port = self.DeclareVectorInputPort("stage_position_desired", 6)
         self._x_index = self.DeclareDiscreteState(BasicVector(np.concatenate([q0, np.zeros(6)])))
@@ -212,12 +229,16 @@ class StageAdmittanceController(LeafSystem):
         for name, value in (("F_E_W_measured", F), ("stage_position_desired", x_des)):
             if not np.isfinite(value).all():  # stop with the reason; never pass NaN on
                 raise RuntimeError(f"stage admittance: {name} is not finite: {value!r}")
-        if self._exact is None:
+        if self._disc == "exact":
+            x, xd = _exact_step(s[:6], s[6:], f_ext, x_des, self._exact, self._vmax, self._h)
+        elif self._disc == "implicit":
+            x, xd = _implicit_step(
+                s[:6], s[6:], f_ext, x_des, self._h_over_den, self._M, self._K, self._vmax, self._h
+            )
+        else:
             x, xd = _step(
                 s[:6], s[6:], f_ext, x_des, self._h_over_m, self._K, self._Dv, self._vmax, self._h
             )
-        else:
-            x, xd = _exact_step(s[:6], s[6:], f_ext, x_des, self._exact, self._vmax, self._h)
         state = np.concatenate([x, xd])
         if not np.isfinite(state).all():
             raise RuntimeError(f"admittance state became non-finite: {x!r}")

@@ -173,3 +173,28 @@ def test_controller_runs_exact_at_a_period_the_euler_step_refuses():
 def test_discretization_is_validated_by_name():
     with pytest.raises(ValueError, match=r"controller\.admittance\.discretization.*'rk4'"):
         AdmittanceGains(discretization="rk4").validate()
+
+
+def test_implicit_step_solves_the_backward_euler_equations():
+    gains = dataclasses.replace(EXACT, discretization="implicit", max_speed=FAST)
+    h, M, K, D = 10e-3, gains.mass[2], gains.stiffness[2], gains.damping[2]
+    rng = np.random.default_rng(5)
+    x, v, xd, f = (rng.normal(scale=1e-4, size=6) for _ in range(4))
+    x1, v1 = admittance_step(x, v, f, xd, gains, h)
+    # e⁺ − h v⁺ = e;  (K h/M) e⁺ + (1 + h D/M) v⁺ = v + h f/M
+    A = np.array([[1.0, -h], [K * h / M, 1.0 + h * D / M]])
+    e1, w1 = np.linalg.solve(A, [x[2] - xd[2], v[2] + h * f[2] / M])
+    assert np.isclose(x1[2] - xd[2], e1, rtol=1e-10, atol=1e-16), f"e⁺ {x1[2] - xd[2]} vs {e1}"
+    assert np.isclose(v1[2], w1, rtol=1e-10, atol=1e-16), f"v⁺ {v1[2]} vs {w1}"
+
+
+def test_implicit_step_settles_at_force_over_stiffness_at_a_long_period():
+    # 100 ms: ω·h = 6.3, d·h/M = 16 — the Euler step would diverge.
+    gains = dataclasses.replace(EXACT, discretization="implicit", max_speed=FAST)
+    x, v = np.zeros(6), np.zeros(6)
+    f_ext = np.array([0.0, 0.0, -3.0, 0.0, 0.0, 0.0])
+    for _ in range(200):
+        x, v = admittance_step(x, v, f_ext, np.zeros(6), gains, 0.1)
+    assert np.isclose(x[2], -3.0 / gains.stiffness[2], rtol=1e-9), f"settled at {x[2]}"
+    ctrl = StageAdmittanceController(gains=gains, control_period=0.1, q0=np.zeros(6))
+    assert ctrl.discrete_bound["enforced"] is False
