@@ -12,8 +12,10 @@ discrete update (``EvalUniquePeriodicDiscreteUpdate``) by central differences,
 so the law analysed is the one that runs; torque and rate limits are lifted
 and allocation is "clip" (inactive limits), and the modal damping is
 recomputed at every update. The stage admittance is differentiated through
-its reference step :func:`~.admittance.admittance_step` (the command
-quantisation is left out: it is a nonlinearity of 1 µm / 0.02°).
+its reference step :func:`~.admittance.admittance_step`, which follows
+``gains.discretization`` (semi-implicit, exact ZOH or backward Euler), so the
+law analysed is the one the controller runs (the command quantisation is
+left out: it is a nonlinearity of 1 µm / 0.02°; so is the speed clamp).
 """
 
 import dataclasses
@@ -184,7 +186,8 @@ def linearize_admittance(
     """Discrete law of the stage admittance (state [x_v; ẋ_v], output the next x_v).
 
     Inputs: the sampled stage state (unused by the law), the measured world-z
-    force on Eo (→ f_ext of the z joint) and the z target (m).
+    force on Eo (→ f_ext of the z joint) and the z target (m). The step is
+    the one ``gains.discretization`` selects.
     """
     if not isinstance(gains, AdmittanceGains):
         raise TypeError(f"gains must be an AdmittanceGains, got {type(gains).__name__}")
