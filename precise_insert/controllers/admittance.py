@@ -23,6 +23,15 @@ and the command quantised to the stage resolution (seed 000: 1 µm, 0.02°).
   ẋ⁺ = (M ẋ + h (f − K (x − x_d))) / (M + h D + h² K), x⁺ = x + h·ẋ⁺
   (speed clamp on ẋ⁺ as in the Euler step); unconditionally stable and
   dissipative in free space, the contact loop bounds h as for "exact".
+
+Measured (issue 14, ``analysis_validate.admittance_case``: pressing the top
+face with a 1 N push): the contact loop, not the free-space step, sets the
+period. With the shipped gains the linear contact loop is unstable at every
+period from 1 ms (the sim holds a limit cycle through the speed clamp and
+the 1 µm quantum); its tail force swing is 0.4 N peak to peak for
+semi_implicit and implicit at 2 ms, but 4.7–6 N for exact at 2 ms and
+6–19 N for exact or implicit at 5–10 ms. Longer periods need the loop gain
+k·h²/M kept (a larger virtual mass), not another step.
  f_ext is the contact wrench on the part mapped to the stage
 joints as [f_x, f_y, f_z, τ_x, τ_y, τ_z] (forces in W; torques about Eo in
 W: the stage's rotation axes pass near the part, so moment arms are
