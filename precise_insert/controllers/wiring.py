@@ -15,10 +15,11 @@ connect it to the station's robot ports. On top of them:
 
 The env adders (``add_impedance``, ``add_impedance_with_state_error`` — the
 skill env's, whose controller reads the robot state plus an exported error
-input —, ``add_hybrid``, ``add_admittance``, ``add_blend_impedance``) each add the controller of one environment and return
-a :class:`ControllerWiring`: the inputs the caller drives (by fixing exported
-input ports over a policy period), the input that wants a wrench source and
-the hooks that start the controller's state at an episode's q0.
+input —, ``add_hybrid``, ``add_admittance``, ``add_blend_impedance``) each add
+the controller of one environment and return a :class:`ControllerWiring`: the
+inputs the caller drives (by fixing exported input ports over a policy period),
+the input that wants a wrench source and the hooks that start the controller's
+state at an episode's q0.
 """
 
 from collections.abc import Callable
