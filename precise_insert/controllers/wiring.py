@@ -44,14 +44,16 @@ def add_arm_controller(
     gains,
     control_period: float,
     q_posture: np.ndarray | None = None,
+    robot_state=None,
 ):
     """Add an arm controller ("impedance", "hybrid" or "joint_pd") and connect it.
 
     "joint_pd" is the impedance on the implicit joint PD actuators
     (:mod:`.joint_pd_impedance`; it connects the plant's desired state itself).
 
-    Connects ``robot_state_measured`` and ``arm_torque_commanded``; the caller
-    drives ``X_WE_desired`` (and, for the hybrid, ``F_E_W_measured``).
+    Connects ``robot_state_measured`` (from ``robot_state``, an output port;
+    default the station's ``robot_state_measured``) and ``arm_torque_commanded``;
+    the caller drives ``X_WE_desired`` (and, for the hybrid, ``F_E_W_measured``).
     """
     adders = {
         "impedance": add_cartesian_impedance_controller,
@@ -70,7 +72,8 @@ def add_arm_controller(
         q_posture=q_posture,
     )
     ports = station.ports
-    builder.Connect(ports["robot_state_measured"], ctrl.GetInputPort("robot_state_measured"))
+    state = ports["robot_state_measured"] if robot_state is None else robot_state
+    builder.Connect(state, ctrl.GetInputPort("robot_state_measured"))
     builder.Connect(ctrl.GetOutputPort("arm_torque_commanded"), ports["arm_torque_commanded"])
     return ctrl
 
@@ -215,21 +218,19 @@ def add_impedance_with_state_error(builder: DiagramBuilder, h, scenario) -> Cont
     the plant's state exactly).
     """
     require_robot(h, "arm", "the impedance controller")
-    ctrl = add_cartesian_impedance_controller(
-        builder=builder,
-        plant=h.plant,
-        frame_E=h.frame_E,
-        gains=scenario.controller.impedance,
-        control_period=scenario.control_period,
-        model_instance=h.robot_instance,
-        q_posture=h.q0,
-    )
     n = h.plant.num_positions(h.robot_instance) + h.plant.num_velocities(h.robot_instance)
     adder = builder.AddSystem(Adder(2, n))
     adder.set_name("robot_state_error_adder")
     builder.Connect(h.ports["robot_state_measured"], adder.get_input_port(0))
-    builder.Connect(adder.get_output_port(), ctrl.GetInputPort("robot_state_measured"))
-    builder.Connect(ctrl.GetOutputPort("arm_torque_commanded"), h.ports["arm_torque_commanded"])
+    ctrl = add_arm_controller(
+        builder=builder,
+        station=h,
+        kind="impedance",
+        gains=scenario.controller.impedance,
+        control_period=scenario.control_period,
+        q_posture=h.q0,
+        robot_state=adder.get_output_port(),
+    )
     inputs = {
         "X_WE_desired": ctrl.GetInputPort("X_WE_desired"),
         STATE_ERROR_INPUT: adder.get_input_port(1),

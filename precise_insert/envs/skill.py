@@ -261,10 +261,6 @@ class SkillEnv(EpisodeLimitSpec, gym.Env):
         """(nq,) error the arm controller adds to the robot's joint positions now, rad."""
         return self._q_error.copy()
 
-    def believed_X_WE(self) -> RigidTransform:
-        """Pose of E the robot believes now: forward kinematics of q + :attr:`joint_error`."""
-        return self._believed_X_WE()
-
     def reset(self, *, seed: int | None = None, options: dict | None = None):
         """New hole offset, the paper's start (45 mm at 45° from the ideal hole), approach."""
         super().reset(seed=seed)
@@ -287,7 +283,7 @@ class SkillEnv(EpisodeLimitSpec, gym.Env):
         self._q_offset = self._noise_rng.normal(0.0, 1.0, self._nq) * cfg.joint_offset_std
         self._draw_joint_error()
         # the controller starts at rest where it believes the tip is
-        self._X_cmd = self._believed_X_WE() if self._joint_noisy() else RigidTransform(sim.X_WE())
+        self._X_cmd = self.believed_X_WE() if self._joint_noisy() else RigidTransform(sim.X_WE())
         sim.fix("X_WE_desired", self._X_cmd)
         sim.simulator.Initialize()
         self._samples.clear()
@@ -402,8 +398,9 @@ class SkillEnv(EpisodeLimitSpec, gym.Env):
         self._q_error = self._q_offset + noise
         self._sim.fix(wiring.STATE_ERROR_INPUT, np.concatenate([self._q_error, np.zeros(self._nv)]))
 
-    def _believed_X_WE(self) -> RigidTransform:
-        """Pose of E the controller believes: forward kinematics of q + δq (a copy)."""
+    def believed_X_WE(self) -> RigidTransform:
+        """Pose of E the robot believes now: forward kinematics of q + :attr:`joint_error`
+        (a copy)."""
         h = self._sim.handles
         plant = h.plant
         q = plant.GetPositions(plant.GetMyContextFromRoot(self._sim.context), h.robot_instance)
@@ -417,7 +414,7 @@ class SkillEnv(EpisodeLimitSpec, gym.Env):
         self._max_radial_force = max(self._max_radial_force, math.hypot(F[3], F[4]))
         if cfg.joint_noise_std > 0:
             self._draw_joint_error()
-        X_WE = self._believed_X_WE() if self._joint_noisy() else X_true
+        X_WE = self.believed_X_WE() if self._joint_noisy() else X_true
         if cfg.force_noise_std > 0:
             F = F.copy()
             F[3:] += self._noise_rng.normal(0.0, 1.0, 3) * cfg.force_noise_std
