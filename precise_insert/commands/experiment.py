@@ -1,6 +1,6 @@
 """``precise-insert experiment sNNN``: one seed paper's headline experiment.
 
-``experiment s000|s001|s002|s003|s004 [--quick] [--seeds N] [--out DIR]
+``experiment s000|s001|s002|s003|s004 [--quick | --paper-scale] [--seeds N] [--out DIR]
 [--ray ADDRESS|local] [--json]`` runs the experiment of
 :mod:`precise_insert.experiments` with our learners on our tasks and writes
 into DIR the per-run logs (each run's ``progress.csv``), the evaluation table
@@ -25,6 +25,11 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument(
         "--seeds", type=int, default=None, help="learner seeds (default: the paper's)"
     )
+    parser.add_argument(
+        "--paper-scale",
+        action="store_true",
+        help="the paper's seeds and evaluation counts (hours; experiments that define it)",
+    )
     parser.add_argument("--out", metavar="DIR", required=True, help="output folder (resumable)")
     parser.add_argument(
         "--ray",
@@ -44,6 +49,16 @@ def run(args: argparse.Namespace, scenario) -> dict:
         raise ValueError(f"--out {args.out!r} exists and is not a directory")
     out.mkdir(parents=True, exist_ok=True)
     module = importlib.import_module(EXPERIMENTS[args.name])
+    extra = {}
+    if args.paper_scale:
+        if args.quick:
+            raise ValueError("--paper-scale and --quick exclude each other")
+        if not getattr(module, "PAPER_SCALE", False):
+            built = [n for n, m in sorted(EXPERIMENTS.items())
+                     if getattr(importlib.import_module(m), "PAPER_SCALE", False)]
+            raise ValueError(f"--paper-scale is not built for {args.name} (built for: "
+                             f"{', '.join(built)})")
+        extra["paper_scale"] = True
     start = time.perf_counter()
     report = module.run(
         quick=args.quick,
@@ -51,6 +66,7 @@ def run(args: argparse.Namespace, scenario) -> dict:
         out_dir=out,
         backend="ray" if args.ray else "local",
         ray_address=args.ray,
+        **extra,
     )
     report.wall_time_s = time.perf_counter() - start
     from precise_insert.experiments.report import write_report

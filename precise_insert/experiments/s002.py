@@ -45,6 +45,9 @@ NO_DECAY = "controller.blend.decay=false"
 FUNNEL = ["hole.chamfer=0.01", "hole.depth=0.035", "hole.outer_half_width=0.045",
           "insertion_depth=0.015"]
 _FULL = dict(seeds=2, steps=3000, eval_episodes=20, ic_episodes=60, methods=tuple(METHODS))
+# The paper's own budget (Table 1: 5 seeds, 100 insertions); ~2 h on two idle cores.
+_PAPER = dict(_FULL, seeds=5, eval_episodes=100, ic_episodes=100)
+PAPER_SCALE = True  # `experiment s002 --paper-scale` runs _PAPER
 _QUICK = dict(seeds=1, steps=120, eval_episodes=2, ic_episodes=3,
               methods=("rrtd3_decay", "rtd3_decay"))
 _QUICK_LOOP = {"learning_starts": 64, "random_steps": 64, "batch_size": 16}
@@ -144,16 +147,19 @@ def learner_trial(*, out_dir: Path, seed: int, algorithm: str, decay: bool, step
 
 # ------------------------------------------------------------------ experiment
 def run(*, quick: bool, seeds: int | None, out_dir: Path, backend: str,
-        ray_address: str | None) -> ExperimentReport:
+        ray_address: str | None, paper_scale: bool = False) -> ExperimentReport:
     """Table 1 and Fig. 4 on our frame task, plus the task-difficulty check.
 
     Full: 4 learners × 2 seeds × 3000 steps, 20 evaluation episodes per run
     (paper: 5 seeds, 100 insertions with the best policy: factors 2.5 and 5),
     60 episodes of each no-RL controller. Quick: 2 learners × 1 seed × 120
     steps (learning from step 64, batch 16), 2 evaluation episodes, 3
-    episodes of each no-RL controller.
+    episodes of each no-RL controller. ``paper_scale``: the paper's 5 seeds and
+    100 evaluation insertions per run, 100 episodes of each no-RL controller.
     """
-    cfg = _QUICK if quick else _FULL
+    if quick and paper_scale:
+        raise ValueError("quick and paper_scale exclude each other")
+    cfg = _QUICK if quick else _PAPER if paper_scale else _FULL
     n_seeds = seeds or cfg["seeds"]
     loop = _QUICK_LOOP if quick else {}
     trials = []

@@ -69,3 +69,18 @@ def test_quick_experiment_writes_tables_logs_and_figures(tmp_path):
     assert len(episodes) == s002._QUICK["ic_episodes"] and len(episodes[0]["error"]) == 3
     for fig in report["figures"]:
         assert open(fig, "rb").read(8) == b"\x89PNG\r\n\x1a\n", fig
+
+
+def test_paper_scale_is_the_papers_budget_and_refused_where_not_built(tmp_path):
+    assert (s002._PAPER["seeds"], s002._PAPER["eval_episodes"], s002._PAPER["steps"]) == (
+        5, 100, 3000), "seed 002 Table 1: 5 seeds, 100 insertions after 3000 steps"
+    for args, needle in ((["s000", "--paper-scale"], "not built for s000 (built for: s002)"),
+                         (["s002", "--paper-scale", "--quick"], "exclude each other")):
+        res = subprocess.run([sys.executable, "-m", "precise_insert.cli", "experiment", *args,
+                              "--out", str(tmp_path / "x")], capture_output=True, text=True,
+                             timeout=120)
+        assert res.returncode != 0 and needle in res.stderr, (args, res.stderr)
+        assert "Traceback" not in res.stderr, res.stderr
+    with pytest.raises(ValueError, match="exclude each other"):
+        s002.run(quick=True, seeds=1, out_dir=tmp_path, backend="local", ray_address=None,
+                 paper_scale=True)
