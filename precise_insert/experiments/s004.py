@@ -171,6 +171,23 @@ def fig2_trial(*, out_dir: Path, seed: int, seeds: list[int], **kwargs) -> dict:
     return {c: {k: float(result[c][k]) for k in keys} for c in result}
 
 
+def first_sweep(cfg: dict, n_seeds: int) -> list[Trial]:
+    """The first sweep's trials, in the order the pool starts them.
+
+    The bar (random baselines) and the toy first, then each grid setting for
+    both algorithms side by side, so an interrupted sweep leaves paired DDPG /
+    QG-DDPG rows (a rerun resumes by trial name).
+    """
+    trials = [Trial(f"random/{p.name}/seed0", _FN + "random_trial", 0,
+                    dict(max_steps=cfg["max_steps"], episodes=cfg["random_episodes"],
+                         kind=p.kind, sigma=p.sigma)) for p in cfg["random"]]
+    trials.append(Trial("fig2/seed0", _FN + "fig2_trial", 0, dict(cfg["fig2"])))
+    trials += [Trial(f"{_name(algo, lr, it)}/seed{s}", _FN + "learner_trial", s,
+                     _learner_params(cfg, algo, lr, it, cfg["steps"], BIG_MEMORY, GRID_REWARD))
+               for lr, it in cfg["grid"] for s in range(n_seeds) for algo in ALGOS]
+    return trials
+
+
 def run(*, quick: bool, seeds: int | None, out_dir: Path, backend: str,
         ray_address: str | None) -> ExperimentReport:
     """Grid count, random baselines, the reward and memory variants, Fig. 5 and the Fig. 2 toy.
@@ -191,15 +208,7 @@ def run(*, quick: bool, seeds: int | None, out_dir: Path, backend: str,
     cfg = _QUICK if quick else _FULL
     n_seeds = seeds or cfg["seeds"]
     runs = Path(out_dir) / "runs"
-    # The bar (random baselines) first, then each setting for both algorithms side by side,
-    # so an interrupted sweep leaves paired DDPG / QG-DDPG rows (it resumes by trial name).
-    trials = [Trial(f"random/{p.name}/seed0", _FN + "random_trial", 0,
-                    dict(max_steps=cfg["max_steps"], episodes=cfg["random_episodes"],
-                         kind=p.kind, sigma=p.sigma)) for p in cfg["random"]]
-    trials.append(Trial("fig2/seed0", _FN + "fig2_trial", 0, dict(cfg["fig2"])))
-    trials += [Trial(f"{_name(algo, lr, it)}/seed{s}", _FN + "learner_trial", s,
-                     _learner_params(cfg, algo, lr, it, cfg["steps"], BIG_MEMORY, GRID_REWARD))
-               for lr, it in cfg["grid"] for s in range(n_seeds) for algo in ALGOS]
+    trials = first_sweep(cfg, n_seeds)
     results = {r["trial"]: r for r in run_sweep(trials, out_dir=runs, backend=backend,
                                                 ray_address=ray_address)}
     best = {algo: best_setting(results, cfg, algo, n_seeds) for algo in ALGOS}

@@ -89,3 +89,14 @@ def test_quick_experiment_writes_tables_logs_and_figures(tmp_path):
     assert ("Fig. 2 chain, ZA+QG", "Q spread, states k > 50") in rows
     for fig in report["figures"]:
         assert open(fig, "rb").read(8) == b"\x89PNG\r\n\x1a\n", fig
+
+
+def test_first_sweep_starts_with_the_bar_and_pairs_the_algorithms_per_setting():
+    names = [t.name for t in s004.first_sweep(s004._FULL, 1)]
+    n_random = len(s004.RANDOM_FULL)
+    assert all(n.startswith("random/") for n in names[:n_random]), names[:n_random]
+    assert names[n_random] == "fig2/seed0", names[n_random]
+    grid = names[n_random + 1:]
+    assert len(grid) == 2 * len(s004.GRID), grid
+    for k, (lr, it) in enumerate(s004.GRID):  # a cut sweep leaves DDPG and QG-DDPG rows in pairs
+        assert grid[2 * k: 2 * k + 2] == [f"{s004._name(a, lr, it)}/seed0" for a in s004.ALGOS]
