@@ -27,11 +27,14 @@ seeds give the same results whichever runs them.
 from __future__ import annotations
 
 import concurrent.futures
+import ctypes
 import importlib
 import json
 import multiprocessing
 import os
 import re
+import signal
+import sys
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -156,12 +159,32 @@ def run_sweep(
     return _run_local(trials, out, workers)
 
 
-def _init_worker() -> None:
+def _init_worker(parent_pid: int | None = None) -> None:
+    if parent_pid is not None:
+        _exit_with_parent(parent_pid)
     try:
         import torch
     except ImportError:  # torch-free trials need no thread cap
         return
     torch.set_num_threads(1)
+
+
+def _exit_with_parent(parent_pid: int) -> None:
+    """Have the kernel SIGTERM this worker when the sweep's process dies (Linux).
+
+    A pool worker only notices a dead parent when it asks for its next trial,
+    so a killed sweep would leave each worker running its trial to the end.
+    Finished trials are on disk (``result.json``), so rerunning resumes.
+    """
+    if not sys.platform.startswith("linux"):
+        return
+    pr_set_pdeathsig = 1
+    try:
+        ctypes.CDLL(None, use_errno=True).prctl(pr_set_pdeathsig, signal.SIGTERM)
+    except (OSError, AttributeError):  # no prctl: workers outlive a killed parent
+        return
+    if os.getppid() != parent_pid:  # the parent died before prctl took effect
+        os._exit(1)
 
 
 def _run_local(trials: list[Trial], out: Path, workers: int) -> list[dict[str, Any]]:
@@ -171,7 +194,8 @@ def _run_local(trials: list[Trial], out: Path, workers: int) -> list[dict[str, A
     # spawn: Drake and torch hold threads and locks that fork would copy half-taken.
     context = multiprocessing.get_context("spawn")
     with concurrent.futures.ProcessPoolExecutor(
-        max_workers=workers, mp_context=context, initializer=_init_worker
+        max_workers=workers, mp_context=context, initializer=_init_worker,
+        initargs=(os.getpid(),),
     ) as pool:
         futures = [pool.submit(run_trial, t, out) for t in trials]
         return [f.result() for f in futures]

@@ -13,3 +13,13 @@ def noisy_quadratic(*, out_dir, seed, scale=1.0):
 
 def fails(*, out_dir, seed):
     raise RuntimeError(f"trial with seed {seed} failed on purpose")
+
+
+def sleeps(*, out_dir, seed):
+    """Write this worker's PID, then run far longer than any test waits."""
+    import os
+    import time
+
+    (out_dir / "pid").write_text(str(os.getpid()))
+    time.sleep(300)
+    return {}

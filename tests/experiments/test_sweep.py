@@ -74,3 +74,39 @@ def test_ray_backend_gives_the_local_results(tmp_path):
     local = run_sweep(_trials(), out_dir=tmp_path / "local", workers=2)
     ray_results = run_sweep(_trials(), out_dir=tmp_path / "ray", backend="ray", workers=2)
     assert ray_results == local, f"ray {ray_results} vs local {local}"
+
+
+def test_pool_workers_stop_when_the_sweep_process_is_killed(tmp_path):
+    import os
+    import signal
+    import subprocess
+    import time
+
+    script = (f"import sys; sys.path.insert(0, {str(Path(__file__).parent)!r})\n"
+              "from precise_insert.experiments.sweep import Trial, run_sweep\n"
+              f"run_sweep([Trial(f's/seed{{k}}', '_trials:sleeps', k, {{}}) for k in (0, 1)],"
+              f" out_dir={str(tmp_path)!r}, workers=2)\n")
+    sweep = subprocess.Popen([sys.executable, "-c", script])
+    pid_files = [tmp_path / f"s/seed{k}" / "pid" for k in (0, 1)]
+    deadline = time.monotonic() + 120
+    while not all(p.exists() and p.read_text() for p in pid_files):
+        assert sweep.poll() is None and time.monotonic() < deadline, "workers never started"
+        time.sleep(0.2)
+    workers = [int(p.read_text()) for p in pid_files]
+    sweep.send_signal(signal.SIGKILL)
+    sweep.wait()
+
+    def alive(pid):
+        try:
+            os.kill(pid, 0)
+        except ProcessLookupError:
+            return False
+        return Path(f"/proc/{pid}/stat").read_text().split()[2] != "Z"  # zombies are gone
+
+    deadline = time.monotonic() + 20
+    while any(alive(p) for p in workers) and time.monotonic() < deadline:
+        time.sleep(0.2)
+    left = [p for p in workers if alive(p)]
+    for p in left:
+        os.kill(p, signal.SIGKILL)
+    assert not left, f"workers {left} kept running their trials after the sweep was killed"
