@@ -491,11 +491,20 @@ def _shaft_bearing() -> Scenario:
         hole=HoleGeometry(
             style="bearing", clearance=20e-6, depth=8e-3, chamfer=0.3e-3, outer_half_width=14e-3
         ),
-        contact=ContactProperties(mu_static=0.4, mu_dynamic=0.4, peg_resolution_hint=0.6e-3),
+        # Issue 14 (BENCHMARKS.md, "shaft_bearing: a stiffer shaft at 2 ms"): the
+        # micro_peg recipe (5 GPa hydroelastic modulus, 2 µm margin) penetrates 4.2 µm
+        # (21 % of the clearance; 0.5 GPa at 1 ms: 7.8 µm, 39 %) at a 2 ms step with
+        # travel 1.05× and 2.4× the CPU RTF; at 3 ms 12 µm, at 5 ms 17 µm.
+        contact=ContactProperties(
+            mu_static=0.4, mu_dynamic=0.4, peg_resolution_hint=0.6e-3,
+            peg_hydroelastic_modulus=5e9, hydroelastic_margin=2e-6,
+        ),
         robot=RobotConfig(kind="arm", hole_position=[0.5, 0.0, 0.1], standoff=2e-3),
         pose_error=PoseErrorConfig(
             distribution="uniform", position_xy=0.1e-3, tilt=math.radians(1)
         ),
+        time_step=2e-3,
+        control_period=2e-3,
         duration=3.0,
         insertion_depth=6e-3,
     )

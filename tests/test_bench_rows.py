@@ -5,17 +5,25 @@ from types import SimpleNamespace
 import numpy as np
 import pytest
 
-from precise_insert.benchmarks.sim import BASELINE_OVERRIDES, add_peer_ratio, measure
+from precise_insert.benchmarks.sim import add_peer_ratio, baseline_overrides, measure
 from precise_insert.scenarios import Scenario, apply_overrides, make_scenario, preset_names
 
 
 @pytest.mark.parametrize("name", preset_names())
 def test_baseline_overrides_restore_the_pre_issue_14_defaults(name):
-    before = apply_overrides(make_scenario(name), BASELINE_OVERRIDES)
+    before = apply_overrides(make_scenario(name), baseline_overrides(name))
     old = Scenario()  # the dataclass defaults every preset used before issue 14
     assert (before.time_step, before.control_period) == (old.time_step, old.control_period)
     assert before.contact.model == old.contact.model == "primitive"
     assert before.controller.arm_mode == old.controller.arm_mode == "torque"
+
+
+def test_shaft_bearings_before_is_its_soft_shaft_without_margin():
+    before = apply_overrides(make_scenario("shaft_bearing"), baseline_overrides("shaft_bearing"))
+    old = Scenario().contact  # shaft_bearing used the contact defaults before issue 14
+    assert before.contact.peg_hydroelastic_modulus == old.peg_hydroelastic_modulus == 5e8
+    assert before.contact.hydroelastic_margin == old.hydroelastic_margin == 0.0
+    assert make_scenario("shaft_bearing").contact.peg_hydroelastic_modulus == 5e9, "after"
 
 
 def test_rows_carry_the_plant_step_and_the_peer_ratio():

@@ -15,7 +15,7 @@ the imbalance averages out (the issue-14 option "more envs than workers").
 
 ``--baseline-defaults`` times every env twice, one after the other in this
 process: "before" with the pre-issue-14 defaults (the env config's
-``scenario_overrides`` = :data:`precise_insert.benchmarks.sim.BASELINE_OVERRIDES`)
+``scenario_overrides`` = :func:`precise_insert.benchmarks.sim.baseline_overrides` of its preset)
 and "after" with today's; rows carry ``"defaults": "before" | "after"``.
 
 JSON: ``{"envs": [{"id", "scenario", "policy_hz", "steps_per_s", ...}, ...],
@@ -61,18 +61,30 @@ def _linear_gmr():
     return GmrPolicy.from_mixture(weights=[1.0], means=[mean], covariances=[cov], dim_a=3)
 
 
-def _make(variant: str, overrides: list[str] | None = None):
-    """(env id, env) of ``variant``; ``overrides`` become its ``scenario_overrides``."""
+def _config(variant: str):
+    """(env id, env config) of ``variant``."""
     from precise_insert.configs.envs import DiscreteEnvConfig, InsertionEnvConfig, SkillEnvConfig
-    from precise_insert.envs import ENV_IDS, make_env
+    from precise_insert.envs import ENV_IDS
 
     if variant == "discrete":
-        env_id, config, kwargs = ENV_IDS[1], DiscreteEnvConfig(), {}
-    elif variant == "skill":
-        env_id, config, kwargs = ENV_IDS[2], SkillEnvConfig(), {}
-    else:
-        kwargs = {"gmr_policy": _linear_gmr()} if variant == "gmr" else {}
-        env_id, config = ENV_IDS[0], InsertionEnvConfig(base_policy=variant)
+        return ENV_IDS[1], DiscreteEnvConfig()
+    if variant == "skill":
+        return ENV_IDS[2], SkillEnvConfig()
+    return ENV_IDS[0], InsertionEnvConfig(base_policy=variant)
+
+
+def _scenario_of(variant: str) -> str:
+    """The preset ``variant``'s env runs on."""
+    config = _config(variant)[1]
+    return getattr(config, "scenario_name", None) or config.scenario
+
+
+def _make(variant: str, overrides: list[str] | None = None):
+    """(env id, env) of ``variant``; ``overrides`` become its ``scenario_overrides``."""
+    from precise_insert.envs import make_env
+
+    env_id, config = _config(variant)
+    kwargs = {"gmr_policy": _linear_gmr()} if variant == "gmr" else {}
     # after the config's own overrides (the skill env's default pose error)
     config.scenario_overrides = [*config.scenario_overrides, *(overrides or [])]
     return env_id, make_env(env_id, config, **kwargs)
@@ -144,19 +156,21 @@ def run(args: argparse.Namespace, scenario) -> dict:
         raise ValueError(f"--vector-envs must be integers >= 2, got {bad[0]!r}")
     if 2 not in sizes:  # vector_speedup_2 is the issue's figure: always measured
         sizes.insert(0, 2)
-    from precise_insert.benchmarks.sim import BASELINE_OVERRIDES
+    from precise_insert.benchmarks.sim import baseline_overrides
 
-    settings = [("after", [])]
+    settings = ["after"]
     if getattr(args, "baseline_defaults", False):
-        settings = [("before", list(BASELINE_OVERRIDES)), ("after", [])]
+        settings = ["before", "after"]
     rows = []
     for variant in args.variants or _VARIANTS:
-        for label, overrides in settings:
-            rows.append(_env_row(variant, args, overrides))
+        for label in settings:
+            before = baseline_overrides(_scenario_of(variant)) if label == "before" else []
+            rows.append(_env_row(variant, args, before))
             rows[-1]["defaults"] = label
     result: dict = {}
-    for label, overrides in settings:
-        result[label] = {n: _vector_speedup(args.vector_steps, overrides, n) for n in sizes}
+    for label in settings:
+        before = baseline_overrides(_scenario_of("blend")) if label == "before" else []
+        result[label] = {n: _vector_speedup(args.vector_steps, before, n) for n in sizes}
     after = result["after"]
     return {
         "envs": rows,

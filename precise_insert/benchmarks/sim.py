@@ -48,6 +48,15 @@ BASELINE_OVERRIDES = [
     "contact.model=primitive",
     "controller.arm_mode=torque",
 ]
+#: What single presets changed beyond :data:`BASELINE_OVERRIDES` under issue 14.
+BASELINE_PRESET_OVERRIDES: dict[str, list[str]] = {
+    "shaft_bearing": ["contact.peg_hydroelastic_modulus=5e8", "contact.hydroelastic_margin=0"],
+}
+
+
+def baseline_overrides(preset: str) -> list[str]:
+    """The ``--set`` list that restores ``preset``'s pre-issue-14 defaults."""
+    return [*BASELINE_OVERRIDES, *BASELINE_PRESET_OVERRIDES.get(preset, [])]
 
 #: Sweeps around the ``round_peg_20um`` preset (peg hint 0.5 mm, modulus 5e9 Pa,
 #: hydroelastic margin 10 µm, 64-sided hole): (label, --set list), one change
@@ -630,7 +639,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         "--baseline-defaults",
         action="store_true",
         help="run every scenario twice, side by side: '/before' with the pre-issue-14 "
-        "defaults (--set " + " ".join(BASELINE_OVERRIDES) + ") and '/after' as given",
+        "defaults (--set " + " ".join(BASELINE_OVERRIDES) + ", plus "
+        + "; ".join(f"{k}: {' '.join(v)}" for k, v in BASELINE_PRESET_OVERRIDES.items())
+        + ") and '/after' as given",
     )
 
 
@@ -654,10 +665,10 @@ def _selected(args, scenario: Scenario) -> list[Scenario]:
 
 
 def _bench_rows(scenario: Scenario, probe: ProbeConfig, baseline: bool) -> list[dict]:
-    """One row, or with ``baseline`` the "/before" (BASELINE_OVERRIDES) and "/after" rows."""
+    """One row, or with ``baseline`` "/before" (:func:`baseline_overrides`) and "/after" rows."""
     if not baseline:
         return [bench_drake(scenario, probe=probe)]
-    before = apply_overrides(scenario, BASELINE_OVERRIDES)
+    before = apply_overrides(scenario, baseline_overrides(scenario.name))
     rows = [
         bench_drake(before, name=f"{scenario.name}/before", probe=probe),
         bench_drake(scenario, name=f"{scenario.name}/after", probe=probe),

@@ -98,7 +98,8 @@ def test_cli_analyze_uses_the_identified_stiffness(capsys, tmp_path):
     out = json.loads(capsys.readouterr().out)
     k = cs.identified_stiffness(make_scenario("shaft_bearing")).k_normal
     assert out["k_env"] == pytest.approx(k) and out["k_env_source"].startswith("identified")
-    assert out["stability_checked"].startswith("sampled-data") and "1 ms" in out["loop"]
+    period_ms = f"h = {make_scenario('shaft_bearing').control_period * 1e3:g} ms"
+    assert out["stability_checked"].startswith("sampled-data") and period_ms in out["loop"]
     assert set(out["models"]) >= {"plant", "controller", "loop_gain", "closed_loop"}
     assert (tmp_path / "shaft_bearing_hybrid_bode.png").stat().st_size > 1000
     assert main(["analyze", "contact", "--scenario", "micro_peg", "--json"]) == 0
