@@ -28,6 +28,7 @@ import time
 import numpy as np
 
 _VARIANTS = ("blend", "hybrid", "gmr", "discrete", "skill")
+_VECTOR_VARIANT = "blend"  # the env the AsyncVectorEnv speed-up is timed on
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -61,16 +62,20 @@ def _linear_gmr():
     return GmrPolicy.from_mixture(weights=[1.0], means=[mean], covariances=[cov], dim_a=3)
 
 
-def _config(variant: str):
-    """(env id, env config) of ``variant``."""
+def _config(variant: str, overrides: list[str] | None = None):
+    """(env id, env config) of ``variant``; ``overrides`` join its ``scenario_overrides``."""
     from precise_insert.configs.envs import DiscreteEnvConfig, InsertionEnvConfig, SkillEnvConfig
     from precise_insert.envs import ENV_IDS
 
     if variant == "discrete":
-        return ENV_IDS[1], DiscreteEnvConfig()
-    if variant == "skill":
-        return ENV_IDS[2], SkillEnvConfig()
-    return ENV_IDS[0], InsertionEnvConfig(base_policy=variant)
+        env_id, config = ENV_IDS[1], DiscreteEnvConfig()
+    elif variant == "skill":
+        env_id, config = ENV_IDS[2], SkillEnvConfig()
+    else:
+        env_id, config = ENV_IDS[0], InsertionEnvConfig(base_policy=variant)
+    # after the config's own overrides (the skill env's default pose error)
+    config.scenario_overrides = [*config.scenario_overrides, *(overrides or [])]
+    return env_id, config
 
 
 def _scenario_of(variant: str) -> str:
@@ -83,10 +88,8 @@ def _make(variant: str, overrides: list[str] | None = None):
     """(env id, env) of ``variant``; ``overrides`` become its ``scenario_overrides``."""
     from precise_insert.envs import make_env
 
-    env_id, config = _config(variant)
+    env_id, config = _config(variant, overrides)
     kwargs = {"gmr_policy": _linear_gmr()} if variant == "gmr" else {}
-    # after the config's own overrides (the skill env's default pose error)
-    config.scenario_overrides = [*config.scenario_overrides, *(overrides or [])]
     return env_id, make_env(env_id, config, **kwargs)
 
 
@@ -114,11 +117,10 @@ def _vector_speedup(steps: int, overrides: list[str] | None = None, n_envs: int 
     """Aggregate steps/s of an AsyncVectorEnv of ``n_envs`` over one env's, same run."""
     import gymnasium as gym
 
-    from precise_insert.configs.envs import InsertionEnvConfig
-    from precise_insert.envs import ENV_IDS, env_factory
+    from precise_insert.envs import env_factory
 
-    config = InsertionEnvConfig(scenario_overrides=list(overrides or []))
-    factory = env_factory(ENV_IDS[0], config)
+    env_id, config = _config(_VECTOR_VARIANT, overrides)
+    factory = env_factory(env_id, config)
     single_env = factory()
     try:
         single, _ = _time_env(single_env, steps)
@@ -162,15 +164,17 @@ def run(args: argparse.Namespace, scenario) -> dict:
     if getattr(args, "baseline_defaults", False):
         settings = ["before", "after"]
     rows = []
+    def overrides(label: str, variant: str) -> list[str]:
+        return baseline_overrides(_scenario_of(variant)) if label == "before" else []
+
     for variant in args.variants or _VARIANTS:
         for label in settings:
-            before = baseline_overrides(_scenario_of(variant)) if label == "before" else []
-            rows.append(_env_row(variant, args, before))
+            rows.append(_env_row(variant, args, overrides(label, variant)))
             rows[-1]["defaults"] = label
     result: dict = {}
     for label in settings:
-        before = baseline_overrides(_scenario_of("blend")) if label == "before" else []
-        result[label] = {n: _vector_speedup(args.vector_steps, before, n) for n in sizes}
+        before_or_after = overrides(label, _VECTOR_VARIANT)
+        result[label] = {n: _vector_speedup(args.vector_steps, before_or_after, n) for n in sizes}
     after = result["after"]
     return {
         "envs": rows,
