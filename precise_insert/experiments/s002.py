@@ -145,6 +145,25 @@ def learner_trial(*, out_dir: Path, seed: int, algorithm: str, decay: bool, step
     return {"success_rate": result["success_rate"], "mean_steps": result["mean_steps"]}
 
 
+def sweep_trials(cfg: dict, n_seeds: int, *, loop: dict) -> list[Trial]:
+    """The no-RL controllers first, then the learners seed by seed.
+
+    Seed-major order: a sweep cut short leaves every method with the same
+    finished seeds, so its partial table compares like with like.
+    """
+    trials = [Trial(f"{name}/seed0", "precise_insert.experiments.s002:ic_trial", 0,
+                    dict(episodes=cfg["ic_episodes"], overrides=ov))
+              for name, ov in {"ic": [NO_DECAY], "ic_decay": [],
+                               "ic_funnel": [NO_DECAY, *FUNNEL]}.items()]
+    for s in range(n_seeds):
+        for key in cfg["methods"]:
+            _, algo, decay, _ = METHODS[key]
+            trials.append(Trial(f"{key}/seed{s}", "precise_insert.experiments.s002:learner_trial",
+                                s, dict(algorithm=algo, decay=decay, steps=cfg["steps"],
+                                        eval_episodes=cfg["eval_episodes"], loop=loop)))
+    return trials
+
+
 # ------------------------------------------------------------------ experiment
 def run(*, quick: bool, seeds: int | None, out_dir: Path, backend: str,
         ray_address: str | None, paper_scale: bool = False) -> ExperimentReport:
@@ -161,18 +180,7 @@ def run(*, quick: bool, seeds: int | None, out_dir: Path, backend: str,
         raise ValueError("quick and paper_scale exclude each other")
     cfg = _QUICK if quick else _PAPER if paper_scale else _FULL
     n_seeds = seeds or cfg["seeds"]
-    loop = _QUICK_LOOP if quick else {}
-    trials = []
-    for key in cfg["methods"]:
-        _, algo, decay, _ = METHODS[key]
-        for s in range(n_seeds):
-            trials.append(Trial(f"{key}/seed{s}", "precise_insert.experiments.s002:learner_trial",
-                                s, dict(algorithm=algo, decay=decay, steps=cfg["steps"],
-                                        eval_episodes=cfg["eval_episodes"], loop=loop)))
-    ic_variants = {"ic": [NO_DECAY], "ic_decay": [], "ic_funnel": [NO_DECAY, *FUNNEL]}
-    for name, ov in ic_variants.items():
-        trials.append(Trial(f"{name}/seed0", "precise_insert.experiments.s002:ic_trial", 0,
-                            dict(episodes=cfg["ic_episodes"], overrides=ov)))
+    trials = sweep_trials(cfg, n_seeds, loop=_QUICK_LOOP if quick else {})
     results = run_sweep(trials, out_dir=Path(out_dir) / "runs", backend=backend,
                         ray_address=ray_address)
     by_name = {r["trial"]: r for r in results}

@@ -84,3 +84,14 @@ def test_paper_scale_is_the_papers_budget_and_refused_where_not_built(tmp_path):
     with pytest.raises(ValueError, match="exclude each other"):
         s002.run(quick=True, seeds=1, out_dir=tmp_path, backend="local", ray_address=None,
                  paper_scale=True)
+
+
+def test_sweep_runs_the_no_rl_rows_first_then_the_learners_seed_by_seed():
+    names = [t.name for t in s002.sweep_trials(s002._PAPER, 5, loop={})]
+    assert names[:3] == ["ic/seed0", "ic_decay/seed0", "ic_funnel/seed0"], names[:3]
+    learners = names[3:]
+    n_methods = len(s002._PAPER["methods"])
+    assert len(learners) == 5 * n_methods, learners
+    for s in range(5):  # a cut sweep leaves every method with the same finished seeds
+        block = learners[s * n_methods:(s + 1) * n_methods]
+        assert block == [f"{key}/seed{s}" for key in s002._PAPER["methods"]], block
