@@ -16,6 +16,8 @@ from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import Any
 
+import numpy as np
+
 from precise_insert.atomic import write_atomically, write_text_atomically
 
 
@@ -66,6 +68,28 @@ class ExperimentReport:
             "rows": [asdict(r) for r in self.rows],
             "figures": list(self.figures),
         }
+
+
+def success_interval(successes: int, trials: int, *,
+                     confidence: float = 0.95) -> tuple[float, float]:
+    """Wilson score interval of a success rate, in percent: ``(low, high)``.
+
+    How far a measured rate out of few episodes can be from the true one; the
+    tables quote it so that 20 % of 20 episodes is not read against a paper's 24 %.
+    """
+    from scipy.stats import binomtest
+
+    for name, value in (("successes", successes), ("trials", trials)):
+        if isinstance(value, bool) or not isinstance(value, (int, np.integer)):
+            raise TypeError(f"{name} must be an int, got {value!r}")
+    if trials < 1:
+        raise ValueError(f"trials must be >= 1, got {trials}")
+    if not 0 <= successes <= trials:
+        raise ValueError(f"successes must be in [0, trials={trials}], got {successes}")
+    if not 0.0 < confidence < 1.0:
+        raise ValueError(f"confidence must be in (0, 1), got {confidence!r}")
+    ci = binomtest(int(successes), int(trials)).proportion_ci(confidence, method="wilson")
+    return 100.0 * float(ci.low), 100.0 * float(ci.high)
 
 
 def write_report(report: ExperimentReport, out_dir: str | Path) -> None:

@@ -28,7 +28,7 @@ from pathlib import Path
 
 import numpy as np
 
-from precise_insert.experiments.report import ExperimentReport, Row, save_figure
+from precise_insert.experiments.report import ExperimentReport, Row, save_figure, success_interval
 from precise_insert.experiments.sweep import Trial, run_sweep
 
 TASK = "frame_insert"
@@ -196,12 +196,25 @@ def _learner_rows(by_name, cfg, n_seeds) -> list[Row]:
     rows = []
     for key in cfg["methods"]:
         label, _, _, paper = METHODS[key]
-        rates = [100.0 * by_name[f"{key}/seed{s}"]["success_rate"] for s in range(n_seeds)]
-        rows.append(Row(label, TASK, "success % (best seed)", max(rates), paper,
-                        f"{cfg['eval_episodes']} eval episodes per seed after {cfg['steps']} "
-                        f"steps; mean over {n_seeds} seeds {np.mean(rates):.1f} %; paper: best "
+        n = cfg["eval_episodes"]
+        wins = [_successes(by_name[f"{key}/seed{s}"], n) for s in range(n_seeds)]
+        best = max(wins)
+        rows.append(Row(label, TASK, "success % (best seed)", 100.0 * best / n, paper,
+                        f"{n} eval episodes per seed after {cfg['steps']} steps; best seed "
+                        f"{best}/{n} ({_interval(best, n)}); mean over {n_seeds} seeds "
+                        f"{100.0 * sum(wins) / (n * n_seeds):.1f} % (pooled {sum(wins)}/"
+                        f"{n * n_seeds}, {_interval(sum(wins), n * n_seeds)}); paper: best "
                         "of 5 seeds, 100 insertions (Table 1)"))
     return rows
+
+
+def _successes(result: dict, episodes: int) -> int:
+    return int(round(result["success_rate"] * episodes))
+
+
+def _interval(successes: int, trials: int) -> str:
+    low, high = success_interval(successes, trials)
+    return f"95 % Wilson {low:.1f}–{high:.1f} %"
 
 
 def _ic_rows(by_name, cfg) -> list[Row]:
@@ -215,14 +228,17 @@ def _ic_rows(by_name, cfg) -> list[Row]:
 
     return [
         Row("Impedance control without RL (nominal, no decay)", TASK, "success %",
-            100 * ic["success_rate"], 40.0, f"{n} episodes, zero residual (Table 1)"),
+            100 * ic["success_rate"], 40.0,
+            f"{n} episodes, zero residual ({_interval(_successes(ic, n), n)}; Table 1)"),
         Row("Decaying nominal alone (zero residual)", TASK, "success %",
-            100 * dec["success_rate"], None, f"{n} episodes; the issue measured 7 % on 30"),
+            100 * dec["success_rate"], None,
+            f"{n} episodes ({_interval(_successes(dec, n), n)}); the issue measured 7 % on 30"),
         Row("Blind position control, analytic (2Φ(r/σ)−1)^2·Φ(z/σ)", TASK, "success %",
             100 * ic["analytic"], 40.0, geo_note(ic)),
         Row("Impedance control without RL (nominal, no decay)", "frame_funnel", "success %",
             100 * fun["success_rate"], 40.0,
-            f"{n} episodes; variant overrides {' '.join(FUNNEL)} (not the preset)"),
+            f"{n} episodes ({_interval(_successes(fun, n), n)}); variant overrides "
+            f"{' '.join(FUNNEL)} (not the preset)"),
         Row("Blind position control, analytic", "frame_funnel", "success %",
             100 * fun["analytic"], 40.0, geo_note(fun)),
     ]

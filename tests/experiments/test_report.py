@@ -1,0 +1,51 @@
+"""Experiment tables: the success-rate interval against its closed form, the s002 rows' notes."""
+
+import math
+
+import pytest
+
+from precise_insert.experiments import s002
+from precise_insert.experiments.report import success_interval
+
+
+def _wilson(k: int, n: int, z: float = 1.959963984540054) -> tuple[float, float]:
+    p = k / n
+    centre = (p + z * z / (2 * n)) / (1 + z * z / n)
+    half = z * math.sqrt(p * (1 - p) / n + z * z / (4 * n * n)) / (1 + z * z / n)
+    return 100 * (centre - half), 100 * (centre + half)
+
+
+@pytest.mark.parametrize("k, n", [(0, 20), (4, 20), (7, 100), (94, 100), (100, 100), (1, 1)])
+def test_success_interval_is_the_wilson_score_interval(k, n):
+    low, high = success_interval(k, n)
+    want = _wilson(k, n)
+    assert low == pytest.approx(want[0], abs=1e-9) and high == pytest.approx(want[1], abs=1e-9), (
+        f"{k}/{n}: got {low:.4f}–{high:.4f} %, Wilson closed form {want[0]:.4f}–{want[1]:.4f} %")
+    assert 0.0 <= low <= 100 * k / n <= high <= 100.0
+
+
+def test_success_interval_of_seven_in_a_hundred():
+    low, high = success_interval(7, 100)
+    assert (round(low, 2), round(high, 2)) == (3.43, 13.75), (low, high)
+
+
+@pytest.mark.parametrize("args, kwargs, error, field", [
+    ((3, 0), {}, ValueError, "trials"), ((-1, 5), {}, ValueError, "successes"),
+    ((6, 5), {}, ValueError, "successes"), ((1.5, 5), {}, TypeError, "successes"),
+    ((1, True), {}, TypeError, "trials"), ((1, 5), {"confidence": 1.0}, ValueError, "confidence"),
+])
+def test_success_interval_names_the_bad_field(args, kwargs, error, field):
+    with pytest.raises(error, match=field):
+        success_interval(*args, **kwargs)
+
+
+def test_s002_learner_rows_quote_best_seed_and_pooled_intervals():
+    cfg = dict(s002._FULL, methods=("rtd3_decay",), eval_episodes=20)
+    by_name = {"rtd3_decay/seed0": {"success_rate": 0.25},
+               "rtd3_decay/seed1": {"success_rate": 0.1}}
+    (row,) = s002._learner_rows(by_name, cfg, 2)
+    assert row.ours == 25.0, row
+    low, high = _wilson(5, 20)
+    assert f"best seed 5/20 (95 % Wilson {low:.1f}–{high:.1f} %)" in row.note, row.note
+    low, high = _wilson(7, 40)
+    assert f"pooled 7/40, 95 % Wilson {low:.1f}–{high:.1f} %" in row.note, row.note
