@@ -201,7 +201,8 @@ def _learner_rows(by_name, cfg, n_seeds) -> list[Row]:
         best = max(wins)
         rows.append(Row(label, TASK, "success % (best seed)", 100.0 * best / n, paper,
                         f"{n} eval episodes per seed after {cfg['steps']} steps; best seed "
-                        f"{best}/{n} ({_interval(best, n)}); mean over {n_seeds} seeds "
+                        f"{best}/{n} ({_interval(best, n)}); mean over {n_seeds} seed"
+                        f"{'s' if n_seeds > 1 else ''} "
                         f"{100.0 * sum(wins) / (n * n_seeds):.1f} % (pooled {sum(wins)}/"
                         f"{n * n_seeds}, {_interval(sum(wins), n * n_seeds)}); paper: best "
                         "of 5 seeds, 100 insertions (Table 1)"))
