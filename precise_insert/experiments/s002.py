@@ -24,10 +24,12 @@ from __future__ import annotations
 
 import json
 import math
+from collections import Counter
 from pathlib import Path
 
 import numpy as np
 
+from precise_insert.atomic import write_text_atomically
 from precise_insert.experiments.report import ExperimentReport, Row, save_figure, success_interval
 from precise_insert.experiments.sweep import Trial, run_sweep
 
@@ -115,7 +117,6 @@ def ic_trial(*, out_dir: Path, seed: int, episodes: int, overrides: list[str]) -
     geo = capture_geometry(overrides)
     predicted = [_captured(r["error"], geo) for r in rows]
     agree = float(np.mean([p == r["success"] for p, r in zip(predicted, rows, strict=True)]))
-    from precise_insert.atomic import write_text_atomically
 
     write_text_atomically(Path(out_dir) / "episodes.json", json.dumps(rows, indent=1))
     return {"success_rate": float(np.mean([r["success"] for r in rows])),
@@ -142,7 +143,11 @@ def learner_trial(*, out_dir: Path, seed: int, algorithm: str, decay: bool, step
     trainer.learn(steps)
     result = trainer.evaluate(eval_episodes)
     run.env.close()
-    return {"success_rate": result["success_rate"], "mean_steps": result["mean_steps"]}
+    episodes = result["episodes"]
+    write_text_atomically(Path(out_dir) / "eval_episodes.json", json.dumps(episodes, indent=1))
+    reasons = Counter(str(e["end_reason"]) for e in episodes)
+    return {"success_rate": result["success_rate"], "mean_steps": result["mean_steps"],
+            "end_reasons": dict(sorted(reasons.items()))}
 
 
 def sweep_trials(cfg: dict, n_seeds: int, *, loop: dict) -> list[Trial]:
@@ -205,8 +210,19 @@ def _learner_rows(by_name, cfg, n_seeds) -> list[Row]:
                         f"{'s' if n_seeds > 1 else ''} "
                         f"{100.0 * sum(wins) / (n * n_seeds):.1f} % (pooled {sum(wins)}/"
                         f"{n * n_seeds}, {_interval(sum(wins), n * n_seeds)}); paper: best "
-                        "of 5 seeds, 100 insertions (Table 1)"))
+                        "of 5 seeds, 100 insertions (Table 1)"
+                        + _ends_note([by_name[f"{key}/seed{s}"] for s in range(n_seeds)])))
     return rows
+
+
+def _ends_note(results: list[dict]) -> str:
+    """How the evaluation episodes ended, summed over seeds ('' for runs that lack it)."""
+    if not all("end_reasons" in r for r in results):
+        return ""
+    total = Counter()
+    for r in results:
+        total.update(r["end_reasons"])
+    return "; ends: " + ", ".join(f"{k or 'other'} {v}" for k, v in sorted(total.items()))
 
 
 def _successes(result: dict, episodes: int) -> int:

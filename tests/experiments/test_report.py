@@ -49,3 +49,14 @@ def test_s002_learner_rows_quote_best_seed_and_pooled_intervals():
     assert f"best seed 5/20 (95 % Wilson {low:.1f}–{high:.1f} %)" in row.note, row.note
     low, high = _wilson(7, 40)
     assert f"pooled 7/40, 95 % Wilson {low:.1f}–{high:.1f} %" in row.note, row.note
+
+
+def test_s002_learner_rows_sum_the_episode_ends_over_seeds():
+    cfg = dict(s002._FULL, methods=("rtd3",), eval_episodes=4)
+    by_name = {"rtd3/seed0": {"success_rate": 0.25, "end_reasons": {"success": 1, "time_limit": 3}},
+               "rtd3/seed1": {"success_rate": 0.5, "end_reasons": {"force_limit": 2, "success": 2}}}
+    (row,) = s002._learner_rows(by_name, cfg, 2)
+    assert row.note.endswith("; ends: force_limit 2, success 3, time_limit 3"), row.note
+    del by_name["rtd3/seed1"]["end_reasons"]  # a run from before the field: no partial sum
+    (row,) = s002._learner_rows(by_name, cfg, 2)
+    assert "ends:" not in row.note, row.note

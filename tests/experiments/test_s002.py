@@ -61,7 +61,12 @@ def test_quick_experiment_writes_tables_logs_and_figures(tmp_path):
     assert (out / "table.csv").read_text().startswith("method,task,metric,ours,paper,note")
     assert json.loads((out / "table.json").read_text())["rows"] == report["rows"]
     for key in s002._QUICK["methods"]:
-        assert (out / "runs" / key / "seed0" / "progress.csv").stat().st_size > 0, key
+        run_dir = out / "runs" / key / "seed0"
+        assert (run_dir / "progress.csv").stat().st_size > 0, key
+        evals = json.loads((run_dir / "eval_episodes.json").read_text())
+        assert len(evals) == s002._QUICK["eval_episodes"], (key, evals)
+        ends = json.loads((run_dir / "result.json").read_text())["end_reasons"]
+        assert sum(ends.values()) == len(evals), (key, ends)
     for row in report["rows"]:
         assert {"method", "task", "metric", "ours", "paper"} <= set(row), row
         assert row["ours"] is None or 0.0 <= row["ours"] <= 100.0, row
