@@ -174,8 +174,16 @@ class InsertionEnvConfig:
         termination: termination thresholds.
         success_reward: reward of the step that inserts (seed 002: +100).
         step_reward: reward of every other step (seed 002: −1).
+        failure_reward: sparse reward of the step that ends the episode by a
+            failure termination (force_limit, left_workspace, jammed); None =
+            ``step_reward × max_episode_steps``, what a full-length episode
+            without the goal collects. Seed 002's episodes end only at the
+            goal or after T steps; with a bare ``step_reward`` here a learner
+            whose steps cost −1 is paid for crashing out early (a terminal
+            −1 against a bootstrapped ≈ −1/(1 − γ) for staying). Set it to
+            ``step_reward`` for that old behaviour.
         reward: one of :data:`ENV_REWARDS`; empty = seed 002's sparse reward
-            with ``success_reward`` and ``step_reward``.
+            with ``success_reward``, ``step_reward`` and ``failure_reward``.
         seed: default seed of the env's generator (used when reset gets none).
     """
 
@@ -192,8 +200,15 @@ class InsertionEnvConfig:
     termination: TerminationConfig = field(default_factory=TerminationConfig)
     success_reward: float = 100.0
     step_reward: float = -1.0
+    failure_reward: float | None = None
     reward: str = ""
     seed: int = 0
+
+    def resolved_failure_reward(self) -> float:
+        """``failure_reward``, or ``step_reward × max_episode_steps`` when it is None."""
+        if self.failure_reward is not None:
+            return float(self.failure_reward)
+        return float(self.step_reward) * self.max_episode_steps
 
     @property
     def scenario_name(self):
@@ -240,6 +255,8 @@ class InsertionEnvConfig:
         self.termination.validate(f"{prefix}.termination")
         _number(f"{prefix}.success_reward", self.success_reward)
         _number(f"{prefix}.step_reward", self.step_reward)
+        if self.failure_reward is not None:
+            _number(f"{prefix}.failure_reward", self.failure_reward)
         _seed(f"{prefix}.seed", self.seed)
         return self
 

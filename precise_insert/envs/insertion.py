@@ -11,8 +11,11 @@ newest frame last when ``history`` > 1): the contact wrench on the part from
 the pose error P_gc − P_t to the *assumed* goal, in W; the depth of the tip.
 
 Reward: seed 002's sparse reward, ``step_reward`` per step and
-``success_reward`` on the inserting step (``rewards.sparse_reward``), or
-another seed's by ``config.reward`` (:mod:`precise_insert.envs.reward_choice`).
+``success_reward`` on the inserting step (``rewards.sparse_reward``), and
+``failure_reward`` (default ``step_reward × max_episode_steps``) on a step
+that ends the episode by a failure, so that crashing out is never cheaper
+than running out the time; or another seed's by ``config.reward``
+(:mod:`precise_insert.envs.reward_choice`).
 
 Info: ``base_action`` — the base action at the returned state, in action
 units (residual learners add it; physical units in ``base_action_si``);
@@ -80,6 +83,7 @@ class InsertionEnv(EpisodeLimitSpec, gym.Env):
         self.policy_period = policy_period(cfg.policy_hz, scenario, "env.policy_hz")
         self._reward = SparseRewardParams(step=cfg.step_reward, success=cfg.success_reward)
         self._reward.validate()
+        self._failure_reward = cfg.resolved_failure_reward()
         self._reward_fn = chosen_reward(cfg.reward, "sparse")
         self._prev_depth = 0.0
         term = cfg.termination
@@ -178,7 +182,8 @@ class InsertionEnv(EpisodeLimitSpec, gym.Env):
         success = reason == "inserted"
         d_z = depth - self._prev_depth
         if self._reward_fn is None:
-            reward = float(sparse_reward(success, self._reward))
+            failed = reason is not None and not success
+            reward = self._failure_reward if failed else float(sparse_reward(success, self._reward))
         else:
             signals = step_signals(sim, success=success, steps=self._steps, d_z=d_z)
             reward = float(self._reward_fn(signals))

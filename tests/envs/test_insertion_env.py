@@ -166,3 +166,36 @@ def test_bad_action_is_rejected(blend_env):
 def test_gmr_requires_a_policy():
     with pytest.raises(ValueError, match="gmr_policy_path"):
         InsertionEnv(InsertionEnvConfig(base_policy="gmr"))
+
+
+def _leave_sideways(cfg: InsertionEnvConfig):
+    """Drive the part sideways out of the workspace with the full residual: (reward, info)."""
+    cfg.goal_noise_std = [0.0, 0.0, 0.0]
+    cfg.residual_limit = [0.03, 0.03, 0.03]  # the residual outweighs the nominal's pull
+    cfg.termination.workspace_radius = 0.02
+    env = InsertionEnv(cfg)
+    env.reset(seed=0)
+    rewards = []
+    for _ in range(cfg.max_episode_steps):
+        _, r, te, tr, info = env.step(np.array([1.0, 0.0, 1.0]))
+        rewards.append(r)
+        if te or tr:
+            break
+    assert te and info["termination_reason"] == "left_workspace", info
+    return rewards, info
+
+
+def test_failure_termination_costs_a_whole_goal_less_episode():
+    rewards, _ = _leave_sideways(InsertionEnvConfig(max_episode_steps=30))
+    # Crashing out early must not pay: its last step costs what 30 steps of −1 would.
+    assert rewards[-1] == -30.0, rewards
+    assert all(r == -1.0 for r in rewards[:-1]), rewards
+    assert len(rewards) < 30, f"left the workspace only at step {len(rewards)}"
+
+
+def test_failure_reward_is_configurable_and_step_reward_restores_the_old_reward():
+    rewards, _ = _leave_sideways(InsertionEnvConfig(max_episode_steps=30, failure_reward=-1.0))
+    assert rewards[-1] == -1.0, rewards
+    cfg = InsertionEnvConfig(failure_reward=float("nan"))
+    with pytest.raises(ValueError, match="env.failure_reward"):
+        InsertionEnv(cfg)
