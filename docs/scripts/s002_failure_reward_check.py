@@ -4,8 +4,11 @@ Usage: ``PYTHONPATH=. python docs/scripts/s002_failure_reward_check.py BEFORE AF
 BEFORE is an ``experiment s002 --paper-scale`` folder trained with the old sparse reward (a
 failure termination paid −1); its final policies are re-evaluated for their end reasons.
 AFTER receives new runs of the two decay learners (TD3 and recurrent TD3 with decay, seeds
-0..SEEDS−1, 3000 steps, 100 evaluation episodes) with the current reward (a failure costs
-``step_reward × max_episode_steps``). Prints one JSON line per run: success, mean steps, ends.
+0..SEEDS−1, 3000 steps, 100 evaluation episodes) with the env's default reward. It was run at
+commit ``4bd6617``, where that default charged a failure termination ``step_reward ×
+max_episode_steps`` (−100); the default went back to ``step_reward`` after this check (it
+lowered success), so reproduce the AFTER runs on that commit. Prints one JSON line per run:
+success, mean steps, ends.
 """
 
 import argparse

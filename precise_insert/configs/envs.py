@@ -176,12 +176,12 @@ class InsertionEnvConfig:
         step_reward: reward of every other step (seed 002: −1).
         failure_reward: sparse reward of the step that ends the episode by a
             failure termination (force_limit, left_workspace, jammed); None =
-            ``step_reward × max_episode_steps``, what a full-length episode
-            without the goal collects. Seed 002's episodes end only at the
-            goal or after T steps; with a bare ``step_reward`` here a learner
-            whose steps cost −1 is paid for crashing out early (a terminal
-            −1 against a bootstrapped ≈ −1/(1 − γ) for staying). Set it to
-            ``step_reward`` for that old behaviour.
+            ``step_reward``. Seed 002's episodes end only at the goal or after
+            T steps, so a failure termination (terminal: no bootstrap) pays a
+            learner whose steps cost −1 for crashing out early; a whole-episode
+            cost (``step_reward × max_episode_steps``) removes that, but on
+            s002 it lowered TD3 with decay from 25 / 30 % to 9 / 7 % success
+            (EXPERIMENTS.md), so it is an option, not the default.
         reward: one of :data:`ENV_REWARDS`; empty = seed 002's sparse reward
             with ``success_reward``, ``step_reward`` and ``failure_reward``.
         seed: default seed of the env's generator (used when reset gets none).
@@ -205,10 +205,8 @@ class InsertionEnvConfig:
     seed: int = 0
 
     def resolved_failure_reward(self) -> float:
-        """``failure_reward``, or ``step_reward × max_episode_steps`` when it is None."""
-        if self.failure_reward is not None:
-            return float(self.failure_reward)
-        return float(self.step_reward) * self.max_episode_steps
+        """``failure_reward``, or ``step_reward`` when it is None."""
+        return float(self.step_reward if self.failure_reward is None else self.failure_reward)
 
     @property
     def scenario_name(self):

@@ -12,9 +12,8 @@ the pose error P_gc − P_t to the *assumed* goal, in W; the depth of the tip.
 
 Reward: seed 002's sparse reward, ``step_reward`` per step and
 ``success_reward`` on the inserting step (``rewards.sparse_reward``), and
-``failure_reward`` (default ``step_reward × max_episode_steps``) on a step
-that ends the episode by a failure, so that crashing out is never cheaper
-than running out the time; or another seed's by ``config.reward``
+``failure_reward`` (default ``step_reward``) on a step that ends the episode
+by a failure; or another seed's by ``config.reward``
 (:mod:`precise_insert.envs.reward_choice`).
 
 Info: ``base_action`` — the base action at the returned state, in action

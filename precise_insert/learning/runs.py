@@ -160,8 +160,8 @@ def _make_env(spec: RunSpec, gmr):
         if spec.algorithm in _SEED004:  # seed 004: hybrid base, ±3 N·m, sparse −1/0
             # the paper has no force termination; at our default 50 N one-step peaks of
             # ~53 N cut near-insertions of the ±3 N·m random baseline (1 of 4 probed)
-            # failure_reward −1: QG-DDPG's a-priori bounds take every reward in [−1, 0]
-            # (a whole-episode failure cost would fall outside them)
+            # failure_reward −1 stated: QG-DDPG's a-priori bounds take every reward in
+            # [−1, 0] (a whole-episode failure cost would fall outside them)
             return make_env(INSERTION_ID, InsertionEnvConfig(
                 base_policy="hybrid", success_reward=0.0, step_reward=-1.0, failure_reward=-1.0,
                 termination=TerminationConfig(force_limit=SEED004_FORCE_LIMIT), **common))

@@ -185,17 +185,16 @@ def _leave_sideways(cfg: InsertionEnvConfig):
     return rewards, info
 
 
-def test_failure_termination_costs_a_whole_goal_less_episode():
+def test_failure_termination_pays_the_step_reward_by_default():
     rewards, _ = _leave_sideways(InsertionEnvConfig(max_episode_steps=30))
-    # Crashing out early must not pay: its last step costs what 30 steps of −1 would.
-    assert rewards[-1] == -30.0, rewards
-    assert all(r == -1.0 for r in rewards[:-1]), rewards
+    assert all(r == -1.0 for r in rewards), rewards
     assert len(rewards) < 30, f"left the workspace only at step {len(rewards)}"
 
 
-def test_failure_reward_is_configurable_and_step_reward_restores_the_old_reward():
-    rewards, _ = _leave_sideways(InsertionEnvConfig(max_episode_steps=30, failure_reward=-1.0))
-    assert rewards[-1] == -1.0, rewards
+def test_failure_reward_prices_the_failing_step_only():
+    rewards, _ = _leave_sideways(InsertionEnvConfig(max_episode_steps=30, failure_reward=-30.0))
+    # a whole goal-less episode's cost on the crashing step, −1 on every step before it
+    assert rewards[-1] == -30.0 and all(r == -1.0 for r in rewards[:-1]), rewards
     cfg = InsertionEnvConfig(failure_reward=float("nan"))
     with pytest.raises(ValueError, match="env.failure_reward"):
         InsertionEnv(cfg)
