@@ -179,9 +179,10 @@ class InsertionEnvConfig:
             ``step_reward``. Seed 002's episodes end only at the goal or after
             T steps, so a failure termination (terminal: no bootstrap) pays a
             learner whose steps cost −1 for crashing out early; a whole-episode
-            cost (``step_reward × max_episode_steps``) removes that, but on
-            s002 it lowered TD3 with decay from 25 / 30 % to 9 / 7 % success
-            (EXPERIMENTS.md), so it is an option, not the default.
+            cost (``step_reward × max_episode_steps``) removes that; on s002
+            it was mixed (TD3 with decay 25 / 30 → 9 / 7 % success, recurrent
+            TD3 with decay 11 / 5 → 6 / 53 %; EXPERIMENTS.md), so it is an
+            option, not the default.
         reward: one of :data:`ENV_REWARDS`; empty = seed 002's sparse reward
             with ``success_reward``, ``step_reward`` and ``failure_reward``.
         seed: default seed of the env's generator (used when reset gets none).
