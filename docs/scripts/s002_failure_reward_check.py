@@ -14,7 +14,6 @@ success, mean steps, ends.
 import argparse
 import json
 import sys
-from collections import Counter
 from concurrent.futures import ProcessPoolExecutor
 from multiprocessing import get_context
 from pathlib import Path
@@ -40,13 +39,13 @@ def _before(folder: str) -> dict:
     import torch
 
     from precise_insert.commands.evaluate import run
+    from precise_insert.experiments.report import end_reason_counts
 
     torch.set_num_threads(1)
     result = run(argparse.Namespace(dir=folder, episodes=EPISODES, seed=None), None)
-    ends = Counter(str(e["end_reason"]) for e in result["episodes"])
     return {"run": "before/" + "/".join(Path(folder).parts[-2:]),
             "success_rate": result["success_rate"], "mean_steps": result["mean_steps"],
-            "end_reasons": dict(sorted(ends.items()))}
+            "end_reasons": end_reason_counts(result["episodes"])}
 
 
 def main(before: Path, after: Path, seeds: int) -> None:

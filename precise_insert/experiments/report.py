@@ -12,6 +12,7 @@ import csv
 import io
 import json
 import math
+from collections import Counter
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import Any
@@ -68,6 +69,11 @@ class ExperimentReport:
             "rows": [asdict(r) for r in self.rows],
             "figures": list(self.figures),
         }
+
+
+def end_reason_counts(episodes: list[dict]) -> dict[str, int]:
+    """How many episodes ended for each ``end_reason``, keyed by reason in name order."""
+    return dict(sorted(Counter(str(e["end_reason"]) for e in episodes).items()))
 
 
 def success_interval(successes: int, trials: int, *,

@@ -30,7 +30,13 @@ from pathlib import Path
 import numpy as np
 
 from precise_insert.atomic import write_text_atomically
-from precise_insert.experiments.report import ExperimentReport, Row, save_figure, success_interval
+from precise_insert.experiments.report import (
+    ExperimentReport,
+    Row,
+    end_reason_counts,
+    save_figure,
+    success_interval,
+)
 from precise_insert.experiments.sweep import Trial, run_sweep
 
 TASK = "frame_insert"
@@ -145,9 +151,8 @@ def learner_trial(*, out_dir: Path, seed: int, algorithm: str, decay: bool, step
     run.env.close()
     episodes = result["episodes"]
     write_text_atomically(Path(out_dir) / "eval_episodes.json", json.dumps(episodes, indent=1))
-    reasons = Counter(str(e["end_reason"]) for e in episodes)
     return {"success_rate": result["success_rate"], "mean_steps": result["mean_steps"],
-            "end_reasons": dict(sorted(reasons.items()))}
+            "end_reasons": end_reason_counts(episodes)}
 
 
 def sweep_trials(cfg: dict, n_seeds: int, *, loop: dict) -> list[Trial]:
@@ -202,7 +207,8 @@ def _learner_rows(by_name, cfg, n_seeds) -> list[Row]:
     for key in cfg["methods"]:
         label, _, _, paper = METHODS[key]
         n = cfg["eval_episodes"]
-        wins = [_successes(by_name[f"{key}/seed{s}"], n) for s in range(n_seeds)]
+        results = [by_name[f"{key}/seed{s}"] for s in range(n_seeds)]
+        wins = [_successes(r, n) for r in results]
         best = max(wins)
         rows.append(Row(label, TASK, "success % (best seed)", 100.0 * best / n, paper,
                         f"{n} eval episodes per seed after {cfg['steps']} steps; best seed "
@@ -211,7 +217,7 @@ def _learner_rows(by_name, cfg, n_seeds) -> list[Row]:
                         f"{100.0 * sum(wins) / (n * n_seeds):.1f} % (pooled {sum(wins)}/"
                         f"{n * n_seeds}, {_interval(sum(wins), n * n_seeds)}); paper: best "
                         "of 5 seeds, 100 insertions (Table 1)"
-                        + _ends_note([by_name[f"{key}/seed{s}"] for s in range(n_seeds)])))
+                        + _ends_note(results)))
     return rows
 
 

@@ -40,7 +40,7 @@ from pathlib import Path
 import numpy as np
 
 from precise_insert.experiments.random_residuals import RandomResidual
-from precise_insert.experiments.report import ExperimentReport, Row, save_figure
+from precise_insert.experiments.report import ExperimentReport, Row, end_reason_counts, save_figure
 from precise_insert.experiments.sweep import Trial, run_sweep
 
 TASK = "shaft_bearing"
@@ -108,19 +108,18 @@ def learner_trial(*, out_dir: Path, seed: int, algorithm: str, critic_lr: float,
     write_spec(spec, out_dir)
     run = build_run(spec)
     trainer = run.trainer(out_dir)
-    curve, reasons = [], {}
+    curve, evaluated = [], []
     for done in range(eval_every, steps + 1, eval_every):
         rows = len(read_progress(Path(out_dir) / "progress.csv")) if curve else None
         trainer.learn(done, resumed_rows=rows)
         result = trainer.evaluate(test_episodes)
         curve.append({"steps": done, "episodes": trainer.counters.episodes,
                       "test_time": test_time(result["episodes"], max_steps)})
-        for e in result["episodes"]:
-            reasons[e["end_reason"]] = reasons.get(e["end_reason"], 0) + 1
+        evaluated += result["episodes"]
     run.env.close()
     write_text_atomically(Path(out_dir) / "test_curve.json", json.dumps(curve, indent=1))
     return {"test_time": curve[-1]["test_time"], "success_rate": result["success_rate"],
-            "curve": curve, "end_reasons": reasons}
+            "curve": curve, "end_reasons": end_reason_counts(evaluated)}
 
 
 def random_trial(*, out_dir: Path, seed: int, max_steps: int, episodes: int, kind: str,
@@ -140,7 +139,7 @@ def random_trial(*, out_dir: Path, seed: int, max_steps: int, episodes: int, kin
                     with_buffer=False)
     env = run.env
     scale = process.limit / np.asarray(env.action_space.high, dtype=float)  # N·m per unit
-    rows, reasons = [], {}
+    rows = []
     for j in range(episodes):
         env.reset(seed=eval_seed(seed, j))
         torques = process.episode(max_steps, env.action_space.shape[0],
@@ -154,11 +153,11 @@ def random_trial(*, out_dir: Path, seed: int, max_steps: int, episodes: int, kin
         reason = str(info.get("termination_reason") or info.get("truncation_reason") or "")
         rows.append({"steps": steps, "success": bool(info.get("is_success", False)),
                      "end_reason": reason, "max_contact_force_N": f_max})
-        reasons[reason] = reasons.get(reason, 0) + 1
     env.close()
     write_text_atomically(Path(out_dir) / "episodes.json", json.dumps(rows, indent=1))
     return {"test_time": test_time(rows, max_steps), "label": process.label,
-            "success_rate": float(np.mean([r["success"] for r in rows])), "end_reasons": reasons}
+            "success_rate": float(np.mean([r["success"] for r in rows])),
+            "end_reasons": end_reason_counts(rows)}
 
 
 def fig2_trial(*, out_dir: Path, seed: int, seeds: list[int], **kwargs) -> dict:

@@ -5,7 +5,7 @@ import math
 import pytest
 
 from precise_insert.experiments import s002
-from precise_insert.experiments.report import success_interval
+from precise_insert.experiments.report import end_reason_counts, success_interval
 
 
 def _wilson(k: int, n: int, z: float = 1.959963984540054) -> tuple[float, float]:
@@ -60,3 +60,10 @@ def test_s002_learner_rows_sum_the_episode_ends_over_seeds():
     del by_name["rtd3/seed1"]["end_reasons"]  # a run from before the field: no partial sum
     (row,) = s002._learner_rows(by_name, cfg, 2)
     assert "ends:" not in row.note, row.note
+
+
+def test_end_reason_counts_tallies_every_episode_by_reason():
+    episodes = [{"end_reason": r} for r in ("time_limit", "inserted", "time_limit", "force_limit")]
+    assert end_reason_counts(episodes) == {"force_limit": 1, "inserted": 1, "time_limit": 2}
+    assert list(end_reason_counts(episodes)) == ["force_limit", "inserted", "time_limit"]
+    assert end_reason_counts([]) == {}
