@@ -112,8 +112,8 @@ def scenario_from_args(args: argparse.Namespace):
     if args.scenario_file:
         scenario = load_scenario(args.scenario_file, defaults=scenario)
     overrides = list(args.overrides or [])
-    if getattr(args, "command", "") == "train":  # learner.KEY=VALUE goes to the learner
-        overrides = [o for o in overrides if not o.startswith("learner.")]
+    if getattr(args, "command", "") == "train":  # learner./env.KEY=VALUE: learner, env config
+        overrides = [o for o in overrides if not o.startswith(("learner.", "env."))]
     if overrides:
         scenario = apply_overrides(scenario, overrides)
     if args.seed is not None:

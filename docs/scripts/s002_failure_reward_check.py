@@ -1,19 +1,22 @@
-"""Seed 002 before/after the failure reward: the decay learners, and how their episodes end.
+"""Seed 002 with and without a failure price: the decay learners, and how their episodes end.
 
-Usage: ``PYTHONPATH=. python docs/scripts/s002_failure_reward_check.py BEFORE AFTER [SEEDS]``.
-BEFORE is an ``experiment s002 --paper-scale`` folder trained with the old sparse reward (a
-failure termination paid −1); its final policies are re-evaluated for their end reasons.
-AFTER receives new runs of the two decay learners (TD3 and recurrent TD3 with decay, seeds
-0..SEEDS−1, 3000 steps, 100 evaluation episodes) with the env's default reward. It was run at
-commit ``4bd6617``, where that default charged a failure termination ``step_reward ×
-max_episode_steps`` (−100); the default went back to ``step_reward`` after this check (it
-lowered success), so reproduce the AFTER runs on that commit. Prints one JSON line per run:
-success, mean steps, ends.
+Usage::
+
+    PYTHONPATH=. python docs/scripts/s002_failure_reward_check.py BEFORE AFTER \\
+        [--failure-reward -100] [--after-seeds 0,1] [--before-seeds 0] [--methods rtd3_decay,...]
+
+BEFORE is an ``experiment s002 --paper-scale`` folder (trained with the default sparse
+reward: a failure termination pays ``step_reward`` = −1); its final policies of
+``--before-seeds`` are re-evaluated for their end reasons (the paper-scale run kept only the
+success rate). AFTER receives new runs of the decay learners (TD3 and recurrent TD3 with decay,
+``--after-seeds``, 3000 steps, 100 evaluation episodes) with ``RunSpec.env =
+{"failure_reward": F}``. Prints one JSON line per run: success, mean steps, ends. Session 5 ran
+seeds 0, 1 at commit ``4bd6617`` (where −100 was the env's default, before ``RunSpec.env``
+existed); session 6 seeds 2–4 and a rerun of one session-5 run with this script.
 """
 
 import argparse
 import json
-import sys
 from concurrent.futures import ProcessPoolExecutor
 from multiprocessing import get_context
 from pathlib import Path
@@ -22,7 +25,7 @@ EPISODES = 100
 METHODS = {"rtd3_decay": "td3", "rrtd3_decay": "td3-recurrent"}
 
 
-def _after(out: str, key: str, seed: int) -> dict:
+def _after(out: str, key: str, seed: int, failure_reward: float) -> dict:
     import torch
 
     from precise_insert.experiments import s002
@@ -31,8 +34,9 @@ def _after(out: str, key: str, seed: int) -> dict:
     folder = Path(out) / key / f"seed{seed}"
     folder.mkdir(parents=True, exist_ok=True)
     result = s002.learner_trial(out_dir=folder, seed=seed, algorithm=METHODS[key], decay=True,
-                                steps=3000, eval_episodes=EPISODES, loop={})
-    return {"run": f"after/{key}/seed{seed}", **result}
+                                steps=3000, eval_episodes=EPISODES, loop={},
+                                env={"failure_reward": failure_reward})
+    return {"run": f"after/{key}/seed{seed}", "failure_reward": failure_reward, **result}
 
 
 def _before(folder: str) -> dict:
@@ -48,16 +52,32 @@ def _before(folder: str) -> dict:
             "end_reasons": end_reason_counts(result["episodes"])}
 
 
-def main(before: Path, after: Path, seeds: int) -> None:
-    jobs = [(_after, str(after), "rtd3_decay", s) for s in range(seeds)]
-    jobs.append((_before, str(before / "runs" / "rtd3_decay" / "seed0")))
-    jobs += [(_after, str(after), "rrtd3_decay", s) for s in range(seeds)]
-    jobs.append((_before, str(before / "runs" / "rrtd3_decay" / "seed0")))
+def _seeds(text: str) -> list[int]:
+    return [int(s) for s in text.split(",") if s.strip()]
+
+
+def main(argv=None) -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("before", type=Path)
+    parser.add_argument("after", type=Path)
+    parser.add_argument("--failure-reward", type=float, default=-100.0)
+    parser.add_argument("--after-seeds", type=_seeds, default=[0, 1])
+    parser.add_argument("--before-seeds", type=_seeds, default=[0])
+    parser.add_argument("--methods", type=lambda t: t.split(","), default=list(METHODS))
+    args = parser.parse_args(argv)
+    unknown = sorted(set(args.methods) - set(METHODS))
+    if unknown:
+        parser.error(f"--methods: unknown {unknown}; choose from {sorted(METHODS)}")
+    jobs = []
+    for key in args.methods:
+        jobs += [(_after, str(args.after), key, s, args.failure_reward) for s in args.after_seeds]
+        jobs += [(_before, str(args.before / "runs" / key / f"seed{s}"))
+                 for s in args.before_seeds]
     with ProcessPoolExecutor(2, mp_context=get_context("spawn")) as pool:
-        futures = [pool.submit(fn, *args) for fn, *args in jobs]
+        futures = [pool.submit(fn, *job) for fn, *job in jobs]
         for f in futures:
             print(json.dumps(f.result()), flush=True)
 
 
 if __name__ == "__main__":
-    main(Path(sys.argv[1]), Path(sys.argv[2]), int(sys.argv[3]) if len(sys.argv) > 3 else 2)
+    main()

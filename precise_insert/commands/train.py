@@ -7,7 +7,9 @@ on the off-policy core with defaults in :mod:`precise_insert.learning.runs`;
 ``sb3-sac``, ``sb3-td3``, ``sb3-ppo`` (seed 003, stable-baselines3 unchanged on
 Skill-v0 through :mod:`precise_insert.learning.sb3_runner`, same run folder
 layout, checkpoints with the replay buffer); ``--set learner.KEY=VALUE``
-(JSON value) overrides an algorithm setting; ``--env ID`` picks any gymnasium
+(JSON value) overrides an algorithm setting, ``--set env.KEY=VALUE`` an env
+config field of a precise_insert env (e.g. ``env.failure_reward=-100``; other
+``--set`` items are scenario overrides); ``--env ID`` picks any gymnasium
 id for toy runs (Pendulum-v1, CartPole-v1). The run folder gets ``run.json``
 (the run's spec), ``progress.csv``, ``checkpoints/``
 every ``--checkpoint-every`` steps (at the next episode end) and ``final/``. ``--resume`` continues
@@ -60,14 +62,15 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="algorithm config field, JSON value, e.g. hidden=[64,64] (repeatable)")
 
 
-def _learner_overrides(items: list[str]) -> dict:
+def _key_values(items: list[str], option: str) -> dict:
+    """``KEY=VALUE`` items as a dict; a value is JSON when it parses, else a string."""
     import json
 
     out = {}
     for item in items:
         key, sep, value = item.partition("=")
         if not sep or not key:
-            raise ValueError(f"--learner-set must be KEY=VALUE, got {item!r}")
+            raise ValueError(f"{option} must be KEY=VALUE, got {item!r}")
         try:
             out[key] = json.loads(value)
         except json.JSONDecodeError:
@@ -83,8 +86,9 @@ def _spec(args):
             f"--scenario-file is not supported by train (envs take a preset and --set), "
             f"got {args.scenario_file!r}"
         )
+    scenario_sets = [o for o in args.overrides if not o.startswith(("learner.", "env."))]
     if args.env and not args.env.startswith("precise_insert/") and (
-        args.scenario or any(not o.startswith("learner.") for o in args.overrides)
+        args.scenario or scenario_sets
     ):
         raise ValueError(f"--scenario and --set do not apply to the gymnasium env {args.env!r}")
 
@@ -98,20 +102,23 @@ def _spec(args):
     loop["checkpoint_every"] = args.checkpoint_every
     loop["progress_bar"] = bool(args.progress_bar)
     loop["tensorboard"] = bool(args.tensorboard)
-    scenario_sets = [o for o in args.overrides if not o.startswith("learner.")]
     learner_sets = [o[len("learner."):] for o in args.overrides if o.startswith("learner.")]
+    env_sets = [o[len("env."):] for o in args.overrides if o.startswith("env.")]
     return RunSpec(
         algorithm=args.algo, env_id=args.env, scenario=args.scenario or "",
         overrides=scenario_sets, seed=args.seed or 0, demos=args.demos,
         gmr_policy=args.gmr_policy, max_episode_steps=args.max_episode_steps, loop=loop,
         reward=args.reward,
         buffer_size=args.buffer_size,
-        learner=_learner_overrides([*learner_sets, *args.learner_set]),
+        learner=_key_values([*learner_sets, *args.learner_set], "--learner-set"),
+        env=_key_values(env_sets, "--set env."),
     )
 
 
 def run(args: argparse.Namespace, scenario) -> dict:
     """Train (or resume) and summarise the run."""
+    from dataclasses import asdict
+
     from precise_insert.learning.checkpoint import load_checkpoint
     from precise_insert.learning.runs import build_run, read_spec, write_spec
 
@@ -133,6 +140,8 @@ def run(args: argparse.Namespace, scenario) -> dict:
             saved.overrides = spec.overrides
         saved.loop.update({k: v for k, v in spec.loop.items() if k != "checkpoint_every"})
         saved.learner.update(spec.learner)
+        saved.env.update(spec.env)
+        saved = type(saved)(**asdict(saved))  # re-checks the merged settings
         if args.checkpoint_every:
             saved.loop["checkpoint_every"] = args.checkpoint_every
         spec = saved
@@ -171,7 +180,9 @@ def _run_sb3(args: argparse.Namespace) -> dict:
     """Seed 003's SB3 learners on Skill-v0 (scenario options reach the env config)."""
     from precise_insert.learning.sb3_runner import RunSettings, train
 
-    if args.scenario_file or args.demos or args.gmr_policy or args.learner_set or args.reward:
+    env_sets = [o for o in args.overrides if o.startswith("env.")]
+    if (args.scenario_file or args.demos or args.gmr_policy or args.learner_set or args.reward
+            or env_sets):
         raise ValueError(f"{args.algo} takes --scenario, --set and learner.KEY=VALUE only")
     if args.checkpoint_every < 0:
         raise ValueError(f"--checkpoint-every must be >= 0, got {args.checkpoint_every}")

@@ -137,12 +137,15 @@ def _captured(error, geo) -> bool:
 
 
 def learner_trial(*, out_dir: Path, seed: int, algorithm: str, decay: bool, steps: int,
-                  eval_episodes: int, loop: dict) -> dict:
-    """Train one residual learner on frame_insert, then evaluate it."""
+                  eval_episodes: int, loop: dict, env: dict | None = None) -> dict:
+    """Train one residual learner on frame_insert, then evaluate it.
+
+    ``env``: env config overrides (``RunSpec.env``, e.g. ``{"failure_reward": -100.0}``).
+    """
     from precise_insert.learning.runs import RunSpec, build_run, write_spec
 
     spec = RunSpec(algorithm=algorithm, scenario=TASK, seed=seed, loop=dict(loop),
-                   overrides=[] if decay else [NO_DECAY])
+                   overrides=[] if decay else [NO_DECAY], env=dict(env or {}))
     write_spec(spec, out_dir)
     run = build_run(spec)
     trainer = run.trainer(out_dir)

@@ -60,6 +60,12 @@ class RunSpec:
         loop: LoopConfig field overrides.
         buffer_size: agent replay capacity (0 = the algorithm's default).
         learner: the algorithm's config field overrides (e.g. ``{"hidden": [64, 64]}``).
+        env: env config field overrides of a precise_insert env
+            (``InsertionEnvConfig`` / ``DiscreteEnvConfig`` fields, e.g.
+            ``{"failure_reward": -100.0}``; a nested config as a dict, e.g.
+            ``{"termination": {"force_limit": 80.0}}``), applied over the
+            algorithm's seed defaults. The fields above (scenario, overrides,
+            max_episode_steps, reward) are set there, not here.
     """
 
     algorithm: str
@@ -74,6 +80,7 @@ class RunSpec:
     loop: dict = field(default_factory=dict)
     buffer_size: int = 0
     learner: dict = field(default_factory=dict)
+    env: dict = field(default_factory=dict)
 
     def __post_init__(self) -> None:
         if self.algorithm not in ALGORITHMS:
@@ -86,6 +93,32 @@ class RunSpec:
         if unknown:
             raise ValueError(f"unknown loop settings {unknown}")
         self._check_reward()
+        self._check_env()
+
+    def _check_env(self) -> None:
+        if not self.env:
+            return
+        if not isinstance(self.env, dict):
+            raise TypeError(f"env must be a dict of env config fields, got {self.env!r}")
+        if self.env_id not in (INSERTION_ID, DISCRETE_ID):
+            raise ValueError(f"env settings apply to {INSERTION_ID} and {DISCRETE_ID} only, "
+                             f"not {self.env_id!r}")
+        cls = _env_config_class(self.env_id)
+        names = {f.name for f in fields(cls)} - set(_SPEC_ENV_FIELDS)
+        given = sorted(set(self.env) & set(_SPEC_ENV_FIELDS))
+        if given:
+            raise ValueError(f"env settings {given} are RunSpec fields (scenario, overrides, "
+                             f"max_episode_steps, reward): set them there")
+        unknown = sorted(set(self.env) - names)
+        if unknown:
+            raise ValueError(f"unknown {cls.__name__} settings {unknown}; known: {sorted(names)}")
+        if self.algorithm == "qg-ddpg" and not self.reward:
+            # QG-DDPG's a-priori Q bounds take every sparse reward in [-1, 0]
+            for name in ("success_reward", "step_reward", "failure_reward"):
+                value = self.env.get(name)
+                if value is not None and not -1.0 <= float(value) <= 0.0:
+                    raise ValueError(f"qg-ddpg needs env.{name} in [-1, 0] (the Qgraph's "
+                                     f"bounds), got {value!r}")
 
     def _check_reward(self) -> None:
         if not self.reward:
@@ -138,36 +171,69 @@ def read_spec(out_dir: str | Path) -> RunSpec:
     return RunSpec(**json.loads(path.read_text()))
 
 
+_SPEC_ENV_FIELDS = ("scenario", "scenario_overrides", "max_episode_steps", "reward")
+
+
+def _env_config_class(env_id: str):
+    from precise_insert.configs.envs import DiscreteEnvConfig, InsertionEnvConfig
+
+    return DiscreteEnvConfig if env_id == DISCRETE_ID else InsertionEnvConfig
+
+
+def _seed_env_defaults(spec: RunSpec) -> dict:
+    """The algorithm's seed-paper env settings (before ``spec.env``)."""
+    from precise_insert.configs.envs import TerminationConfig
+
+    if spec.env_id == DISCRETE_ID:
+        return {}
+    if spec.algorithm == "naf":  # seed 001: GMR base, hierarchical + fuzzy reward
+        return dict(base_policy="gmr", reward="hierarchical")
+    if spec.algorithm in _SEED004:  # seed 004: hybrid base, ±3 N·m, sparse −1/0
+        # the paper has no force termination; at our default 50 N one-step peaks of
+        # ~53 N cut near-insertions of the ±3 N·m random baseline (1 of 4 probed)
+        # failure_reward −1 stated: QG-DDPG's a-priori bounds take every reward in
+        # [−1, 0] (a whole-episode failure cost would fall outside them)
+        return dict(base_policy="hybrid", success_reward=0.0, step_reward=-1.0,
+                    failure_reward=-1.0,
+                    termination=TerminationConfig(force_limit=SEED004_FORCE_LIMIT))
+    if spec.algorithm == "td3-recurrent":  # seed 002: blend, 15 Hz, 100 steps, σ = 15 mm
+        return dict(base_policy="blend")
+    return {}
+
+
+def _nested(cls, name: str, value):
+    """A dict given for a nested config field becomes that config (unknown keys named)."""
+    import typing
+
+    hint = typing.get_type_hints(cls).get(name)
+    if not isinstance(value, dict) or not hasattr(hint, "__dataclass_fields__"):
+        return value
+    known = {f.name for f in fields(hint)}
+    unknown = sorted(set(value) - known)
+    if unknown:
+        raise ValueError(f"unknown env.{name} settings {unknown}; known: {sorted(known)}")
+    return hint(**value)
+
+
+def env_config(spec: RunSpec):
+    """The env config of a precise_insert run: seed defaults, then ``spec.env``."""
+    cls = _env_config_class(spec.env_id)
+    settings = dict(scenario=spec.scenario, scenario_overrides=list(spec.overrides))
+    if spec.max_episode_steps:
+        settings["max_episode_steps"] = spec.max_episode_steps
+    settings.update(_seed_env_defaults(spec))
+    if spec.reward:
+        settings["reward"] = spec.reward
+    settings.update({k: _nested(cls, k, v) for k, v in spec.env.items()})
+    return cls(**settings)
+
+
 def _make_env(spec: RunSpec, gmr):
     if spec.env_id in (INSERTION_ID, DISCRETE_ID):
-        from precise_insert.configs.envs import (
-            DiscreteEnvConfig,
-            InsertionEnvConfig,
-            TerminationConfig,
-        )
         from precise_insert.envs import make_env
 
-        extra = {"max_episode_steps": spec.max_episode_steps} if spec.max_episode_steps else {}
-        if spec.reward:
-            extra["reward"] = spec.reward
-        common = dict(scenario=spec.scenario, scenario_overrides=list(spec.overrides), **extra)
-        if spec.env_id == DISCRETE_ID:
-            return make_env(DISCRETE_ID, DiscreteEnvConfig(**common))
-        if spec.algorithm == "naf":  # seed 001: GMR base, hierarchical + fuzzy reward
-            common.setdefault("reward", "hierarchical")
-            return make_env(INSERTION_ID, InsertionEnvConfig(base_policy="gmr", **common),
-                            gmr_policy=gmr)
-        if spec.algorithm in _SEED004:  # seed 004: hybrid base, ±3 N·m, sparse −1/0
-            # the paper has no force termination; at our default 50 N one-step peaks of
-            # ~53 N cut near-insertions of the ±3 N·m random baseline (1 of 4 probed)
-            # failure_reward −1 stated: QG-DDPG's a-priori bounds take every reward in
-            # [−1, 0] (a whole-episode failure cost would fall outside them)
-            return make_env(INSERTION_ID, InsertionEnvConfig(
-                base_policy="hybrid", success_reward=0.0, step_reward=-1.0, failure_reward=-1.0,
-                termination=TerminationConfig(force_limit=SEED004_FORCE_LIMIT), **common))
-        if spec.algorithm == "td3-recurrent":  # seed 002: blend, 15 Hz, 100 steps, σ = 15 mm
-            return make_env(INSERTION_ID, InsertionEnvConfig(base_policy="blend", **common))
-        return make_env(INSERTION_ID, InsertionEnvConfig(**common))
+        extra = {"gmr_policy": gmr} if gmr is not None else {}
+        return make_env(spec.env_id, env_config(spec), **extra)
     import gymnasium as gym
 
     try:
