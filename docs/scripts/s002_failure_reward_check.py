@@ -3,16 +3,19 @@
 Usage::
 
     PYTHONPATH=. python docs/scripts/s002_failure_reward_check.py BEFORE AFTER \\
-        [--failure-reward -100] [--after-seeds 0,1] [--before-seeds 0] [--methods rtd3_decay,...]
+        [--set failure_reward=-100 ...] [--after-seeds 0,1] [--before-seeds 0] \\
+        [--methods rtd3_decay,...]
 
 BEFORE is an ``experiment s002 --paper-scale`` folder (trained with the default sparse
 reward: a failure termination pays ``step_reward`` = −1); its final policies of
 ``--before-seeds`` are re-evaluated for their end reasons (the paper-scale run kept only the
 success rate). AFTER receives new runs of the decay learners (TD3 and recurrent TD3 with decay,
-``--after-seeds``, 3000 steps, 100 evaluation episodes) with ``RunSpec.env =
-{"failure_reward": F}``. Prints one JSON line per run: success, mean steps, ends. Session 5 ran
-seeds 0, 1 at commit ``4bd6617`` (where −100 was the env's default, before ``RunSpec.env``
-existed); session 6 seeds 2–4 and a rerun of one session-5 run with this script.
+``--after-seeds``, 3000 steps, 100 evaluation episodes) with the env settings of ``--set``
+(``RunSpec.env``; JSON values; default ``failure_reward=-100``, e.g. also
+``safety_stops="truncate"``). Prints one JSON line per run: success, mean steps, ends. Session 5
+ran seeds 0, 1 at commit ``4bd6617`` (where −100 was the env's default, before ``RunSpec.env``
+existed); session 6 reran seed 1 and ran seeds 2–4 at ``96465fc`` (``--failure-reward -100``,
+the option this script had then).
 """
 
 import argparse
@@ -25,7 +28,7 @@ EPISODES = 100
 METHODS = {"rtd3_decay": "td3", "rrtd3_decay": "td3-recurrent"}
 
 
-def _after(out: str, key: str, seed: int, failure_reward: float) -> dict:
+def _after(out: str, key: str, seed: int, env: dict) -> dict:
     import torch
 
     from precise_insert.experiments import s002
@@ -35,8 +38,8 @@ def _after(out: str, key: str, seed: int, failure_reward: float) -> dict:
     folder.mkdir(parents=True, exist_ok=True)
     result = s002.learner_trial(out_dir=folder, seed=seed, algorithm=METHODS[key], decay=True,
                                 steps=3000, eval_episodes=EPISODES, loop={},
-                                env={"failure_reward": failure_reward})
-    return {"run": f"after/{key}/seed{seed}", "failure_reward": failure_reward, **result}
+                                env=env)
+    return {"run": f"after/{key}/seed{seed}", "env": env, **result}
 
 
 def _before(folder: str) -> dict:
@@ -56,11 +59,22 @@ def _seeds(text: str) -> list[int]:
     return [int(s) for s in text.split(",") if s.strip()]
 
 
+def _env_settings(items: list[str]) -> dict:
+    out = {}
+    for item in items:
+        key, sep, value = item.partition("=")
+        if not sep or not key:
+            raise SystemExit(f"--set must be KEY=VALUE, got {item!r}")
+        out[key] = json.loads(value)
+    return out
+
+
 def main(argv=None) -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("before", type=Path)
     parser.add_argument("after", type=Path)
-    parser.add_argument("--failure-reward", type=float, default=-100.0)
+    parser.add_argument("--set", dest="env", action="append", default=[], metavar="KEY=JSON",
+                        help="RunSpec.env setting of the AFTER runs (default failure_reward=-100)")
     parser.add_argument("--after-seeds", type=_seeds, default=[0, 1])
     parser.add_argument("--before-seeds", type=_seeds, default=[0])
     parser.add_argument("--methods", type=lambda t: t.split(","), default=list(METHODS))
@@ -68,9 +82,10 @@ def main(argv=None) -> None:
     unknown = sorted(set(args.methods) - set(METHODS))
     if unknown:
         parser.error(f"--methods: unknown {unknown}; choose from {sorted(METHODS)}")
+    env = _env_settings(args.env or ["failure_reward=-100"])
     jobs = []
     for key in args.methods:
-        jobs += [(_after, str(args.after), key, s, args.failure_reward) for s in args.after_seeds]
+        jobs += [(_after, str(args.after), key, s, env) for s in args.after_seeds]
         jobs += [(_before, str(args.before / "runs" / key / f"seed{s}"))
                  for s in args.before_seeds]
     with ProcessPoolExecutor(2, mp_context=get_context("spawn")) as pool:

@@ -22,6 +22,7 @@ from precise_insert.checks import seed as _seed
 from precise_insert.checks import vector as _checks_vector
 
 BASE_POLICIES = ("blend", "gmr", "hybrid")
+SAFETY_STOPS = ("terminate", "truncate")
 SKILL_ACTION_SETS = ("slide2", "slide4")
 #: SkillEnvConfig's default overrides of peg_skill: the start is the env's own
 #: draw (no lateral pose error), and the plate covers the K = 70 mm zone.
@@ -183,6 +184,13 @@ class InsertionEnvConfig:
             it was mixed (TD3 with decay 25 / 30 → 9 / 7 % success, recurrent
             TD3 with decay 11 / 5 → 6 / 53 %; EXPERIMENTS.md), so it is an
             option, not the default.
+        safety_stops: how a failure (force_limit, left_workspace, jammed)
+            ends the episode: "terminate" (``terminated``, no bootstrap) or
+            "truncate" (``truncated`` with ``truncation_reason`` = the failure:
+            a learner bootstraps the last state's value as if the episode went
+            on, which is seed 002's MDP, whose episodes end only at the goal or
+            after T steps, with the safety stop kept for the simulator's sake).
+            The failure step pays ``failure_reward`` either way.
         reward: one of :data:`ENV_REWARDS`; empty = seed 002's sparse reward
             with ``success_reward``, ``step_reward`` and ``failure_reward``.
         seed: default seed of the env's generator (used when reset gets none).
@@ -202,6 +210,7 @@ class InsertionEnvConfig:
     success_reward: float = 100.0
     step_reward: float = -1.0
     failure_reward: float | None = None
+    safety_stops: str = "terminate"
     reward: str = ""
     seed: int = 0
 
@@ -256,6 +265,9 @@ class InsertionEnvConfig:
         _number(f"{prefix}.step_reward", self.step_reward)
         if self.failure_reward is not None:
             _number(f"{prefix}.failure_reward", self.failure_reward)
+        if self.safety_stops not in SAFETY_STOPS:
+            raise ValueError(f"{prefix}.safety_stops must be one of {SAFETY_STOPS}, "
+                             f"got {self.safety_stops!r}")
         _seed(f"{prefix}.seed", self.seed)
         return self
 

@@ -2,7 +2,8 @@
 
 Terminations (``info["termination_reason"]``): "inserted", "force_limit",
 "left_workspace", "jammed". Truncations (``info["truncation_reason"]``):
-"time_limit", "simulator_failure".
+"time_limit", "simulator_failure"; InsertionEnv with ``safety_stops="truncate"``
+reports its failures as truncations under their termination reason.
 """
 
 import math

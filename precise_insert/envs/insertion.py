@@ -13,7 +13,8 @@ the pose error P_gc − P_t to the *assumed* goal, in W; the depth of the tip.
 Reward: seed 002's sparse reward, ``step_reward`` per step and
 ``success_reward`` on the inserting step (``rewards.sparse_reward``), and
 ``failure_reward`` (default ``step_reward``) on a step that ends the episode
-by a failure; or another seed's by ``config.reward``
+by a failure (a termination, or with ``safety_stops="truncate"`` a truncation
+named by the failure); or another seed's by ``config.reward``
 (:mod:`precise_insert.envs.reward_choice`).
 
 Info: ``base_action`` — the base action at the returned state, in action
@@ -187,8 +188,9 @@ class InsertionEnv(EpisodeLimitSpec, gym.Env):
             signals = step_signals(sim, success=success, steps=self._steps, d_z=d_z)
             reward = float(self._reward_fn(signals))
         self._prev_depth = depth
-        terminated = reason is not None
-        truncated = not terminated and self._steps >= self.config.max_episode_steps
+        stop = reason is not None and not success and self.config.safety_stops == "truncate"
+        terminated = reason is not None and not stop
+        truncated = stop or (not terminated and self._steps >= self.config.max_episode_steps)
         obs = self._history.push(self._frame(depth))
         self._last_obs = obs
         next_base = self._base.base_action(sim)
@@ -207,7 +209,7 @@ class InsertionEnv(EpisodeLimitSpec, gym.Env):
         if terminated:
             info["termination_reason"] = reason
         if truncated:
-            info["truncation_reason"] = "time_limit"
+            info["truncation_reason"] = reason if stop else "time_limit"
         self._needs_reset = terminated or truncated
         return obs, reward, terminated, truncated, info
 

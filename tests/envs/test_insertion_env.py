@@ -181,7 +181,11 @@ def _leave_sideways(cfg: InsertionEnvConfig):
         rewards.append(r)
         if te or tr:
             break
-    assert te and info["termination_reason"] == "left_workspace", info
+    if cfg.safety_stops == "truncate":
+        assert tr and not te and info["truncation_reason"] == "left_workspace", info
+        assert "termination_reason" not in info, info
+    else:
+        assert te and not tr and info["termination_reason"] == "left_workspace", info
     return rewards, info
 
 
@@ -198,3 +202,11 @@ def test_failure_reward_prices_the_failing_step_only():
     cfg = InsertionEnvConfig(failure_reward=float("nan"))
     with pytest.raises(ValueError, match="env.failure_reward"):
         InsertionEnv(cfg)
+
+
+def test_truncated_safety_stop_ends_the_same_episode_as_a_truncation_named_by_the_failure():
+    stop, _ = _leave_sideways(InsertionEnvConfig(max_episode_steps=30))
+    cut, _ = _leave_sideways(InsertionEnvConfig(max_episode_steps=30, safety_stops="truncate"))
+    assert cut == stop, f"same drive, same step of exit expected: {len(cut)} vs {len(stop)}"
+    with pytest.raises(ValueError, match=r"env.safety_stops must be one of .*'halt'"):
+        InsertionEnv(InsertionEnvConfig(safety_stops="halt"))
