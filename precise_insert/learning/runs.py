@@ -112,7 +112,7 @@ class RunSpec:
         unknown = sorted(set(self.env) - names)
         if unknown:
             raise ValueError(f"unknown {cls.__name__} settings {unknown}; known: {sorted(names)}")
-        if self.algorithm == "qg-ddpg" and not self.reward:
+        if self.algorithm == "qg-ddpg" and self.reward in ("", "sparse"):
             # QG-DDPG's a-priori Q bounds take every sparse reward in [-1, 0]
             for name in ("success_reward", "step_reward", "failure_reward"):
                 value = self.env.get(name)

@@ -47,6 +47,8 @@ def test_discrete_env_override():
          "'Pendulum-v1'"),
         ({"algorithm": "qg-ddpg", "env": {"failure_reward": -100}}, ValueError,
          r"env.failure_reward in \[-1, 0\].*-100"),
+        ({"algorithm": "qg-ddpg", "reward": "sparse", "env": {"success_reward": 1}}, ValueError,
+         r"env.success_reward in \[-1, 0\]"),
         ({"algorithm": "td3", "env": [("policy_hz", 5)]}, TypeError, "env must be a dict"),
     ],
 )
