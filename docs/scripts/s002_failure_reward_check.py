@@ -83,11 +83,11 @@ def main(argv=None) -> None:
     if unknown:
         parser.error(f"--methods: unknown {unknown}; choose from {sorted(METHODS)}")
     env = _env_settings(args.env or ["failure_reward=-100"])
-    jobs = []
-    for key in args.methods:
-        jobs += [(_after, str(args.after), key, s, env) for s in args.after_seeds]
-        jobs += [(_before, str(args.before / "runs" / key / f"seed{s}"))
-                 for s in args.before_seeds]
+    # seed-major: a run cut short leaves both learners with the same finished seeds
+    jobs = [(_after, str(args.after), key, s, env)
+            for s in args.after_seeds for key in args.methods]
+    jobs += [(_before, str(args.before / "runs" / key / f"seed{s}"))
+             for s in args.before_seeds for key in args.methods]
     with ProcessPoolExecutor(2, mp_context=get_context("spawn")) as pool:
         futures = [pool.submit(fn, *job) for fn, *job in jobs]
         for f in futures:
