@@ -180,10 +180,10 @@ class InsertionEnvConfig:
             ``step_reward``. Seed 002's episodes end only at the goal or after
             T steps, so a failure termination (terminal: no bootstrap) pays a
             learner whose steps cost −1 for crashing out early; a whole-episode
-            cost (``step_reward × max_episode_steps``) removes that; on s002
-            it was mixed (TD3 with decay 25 / 30 → 9 / 7 % success, recurrent
-            TD3 with decay 11 / 5 → 6 / 53 %; EXPERIMENTS.md), so it is an
-            option, not the default.
+            cost (``step_reward × max_episode_steps`` = −100) removes that; on
+            s002 (5 seeds × 100 insertions) it lifted recurrent TD3 with decay
+            from 10.2 to 34.6 % and lowered TD3 with decay from 17.4 to 12.4 %
+            (EXPERIMENTS.md), so it is an option, not the default.
         safety_stops: how a failure (force_limit, left_workspace, jammed)
             ends the episode: "terminate" (``terminated``, no bootstrap) or
             "truncate" (``truncated`` with ``truncation_reason`` = the failure:
