@@ -53,7 +53,7 @@ NO_DECAY = "controller.blend.decay=false"
 FUNNEL = ["hole.chamfer=0.01", "hole.depth=0.035", "hole.outer_half_width=0.045",
           "insertion_depth=0.015"]
 _FULL = dict(seeds=2, steps=3000, eval_episodes=20, ic_episodes=60, methods=tuple(METHODS))
-# The paper's own budget (Table 1: 5 seeds, 100 insertions); ~2 h on two idle cores.
+# The paper's own budget (Table 1: 5 seeds, 100 insertions); 101 min on two idle cores (session 5).
 _PAPER = dict(_FULL, seeds=5, eval_episodes=100, ic_episodes=100)
 PAPER_SCALE = True  # `experiment s002 --paper-scale` runs _PAPER
 _QUICK = dict(seeds=1, steps=120, eval_episodes=2, ic_episodes=3,
@@ -184,7 +184,8 @@ def run(*, quick: bool, seeds: int | None, out_dir: Path, backend: str,
 
     Full: 4 learners × 2 seeds × 3000 steps, 20 evaluation episodes per run
     (paper: 5 seeds, 100 insertions with the best policy: factors 2.5 and 5),
-    60 episodes of each no-RL controller. Quick: 2 learners × 1 seed × 120
+    60 episodes of each no-RL controller (1826 s on two idle cores, session
+    6: the 30-min aim overshot by 1.4 %). Quick: 2 learners × 1 seed × 120
     steps (learning from step 64, batch 16), 2 evaluation episodes, 3
     episodes of each no-RL controller. ``paper_scale``: the paper's 5 seeds and
     100 evaluation insertions per run, 100 episodes of each no-RL controller.
