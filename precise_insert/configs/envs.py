@@ -190,7 +190,8 @@ class InsertionEnvConfig:
             a learner bootstraps the last state's value as if the episode went
             on, which is seed 002's MDP, whose episodes end only at the goal or
             after T steps, with the safety stop kept for the simulator's sake).
-            The failure step pays ``failure_reward`` either way.
+            The failure step pays ``failure_reward`` either way. On s002 (5
+            seeds) it left the workspace exits in place (EXPERIMENTS.md).
         reward: one of :data:`ENV_REWARDS`; empty = seed 002's sparse reward
             with ``success_reward``, ``step_reward`` and ``failure_reward``.
         seed: default seed of the env's generator (used when reset gets none).
