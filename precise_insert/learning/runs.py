@@ -201,8 +201,10 @@ def _seed_env_defaults(spec: RunSpec) -> dict:
     return {}
 
 
-def _nested(cls, name: str, value):
-    """A dict given for a nested config field becomes that config (unknown keys named)."""
+def _nested(cls, name: str, value, base):
+    """A dict for a nested config field replaces those fields of ``base`` (the seed
+    default, else the field's default config); unknown keys are named."""
+    import dataclasses
     import typing
 
     hint = typing.get_type_hints(cls).get(name)
@@ -212,7 +214,7 @@ def _nested(cls, name: str, value):
     unknown = sorted(set(value) - known)
     if unknown:
         raise ValueError(f"unknown env.{name} settings {unknown}; known: {sorted(known)}")
-    return hint(**value)
+    return dataclasses.replace(base if base is not None else hint(), **value)
 
 
 def env_config(spec: RunSpec):
@@ -224,7 +226,7 @@ def env_config(spec: RunSpec):
     settings.update(_seed_env_defaults(spec))
     if spec.reward:
         settings["reward"] = spec.reward
-    settings.update({k: _nested(cls, k, v) for k, v in spec.env.items()})
+    settings.update({k: _nested(cls, k, v, settings.get(k)) for k, v in spec.env.items()})
     return cls(**settings)
 
 

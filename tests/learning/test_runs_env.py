@@ -20,6 +20,11 @@ def test_nested_override_replaces_only_the_given_field_and_the_seed004_default_y
     assert cfg.termination.force_limit == 80.0, f"got {cfg.termination.force_limit}"
     assert cfg.base_policy == "hybrid" and cfg.failure_reward == -1.0
     assert env_config(RunSpec(algorithm="ddpg")).termination.force_limit == 100.0
+    other = env_config(RunSpec(algorithm="ddpg", env={"termination": {"jam_steps": 5}}))
+    assert (other.termination.jam_steps, other.termination.force_limit) == (5, 100.0), (
+        "a nested override must keep seed 004's 100 N force limit, got "
+        f"{other.termination.force_limit}"
+    )
 
 
 def test_env_override_builds_the_env_with_it():
