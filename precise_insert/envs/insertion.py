@@ -180,15 +180,15 @@ class InsertionEnv(EpisodeLimitSpec, gym.Env):
             jammed=self._jam.update(depth, force),
         )
         success = reason == "inserted"
+        failed = reason is not None and not success
         d_z = depth - self._prev_depth
         if self._reward_fn is None:
-            failed = reason is not None and not success
             reward = self._failure_reward if failed else float(sparse_reward(success, self._reward))
         else:
             signals = step_signals(sim, success=success, steps=self._steps, d_z=d_z)
             reward = float(self._reward_fn(signals))
         self._prev_depth = depth
-        stop = reason is not None and not success and self.config.safety_stops == "truncate"
+        stop = failed and self.config.safety_stops == "truncate"
         terminated = reason is not None and not stop
         truncated = stop or (not terminated and self._steps >= self.config.max_episode_steps)
         obs = self._history.push(self._frame(depth))
