@@ -27,6 +27,8 @@ import time
 
 import numpy as np
 
+from precise_insert.envs.episode import end_reason
+
 _VARIANTS = ("blend", "hybrid", "gmr", "discrete", "skill")
 _VECTOR_VARIANT = "blend"  # the env the AsyncVectorEnv speed-up is timed on
 
@@ -107,7 +109,7 @@ def _time_env(env, steps: int) -> tuple[float, dict]:
     for _ in range(steps):
         _, _, te, tr, info = env.step(action)
         if te or tr:
-            key = info.get("termination_reason") or info.get("truncation_reason")
+            key = end_reason(info)
             reasons[key] = reasons.get(key, 0) + 1
             env.reset()
     return steps / (time.perf_counter() - start), reasons

@@ -29,6 +29,7 @@ import time
 import numpy as np
 
 from precise_insert.checks import output_file
+from precise_insert.envs.episode import end_reason
 
 PAPER_INITIAL_POLICY_STEPS = 41
 
@@ -109,7 +110,7 @@ def _episode(env, seed: int, act) -> dict:
             break
     f = forces_from_observation(obs, obs_cfg)
     f_max = max(f_max, float(np.hypot(f[0], f[1])))
-    reason = info.get("termination_reason") or info.get("truncation_reason")
+    reason = end_reason(info)
     return {
         "seed": seed,
         "success": bool(info.get("is_success", False)),

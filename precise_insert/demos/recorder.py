@@ -23,6 +23,7 @@ from precise_insert.demos.npz_format import (
     Demonstrations,
     validated,
 )
+from precise_insert.envs.episode import end_reason
 from precise_insert.envs.observation import depth_from_observation, forces_from_observation
 
 __all__ = ["record_demonstrations"]
@@ -83,10 +84,6 @@ def _package_version() -> str:
     return str(precise_insert.__version__)
 
 
-def _end_reason(info: dict) -> str:
-    return str(info.get("termination_reason") or info.get("truncation_reason") or "")
-
-
 def record_demonstrations(env, demonstrator, *, episodes: int, seed: int) -> Demonstrations:
     """Run ``demonstrator`` on ``env`` for ``episodes`` episodes seeded ``seed + i``.
 
@@ -113,7 +110,7 @@ def record_demonstrations(env, demonstrator, *, episodes: int, seed: int) -> Dem
         ep["episode_seeds"].append(seed + i)
         ep["episode_lengths"].append(length)
         ep["episode_success"].append(bool(info.get("is_success", False)))
-        ep["episode_end_reason"].append(_end_reason(info))
+        ep["episode_end_reason"].append(end_reason(info))
     arrays = _stack(rows, ep, adapter.discrete)
     arrays.update(_metadata(env, demonstrator, adapter.discrete, seed))
     return validated(arrays, "record_demonstrations")

@@ -6,13 +6,27 @@ Terminations (``info["termination_reason"]``): "inserted", "force_limit",
 reports its failures as truncations under their termination reason.
 """
 
+from __future__ import annotations
+
 import math
+from typing import TYPE_CHECKING
 
 import numpy as np
-from pydrake.math import RigidTransform
+
+if TYPE_CHECKING:  # keeps this module free of pydrake for the learners that import it
+    from pydrake.math import RigidTransform
 
 TERMINATION_REASONS = ("inserted", "force_limit", "left_workspace", "jammed")
 TRUNCATION_REASONS = ("time_limit", "simulator_failure")
+
+
+def end_reason(info: dict, default: str = "") -> str:
+    """Why an episode ended, from its last step's ``info``.
+
+    The termination reason if there is one, else the truncation reason, else
+    ``default`` (an episode still running, or an env that reports neither).
+    """
+    return str(info.get("termination_reason") or info.get("truncation_reason") or default)
 
 
 class JamDetector:

@@ -30,6 +30,7 @@ from pathlib import Path
 import numpy as np
 
 from precise_insert.atomic import write_text_atomically
+from precise_insert.envs.episode import end_reason
 from precise_insert.experiments.report import (
     ExperimentReport,
     Row,
@@ -117,8 +118,7 @@ def ic_trial(*, out_dir: Path, seed: int, episodes: int, overrides: list[str]) -
             steps, done = steps + 1, term or trunc
         rows.append({"error": [float(e) for e in error], "steps": steps,
                      "success": bool(step_info.get("is_success", False)),
-                     "end_reason": step_info.get("termination_reason",
-                                                 step_info.get("truncation_reason", ""))})
+                     "end_reason": end_reason(step_info)})
     env.close()
     geo = capture_geometry(overrides)
     predicted = [_captured(r["error"], geo) for r in rows]

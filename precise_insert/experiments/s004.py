@@ -39,6 +39,7 @@ from pathlib import Path
 
 import numpy as np
 
+from precise_insert.envs.episode import end_reason
 from precise_insert.experiments.random_residuals import RandomResidual
 from precise_insert.experiments.report import ExperimentReport, Row, end_reason_counts, save_figure
 from precise_insert.experiments.sweep import Trial, run_sweep
@@ -150,7 +151,7 @@ def random_trial(*, out_dir: Path, seed: int, max_steps: int, episodes: int, kin
             _, _, term, trunc, info = env.step(action)
             steps, done = steps + 1, term or trunc
             f_max = max(f_max, float(info.get("contact_force", 0.0)))
-        reason = str(info.get("termination_reason") or info.get("truncation_reason") or "")
+        reason = end_reason(info)
         rows.append({"steps": steps, "success": bool(info.get("is_success", False)),
                      "end_reason": reason, "max_contact_force_N": f_max})
     env.close()

@@ -20,6 +20,7 @@ import numpy as np
 
 from precise_insert import checks
 from precise_insert.atomic import write_text_atomically
+from precise_insert.envs.episode import end_reason
 
 __all__ = [
     "episodes_until_reward_stable",
@@ -125,8 +126,7 @@ def _scripted_episodes(env, act: Callable, *, seed: int, episodes: int, radial) 
                 break
         rows.append({"seed": s, "steps": steps, "success": bool(info.get("is_success", False)),
                      "max_radial_force": f_max,
-                     "end_reason": str(info.get("termination_reason")
-                                       or info.get("truncation_reason") or "")})
+                     "end_reason": end_reason(info)})
     return rows
 
 

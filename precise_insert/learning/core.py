@@ -41,6 +41,7 @@ import numpy as np
 import torch
 from torch import nn
 
+from precise_insert.envs.episode import end_reason
 from precise_insert.learning.replay import Batch, ReplayBuffer
 
 __all__ = [
@@ -606,7 +607,7 @@ def evaluate_policy(
             "steps": steps,
             "success": bool(info.get("is_success", False)),
             "max_radial_force": f_max,
-            "end_reason": info.get("termination_reason", info.get("truncation_reason", "")),
+            "end_reason": end_reason(info),
         })
     return {
         "episodes": rows,

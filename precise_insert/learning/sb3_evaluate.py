@@ -18,6 +18,8 @@ from collections.abc import Sequence
 import gymnasium as gym
 import numpy as np
 
+from precise_insert.envs.episode import end_reason
+
 RADIUS_BUCKETS: tuple[tuple[str, float], ...] = (
     ("le_2.5mm", 2.5e-3),
     ("le_5mm", 5e-3),
@@ -90,7 +92,7 @@ def rollout(model, env: gym.Env, seed: int, options: dict | None = None) -> dict
         f_max = _nanmax(f_max, info.get("max_radial_force", math.nan))
         if terminated or truncated:
             success = bool(info.get("is_success", False))
-            reason = info.get("termination_reason", info.get("truncation_reason", "ended"))
+            reason = end_reason(info, default="ended")
             break
     return {
         "seed": int(seed),
