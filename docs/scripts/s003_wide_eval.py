@@ -17,7 +17,7 @@ offsets separate a learner from the slide (session 7).
 
 import argparse
 import json
-from concurrent.futures import ProcessPoolExecutor
+from concurrent.futures import ProcessPoolExecutor, as_completed
 from multiprocessing import get_context
 from pathlib import Path
 
@@ -33,6 +33,7 @@ def _rows(run: str, out: str, method: str, per_stratum: int) -> list[dict]:
     torch.set_num_threads(1)
     if method == "straight":  # the full run's scripted trial, on more offsets
         folder = Path(out) / "straight"
+        folder.mkdir(parents=True, exist_ok=True)
         s003.scripted_trial(out_dir=folder, seed=0, action_set="slide2",
                             max_skills=s003._FULL["max_skills"], per_stratum=per_stratum)
         return json.loads((folder / "final_episodes.json").read_text())
@@ -61,18 +62,21 @@ def main(argv=None) -> None:
     if args.per_stratum < 1:
         raise SystemExit(f"--per-stratum must be >= 1, got {args.per_stratum}")
     args.out.mkdir(parents=True, exist_ok=True)
+    results = {}
     with ProcessPoolExecutor(len(args.methods), mp_context=get_context("spawn")) as pool:
-        futures = {m: pool.submit(_rows, str(args.run), str(args.out), m, args.per_stratum)
+        futures = {pool.submit(_rows, str(args.run), str(args.out), m, args.per_stratum): m
                    for m in args.methods}
-        results = {m: f.result() for m, f in futures.items()}
-    for method, rows in results.items():
-        write_text_atomically(args.out / f"{method}.json", json.dumps(rows, indent=1))
-        pooled = pool_rows(rows)
-        print(json.dumps({"method": method, "bins": pooled["bins"],
-                          "mean_skills_used": pooled["mean_skills_used"],
-                          "episodes": pooled["episodes"]}))
+        for future in as_completed(futures):  # each method's rows on disk as soon as it ends
+            method, rows = futures[future], future.result()
+            results[method] = rows
+            write_text_atomically(args.out / f"{method}.json", json.dumps(rows, indent=1))
+            pooled = pool_rows(rows)
+            print(json.dumps({"method": method, "bins": pooled["bins"],
+                              "mean_skills_used": pooled["mean_skills_used"],
+                              "episodes": pooled["episodes"]}), flush=True)
     if len(args.methods) == 2:
-        print(json.dumps({"paired": args.methods, **_paired(*results.values())}))
+        print(json.dumps({"paired": args.methods,
+                          **_paired(*(results[m] for m in args.methods))}))
 
 
 if __name__ == "__main__":
