@@ -54,9 +54,17 @@ RANDOM_FULL = [RandomResidual("uniform"), RandomResidual("normal", 1.0),
                RandomResidual("ou", 3.0)]  # σ in N·m: 1/3 and 1 of the ±3 N·m range
 RANDOM_QUICK = [RandomResidual("uniform"), RandomResidual("normal", 1.0),
                 RandomResidual("ou", 3.0)]
-_FULL = dict(seeds=1, steps=600, max_steps=200, eval_every=200, test_episodes=2, grid=GRID,
-             variant_steps=600, random=RANDOM_FULL, random_episodes=4, loop={},
-             fig2=dict(seeds=(0, 1, 2)))
+# Full: <= 30 min on two idle cores (measured, EXPERIMENTS.md). The deterministic tests of a
+# policy that does not insert run their whole 200 steps, so the test is the dearest part: one
+# test of 2 episodes at the end; Fig. 5 takes the training episodes' times for its curve.
+_FULL = dict(seeds=1, steps=300, max_steps=200, eval_every=300, test_episodes=2, grid=GRID,
+             variant_steps=300, random=RANDOM_FULL, random_episodes=2, loop={},
+             fig2=dict(seeds=(0, 1, 2), updates=3000))
+# --paper-scale: the paper's 3 seeds and 8 test episodes (also per random baseline), and its
+# 40 training episodes at our 200-step episodes (8000 steps), tests every 2000 (~20 h idle).
+_PAPER = dict(_FULL, seeds=3, steps=8000, eval_every=2000, test_episodes=8,
+              variant_steps=8000, random_episodes=8, fig2=dict(seeds=(0, 1, 2), updates=6000))
+PAPER_SCALE = True  # `experiment s004 --paper-scale` runs _PAPER
 # --quick checks the outputs only (<= 3 min on two idle cores): 40 training steps with
 # updates from step 20 on batches of 16, episodes and tests <= 20 steps.
 _QUICK = dict(seeds=1, steps=40, max_steps=20, eval_every=20, test_episodes=1,
@@ -80,6 +88,12 @@ def test_time(episodes: list[dict], max_steps: int) -> float:
     if not episodes:
         raise ValueError("episodes must not be empty")
     return float(np.mean([e["steps"] if e["success"] else max_steps for e in episodes]))
+
+
+def test_time_sem(episodes: list[dict], max_steps: int) -> float:
+    """Standard error of :func:`test_time`'s mean, steps (0 for a single episode)."""
+    t = [e["steps"] if e["success"] else max_steps for e in episodes]
+    return float(np.std(t, ddof=1) / np.sqrt(len(t))) if len(t) > 1 else 0.0
 
 
 def learner_trial(*, out_dir: Path, seed: int, algorithm: str, critic_lr: float,
@@ -115,12 +129,26 @@ def learner_trial(*, out_dir: Path, seed: int, algorithm: str, critic_lr: float,
         trainer.learn(done, resumed_rows=rows)
         result = trainer.evaluate(test_episodes)
         curve.append({"steps": done, "episodes": trainer.counters.episodes,
-                      "test_time": test_time(result["episodes"], max_steps)})
+                      "test_time": test_time(result["episodes"], max_steps),
+                      "test_time_sem": test_time_sem(result["episodes"], max_steps)})
         evaluated += result["episodes"]
     run.env.close()
     write_text_atomically(Path(out_dir) / "test_curve.json", json.dumps(curve, indent=1))
     return {"test_time": curve[-1]["test_time"], "success_rate": result["success_rate"],
-            "curve": curve, "end_reasons": end_reason_counts(evaluated)}
+            "curve": curve, "end_reasons": end_reason_counts(evaluated),
+            "train_times": train_times(Path(out_dir) / "progress.csv", max_steps)}
+
+
+def train_times(progress_csv: Path, max_steps: int) -> list[float]:
+    """Each finished training episode's time, steps, scored as :func:`test_time` scores a test.
+
+    The episode cut off by the step budget is left out (it neither inserted
+    nor ran to its limit).
+    """
+    from precise_insert.experiments.plots import finished_episodes
+
+    return [float(r["episode_length"]) if int(r["success"]) else float(max_steps)
+            for r in finished_episodes(progress_csv)]
 
 
 def random_trial(*, out_dir: Path, seed: int, max_steps: int, episodes: int, kind: str,
@@ -189,23 +217,28 @@ def first_sweep(cfg: dict, n_seeds: int) -> list[Trial]:
 
 
 def run(*, quick: bool, seeds: int | None, out_dir: Path, backend: str,
-        ray_address: str | None) -> ExperimentReport:
+        ray_address: str | None, paper_scale: bool = False) -> ExperimentReport:
     """Grid count, random baselines, the reward and memory variants, Fig. 5 and the Fig. 2 toy.
 
-    Full: 8 settings × 2 algorithms × 1 seed × 600 training steps (episodes
-    ≤ 200 steps), 2 test episodes after every 200 steps (paper: 3 seeds, 40
-    training episodes of ≤ 1000 steps, i.e. up to 40 000 steps, 8 test
-    episodes: 3× fewer seeds, up to ~65× fewer steps, 4× fewer test
-    episodes); five random baselines × 4 episodes; the variants at each
-    algorithm's best setting, 600 steps. Quick: one setting (1e-3, 10) × 2
-    algorithms × 40 steps (episodes ≤ 20), 1 test episode after every 20
-    steps, three random baselines × 1 episode, variants 20 steps, Fig. 2 with
-    1 seed and 400 updates.
+    Full (fits 30 min on two idle cores): 8 settings × 2 algorithms × 1 seed
+    × 300 training steps (episodes ≤ 200 steps), one test of 2 episodes at
+    the end (paper: 3 seeds, 40 training episodes of ≤ 1000 steps, i.e. up
+    to 40 000 steps, 8 test episodes: 3× fewer seeds, up to ~130× fewer
+    steps, 4× fewer test episodes); five random baselines × 2 episodes on
+    the tests' seeds; the variants at each algorithm's best setting, 300
+    steps; Fig. 2 with 3 seeds × 3000 updates. ``paper_scale``: 3 seeds,
+    8000 training steps (40 episodes of ≤ 200 steps), 8 test episodes every
+    2000 steps and per random baseline, Fig. 2 with 6000 updates. Quick:
+    one setting (1e-3, 10) × 2 algorithms × 40 steps (episodes ≤ 20), 1
+    test episode after every 20 steps, three random baselines × 1 episode,
+    variants 20 steps, Fig. 2 with 1 seed and 400 updates.
 
     Two sweeps: the grid, the random baselines and the toy first; then the
     variants at the best setting each algorithm found.
     """
-    cfg = _QUICK if quick else _FULL
+    if quick and paper_scale:
+        raise ValueError("quick and paper_scale exclude each other")
+    cfg = _QUICK if quick else _PAPER if paper_scale else _FULL
     n_seeds = seeds or cfg["seeds"]
     runs = Path(out_dir) / "runs"
     trials = first_sweep(cfg, n_seeds)
@@ -313,7 +346,8 @@ def _rows(results, cfg, n_seeds, best) -> list[Row]:
 
 
 def _fig5(results, cfg, n_seeds):
-    """Fig. 5: test time over training episodes, best and worst setting per algorithm."""
+    """Fig. 5: time per training episode (lines) and the tests (markers with ±1 s.e.m.),
+    best and worst grid setting per algorithm, over training episodes."""
     from matplotlib.figure import Figure
 
     fig = Figure(figsize=(6, 4))
@@ -322,15 +356,22 @@ def _fig5(results, cfg, n_seeds):
         times = {g: _mean_time(results, algo, *g, n_seeds) for g in cfg["grid"]}
         picks = {"best": min(times, key=times.get), "worst": max(times, key=times.get)}
         for which, (lr, it) in picks.items():
-            curves = [results[f"{_name(algo, lr, it)}/seed{k}"]["curve"] for k in range(n_seeds)]
-            x = [p["steps"] for p in curves[0]]
-            y = np.mean([[p["test_time"] for p in c] for c in curves], axis=0)
-            ax.plot(x, y, "-" if algo == "qg-ddpg" else "--", marker="o",
-                    label=f"{label} {which} ({lr:.0e}, {it})")
+            runs = [results[f"{_name(algo, lr, it)}/seed{k}"] for k in range(n_seeds)]
+            train = [r.get("train_times", []) for r in runs]
+            n = min(len(t) for t in train)
+            style = "-" if algo == "qg-ddpg" else "--"
+            line = ax.plot(np.arange(1, n + 1), np.mean([t[:n] for t in train], axis=0), style,
+                           label=f"{label} {which} ({lr:.0e}, {it}): training")[0]
+            x = [p["episodes"] + 0.5 for p in runs[0]["curve"]]  # a test follows its episodes
+            y = np.mean([[p["test_time"] for p in r["curve"]] for r in runs], axis=0)
+            sem = np.mean([[p.get("test_time_sem", 0.0) for p in r["curve"]] for r in runs],
+                          axis=0)
+            ax.errorbar(x, y, yerr=sem, fmt="o", color=line.get_color(), capsize=3,
+                        label=f"{label} {which}: test")
     best_random = min(r["test_time"] for r in random_baselines(results).values())
     ax.axhline(best_random, color="grey", lw=0.8, label="best random baseline")
-    ax.set(xlabel="training steps", ylabel="mean test time, steps (max = not solved)",
+    ax.set(xlabel="training episodes", ylabel="steps per episode (max = not solved)",
            ylim=(0, cfg["max_steps"] * 1.05), title="s004 shaft_bearing (Fig. 5)")
-    ax.legend(fontsize=7)
+    ax.legend(fontsize=6)
     fig.tight_layout()
     return fig

@@ -3,6 +3,7 @@
 import json
 import subprocess
 import sys
+from pathlib import Path
 
 import pytest
 
@@ -15,6 +16,35 @@ def test_test_time_counts_unsolved_and_early_failures_as_max():
     assert s004.test_time(episodes, 200) == pytest.approx((40 + 200 + 200) / 3)
     with pytest.raises(ValueError, match="episodes"):
         s004.test_time([], 200)
+
+
+def test_test_time_sem_is_the_standard_error_of_that_mean():
+    episodes = [{"steps": 40, "success": True}, {"steps": 3, "success": False}]
+    # times 40 and 200: std (ddof 1) 113.137, s.e.m. 80
+    assert s004.test_time_sem(episodes, 200) == pytest.approx(80.0)
+    assert s004.test_time_sem(episodes[:1], 200) == 0.0, "one episode has no spread"
+
+
+def test_train_times_score_finished_episodes_like_tests(tmp_path):
+    csv = tmp_path / "progress.csv"
+    csv.write_text("steps,episodes,success,episode_length\n"
+                   "37,1,1,37\n237,2,0,200\n240,3,0,3\n300,3,0,60\n")
+    # inserted in 37; time limit; force limit after 3 steps (unsolved = 200); the
+    # budget cut the last episode (same episode count): left out
+    assert s004.train_times(csv, 200) == [37.0, 200.0, 200.0]
+
+
+def test_full_budget_and_paper_scale():
+    full, paper = s004._FULL, s004._PAPER
+    assert full["eval_every"] == full["steps"], "full: one test at the end (the tests dominate)"
+    assert full["random_episodes"] == full["test_episodes"], "the bar on the tests' seeds"
+    assert (paper["seeds"], paper["test_episodes"], paper["random_episodes"]) == (3, 8, 8), (
+        "seed 004 § V: 3 seeds, 8 test episodes")
+    assert paper["steps"] == 40 * paper["max_steps"], "40 training episodes of <= 200 steps"
+    assert s004.PAPER_SCALE
+    with pytest.raises(ValueError, match="exclude each other"):
+        s004.run(quick=True, seeds=1, out_dir=Path("unused"), backend="local",
+                 ray_address=None, paper_scale=True)
 
 
 def test_grid_is_the_papers_eight_settings():
@@ -65,6 +95,8 @@ def test_quick_experiment_writes_tables_logs_and_figures(tmp_path):
         curve = json.loads((run / "test_curve.json").read_text())
         assert [p["steps"] for p in curve] == [20, 40], curve
         assert all(0 < p["test_time"] <= 20 for p in curve), curve
+        result = json.loads((run / "result.json").read_text())
+        assert result["train_times"] and all(0 < t <= 20 for t in result["train_times"]), result
         for variant in ("pose", "memory300"):
             folder = out / "runs" / algo / f"{variant}_lr1e-03_it10" / "seed0"
             assert (folder / "result.json").exists(), folder
