@@ -11,8 +11,10 @@ Fig. 5 the best and worst test-time curves; Fig. 7 the sparse-reward and
 Our env (runs.py's seed-004 defaults): Insertion-v0 with the hybrid base on
 shaft_bearing and the sparse −1/0 reward. Test time is :func:`test_time`
 (an unsolved episode, also one ended early by a force limit or a jam, counts
-``max_steps``); the curves are tests after every ``eval_every`` training
-steps (``test_curve.json`` in each run folder).
+``max_steps``); tests run after every ``eval_every`` training steps
+(``test_curve.json`` in each run folder; the full run tests once, at the
+end), and Fig. 5 draws them beside each training episode's time
+(:func:`train_times`), as the paper's Fig. 5 shows train and test.
 
 Random baselines (§ VI-A): the actor replaced by random residual torques in
 the same ±3 N·m range, uniform, Gaussian ("normal") and Ornstein-Uhlenbeck
@@ -57,9 +59,9 @@ RANDOM_QUICK = [RandomResidual("uniform"), RandomResidual("normal", 1.0),
 # Full: <= 30 min on two idle cores (measured, EXPERIMENTS.md). The deterministic tests of a
 # policy that does not insert run their whole 200 steps, so the test is the dearest part: one
 # test of 2 episodes at the end; Fig. 5 takes the training episodes' times for its curve.
-_FULL = dict(seeds=1, steps=300, max_steps=200, eval_every=300, test_episodes=2, grid=GRID,
-             variant_steps=300, random=RANDOM_FULL, random_episodes=2, loop={},
-             fig2=dict(seeds=(0, 1, 2), updates=3000))
+_FULL = dict(seeds=1, steps=200, max_steps=200, eval_every=200, test_episodes=2, grid=GRID,
+             variant_steps=200, random=RANDOM_FULL, random_episodes=2, loop={},
+             fig2=dict(seeds=(0, 1, 2), updates=2000))
 # --paper-scale: the paper's 3 seeds and 8 test episodes (also per random baseline), and its
 # 40 training episodes at our 200-step episodes (8000 steps), tests every 2000 (~20 h idle).
 _PAPER = dict(_FULL, seeds=3, steps=8000, eval_every=2000, test_episodes=8,
@@ -221,12 +223,12 @@ def run(*, quick: bool, seeds: int | None, out_dir: Path, backend: str,
     """Grid count, random baselines, the reward and memory variants, Fig. 5 and the Fig. 2 toy.
 
     Full (fits 30 min on two idle cores): 8 settings × 2 algorithms × 1 seed
-    × 300 training steps (episodes ≤ 200 steps), one test of 2 episodes at
-    the end (paper: 3 seeds, 40 training episodes of ≤ 1000 steps, i.e. up
-    to 40 000 steps, 8 test episodes: 3× fewer seeds, up to ~130× fewer
-    steps, 4× fewer test episodes); five random baselines × 2 episodes on
-    the tests' seeds; the variants at each algorithm's best setting, 300
-    steps; Fig. 2 with 3 seeds × 3000 updates. ``paper_scale``: 3 seeds,
+    × 200 training steps (one episode of ≤ 200 steps), one test of 2
+    episodes at the end (paper: 3 seeds, 40 training episodes of ≤ 1000
+    steps, i.e. up to 40 000 steps, 8 test episodes: 3× fewer seeds, up to
+    200× fewer steps, 4× fewer test episodes); five random baselines × 2
+    episodes on the tests' seeds; the variants at each algorithm's best
+    setting, 200 steps; Fig. 2 with 3 seeds × 2000 updates. ``paper_scale``: 3 seeds,
     8000 training steps (40 episodes of ≤ 200 steps), 8 test episodes every
     2000 steps and per random baseline, Fig. 2 with 6000 updates. Quick:
     one setting (1e-3, 10) × 2 algorithms × 40 steps (episodes ≤ 20), 1
