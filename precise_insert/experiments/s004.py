@@ -356,14 +356,17 @@ def _fig5(results, cfg, n_seeds):
     ax = fig.subplots()
     for algo, (label, _) in ALGOS.items():
         times = {g: _mean_time(results, algo, *g, n_seeds) for g in cfg["grid"]}
-        picks = {"best": min(times, key=times.get), "worst": max(times, key=times.get)}
+        best, worst = min(times, key=times.get), max(times, key=times.get)
+        picks = {"best": best, "worst": worst} if times[best] < times[worst] else {
+            "every setting tied, first": best}
         for which, (lr, it) in picks.items():
             runs = [results[f"{_name(algo, lr, it)}/seed{k}"] for k in range(n_seeds)]
             train = [r.get("train_times", []) for r in runs]
             n = min(len(t) for t in train)
             style = "-" if algo == "qg-ddpg" else "--"
-            line = ax.plot(np.arange(1, n + 1), np.mean([t[:n] for t in train], axis=0), style,
-                           label=f"{label} {which} ({lr:.0e}, {it}): training")[0]
+            line = ax.plot(np.arange(1, n + 1), np.mean([t[:n] for t in train], axis=0),
+                           style, marker=".", label=f"{label} {which} ({lr:.0e}, {it}): "
+                           "training")[0]
             x = [p["episodes"] + 0.5 for p in runs[0]["curve"]]  # a test follows its episodes
             y = np.mean([[p["test_time"] for p in r["curve"]] for r in runs], axis=0)
             sem = np.mean([[p.get("test_time_sem", 0.0) for p in r["curve"]] for r in runs],

@@ -132,3 +132,22 @@ def test_first_sweep_starts_with_the_bar_and_pairs_the_algorithms_per_setting():
     assert len(grid) == 2 * len(s004.GRID), grid
     for k, (lr, it) in enumerate(s004.GRID):  # a cut sweep leaves DDPG and QG-DDPG rows in pairs
         assert grid[2 * k: 2 * k + 2] == [f"{s004._name(a, lr, it)}/seed0" for a in s004.ALGOS]
+
+
+def test_fig5_draws_training_and_tests_and_merges_a_tied_grid():
+    cfg = {"grid": [(1e-3, 10), (1e-2, 50)], "max_steps": 200}
+    curve = [{"steps": 200, "episodes": 3, "test_time": 0.0, "test_time_sem": 5.0}]
+    results = {"random/uniform/seed0": {"test_time": 51.0}}
+    for algo in s004.ALGOS:
+        for (lr, it), t in zip(cfg["grid"], (120.0, 200.0), strict=True):
+            results[f"{s004._name(algo, lr, it)}/seed0"] = {
+                "test_time": t, "train_times": [200.0, 80.0, 40.0],
+                "curve": [dict(curve[0], test_time=t)]}
+    labels = [t.get_text() for t in s004._fig5(results, cfg, 1).axes[0].get_legend().get_texts()]
+    assert "DDPG best (1e-03, 10): training" in labels, labels
+    assert "QG-DDPG worst: test" in labels, labels
+    for r in results.values():  # every setting the same: one curve per algorithm
+        r["test_time"] = 200.0
+    labels = [t.get_text() for t in s004._fig5(results, cfg, 1).axes[0].get_legend().get_texts()]
+    assert [t for t in labels if t.endswith("training")] == [
+        f"{a} every setting tied, first (1e-03, 10): training" for a in ("DDPG", "QG-DDPG")], labels
