@@ -58,8 +58,9 @@ RANDOM_QUICK = [RandomResidual("uniform"), RandomResidual("normal", 1.0),
                 RandomResidual("ou", 3.0)]
 # Full: <= 30 min on two idle cores (measured, EXPERIMENTS.md). The deterministic tests of a
 # policy that does not insert run their whole 200 steps, so the test is the dearest part: one
-# test of 2 episodes at the end; Fig. 5 takes the training episodes' times for its curve.
-_FULL = dict(seeds=1, steps=200, max_steps=200, eval_every=200, test_episodes=2, grid=GRID,
+# test episode at the end (the random baselines run it and the next seed); Fig. 5 takes the
+# training episodes' times for its curve.
+_FULL = dict(seeds=1, steps=200, max_steps=200, eval_every=200, test_episodes=1, grid=GRID,
              variant_steps=200, random=RANDOM_FULL, random_episodes=2, loop={},
              fig2=dict(seeds=(0, 1, 2), updates=2000))
 # --paper-scale: the paper's 3 seeds and 8 test episodes (also per random baseline), and its
@@ -223,11 +224,11 @@ def run(*, quick: bool, seeds: int | None, out_dir: Path, backend: str,
     """Grid count, random baselines, the reward and memory variants, Fig. 5 and the Fig. 2 toy.
 
     Full (fits 30 min on two idle cores): 8 settings × 2 algorithms × 1 seed
-    × 200 training steps (one episode of ≤ 200 steps), one test of 2
-    episodes at the end (paper: 3 seeds, 40 training episodes of ≤ 1000
-    steps, i.e. up to 40 000 steps, 8 test episodes: 3× fewer seeds, up to
-    200× fewer steps, 4× fewer test episodes); five random baselines × 2
-    episodes on the tests' seeds; the variants at each algorithm's best
+    × 200 training steps (one episode of ≤ 200 steps), one test episode at
+    the end (paper: 3 seeds, 40 training episodes of ≤ 1000 steps, i.e. up
+    to 40 000 steps, 8 test episodes: 3× fewer seeds, up to 200× fewer
+    steps, 8× fewer test episodes); five random baselines × 2 episodes (the
+    test's seed and the next); the variants at each algorithm's best
     setting, 200 steps; Fig. 2 with 3 seeds × 2000 updates. ``paper_scale``: 3 seeds,
     8000 training steps (40 episodes of ≤ 200 steps), 8 test episodes every
     2000 steps and per random baseline, Fig. 2 with 6000 updates. Quick:

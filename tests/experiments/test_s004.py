@@ -37,7 +37,7 @@ def test_train_times_score_finished_episodes_like_tests(tmp_path):
 def test_full_budget_and_paper_scale():
     full, paper = s004._FULL, s004._PAPER
     assert full["eval_every"] == full["steps"], "full: one test at the end (the tests dominate)"
-    assert full["random_episodes"] == full["test_episodes"], "the bar on the tests' seeds"
+    assert full["random_episodes"] >= full["test_episodes"], "the bar covers the tests' seeds"
     assert (paper["seeds"], paper["test_episodes"], paper["random_episodes"]) == (3, 8, 8), (
         "seed 004 § V: 3 seeds, 8 test episodes")
     assert paper["steps"] == 40 * paper["max_steps"], "40 training episodes of <= 200 steps"
