@@ -90,13 +90,18 @@ def test_time(episodes: list[dict], max_steps: int) -> float:
     """
     if not episodes:
         raise ValueError("episodes must not be empty")
-    return float(np.mean([e["steps"] if e["success"] else max_steps for e in episodes]))
+    return float(np.mean(_episode_times(episodes, max_steps)))
 
 
 def test_time_sem(episodes: list[dict], max_steps: int) -> float:
     """Standard error of :func:`test_time`'s mean, steps (0 for a single episode)."""
-    t = [e["steps"] if e["success"] else max_steps for e in episodes]
+    t = _episode_times(episodes, max_steps)
     return float(np.std(t, ddof=1) / np.sqrt(len(t))) if len(t) > 1 else 0.0
+
+
+def _episode_times(episodes: list[dict], max_steps: int) -> list[float]:
+    """Each episode's time, steps: its steps when it inserted, ``max_steps`` otherwise."""
+    return [float(e["steps"]) if e["success"] else float(max_steps) for e in episodes]
 
 
 def learner_trial(*, out_dir: Path, seed: int, algorithm: str, critic_lr: float,
@@ -150,8 +155,9 @@ def train_times(progress_csv: Path, max_steps: int) -> list[float]:
     """
     from precise_insert.experiments.plots import finished_episodes
 
-    return [float(r["episode_length"]) if int(r["success"]) else float(max_steps)
-            for r in finished_episodes(progress_csv)]
+    rows = finished_episodes(progress_csv)
+    return _episode_times([{"steps": int(r["episode_length"]), "success": int(r["success"])}
+                           for r in rows], max_steps)
 
 
 def random_trial(*, out_dir: Path, seed: int, max_steps: int, episodes: int, kind: str,
