@@ -36,6 +36,22 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     )
     parser.add_argument("--candidates", type=int, default=40, help="design: random draws")
     parser.add_argument(
+        "--method",
+        choices=("random", "nlp"),
+        default="random",
+        help="design: seeded random search (default) or the CasADi/IPOPT NLP with |S| <= --ms",
+    )
+    parser.add_argument(
+        "--ms", type=float, default=1.3, help="design --method nlp: sensitivity peak bound M_s"
+    )
+    parser.add_argument(
+        "--objective",
+        choices=("distance", "performance"),
+        default="distance",
+        help="design --method nlp: log-distance to the shipped gains (default) or the "
+        "performance figure (force-loop integral gain; impedance stiffness)",
+    )
+    parser.add_argument(
         "--discretization",
         choices=("zoh", "sap"),
         default="zoh",
@@ -115,14 +131,31 @@ def _design(args, scenario, k_env: float, source: str) -> dict:
         raise ValueError(f"--candidates must be >= 0, got {args.candidates!r}")
     target = args.controller or ("admittance" if scenario.robot.kind == "stage" else "hybrid")
     factor = math.sqrt(hi / lo)
-    out = design_robust(
-        scenario,
-        target,
-        k_nominal=math.sqrt(hi * lo),
-        factor=factor,
-        candidates=args.candidates,
-        discretization=args.discretization,
-    )
+    if getattr(args, "method", "random") == "nlp":
+        from precise_insert.controllers.analysis_design_nlp import design_nlp
+
+        ms = float(args.ms)
+        if not (math.isfinite(ms) and ms > 1):
+            raise ValueError(f"--ms must be a finite sensitivity peak > 1, got {args.ms!r}")
+        out = design_nlp(
+            scenario,
+            target,
+            k_nominal=math.sqrt(hi * lo),
+            factor=factor,
+            ms=ms,
+            objective=args.objective,
+            starts=args.candidates,
+            discretization=args.discretization,
+        )
+    else:
+        out = design_robust(
+            scenario,
+            target,
+            k_nominal=math.sqrt(hi * lo),
+            factor=factor,
+            candidates=args.candidates,
+            discretization=args.discretization,
+        )
     out.update({"scenario": scenario.name, "k_env": k_env, "k_env_source": source})
     out["target"] = "design"
     out["controller"] = target
@@ -174,6 +207,33 @@ def _fmt(x) -> str:
     return "-" if x is None else (f"{x:.4g}" if isinstance(x, float) else str(x))
 
 
+def _format_nlp(result: dict) -> str:
+    """Design by the NLP: the gains (or why none), worst margins, solver status and time."""
+    rows = result["per_stiffness"]
+    pm = [r["phase_margin_deg"] for r in rows if r["phase_margin_deg"] is not None]
+    gm = [r["gain_margin_db"] for r in rows if r["gain_margin_db"] is not None]
+    solver = result["solver"] or {}
+    if result["found"]:
+        head = f"found {_fmt_gains(result['gains'])}"
+    elif result.get("rejected"):
+        head = f"NONE found (the NLP's {_fmt_gains(result['rejected']['gains'])} fail the check)"
+    else:
+        head = "NONE found (no admissible start)"
+    return (
+        f"design {result['controller']} on {result['scenario']} by NLP (M_s <= {result['ms']:g}, "
+        f"objective {result['objective']}) over k_env {result['k_env_interval'][0]:.3g}.."
+        f"{result['k_env_interval'][1]:.3g} N/m: {head}; worst PM "
+        f"{_fmt(min(pm)) if pm else '-'} deg, GM {_fmt(min(gm)) if gm else '-'} dB; IPOPT "
+        f"{solver.get('status')} in {solver.get('iterations')} iterations, "
+        f"{solver.get('wall_time_s', 0.0):.1f} s (shipped {_fmt_gains(result['shipped_gains'])}, "
+        f"meets: {result['shipped_meets']})"
+    )
+
+
+def _fmt_gains(values: dict) -> str:
+    return "{" + ", ".join(f"{k}: {v:.4g}" for k, v in values.items()) + "}"
+
+
 def format_human(result: dict) -> str:
     """A few lines for the terminal."""
     t = result["target"]
@@ -192,6 +252,8 @@ def format_human(result: dict) -> str:
                 f"{r.get('within_20pct_zoh')}, {r.get('within_20pct_sap')}"
             )
         return "\n".join(lines + [f"plot: {p}" for p in result.get("plots", [])])
+    if t == "design" and result.get("method") == "nlp":
+        return _format_nlp(result)
     if t == "design":
         head = "found" if result["found"] else "NONE found in the bounds; best"
         return (

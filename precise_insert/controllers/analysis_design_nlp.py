@@ -560,7 +560,7 @@ def solve_ms(
     *,
     ms: float = 1.3,
     grid_points: int = 40,
-    rounds: int = 4,
+    rounds: int = 6,
     max_iter: int = 200,
 ) -> dict:
     """Solve the MIGO-type NLP from ``start`` (gains) with constraint generation on the grid.
@@ -621,7 +621,10 @@ def solve_ms(
                     for j in viol
                     if (j == 0 or r[j] <= r[j - 1]) and (j == r.size - 1 or r[j] <= r[j + 1])
                 ]
-                grids[i] = np.unique(np.concatenate([grids[i], dense[idx]]))
+                near = np.clip(
+                    np.concatenate([np.array(idx) + d for d in (-1, 0, 1)]), 0, r.size - 1
+                )
+                grids[i] = np.unique(np.concatenate([grids[i], dense[near]]))
                 added = True
         if not added:
             break

@@ -14,18 +14,27 @@ from precise_insert.controllers.analysis_loop import build_loop
 from precise_insert.controllers.analysis_sampled import frequency_response
 from precise_insert.scenarios import make_scenario
 
-# First-order plant K/(τs + 1) sampled with ZOH at h under the discrete PI
-# u = kp e + ξ, ξ⁺ = ξ + h ki e (C(z) = kp + h ki/(z − 1)).
-TAU, K_PLANT, H, MS = 1.0, 1.0, 0.01, 1.3
+# First-order plant K/(τs + 1) with a dead time of DELAY samples, sampled with ZOH at h,
+# under the discrete PI u = kp e + ξ, ξ⁺ = ξ + h ki e (C(z) = kp + h ki/(z − 1)): the
+# classic MIGO problem (the dead time bounds ki).
+TAU, K_PLANT, H, DELAY, MS = 1.0, 1.0, 0.05, 4, 1.3
 A_P = math.exp(-H / TAU)
 B_P = K_PLANT * (1.0 - A_P)
 
 
 def _pi_loop(g):
+    """Loop gain e → y, states [x; u delayed 1..DELAY; ξ]."""
     kp, ki = g[0], g[1]
-    A = ca.vertcat(ca.horzcat(A_P, B_P), ca.horzcat(0.0, 1.0))
-    B = ca.vertcat(B_P * kp, H * ki)
-    return A, B, ca.DM([[1.0, 0.0]]), ca.DM.zeros(1, 1)
+    n = DELAY + 2
+    A = ca.MX.zeros(n, n)
+    A[0, 0], A[0, DELAY] = A_P, B_P
+    A[1, n - 1] = 1.0
+    for i in range(2, DELAY + 1):
+        A[i, i - 1] = 1.0
+    A[n - 1, n - 1] = 1.0
+    B = ca.vertcat(0.0, kp, ca.MX.zeros(DELAY - 1, 1), H * ki)
+    C = ca.horzcat(1.0, ca.MX.zeros(1, n - 1))
+    return A, B, C, ca.DM.zeros(1, 1)
 
 
 def _pi_problem() -> N.MsProblem:
@@ -42,10 +51,10 @@ def _pi_problem() -> N.MsProblem:
 def _ms_grid(kp, ki, w):
     """Sensitivity peak of the PI loop from its transfer functions (independent of the NLP code)."""
     z = np.exp(1j * w * H)
-    L = B_P / (z - A_P) * (kp + H * ki / (z - 1.0))
-    poles = np.roots(
-        np.polyadd(np.polymul([1.0, -A_P], [1.0, -1.0]), B_P * np.array([kp, H * ki - kp]))
-    )
+    L = B_P * z**-DELAY / (z - A_P) * (kp + H * ki / (z - 1.0))
+    # 1 + L = 0  ⇔  z^d (z − a)(z − 1) + b (kp (z − 1) + h ki) = 0
+    char = np.polymul(np.polymul([1.0] + [0.0] * DELAY, [1.0, -A_P]), [1.0, -1.0])
+    poles = np.roots(np.polyadd(char, B_P * np.array([kp, H * ki - kp])))
     if np.abs(poles).max() >= 1.0:
         return math.inf
     return float((1.0 / np.abs(1.0 + L)).max())
