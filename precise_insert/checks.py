@@ -147,12 +147,17 @@ def output_file(name: str, path: object) -> None:
     _probe_writable(name, target.parent)
 
 
-def output_dir(name: str, path: object) -> None:
-    """``path`` is an existing, writable directory."""
+def output_dir(name: str, path: object, *, create: bool = False) -> None:
+    """``path`` is a writable directory (made with its parents first when ``create``)."""
     import os
     from pathlib import Path
 
     target = Path(os.fspath(path))
+    if create and not target.exists():
+        try:
+            target.mkdir(parents=True)
+        except OSError as e:
+            raise ValueError(f"{name}: cannot create directory {str(target)!r}: {e}") from e
     if not target.is_dir():
         raise ValueError(f"{name}: directory {str(target)!r} does not exist")
     _probe_writable(name, target)

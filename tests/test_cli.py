@@ -109,7 +109,7 @@ def _one_line_exit(args, code, needle, capsys):
         (["analyze", "impedance", "--k-env", "-1"], "--k-env"),
         (["analyze", "impedance", "--k-env", "nan"], "--k-env"),
         (["analyze", "design", "--k-env-max", "1"], "--k-env-max"),
-        (["analyze", "impedance", "--plots", "/nonexistent_dir_qa"], "--plots"),
+        (["analyze", "impedance", "--plots", "/dev/null/plots"], "--plots"),
         (["bench", "sim", "--scenarios", "bogus"], "bogus"),
         (["bench", "sim", "--travel-factor", "nan"], "travel_factor"),
         (["bench", "controllers", "--sim-time", "inf"], "--sim-time"),

@@ -37,7 +37,7 @@ def test_readme_env_example_runs():
     assert len(base) == 3, f"base action should be a 3-vector, got {out.stdout!r}"
 
 
-@pytest.mark.slow
+@pytest.mark.training
 def test_readme_learner_example_trains_and_writes_its_run_folder(tmp_path):
     blocks = re.findall(r"```python\n(.*?)```", README.read_text(), re.S)
     assert len(blocks) >= 3, "README lost its learner example"

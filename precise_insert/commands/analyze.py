@@ -54,8 +54,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument(
         "--discretization",
         choices=("zoh", "sap"),
-        default="zoh",
-        help="plant between samples: exact ZOH (default) or Drake's semi-implicit step",
+        default="sap",
+        help="plant between samples: Drake's semi-implicit SAP step, the loop the simulation "
+        "closes (default), or the exact ZOH of the continuous plant (undamped contact spring)",
     )
     parser.add_argument("--simulate", action="store_true", help="contact: identify by simulation")
     parser.add_argument("--store", action="store_true", help="contact: store in the table")
@@ -78,7 +79,7 @@ def run(args: argparse.Namespace, scenario) -> dict:
     if args.plots:
         from precise_insert.checks import output_dir
 
-        output_dir("--plots", args.plots)
+        output_dir("--plots", args.plots, create=True)
     k_env = _positive("--k-env", args.k_env)
     if args.target == "contact":
         return _contact(args, scenario, contact_stiffness)
@@ -101,6 +102,11 @@ def run(args: argparse.Namespace, scenario) -> dict:
         save_figures(result, args.plots, f"{scenario.name}_{args.target}")
     out = result.to_json()
     out.update({"target": args.target, "scenario": scenario.name})
+    from precise_insert.controllers.analysis_design import stiffness_sweep
+
+    out["k_env_range"] = stiffness_sweep(
+        scenario, args.target, k_nominal=k_env, discretization=args.discretization
+    )
     return out
 
 
@@ -173,7 +179,12 @@ def _validate(args, scenario) -> dict:
     cases = []
     if not user or scenario.robot.kind == "arm":
         k_arm = identified_stiffness(arm).k_normal
-        cases += [V.impedance_case(arm), V.hybrid_case(arm, k_env=k_arm)]
+        f_arm = operating_force(arm)
+        cases += [
+            V.impedance_case(arm),
+            V.impedance_contact_case(arm, k_env=k_arm, force=f_arm),
+            V.hybrid_case(arm, k_env=k_arm),
+        ]
     if not user or scenario.robot.kind == "stage":
         k_st = identified_stiffness(stage).k_normal
         cases.append(V.admittance_case(stage, k_env=k_st, force=operating_force(stage)))
@@ -262,13 +273,36 @@ def format_human(result: dict) -> str:
             f"{result['gains']} (shipped {result['shipped_gains']}, meets: "
             f"{result['shipped_meets']})"
         )
+    rho = result["spectral_radius"]
+    verdict = "stable" if result["stable"] else "UNSTABLE"
     lines = [
-        f"{result['scenario']} {t}: stable {result['stable']} ({result['stability_checked']}), "
-        f"spectral radius {result['spectral_radius']:.4f}, continuous idealisation stable "
-        f"{result['continuous_stable']}",
+        f"{result['scenario']} {t}: {verdict}: sampled-data closed loop spectral radius "
+        f"{rho:.4f} ({'<' if result['stable'] else '>='} 1); continuous idealisation "
+        f"{'stable' if result['continuous_stable'] else 'unstable'}",
         f"loop: {result['loop']}",
-        f"margins at {result['break_point']}: PM {_fmt(result['phase_margin_deg'])} deg, "
-        f"GM {_fmt(result['gain_margin_db'])} dB; meets 45 deg / 6 dB: {result['meets_margins']}",
+        f"margins at {result['break_point']}: PM {_margin(result['phase_margin_deg'], 'deg')}, "
+        f"GM {_margin(result['gain_margin_db'], 'dB')}; meets 45 deg / 6 dB: "
+        f"{'yes' if result['meets_margins'] else 'no'}"
+        + ("" if result.get("loop_gain_stable", True) else f" ({result['margins_note']})"),
         f"k_env {result['k_env']:.4g} N/m, {result['k_env_source']}",
     ]
+    zoh = result.get("zoh")
+    if zoh:
+        lines.append(
+            f"same loop with the exact continuous plant (zoh, undamped contact spring): "
+            f"{'stable' if zoh['stable'] else 'UNSTABLE'}, spectral radius "
+            f"{zoh['spectral_radius']:.4f}"
+        )
+    sweep = result.get("k_env_range")
+    if sweep:
+        lo, hi = sweep["k_env_interval"]
+        lines.append(
+            f"over k_env {lo:.3g}..{hi:.3g} N/m ({len(sweep['rows'])} points): stable "
+            f"everywhere {'yes' if sweep['stable_everywhere'] else 'no'}, margins met "
+            f"everywhere {'yes' if sweep['meets_everywhere'] else 'no'}"
+        )
     return "\n".join(lines + [f"plot: {p}" for p in result.get("plots", [])])
+
+
+def _margin(value, unit: str) -> str:
+    return "none (no crossover: infinite)" if value is None else f"{value:.4g} {unit}"

@@ -65,6 +65,14 @@ __all__ = [
 ]
 
 
+#: |z| − 1 below which a pole of the opened loop counts as marginal (an integrator), not unstable.
+MARGINAL_POLE_TOL = 1e-6
+
+#: What ``analyze_scenario`` integrates between samples by default: Drake's SAP step, implicit in
+#: the contact spring and the stage's PD actuators, i.e. the loop the simulation closes.
+SCENARIO_DISCRETIZATION = "sap"
+
+
 def damping_of(poles: np.ndarray) -> np.ndarray:
     """Damping ratio of each continuous pole (−Re/|p|; 1 for a pole at 0)."""
     mag = np.abs(poles)
@@ -201,7 +209,13 @@ def analyze_loop(
         measurement=measurement.description if lc.uses_force else "no force feedback",
         passivity=passivity,
     )
-    result.extras["loop_gain_stable"] = bool(spectral_radius(loops.loop_gain) < 1.0 + 1e-9)
+    # An integrator in the law (the hybrid's force PI) puts a pole of the opened loop on the
+    # unit circle; central-difference linearisation moves it by ~1e-8. Such a marginal pole is
+    # the classical type-1 loop, whose margins are read as usual (Nyquist with indentation).
+    result.extras["loop_gain_stable"] = bool(
+        spectral_radius(loops.loop_gain) < 1.0 + MARGINAL_POLE_TOL
+    )
+    result.extras["discretization"] = discretization
     return result
 
 
@@ -343,7 +357,7 @@ def analyze_scenario(
     k_env: float | None = None,
     model: AnalysisModel | None = None,
     gains=None,
-    discretization: str = "zoh",
+    discretization: str = SCENARIO_DISCRETIZATION,
 ) -> LoopAnalysis:
     """Analyse ``target`` of the scenario at k_env (default: its identified stiffness).
 
@@ -354,7 +368,11 @@ def analyze_scenario(
             simulation (:func:`~.contact_stiffness.identified_stiffness`).
         model: a prebuilt :func:`scenario_analysis_model` (saves its build).
         gains: override of the scenario's gains for ``target``.
-        discretization: "zoh" or "sap" (see :func:`analyze_loop`).
+        discretization: "sap" (default: Drake's semi-implicit step, the loop the
+            simulation closes, checked against it by ``analyze validate``) or "zoh"
+            (the exact continuous plant between samples: an undamped contact
+            spring, which neither SAP nor a real contact is). With "sap" the
+            result's ``extras["zoh"]`` gives the zoh loop's verdict beside it.
     """
     allowed = default_targets(scenario)
     if target not in allowed:
@@ -378,9 +396,23 @@ def analyze_scenario(
         k_env_source=source,
         discretization=discretization,
     )
+    result = _analyze_target(target, model, gains, scenario, kwargs)
+    if discretization == "sap":
+        zoh = _analyze_target(target, model, gains, scenario, {**kwargs, "discretization": "zoh"})
+        result.extras["zoh"] = {
+            "stable": zoh.stable,
+            "spectral_radius": zoh.spectral_radius,
+            "meets_margins": zoh.meets_margins(),
+            "note": "the same loop with the exact continuous plant between samples (undamped "
+            "contact spring); the simulation integrates the SAP step analysed above",
+        }
+    return result
+
+
+def _analyze_target(target: str, model, gains, scenario, kwargs: dict) -> LoopAnalysis:
     if target == "impedance":
         return analyze_impedance(model, gains, **kwargs)
-    meas = measurement_model(scenario.estimation, h)
+    meas = measurement_model(scenario.estimation, scenario.control_period)
     if target == "hybrid":
         return analyze_hybrid(model, gains, measurement=meas, **kwargs)
     return analyze_admittance(model, gains, measurement=meas, **kwargs)

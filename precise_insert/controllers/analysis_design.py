@@ -144,6 +144,34 @@ class _Evaluator:
         return out
 
 
+def stiffness_sweep(
+    scenario,
+    target: str,
+    *,
+    k_nominal: float,
+    factor: float = 10.0,
+    samples: int = 5,
+    gains=None,
+    discretization: str = "sap",
+) -> dict:
+    """The shipped (or given) gains' loop at ``samples`` stiffnesses of [k/factor, k·factor].
+
+    Returns:
+        JSON-ready dict: per-stiffness rows (k_env N/m, stable, PM deg, GM dB),
+        ``stable_everywhere`` and ``meets_everywhere`` (PM >= 45°, GM >= 6 dB).
+    """
+    ks = np.geomspace(k_nominal / factor, k_nominal * factor, samples)
+    ev = _Evaluator(scenario, target, ks, discretization)
+    rows = ev.rows(gains if gains is not None else getattr(scenario.controller, target))
+    return {
+        "k_env_interval": [float(ks[0]), float(ks[-1])],
+        "discretization": discretization,
+        "rows": [{k: v for k, v in r.items() if k != "surplus"} for r in rows],
+        "stable_everywhere": bool(rows) and all(r["stable"] for r in rows),
+        "meets_everywhere": bool(rows) and _worst(rows) >= 0,
+    }
+
+
 def _worst(rows) -> float:
     return min(r["surplus"] for r in rows) if rows else -math.inf
 
@@ -157,7 +185,7 @@ def design_robust(
     samples: int = 5,
     candidates: int = 40,
     seed: int = 0,
-    discretization: str = "zoh",
+    discretization: str = "sap",
     bounds: dict | None = None,
 ) -> dict:
     """Robust gains for ``target`` over [k_nominal/factor, k_nominal·factor]; see the module.

@@ -1,15 +1,19 @@
 """Linear predictions beside the simulated station response (``analyze validate``).
 
-Three step experiments, each simulated on the scenario's station with the
+Four step experiments, each simulated on the scenario's station with the
 shipped controller and predicted by the sampled-data linear model of
 :mod:`.analysis` (exact-ZOH plant and Drake's semi-implicit step, both):
 
 - ``impedance``: free-space step of the target, +``impedance_step`` m along
   world z (away from the part), arm preset at its start pose (k_env = 0);
-- ``hybrid``: on the hole part's top face beside the hole (the press spot of
-  :mod:`.contact_stiffness`), settled at 10 % of the preset's force reference,
-  then the reference itself (−15 N on shaft_bearing): a −13.5 N step in
-  steady contact, k_env = the identified stiffness;
+- ``impedance_contact``: the impedance pressing the hole part's top face
+  beside the hole (the press spot of :mod:`.contact_stiffness`), its target
+  lowered to push half the operating force, then as much again;
+- ``hybrid``: on the same spot, settled at half the preset's force
+  reference, then the reference itself (−15 N on shaft_bearing): a −7.5 N
+  step in steady contact, k_env = the identified stiffness. Both contact
+  steps are preloaded so the unilateral contact never lifts off (a step from
+  10 % lifted the part for two samples and re-impacted at 63 N);
 - ``admittance``: a stage preset touching the same way, its z target stepped
   down by f_op/K_z (so the static push is the operating force f_op).
 
@@ -217,6 +221,79 @@ def impedance_case(scenario, *, step: float = 5e-3, duration: float = 1.5) -> St
     return _finish(case, _predict(res, "z_E", "z_des", step, duration), scenario.control_period)
 
 
+def impedance_contact_case(
+    scenario, *, k_env: float, force: float, settle: float = 1.0, duration: float = 1.5
+) -> StepCase:
+    """Impedance pressing the top face: target lowered to push ``force``/2, then ``force``.
+
+    The target first sits force/(2 K_z) below the touching pose, so the part
+    presses with about force/2 when the step comes; the step lowers it by as
+    much again. The contact stays loaded throughout (no lift-off), so the
+    unilateral contact acts as the linear spring k_env of the model.
+    """
+    touching, error = _touching(scenario)
+    diagram, st, _ = _arm_diagram(touching, "impedance", error)
+    K_z = float(np.asarray(touching.controller.impedance.stiffness, dtype=float)[5, 5])
+    dz = 0.5 * force / K_z
+    sim = Simulator(diagram)
+    ctx = sim.get_mutable_context()
+    pctx = st.plant.GetMyContextFromRoot(ctx)
+    X0 = st.plant.CalcRelativeTransform(pctx, st.plant.world_frame(), st.frame_E)
+
+    def target(depth):
+        return AbstractValue.Make(
+            RigidTransform(X0.rotation(), X0.translation() - [0.0, 0.0, depth])
+        )
+
+    diagram.GetInputPort("X_des").FixValue(ctx, target(dz))
+    sim.AdvanceTo(settle)
+    diagram.GetInputPort("X_des").FixValue(ctx, target(2 * dz))
+    sim.AdvanceTo(settle + duration)
+    log = diagram.GetSubsystemByName("log").FindLog(ctx)
+    keep = log.sample_times() >= settle - 1e-12
+    t = log.sample_times()[keep] - settle
+    f = log.data()[1, keep]
+    y = f - f[0]
+    step = float(k_env * K_z / (k_env + K_z) * dz)  # series springs: target → contact force
+    model = analysis.scenario_analysis_model(touching)
+    res = {
+        d: analysis.analyze_scenario(
+            touching, "impedance", k_env=k_env, model=model, discretization=d
+        )
+        for d in ("zoh", "sap")
+    }
+    case = StepCase(
+        "impedance_contact",
+        scenario.name,
+        f"impedance target lowered {dz * 1e3:.3g} mm more while pressing the top face "
+        f"(≈ {0.5 * force:g} -> {force:g} N, k_env {k_env:.3g} N/m)",
+        step,
+        "N",
+        t,
+        y,
+        {},
+        {"simulated": analysis.step_metrics(t, y, step)},
+        stable={d: r.stable for d, r in res.items()},
+    )
+    case.notes.append(f"contact force before the step: {f[0]:.3f} N")
+    _note_lift_off(case, f, force)
+    return _finish(
+        case,
+        _predict(res, "f_contact", "z_des", -dz, duration, target=step),
+        touching.control_period,
+    )
+
+
+def _note_lift_off(case: StepCase, f: np.ndarray, force: float) -> None:
+    lifted = int(np.count_nonzero(f[1:] < 0.05 * abs(force)))
+    if lifted:
+        case.notes.append(
+            f"the part lifted off for {lifted} sample(s) after the step and re-impacted "
+            f"(peak {float(f.max()):.3g} N): the contact is unilateral, the linear spring "
+            "cannot separate, so the first milliseconds are not a linear response"
+        )
+
+
 class _Select(LeafSystem):
     """Output input ``a`` or ``b`` (n each) by the ``select`` input (0 → a, 1 → b)."""
 
@@ -272,7 +349,7 @@ def hybrid_case(
     scenario,
     *,
     k_env: float,
-    preload_fraction: float = 0.1,
+    preload_fraction: float = 0.5,
     settle: float = 1.0,
     duration: float = 1.5,
 ) -> StepCase:
@@ -326,13 +403,7 @@ def hybrid_case(
         stable={d: r.stable for d, r in res.items()},
     )
     case.notes.append(f"contact force before the step: {f[0]:.3f} N")
-    lifted = int(np.count_nonzero(f[1:] < 0.05 * abs(f_ref)))
-    if lifted:
-        case.notes.append(
-            f"the part lifted off for {lifted} sample(s) after the step and re-impacted "
-            f"(peak {float(f.max()):.3g} N): the contact is unilateral, the linear spring "
-            "cannot separate, so the first milliseconds are not a linear response"
-        )
+    _note_lift_off(case, f, f_ref)
     preds = {
         d: analysis.step_prediction(r, "f_contact", "f_ref", -step, duration, target=step)
         for d, r in res.items()

@@ -73,7 +73,7 @@ def test_stable_baselines3_env_checker_accepts_the_insertion_env():
         check_env(env, warn=True, skip_render_check=True)
 
 
-@pytest.mark.slow
+@pytest.mark.training
 def test_stable_baselines3_td3_trains_on_the_env_unchanged():
     from stable_baselines3 import TD3
 

@@ -1,4 +1,4 @@
-"""``precise-insert experiment s000|s001 --quick`` end to end (slow): outputs exist, well-formed.
+"""``precise-insert experiment s000|s001 --quick`` end to end (training): outputs, well-formed.
 
 Checks the files and keys, not the numbers (a quick run is far too short to learn).
 """
@@ -14,7 +14,7 @@ from precise_insert.cli import main
 from precise_insert.experiments.action_log import read_action_log
 from precise_insert.learning.progress import COLUMNS, read_progress
 
-pytestmark = pytest.mark.slow
+pytestmark = pytest.mark.training
 
 PNG_MAGIC = b"\x89PNG\r\n\x1a\n"
 

@@ -48,7 +48,7 @@ def test_capture_geometry_of_preset_and_funnel_variant():
     assert funnel["r"] == pytest.approx(12.5e-3) and funnel["z_margin"] == pytest.approx(20e-3)
 
 
-@pytest.mark.slow
+@pytest.mark.training
 def test_quick_experiment_writes_tables_logs_and_figures(tmp_path):
     out = tmp_path / "s002"
     res = subprocess.run([sys.executable, "-m", "precise_insert.cli", "experiment", "s002",

@@ -126,7 +126,7 @@ def test_learner_overrides_fit_the_budget():
         s003.learner_overrides("sb3-sac", "long")
 
 
-@pytest.mark.slow
+@pytest.mark.training
 def test_quick_experiment_writes_tables_logs_and_figures(tmp_path):
     out = tmp_path / "s003"
     res = subprocess.run([sys.executable, "-m", "precise_insert.cli", "experiment", "s003",

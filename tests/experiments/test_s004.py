@@ -78,7 +78,7 @@ def test_random_baselines_cover_the_papers_three_kinds():
         assert len({p.name for p in spec}) == len(spec)
 
 
-@pytest.mark.slow
+@pytest.mark.training
 def test_quick_experiment_writes_tables_logs_and_figures(tmp_path):
     out = tmp_path / "s004"
     res = subprocess.run([sys.executable, "-m", "precise_insert.cli", "experiment", "s004",

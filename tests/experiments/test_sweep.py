@@ -68,7 +68,7 @@ def test_a_failing_trial_stops_the_sweep_with_its_reason(tmp_path):
     assert not (tmp_path / "bad" / "result.json").exists(), "a failed trial left a result"
 
 
-@pytest.mark.slow
+@pytest.mark.training
 @pytest.mark.skipif(importlib.util.find_spec("ray") is None, reason="ray extra not installed")
 def test_ray_backend_gives_the_local_results(tmp_path):
     local = run_sweep(_trials(), out_dir=tmp_path / "local", workers=2)

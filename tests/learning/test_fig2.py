@@ -1,6 +1,6 @@
 """Seed 004 Fig. 2 on the core's DDPG critic (frozen chain policy a = −1).
 
-What the measurement shows here, and what the slow test asserts (seeded,
+What the measurement shows here, and what the training test asserts (seeded,
 torch single-threaded, so the numbers below are reproduced bitwise):
 n = 100 states, γ = 0.99, 2000 updates (batch 64, Adam 1e-3, no target
 network), snapshots every 100 updates after the first 500, seeds 0 and 1.
@@ -18,7 +18,7 @@ updates, 3 seeds) zero actions INCREASE the spread several-fold; the QG
 bounds cut ZA's spread and the share of predictions outside the bounds, but
 predictions still fall below the lower bound (the clip acts on targets, not
 on predictions) and QG over-estimates (the lower bound pushes up, nothing
-pulls down to Q* as fast). The slow test asserts exactly these findings,
+pulls down to Q* as fast). The training test asserts exactly these findings,
 with margins; nothing was tuned to pass.
 """
 
@@ -53,7 +53,7 @@ def test_measure_and_figure_shapes():
         run_condition("nope", 0, updates=1)
 
 
-@pytest.mark.slow
+@pytest.mark.training
 def test_fig2_qg_bounds_cut_the_zero_action_spread_but_zero_actions_raise_it():
     torch.set_num_threads(1)
     r = measure(seeds=(0, 1), updates=2000, n_states=100)

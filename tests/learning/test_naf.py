@@ -1,4 +1,4 @@
-"""NAF: the quadratic form, adaptive exploration, and a 1-D linear-quadratic problem (slow)."""
+"""NAF: the quadratic form, adaptive exploration, and a 1-D linear-quadratic problem (training)."""
 
 import gymnasium as gym
 import numpy as np
@@ -81,7 +81,7 @@ def discounted_cost(policy, x0, steps=200):
     return cost
 
 
-@pytest.mark.slow
+@pytest.mark.training
 def test_naf_learns_the_analytic_lq_q_function_and_near_lqr_cost():
     torch.set_num_threads(1)
     seeds = seed_everything(0)

@@ -171,7 +171,7 @@ def test_train_naf_wires_r_in_only_with_the_hierarchical_reward(tmp_path):
     sparse.env.close()
 
 
-@pytest.mark.slow
+@pytest.mark.training
 def test_wired_naf_run_on_pin_header_changes_its_exploration_state(tmp_path):
     import torch
 

@@ -1,6 +1,6 @@
 """Recurrent TD3 (seed 002) on the core: windows from the core's sequence replay, memory that pays.
 
-Ground truth (slow): on :class:`CueGoalEnv` the goal side is visible only in
+Ground truth (training): on :class:`CueGoalEnv` the goal side is visible only in
 the first observation, so any memoryless policy succeeds with probability
 at most 1/2 (analytic, see the env's docstring); the recurrent TD3 learns to
 remember the cue. Over 100 evaluation episodes the feed-forward rate exceeds
@@ -101,7 +101,7 @@ def test_config_rejects_bad_values():
         RecurrentTD3(2, np.array([-1.0]), np.array([1.0]), object())
 
 
-@pytest.mark.slow
+@pytest.mark.training
 def test_recurrent_td3_remembers_the_cue_where_feed_forward_cannot():
     torch.set_num_threads(1)
     recurrent = _success(*_train(True, 800)[:2])

@@ -1,7 +1,7 @@
 """stable-baselines3 runner: configs, progress.csv, atomic checkpoints, exact resume, evaluation.
 
 The fast tests drive the runner on a tiny 1-D reach env defined here (one
-step costs microseconds); the slow test runs sb3-sac on Skill-v0.
+step costs microseconds); the training test runs sb3-sac on Skill-v0.
 """
 
 import csv
@@ -388,7 +388,7 @@ def test_existing_run_needs_resume_and_resume_must_agree(sac_run):
 
 
 # -------------------------------------------------------------- Skill-v0
-@pytest.mark.slow
+@pytest.mark.training
 def test_sac_on_skill_env_30_skills_finite_and_resumable(tmp_path):
     """30 skill executions of sb3-sac on Skill-v0; resume from the newest exact checkpoint.
 

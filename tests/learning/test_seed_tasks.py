@@ -1,4 +1,4 @@
-"""Seed tasks on the Drake envs (slow): DQfD on micro_peg demos, NAF residual on pin_header.
+"""Seed tasks on the Drake envs (training): DQfD on micro_peg demos, NAF residual on pin_header.
 
 Fast scenario variants (50 µm standoff, 0.3 mm insertion) keep the env steps few.
 """
@@ -25,7 +25,7 @@ from precise_insert.learning.runs import RunSpec, build_run
 FAST_PEG = ["robot.standoff=5e-5", "insertion_depth=3e-4"]
 FAST_PIN = ["peg.num_pins=1", "robot.standoff=5e-5", "insertion_depth=3e-4"]
 
-pytestmark = pytest.mark.slow
+pytestmark = pytest.mark.training
 
 
 def _record(env_id, scenario, overrides, demonstrator, episodes, path):

@@ -1,4 +1,4 @@
-"""Seed tasks of issue 10 on the Drake envs (slow): recurrent TD3 on frame_insert, QG-DDPG on
+"""Seed tasks of issue 10 on the Drake envs (training): recurrent TD3 on frame_insert, QG-DDPG on
 shaft_bearing. A few hundred steps each: finite losses, finite actions, a resumable checkpoint.
 """
 
@@ -12,7 +12,7 @@ from precise_insert.learning.checkpoint import latest_checkpoint, load_checkpoin
 from precise_insert.learning.progress import read_progress
 from precise_insert.learning.runs import RunSpec, build_run
 
-pytestmark = pytest.mark.slow
+pytestmark = pytest.mark.training
 
 
 def _check_run(spec, out, steps):

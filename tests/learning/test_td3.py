@@ -1,4 +1,4 @@
-"""TD3 on the core: Pendulum-v1 (slow), DDPG as a configuration, the TD-target bounds hook."""
+"""TD3 on the core: Pendulum-v1 (training), DDPG as a configuration, the TD-target bounds hook."""
 
 import gymnasium as gym
 import numpy as np
@@ -24,7 +24,7 @@ def pendulum_run(steps=20000, seed=0, out_dir=None):
     return trainer.evaluate()["mean_return"]
 
 
-@pytest.mark.slow
+@pytest.mark.training
 def test_td3_solves_pendulum_within_20k_steps(tmp_path):
     mean_return = pendulum_run(20000, out_dir=tmp_path)
     assert mean_return >= -250.0, f"TD3 mean return on Pendulum-v1 after 20k steps: {mean_return}"

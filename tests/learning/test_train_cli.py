@@ -1,6 +1,6 @@
 """``precise-insert train/evaluate``: SIGKILL + resume equals an uninterrupted run; errors exit 2.
 
-The run-based tests are ``slow`` (several CLI processes, each importing torch and pydrake).
+The run-based tests are ``training`` (several CLI processes, each importing torch and pydrake).
 """
 
 import os
@@ -63,7 +63,7 @@ def runs(tmp_path_factory):
     return killed, ref
 
 
-@pytest.mark.slow
+@pytest.mark.training
 def test_sigkill_then_resume_gives_the_uninterrupted_weights_and_log(runs):
     killed, ref = runs
     wk, wr = _weights(killed), _weights(ref)
@@ -76,7 +76,7 @@ def test_sigkill_then_resume_gives_the_uninterrupted_weights_and_log(runs):
     assert len(rows_r) == 10 and rows_k == rows_r, "progress.csv differs after resume"
 
 
-@pytest.mark.slow
+@pytest.mark.training
 def test_evaluate_prints_the_per_episode_table(runs):
     import json
 
@@ -103,7 +103,7 @@ def test_cli_errors_without_a_run(tmp_path, args, message):
     assert len(lines) == 1 and message in lines[0], out.stderr
 
 
-@pytest.mark.slow
+@pytest.mark.training
 @pytest.mark.parametrize(
     "args, message",
     [
