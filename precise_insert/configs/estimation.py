@@ -13,8 +13,12 @@ Defaults and where they come from:
 - Butterworth low-pass (seeds 000, 001 name the filter, not its parameters):
   order 2, cut-off 50 Hz at 1 kHz sampling is an assumption (group delay at DC
   ≈ 4.5 ms, well below the 10 ms lag budget of issue 4).
-- Observers (seed 004: EKF-based contact-wrench observer at 1 kHz): 1 ms
-  period. Momentum observer K_O = 130/s (63 % lag ≈ 7 ms on the arm). EKF:
+- Observers (seed 004: EKF-based contact-wrench observer at 1 kHz): the
+  period defaults to the plant's own step (``period = 0``). The observers'
+  momentum balance is the discrete plant's, exact only at its step; a 1 ms
+  observer on the 2 ms shaft_bearing plant sees the held state change every
+  other update and read 1.85 N of wrench in free motion (issue 24).
+  Momentum observer K_O = 130/s (63 % lag ≈ 7 ms on the arm). EKF:
   measurement and momentum noise from the validation plant's noise levels
   (σ_τ = 0.02 N·m, σ_v = 1e-3 rad/s) and its 20-bit joint encoders
   (σ_q = 2π/2²⁰/√12 ≈ 1.7e-6 rad); the EKF also measures the joint positions.
@@ -153,7 +157,10 @@ class ObserverConfig:
     external joint torque, N·m or N), with τ_ext a random walk.
 
     Attributes:
-        period: update period, s (seed 004: 1 kHz).
+        period: update period, s; 0 (default) = the plant's discrete step
+            (seed 004: 1 kHz on a 1 ms plant). A non-zero period must be a
+            whole multiple of the plant step (the observers' discrete model
+            is exact at the plant step; see the module docstring).
         momentum_gain: K_O of the first-order momentum observer, 1/s; the
             estimate's time constant is 1/K_O.
         ekf_momentum_process_std: σ of the momentum model error per √s,
@@ -192,7 +199,7 @@ class ObserverConfig:
         friction_stribeck_velocity: v_s of the tanh, rad/s (or m/s).
     """
 
-    period: float = 1e-3
+    period: float = 0.0
     momentum_gain: float = 130.0
     ekf_momentum_process_std: float = 1e-4
     ekf_torque_process_std: float = 0.05
@@ -211,13 +218,10 @@ class ObserverConfig:
 
     def validate(self, prefix: str = "estimation.observer") -> "ObserverConfig":
         """Raise ValueError/TypeError naming the dotted field and its value."""
-        checks.positive(f"{prefix}.period", self.period)
+        checks.non_negative(f"{prefix}.period", self.period)
         checks.positive(f"{prefix}.momentum_gain", self.momentum_gain)
-        if self.momentum_gain * self.period >= 1.0:
-            raise ValueError(
-                f"{prefix}.momentum_gain·period must be < 1 for a stable discrete observer, "
-                f"got {self.momentum_gain!r}·{self.period!r}"
-            )
+        if self.period > 0:
+            self.check_gain_at(self.period, prefix)
         checks.non_negative(f"{prefix}.ekf_momentum_process_std", self.ekf_momentum_process_std)
         checks.positive(f"{prefix}.ekf_torque_process_std", self.ekf_torque_process_std)
         checks.positive(f"{prefix}.ekf_measurement_std", self.ekf_measurement_std)
@@ -231,6 +235,14 @@ class ObserverConfig:
         checks.non_negative(f"{prefix}.pinv_damping", self.pinv_damping)
         self._validate_friction(prefix)
         return self
+
+    def check_gain_at(self, period: float, prefix: str = "estimation.observer") -> None:
+        """Raise ValueError unless K_O·h < 1 at the update period h (s) the observer runs at."""
+        if self.momentum_gain * period >= 1.0:
+            raise ValueError(
+                f"{prefix}.momentum_gain·period must be < 1 for a stable discrete observer, "
+                f"got {self.momentum_gain!r}·{period!r}"
+            )
 
     def _validate_friction(self, prefix: str) -> None:
         for name in ("friction_viscous", "friction_coulomb"):

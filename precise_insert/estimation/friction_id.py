@@ -18,7 +18,12 @@ p_{k+1} = p_k + h·(τ_k + β_k + τ_f,k), summed over a window of N steps gives
 a linear least-squares problem in (b_j, f_c,j) per joint, with no
 differentiation of the noisy velocity (the measured torque's noise averages
 over the window; the velocity noise enters p only at the window's two ends).
-v_s enters non-linearly; it is chosen from a grid by the smallest total
+The windows slide by one sample (``stride`` 1), so every sample is a window
+end: with disjoint windows the endpoint noise M·δv of a few dozen windows set
+the fit, and at a 2 ms step (half the samples of 1 ms) f_c came out up to
+11 % and b up to 90 % off on the heavy joints; sliding windows of the same
+0.1 s length put both within 2 % (f_c) and 0.015 N·m·s/rad (b) on seeds 0-4
+(issue 24). v_s enters non-linearly; it is chosen from a grid by the smallest total
 residual, each joint's (b, f_c) solved by non-negative least squares
 (``scipy.optimize.nnls``) at each grid value.
 """
@@ -32,6 +37,8 @@ from precise_insert.estimation.dynamics import RigidBodyTerms
 
 #: Default grid of Stribeck velocities tried by the identification, rad/s.
 STRIBECK_GRID = tuple(float(v) for v in np.geomspace(1e-3, 0.1, 21))
+#: Default length of a summation window, s (converted to samples at the log's period).
+WINDOW_DURATION = 0.1
 
 
 def friction_torque(
@@ -94,6 +101,7 @@ def window_sums(
     tau: np.ndarray,
     period: float,
     window: int,
+    stride: int | None = None,
 ) -> tuple[np.ndarray, np.ndarray]:
     """Unexplained momentum change per window and the windows' sample ranges.
 
@@ -103,6 +111,7 @@ def window_sums(
         tau: (nv, N) commanded/measured torques (sample k acts over [t_k, t_k+1]).
         period: h, s (the log's sample period = the plant step).
         window: N, samples per window.
+        stride: samples between window starts (default ``window``: disjoint).
 
     Returns:
         (d, starts): (nv, W) d = p_{k+N} − p_k − h·Σ(τ + β), N·m·s; (W,) k.
@@ -113,10 +122,15 @@ def window_sums(
     for k in range(n_samples):
         p[:, k], beta = terms.momentum_terms(q[:, k], v[:, k])
         u[:, k] = tau[:, k] + beta
-    starts = np.arange(0, n_samples - window, window)
-    csum = np.concatenate([np.zeros((v.shape[0], 1)), np.cumsum(u, axis=1)], axis=1)
-    d = p[:, starts + window] - p[:, starts] - period * (csum[:, starts + window] - csum[:, starts])
+    starts = np.arange(0, n_samples - window, window if stride is None else stride)
+    d = p[:, starts + window] - p[:, starts] - period * _window_sum(u, starts, window)
     return d, starts
+
+
+def _window_sum(a: np.ndarray, starts: np.ndarray, window: int) -> np.ndarray:
+    """(rows, W) sums of a[:, k:k + window] for each start k (cumulative sums)."""
+    csum = np.concatenate([np.zeros((a.shape[0], 1)), np.cumsum(a, axis=1)], axis=1)
+    return csum[:, starts + window] - csum[:, starts]
 
 
 def identify_joint_friction(
@@ -126,7 +140,8 @@ def identify_joint_friction(
     v: np.ndarray,
     tau: np.ndarray,
     period: float,
-    window: int = 50,
+    window: int | None = None,
+    stride: int = 1,
     stribeck_grid: tuple[float, ...] = STRIBECK_GRID,
 ) -> FrictionFit:
     """Least-squares fit of per-joint viscous + Coulomb friction (see module doc).
@@ -137,7 +152,10 @@ def identify_joint_friction(
         v: (nv, N) measured joint velocities, rad/s.
         tau: (nv, N) the torques the observers see (commanded or measured), N·m.
         period: sample period h, s; must equal the plant step.
-        window: samples per summation window (≥ 2).
+        window: samples per summation window (≥ 2); default
+            ``WINDOW_DURATION / period`` rounded.
+        stride: samples between window starts (≥ 1; 1 = sliding windows,
+            ``window`` = disjoint ones).
         stribeck_grid: candidate v_s values, rad/s (> 0).
 
     Returns:
@@ -151,19 +169,26 @@ def identify_joint_friction(
             raise ValueError(f"{name} must be ({terms.nv}, {q.shape[1]}), got shape {a.shape}")
     if not all(np.all(np.isfinite(a)) for a in (q, v, tau)):
         raise ValueError("q, v and tau must be finite for the friction identification")
+    if not (isinstance(period, (int, float)) and 0 < period < np.inf):
+        raise ValueError(f"period must be a finite step > 0 s, got {period!r}")
+    if window is None:
+        window = max(2, int(round(WINDOW_DURATION / period)))
     if isinstance(window, bool) or not isinstance(window, int) or window < 2:
         raise ValueError(f"window must be an integer >= 2, got {window!r}")
+    if isinstance(stride, bool) or not isinstance(stride, int) or not 1 <= stride <= window:
+        raise ValueError(f"stride must be an integer in [1, window = {window}], got {stride!r}")
     if q.shape[1] < 10 * window:
         raise ValueError(f"need at least {10 * window} samples, got {q.shape[1]}")
     grid = np.asarray(stribeck_grid, dtype=float)
     if grid.ndim != 1 or grid.size == 0 or np.any(~np.isfinite(grid)) or np.any(grid <= 0):
         raise ValueError(f"stribeck_grid must be positive numbers, got {stribeck_grid!r}")
-    d, starts = window_sums(terms=terms, q=q, v=v, tau=tau, period=period, window=window)
-    index = starts[:, None] + np.arange(window)[None, :]
-    sum_v = -period * v[:, index].sum(axis=2)  # (nv, W)
+    d, starts = window_sums(
+        terms=terms, q=q, v=v, tau=tau, period=period, window=window, stride=stride
+    )
+    sum_v = -period * _window_sum(v, starts, window)  # (nv, W)
     best = None
     for vs in grid:
-        sum_t = -period * np.tanh(v[:, index] / vs).sum(axis=2)
+        sum_t = -period * _window_sum(np.tanh(v / vs), starts, window)
         params = np.zeros((terms.nv, 2))
         residual = np.zeros(terms.nv)
         for j in range(terms.nv):

@@ -6,7 +6,9 @@ Both observers use the momentum balance of :mod:`precise_insert.estimation.dynam
     p_k = p_{k-1} + h·(τ_{k-1} + β_{k-1} + τ_ext),
 
 which matches Drake's discrete plant when h equals the plant step (the
-actuation sampled at t_{k-1} acts over [t_{k-1}, t_k]). They report the
+actuation sampled at t_{k-1} acts over [t_{k-1}, t_k]). So h defaults to the
+plant's step (``ObserverConfig.period = 0``, see :func:`resolve_period`);
+``config.period`` of a built observer is the resolved h. They report the
 external joint torque τ_ext and the spatial force on frame E about Eo,
 expressed in W, F_E_W = (J·Jᵀ + λ²I)⁻¹·J·τ_ext (damped pseudo-inverse of Jᵀ,
 see :meth:`RigidBodyTerms.wrench_map`).
@@ -41,6 +43,41 @@ from precise_insert.estimation.ekf_model import (
 from precise_insert.estimation.friction_id import friction_torque
 
 
+def resolve_period(config: ObserverConfig, plant_step: float) -> float:
+    """The update period (s) an observer with ``config`` runs at on a plant of step h.
+
+    ``config.period`` 0 means the plant step. The discrete momentum balance
+    p_k = p_{k-1} + h·(u_{k-1} + τ_ext) is Drake's discrete plant only at its
+    own step: an observer faster than the plant sees the held state not move
+    on the updates in between (and reads −u as a wrench there); one that is
+    not a whole multiple drifts against the plant's samples. Both raise.
+
+    Args:
+        config: the observer parameters (validated).
+        plant_step: the plant's ``time_step()``, s (0 for a continuous plant).
+
+    Raises:
+        ValueError: naming ``observer.period`` and the bad value.
+    """
+    period = float(config.period)
+    if plant_step <= 0:
+        if period <= 0:
+            raise ValueError(
+                f"observer.period must be > 0 s on a continuous plant, got {config.period!r}"
+            )
+    elif period <= 0:
+        period = float(plant_step)
+    else:
+        ratio = period / plant_step
+        if ratio < 1 - 1e-9 or abs(ratio - round(ratio)) > 1e-6:
+            raise ValueError(
+                f"observer.period must be a whole multiple (>= 1) of the plant step "
+                f"{plant_step!r} s, got {config.period!r}"
+            )
+    config.check_gain_at(period, "observer")
+    return period
+
+
 def _finite(values: np.ndarray) -> bool:
     """True when every entry is finite (a NaN or ±inf makes the sum non-finite)."""
     return math.isfinite(float(np.sum(values)))
@@ -66,13 +103,14 @@ class _ContactObserver(LeafSystem):
         if not isinstance(config, ObserverConfig):
             raise TypeError(f"config must be an ObserverConfig, got {type(config).__name__}")
         config.validate("observer")
-        self._config = config
         self._terms = RigidBodyTerms(
             plant=plant,
             frame_E=frame_E,
             robot_instance=robot_instance,
             pinv_damping=config.pinv_damping,
         )
+        config.period = resolve_period(config, plant.time_step())
+        self._config = config
         nq, nv = self._terms.nq, self._terms.nv
         self._nq, self._nv = nq, nv
         self._friction = None

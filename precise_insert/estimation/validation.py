@@ -43,6 +43,7 @@ __all__ = [
     "PHASES",
     "Disturbances",
     "RunLog",
+    "criterion",
     "impact_mask",
     "run_validation",
     "score",
@@ -64,6 +65,8 @@ class RunLog:
     cost_per_step_s: dict = field(default_factory=dict)
     wall_s: float = 0.0
     friction: dict | None = None  # identified friction + calibration info, or None
+    #: (6, N) F_E_W of each extra EKF of ``run_validation(ekf_variants=...)``, by name
+    variants: dict = field(default_factory=dict)
 
 
 def run_validation(
@@ -74,6 +77,7 @@ def run_validation(
     duration: float = DURATION,
     identify_friction: bool = True,
     observer_config: ObserverConfig | None = None,
+    ekf_variants: dict | None = None,
 ) -> RunLog:
     """Simulate the phased run on an arm scenario and log truth and estimates.
 
@@ -87,6 +91,9 @@ def run_validation(
             identified friction model (replacing any in the config).
         observer_config: observer parameters (default:
             ``scenario.estimation.observer``); never modified.
+        ekf_variants: optional {name: ObserverConfig} of extra EKFs run on the
+            same measured signals (side by side; the identified friction
+            replaces theirs too); logged in ``RunLog.variants``.
     """
     from precise_insert.station import add_insertion_station
 
@@ -98,12 +105,19 @@ def run_validation(
     seed = scenario.seed if seed is None else seed
     est = scenario.estimation
     observer_config = copy.deepcopy(observer_config or est.observer)
+    variants = {name: copy.deepcopy(cfg) for name, cfg in (ekf_variants or {}).items()}
+    for name, cfg in variants.items():
+        if not isinstance(cfg, ObserverConfig):
+            raise TypeError(
+                f"ekf_variants[{name!r}] must be an ObserverConfig, got {type(cfg).__name__}"
+            )
     friction = None
     if identify_friction:
         fit, info = run_friction_calibration(scenario, seed=seed, disturbances=dist)
-        observer_config.friction_viscous = [float(x) for x in fit.viscous]
-        observer_config.friction_coulomb = [float(x) for x in fit.coulomb]
-        observer_config.friction_stribeck_velocity = fit.stribeck_velocity
+        for cfg in (observer_config, *variants.values()):
+            cfg.friction_viscous = [float(x) for x in fit.viscous]
+            cfg.friction_coulomb = [float(x) for x in fit.coulomb]
+            cfg.friction_stribeck_velocity = fit.stribeck_velocity
         friction = {"identified": fit.as_dict(), "calibration": info}
     builder = DiagramBuilder()
     h = add_insertion_station(builder=builder, scenario=scenario, seed=seed)
@@ -138,9 +152,12 @@ def run_validation(
         seed=seed,
     )
     observers = {}
-    for name, cls in (("ekf", EkfContactWrenchObserver), ("momentum", MomentumObserver)):
+    specs = [("ekf", EkfContactWrenchObserver, observer_config)]
+    specs.append(("momentum", MomentumObserver, observer_config))
+    specs += [(name, EkfContactWrenchObserver, cfg) for name, cfg in variants.items()]
+    for name, cls, cfg in specs:
         obs = builder.AddSystem(
-            cls(plant=plant, frame_E=h.frame_E, config=observer_config, robot_instance=robot)
+            cls(plant=plant, frame_E=h.frame_E, config=cfg, robot_instance=robot)
         )
         builder.Connect(state_measured, obs.GetInputPort("robot_state_measured"))
         builder.Connect(torque_measured, obs.GetInputPort("joint_torque_measured"))
@@ -159,6 +176,10 @@ def run_validation(
         "state": LogVectorOutput(state, builder, period),
         "V_WE": LogVectorOutput(h.ports["V_WE"], builder, period),
     }
+    for name in variants:
+        logs[f"variant:{name}"] = LogVectorOutput(
+            observers[name].GetOutputPort("F_E_W_estimated"), builder, period
+        )
     diagram = builder.Build()
     simulator = Simulator(diagram)
     start = time.perf_counter()
@@ -171,6 +192,7 @@ def run_validation(
     costs = {
         name: _cost_per_update(obs, obs.GetMyContextFromRoot(root))
         for name, obs in observers.items()
+        if name in ("ekf", "momentum")
     }
     return RunLog(
         t=t,
@@ -182,6 +204,7 @@ def run_validation(
         cost_per_step_s=costs,
         wall_s=wall,
         friction=friction,
+        variants={name: data[f"variant:{name}"] for name in variants},
     )
 
 
@@ -289,3 +312,48 @@ def whole_run_rms(log: RunLog, *, exclude_impacts: bool) -> dict:
     if exclude_impacts:
         window &= ~impact_mask(log.t, log.truth)
     return {name: _rms(getattr(log, name), log.truth, window) for name in ("ekf", "momentum")}
+
+
+#: Issue 4's criterion (SI units): insertion RMS ≤ this fraction of the window's
+#: peak true force; 63 % lag of the −15 N step ≤ LAG_LIMIT s; constant-contact
+#: bias ≤ BIAS_LIMIT N (2 % of 15 N); whole-run EKF/momentum RMS ratio < 1.
+RMS_FRACTION_OF_PEAK = 0.05
+LAG_LIMIT = 10e-3
+BIAS_LIMIT = 0.02 * abs(FORCE_STEP)
+
+
+def criterion(log: RunLog, rows: list[dict] | None = None) -> dict:
+    """The EKF's figures against issue 4's criterion, and which parts fail.
+
+    Args:
+        log: one validation run.
+        rows: :func:`score` of ``log`` (computed when omitted).
+
+    Returns:
+        {"insertion_rms_N", "insertion_rms_limit_N", "lag_s" (None: no
+        crossing), "momentum_lag_s", "bias_N", "whole_run_ratio", "failed"
+        (names of the failed parts), "met"}.
+    """
+    by = {(r["scenario"], r["observer"]): r for r in (rows if rows is not None else score(log))}
+    ins, step = by[("insertion", "ekf")], by[("constant_contact", "ekf")]
+    rms = whole_run_rms(log, exclude_impacts=False)
+    out = {
+        "insertion_rms_N": ins["rms_error_N"],
+        "insertion_rms_limit_N": RMS_FRACTION_OF_PEAK * ins["peak_force_N"],
+        "lag_s": step["rise_time_s"],
+        "momentum_lag_s": by[("constant_contact", "momentum")]["rise_time_s"],
+        "bias_N": step["bias_N"],
+        "whole_run_ratio": rms["ekf"] / rms["momentum"],
+    }
+    failed = []
+    if not out["insertion_rms_N"] <= out["insertion_rms_limit_N"]:
+        failed.append("insertion_rms")
+    if out["lag_s"] is None or out["lag_s"] > LAG_LIMIT + 1e-9:
+        failed.append("lag")
+    if not out["bias_N"] <= BIAS_LIMIT:
+        failed.append("bias")
+    if not out["whole_run_ratio"] < 1.0:
+        failed.append("whole_run_ratio")
+    out["failed"] = failed
+    out["met"] = not failed
+    return out
