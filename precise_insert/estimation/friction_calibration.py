@@ -166,10 +166,12 @@ def run_friction_calibration(
         seed=seed,
         stream_offset=STREAM_OFFSET,
     )
+    # Logged at the plant step: the identification's momentum balance is the plant's.
+    step = plant.time_step()
     logs = {
-        "x": LogVectorOutput(state_measured, builder, period),
-        "tau": LogVectorOutput(torque_measured, builder, period),
-        "truth": LogVectorOutput(h.ports["F_E_W_true"], builder, period),
+        "x": LogVectorOutput(state_measured, builder, step),
+        "tau": LogVectorOutput(torque_measured, builder, step),
+        "truth": LogVectorOutput(h.ports["F_E_W_true"], builder, step),
     }
     diagram = builder.Build()
     simulator = Simulator(diagram)
@@ -184,7 +186,7 @@ def run_friction_calibration(
     terms = RigidBodyTerms(plant=plant, frame_E=h.frame_E, robot_instance=robot)
     x = data["x"]
     fit = identify_joint_friction(
-        terms=terms, q=x[:n], v=x[n:], tau=data["tau"], period=plant.time_step()
+        terms=terms, q=x[:n], v=x[n:], tau=data["tau"], period=step
     )
     info = {
         "duration_s": calibration_duration(),

@@ -162,7 +162,8 @@ class ValidationController(LeafSystem):
     task-space inertia Λ = (J·M⁻¹·Jᵀ)⁻¹ at the start pose
     (:func:`impedance_damping`); d_q = 0.5 N·m·s/rad of joint damping.
     Check of the explicit actuation: D_i·h/Λ_ii = 2·√(K_i/Λ_ii)·h ≈ 0.03 at
-    h = 1 ms for the shipped arm. The torque lives in the Context (discrete
+    h = 1 ms for the shipped arm (0.06 at 2 ms, 0.15 at 5 ms); the rig runs
+    at the scenario's control period over its plant step. The torque lives in the Context (discrete
     state, zero-order hold).
     """
 

@@ -1,4 +1,8 @@
-"""Observers against the station's true contact wrench on the arm (slow: ~60 s, 3 seeds)."""
+"""Observers against the station's true contact wrench on the arm (slow: ~60 s, 3 seeds).
+
+The rig runs at the preset's own plant step and control period (shaft_bearing:
+2 ms since issue 14), the observers at the plant step.
+"""
 
 import numpy as np
 import pytest
@@ -21,6 +25,15 @@ pytestmark = pytest.mark.slow
 def run():
     log = run_validation(make_scenario("shaft_bearing"))
     return log, {(r["scenario"], r["observer"]): r for r in score(log)}
+
+
+def test_the_rig_runs_at_the_presets_step(run):
+    log, _ = run
+    preset = make_scenario("shaft_bearing")
+    step = float(np.median(np.diff(log.t)))
+    assert step == pytest.approx(preset.control_period), (
+        f"the rig logged every {step} s, the preset's control period is {preset.control_period} s"
+    )
 
 
 def test_every_touch_down_is_gentle(run):
@@ -93,11 +106,15 @@ def test_ekf_beats_momentum_on_the_whole_run_at_no_more_lag(run):
     log, rows = run
     rms = whole_run_rms(log, exclude_impacts=False)
     ratio = rms["ekf"] / rms["momentum"]
-    assert ratio < 0.85, f"EKF/momentum RMS ratio over the whole run {ratio} ≥ 0.85"
+    # Issue 4's criterion: the EKF beats the momentum observer over the whole run.
+    assert ratio < 1.0, f"EKF/momentum RMS ratio over the whole run {ratio} ≥ 1"
     for phase in ("free_motion", "constant_contact", "sliding", "insertion"):
-        ekf = rows[(phase, "ekf")]["rms_error_N"]
-        mom = rows[(phase, "momentum")]["rms_error_N"]
-        assert ekf < mom, f"{phase}: EKF RMS {ekf} N ≥ momentum {mom} N"
+        # Per phase without the 20 ms after one-sample impulses (> 20 N): the
+        # sliding phase's touch-downs put 30-40 N into one sample, which no
+        # causal observer reproduces and which decide its raw RMS either way.
+        ekf = rows[(phase, "ekf")]["rms_error_excluding_impacts_N"]
+        mom = rows[(phase, "momentum")]["rms_error_excluding_impacts_N"]
+        assert ekf < mom, f"{phase}: EKF RMS {ekf} N ≥ momentum {mom} N (impacts excluded)"
     lag_ekf = rows[("constant_contact", "ekf")]["rise_time_s"]
     lag_mom = rows[("constant_contact", "momentum")]["rise_time_s"]
     assert lag_ekf <= lag_mom + 1e-9, f"EKF lag {lag_ekf} s vs momentum {lag_mom} s"

@@ -46,7 +46,9 @@ def slider_run():
 def test_momentum_observer_matches_discrete_first_order_law(slider_run):
     t, data = slider_run
     r = data[(0, "tau_ext_estimated")][0]
-    K, h = ObserverConfig().momentum_gain, ObserverConfig().period
+    # period 0 (default) = the plant step: the slider of plants.py steps at 1 ms
+    K, h = ObserverConfig().momentum_gain, 1e-3
+    assert ObserverConfig().period == 0.0
     # First-order discrete law r_j = F·(1 − (1 − K·h)^j); the log at
     # t_s + j·h shows r_j (force switched on at t_s).
     j = np.round((t - T_STEP) / h).astype(int)
@@ -183,3 +185,26 @@ def test_bad_inputs_raise_naming_the_field():
         MomentumObserver(plant=plant, frame_E=other_frame)
     with pytest.raises(TypeError, match="plant"):
         MomentumObserver(plant="arm", frame_E=frame_E)
+
+
+def test_observer_period_follows_the_plant_step_or_raises():
+    """Default period = the plant's step; a period the plant's step does not divide raises."""
+    for step in (1e-3, 2e-3, 5e-3):
+        plant, _, frame_E = add_plant(DiagramBuilder(), "slider", time_step=step)
+        plant_step = plant.time_step()
+        for cls in (MomentumObserver, EkfContactWrenchObserver):
+            obs = cls(plant=plant, frame_E=frame_E)
+            assert obs.config.period == pytest.approx(plant_step), (
+                f"{cls.__name__} runs at {obs.config.period} s on a {plant_step} s plant"
+            )
+        if ObserverConfig().momentum_gain * 2 * plant_step < 1:  # K_O·h < 1 at twice the step
+            twice = MomentumObserver(
+                plant=plant, frame_E=frame_E, config=ObserverConfig(period=2 * plant_step)
+            )
+            assert twice.config.period == pytest.approx(2 * plant_step)
+    plant, _, frame_E = add_plant(DiagramBuilder(), "slider", time_step=2e-3)
+    for bad in (1e-3, 3e-3):
+        with pytest.raises(ValueError, match=rf"observer.period .*{bad!r}"):
+            MomentumObserver(plant=plant, frame_E=frame_E, config=ObserverConfig(period=bad))
+    with pytest.raises(ValueError, match="observer.momentum_gain·period"):
+        MomentumObserver(plant=plant, frame_E=frame_E, config=ObserverConfig(momentum_gain=600.0))
