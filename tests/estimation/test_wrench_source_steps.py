@@ -77,8 +77,9 @@ def test_estimated_wrench_source_matches_the_true_wrench(time_step, control_peri
     where = f"at a {1e3 * time_step:g} ms plant step ({1e3 * control_period:g} ms control)"
     free = (t >= PHASES["free_motion"][0]) & (t < PHASES["free_motion"][1])
     press = (t >= PHASES["constant_contact"][0] + 0.2) & (t < PHASES["constant_contact"][1])
-    assert np.mean(truth[5, press]) < 0.9 * FORCE_STEP, (
-        f"the press did not reach the −15 N step {where}: mean true f_z "
+    # The part pushes down with 15 N: the top face pushes it up (+z_W) with as much.
+    assert np.mean(truth[5, press]) > 0.9 * abs(FORCE_STEP), (
+        f"the press did not reach the −15 N step {where}: mean true contact f_z "
         f"{np.mean(truth[5, press]):.2f} N"
     )
     for name, window in (("free motion", free), ("constant contact", press)):
