@@ -21,7 +21,7 @@ from precise_insert.checks import at_most as _at_most
 from precise_insert.checks import non_negative as _non_negative
 from precise_insert.checks import number as _finite
 from precise_insert.checks import positive as _positive
-from precise_insert.configs.controllers import ControllerConfig
+from precise_insert.configs.controllers import AdmittanceGains, ControllerConfig
 from precise_insert.configs.estimation import EstimationConfig
 from precise_insert.models_sdf.geometry import (
     CONTACT_MODELS,
@@ -536,6 +536,9 @@ def _round_peg_20um() -> Scenario:
         control_period=5e-3,
         duration=1.5,
         insertion_depth=3e-3,
+        # Issue 24: at 5 ms the admittance's contact loop needs D = 3000 N·s/m for
+        # PM >= 45° over k/10..10 k (1300, the 2 ms default, gives PM 23° at 10 k).
+        controller=ControllerConfig(admittance=AdmittanceGains(damping=[3e3] * 3 + [0.1] * 3)),
     )
 
 

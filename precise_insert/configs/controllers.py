@@ -196,16 +196,32 @@ class AdmittanceGains:
             Neither of the last two lifts the bound that the contact loop
             (force fed back through the part and servo stiffness) puts on
             the period: see ``precise-insert analyze admittance``.
+
+    The translational defaults (issue 24) are a damping-dominated admittance
+    whose sampled contact loop is stable with PM >= 45° and GM >= 6 dB over
+    [k/10, 10 k] of each 2 ms stage preset's identified stiffness
+    (``analyze admittance --scenario P``; BENCHMARKS.md, "Shipped loops"): in
+    contact the loop crosses over near k_eff/D (k_eff: the 2e5 N/m stage
+    servo in series with the contact), so D = 1300 N·s/m puts it near
+    150 rad/s, below what a 2 ms period plus a plant step of latency allow.
+    K keeps its 2e3 N/m (the push per µm of target offset the seed tasks
+    were built with); free space now follows a target at D/K = 0.65 s, so the
+    admittance acts as a force-to-velocity law (v = (f + K e)/D). The former
+    80 N·s/m left the mode at √(k_eff/M) ≈ 600 rad/s nearly undamped: linearly
+    unstable on every stage preset (ρ 1.26–1.82), held to a limit cycle by
+    the speed clamp and the 1 µm quantum. The backward-Euler step keeps
+    d·h/M = 5.2 (2 ms) stable in free space, where the Euler step is refused
+    above 0.5. A 5 ms preset needs more damping (round_peg_20um: 3000).
     """
 
     mass: list[float] = field(default_factory=lambda: [0.5, 0.5, 0.5, 1e-3, 1e-3, 1e-3])
     stiffness: list[float] = field(default_factory=lambda: [2e3, 2e3, 2e3, 2.0, 2.0, 2.0])
-    damping: list[float] = field(default_factory=lambda: [80.0, 80.0, 80.0, 0.1, 0.1, 0.1])
+    damping: list[float] = field(default_factory=lambda: [1.3e3, 1.3e3, 1.3e3, 0.1, 0.1, 0.1])
     resolution: list[float] = field(
         default_factory=lambda: [1e-6, 1e-6, 1e-6] + [math.radians(0.02)] * 3
     )
     max_speed: list[float] = field(default_factory=lambda: [5e-3, 5e-3, 5e-3, 0.1, 0.1, 0.1])
-    discretization: str = "semi_implicit"
+    discretization: str = "implicit"
 
     def validate(self, prefix: str = "controller.admittance") -> "AdmittanceGains":
         """Raise ValueError naming the field on an impossible value."""

@@ -158,7 +158,9 @@ def test_controller_runs_exact_at_a_period_the_euler_step_refuses():
     with pytest.raises(
         ValueError, match=r"controller\.admittance\.\w+ violates the discrete-time bound"
     ):
-        StageAdmittanceController(gains=AdmittanceGains(), control_period=h, q0=np.zeros(6))
+        StageAdmittanceController(
+            gains=AdmittanceGains(discretization="semi_implicit"), control_period=h, q0=np.zeros(6)
+        )
     ctrl = StageAdmittanceController(gains=EXACT, control_period=h, q0=np.zeros(6))
     assert ctrl.discrete_bound["enforced"] is False
     F = [0.0, 0.0, 0.0, 0.0, 0.0, -3.0]

@@ -46,7 +46,7 @@ def _admittance_sim(F, t_end, gains=None):
 def test_admittance_settles_at_force_over_stiffness_on_resolution_grid():
     gains = AdmittanceGains()
     F = [0.0, 0.0, 0.004, 0.0, 0.0, -3.0]  # τz = 4 mN·m, fz = −3 N
-    q = _admittance_sim(F, 1.5, gains)
+    q = _admittance_sim(F, 10.0, gains)  # 15 time constants D/K of the z axis
     expect = np.array([0, 0, -3.0 / gains.stiffness[2], 0, 0, 0.004 / gains.stiffness[5]])
     res = np.asarray(gains.resolution)
     assert np.all(np.abs(q - expect) <= res / 2 + 1e-12), f"stage {q} vs F/K {expect}"
@@ -62,7 +62,9 @@ def test_admittance_speed_limit():
 def test_admittance_rejects_gains_beyond_discrete_bound():
     with pytest.raises(ValueError, match="admittance.stiffness"):
         StageAdmittanceController(
-            gains=AdmittanceGains(stiffness=[1e6] * 6), control_period=H, q0=np.zeros(6)
+            gains=AdmittanceGains(stiffness=[1e6] * 6, discretization="semi_implicit"),
+            control_period=H,
+            q0=np.zeros(6),
         )
     with pytest.raises(ValueError, match="admittance.mass"):
         AdmittanceGains(mass=[0, 1, 1, 1, 1, 1]).validate()
