@@ -22,6 +22,8 @@ import time
 
 import numpy as np
 
+SCENARIO_OPTIONS = False  # the benchmark runs its --presets; the CLI hides --scenario
+
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     """Options of the benchmark."""

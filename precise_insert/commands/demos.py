@@ -5,7 +5,9 @@ runs the scripted force-guided demonstrator of the task
 (:mod:`precise_insert.demos`) for seeded episodes (``--seed`` is the
 first episode's seed) and writes the transitions atomically to FILE.npz.
 ``demos show --out FILE.npz`` loads (and so validates) a file and prints the
-same summary. The environment defaults to the seed-000 discrete env for
+same summary. Recording shows a tqdm bar per episode on stderr (off with
+``--json`` or ``--quiet``); forces are printed in N. The environment defaults
+to the seed-000 discrete env for
 ``micro_peg`` and to the seed-001 continuous stage-step env otherwise; both
 need a stage scenario. ``--set`` overrides reach the environment's scenario.
 """
@@ -21,7 +23,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     """Options of ``demos``."""
     parser.add_argument("action", choices=_ACTIONS, help="record demonstrations or show a file")
     parser.add_argument("--out", metavar="FILE.npz", required=True, help="demonstration file")
-    parser.add_argument("--episodes", type=int, default=4, help="episodes to record (default 4)")
+    parser.add_argument("--episodes", type=int, default=4, help="episodes to record")
     parser.add_argument(
         "--env",
         metavar="ID",
@@ -81,8 +83,11 @@ def _record(args: argparse.Namespace, scenario) -> dict:
         if env_id == demos.DISCRETE_ENV_ID
         else demos.StageStepDemonstrator()
     )
+    from precise_insert.cli import progress_wrapper
+
     recorded = demos.record_demonstrations(
-        env, demonstrator, episodes=args.episodes, seed=scenario.seed
+        env, demonstrator, episodes=args.episodes, seed=scenario.seed,
+        progress=progress_wrapper(args, desc="recording", unit="episode"),
     )
     env.close()
     demos.save_demonstrations(recorded, out)
@@ -107,12 +112,13 @@ def format_human(result: dict) -> str:
     verb = "recorded" if result["action"] == "record" else "read"
     mean_ok = result["mean_steps_successful"]
     lines = [
-        f"{verb} {result['episodes']} episodes of {result['scenario']} on {result['env_id']} "
+        f"{verb} {result['episodes']} episode{'' if result['episodes'] == 1 else 's'} of "
+        f"{result['scenario']} on {result['env_id']} "
         f"(seeds {result['seed']}..{result['seed'] + result['episodes'] - 1}): {result['out']}",
         f"  successes {result['successes']}/{result['episodes']}, mean steps "
         f"{result['mean_steps']:.1f}"
         + ("" if mean_ok is None else f" ({mean_ok:.1f} when inserted)"),
-        f"  max radial force {result['max_radial_force_N'] * 1e3:.2f} mN, "
+        f"  max radial force {result['max_radial_force_N']:.4g} N, "
         f"{result['transitions']} transitions",
     ]
     if "wall_time_s" in result:

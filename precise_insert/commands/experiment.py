@@ -7,15 +7,22 @@ into DIR the per-run logs (each run's ``progress.csv``), the evaluation table
 (``table.csv``, ``table.json``) and PNG figures. ``--json`` prints
 ``{"experiment", "quick", "wall_time_s", "seeds", "rows", "figures"}``; each row
 has the paper's number beside ours (``paper`` null where the paper gives
-none). The scenario options are not used: each experiment fixes its tasks.
+none); the text table's header names the two columns ("ours", "paper") and
+``—`` marks a missing value. Each experiment fixes its own tasks, so the
+scenario options are refused. A tqdm bar on stderr counts finished trials
+(off with ``--json`` or ``--quiet``). A run that fails before any trial
+finished leaves no ``--out`` folder behind (one it made itself).
 """
 
 import argparse
 import importlib
+import shutil
 import time
 from pathlib import Path
 
 from precise_insert.experiments import EXPERIMENTS
+
+SCENARIO_OPTIONS = False  # each experiment fixes its tasks: --scenario etc. are refused
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -42,12 +49,17 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 def run(args: argparse.Namespace, scenario) -> dict:
     """Run the experiment; returns the report's JSON object."""
     del scenario  # each experiment fixes its own tasks
+    given = [name for name, value in (("--scenario", args.scenario),
+                                      ("--scenario-file", args.scenario_file),
+                                      ("--set", args.overrides), ("--seed", args.seed)) if value]
+    if given:
+        raise ValueError(f"experiment fixes its own tasks and seeds: {', '.join(given)} "
+                         f"do not apply (use --seeds N for the number of learner seeds)")
     if args.seeds is not None and args.seeds < 1:
         raise ValueError(f"--seeds must be >= 1, got {args.seeds}")
     out = Path(args.out)
     if out.exists() and not out.is_dir():
         raise ValueError(f"--out {args.out!r} exists and is not a directory")
-    out.mkdir(parents=True, exist_ok=True)
     module = importlib.import_module(EXPERIMENTS[args.name])
     extra = {}
     if args.paper_scale:
@@ -59,15 +71,26 @@ def run(args: argparse.Namespace, scenario) -> dict:
             raise ValueError(f"--paper-scale is not built for {args.name} (built for: "
                              f"{', '.join(built)})")
         extra["paper_scale"] = True
+    from precise_insert.cli import progress_enabled
+    from precise_insert.experiments.sweep import show_progress
+
+    created = not out.exists()
+    out.mkdir(parents=True, exist_ok=True)
     start = time.perf_counter()
-    report = module.run(
-        quick=args.quick,
-        seeds=args.seeds,
-        out_dir=out,
-        backend="ray" if args.ray else "local",
-        ray_address=args.ray,
-        **extra,
-    )
+    try:
+        with show_progress(progress_enabled(args)):
+            report = module.run(
+                quick=args.quick,
+                seeds=args.seeds,
+                out_dir=out,
+                backend="ray" if args.ray else "local",
+                ray_address=args.ray,
+                **extra,
+            )
+    except BaseException:
+        if created and not any(out.rglob("result.json")):  # nothing to resume: no debris
+            shutil.rmtree(out, ignore_errors=True)
+        raise
     report.wall_time_s = time.perf_counter() - start
     from precise_insert.experiments.report import write_report
 
@@ -76,14 +99,15 @@ def run(args: argparse.Namespace, scenario) -> dict:
 
 
 def format_human(result: dict) -> str:
-    """The table, ours beside the paper."""
+    """The table, ours beside the paper, under a header naming the columns."""
     lines = [
         f"{result['experiment']} ({'quick' if result['quick'] else 'full'}), "
-        f"seeds {result['seeds']}, {result['wall_time_s']:.0f} s"
+        f"seeds {result['seeds']}, {result['wall_time_s']:.0f} s",
+        f"  {'method':34s} {'task':14s} {'metric':28s} {'ours':>9s} {'paper':>9s}",
     ]
     for r in result["rows"]:
-        ours = "-" if r["ours"] is None else f"{r['ours']:.4g}"
-        paper = "-" if r["paper"] is None else f"{r['paper']:.4g}"
+        ours = "—" if r["ours"] is None else f"{r['ours']:.4g}"
+        paper = "—" if r["paper"] is None else f"{r['paper']:.4g}"
         lines.append(
             f"  {r['method']:34s} {r['task']:14s} {r['metric']:28s} {ours:>9s} {paper:>9s}"
         )

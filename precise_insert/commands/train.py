@@ -6,16 +6,28 @@ residual), ``td3-recurrent`` (seed 002), ``ddpg`` or ``qg-ddpg`` (seed 004),
 on the off-policy core with defaults in :mod:`precise_insert.learning.runs`;
 ``sb3-sac``, ``sb3-td3``, ``sb3-ppo`` (seed 003, stable-baselines3 unchanged on
 Skill-v0 through :mod:`precise_insert.learning.sb3_runner`, same run folder
-layout, checkpoints with the replay buffer); ``--set learner.KEY=VALUE``
-(JSON value) overrides an algorithm setting, ``--set env.KEY=VALUE`` an env
+the run folder described below, checkpoints with the replay buffer);
+``--set learner.KEY=VALUE`` (JSON value) overrides an algorithm setting
+(``--learner-set KEY=VALUE`` is the older spelling of the same), ``--set env.KEY=VALUE`` an env
 config field of a precise_insert env (e.g. ``env.failure_reward=-100``; other
 ``--set`` items are scenario overrides); ``--env ID`` picks any gymnasium
 id for toy runs (Pendulum-v1, CartPole-v1). The run folder gets ``run.json``
 (the run's spec), ``progress.csv``, ``checkpoints/``
-every ``--checkpoint-every`` steps (at the next episode end) and ``final/``. ``--resume`` continues
+every ``--checkpoint-every`` steps (at the next episode end) and ``final/``
+(the SB3 learners write ``run.json``, ``progress.csv``, ``evaluations.csv``,
+``evaluation_episodes.csv`` and ``checkpoints/step_N/``, the last one at the
+end of training: no ``final/``). ``--resume`` continues
 the newest checkpoint of DIR up to ``--steps`` steps in all; at most one
 checkpoint interval (plus the episode it fell due in) is recomputed after a
 crash.
+
+Budgets: ``--steps N`` bounds the env steps. dqfd with ``--demos`` runs
+``--pretrain-updates`` updates first, by default ``min(8000, N)`` (seed 000's
+8000, cut to one update per budgeted step); sb3-ppo's rollout ``n_steps``
+(2048) is clipped to ``N`` with a warning, and a ``learner.n_steps`` above
+``N`` is refused. Pretraining and training show tqdm bars on stderr unless
+``--json`` or ``--quiet``. A run that fails before its first checkpoint
+leaves no ``--out`` folder behind.
 
 Errors (exit 2, one line): unknown algorithm, DIR exists without
 ``--resume``, a checkpoint of another algorithm or observation size, a NaN
@@ -23,17 +35,28 @@ loss (training stops; the last checkpoint stays intact).
 """
 
 import argparse
+import shutil
+import sys
 from pathlib import Path
 
 from precise_insert.learning.sb3_config import ALGORITHMS as SB3_ALGORITHMS
+
+DQFD_PRETRAIN_UPDATES = 8000  # seed 000's pretraining length; the CLI caps it at --steps
+SB3_PPO_N_STEPS = 2048  # PpoConfig.n_steps (stable-baselines3's default rollout)
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     """Options of ``train``."""
     from precise_insert.learning.runs import ALGORITHMS
 
+    for action in parser._actions:  # --set here also carries learner. and env. settings
+        if action.dest == "overrides":
+            action.help = ("learner.KEY=VALUE (algorithm setting, JSON value, e.g. "
+                           "learner.hidden=[64,64]), env.KEY=VALUE (env config field) or "
+                           "a scenario field (repeatable)")
     parser.add_argument("algo", metavar="ALGO", help=" | ".join((*ALGORITHMS, *SB3_ALGORITHMS)))
-    parser.add_argument("--steps", type=int, required=True, help="env steps in all")
+    parser.add_argument("--steps", type=int, required=True,
+                        help="env steps in all (the budget: see --pretrain-updates)")
     parser.add_argument("--out", required=True, metavar="DIR", help="run folder (new)")
     parser.add_argument("--env", metavar="ID", default="", help="env id (default: per ALGO)")
     parser.add_argument("--checkpoint-every", type=int, default=0, metavar="N",
@@ -42,24 +65,33 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--demos", default="", metavar="FILE.npz",
                         help="demonstrations (dqfd pretraining; naf GMR fit)")
     parser.add_argument("--gmr-policy", default="", metavar="FILE.npz", help="naf base policy")
-    parser.add_argument("--max-episode-steps", type=int, default=0, metavar="N")
+    parser.add_argument("--max-episode-steps", type=int, default=0, metavar="N",
+                        help="episode limit (default: 0 = the env's own)")
     parser.add_argument("--reward", default="", metavar="NAME",
                         help="env reward: sparse|pose|hierarchical|distance|log_ratio "
                         "(default: the algorithm's seed reward)")
-    parser.add_argument("--learning-starts", type=int, metavar="N")
+    parser.add_argument("--learning-starts", type=int, metavar="N",
+                        help="env steps before the first update (default: per ALGO, "
+                        "e.g. 1000 for td3 on a gymnasium env)")
     parser.add_argument("--learning-starts-episodes", type=int, metavar="N",
                         help="finished episodes before the first update "
                         "(dqfd default: E_threshold = 20)")
-    parser.add_argument("--pretrain-updates", type=int, metavar="N")
-    parser.add_argument("--batch-size", type=int, metavar="N")
-    parser.add_argument("--buffer-size", type=int, default=0, metavar="N")
-    parser.add_argument("--eval-every", type=int, metavar="N")
-    parser.add_argument("--progress-bar", action="store_true", help="tqdm bar (return, success)")
+    parser.add_argument("--pretrain-updates", type=int, metavar="N",
+                        help=f"dqfd: updates on the demonstrations before any interaction "
+                        f"(default: min({DQFD_PRETRAIN_UPDATES}, --steps) with --demos, else 0)")
+    parser.add_argument("--batch-size", type=int, metavar="N",
+                        help="mini-batch size (default: per ALGO, e.g. 64 dqfd/naf, 256 td3)")
+    parser.add_argument("--buffer-size", type=int, default=0, metavar="N",
+                        help="replay capacity (default: 0 = per ALGO)")
+    parser.add_argument("--eval-every", type=int, metavar="N",
+                        help="evaluate every N env steps (default: per ALGO; 0 = never)")
+    parser.add_argument("--progress-bar", action="store_true",
+                        help="kept for old scripts: the tqdm bars are on by default "
+                        "(--quiet or --json turns them off)")
     parser.add_argument("--tensorboard", action="store_true",
                         help="also write TensorBoard scalars to DIR/tb (when installed)")
     parser.add_argument("--learner-set", dest="learner_set", action="append", default=[],
-                        metavar="KEY=VALUE",
-                        help="algorithm config field, JSON value, e.g. hidden=[64,64] (repeatable)")
+                        metavar="KEY=VALUE", help=argparse.SUPPRESS)  # old: --set learner.KEY
 
 
 def _key_values(items: list[str], option: str) -> dict:
@@ -100,7 +132,9 @@ def _spec(args):
     if args.checkpoint_every < 0:
         raise ValueError(f"--checkpoint-every must be >= 0, got {args.checkpoint_every}")
     loop["checkpoint_every"] = args.checkpoint_every
-    loop["progress_bar"] = bool(args.progress_bar)
+    if args.algo == "dqfd" and args.demos and "pretrain_updates" not in loop and not args.resume:
+        loop["pretrain_updates"] = min(DQFD_PRETRAIN_UPDATES, args.steps)
+    loop["progress_bar"] = _bars(args)
     loop["tensorboard"] = bool(args.tensorboard)
     learner_sets = [o[len("learner."):] for o in args.overrides if o.startswith("learner.")]
     env_sets = [o[len("env."):] for o in args.overrides if o.startswith("env.")]
@@ -115,8 +149,35 @@ def _spec(args):
     )
 
 
+def _bars(args: argparse.Namespace) -> bool:
+    from precise_insert.cli import progress_enabled
+
+    return progress_enabled(args)
+
+
+def _has_checkpoint(out: Path) -> bool:
+    return any(p.is_file() for d in ("checkpoints", "final") for p in (out / d).rglob("*"))
+
+
 def run(args: argparse.Namespace, scenario) -> dict:
-    """Train (or resume) and summarise the run."""
+    """Train (or resume) and summarise the run; a fresh run that fails before its
+    first checkpoint removes what it wrote into ``--out`` (the folder too, if it made it)."""
+    out = Path(args.out)
+    existed = out.exists()
+    was_empty = not existed or (out.is_dir() and not any(out.iterdir()))
+    try:
+        return _run(args, scenario)
+    except BaseException:
+        if was_empty and not args.resume and out.is_dir() and not _has_checkpoint(out):
+            if existed:  # an empty folder the user made: leave it empty, as it was found
+                for child in out.iterdir():
+                    shutil.rmtree(child) if child.is_dir() else child.unlink()
+            else:
+                shutil.rmtree(out, ignore_errors=True)
+        raise
+
+
+def _run(args: argparse.Namespace, scenario) -> dict:
     from dataclasses import asdict
 
     from precise_insert.learning.checkpoint import load_checkpoint
@@ -171,7 +232,7 @@ def run(args: argparse.Namespace, scenario) -> dict:
         "updates": counters.updates,
         "pretrain_updates": counters.pretrain_done,
         "mean_return_last_20": sum(returns) / len(returns) if returns else float("nan"),
-        "success_rate": float(last[-1]["success_rate"]) if last else 0.0,
+        "success_rate": float(last[-1]["success_rate"]) if last else float("nan"),
         "resumed": bool(args.resume),
     }
 
@@ -181,12 +242,14 @@ def _run_sb3(args: argparse.Namespace) -> dict:
     from precise_insert.learning.sb3_runner import RunSettings, train
 
     env_sets = [o for o in args.overrides if o.startswith("env.")]
-    if (args.scenario_file or args.demos or args.gmr_policy or args.learner_set or args.reward
-            or env_sets):
+    if args.scenario_file or args.demos or args.gmr_policy or args.reward or env_sets:
         raise ValueError(f"{args.algo} takes --scenario, --set and learner.KEY=VALUE only")
     if args.checkpoint_every < 0:
         raise ValueError(f"--checkpoint-every must be >= 0, got {args.checkpoint_every}")
     learner = [o for o in args.overrides if o.startswith("learner.")]
+    learner += [f"learner.{o}" for o in args.learner_set]  # the older spelling
+    if args.algo == "sb3-ppo" and not args.resume:
+        learner = _ppo_rollout_within_budget(learner, args.steps)
     scenario_sets = [o for o in args.overrides if not o.startswith("learner.")]
     env_config = None
     if not args.env or args.env == "precise_insert/Skill-v0":
@@ -215,15 +278,52 @@ def _run_sb3(args: argparse.Namespace) -> dict:
     }
 
 
+def _ppo_rollout_within_budget(learner: list[str], steps: int) -> list[str]:
+    """PPO collects ``n_steps`` before it stops: clip the default rollout to
+    ``--steps`` (warning on stderr) and refuse an explicit one above it."""
+    given = _key_values([o[len("learner."):] for o in learner], "--set learner.")
+    if steps < 2:
+        raise ValueError(f"sb3-ppo needs --steps >= 2 (its smallest rollout), got {steps}")
+    if "n_steps" in given:
+        n = given["n_steps"]
+        if isinstance(n, int) and not isinstance(n, bool) and n > steps:
+            raise ValueError(
+                f"learner.n_steps={n} exceeds --steps {steps}: sb3-ppo would run {n} steps "
+                f"(one whole rollout); pass learner.n_steps <= {steps}"
+            )
+        return learner
+    if steps >= SB3_PPO_N_STEPS:
+        return learner
+    out = [*learner, f"learner.n_steps={steps}"]
+    note = ""
+    if "batch_size" not in given and steps < 64:
+        out.append(f"learner.batch_size={steps}")
+        note = f" and batch_size 64 to {steps}"
+    print(f"precise-insert: warning: sb3-ppo's rollout n_steps {SB3_PPO_N_STEPS} clipped to "
+          f"--steps {steps}{note} (set learner.n_steps to choose)", file=sys.stderr)
+    return out
+
+
+def _count(n: int, noun: str) -> str:
+    return f"{n} {noun}{'' if n == 1 else 's'}"
+
+
 def format_human(result: dict) -> str:
-    """Two lines of summary."""
+    """Two lines of summary (scenario named only where there is one)."""
+    where = result["env_id"] + (f" {result['scenario']}" if result.get("scenario") else "")
+    episodes = result["episodes"]
+    counts = (f"{_count(result['steps'], 'step')}, {_count(episodes, 'episode')}")
     if result["algorithm"] in SB3_ALGORITHMS:
-        return (f"{result['algorithm']} on {result['env_id']} (seed {result['seed']}): "
-                f"{result['steps']} steps, {result['episodes']} episodes -> {result['out']}")
-    return (
-        f"{result['algorithm']} on {result['env_id']} {result['scenario']} "
-        f"(seed {result['seed']}): "
-        f"{result['steps']} steps, {result['episodes']} episodes, {result['updates']} updates\n"
-        f"  mean return (last 20 episodes) {result['mean_return_last_20']:.4g}, success rate "
-        f"{result['success_rate']:.2f} -> {result['out']}"
-    )
+        return (f"{result['algorithm']} on {where} (seed {result['seed']}): "
+                f"{counts} -> {result['out']}")
+    head = (f"{result['algorithm']} on {where} (seed {result['seed']}): "
+            f"{counts}, {_count(result['updates'], 'update')}")
+    if result.get("pretrain_updates"):
+        head += f" after {result['pretrain_updates']} pretraining updates"
+    if not episodes:
+        tail = "no episode finished (mean return and success rate: —)"
+    else:
+        n = min(20, episodes)
+        tail = (f"mean return (last {n} episode{'s' if n > 1 else ''}) "
+                f"{result['mean_return_last_20']:.4g}, success rate {result['success_rate']:.2f}")
+    return f"{head}\n  {tail} -> {result['out']}"

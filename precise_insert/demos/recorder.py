@@ -84,7 +84,9 @@ def _package_version() -> str:
     return str(precise_insert.__version__)
 
 
-def record_demonstrations(env, demonstrator, *, episodes: int, seed: int) -> Demonstrations:
+def record_demonstrations(
+    env, demonstrator, *, episodes: int, seed: int, progress=None
+) -> Demonstrations:
     """Run ``demonstrator`` on ``env`` for ``episodes`` episodes seeded ``seed + i``.
 
     Args:
@@ -94,6 +96,7 @@ def record_demonstrations(env, demonstrator, *, episodes: int, seed: int) -> Dem
         demonstrator: the matching demonstrator.
         episodes: number of episodes, >= 1.
         seed: seed of the first episode's ``reset``; same seed, same arrays, bitwise.
+        progress: wraps the episode indices, e.g. a tqdm bar (None = plain).
 
     Returns:
         The validated Demonstrations.
@@ -105,7 +108,7 @@ def record_demonstrations(env, demonstrator, *, episodes: int, seed: int) -> Dem
     adapter = _Adapter(env, demonstrator)
     rows: dict[str, list] = {name: [] for name in TRANSITION_FIELDS}
     ep: dict[str, list] = {name: [] for name in EPISODE_FIELDS}
-    for i in range(episodes):
+    for i in (progress or iter)(range(episodes)):
         length, info = _record_episode(env, adapter, seed + i, i, rows)
         ep["episode_seeds"].append(seed + i)
         ep["episode_lengths"].append(length)

@@ -90,6 +90,10 @@ def _mn(value: float | None) -> float | None:
     return None if value is None else 1e3 * value
 
 
+def _n(value_mn: float | None) -> float | None:
+    return None if value_mn is None else 1e-3 * value_mn
+
+
 def _rows(results: dict[tuple[str, str], list[dict]], b: dict) -> list[Row]:
     scale = (f"scaled: fast variant (0.3 mm insertion), {b['steps']} training steps per run, "
              f"{b['eval_episodes']} evaluation trials per seed (paper {PAPER_TRIALS})")
@@ -110,7 +114,11 @@ def _rows(results: dict[tuple[str, str], list[dict]], b: dict) -> list[Row]:
             Row(label, task, "f_m mean max radial force (mN)",
                 _mn(_mean(e["mean_max_radial_force_N"] for e in ev)),
                 PAPER_FM_MN.get(kind) if task == "pin_header" else None,
-                "paper: Table II" if kind in PAPER_FM_MN and task == "pin_header" else ""),
+                "paper: Table II (in mN); the same figure in N is the next row"
+                if kind in PAPER_FM_MN and task == "pin_header" else ""),
+            Row(label, task, "f_m mean max radial force (N)",
+                _mean(e["mean_max_radial_force_N"] for e in ev),
+                _n(PAPER_FM_MN.get(kind)) if task == "pin_header" else None, ""),
         ]
         if kind != "gmr_alone":
             rows += _stability_rows(label, task, kind, res)

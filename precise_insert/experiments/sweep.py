@@ -27,6 +27,7 @@ seeds give the same results whichever runs them.
 from __future__ import annotations
 
 import concurrent.futures
+import contextlib
 import ctypes
 import importlib
 import json
@@ -43,6 +44,30 @@ from typing import Any
 from precise_insert.atomic import write_text_atomically
 
 BACKENDS = ("local", "ray")
+
+_SHOW_PROGRESS = False  # set by show_progress(): a tqdm bar of finished trials on stderr
+
+
+@contextlib.contextmanager
+def show_progress(enabled: bool = True):
+    """Within the block, local sweeps show a tqdm bar of finished trials on stderr
+    (the CLI turns it on unless ``--json``/``--quiet``)."""
+    global _SHOW_PROGRESS
+    before, _SHOW_PROGRESS = _SHOW_PROGRESS, bool(enabled)
+    try:
+        yield
+    finally:
+        _SHOW_PROGRESS = before
+
+
+def _bar(trials: list[Trial], out: Path):
+    if not _SHOW_PROGRESS:
+        return None
+    from tqdm import tqdm
+
+    done = sum((out / t.name / "result.json").exists() for t in trials)
+    return tqdm(total=len(trials), initial=done, desc=f"trials in {out.name}", unit="trial",
+                file=sys.stderr, dynamic_ncols=True)
 _NAME = re.compile(r"^[A-Za-z0-9_.=+-]+(/[A-Za-z0-9_.=+-]+)*$")
 
 
@@ -188,14 +213,29 @@ def _exit_with_parent(parent_pid: int) -> None:
 
 
 def _run_local(trials: list[Trial], out: Path, workers: int) -> list[dict[str, Any]]:
-    if workers == 1:
-        _init_worker()
-        return [run_trial(t, out) for t in trials]
-    # spawn: Drake and torch hold threads and locks that fork would copy half-taken.
-    context = multiprocessing.get_context("spawn")
-    with concurrent.futures.ProcessPoolExecutor(
-        max_workers=workers, mp_context=context, initializer=_init_worker,
-        initargs=(os.getpid(),),
-    ) as pool:
-        futures = [pool.submit(run_trial, t, out) for t in trials]
-        return [f.result() for f in futures]
+    bar = _bar(trials, out)
+    try:
+        if workers == 1:
+            _init_worker()
+            results = []
+            for t in trials:
+                stored = (out / t.name / "result.json").exists()
+                results.append(run_trial(t, out))
+                if bar is not None and not stored:
+                    bar.update(1)
+            return results
+        # spawn: Drake and torch hold threads and locks that fork would copy half-taken.
+        context = multiprocessing.get_context("spawn")
+        with concurrent.futures.ProcessPoolExecutor(
+            max_workers=workers, mp_context=context, initializer=_init_worker,
+            initargs=(os.getpid(),),
+        ) as pool:
+            stored = {t.name for t in trials if (out / t.name / "result.json").exists()}
+            futures = {pool.submit(run_trial, t, out): t.name for t in trials}
+            for future in concurrent.futures.as_completed(futures):
+                if bar is not None and futures[future] not in stored:
+                    bar.update(1)
+            return [f.result() for f in futures]
+    finally:
+        if bar is not None:
+            bar.close()

@@ -32,7 +32,7 @@ import abc
 import math
 import time
 from collections import deque
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Iterable, Sequence
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import Any, ClassVar
@@ -402,9 +402,23 @@ class OffPolicyTrainer:
             return
         if len(self.buffer) == 0:
             raise ValueError("pretrain_updates > 0 needs demonstrations in the replay buffer")
-        for _ in range(todo):
-            self._update_once()
-            c.pretrain_done += 1
+        bar = None
+        if self.config.progress_bar:
+            import sys
+
+            from tqdm import tqdm
+
+            bar = tqdm(total=self.config.pretrain_updates, initial=c.pretrain_done,
+                       desc="pretraining", unit="update", file=sys.stderr, dynamic_ncols=True)
+        try:
+            for _ in range(todo):
+                self._update_once()
+                c.pretrain_done += 1
+                if bar is not None:
+                    bar.update(1)
+        finally:
+            if bar is not None:
+                bar.close()
         self._flush_losses()
         self._maybe_checkpoint(force=True)
 
@@ -568,8 +582,11 @@ def evaluate_policy(
     seed: int,
     config: LoopConfig | None = None,
     radial_force: Callable[[np.ndarray, dict], float] | None = None,
+    progress: Callable[[Iterable[int]], Iterable[int]] | None = None,
 ) -> dict:
     """Run the deterministic policy for ``episodes`` episodes on seeds ``eval_seed(seed, j)``.
+
+    ``progress`` wraps the episode indices (e.g. a tqdm bar); None = plain.
 
     Returns:
         success_rate, mean_return, mean_steps, max_radial_force (N, NaN when
@@ -581,7 +598,7 @@ def evaluate_policy(
     cfg = config or LoopConfig()
     radial = radial_force or _radial_force_default
     rows = []
-    for j in range(episodes):
+    for j in (progress or iter)(range(episodes)):
         s = eval_seed(seed, j)
         obs, info = env.reset(seed=s)
         history: deque = deque(maxlen=learner.seq_len or 1)

@@ -270,7 +270,8 @@ def _load_model(algorithm, config, start: Path, venv, tracker, seed: int):
 
 
 def evaluate_run(
-    run_dir: str | Path, episodes: int, seed: int, reset_options: Sequence[dict] | None = None
+    run_dir: str | Path, episodes: int, seed: int, reset_options: Sequence[dict] | None = None,
+    progress: Callable | None = None,
 ) -> dict:
     """Roll out the newest checkpoint's policy of a run (deterministic actions).
 
@@ -280,6 +281,7 @@ def evaluate_run(
         seed: first reset seed (≥ 0).
         reset_options: one reset-options dict per episode (Skill-v0:
             ``{"hole_offset": (dx, dy)}``), or None.
+        progress: wraps the episode indices, e.g. a tqdm bar (None = plain).
 
     Returns:
         ``{"run_dir", "algorithm", "checkpoint", "step", "episodes",
@@ -311,7 +313,7 @@ def evaluate_run(
         start / "model.zip", device=config.device, custom_objects={"seed": None}
     )  # seed None: loading must not re-seed the caller's global generators
     options = [None] * episodes if reset_options is None else list(reset_options)
-    rows = [rollout(model, env, seed + i, options[i]) for i in range(episodes)]
+    rows = [rollout(model, env, seed + i, options[i]) for i in (progress or iter)(range(episodes))]
     return {
         "run_dir": str(run_dir),
         "algorithm": algorithm,
