@@ -51,7 +51,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument(
         "--baseline-defaults",
         action="store_true",
-        help="time each env with the pre-issue-14 defaults ('before') and today's ('after')",
+        help="time each env with the earlier shipped defaults ('before': 1 ms steps, "
+        "primitive contact, torque-mode arm) and today's ('after')",
     )
 
 

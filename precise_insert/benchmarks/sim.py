@@ -55,7 +55,8 @@ BASELINE_PRESET_OVERRIDES: dict[str, list[str]] = {
 
 
 def baseline_overrides(preset: str) -> list[str]:
-    """The ``--set`` list that restores ``preset``'s pre-issue-14 defaults."""
+    """The ``--set`` list that restores ``preset``'s earlier shipped defaults
+    (before the per-preset steps and implicit stage gains of issue 14)."""
     return [*BASELINE_OVERRIDES, *BASELINE_PRESET_OVERRIDES.get(preset, [])]
 
 #: Sweeps around the ``round_peg_20um`` preset (peg hint 0.5 mm, modulus 5e9 Pa,
@@ -638,7 +639,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument(
         "--baseline-defaults",
         action="store_true",
-        help="run every scenario twice, side by side: '/before' with the pre-issue-14 "
+        help="run every scenario twice, side by side: '/before' with the earlier shipped "
         "defaults (--set " + " ".join(BASELINE_OVERRIDES) + ", plus "
         + "; ".join(f"{k}: {' '.join(v)}" for k, v in BASELINE_PRESET_OVERRIDES.items())
         + ") and '/after' as given",
