@@ -211,7 +211,7 @@ def _run(args: argparse.Namespace, scenario) -> dict:
     else:
         out.mkdir(parents=True, exist_ok=True)
     built = build_run(spec)
-    trainer = built.trainer(out)
+    trainer = built.trainer(out, overwrite=True)  # checked above: new, empty or --resume
     rows = load_checkpoint(trainer, out) if args.resume else None
     if not args.resume:
         write_spec(spec, out)

@@ -148,7 +148,7 @@ def learner_trial(*, out_dir: Path, seed: int, algorithm: str, decay: bool, step
                    overrides=[] if decay else [NO_DECAY], env=dict(env or {}))
     write_spec(spec, out_dir)
     run = build_run(spec)
-    trainer = run.trainer(out_dir)
+    trainer = run.trainer(out_dir, overwrite=True)  # a cut trial starts over
     trainer.learn(steps)
     result = trainer.evaluate(eval_episodes)
     run.env.close()

@@ -130,7 +130,7 @@ def learner_trial(*, out_dir: Path, seed: int, algorithm: str, critic_lr: float,
                    loop={**(loop or {}), "gradient_steps": gradient_steps})
     write_spec(spec, out_dir)
     run = build_run(spec)
-    trainer = run.trainer(out_dir)
+    trainer = run.trainer(out_dir, overwrite=True)  # a cut trial starts over
     curve, evaluated = [], []
     for done in range(eval_every, steps + 1, eval_every):
         rows = len(read_progress(Path(out_dir) / "progress.csv")) if curve else None

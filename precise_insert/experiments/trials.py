@@ -231,7 +231,7 @@ def train_dqfd(
     write_spec(spec, out_dir)
     run = build_run(spec)
     recorder = run.learner = ActionRecorder(run.learner)
-    counters = run.trainer(out_dir).learn(steps)
+    counters = run.trainer(out_dir, overwrite=True).learn(steps)  # a cut trial starts over
     result = {"steps": counters.steps, "episodes": counters.episodes,
               "updates": counters.updates, "pretrain_updates": counters.pretrain_done,
               "action_correctness_rate": recorder.write(out_dir / "actions.csv"),
@@ -448,7 +448,7 @@ def train_residual(
          "max_steps": max_steps, "reward": reward, "loop": dict(loop or {}),
          "learner": dict(learner or {}), "learner_config": run.learner.config()},
         indent=1, default=str))
-    counters = run.trainer(out_dir).learn(steps)
+    counters = run.trainer(out_dir, overwrite=True).learn(steps)  # a cut trial starts over
     rows = finished_episodes(out_dir / "progress.csv")
     success = [int(float(r["success"])) for r in rows]
     returns = [float(r["return"]) for r in rows]

@@ -150,8 +150,27 @@ class Run:
     seeds: object
     radial_force: object
 
-    def trainer(self, out_dir: str | Path | None) -> OffPolicyTrainer:
-        """The trainer of this run writing to ``out_dir``."""
+    def trainer(self, out_dir: str | Path | None, *, overwrite: bool = False) -> OffPolicyTrainer:
+        """The trainer of this run writing to ``out_dir``.
+
+        Args:
+            out_dir: run folder (None = no files).
+            overwrite: allow a folder that already holds a run (``progress.csv``,
+                ``run.json``, ``checkpoints/`` or ``final/``): training starts its
+                log over, or resumes it after ``checkpoint.load_checkpoint``.
+                Without it such a folder is refused, as ``precise-insert train`` does.
+
+        Raises:
+            ValueError: ``out_dir`` holds a run and ``overwrite`` is False.
+        """
+        if out_dir is not None and not overwrite:
+            held = [n for n in ("progress.csv", "run.json", "checkpoints", "final")
+                    if (Path(out_dir) / n).exists()]
+            if held:
+                raise ValueError(
+                    f"run folder {str(out_dir)!r} already holds a run ({', '.join(held)}); "
+                    "choose another folder, or pass overwrite=True to start over or resume in it"
+                )
         return OffPolicyTrainer(self.env, self.learner, self.buffer, self.loop, seeds=self.seeds,
                                 out_dir=out_dir, radial_force=self.radial_force)
 
