@@ -32,7 +32,8 @@ def test_record_json_summary_matches_the_file(recorded, capsys):
     assert list(demos.episode_seeds) == [7, 8]
     assert main(["demos", "show", "--out", str(out)]) == 0
     text = capsys.readouterr().out
-    assert "successes 2/2" in text and "mN" in text, text
+    assert "successes 2/2" in text and " N, " in text and "mN" not in text, (
+        f"forces print in N (issue 27): {text}")
 
 
 @pytest.mark.parametrize(
