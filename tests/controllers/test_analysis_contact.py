@@ -1,6 +1,7 @@
 """Contact stiffness identification, the stored table, robust design and the CLI."""
 
 import copy
+import dataclasses
 import json
 
 import pytest
@@ -73,6 +74,10 @@ def test_key_follows_the_contact_and_the_stage_force_follows_the_strategy():
 @pytest.mark.slow
 def test_robust_design_meets_its_margins_or_says_none_exist():
     s = make_scenario("micro_peg")
+    # Start from the lightly damped admittance shipped before issue 24 (unstable in contact).
+    s.controller.admittance = dataclasses.replace(
+        s.controller.admittance, mass=[0.5] * 3 + [1e-3] * 3, damping=[80.0] * 3 + [0.1] * 3
+    )
     k = cs.identified_stiffness(s).k_normal
     good = {"mass_z": (2.0, 5.0), "damping_z": (800.0, 2000.0), "stiffness_z": (2000.0, 5000.0)}
     out = design_robust(s, "admittance", k_nominal=k, samples=2, candidates=3, bounds=good)
