@@ -19,7 +19,9 @@ every ``--checkpoint-every`` steps (at the next episode end) and ``final/``
 end of training: no ``final/``). ``--resume`` continues
 the newest checkpoint of DIR up to ``--steps`` steps in all; at most one
 checkpoint interval (plus the episode it fell due in) is recomputed after a
-crash.
+crash. The two newest checkpoints are kept: when the newest is damaged (a
+truncated ``learner.pt``, half a ``state.json``), ``--resume`` warns, naming
+the file, and continues from the previous one.
 
 Budgets: ``--steps N`` bounds the env steps. dqfd with ``--demos`` runs
 ``--pretrain-updates`` updates first, by default ``min(8000, N)`` (seed 000's
@@ -30,7 +32,8 @@ Budgets: ``--steps N`` bounds the env steps. dqfd with ``--demos`` runs
 leaves no ``--out`` folder behind.
 
 Errors (exit 2, one line): unknown algorithm, DIR exists without
-``--resume``, a checkpoint of another algorithm or observation size, a NaN
+``--resume``, a checkpoint of another algorithm or observation size, every
+checkpoint damaged (the file and what is wrong named), a NaN
 loss (training stops; the last checkpoint stays intact).
 """
 
@@ -212,7 +215,7 @@ def _run(args: argparse.Namespace, scenario) -> dict:
         out.mkdir(parents=True, exist_ok=True)
     built = build_run(spec)
     trainer = built.trainer(out, overwrite=True)  # checked above: new, empty or --resume
-    rows = load_checkpoint(trainer, out) if args.resume else None
+    rows = load_checkpoint(trainer, out, warn=_warn) if args.resume else None
     if not args.resume:
         write_spec(spec, out)
     counters = trainer.learn(args.steps, resumed_rows=rows)
@@ -268,6 +271,7 @@ def _run_sb3(args: argparse.Namespace) -> dict:
         args.algo, out_dir=args.out, total_steps=args.steps, seed=args.seed,
         learner_overrides=learner, env_id=args.env or None,
         env_config=None if args.resume else env_config, settings=settings, resume=args.resume,
+        warn=_warn,
     )
     return {
         "algorithm": args.algo, "env_id": args.env or "precise_insert/Skill-v0",
@@ -276,6 +280,11 @@ def _run_sb3(args: argparse.Namespace) -> dict:
         "evaluations": result["evaluations"], "resumed": bool(args.resume),
         "resume_exact": result.get("resume_exact"),
     }
+
+
+def _warn(message: str) -> None:
+    """A one-line warning on stderr (a damaged checkpoint passed over on ``--resume``)."""
+    print(f"precise-insert: warning: {message}", file=sys.stderr)
 
 
 def _ppo_rollout_within_budget(learner: list[str], steps: int) -> list[str]:

@@ -10,24 +10,26 @@ A checkpoint is a directory ``checkpoints/step_<num_timesteps>`` holding
   actions; the training env's generator) and whether the checkpoint allows an
   exact resume.
 
-It is written into a hidden temporary directory beside it, every file
-fsynced, then renamed into place, so a crash leaves either the complete
-directory or none (a temporary one left by a killed process is ignored and
-removed by the next save). One process writes a run directory at a time.
+It is written by :func:`precise_insert.atomic.write_folder_atomically`
+(temporary folder, fsync, rename, prune: the protocol of
+:mod:`precise_insert.learning.checkpoint` too), so a crash leaves either the
+complete directory or none. One process writes a run directory at a time. A
+checkpoint damaged afterwards raises
+:class:`~precise_insert.learning.checkpoint.CheckpointError` naming the file;
+the runner then resumes from the previous one with a warning.
 """
 
 from __future__ import annotations
 
 import json
-import os
 import random
-import shutil
 from pathlib import Path
 
 import numpy as np
 import torch
 
-from precise_insert.atomic import write_text_atomically
+from precise_insert.atomic import complete_folders, write_folder_atomically, write_text_atomically
+from precise_insert.learning.checkpoint import CheckpointError, describe_error
 
 _PREFIX = "step_"
 
@@ -74,42 +76,20 @@ def save_checkpoint(*, root: Path, model, state: dict, with_replay: bool, keep: 
     Returns:
         The checkpoint directory.
     """
-    root.mkdir(parents=True, exist_ok=True)
     name = f"{_PREFIX}{int(model.num_timesteps):010d}"
-    final, tmp = root / name, root / f".tmp-{name}-{os.getpid()}"
-    if tmp.exists():
-        shutil.rmtree(tmp)
-    tmp.mkdir()
-    try:
+
+    def write(tmp: Path) -> None:
         model.save(tmp / "model.zip")
         if with_replay:
             model.save_replay_buffer(tmp / "replay_buffer.pkl")
-        for path in tmp.iterdir():
-            _fsync(path)
         write_text_atomically(tmp / "state.json", json.dumps(state))
-        _fsync(tmp)
-    except BaseException:
-        shutil.rmtree(tmp, ignore_errors=True)
-        raise
-    old = root / f".old-{name}-{os.getpid()}"
-    if final.exists():
-        os.rename(final, old)
-    os.rename(tmp, final)
-    _fsync(root)
-    if old.exists():
-        shutil.rmtree(old)
-    _prune(root, keep)
-    return final
+
+    return write_folder_atomically(root, name, write, keep=keep, prefix=_PREFIX)
 
 
 def list_checkpoints(root: Path) -> list[Path]:
     """Complete checkpoint directories under ``root``, oldest first."""
-    if not root.is_dir():
-        return []
-    found = [
-        p for p in root.iterdir() if p.name.startswith(_PREFIX) and (p / "state.json").is_file()
-    ]
-    return sorted(found, key=lambda p: p.name)
+    return complete_folders(root, _PREFIX)
 
 
 def latest_checkpoint(root: Path) -> Path | None:
@@ -119,21 +99,15 @@ def latest_checkpoint(root: Path) -> Path | None:
 
 
 def read_state(checkpoint: Path) -> dict:
-    """The ``state.json`` of a checkpoint directory."""
-    return json.loads((checkpoint / "state.json").read_text())
+    """The ``state.json`` of a checkpoint directory.
 
-
-def _prune(root: Path, keep: int) -> None:
-    for path in list_checkpoints(root)[:-keep]:
-        shutil.rmtree(path)
-    for path in root.iterdir():
-        if path.name.startswith((".tmp-", ".old-")):  # left by a killed process
-            shutil.rmtree(path, ignore_errors=True)
-
-
-def _fsync(path: Path) -> None:
-    fd = os.open(path, os.O_RDONLY)
+    Raises:
+        CheckpointError: it is missing or not JSON (the file named).
+    """
+    path = checkpoint / "state.json"
     try:
-        os.fsync(fd)
-    finally:
-        os.close(fd)
+        return json.loads(path.read_text())
+    except FileNotFoundError:
+        raise CheckpointError(path, "missing") from None
+    except (OSError, UnicodeDecodeError, json.JSONDecodeError) as err:
+        raise CheckpointError(path, f"not readable JSON ({describe_error(err)})") from None

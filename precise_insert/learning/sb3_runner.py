@@ -40,6 +40,7 @@ from __future__ import annotations
 
 import dataclasses
 import json
+import warnings
 from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import Any
@@ -50,6 +51,7 @@ import torch
 
 from precise_insert.atomic import write_text_atomically
 from precise_insert.learning import sb3_checkpoint as ckpt
+from precise_insert.learning.checkpoint import CheckpointError, describe_error
 from precise_insert.learning.sb3_config import (
     ALGORITHMS,
     check_algorithm,
@@ -114,6 +116,7 @@ def train(
     settings: RunSettings | None = None,
     resume: bool = False,
     env_factory: Callable[[], gym.Env] | None = None,
+    warn: Callable[[str], None] | None = None,
 ) -> dict:
     """Train an SB3 learner for ``total_steps`` env steps into ``out_dir`` (see module docstring).
 
@@ -136,6 +139,9 @@ def train(
             may change).
         env_factory: builds the training env instead of ``env_id`` (tests);
             evaluations still use ``env_id``.
+        warn: receives the one-line warning when the newest checkpoint is
+            damaged and ``resume`` falls back to the previous one (default
+            :func:`warnings.warn`).
 
     Returns:
         ``{"run_dir", "algorithm", "steps", "episodes", "evaluations",
@@ -153,7 +159,7 @@ def train(
     settings = (settings or RunSettings()).validate()
     out = Path(out_dir)
     if resume:
-        seed, config, spec, start = _resume_inputs(
+        seed, config, spec, candidates = _resume_inputs(
             out, algorithm, seed, learner_overrides, env_id, env_config
         )
     else:
@@ -167,10 +173,10 @@ def train(
     tracker = EpisodeTracker(env_factory() if env_factory else make_env_from_spec(spec))
     venv = DummyVecEnv([lambda: tracker])
     logger = loss_logger(LOSS_KEYS[algorithm])
-    if start is None:
+    if not resume:
         model, counters = _build_model(algorithm, config, venv, seed), _new_counters(settings)
     else:
-        model, state = _load_model(algorithm, config, start, venv, tracker, seed)
+        model, state, start = _load_newest(algorithm, config, candidates, venv, tracker, seed, warn)
         counters = state["counters"]
         for name, file in FILES.items():
             if (out / file).exists():
@@ -221,10 +227,10 @@ def _resume_inputs(out: Path, algorithm, seed, overrides, env_id, env_config):
         spec = env_spec(DEFAULT_ENV_ID if env_id is None else env_id, env_config)
         if spec != stored["env"]:
             raise ValueError(f"resume: env {spec!r} contradicts the run's {stored['env']!r}")
-    start = ckpt.latest_checkpoint(out / "checkpoints")
-    if start is None:
+    candidates = ckpt.list_checkpoints(out / "checkpoints")[::-1]
+    if not candidates:
         raise ValueError(f"out_dir {str(out)!r} holds no complete checkpoint to resume from")
-    return stored["seed"], config, stored["env"], start
+    return stored["seed"], config, stored["env"], candidates
 
 
 def _start_run(out: Path, algorithm, seed, config, spec, settings) -> None:
@@ -255,18 +261,67 @@ def _new_counters(settings: RunSettings) -> dict:
     }
 
 
+def _load_newest(algorithm, config, candidates, venv, tracker, seed: int, warn):
+    """The newest checkpoint of ``candidates`` (newest first) that loads; warns on a fallback.
+
+    Raises:
+        CheckpointError: every candidate is damaged (the newest one's file named).
+    """
+    damaged: list[CheckpointError] = []
+    for start in candidates:
+        try:
+            model, state = _load_model(algorithm, config, start, venv, tracker, seed)
+        except CheckpointError as err:
+            damaged.append(err)
+            continue
+        if damaged:
+            message = "; ".join(map(str, damaged)) + (
+                f"; resuming from the previous checkpoint {str(start)!r}"
+            )
+            (warn or (lambda m: warnings.warn(m, stacklevel=4)))(message)
+        return model, state, start
+    raise damaged[0]
+
+
 def _load_model(algorithm, config, start: Path, venv, tracker, seed: int):
-    """Load a checkpoint without SB3 re-seeding anything, then restore every RNG."""
-    cls = _algorithm_class(algorithm)
-    model = cls.load(
-        start / "model.zip", env=venv, device=config.device, custom_objects={"seed": None}
-    )
+    """Load a checkpoint without SB3 re-seeding anything, then restore every RNG.
+
+    Every file is read before any RNG is restored.
+
+    Raises:
+        CheckpointError: a file of the checkpoint is missing or damaged (named).
+    """
+    state = ckpt.read_state(start)
+    model = _load_sb3_model(algorithm, config, start, venv)
     model.seed = seed
     if algorithm != "sb3-ppo":
-        model.load_replay_buffer(start / "replay_buffer.pkl")
-    state = ckpt.read_state(start)
-    ckpt.restore_rng(state["rng"], model, tracker.unwrapped.np_random)
+        path = start / "replay_buffer.pkl"
+        try:
+            model.load_replay_buffer(path)
+        except Exception as err:  # EOFError, UnpicklingError, …
+            problem = f"load_replay_buffer failed ({describe_error(err)})"
+            raise CheckpointError(path, problem) from None
+    try:
+        rng = state["rng"]
+        ckpt.restore_rng(rng, model, tracker.unwrapped.np_random)
+    except (KeyError, TypeError, ValueError) as err:
+        problem = f"bad RNG state ({describe_error(err)})"
+        raise CheckpointError(start / "state.json", problem) from None
     return model, state
+
+
+def _load_sb3_model(algorithm, config, start: Path, venv=None):
+    """``cls.load`` of a checkpoint's model.zip (seed None: no re-seeding of globals)."""
+    path = start / "model.zip"
+    if not path.is_file():
+        raise CheckpointError(path, "missing")
+    try:
+        return _algorithm_class(algorithm).load(
+            path, env=venv, device=config.device, custom_objects={"seed": None}
+        )
+    except Exception as err:  # BadZipFile, RuntimeError, EOFError, …
+        raise CheckpointError(path, f"SB3 load failed ({describe_error(err)})") from None
+
 
 
 def evaluate_run(
@@ -309,9 +364,7 @@ def evaluate_run(
     if start is None:
         raise ValueError(f"run_dir {str(run_dir)!r} holds no complete checkpoint")
     env = make_env_from_spec(run["env"])
-    model = _algorithm_class(algorithm).load(
-        start / "model.zip", device=config.device, custom_objects={"seed": None}
-    )  # seed None: loading must not re-seed the caller's global generators
+    model = _load_sb3_model(algorithm, config, start)  # names a damaged model.zip
     options = [None] * episodes if reset_options is None else list(reset_options)
     rows = [rollout(model, env, seed + i, options[i]) for i in (progress or iter)(range(episodes))]
     return {

@@ -429,3 +429,22 @@ def test_sac_on_skill_env_30_skills_finite_and_resumable(tmp_path):
         f"Skill-v0 sb3-sac: 30 skills in {t_train:.0f} s; resume from step {step0} "
         f"+2 skills, {len(again)} rows; total {time.perf_counter() - t0:.0f} s"
     )
+
+
+@pytest.mark.parametrize("damage", ["model.zip", "state.json", "replay_buffer.pkl"])
+def test_damaged_newest_checkpoint_is_named_and_resume_uses_the_previous(tmp_path, damage):
+    out = tmp_path / "run"
+    _run("sb3-sac", out, 90, overrides=TINY_OFF_POLICY)
+    *_, previous, newest = ckpt.list_checkpoints(out / "checkpoints")
+    path = newest / damage
+    path.write_bytes(path.read_bytes()[: path.stat().st_size // 2])
+    if damage == "state.json":
+        with pytest.raises(ValueError, match="damaged checkpoint file .*state.json"):
+            ckpt.read_state(newest)
+    if damage == "model.zip":
+        with pytest.raises(ValueError, match=f"damaged checkpoint file '{path}': SB3 load failed"):
+            evaluate_run(out, episodes=1, seed=0)
+    warnings = []
+    resumed = _run("sb3-sac", out, 100, resume=True, warn=warnings.append)
+    assert resumed["resumed_from"] == str(previous) and resumed["steps"] == 100
+    assert len(warnings) == 1 and str(path) in warnings[0] and str(previous) in warnings[0]
