@@ -2,7 +2,7 @@
 
 Layers, top to bottom (a module may import its own layer and anything lower):
 
-    experiments → learning → demos → envs → {rewards, policies, strategies}
+    experiments → learning → demos → {envs, testing} → {rewards, policies, strategies}
     → {controllers, estimation, run_monitor} → station → {scenarios, fidelity}
     → {configs, models_sdf} → {checks, atomic}
 
@@ -25,6 +25,7 @@ RANK = {
     "learning": 8,
     "demos": 7,
     "envs": 6,
+    "testing": 6,
     "rewards": 5,
     "policies": 5,
     "strategies": 5,

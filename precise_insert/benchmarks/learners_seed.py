@@ -5,7 +5,7 @@
   core's flat replay; the peer is the feed-forward TD3 with the same fully
   connected widths on the same replay and batch (ratio = recurrent / FF),
   interleaved in one process like the other rows.
-* Qgraph bound share: :func:`~precise_insert.learning.qgraph_timing.measure_qgraph_cost`
+* Qgraph bound share: :func:`~precise_insert.benchmarks.qgraph_timing.measure_qgraph_cost`
   (bound look-up of a batch of 64 next to seed 004's DDPG update, 300-transition
   memory over a graph of 10 000 transitions).
 """
@@ -49,6 +49,6 @@ def recurrent_td3_row(args, seed: int, interleave) -> dict:
 
 def qgraph_row(args, seed: int) -> dict:
     """The Qgraph cost row (microseconds and the bound share of a DDPG update)."""
-    from precise_insert.learning.qgraph_timing import measure_qgraph_cost
+    from precise_insert.benchmarks.qgraph_timing import measure_qgraph_cost
 
     return measure_qgraph_cost(seed=seed, repeats=max(50, args.updates))

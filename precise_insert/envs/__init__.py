@@ -10,6 +10,8 @@ package is cheap; the env classes load on first attribute access.
 - :class:`DiscreteInsertionEnv` (``precise_insert/DiscreteInsertion-v0``):
   seed 000's five stage actions.
 - :class:`SkillEnv` (``precise_insert/Skill-v0``): seed 003's slide-skill parameters.
+- :func:`load_env_scenario`: the scenario an env config names, with its
+  overrides applied and validated (what the envs build their station from).
 
 :func:`env_factory` returns a picklable zero-argument factory (a
 ``functools.partial`` of a module-level function) for
@@ -36,6 +38,7 @@ _LAZY = {
     "InsertionEnv": "precise_insert.envs.insertion",
     "DiscreteInsertionEnv": "precise_insert.envs.discrete",
     "SkillEnv": "precise_insert.envs.skill",
+    "load_env_scenario": "precise_insert.envs._core",
 }
 
 __all__ = [
@@ -44,6 +47,7 @@ __all__ = [
     "InsertionEnv",
     "SkillEnv",
     "env_factory",
+    "load_env_scenario",
     "make_env",
     "register_envs",
 ]

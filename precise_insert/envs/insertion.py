@@ -118,6 +118,15 @@ class InsertionEnv(EpisodeLimitSpec, gym.Env):
         """The StationSim (diagram, simulator, handles) behind this env."""
         return self._sim
 
+    @property
+    def p_goal(self) -> np.ndarray:
+        """True goal position P_g of this episode, (3,) m in W (a copy).
+
+        The policy sees ``info["goal_assumed"]`` (P_g plus the goal noise);
+        experiments use the true goal to measure the goal error P_gc − P_g.
+        """
+        return self._base.p_goal.copy()
+
     # ----------------------------------------------------------------- API
     def reset(self, *, seed: int | None = None, options: dict | None = None):
         """Restore the start state, draw a new pose error and assumed goal.

@@ -92,7 +92,7 @@ def blind_success_probability(r: float, sigma: float, k: int, z_margin: float) -
 
 def capture_geometry(overrides: list[str]) -> dict:
     """Capture half-width r and z margin of frame_insert with ``overrides``, m."""
-    from precise_insert.envs._core import load_env_scenario
+    from precise_insert.envs import load_env_scenario
 
     s = load_env_scenario(TASK, list(overrides))
     r = s.hole.clearance + s.hole.chamfer + s.peg.chamfer
@@ -111,7 +111,7 @@ def ic_trial(*, out_dir: Path, seed: int, episodes: int, overrides: list[str]) -
     rows = []
     for j in range(episodes):
         _, info = env.reset(seed=eval_seed(seed, j))
-        error = info["goal_assumed"] - env._base.p_goal  # P_gc − P_g, m, W
+        error = info["goal_assumed"] - env.unwrapped.p_goal  # P_gc − P_g, m, W
         steps, done, step_info = 0, False, {}
         while not done:
             _, _, term, trunc, step_info = env.step(np.zeros(3, np.float32))

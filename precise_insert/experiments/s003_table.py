@@ -24,10 +24,13 @@ from collections.abc import Sequence
 
 import numpy as np
 
-#: Upper radius of each stratum, m (the last one is the square's corner, 10√2 mm).
-STRATA_BOUNDS = (2.5e-3, 5e-3, 10e-3, math.inf)
+from precise_insert.configs.seed_defaults import S003_RADIUS_BINS
+
+#: Upper radius of each stratum, m (the last one is the square's corner, 10√2 mm):
+#: the bounds of Table I's bins (:data:`~precise_insert.configs.seed_defaults.S003_RADIUS_BINS`).
+STRATA_BOUNDS = tuple(bound for _, bound in S003_RADIUS_BINS)
 #: Table I's cumulative bins: (name, number of strata it holds).
-BINS = (("le_2.5mm", 1), ("le_5mm", 2), ("le_10mm", 3), ("total", 4))
+BINS = tuple((name, k + 1) for k, (name, _) in enumerate(S003_RADIUS_BINS))
 
 
 def _check_half_width(half_width: float) -> float:

@@ -199,8 +199,8 @@ def random_trial(*, out_dir: Path, seed: int, max_steps: int, episodes: int, kin
 
 
 def fig2_trial(*, out_dir: Path, seed: int, seeds: list[int], **kwargs) -> dict:
-    """Seed 004 Fig. 2 chain toy (learning.fig2); returns the scalar summaries per condition."""
-    from precise_insert.learning import fig2
+    """Seed 004 Fig. 2 chain toy (:mod:`.s004_fig2`); returns the scalar summaries per condition."""
+    from precise_insert.experiments import s004_fig2 as fig2
 
     result = fig2.measure(seeds=tuple(seeds), **kwargs)
     save_figure(fig2.figure(result), Path(out_dir) / "fig2_chain.png")

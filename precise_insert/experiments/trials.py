@@ -110,9 +110,9 @@ def _write_eval(out_dir: Path, name: str, rows: list[dict]) -> dict:
 
 def _scripted_episodes(env, act: Callable, *, seed: int, episodes: int, radial) -> list[dict]:
     """Run ``act(obs, info) -> action`` on the evaluation seeds ``eval_seed(seed, j)``."""
-    from precise_insert.learning.core import _radial_force_default, eval_seed
+    from precise_insert.learning.core import eval_seed, radial_force_default
 
-    radial = radial or _radial_force_default
+    radial = radial or radial_force_default
     rows = []
     for j in range(episodes):
         s = eval_seed(seed, j)

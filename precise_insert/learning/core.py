@@ -297,7 +297,13 @@ class Counters:
     last_eval: dict = field(default_factory=dict)
 
 
-def _radial_force_default(obs: np.ndarray, info: dict) -> float:
+def radial_force_default(obs: np.ndarray, info: dict) -> float:
+    """Radial contact force |(F_x, F_y)|, N, from ``info["state"]`` (NaN without one).
+
+    The default ``radial_force`` of the trainer and :func:`evaluate_policy`:
+    DiscreteInsertionEnv's state is [F_x, F_y, F_z, M_x, M_y, M_z, P_z] (SI);
+    toy envs carry an int state and give NaN.
+    """
     state = info.get("state")  # DiscreteInsertionEnv: [F_x, F_y, F_z, M_x, M_y, M_z, P_z], SI
     if state is not None and np.ndim(state) == 1 and len(state) >= 2:  # toy envs: an int
         return float(math.hypot(state[0], state[1]))
@@ -340,7 +346,7 @@ class OffPolicyTrainer:
         self.out_dir = Path(out_dir) if out_dir is not None else None
         self.eval_env = eval_env if eval_env is not None else env
         self.callbacks = tuple(callbacks)
-        self.radial_force = radial_force or _radial_force_default
+        self.radial_force = radial_force or radial_force_default
         self.counters = Counters()
         self.total_steps = 0
         self._log = None
@@ -596,7 +602,7 @@ def evaluate_policy(
     if isinstance(episodes, bool) or not isinstance(episodes, int) or episodes < 1:
         raise ValueError(f"episodes must be an integer >= 1, got {episodes!r}")
     cfg = config or LoopConfig()
-    radial = radial_force or _radial_force_default
+    radial = radial_force or radial_force_default
     rows = []
     for j in (progress or iter)(range(episodes)):
         s = eval_seed(seed, j)

@@ -51,7 +51,7 @@ uses them on a real, mildly stochastic robot, as an empirical choice); the
 a-priori bounds hold for any dynamics. Cost (shared 2-core machine, medians):
 ``add_transition`` about 8 µs, a goal reached after 1000 steps one backward
 pass of about 1 ms, ``bounds`` for a batch of 64 about 40 µs
-(:mod:`precise_insert.learning.qgraph_timing`).
+(:mod:`precise_insert.benchmarks.qgraph_timing`).
 """
 
 from __future__ import annotations

@@ -442,7 +442,7 @@ class ReplayBuffer:
             idx = np.where(k < self.num_demos, k, k - self.num_demos + self.demo_capacity)
             weights = np.ones(batch_size, np.float64)
         else:
-            idx, p, total = self.tree._sample(batch_size, self.rng)
+            idx, p, total = self.tree.sample_with_total(batch_size, self.rng)
             weights = (n_items * (p / total)) ** (-beta)
             weights = weights / weights.max()
         return self._gather(idx.astype(np.int64, copy=False), weights, n_step, gamma, seq_len)

@@ -12,6 +12,8 @@ the decaying blend on frame_insert (seed 002), ``ddpg`` / ``qg-ddpg`` →
 Insertion-v0 with the hybrid base on shaft_bearing, sparse −1/0 reward and a
 300-transition memory (seed 004). Any gymnasium id (``Pendulum-v1``,
 ``CartPole-v1``) works for toy runs; NAF's actions are rescaled to [−1, 1].
+The seed papers' scenarios and env settings come from
+:mod:`precise_insert.configs.seed_defaults` (data below every layer).
 On Insertion-v0 the learner's observation has ``info["base_action"]``
 appended (the env adds the base; the learner and replay hold the residual).
 """
@@ -24,6 +26,7 @@ from pathlib import Path
 
 import numpy as np
 
+from precise_insert.configs.seed_defaults import SEED_SCENARIO, seed_env_defaults
 from precise_insert.learning.core import LoopConfig, OffPolicyTrainer, seed_everything
 from precise_insert.learning.replay import PrioritySpec, ReplayBuffer
 
@@ -34,11 +37,6 @@ INSERTION_ID = "precise_insert/Insertion-v0"
 DISCRETE_ID = "precise_insert/DiscreteInsertion-v0"
 _DEFAULT_ENV = {"dqfd": DISCRETE_ID, "naf": INSERTION_ID, "td3": INSERTION_ID,
                 "td3-recurrent": INSERTION_ID, "ddpg": INSERTION_ID, "qg-ddpg": INSERTION_ID}
-_DEFAULT_SCENARIO = {"dqfd": "micro_peg", "naf": "pin_header", "td3": "",
-                     "td3-recurrent": "frame_insert", "ddpg": "shaft_bearing",
-                     "qg-ddpg": "shaft_bearing"}
-_SEED004 = ("ddpg", "qg-ddpg")
-SEED004_FORCE_LIMIT = 100.0  # N, the seed-004 env's force termination (see _make_env)
 
 
 @dataclass
@@ -87,7 +85,7 @@ class RunSpec:
             raise ValueError(f"unknown algorithm {self.algorithm!r}; choose one of {ALGORITHMS}")
         self.env_id = self.env_id or _DEFAULT_ENV[self.algorithm]
         if self.env_id.startswith("precise_insert/"):
-            self.scenario = self.scenario or _DEFAULT_SCENARIO[self.algorithm]
+            self.scenario = self.scenario or SEED_SCENARIO[self.algorithm]
         names = {f.name for f in fields(LoopConfig)}
         unknown = sorted(set(self.loop) - names)
         if unknown:
@@ -199,27 +197,6 @@ def _env_config_class(env_id: str):
     return DiscreteEnvConfig if env_id == DISCRETE_ID else InsertionEnvConfig
 
 
-def _seed_env_defaults(spec: RunSpec) -> dict:
-    """The algorithm's seed-paper env settings (before ``spec.env``)."""
-    from precise_insert.configs.envs import TerminationConfig
-
-    if spec.env_id == DISCRETE_ID:
-        return {}
-    if spec.algorithm == "naf":  # seed 001: GMR base, hierarchical + fuzzy reward
-        return dict(base_policy="gmr", reward="hierarchical")
-    if spec.algorithm in _SEED004:  # seed 004: hybrid base, ±3 N·m, sparse −1/0
-        # the paper has no force termination; at our default 50 N one-step peaks of
-        # ~53 N cut near-insertions of the ±3 N·m random baseline (1 of 4 probed)
-        # failure_reward −1 stated: QG-DDPG's a-priori bounds take every reward in
-        # [−1, 0] (a whole-episode failure cost would fall outside them)
-        return dict(base_policy="hybrid", success_reward=0.0, step_reward=-1.0,
-                    failure_reward=-1.0,
-                    termination=TerminationConfig(force_limit=SEED004_FORCE_LIMIT))
-    if spec.algorithm == "td3-recurrent":  # seed 002: blend, 15 Hz, 100 steps, σ = 15 mm
-        return dict(base_policy="blend")
-    return {}
-
-
 def _nested(cls, name: str, value, base):
     """A dict for a nested config field replaces those fields of ``base`` (the seed
     default, else the field's default config); unknown keys are named."""
@@ -242,7 +219,8 @@ def env_config(spec: RunSpec):
     settings = dict(scenario=spec.scenario, scenario_overrides=list(spec.overrides))
     if spec.max_episode_steps:
         settings["max_episode_steps"] = spec.max_episode_steps
-    settings.update(_seed_env_defaults(spec))
+    if spec.env_id != DISCRETE_ID:
+        settings.update(seed_env_defaults(spec.algorithm))
     if spec.reward:
         settings["reward"] = spec.reward
     settings.update({k: _nested(cls, k, v, settings.get(k)) for k, v in spec.env.items()})

@@ -18,14 +18,8 @@ from collections.abc import Sequence
 import gymnasium as gym
 import numpy as np
 
+from precise_insert.configs.seed_defaults import S003_RADIUS_BINS
 from precise_insert.envs.episode import end_reason
-
-RADIUS_BUCKETS: tuple[tuple[str, float], ...] = (
-    ("le_2.5mm", 2.5e-3),
-    ("le_5mm", 5e-3),
-    ("le_10mm", 10e-3),
-    ("total", math.inf),
-)
 
 
 def success_by_radius(radius: Sequence[float], success: Sequence[bool]) -> dict[str, dict]:
@@ -38,7 +32,8 @@ def success_by_radius(radius: Sequence[float], success: Sequence[bool]) -> dict[
 
     Returns:
         ``{bucket: {"episodes": int, "successes": int, "success_rate": float}}``
-        for the buckets of :data:`RADIUS_BUCKETS`; the rate is NaN for an
+        for the bins of
+        :data:`~precise_insert.configs.seed_defaults.S003_RADIUS_BINS`; the rate is NaN for an
         empty bucket.
 
     Raises:
@@ -53,7 +48,7 @@ def success_by_radius(radius: Sequence[float], success: Sequence[bool]) -> dict[
     if np.any(r < 0):
         raise ValueError(f"radius must be ≥ 0 m, got {r[r < 0]!r}")
     out = {}
-    for name, bound in RADIUS_BUCKETS:
+    for name, bound in S003_RADIUS_BINS:
         inside = np.ones_like(s) if math.isinf(bound) else (r <= bound)  # NaN <= x is False
         n, k = int(inside.sum()), int((inside & s).sum())
         out[name] = {"episodes": n, "successes": k, "success_rate": k / n if n else math.nan}

@@ -17,10 +17,11 @@ from pathlib import Path
 import numpy as np
 
 from precise_insert.atomic import write_text_atomically
+from precise_insert.configs.seed_defaults import S003_RADIUS_BINS
 from precise_insert.learning import sb3_checkpoint as ckpt
 from precise_insert.learning.sb3_config import check_algorithm
 from precise_insert.learning.sb3_env import make_env_from_spec
-from precise_insert.learning.sb3_evaluate import RADIUS_BUCKETS, rollout, summarize
+from precise_insert.learning.sb3_evaluate import rollout, summarize
 
 PROGRESS_BASE = (
     "step",
@@ -50,7 +51,7 @@ EVAL_COLUMNS = (
     "success_rate",
     "mean_skills_used",
     "mean_episode_length",
-    *(f"success_{name}" for name, _ in RADIUS_BUCKETS),
+    *(f"success_{name}" for name, _ in S003_RADIUS_BINS),
 )
 EVAL_EPISODE_COLUMNS = (
     "step",

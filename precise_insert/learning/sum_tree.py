@@ -138,11 +138,18 @@ class SumTree:
         """
         if batch_size < 1:
             raise ValueError(f"batch_size must be >= 1, got {batch_size!r}")
-        idx, p, _ = self._sample(batch_size, rng, stratified)
+        idx, p, _ = self.sample_with_total(batch_size, rng, stratified)
         return idx, p
 
-    def _sample(self, batch_size: int, rng: np.random.Generator, stratified: bool = True):
-        """:meth:`sample` without the batch-size check, also returning the total."""
+    def sample_with_total(
+        self, batch_size: int, rng: np.random.Generator, stratified: bool = True
+    ) -> tuple[np.ndarray, np.ndarray, float]:
+        """:meth:`sample` without the batch-size check (the caller's job), also returning Σ p.
+
+        Returns:
+            (indices (B,) int64, priorities (B,) float64, total priority Σ p),
+            the total as read before the draw (for importance weights).
+        """
         total = self.total
         if not total > 0:
             raise ValueError("cannot sample from a sum tree whose total priority is 0")

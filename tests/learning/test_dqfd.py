@@ -125,7 +125,7 @@ E_THRESHOLD = 3
 
 def _gated_run(out_dir, steps, *, resume=False):
     """DQfD on the toy DiscreteChainEnv, 4 pretraining updates, updates gated by E_threshold."""
-    from precise_insert.learning.toy_envs import DiscreteChainEnv
+    from precise_insert.testing import DiscreteChainEnv
 
     torch.set_num_threads(1)
     seeds = seed_everything(5)

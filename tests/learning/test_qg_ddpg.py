@@ -15,7 +15,7 @@ import torch
 from precise_insert.learning.core import LoopConfig, OffPolicyTrainer, seed_everything
 from precise_insert.learning.qg_ddpg import QGDDPG, QGDDPGConfig, seed004_ddpg_config
 from precise_insert.learning.replay import ReplayBuffer
-from precise_insert.learning.toy_envs import ChainEnv, chain_q_star
+from precise_insert.testing import ChainEnv, chain_q_star
 
 N, GAMMA = 4, 0.9
 

@@ -32,7 +32,7 @@ from precise_insert.learning.recurrent_td3 import (
     pack_window,
 )
 from precise_insert.learning.replay import ReplayBuffer
-from precise_insert.learning.toy_envs import CueGoalEnv
+from precise_insert.testing import CueGoalEnv
 
 TINY = dict(window=4, input_fc=(32,), lstm=16, output_fc=(32,), hidden=(32, 32),
             exploration_noise=0.5, gamma=0.5, policy_delay=1, preactivation_penalty=0.01)

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 from gymnasium.utils.env_checker import check_env
 
-from precise_insert.learning import toy_envs as T
+from precise_insert import testing as T
 
 
 def rollout(env, policy, seed=None, options=None):

@@ -1,4 +1,9 @@
-"""Small gymnasium environments with known answers, shared by the learner tests.
+"""Small gymnasium environments with known answers, for testing learners.
+
+Public (``precise_insert.testing``) so that whoever adds a learner can check
+it on the tasks ours are checked on; seed 004's Fig. 2 experiment
+(:mod:`precise_insert.experiments.s004_fig2`) draws its data from here too.
+Imports gymnasium, numpy and scipy only (no torch, nothing of the package).
 
 * :class:`ChainEnv` — seed 004's Fig. 2 chain: ``n`` states leading to the
   terminal state 0, −1 per transition and 0 for the one into the goal, a

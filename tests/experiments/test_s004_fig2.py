@@ -27,8 +27,8 @@ import pytest
 import torch
 from matplotlib.figure import Figure
 
-from precise_insert.learning.fig2 import CONDITIONS, figure, measure, run_condition
-from precise_insert.learning.toy_envs import chain_q_star
+from precise_insert.experiments.s004_fig2 import CONDITIONS, figure, measure, run_condition
+from precise_insert.testing import chain_q_star
 
 
 @pytest.mark.parametrize("condition", ["chain", "ZA+QG"])

@@ -1,6 +1,6 @@
 """Seed 004 Fig. 2: a DDPG critic on a 100-state chain, without and with zero actions and QG bounds.
 
-The data (:func:`~precise_insert.learning.toy_envs.fig2_transitions`): the
+The data (:func:`~precise_insert.testing.fig2_transitions`): the
 chain transitions k → k − 1 (reward −1, 0 into the terminal state 0), plus a
 zero-action self-loop (reward −1) at every state for "ZA". The replay is
 filled once; the core's DDPG (:func:`~precise_insert.learning.qg_ddpg.seed004_ddpg_config`:
@@ -27,7 +27,7 @@ from precise_insert.learning.qg_ddpg import seed004_ddpg_config
 from precise_insert.learning.qgraph import QGraph
 from precise_insert.learning.replay import ReplayBuffer
 from precise_insert.learning.td3 import TD3
-from precise_insert.learning.toy_envs import chain_q_star, fig2_transitions
+from precise_insert.testing import chain_q_star, fig2_transitions
 
 __all__ = ["CONDITIONS", "ConstantActor", "figure", "measure", "run_condition"]
 

@@ -1,6 +1,6 @@
 """Cost of the Qgraph: incremental updates and bound look-ups next to a DDPG update.
 
-``python -m precise_insert.learning.qgraph_timing`` prints one JSON object;
+``python -m precise_insert.benchmarks.qgraph_timing`` prints one JSON object;
 :func:`measure_qgraph_cost` is what ``bench learners`` can call for its
 "Qgraph bound share" row. The reference update is seed 004's DDPG step
 (actor and critic with two hidden layers of 100, 4-D state, 2-D action, Adam,
