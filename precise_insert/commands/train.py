@@ -98,7 +98,12 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def _key_values(items: list[str], option: str) -> dict:
-    """``KEY=VALUE`` items as a dict; a value is JSON when it parses, else a string."""
+    """``KEY=VALUE`` items as a dict; a value is JSON when it parses, else a string.
+
+    A value that starts as JSON does (``[``, ``{``, ``"``) but does not parse
+    is refused, naming the key and the value (``hidden=[64`` is a typo, not
+    the string "[64").
+    """
     import json
 
     out = {}
@@ -108,7 +113,12 @@ def _key_values(items: list[str], option: str) -> dict:
             raise ValueError(f"{option} must be KEY=VALUE, got {item!r}")
         try:
             out[key] = json.loads(value)
-        except json.JSONDecodeError:
+        except json.JSONDecodeError as err:
+            if value.lstrip().startswith(("[", "{", '"')):
+                raise ValueError(
+                    f"{option} {key!r}: {value!r} is not valid JSON "
+                    f"({err.msg}, column {err.colno})"
+                ) from None
             out[key] = value
     return out
 
@@ -147,8 +157,8 @@ def _spec(args):
         gmr_policy=args.gmr_policy, max_episode_steps=args.max_episode_steps, loop=loop,
         reward=args.reward,
         buffer_size=args.buffer_size,
-        learner=_key_values([*learner_sets, *args.learner_set], "--learner-set"),
-        env=_key_values(env_sets, "--set env."),
+        learner=_key_values([*learner_sets, *args.learner_set], "learner setting"),
+        env=_key_values(env_sets, "env setting"),
     )
 
 
@@ -184,8 +194,12 @@ def _run(args: argparse.Namespace, scenario) -> dict:
     from dataclasses import asdict
 
     from precise_insert.learning.checkpoint import load_checkpoint
-    from precise_insert.learning.runs import build_run, read_spec, write_spec
+    from precise_insert.learning.runs import ALGORITHMS, build_run, read_spec, write_spec
 
+    if args.algo not in (*ALGORITHMS, *SB3_ALGORITHMS):
+        raise ValueError(
+            f"unknown algorithm {args.algo!r}; choose one of {(*ALGORITHMS, *SB3_ALGORITHMS)}"
+        )
     if args.steps < 1:
         raise ValueError(f"--steps must be >= 1, got {args.steps}")
     if args.algo in SB3_ALGORITHMS:

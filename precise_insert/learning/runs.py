@@ -296,12 +296,51 @@ def build_run(spec: RunSpec, *, with_buffer: bool = True) -> Run:
     return Run(spec, env, learner, buffer, loop, seeds, demo_data.radial_force_fn(env))
 
 
-def _config(cls, overrides: dict):
-    names = {f.name for f in fields(cls)}
-    unknown = sorted(set(overrides) - names)
+def _overrides(cls, overrides: dict) -> dict:
+    """``overrides`` of a learner config dataclass, checked: known fields, values of the
+    default's kind (a number for a number, a list for a tuple, a string for a string)."""
+    import dataclasses
+
+    by_name = {f.name: f for f in fields(cls)}
+    unknown = sorted(set(overrides) - set(by_name))
     if unknown:
-        raise ValueError(f"unknown {cls.__name__} settings {unknown}; known: {sorted(names)}")
-    return cls(**{k: tuple(v) if isinstance(v, list) else v for k, v in overrides.items()})
+        raise ValueError(f"unknown {cls.__name__} settings {unknown}; known: {sorted(by_name)}")
+    out = {}
+    for key, value in overrides.items():
+        value = tuple(value) if isinstance(value, list) else value
+        f = by_name[key]
+        default = (f.default if f.default is not dataclasses.MISSING
+                   else f.default_factory() if f.default_factory is not dataclasses.MISSING
+                   else None)
+        if not _same_kind(default, value):
+            raise ValueError(f"learner setting {key!r} must be {_kind(default)} like its "
+                             f"default {default!r}, got {value!r}")
+        out[key] = value
+    return out
+
+
+def _kind(default) -> str:
+    if isinstance(default, bool):
+        return "true or false"
+    if isinstance(default, int | float):
+        return "a number"
+    return "a list" if isinstance(default, tuple) else f"a {type(default).__name__}"
+
+
+def _same_kind(default, value) -> bool:
+    if default is None:
+        return True
+    if isinstance(default, bool):
+        return isinstance(value, bool)
+    if isinstance(default, int | float):
+        return isinstance(value, int | float) and not isinstance(value, bool)
+    if isinstance(default, tuple | str):
+        return isinstance(value, type(default))
+    return True
+
+
+def _config(cls, overrides: dict):
+    return cls(**_overrides(cls, overrides))
 
 
 def _algorithm(spec: RunSpec, obs_dim, space, a_dim, demos, env):
@@ -345,12 +384,8 @@ def _seed_algorithm(spec: RunSpec, obs_dim, low, high):
     # seed 004: train after every cycle of 20 steps, 10 iterations; memory 300 transitions
     loop = dict(batch_size=64, learning_starts=64, train_freq=20, gradient_steps=10)
     if spec.algorithm == "ddpg":
-        names = {f.name for f in fields(TD3Config)}
-        unknown = sorted(set(spec.learner) - names)
-        if unknown:
-            raise ValueError(f"unknown TD3Config settings {unknown}; known: {sorted(names)}")
-        kwargs = {k: tuple(v) if isinstance(v, list) else v for k, v in spec.learner.items()}
-        learner = TD3(obs_dim, low, high, seed004_ddpg_config(**kwargs))
+        config = seed004_ddpg_config(**_overrides(TD3Config, spec.learner))
+        learner = TD3(obs_dim, low, high, config)
         learner.name = "ddpg"
         return loop, learner, 300, None
     learner = QGDDPG(obs_dim, low, high, _config(QGDDPGConfig, spec.learner))
