@@ -24,12 +24,13 @@ from precise_insert.envs.observation import depth_from_observation, forces_from_
 FAST_PIN = ["peg.num_pins=1", "robot.standoff=5e-5", "insertion_depth=3e-4"]
 FAST_PEG = ["robot.standoff=5e-5", "insertion_depth=3e-4"]
 # Measured: the fast pin_header episodes of seeds 3 and 4 take 32 and 33 steps
-# (0.35 mm of travel at ≤ 40 µm per step needs ≥ 9); max radial force ~15 mN.
-# They took 19 before issue 24: the stable stage admittance (D = 1300 N·s/m,
-# K = 2e3 N/m) follows a target at D/K = 0.65 s, so 40 µm steps at 15 Hz
-# outrun it and the stage descends at the speed the damping allows.
+# (0.35 mm of travel at ≤ 40 µm per step needs ≥ 9); max radial force 97 mN.
+# Before issue 24 they took 19 steps at ~15 mN: the stable stage admittance
+# (D = 1300 N·s/m, K = 2e3 N/m) follows a target at D/K = 0.65 s, so 40 µm
+# steps at 15 Hz outrun it, and a lateral correction at speed v now costs
+# D·v of side force (80 N·s/m before).
 STEP_BUDGET = 36
-RADIAL_FORCE_BOUND = 0.05  # N
+RADIAL_FORCE_BOUND = 0.15  # N
 
 
 @pytest.fixture(scope="module")
