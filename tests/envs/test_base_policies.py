@@ -75,12 +75,9 @@ def test_hybrid_residual_is_fed_forward_as_tool_torque():
 
 
 def _pressing_env(source: str) -> InsertionEnv:
-    # The observers are validated at a 1 ms step (issue 4); at the preset's 5 ms
-    # step (issue 14) the EKF's lateral estimate is off by ~1.7 N here (measured;
-    # BENCHMARKS.md, "Speed: per-preset steps"), so this check pins 1 ms.
+    # At the preset's own 5 ms step: since issue 24 the observers run at the plant
+    # step (a 1 ms observer on the 5 ms plant was ~1.7 N off laterally here).
     overrides = [
-        "time_step=0.001",
-        "control_period=0.001",
         f"estimation.wrench_source={source}",
         "estimation.sensor.noise_enabled=false",
         "estimation.sensor.drift_enabled=false",
