@@ -10,11 +10,20 @@
    (Table II's two "proposed method" rows), and with K on the 8 µm and 15 µm
    (diametral) clearance variants; the classic strategy on the same seeds.
 
-Scaled down against the paper: the fast scenario variant (50 µm standoff,
-0.3 mm insertion instead of 3 mm, as in tests/learning/test_seed_tasks.py),
-so absolute step counts are ~10× smaller than the paper's; fewer
-demonstrations, pretraining updates and evaluation trials (factors in each
-row's note). Fig. 6 plots the training episodes' return ("score") over env
+Against the paper (issue 29): the paper's 16 demonstrations, k = 8000
+pretraining updates, N = 10000, B = 64, γ = 0.5, τ = 500, LSTM h = 20 and
+clearances 10 / 8 / 15 µm (diametral); ε from 1.0 to 0.1 over the first 80 %
+of each run (:func:`learner_settings`). Scaled down: the fast scenario variant
+(50 µm standoff, 0.3 mm insertion instead of the 3 mm hole, as in
+tests/learning/test_seed_tasks.py; the insertion ends at that depth, the
+shipped hole being a through hole, not on F_z > 800 mN at a bottom), 500 env
+steps per run (~35 episodes; the paper's E_m = 200), E_threshold 4 (10 % of
+the episodes, as 20 of 200), 3 seeds x 10 evaluation trials (the paper's 50
+trials); the absolute steps per insertion are therefore ~4x below the
+paper's. ``table.json`` adds ``claims`` (computed by
+:mod:`precise_insert.experiments.s000_claims` from the stored episodes) and
+``machine``.
+Fig. 6 plots the training episodes' return ("score") over env
 steps; Fig. 7 the return and the peak radial force per episode with the mean
 and 90 % band over a trailing window of 10 episodes, and the action
 correctness rate (Fig. 7(b)): the running share of the greedy training
@@ -24,6 +33,10 @@ actions that got a positive reward (``actions.csv`` of each DQfD run, see
 
 from __future__ import annotations
 
+import dataclasses
+import os
+import platform
+from dataclasses import dataclass
 from pathlib import Path
 
 from precise_insert.experiments.report import ExperimentReport, Row, save_figure
@@ -39,13 +52,30 @@ PAPER_DEMOS, PAPER_PRETRAIN, PAPER_TRIALS = 16, 8000, 50
 
 BUDGET = {
     True: dict(demos=2, pretrain=50, steps=10, eval_episodes=2, max_steps=30, variants={},
-               e_threshold=0),
-    # E_threshold scaled with the episode budget: the paper's 20 of E_m = 200 episodes;
-    # 400 steps here are a few tens of episodes
-    False: dict(demos=8, pretrain=2000, steps=400, eval_episodes=10, max_steps=40,
-                variants=VARIANTS, e_threshold=2),
+               e_threshold=0, seeds=1),
+    # Issue 29: the paper's 16 demonstrations and k = 8000 pretraining updates; 3 seeds x 10
+    # evaluation trials = 30 trials per method for the Mann-Whitney claims; 500 env steps per
+    # run (~35 episodes of ~14 steps on the fast variant) so that ε reaches 0.1 at step 400
+    # and Fig. 6 has 100 steps at the final ε. E_threshold scaled with the episode budget:
+    # the paper's 20 of E_m = 200 episodes (10 %) -> 4 of our ~35.
+    False: dict(demos=16, pretrain=8000, steps=500, eval_episodes=10, max_steps=40,
+                variants=VARIANTS, e_threshold=4, seeds=3),
 }
 FN = "precise_insert.experiments.trials:"
+
+
+def learner_settings(b: dict) -> dict:
+    """DQfDConfig overrides of the experiment's runs: ε from 1.0 to 0.1 within the run.
+
+    Seed 000 decays ε from 1.0 to 0.1 over its E_m = 200 training episodes; here ε
+    falls over the first :data:`~precise_insert.learning.dqfd.EPSILON_FRACTION` of the
+    run's ``steps`` and stays at 0.1 for the rest (the library default of 2000 steps
+    would leave a 500-step run at ε ≈ 0.8).
+    """
+    from precise_insert.learning.dqfd import epsilon_steps_for
+
+    return {"epsilon_start": 1.0, "epsilon_end": 0.1,
+            "epsilon_steps": epsilon_steps_for(b["steps"])}
 
 
 def _trials(seeds: list[int], b: dict, demos: str) -> list[Trial]:
@@ -53,7 +83,7 @@ def _trials(seeds: list[int], b: dict, demos: str) -> list[Trial]:
     out = []
     for s in seeds:
         dq = dict(common, demos=demos, steps=b["steps"], eval_episodes=b["eval_episodes"],
-                  e_threshold=b["e_threshold"])
+                  e_threshold=b["e_threshold"], learner=learner_settings(b))
         out.append(Trial(f"dqfd_pretrained/seed{s}", FN + "train_dqfd", s,
                          dict(dq, pretrain_updates=b["pretrain"], variants=b["variants"])))
         out.append(Trial(f"dqfd_no_pretraining/seed{s}", FN + "train_dqfd", s,
@@ -70,7 +100,7 @@ def _mean(values: list) -> float | None:
 
 def _rows(results: dict[str, list[dict]], b: dict) -> list[Row]:
     n = b["eval_episodes"]
-    scale = (f"scaled: 0.3 mm insertion (paper 3 mm), {b['demos']} demos (paper "
+    scale = (f"scaled: 0.3 mm insertion (paper 3 mm hole), {b['demos']} demos (paper "
              f"{PAPER_DEMOS}), {b['pretrain']} pretraining updates (paper {PAPER_PRETRAIN}, "
              f"1/{PAPER_PRETRAIN / b['pretrain']:g}), {b['steps']} training steps, {n} "
              f"evaluation trials per seed (paper {PAPER_TRIALS})")
@@ -121,14 +151,14 @@ def _figures(out_dir: Path, seeds: list[int]) -> list[str]:
     from precise_insert.experiments.plots import curves_figure, progress_columns
 
     cols = ("steps", "return", "max_radial_force")
-    runs = {label: progress_columns(out_dir / "runs" / f"dqfd_{name}" / f"seed{s}" /
-                                    "progress.csv", cols)
-            for name, label in (("pretrained", "with pretraining"),
-                                ("no_pretraining", "without pretraining"))
-            for s in seeds[:1]}
+    kinds = (("pretrained", "with pretraining"), ("no_pretraining", "without pretraining"))
+    every = {f"{label}, seed {s}": progress_columns(
+        out_dir / "runs" / f"dqfd_{name}" / f"seed{s}" / "progress.csv", cols)
+        for name, label in kinds for s in seeds}
+    runs = {label: every[f"{label}, seed {seeds[0]}"] for _, label in kinds}
     fig6 = curves_figure([("env steps", "score (episode return)",
-                           {k: (v["steps"], v["return"]) for k, v in runs.items()})],
-                         title=f"s000 Fig. 6: DQfD score over training steps (seed {seeds[0]})")
+                           {k: (v["steps"], v["return"]) for k, v in every.items()})],
+                         title=f"s000 Fig. 6: DQfD score over training steps (seeds {seeds})")
     rates = {}
     for name, label in (("pretrained", "with pretraining"),
                         ("no_pretraining", "without pretraining")):
@@ -148,11 +178,83 @@ def _figures(out_dir: Path, seeds: list[int]) -> list[str]:
             save_figure(fig7, out_dir / "fig7_reward_force.png")]
 
 
+@dataclass
+class S000Report(ExperimentReport):
+    """The report with the computed ``claims`` and the ``machine`` (issue 29) in its JSON."""
+
+    claims: list[dict] = dataclasses.field(default_factory=list)
+    machine: dict = dataclasses.field(default_factory=dict)
+
+    def to_json(self) -> dict:
+        return {**super().to_json(), "claims": list(self.claims), "machine": dict(self.machine)}
+
+
+def machine() -> dict:
+    """CPU model, ``nproc``, torch version and the trials' torch threads (one each)."""
+    import torch
+
+    cpu = platform.processor() or ""
+    try:
+        with open("/proc/cpuinfo") as f:
+            cpu = next((ln.split(":", 1)[1].strip() for ln in f
+                        if ln.startswith("model name")), cpu)
+    except OSError:
+        pass
+    return {"cpu": cpu, "nproc": os.cpu_count(), "torch": torch.__version__,
+            "torch_threads_per_trial": 1, "python": platform.python_version()}
+
+
+def claims(out_dir: Path, seeds: list[int], b: dict) -> list[dict]:
+    """Seed 000's headline claims from the stored episodes (see :mod:`.s000_claims`)."""
+    from precise_insert.experiments.plots import progress_columns
+    from precise_insert.experiments.s000_claims import (
+        episodes_of,
+        pretraining_claim,
+        steps_claim,
+        steps_until_score_positive,
+    )
+
+    runs = Path(out_dir) / "runs"
+
+    def ev(kind: str, name: str) -> list[dict]:
+        return episodes_of([runs / kind / f"seed{s}" / f"eval_{name}.json" for s in seeds])
+
+    m = b["max_steps"]
+    out = [
+        steps_claim("DQfD with K = e^r needs fewer steps per insertion than the classic "
+                    "strategy [17] (10 um clearance)", "28 vs 54 steps (Table II, setting A)",
+                    ev("dqfd_pretrained", "modulated"), ev("classic", "classic_base"),
+                    name_a="DQfD K", name_b="classic", max_steps=m),
+        steps_claim("DQfD with the fixed step (the learned policy, no K) needs fewer steps "
+                    "than the classic strategy [17]", "33 vs 54 steps (Table II, setting A)",
+                    ev("dqfd_pretrained", "fixed_step"), ev("classic", "classic_base"),
+                    name_a="DQfD fixed step", name_b="classic", max_steps=m),
+    ]
+    paper_var = {"clearance_8um": "30 vs 65 steps (Table II, setting B: 8 um, but 100 um / "
+                                  "1.0 deg pose error)",
+                 "clearance_15um": "no Table II figure for 15 um"}
+    for var in b["variants"]:
+        out.append(steps_claim(
+            f"DQfD with K = e^r needs fewer steps than the classic strategy, {var}",
+            paper_var.get(var, ""), ev("dqfd_pretrained", f"modulated_{var}"),
+            ev("classic", f"classic_{var}"), name_a="DQfD K", name_b="classic", max_steps=m))
+    positive = {}
+    for name in ("dqfd_pretrained", "dqfd_no_pretraining"):
+        positive[name] = []
+        for s in seeds:
+            cols = progress_columns(runs / name / f"seed{s}" / "progress.csv",
+                                    ("steps", "return"))
+            positive[name].append(steps_until_score_positive(cols["steps"], cols["return"]))
+    out.append(pretraining_claim(positive["dqfd_pretrained"], positive["dqfd_no_pretraining"],
+                                 budget=b["steps"]))
+    return out
+
+
 def run(*, quick: bool, seeds: int | None, out_dir: Path, backend: str,
         ray_address: str | None) -> ExperimentReport:
     """Run s000 into ``out_dir`` (resumable); see the module docstring."""
     b = BUDGET[bool(quick)]
-    seed_list = list(range(seeds if seeds is not None else 1))
+    seed_list = list(range(seeds if seeds is not None else b["seeds"]))
     out_dir = Path(out_dir)
     demo = run_sweep([Trial("demos", FN + "record_demos", 100,
                             dict(kind="discrete", scenario=TASK, overrides=FAST,
@@ -164,6 +266,7 @@ def run(*, quick: bool, seeds: int | None, out_dir: Path, backend: str,
     by_kind: dict[str, list[dict]] = {}
     for t, r in zip(trials, results, strict=True):
         by_kind.setdefault(t.name.split("/")[0], []).append(r)
-    report = ExperimentReport("s000", bool(quick), seed_list, rows=_rows(by_kind, b))
+    report = S000Report("s000", bool(quick), seed_list, rows=_rows(by_kind, b),
+                        claims=claims(out_dir, seed_list, b), machine=machine())
     report.figures = _figures(out_dir, seed_list)
     return report

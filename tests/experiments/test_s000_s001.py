@@ -23,7 +23,9 @@ def _run_quick(name, out, capsys):
     rc = main(["experiment", name, "--quick", "--out", str(out), "--json"])
     assert rc in (0, None), f"experiment {name} --quick exited {rc}"
     printed = json.loads(capsys.readouterr().out)
-    assert set(printed) == {"experiment", "quick", "wall_time_s", "seeds", "rows", "figures"}
+    base = {"experiment", "quick", "wall_time_s", "seeds", "rows", "figures"}
+    extra = {"claims", "machine"} if name == "s000" else set()  # issue 29: s000 has them
+    assert set(printed) == base | extra, sorted(printed)
     assert printed["experiment"] == name and printed["quick"] is True
     table = json.loads((out / "table.json").read_text())
     assert table["rows"] == printed["rows"], "table.json differs from the printed report"
@@ -52,6 +54,12 @@ def _check_progress(folder):
 def test_s000_quick_writes_table_progress_and_figures(tmp_path, capsys):
     out = tmp_path / "s000"
     printed = _run_quick("s000", out, capsys)
+    table = json.loads((out / "table.json").read_text())
+    assert table["claims"] == printed["claims"] and len(printed["claims"]) == 3
+    for claim in printed["claims"]:
+        assert set(claim) == {"claim", "paper", "ours", "test", "p_value", "holds"}, claim
+        assert claim["holds"] is False, claim  # 2 trials and 1 seed can never hold
+    assert {"cpu", "nproc", "torch"} <= set(printed["machine"])
     for run in ("dqfd_pretrained", "dqfd_no_pretraining"):
         _check_progress(out / "runs" / run / "seed0")
         result = json.loads((out / "runs" / run / "seed0" / "result.json").read_text())
