@@ -44,6 +44,10 @@ from precise_insert.experiments.sweep import Trial, run_sweep
 
 TASK = "micro_peg"
 FAST = ["robot.standoff=5e-5", "insertion_depth=3e-4"]
+# The paper's task: the 4 mm peg through the whole 3 mm hole from micro_peg's 0.2 mm standoff
+# (the classic strategy: 61.5 steps, 2 seeds, 2026-12-22; the paper's 54).
+FAITHFUL = ["insertion_depth=3e-3"]
+PAPER_SCALE = True
 # micro_peg's hole.clearance is radial: 8 and 15 µm diametral are 4 and 7.5 µm radial.
 VARIANTS = {"clearance_8um": ["hole.clearance=4e-6"], "clearance_15um": ["hole.clearance=7.5e-6"]}
 PAPER_STEPS = {"modulated": 28.0, "fixed_step": 33.0, "classic": 54.0}  # Table II, setting A
@@ -52,14 +56,21 @@ PAPER_DEMOS, PAPER_PRETRAIN, PAPER_TRIALS = 16, 8000, 50
 
 BUDGET = {
     True: dict(demos=2, pretrain=50, steps=10, eval_episodes=2, max_steps=30, variants={},
-               e_threshold=0, seeds=1),
+               e_threshold=0, seeds=1, overrides=FAST, depth="0.3 mm insertion (paper 3 mm)"),
     # Issue 29: the paper's 16 demonstrations and k = 8000 pretraining updates; 3 seeds x 10
     # evaluation trials = 30 trials per method for the Mann-Whitney claims; 500 env steps per
     # run (~35 episodes of ~14 steps on the fast variant) so that ε reaches 0.1 at step 400
     # and Fig. 6 has 100 steps at the final ε. E_threshold scaled with the episode budget:
     # the paper's 20 of E_m = 200 episodes (10 %) -> 4 of our ~35.
     False: dict(demos=16, pretrain=8000, steps=500, eval_episodes=10, max_steps=40,
-                variants=VARIANTS, e_threshold=4, seeds=3),
+                variants=VARIANTS, e_threshold=4, seeds=3, overrides=FAST,
+                depth="0.3 mm insertion (paper 3 mm)"),
+    # --paper-scale: the faithful depth, E_m = 200 episodes of ~60 steps, E_threshold 20,
+    # 3 seeds x 17 = 51 trials per method (the paper's 50). Not run: at the 0.67 s per
+    # step measured on this 2-core machine, ~8-9 h.
+    "paper": dict(demos=16, pretrain=8000, steps=12000, eval_episodes=17, max_steps=120,
+                  variants=VARIANTS, e_threshold=20, seeds=3, overrides=FAITHFUL,
+                  depth="3 mm insertion, the paper's"),
 }
 FN = "precise_insert.experiments.trials:"
 
@@ -79,7 +90,7 @@ def learner_settings(b: dict) -> dict:
 
 
 def _trials(seeds: list[int], b: dict, demos: str) -> list[Trial]:
-    common = dict(overrides=FAST, max_steps=b["max_steps"])
+    common = dict(overrides=list(b["overrides"]), max_steps=b["max_steps"])
     out = []
     for s in seeds:
         dq = dict(common, demos=demos, steps=b["steps"], eval_episodes=b["eval_episodes"],
@@ -100,7 +111,7 @@ def _mean(values: list) -> float | None:
 
 def _rows(results: dict[str, list[dict]], b: dict) -> list[Row]:
     n = b["eval_episodes"]
-    scale = (f"scaled: 0.3 mm insertion (paper 3 mm hole), {b['demos']} demos (paper "
+    scale = (f"budget: {b['depth']}, {b['demos']} demos (paper "
              f"{PAPER_DEMOS}), {b['pretrain']} pretraining updates (paper {PAPER_PRETRAIN}, "
              f"1/{PAPER_PRETRAIN / b['pretrain']:g}), {b['steps']} training steps, {n} "
              f"evaluation trials per seed (paper {PAPER_TRIALS})")
@@ -251,13 +262,19 @@ def claims(out_dir: Path, seeds: list[int], b: dict) -> list[dict]:
 
 
 def run(*, quick: bool, seeds: int | None, out_dir: Path, backend: str,
-        ray_address: str | None) -> ExperimentReport:
-    """Run s000 into ``out_dir`` (resumable); see the module docstring."""
-    b = BUDGET[bool(quick)]
+        ray_address: str | None, paper_scale: bool = False) -> ExperimentReport:
+    """Run s000 into ``out_dir`` (resumable); see the module docstring.
+
+    ``paper_scale``: the paper's depth, episodes and trial count (``BUDGET["paper"]``,
+    hours).
+    """
+    if quick and paper_scale:
+        raise ValueError("quick and paper_scale exclude each other")
+    b = BUDGET["paper" if paper_scale else bool(quick)]
     seed_list = list(range(seeds if seeds is not None else b["seeds"]))
     out_dir = Path(out_dir)
     demo = run_sweep([Trial("demos", FN + "record_demos", 100,
-                            dict(kind="discrete", scenario=TASK, overrides=FAST,
+                            dict(kind="discrete", scenario=TASK, overrides=list(b["overrides"]),
                                  episodes=b["demos"], max_steps=b["max_steps"]))],
                      out_dir=out_dir, backend="local", workers=1)[0]
     trials = _trials(seed_list, b, demo["path"])

@@ -16,7 +16,7 @@ from precise_insert.experiments.s000_claims import (
 from precise_insert.learning.dqfd import DQfD, DQfDConfig
 
 
-@pytest.mark.parametrize("quick", [True, False])
+@pytest.mark.parametrize("quick", [True, False, "paper"])
 def test_s000_epsilon_reaches_its_final_value_by_the_runs_last_step(quick):
     b = s000.BUDGET[quick]
     trials = s000._trials([0], b, "demos.npz")
@@ -27,7 +27,7 @@ def test_s000_epsilon_reaches_its_final_value_by_the_runs_last_step(quick):
         eps = DQfD(7, 5, cfg).epsilon
         assert eps(0) == pytest.approx(1.0)
         assert eps(t.params["steps"] - 1) == pytest.approx(0.1)  # seed 000: 1.0 -> 0.1
-    if not quick:  # the full run's ε is at 0.1 for its last fifth (Fig. 6 readable)
+    if quick is not True:  # the full run's ε is at 0.1 for its last fifth (Fig. 6 readable)
         assert eps(int(0.8 * b["steps"])) == pytest.approx(0.1)
         assert eps(int(0.5 * b["steps"])) > 0.3
 
@@ -84,3 +84,15 @@ def test_episodes_of_reads_eval_files_in_order(tmp_path):
             {"summary": {}, "episodes": [{"steps": i, "success": True}]}))
     assert [e["steps"] for e in episodes_of([tmp_path / "e0.json", tmp_path / "e1.json"])] \
         == [0, 1]
+
+
+def test_s000_paper_scale_runs_the_faithful_depth_with_the_papers_budget():
+    b = s000.BUDGET["paper"]
+    trials = s000._trials([0, 1, 2], b, "demos.npz")
+    assert all(t.params["overrides"] == ["insertion_depth=3e-3"] for t in trials)
+    dq = [t.params for t in trials if t.name.startswith("dqfd_pretrained")]
+    assert len(dq) == 3 and dq[0]["pretrain_updates"] == 8000 and dq[0]["e_threshold"] == 20
+    assert 3 * b["eval_episodes"] >= s000.PAPER_TRIALS
+    with pytest.raises(ValueError, match="exclude"):
+        s000.run(quick=True, paper_scale=True, seeds=None, out_dir="x", backend="local",
+                 ray_address=None)
