@@ -39,7 +39,32 @@ from precise_insert.learning.core import (
 from precise_insert.learning.networks import LstmQNetwork, MlpQNetwork
 from precise_insert.learning.replay import Batch
 
-__all__ = ["DQfD", "DQfDConfig"]
+__all__ = ["DQfD", "DQfDConfig", "epsilon_steps_for"]
+
+EPSILON_FRACTION = 0.8
+"""Default share of a run's env steps over which ε decays (the rest at ε_end)."""
+
+
+def epsilon_steps_for(total_steps: int, fraction: float = EPSILON_FRACTION) -> int:
+    """``DQfDConfig.epsilon_steps`` that spans ``fraction`` of a run of ``total_steps``.
+
+    Seed 000 decays ε from 1.0 to 0.1 over its training run; with this value
+    ε reaches ``epsilon_end`` at step ⌊fraction·T⌋ and the last
+    (1 − fraction)·T steps act at ``epsilon_end`` (the learner sees env step
+    0 … T − 1, so ε(T − 1) = ``epsilon_end`` for any fraction ≤ 1).
+
+    Args:
+        total_steps: T, the run's env steps (>= 1).
+        fraction: share of T over which ε decays, in (0, 1].
+
+    Returns:
+        epsilon_steps in [0, T − 1] (0 for T = 1: ε is ``epsilon_end`` throughout).
+    """
+    if isinstance(total_steps, bool) or not isinstance(total_steps, int) or total_steps < 1:
+        raise ValueError(f"total_steps must be an integer >= 1, got {total_steps!r}")
+    if not 0.0 < fraction <= 1.0:
+        raise ValueError(f"fraction must lie in (0, 1], got {fraction!r}")
+    return max(0, min(total_steps - 1, int(fraction * total_steps)))
 
 
 @dataclass(frozen=True)
@@ -56,7 +81,13 @@ class DQfDConfig:
         lr: Adam learning rate.
         adam_eps: Adam ε (seed 000: 1e-6).
         target_period: τ, updates between hard target copies.
-        epsilon_start, epsilon_end, epsilon_steps: ε-greedy schedule over env steps.
+        epsilon_start, epsilon_end: ε-greedy from ``epsilon_start`` to ``epsilon_end``
+            (seed 000: 1.0 → 0.1, "progressively" over its E_m = 200 episodes).
+        epsilon_steps: env steps over which ε falls linearly, then stays at
+            ``epsilon_end``. The default 2000 suits a run of a few thousand
+            steps; it must not exceed the run's budget, or ε never reaches its
+            end (a 400-step run would stop at ε = 0.82 and train on near-random
+            actions). Size it from the run with :func:`epsilon_steps_for`.
         torso: "lstm" or "mlp".
         lstm_hidden: h of the LSTM (seed 000: 20).
         seq_len: history length L fed to the LSTM.

@@ -188,3 +188,26 @@ def test_train_dqfd_defaults_to_seed_000_e_threshold_and_takes_an_override():
                             loop={"learning_starts_episodes": 0}), with_buffer=False)
     assert run.loop.learning_starts_episodes == 0
     run.env.close()
+
+
+@pytest.mark.parametrize("total", [1, 2, 10, 400, 500, 2001])
+@pytest.mark.parametrize("fraction", [0.5, 0.8, 1.0])
+def test_epsilon_steps_for_reaches_the_final_epsilon_by_the_runs_last_step(total, fraction):
+    from precise_insert.learning.dqfd import epsilon_steps_for
+
+    n = epsilon_steps_for(total, fraction)
+    learner = DQfD(3, 5, DQfDConfig(torso="mlp", mlp_hidden=(8,), epsilon_steps=n))
+    if total > 1:
+        assert learner.epsilon(0) == pytest.approx(1.0)
+    assert learner.epsilon(total - 1) == pytest.approx(0.1)  # the learner sees steps 0..T-1
+    assert 0 <= n <= total - 1
+
+
+@pytest.mark.parametrize("bad", [0, -3, 2.5, True])
+def test_epsilon_steps_for_refuses_a_bad_budget(bad):
+    from precise_insert.learning.dqfd import epsilon_steps_for
+
+    with pytest.raises(ValueError, match="total_steps"):
+        epsilon_steps_for(bad)
+    with pytest.raises(ValueError, match="fraction"):
+        epsilon_steps_for(100, 0.0)
