@@ -217,3 +217,12 @@ def test_gmr_benchmark_checks_output_paths_before_running(capsys, tmp_path):
     assert code == 2
     assert "--save-policy" in capsys.readouterr().err
     assert not (tmp_path / "no").exists(), "the benchmark created the missing folder"
+
+
+def test_analyze_arm_target_without_scenario_picks_an_arm_preset_and_says_so(capsys):
+    assert main(["analyze", "impedance", "--json"]) == 0
+    out = json.loads(capsys.readouterr().out)
+    assert out["scenario"] == "shaft_bearing", out["scenario"]
+    assert "no --scenario given" in out["note"] and "frame_insert" in out["note"], out["note"]
+    # An explicit stage scenario is still refused with the reason.
+    _one_line_exit(["analyze", "impedance", "--scenario", "micro_peg"], 2, "does not drive", capsys)

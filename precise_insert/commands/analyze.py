@@ -72,9 +72,44 @@ def _positive(name: str, value) -> float | None:
     return v
 
 
+#: The preset analysed when a target needs the other robot than the default scenario's.
+ARM_DEFAULT, STAGE_DEFAULT = "shaft_bearing", "micro_peg"
+
+
+def _scenario_for_target(args: argparse.Namespace, scenario):
+    """(scenario, note): without --scenario/--scenario-file, an arm target gets ARM_DEFAULT."""
+    from precise_insert.cli import scenario_from_args
+
+    user = getattr(args, "scenario", None) is not None or bool(getattr(args, "scenario_file", None))
+    wants = {"impedance": "arm", "hybrid": "arm", "admittance": "stage"}.get(args.target)
+    if user or wants is None or scenario.robot.kind == wants:
+        return scenario, None
+    name = ARM_DEFAULT if wants == "arm" else STAGE_DEFAULT
+    substitute = scenario_from_args(argparse.Namespace(**{**vars(args), "scenario": name}))
+    return substitute, (
+        f"no --scenario given and {args.target!r} drives an {wants}: analysed {name!r} "
+        f"(the {wants} presets: {', '.join(_presets_of(wants))})"
+    )
+
+
+def _presets_of(kind: str) -> list[str]:
+    from precise_insert.scenarios import make_scenario, preset_names
+
+    return [n for n in preset_names() if make_scenario(n).robot.kind == kind]
+
+
 def run(args: argparse.Namespace, scenario) -> dict:
     """Run the analysis; returns a JSON-ready dict."""
     from precise_insert.controllers import analysis, contact_stiffness
+
+    scenario, note = _scenario_for_target(args, scenario)
+    out = _run(args, scenario, analysis, contact_stiffness)
+    if note:
+        out["note"] = note
+    return out
+
+
+def _run(args: argparse.Namespace, scenario, analysis, contact_stiffness) -> dict:
 
     if args.plots:
         from precise_insert.checks import output_dir
@@ -246,7 +281,7 @@ def _fmt_gains(values: dict) -> str:
 
 
 def format_human(result: dict) -> str:
-    """A few lines for the terminal."""
+    """A few lines for the terminal (the CLI puts a substitution ``note`` first)."""
     t = result["target"]
     if t == "contact":
         return (
@@ -266,12 +301,13 @@ def format_human(result: dict) -> str:
     if t == "design" and result.get("method") == "nlp":
         return _format_nlp(result)
     if t == "design":
-        head = "found" if result["found"] else "NONE found in the bounds; best"
+        head = "found gains" if result["found"] else "NONE found in the bounds; best gains"
         return (
             f"design {result['controller']} on {result['scenario']} over k_env "
-            f"{result['k_env_interval'][0]:.3g}..{result['k_env_interval'][1]:.3g} N/m: {head} "
-            f"{result['gains']} (shipped {result['shipped_gains']}, meets: "
-            f"{result['shipped_meets']})"
+            f"{result['k_env_interval'][0]:.3g}..{result['k_env_interval'][1]:.3g} N/m "
+            f"({result['requirement']}): {head} {_gains_text(result['gains'])}; shipped gains "
+            f"{_gains_text(result['shipped_gains'])} "
+            f"{'meet' if result['shipped_meets'] else 'do not meet'} it"
         )
     rho = result["spectral_radius"]
     verdict = "stable" if result["stable"] else "UNSTABLE"
@@ -302,6 +338,25 @@ def format_human(result: dict) -> str:
             f"everywhere {'yes' if sweep['meets_everywhere'] else 'no'}"
         )
     return "\n".join(lines + [f"plot: {p}" for p in result.get("plots", [])])
+
+
+#: SI units of the searched gains (the z entries of vector gains).
+GAIN_UNITS = {
+    "force_kp": "N/N",
+    "force_ki": "1/s",
+    "force_damping": "N·s/m",
+    "stiffness_z": "N/m",
+    "damping_ratio": "",
+    "mass_z": "kg",
+    "damping_z": "N·s/m",
+}
+
+
+def _gains_text(gains: dict | None) -> str:
+    if not gains:
+        return "—"
+    parts = [f"{k} {v:.4g} {GAIN_UNITS.get(k, '')}".rstrip() for k, v in gains.items()]
+    return "{" + ", ".join(parts) + "}"
 
 
 def _margin(value, unit: str) -> str:
