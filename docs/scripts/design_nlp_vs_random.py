@@ -16,20 +16,10 @@ import argparse
 import json
 import time
 
-from precise_insert.controllers.analysis_design import design_robust
+from precise_insert.controllers.analysis_design import SHIPPED_LOOPS, design_robust
 from precise_insert.controllers.analysis_design_nlp import PERFORMANCE, design_nlp
 from precise_insert.controllers.contact_stiffness import identified_stiffness
 from precise_insert.scenarios import make_scenario
-
-LOOPS = [
-    ("frame_insert", "impedance"),
-    ("peg_skill", "impedance"),
-    ("shaft_bearing", "hybrid"),
-    ("micro_peg", "admittance"),
-    ("pin_header", "admittance"),
-    ("triode", "admittance"),
-    ("round_peg_20um", "admittance"),
-]
 
 
 def _summary(out: dict, target: str, wall: float) -> dict:
@@ -58,7 +48,7 @@ def main() -> None:
     args = p.parse_args()
     only = set(args.only.split(",")) if args.only else None
     results = []
-    for scenario_name, target in LOOPS:
+    for scenario_name, target in SHIPPED_LOOPS:
         if only and scenario_name not in only:
             continue
         s = make_scenario(scenario_name)

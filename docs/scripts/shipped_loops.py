@@ -14,19 +14,9 @@ import json
 import sys
 
 from precise_insert.controllers.analysis import analyze_scenario
-from precise_insert.controllers.analysis_design import stiffness_sweep
+from precise_insert.controllers.analysis_design import SHIPPED_LOOPS, stiffness_sweep
 from precise_insert.controllers.contact_stiffness import identified_stiffness
 from precise_insert.scenarios import make_scenario
-
-SHIPPED = [
-    ("frame_insert", "impedance"),
-    ("peg_skill", "impedance"),
-    ("shaft_bearing", "hybrid"),
-    ("micro_peg", "admittance"),
-    ("pin_header", "admittance"),
-    ("triode", "admittance"),
-    ("round_peg_20um", "admittance"),
-]
 
 
 def old_admittance(gains):
@@ -59,7 +49,7 @@ def row(scenario, target, k, gains=None) -> dict:
 
 def main() -> None:
     out = []
-    for preset, target in SHIPPED:
+    for preset, target in SHIPPED_LOOPS:
         s = make_scenario(preset)
         k = identified_stiffness(s).k_normal
         entry = {

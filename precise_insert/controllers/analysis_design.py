@@ -40,6 +40,18 @@ BOUNDS = {
 }
 _BISECTIONS = 6
 
+#: Every preset's shipped contact loop: (preset, controller) — the arm presets' force-loop
+#: controller (seed 002/003's impedance, seed 004's hybrid) and the stage admittance.
+SHIPPED_LOOPS = (
+    ("frame_insert", "impedance"),
+    ("peg_skill", "impedance"),
+    ("shaft_bearing", "hybrid"),
+    ("micro_peg", "admittance"),
+    ("pin_header", "admittance"),
+    ("triode", "admittance"),
+    ("round_peg_20um", "admittance"),
+)
+
 
 def gains_with(target: str, gains, values: dict):
     """Copy of ``gains`` with the searched values set (z entries for vector gains)."""

@@ -12,23 +12,13 @@ simulated steps (tests/controllers/test_analysis_contact.py).
 import pytest
 
 from precise_insert.controllers.analysis import analyze_scenario
-from precise_insert.controllers.analysis_design import stiffness_sweep
+from precise_insert.controllers.analysis_design import SHIPPED_LOOPS, stiffness_sweep
 from precise_insert.controllers.contact_stiffness import identified_stiffness
 from precise_insert.scenarios import make_scenario
 
-SHIPPED = [
-    ("frame_insert", "impedance"),
-    ("peg_skill", "impedance"),
-    ("shaft_bearing", "hybrid"),
-    ("micro_peg", "admittance"),
-    ("pin_header", "admittance"),
-    ("triode", "admittance"),
-    ("round_peg_20um", "admittance"),
-]
-
 
 @pytest.mark.slow
-@pytest.mark.parametrize(("preset", "target"), SHIPPED)
+@pytest.mark.parametrize(("preset", "target"), SHIPPED_LOOPS)
 def test_shipped_loop_is_stable_with_margins_over_the_stiffness_range(preset, target):
     scenario = make_scenario(preset)
     k = identified_stiffness(scenario).k_normal
