@@ -6,7 +6,7 @@ samples, zero-order hold, one plant step of actuation latency, the preset's
 force path. Each loop must be stable with PM >= 45° and GM >= 6 dB at the
 stiffness identified from the preset's own simulation and stay so over
 [k/10, 10 k]. ``analyze validate`` checks that this model predicts the
-simulated steps (tests/controllers/test_analysis_contact.py).
+simulated steps (tests/controllers/test_validate_cases.py).
 """
 
 import pytest
