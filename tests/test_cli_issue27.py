@@ -72,8 +72,8 @@ def test_experiment_refuses_scenario_options_and_leaves_no_folder(tmp_path, caps
 
 def test_failed_experiment_leaves_no_folder(tmp_path, capsys):
     out = tmp_path / "exp"
-    assert main(["experiment", "s000", "--paper-scale", "--out", str(out)]) == 2
-    assert "not built for s000" in capsys.readouterr().err
+    assert main(["experiment", "s001", "--paper-scale", "--out", str(out)]) == 2
+    assert "not built for s001" in capsys.readouterr().err
     assert not out.exists(), "a failed experiment left an empty --out folder"
 
 
