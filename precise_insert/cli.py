@@ -87,17 +87,7 @@ class HelpFormatter(argparse.RawDescriptionHelpFormatter):
 
     def _get_help_string(self, action: argparse.Action) -> str:
         text = action.help or ""
-        default = action.default
-        if (
-            not action.option_strings
-            or default is argparse.SUPPRESS
-            or default is None
-            or default is False
-            or default == ""
-            or default == []
-            or "(default" in text
-            or "default:" in text
-        ):
+        if not self._shows_default(action) or "(default" in text or "default:" in text:
             return text
         return f"{text} (default: %(default)s)" if text else "(default: %(default)s)"
 

@@ -127,8 +127,9 @@ def _run(args: argparse.Namespace, scenario, analysis, contact_stiffness) -> dic
         source = "given (--k-env)"
     if args.target == "design":
         return _design(args, scenario, k_env, source)
+    model = analysis.scenario_analysis_model(scenario)  # shared by the result and the sweep
     result = analysis.analyze_scenario(
-        scenario, args.target, k_env=k_env, discretization=args.discretization
+        scenario, args.target, k_env=k_env, model=model, discretization=args.discretization
     )
     result.k_env_source = source
     if args.plots:
@@ -140,7 +141,7 @@ def _run(args: argparse.Namespace, scenario, analysis, contact_stiffness) -> dic
     from precise_insert.controllers.analysis_design import stiffness_sweep
 
     out["k_env_range"] = stiffness_sweep(
-        scenario, args.target, k_nominal=k_env, discretization=args.discretization
+        scenario, args.target, k_nominal=k_env, discretization=args.discretization, model=model
     )
     return out
 

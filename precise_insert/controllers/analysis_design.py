@@ -17,6 +17,7 @@ import numpy as np
 
 from precise_insert.controllers.admittance import StageAdmittanceController
 from precise_insert.controllers.analysis import (
+    SCENARIO_DISCRETIZATION,
     _task_force_dirs,
     _timing,
     analyze_loop,
@@ -101,9 +102,9 @@ def _surplus(res) -> float:
 
 
 class _Evaluator:
-    def __init__(self, scenario, target, k_values, discretization):
+    def __init__(self, scenario, target, k_values, discretization, model=None):
         self.s, self.target, self.disc = scenario, target, discretization
-        self.model = scenario_analysis_model(scenario)
+        self.model = model or scenario_analysis_model(scenario)
         self.h, self.timing = (
             scenario.control_period,
             _timing(scenario.control_period, scenario.time_step),
@@ -164,16 +165,19 @@ def stiffness_sweep(
     factor: float = 10.0,
     samples: int = 5,
     gains=None,
-    discretization: str = "sap",
+    discretization: str = SCENARIO_DISCRETIZATION,
+    model=None,
 ) -> dict:
     """The shipped (or given) gains' loop at ``samples`` stiffnesses of [k/factor, k·factor].
+
+    ``model``: a prebuilt :func:`scenario_analysis_model` of ``scenario`` (saves its build).
 
     Returns:
         JSON-ready dict: per-stiffness rows (k_env N/m, stable, PM deg, GM dB),
         ``stable_everywhere`` and ``meets_everywhere`` (PM >= 45°, GM >= 6 dB).
     """
     ks = np.geomspace(k_nominal / factor, k_nominal * factor, samples)
-    ev = _Evaluator(scenario, target, ks, discretization)
+    ev = _Evaluator(scenario, target, ks, discretization, model)
     rows = ev.rows(gains if gains is not None else getattr(scenario.controller, target))
     return {
         "k_env_interval": [float(ks[0]), float(ks[-1])],
@@ -197,7 +201,7 @@ def design_robust(
     samples: int = 5,
     candidates: int = 40,
     seed: int = 0,
-    discretization: str = "sap",
+    discretization: str = SCENARIO_DISCRETIZATION,
     bounds: dict | None = None,
 ) -> dict:
     """Robust gains for ``target`` over [k_nominal/factor, k_nominal·factor]; see the module.

@@ -70,7 +70,7 @@ from dataclasses import dataclass, field
 import casadi as ca
 import numpy as np
 
-from precise_insert.controllers.analysis import _task_force_dirs
+from precise_insert.controllers.analysis import SCENARIO_DISCRETIZATION, _task_force_dirs
 from precise_insert.controllers.analysis_design import (
     BOUNDS,
     _Evaluator,
@@ -82,15 +82,12 @@ from precise_insert.controllers.analysis_linearize import (
     linearize_admittance,
     linearize_arm_controller,
 )
+from precise_insert.controllers.analysis_loop import loop_plant
 from precise_insert.controllers.analysis_result import (
     REQUIRED_GAIN_MARGIN_DB,
     REQUIRED_PHASE_MARGIN_DEG,
 )
-from precise_insert.controllers.analysis_sampled import (
-    DISCRETIZATIONS,
-    measurement_path,
-    sampled_plant,
-)
+from precise_insert.controllers.analysis_sampled import DISCRETIZATIONS, measurement_path
 from precise_insert.controllers.limits import MAX_DAMPING_H_OVER_I, MAX_OMEGA_H
 
 OBJECTIVES = ("distance", "performance")
@@ -357,19 +354,7 @@ def loop_case(
 ) -> LoopCase:
     """Numerical plant, sensor and break of :func:`~.analysis_loop.build_loop` for ``lp``."""
     h = timing.control_period
-    plant = sampled_plant(
-        A=lp.A,
-        B_u=lp.B_u,
-        B_w=lp.B_w,
-        C=lp.C,
-        timing=timing,
-        state_names=lp.state_names,
-        input_name="u",
-        disturbance_name="w",
-        output_names=lp.output_names,
-        discretization=discretization,
-        A_implicit=lp.A_implicit,
-    )
+    plant = loop_plant(lp, timing, discretization)
     nu = lp.B_u.shape[1]
     Ap, Bu, Cp = np.asarray(plant.A), np.asarray(plant.B)[:, :nu], np.asarray(plant.C)
     n2 = lp.A.shape[0]
@@ -746,7 +731,7 @@ def design_nlp(
     samples: int = 5,
     ms: float = 1.3,
     objective: str = "distance",
-    discretization: str = "zoh",
+    discretization: str = SCENARIO_DISCRETIZATION,
     starts: int = 40,
     seed: int = 0,
     grid_points: int = 40,

@@ -134,6 +134,23 @@ def controller_ss(lc: LinearController, dt: float, n_u: int) -> ct.StateSpace:
     )
 
 
+def loop_plant(lp: LinearPlant, timing: Timing, discretization: str) -> ct.StateSpace:
+    """The loop's lifted plant block (inputs ``u``, ``w``; outputs ``lp.output_names``)."""
+    return sampled_plant(
+        A=lp.A,
+        B_u=lp.B_u,
+        B_w=lp.B_w,
+        C=lp.C,
+        timing=timing,
+        state_names=lp.state_names,
+        input_name="u",
+        disturbance_name="w",
+        output_names=lp.output_names,
+        discretization=discretization,
+        A_implicit=lp.A_implicit,
+    )
+
+
 def build_loop(
     lp: LinearPlant,
     lc: LinearController,
@@ -148,19 +165,7 @@ def build_loop(
     if break_point not in BREAK_POINTS:
         raise ValueError(f"break_point must be one of {BREAK_POINTS}, got {break_point!r}")
     h, n_u = timing.control_period, lp.B_u.shape[1]
-    plant = sampled_plant(
-        A=lp.A,
-        B_u=lp.B_u,
-        B_w=lp.B_w,
-        C=lp.C,
-        timing=timing,
-        state_names=lp.state_names,
-        input_name="u",
-        disturbance_name="w",
-        output_names=lp.output_names,
-        discretization=discretization,
-        A_implicit=lp.A_implicit,
-    )
+    plant = loop_plant(lp, timing, discretization)
     ctrl = controller_ss(lc, h, n_u)
     sensor = None
     blocks = [plant, ctrl]

@@ -153,6 +153,15 @@ class _ZAndForce(LeafSystem):
         output.SetFromVector([z, self.GetInputPort("F").Eval(context)[5]])
 
 
+def _linear_models(scenario, target: str, k_env: float) -> dict:
+    """discretization ("zoh", "sap") -> LoopAnalysis of ``target`` at ``k_env`` (one model)."""
+    model = analysis.scenario_analysis_model(scenario)
+    return {
+        d: analysis.analyze_scenario(scenario, target, k_env=k_env, model=model, discretization=d)
+        for d in ("zoh", "sap")
+    }
+
+
 def _predict(
     result_by_disc: dict,
     output: str,
@@ -199,13 +208,7 @@ def impedance_case(scenario, *, step: float = 5e-3, duration: float = 1.5) -> St
 
     t, data = _simulate(diagram, setup, "log", duration, scenario.control_period)
     y = data[0] - data[0, 0]
-    model = analysis.scenario_analysis_model(scenario)
-    res = {
-        d: analysis.analyze_scenario(
-            scenario, "impedance", k_env=0.0, model=model, discretization=d
-        )
-        for d in ("zoh", "sap")
-    }
+    res = _linear_models(scenario, "impedance", 0.0)
     case = StepCase(
         "impedance",
         scenario.name,
@@ -255,13 +258,7 @@ def impedance_contact_case(
     f = log.data()[1, keep]
     y = f - f[0]
     step = float(k_env * K_z / (k_env + K_z) * dz)  # series springs: target → contact force
-    model = analysis.scenario_analysis_model(touching)
-    res = {
-        d: analysis.analyze_scenario(
-            touching, "impedance", k_env=k_env, model=model, discretization=d
-        )
-        for d in ("zoh", "sap")
-    }
+    res = _linear_models(touching, "impedance", k_env)
     case = StepCase(
         "impedance_contact",
         scenario.name,
@@ -384,11 +381,7 @@ def hybrid_case(
     f = log.data()[1, keep]
     step = -(1.0 - preload_fraction) * f_ref  # change of the contact force on E, N
     y = f - f[0]
-    model = analysis.scenario_analysis_model(touching)
-    res = {
-        d: analysis.analyze_scenario(touching, "hybrid", k_env=k_env, model=model, discretization=d)
-        for d in ("zoh", "sap")
-    }
+    res = _linear_models(touching, "hybrid", k_env)
     case = StepCase(
         "hybrid",
         scenario.name,
@@ -437,13 +430,7 @@ def admittance_case(scenario, *, k_env: float, force: float, duration: float = 0
 
     t, data = _simulate(diagram, setup, "log", duration, touching.control_period)
     y = data[1] - data[1, 0]
-    model = analysis.scenario_analysis_model(touching)
-    res = {
-        d: analysis.analyze_scenario(
-            touching, "admittance", k_env=k_env, model=model, discretization=d
-        )
-        for d in ("zoh", "sap")
-    }
+    res = _linear_models(touching, "admittance", k_env)
     target = float(k_env * gains.stiffness[2] / (k_env + gains.stiffness[2]) * dz)
     case = StepCase(
         "admittance",
