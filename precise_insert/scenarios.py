@@ -24,6 +24,7 @@ from precise_insert.checks import positive as _positive
 from precise_insert.configs.controllers import AdmittanceGains, ControllerConfig
 from precise_insert.configs.estimation import EstimationConfig
 from precise_insert.models_sdf.geometry import (
+    CONTACT_APPROXIMATIONS,
     CONTACT_MODELS,
     HOLE_STYLES,
     PEG_SHAPES,
@@ -272,6 +273,11 @@ def _validate_contact(contact: ContactProperties) -> None:
     _non_negative("contact.relaxation_time", contact.relaxation_time)
     if contact.model not in CONTACT_MODELS:
         raise ValueError(f"contact.model must be one of {CONTACT_MODELS}, got {contact.model!r}")
+    if contact.approximation not in CONTACT_APPROXIMATIONS:
+        raise ValueError(
+            f"contact.approximation must be one of {CONTACT_APPROXIMATIONS}, "
+            f"got {contact.approximation!r}"
+        )
 
 
 def _validate_robot(robot: RobotConfig) -> None:
@@ -497,7 +503,18 @@ def _shaft_bearing() -> Scenario:
         # travel 1.05× and 2.4× the CPU RTF; at 3 ms 12 µm, at 5 ms 17 µm.
         contact=ContactProperties(
             mu_static=0.4, mu_dynamic=0.4, peg_resolution_hint=0.6e-3,
-            peg_hydroelastic_modulus=5e9, hydroelastic_margin=2e-6,
+            # Issue 24: under SAP's linear damping the 5 GPa shaft (2 µm margin)
+            # rocks in the bore at the Nyquist rate of the 2 ms step, which no
+            # observer follows (EKF insertion RMS 1.03 N, limit 0.92 N, seed 0).
+            # SAP's Hunt–Crossley variant ("lagged") removes the rocking. With it
+            # the 2 µm margin lets the shaft penetrate 198 % of the clearance, so
+            # there is none and the shaft is stiffer: 10 GPa gives 48 % (5 GPa
+            # 62 %; 20 GPa lifts the hybrid's preloaded press off the face), and
+            # 100 s/m stops a 0.1 m/s touchdown bouncing (5 s/m bounces for 0.5 s;
+            # 50 s/m leaves a 0.09 N limit cycle in the hybrid's press); EKF 0.74 N
+            # against 0.85 N (BENCHMARKS.md, issue 24).
+            peg_hydroelastic_modulus=1e10, hydroelastic_margin=0.0, approximation="lagged",
+            hunt_crossley_dissipation=100.0,
         ),
         robot=RobotConfig(kind="arm", hole_position=[0.5, 0.0, 0.1], standoff=2e-3),
         pose_error=PoseErrorConfig(

@@ -213,7 +213,7 @@ def make_insertion_station(
 def _plant_config(scenario: Scenario) -> MultibodyPlantConfig:
     return MultibodyPlantConfig(
         time_step=scenario.time_step,
-        discrete_contact_approximation="sap",
+        discrete_contact_approximation=scenario.contact.approximation,
         contact_model="hydroelastic_with_fallback",
         contact_surface_representation="polygon",
     )

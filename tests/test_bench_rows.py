@@ -23,7 +23,8 @@ def test_shaft_bearings_before_is_its_soft_shaft_without_margin():
     old = Scenario().contact  # shaft_bearing used the contact defaults before issue 14
     assert before.contact.peg_hydroelastic_modulus == old.peg_hydroelastic_modulus == 5e8
     assert before.contact.hydroelastic_margin == old.hydroelastic_margin == 0.0
-    assert make_scenario("shaft_bearing").contact.peg_hydroelastic_modulus == 5e9, "after"
+    assert before.contact.approximation == old.approximation == "sap"
+    assert make_scenario("shaft_bearing").contact.peg_hydroelastic_modulus == 1e10, "after"
 
 
 def test_rows_carry_the_plant_step_and_the_peer_ratio():

@@ -76,6 +76,7 @@ def test_missing_file_names_it(tmp_path):
         ("peg.pitch=0.5e-3", "peg.pitch"),
         ("time_step=3e-4", "time_step"),
         ("contact.mu_dynamic=0.9", "contact.mu_dynamic"),
+        ("contact.approximation=tamsi", "contact.approximation"),
         ("robot.kind=tank", "robot.kind"),
         ("pose_error.distribution=cauchy", "pose_error.distribution"),
         ("hole.depth=nan", "hole.depth"),

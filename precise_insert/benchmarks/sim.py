@@ -50,13 +50,18 @@ BASELINE_OVERRIDES = [
 ]
 #: What single presets changed beyond :data:`BASELINE_OVERRIDES` under issue 14.
 BASELINE_PRESET_OVERRIDES: dict[str, list[str]] = {
-    "shaft_bearing": ["contact.peg_hydroelastic_modulus=5e8", "contact.hydroelastic_margin=0"],
+    "shaft_bearing": [
+        "contact.peg_hydroelastic_modulus=5e8",
+        "contact.hydroelastic_margin=0",
+        "contact.approximation=sap",
+    ],
 }
 
 
 def baseline_overrides(preset: str) -> list[str]:
     """The ``--set`` list that restores ``preset``'s earlier shipped defaults
-    (before the per-preset steps and implicit stage gains of issue 14)."""
+    (before the per-preset steps and implicit stage gains of issue 14, and
+    shaft_bearing's Hunt–Crossley contact of issue 24)."""
     return [*BASELINE_OVERRIDES, *BASELINE_PRESET_OVERRIDES.get(preset, [])]
 
 #: Sweeps around the ``round_peg_20um`` preset (peg hint 0.5 mm, modulus 5e9 Pa,

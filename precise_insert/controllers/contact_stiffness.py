@@ -80,7 +80,7 @@ def operating_force(scenario) -> float:
 
 
 # fields added after identifications were stored: left out of the key while at these values
-_OPT_IN_DEFAULTS = {("hole", "top_face_rings"): False}
+_OPT_IN_DEFAULTS = {("hole", "top_face_rings"): False, ("contact", "approximation"): "sap"}
 
 
 def scenario_key(scenario) -> str:

@@ -10,6 +10,8 @@ from dataclasses import dataclass
 
 PEG_SHAPES = ("round", "square")
 CONTACT_MODELS = ("primitive", "convex", "point")
+# Drake MultibodyPlantConfig.discrete_contact_approximation values we support.
+CONTACT_APPROXIMATIONS = ("sap", "lagged", "similar")
 HOLE_STYLES = ("plate", "pcb", "bearing", "frame")
 
 
@@ -96,6 +98,11 @@ class ContactProperties:
             softer tip) or "point" (rigid exact primitives with point contact
             against convex wall pieces, ~6× faster, for speed studies only:
             flat-on-flat contact sinks). See BENCHMARKS.md.
+        approximation: Drake's discrete contact approximation, one of
+            ``CONTACT_APPROXIMATIONS``. "sap" damps contact with the linear
+            Kelvin–Voigt model (``relaxation_time``; ``hunt_crossley_dissipation``
+            is ignored); "lagged" and "similar" are SAP's Hunt–Crossley variants
+            (``hunt_crossley_dissipation`` damps, ``relaxation_time`` is ignored).
     """
 
     peg_hydroelastic_modulus: float = 5e8
@@ -106,3 +113,4 @@ class ContactProperties:
     hydroelastic_margin: float = 0.0
     relaxation_time: float = 0.0
     model: str = "primitive"
+    approximation: str = "sap"

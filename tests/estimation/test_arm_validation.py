@@ -78,18 +78,6 @@ def _assert_issue_4_criterion(rows, seed):
     assert bias <= 0.02 * abs(FORCE_STEP), f"seed {seed}: constant-contact bias {bias} N"
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason=(
-        "issue 24, open: at shaft_bearing's shipped 2 ms step the 5 GPa shaft rocks in the bore "
-        "at the Nyquist rate (lateral contact force flipping between about +2.5 and -7.6 N every "
-        "step, 3.90-3.95 s of seed 0) and touches down with 12-14 N in two samples; no observer "
-        "slower than the step follows that, so seed 0's insertion RMS is 1.03 N against the 5 % "
-        "limit of 0.92 N (seeds 3, 4 miss too; 1, 2 meet). A 1 ms plant step meets it only "
-        "narrowly (0.94 vs 0.92 N) at half the speed; a SAP relaxation time removes the "
-        "rattle but lets the shaft penetrate 144-179 % of the clearance (BENCHMARKS.md)."
-    ),
-)
 def test_insertion_rms_within_five_percent_of_peak(run):
     _, rows = run
     _assert_issue_4_criterion(rows, 0)

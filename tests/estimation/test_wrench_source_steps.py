@@ -4,8 +4,10 @@ The envs wire :func:`add_wrench_source` with the controller's commanded torque
 and the station's measured state (no friction, no measurement noise). Here the
 same builder runs on the validation rig's first phases (free motion, a press
 onto the bearing's top face, the −15 N step) at every plant step an arm preset
-ships, and its estimate is compared with ``F_E_W_true`` from the contact
-results. Issue 24: at a 5 ms step the 1 ms observer was ~1.7 N off laterally.
+ships, with that preset's contact properties, and its estimate is compared
+with ``F_E_W_true`` from the contact results. Issue 24: at a 5 ms step the 1 ms
+observer was ~1.7 N off laterally. (shaft_bearing's own stiff Hunt–Crossley
+shaft is not run at 5 ms: no preset ships that pair, and it chatters there.)
 """
 
 import numpy as np
@@ -21,22 +23,28 @@ from precise_insert.scenarios import make_scenario, preset_names
 
 pytestmark = pytest.mark.slow
 
-ARM_STEPS = sorted(
-    {
-        (s.time_step, s.control_period)
-        for s in (make_scenario(name) for name in preset_names())
-        if s.robot.kind == "arm"
-    }
-)
+def _arm_steps() -> list[tuple[float, float, str]]:
+    """(plant step, control period, the first arm preset shipping them), one per pair."""
+    cases: dict = {}
+    for name in preset_names():
+        s = make_scenario(name)
+        if s.robot.kind == "arm":
+            cases.setdefault((s.time_step, s.control_period), name)
+    return sorted((h, c, name) for (h, c), name in cases.items())
+
+
+ARM_STEPS = _arm_steps()
 AXES = ("f_x", "f_y", "f_z")
 
 
-def _press(time_step: float, control_period: float):
-    """(t, true F_E_W, estimated F_E_W) of the rig's free motion and press, shaft_bearing."""
+def _press(time_step: float, control_period: float, preset: str):
+    """(t, true F_E_W, estimated F_E_W) of the rig's free motion and press on
+    shaft_bearing's parts with ``preset``'s contact properties."""
     from precise_insert.station import add_insertion_station
 
     scenario = make_scenario("shaft_bearing")
     scenario.time_step, scenario.control_period = time_step, control_period
+    scenario.contact = make_scenario(preset).contact
     scenario.estimation.wrench_source = "estimated"
     scenario.validate()
     builder = DiagramBuilder()
@@ -69,12 +77,17 @@ def _press(time_step: float, control_period: float):
 
 
 @pytest.mark.parametrize(
-    ("time_step", "control_period"), ARM_STEPS, ids=[f"{1e3 * h:g}ms" for h, _ in ARM_STEPS]
+    ("time_step", "control_period", "preset"),
+    ARM_STEPS,
+    ids=[f"{1e3 * h:g}ms" for h, _, _ in ARM_STEPS],
 )
-def test_estimated_wrench_source_matches_the_true_wrench(time_step, control_period):
-    t, truth, estimate = _press(time_step, control_period)
+def test_estimated_wrench_source_matches_the_true_wrench(time_step, control_period, preset):
+    t, truth, estimate = _press(time_step, control_period, preset)
     assert np.all(np.isfinite(estimate)), f"non-finite estimate at a {time_step} s step"
-    where = f"at a {1e3 * time_step:g} ms plant step ({1e3 * control_period:g} ms control)"
+    where = (
+        f"at a {1e3 * time_step:g} ms plant step ({1e3 * control_period:g} ms control, "
+        f"{preset}'s contact)"
+    )
     free = (t >= PHASES["free_motion"][0]) & (t < PHASES["free_motion"][1])
     press = (t >= PHASES["constant_contact"][0] + 0.2) & (t < PHASES["constant_contact"][1])
     # The part pushes down with 15 N: the top face pushes it up (+z_W) with as much.
