@@ -1,12 +1,15 @@
 """``precise-insert evaluate DIR --episodes N``: the trained policy on fixed evaluation seeds.
 
-Loads DIR's ``final/`` weights (else its newest checkpoint), rebuilds the env
-of DIR's ``run.json`` (or of the ``trial.json`` of an experiment's residual
-trial, ``experiments.trials.train_residual``) and runs the deterministic policy on the seeds of the
-run's evaluations: success rate, mean steps, max radial force (N) and one row per
-episode, in one format for every learner (the SB3 ones add the success rate
-by hole radius). A tqdm bar on stderr counts the episodes (off with
-``--json`` or ``--quiet``); a missing value prints as ``—``.
+Reads any run folder (``run.json``, ``progress.csv``, ``checkpoints/``,
+``final/``) the same way, :func:`precise_insert.learning.runs.load_trained`:
+the learner's ``final/`` weights (else its newest checkpoint; the SB3 learners:
+their newest checkpoint), the env of ``run.json``, and the run's own
+evaluation seeds; then the one rollout
+(:func:`precise_insert.learning.rollout.evaluate`) of the deterministic
+policy: success rate, mean steps, max radial force (N) and one row per
+episode, in one format for every learner (episodes on Skill-v0 add the
+success rate by hole radius, seed 003's Table I). A tqdm bar on stderr counts
+the episodes (off with ``--json`` or ``--quiet``); a missing value prints as ``—``.
 """
 
 import argparse
@@ -27,45 +30,29 @@ def _progress(args):
 
 def run(args: argparse.Namespace, scenario) -> dict:
     """Evaluate and return the summary with the per-episode table."""
-    from precise_insert.learning.checkpoint import latest_checkpoint, load_learner
-    from precise_insert.learning.core import evaluate_policy
-    from precise_insert.learning.runs import build_run, read_spec
+    import math
+
+    from precise_insert.learning.rollout import evaluate
+    from precise_insert.learning.runs import load_trained
 
     if args.episodes < 1:
         raise ValueError(f"--episodes must be >= 1, got {args.episodes}")
-    out = Path(args.dir)
-    if not (out / "run.json").exists():
-        from precise_insert.experiments.trials import evaluate_residual_folder, is_residual_folder
+    trained = load_trained(Path(args.dir))
+    try:
+        result = evaluate(trained.env, trained.policy, seeds=trained.seeds(args.episodes),
+                          radial_force=trained.radial_force, progress=_progress(args))
+    finally:
+        trained.env.close()
+    rows = result["episodes"]
+    if all("hole_radius_m" in r for r in rows):  # Skill-v0: seed 003's Table I
+        from precise_insert.learning.sb3_evaluate import success_by_radius
 
-        if is_residual_folder(out):  # an experiment's residual trial (s001): trial.json
-            return evaluate_residual_folder(out, episodes=args.episodes)
-    if _algorithm_of(out).startswith("sb3-"):
-        from precise_insert.learning.sb3_runner import evaluate_run
-
-        result = evaluate_run(out, args.episodes, seed=args.seed or 0, progress=_progress(args))
-        return {"algorithm": _algorithm_of(out), **result}
-    spec = read_spec(out)
-    folder = out / "final" if (out / "final").is_dir() else latest_checkpoint(out)
-    if folder is None:
-        raise ValueError(f"{str(out)!r} holds no weights (no final/ and no checkpoint)")
-    built = build_run(spec, with_buffer=False)
-    state = load_learner(built.learner, folder)
-    obs_shape = tuple(state["obs_shape"])
-    result = evaluate_policy(built.env, built.learner, episodes=args.episodes, seed=spec.seed,
-                             config=built.loop, radial_force=built.radial_force,
-                             progress=_progress(args))
-    result.update(algorithm=spec.algorithm, env_id=spec.env_id, scenario=spec.scenario,
-                  weights=str(folder), obs_shape=list(obs_shape))
+        ok = [r["steps"] for r in rows if r["success"]]
+        result["success_by_radius"] = success_by_radius(
+            [r["hole_radius_m"] for r in rows], [r["success"] for r in rows])
+        result["mean_skills_used"] = sum(ok) / len(ok) if ok else math.nan
+    result.update(trained.info)
     return result
-
-
-def _algorithm_of(out: Path) -> str:
-    import json
-
-    path = out / "run.json"
-    if not path.exists():
-        raise ValueError(f"{str(out)!r} holds no training run (no run.json)")
-    return str(json.loads(path.read_text()).get("algorithm", ""))
 
 
 def _num(value, fmt: str = ".4g", width: int = 0) -> str:
@@ -79,26 +66,13 @@ def _num(value, fmt: str = ".4g", width: int = 0) -> str:
 
 def format_human(result: dict) -> str:
     """Summary line and the per-episode table (the same columns for every learner)."""
-    sb3 = result["algorithm"].startswith("sb3-")
-    if sb3:
-        where = "precise_insert/Skill-v0"
-        episodes = [
-            {"seed": r["seed"], "return": r["episode_return"], "steps": r["episode_length"],
-             "success": r["success"], "max_radial_force": r.get("max_radial_force_N"),
-             "end_reason": r.get("end_reason", "")}
-            for r in result.get("table", [])
-        ]
-        steps = result.get("mean_episode_length")
-        forces = [e["max_radial_force"] for e in episodes if e["max_radial_force"] is not None]
-        f_max = max(forces) if forces else None
-    else:
-        where = result["env_id"] + (f" {result['scenario']}" if result.get("scenario") else "")
-        episodes, steps, f_max = result["episodes"], result["mean_steps"], result[
-            "max_radial_force"]
+    where = result["env_id"] + (f" {result['scenario']}" if result.get("scenario") else "")
+    f_max = result["max_radial_force"]
     head = (f"{result['algorithm']} on {where}: success rate {result['success_rate']:.2f}, "
-            f"mean steps {_num(steps, '.1f')}, mean return {_num(result['mean_return'])}, "
+            f"mean steps {_num(result['mean_steps'], '.1f')}, "
+            f"mean return {_num(result['mean_return'])}, "
             f"max radial force {_num(f_max)}{'' if _num(f_max) == '—' else ' N'}")
-    if sb3:
+    if "success_by_radius" in result:
         radius = ", ".join(f"{k} {v['success_rate']:.2f}"
                            for k, v in result["success_by_radius"].items())
         skills = _num(result["mean_skills_used"], ".2f")
@@ -106,7 +80,7 @@ def format_human(result: dict) -> str:
                  f"; success rate by hole radius: {radius}")
     columns = f"{'seed':>12} {'return':>10} {'steps':>6} {'success':>8} {'F_r max/N':>10}  end"
     lines = [head, columns]
-    for r in episodes:
+    for r in result["episodes"]:
         lines.append(
             f"{r['seed']:>12} {_num(r['return'], '.4g', 10)} {r['steps']:>6} "
             f"{str(r['success']):>8} {_num(r['max_radial_force'], '.4g', 10)}  {r['end_reason']}"

@@ -42,22 +42,20 @@ import shutil
 import sys
 from pathlib import Path
 
-from precise_insert.learning.sb3_config import ALGORITHMS as SB3_ALGORITHMS
-
 DQFD_PRETRAIN_UPDATES = 8000  # seed 000's pretraining length; the CLI caps it at --steps
 SB3_PPO_N_STEPS = 2048  # PpoConfig.n_steps (stable-baselines3's default rollout)
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     """Options of ``train``."""
-    from precise_insert.learning.runs import ALGORITHMS
+    from precise_insert.learning.registry import names
 
     for action in parser._actions:  # --set here also carries learner. and env. settings
         if action.dest == "overrides":
             action.help = ("learner.KEY=VALUE (algorithm setting, JSON value, e.g. "
                            "learner.hidden=[64,64]), env.KEY=VALUE (env config field) or "
                            "a scenario field (repeatable)")
-    parser.add_argument("algo", metavar="ALGO", help=" | ".join((*ALGORITHMS, *SB3_ALGORITHMS)))
+    parser.add_argument("algo", metavar="ALGO", help=" | ".join(names()))
     parser.add_argument("--steps", type=int, required=True,
                         help="env steps in all (the budget: see --pretrain-updates)")
     parser.add_argument("--out", required=True, metavar="DIR", help="run folder (new)")
@@ -193,16 +191,14 @@ def run(args: argparse.Namespace, scenario) -> dict:
 def _run(args: argparse.Namespace, scenario) -> dict:
     from dataclasses import asdict
 
+    from precise_insert.learning import registry
     from precise_insert.learning.checkpoint import load_checkpoint
-    from precise_insert.learning.runs import ALGORITHMS, build_run, read_spec, write_spec
+    from precise_insert.learning.runs import build_run, read_spec, write_spec
 
-    if args.algo not in (*ALGORITHMS, *SB3_ALGORITHMS):
-        raise ValueError(
-            f"unknown algorithm {args.algo!r}; choose one of {(*ALGORITHMS, *SB3_ALGORITHMS)}"
-        )
+    entry = registry.algorithm(args.algo)  # names every algorithm when unknown
     if args.steps < 1:
         raise ValueError(f"--steps must be >= 1, got {args.steps}")
-    if args.algo in SB3_ALGORITHMS:
+    if entry.family == "sb3":
         return _run_sb3(args)
     out = Path(args.out)
     spec = _spec(args)  # validates ALGO first
@@ -336,7 +332,7 @@ def format_human(result: dict) -> str:
     where = result["env_id"] + (f" {result['scenario']}" if result.get("scenario") else "")
     episodes = result["episodes"]
     counts = (f"{_count(result['steps'], 'step')}, {_count(episodes, 'episode')}")
-    if result["algorithm"] in SB3_ALGORITHMS:
+    if result.get("updates") is None:  # stable-baselines3 counts no updates for us
         return (f"{result['algorithm']} on {where} (seed {result['seed']}): "
                 f"{counts} -> {result['out']}")
     head = (f"{result['algorithm']} on {where} (seed {result['seed']}): "

@@ -41,7 +41,6 @@ from pathlib import Path
 
 import numpy as np
 
-from precise_insert.envs.episode import end_reason
 from precise_insert.experiments.random_residuals import RandomResidual
 from precise_insert.experiments.report import ExperimentReport, Row, end_reason_counts, save_figure
 from precise_insert.experiments.sweep import Trial, run_sweep
@@ -110,16 +109,17 @@ def learner_trial(*, out_dir: Path, seed: int, algorithm: str, critic_lr: float,
                   loop: dict | None = None) -> dict:
     """Train DDPG or QG-DDPG with one grid setting, testing every ``eval_every`` steps.
 
-    Training runs in chunks of ``eval_every`` steps (a chunk's end cuts the
-    running episode); after each, ``test_episodes`` deterministic episodes on
-    the fixed evaluation seeds give one point of the test-time curve.
+    One training run (the core's loop): its evaluation (``LoopConfig.eval_every``,
+    at the first episode end after every ``eval_every`` steps) runs
+    ``test_episodes`` deterministic episodes on the fixed evaluation seeds, and a
+    callback records each as one point of the test-time curve; the policy at
+    the end of training is tested too when the last evaluation came earlier.
 
     Args:
         reward: ``RunSpec.reward`` ("" = the seed-004 sparse −1/0, "pose" = dense).
         loop: further LoopConfig overrides (the quick run's small batches).
     """
     from precise_insert.atomic import write_text_atomically
-    from precise_insert.learning.progress import read_progress
     from precise_insert.learning.runs import RunSpec, build_run, write_spec
 
     if not 1 <= eval_every <= steps:
@@ -127,22 +127,29 @@ def learner_trial(*, out_dir: Path, seed: int, algorithm: str, critic_lr: float,
     spec = RunSpec(algorithm=algorithm, seed=seed, max_episode_steps=max_steps,
                    buffer_size=buffer_size, reward=reward,
                    learner={"critic_lr": critic_lr, "actor_lr": critic_lr / 10},
-                   loop={**(loop or {}), "gradient_steps": gradient_steps})
+                   loop={**(loop or {}), "gradient_steps": gradient_steps,
+                         "eval_every": eval_every, "eval_episodes": test_episodes})
     write_spec(spec, out_dir)
     run = build_run(spec)
-    trainer = run.trainer(out_dir, overwrite=True)  # a cut trial starts over
     curve, evaluated = [], []
-    for done in range(eval_every, steps + 1, eval_every):
-        rows = len(read_progress(Path(out_dir) / "progress.csv")) if curve else None
-        trainer.learn(done, resumed_rows=rows)
-        result = trainer.evaluate(test_episodes)
-        curve.append({"steps": done, "episodes": trainer.counters.episodes,
+
+    def record(trainer, event: str, result: dict) -> None:
+        if event != "evaluation":
+            return
+        curve.append({"steps": trainer.counters.steps, "episodes": trainer.counters.episodes,
                       "test_time": test_time(result["episodes"], max_steps),
                       "test_time_sem": test_time_sem(result["episodes"], max_steps)})
-        evaluated += result["episodes"]
+        evaluated.extend(result["episodes"])
+        record.last = result
+
+    record.last = None
+    trainer = run.trainer(out_dir, overwrite=True, callbacks=[record])  # a cut trial starts over
+    trainer.learn(steps)
+    if not curve or curve[-1]["steps"] != trainer.counters.steps:
+        record(trainer, "evaluation", trainer.evaluate(test_episodes))
     run.env.close()
     write_text_atomically(Path(out_dir) / "test_curve.json", json.dumps(curve, indent=1))
-    return {"test_time": curve[-1]["test_time"], "success_rate": result["success_rate"],
+    return {"test_time": curve[-1]["test_time"], "success_rate": record.last["success_rate"],
             "curve": curve, "end_reasons": end_reason_counts(evaluated),
             "train_times": train_times(Path(out_dir) / "progress.csv", max_steps)}
 
@@ -166,10 +173,12 @@ def random_trial(*, out_dir: Path, seed: int, max_steps: int, episodes: int, kin
 
     The torques of episode j come from :meth:`RandomResidual.episode` with a
     generator seeded by (``seed``, j) on the evaluation seeds of the learners'
-    tests; ``episodes.json`` keeps each episode's steps, end and peak contact force.
+    tests (the one rollout, :func:`precise_insert.learning.rollout.evaluate`);
+    ``episodes.json`` keeps each episode's row (steps, end, peak contact force).
     """
     from precise_insert.atomic import write_text_atomically
-    from precise_insert.learning.core import eval_seed
+    from precise_insert.learning.core import eval_seeds
+    from precise_insert.learning.rollout import SequencePolicy, evaluate
     from precise_insert.learning.runs import RunSpec, build_run
 
     process = RandomResidual(kind, sigma)
@@ -177,20 +186,11 @@ def random_trial(*, out_dir: Path, seed: int, max_steps: int, episodes: int, kin
                     with_buffer=False)
     env = run.env
     scale = process.limit / np.asarray(env.action_space.high, dtype=float)  # N·m per unit
-    rows = []
-    for j in range(episodes):
-        env.reset(seed=eval_seed(seed, j))
-        torques = process.episode(max_steps, env.action_space.shape[0],
-                                  np.random.default_rng([seed, j]))
-        steps, done, info, f_max = 0, False, {}, 0.0
-        while not done:
-            action = (torques[steps] / scale).astype(np.float32)
-            _, _, term, trunc, info = env.step(action)
-            steps, done = steps + 1, term or trunc
-            f_max = max(f_max, float(info.get("contact_force", 0.0)))
-        reason = end_reason(info)
-        rows.append({"steps": steps, "success": bool(info.get("is_success", False)),
-                     "end_reason": reason, "max_contact_force_N": f_max})
+    n = env.action_space.shape[0]
+    policy = SequencePolicy(lambda j: (process.episode(
+        max_steps, n, np.random.default_rng([seed, j])) / scale).astype(np.float32))
+    rows = evaluate(env, policy, seeds=eval_seeds(seed, episodes),
+                    radial_force=run.radial_force)["episodes"]
     env.close()
     write_text_atomically(Path(out_dir) / "episodes.json", json.dumps(rows, indent=1))
     return {"test_time": test_time(rows, max_steps), "label": process.label,
@@ -374,9 +374,10 @@ def _fig5(results, cfg, n_seeds):
             line = ax.plot(np.arange(1, n + 1), np.mean([t[:n] for t in train], axis=0),
                            style, marker=".", label=f"{label} {which} ({lr:.0e}, {it}): "
                            "training")[0]
-            x = [p["episodes"] + 0.5 for p in runs[0]["curve"]]  # a test follows its episodes
-            y = np.mean([[p["test_time"] for p in r["curve"]] for r in runs], axis=0)
-            sem = np.mean([[p.get("test_time_sem", 0.0) for p in r["curve"]] for r in runs],
+            n = min(len(r["curve"]) for r in runs)  # tests fall at episode ends: counts differ
+            x = [p["episodes"] + 0.5 for p in runs[0]["curve"][:n]]  # a test follows its episodes
+            y = np.mean([[p["test_time"] for p in r["curve"][:n]] for r in runs], axis=0)
+            sem = np.mean([[p.get("test_time_sem", 0.0) for p in r["curve"][:n]] for r in runs],
                           axis=0)
             ax.errorbar(x, y, yerr=sem, fmt="o", color=line.get_color(), capsize=3,
                         label=f"{label} {which}: test")

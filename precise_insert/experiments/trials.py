@@ -2,8 +2,10 @@
 
 Each function has the sweep signature ``fn(*, out_dir: Path, seed: int, **params) -> dict``
 (JSON metrics) and writes its files into ``out_dir``: ``demos.npz`` (recorded
-demonstrations), ``progress.csv`` / ``checkpoints`` / ``final`` (training runs, from
-the learner core) and ``eval_<name>.json`` (one row per evaluation episode).
+demonstrations), the run folder of ``precise-insert train`` (``run.json``,
+``progress.csv``, ``checkpoints/``, ``final/``: training runs are built by
+``learning.runs.build_run``) and ``eval_<name>.json`` (one row per evaluation
+episode).
 
 Every evaluation — trained learner, scripted demonstrator, GMR policy alone —
 runs on the core's fixed evaluation seeds ``eval_seed(seed, j)``, so methods with
@@ -13,23 +15,20 @@ the same seed meet the same initial pose errors.
 from __future__ import annotations
 
 import json
-from collections.abc import Callable
 from pathlib import Path
 
 import numpy as np
 
 from precise_insert import checks
 from precise_insert.atomic import write_text_atomically
-from precise_insert.envs.episode import end_reason
 
 __all__ = [
     "episodes_until_reward_stable",
     "episodes_until_stable",
-    "evaluate_residual_folder",
     "eval_classic_discrete",
     "eval_gmr_alone",
-    "is_residual_folder",
     "record_demos",
+    "residual_spec",
     "summarize_episodes",
     "train_dqfd",
     "train_residual",
@@ -37,7 +36,6 @@ __all__ = [
 
 RESIDUAL_ALGORITHMS = ("naf", "ddpg")
 BASES = ("gmr", "none")
-TRIAL_FILE, RESIDUAL_KIND = "trial.json", "residual"
 
 
 def record_demos(
@@ -108,26 +106,14 @@ def _write_eval(out_dir: Path, name: str, rows: list[dict]) -> dict:
     return summary
 
 
-def _scripted_episodes(env, act: Callable, *, seed: int, episodes: int, radial) -> list[dict]:
-    """Run ``act(obs, info) -> action`` on the evaluation seeds ``eval_seed(seed, j)``."""
-    from precise_insert.learning.core import eval_seed, radial_force_default
+def _scripted_episodes(env, policy, *, seed: int, episodes: int, radial) -> list[dict]:
+    """Rows of ``policy`` (``act()``, :mod:`precise_insert.learning.rollout`) on the
+    evaluation seeds ``eval_seed(seed, j)``: the one rollout the learners' tests use."""
+    from precise_insert.learning.core import eval_seeds
+    from precise_insert.learning.rollout import evaluate
 
-    radial = radial or radial_force_default
-    rows = []
-    for j in range(episodes):
-        s = eval_seed(seed, j)
-        obs, info = env.reset(seed=s)
-        steps, f_max = 0, float("nan")
-        while True:
-            obs, _, terminated, truncated, info = env.step(act(obs, info))
-            steps += 1
-            f_max = float(np.fmax(f_max, radial(obs, info)))
-            if terminated or truncated:
-                break
-        rows.append({"seed": s, "steps": steps, "success": bool(info.get("is_success", False)),
-                     "max_radial_force": f_max,
-                     "end_reason": end_reason(info)})
-    return rows
+    return evaluate(env, policy, seeds=eval_seeds(seed, episodes), radial_force=radial)[
+        "episodes"]
 
 
 def _learner_episodes(env, run, *, seed: int, episodes: int) -> list[dict]:
@@ -170,6 +156,7 @@ def eval_classic_discrete(
         One summary per variant (see :func:`summarize_episodes`).
     """
     from precise_insert.demos import DiscreteDemonstrator
+    from precise_insert.learning.rollout import FunctionPolicy
 
     demonstrator = DiscreteDemonstrator()
 
@@ -180,7 +167,8 @@ def eval_classic_discrete(
     out = {}
     for name, extra in {"base": [], **(variants or {})}.items():
         env = _discrete_env([*overrides, *extra], modulate=False, max_steps=max_steps)
-        rows = _scripted_episodes(env, act, seed=seed, episodes=episodes, radial=None)
+        rows = _scripted_episodes(env, FunctionPolicy(act), seed=seed, episodes=episodes,
+                                  radial=None)
         env.close()
         out[name] = _write_eval(out_dir, f"classic_{name}", rows)
     return out
@@ -281,11 +269,12 @@ def eval_gmr_alone(
         The evaluation summary (see :func:`summarize_episodes`) and the GMM's K.
     """
     from precise_insert.learning.demo_data import radial_force_fn
+    from precise_insert.learning.rollout import ConstantPolicy
 
     gmr = _fit_gmr(demos, seed)
     env = _insertion_env(scenario, overrides, base="gmr", gmr=gmr, max_steps=max_steps)
-    zero = np.zeros(env.action_space.shape, dtype=np.float32)
-    rows = _scripted_episodes(env, lambda obs, info: zero, seed=seed, episodes=episodes,
+    zero = ConstantPolicy(np.zeros(env.action_space.shape, dtype=np.float32))
+    rows = _scripted_episodes(env, zero, seed=seed, episodes=episodes,
                               radial=radial_force_fn(env))
     env.close()
     return {**_write_eval(out_dir, "gmr_alone", rows),
@@ -355,52 +344,45 @@ def episodes_until_reward_stable(returns: list[float], *, window: int = 10,
     return _stable_from(windows.max(axis=1) - windows.min(axis=1) >= tolerance, window)
 
 
-def _residual_run(algorithm: str, base: str, *, seed: int, demos: str, scenario: str,
-                  overrides: list[str], max_steps: int, loop: dict | None,
-                  learner: dict | None, reward: str = ""):
-    """A :class:`~precise_insert.learning.runs.Run` of NAF or DDPG on the GMR stage env.
+S001_DDPG = {"hidden": [256, 256], "tau": 0.005, "actor_lr": 1e-3, "critic_lr": 1e-3}
+"""Seed 001's DDPG baseline settings over :class:`~precise_insert.learning.td3.DDPGConfig`
+(seed 001 gives none): TD3's defaults, two critics' worth of width and Polyak targets;
+the switches that make it DDPG (one critic, no smoothing, no delay) are DDPG's."""
+S001_LOOP = {"batch_size": 64, "learning_starts": 64, "train_freq": 1, "gradient_steps": 1}
+"""Seed 001's loop: one update per step on batches of 64 after 64 steps (both learners)."""
+S001_MEMORY = 100_000
 
-    Built here rather than by ``runs.build_run``, whose TD3 env is the "blend"
-    base (an arm controller): the same pieces, seeded the same way, on the env
-    of :func:`_insertion_env`; the learner sees the observation with the base
-    action appended, as the core's residual runs do. ``reward`` is the env's
-    (``""`` = the env's sparse default); with "hierarchical" (seed 001's) NAF's
-    adaptive exploration gets r^in from
-    :func:`~precise_insert.learning.naf_exploration.fuzzy_baseline_for`, with
-    any other reward Δr = 0 and NAF's noise stays fixed.
+
+def residual_spec(algorithm: str, base: str, *, seed: int, demos: str, scenario: str,
+                  overrides: list[str], max_steps: int, loop: dict | None = None,
+                  learner: dict | None = None, reward: str = ""):
+    """The :class:`~precise_insert.learning.runs.RunSpec` of a seed-001 residual run.
+
+    NAF or DDPG on Insertion-v0 with the GMR stage base (``base="gmr"``, fitted
+    to ``demos``) or none (``base="none"``: the zero GMR, the learner's action
+    the whole stage step, ``residual_limit`` = the GMR's step limit). The env
+    starts from the env config's defaults, not a seed paper's (``seed_env``
+    false); ``reward`` is the env's ("" = sparse; "hierarchical" = seed
+    001's, which gives NAF's adaptive exploration its r^in, see
+    :func:`~precise_insert.learning.naf_exploration.fuzzy_baseline_for`).
     """
-    from precise_insert.learning.core import LoopConfig, seed_everything
-    from precise_insert.learning.demo_data import radial_force_fn
-    from precise_insert.learning.replay import PrioritySpec, ReplayBuffer
-    from precise_insert.learning.runs import Run, RunSpec
+    from precise_insert.configs.envs import InsertionEnvConfig
+    from precise_insert.learning.runs import ZERO_GMR, RunSpec
 
-    seeds = seed_everything(seed)
-    env = _insertion_env(scenario, overrides, base=base, gmr=_fit_gmr(demos, seed),
-                         max_steps=max_steps, reward=reward)
-    a_dim = int(np.prod(env.action_space.shape))
-    obs_dim = int(np.prod(env.observation_space.shape)) + a_dim  # base action appended
-    kw = {k: tuple(v) if isinstance(v, list) else v for k, v in (learner or {}).items()}
-    if algorithm == "naf":
-        from precise_insert.learning.naf import NAF, NAFConfig
-        from precise_insert.learning.naf_exploration import fuzzy_baseline_for
-
-        agent = NAF(obs_dim, a_dim, NAFConfig(**kw), baseline_reward=fuzzy_baseline_for(env))
-        priority = PrioritySpec()
-    else:
-        from precise_insert.learning.td3 import TD3, TD3Config
-
-        low = np.broadcast_to(env.action_space.low, (a_dim,))
-        high = np.broadcast_to(env.action_space.high, (a_dim,))
-        agent, priority = TD3(obs_dim, low, high, TD3Config.ddpg(**kw)), None
-    cfg = LoopConfig(**{"batch_size": 64, "learning_starts": 64, **(loop or {}),
-                        "base_in_obs": True})
-    buffer = ReplayBuffer(100_000, (obs_dim,), (a_dim,), rng=seeds.buffer_rng,
-                          priority=priority)
-    spec = RunSpec(algorithm="naf" if algorithm == "naf" else "td3", scenario=scenario,
-                   overrides=list(overrides), seed=seed, demos=demos,
-                   max_episode_steps=max_steps, reward=reward, loop=dict(loop or {}),
-                   learner=dict(kw))
-    return Run(spec, env, agent, buffer, cfg, seeds, radial_force_fn(env))
+    if algorithm not in RESIDUAL_ALGORITHMS:
+        raise ValueError(f"algorithm must be one of {RESIDUAL_ALGORITHMS}, got {algorithm!r}")
+    if base not in BASES:
+        raise ValueError(f"base must be one of {BASES}, got {base!r}")
+    env: dict = {"base_policy": "gmr"}
+    if base == "none":
+        env["residual_limit"] = list(InsertionEnvConfig().gmr_step_limit)
+    return RunSpec(algorithm=algorithm, scenario=scenario, overrides=list(overrides), seed=seed,
+                   demos=demos if base == "gmr" else "",
+                   gmr_policy=ZERO_GMR if base == "none" else "",
+                   max_episode_steps=max_steps, reward=reward,
+                   loop={**S001_LOOP, **(loop or {})}, buffer_size=S001_MEMORY,
+                   learner={**(S001_DDPG if algorithm == "ddpg" else {}), **(learner or {})},
+                   env=env, seed_env=False)
 
 
 def train_residual(
@@ -411,18 +393,18 @@ def train_residual(
     """Train NAF or DDPG on Insertion-v0 (seed 001), over the GMR policy or from scratch.
 
     Args:
-        algorithm: "naf" (seed 001's learner) or "ddpg" (the core's TD3 with
-            one critic, no target smoothing, no delayed actor).
+        algorithm: "naf" (seed 001's learner) or "ddpg" (the core's DDPG with
+            :data:`S001_DDPG`).
         base: "gmr" (residual on the GMR policy fitted to ``demos``) or "none"
             (the learner's action is the whole stage step).
         demos: continuous ``demos.npz`` of :func:`record_demos`.
         steps: env steps of interaction.
         loop: LoopConfig overrides; learner: config overrides.
-        reward: the env's reward ("" = sparse; "hierarchical" = seed 001's,
-            which gives NAF's adaptive exploration its r^in, see :func:`_residual_run`).
+        reward: the env's reward (see :func:`residual_spec`).
 
-    Writes ``trial.json`` (everything :func:`evaluate_residual_folder` needs to
-    rebuild the run, so ``precise-insert evaluate DIR`` works on the folder).
+    The folder is a run folder as ``precise-insert train`` writes it
+    (``run.json``, ``progress.csv``, ``final/``), so ``precise-insert
+    evaluate DIR`` works on it.
 
     Returns:
         Training counters, both stability criteria (``episodes_until_stable``:
@@ -432,22 +414,15 @@ def train_residual(
         ``returns`` and the evaluation summary ``eval``.
     """
     from precise_insert.experiments.plots import finished_episodes
+    from precise_insert.learning.runs import build_run, write_spec
 
-    if algorithm not in RESIDUAL_ALGORITHMS:
-        raise ValueError(f"algorithm must be one of {RESIDUAL_ALGORITHMS}, got {algorithm!r}")
-    if base not in BASES:
-        raise ValueError(f"base must be one of {BASES}, got {base!r}")
     out_dir = Path(out_dir)
-    demos = str(Path(demos).resolve())  # trial.json must work from any working directory
-    run = _residual_run(algorithm, base, seed=seed, demos=demos, scenario=scenario,
-                        overrides=overrides, max_steps=max_steps, loop=loop, learner=learner,
-                        reward=reward)
-    write_text_atomically(out_dir / TRIAL_FILE, json.dumps(
-        {"kind": RESIDUAL_KIND, "algorithm": algorithm, "base": base, "seed": seed,
-         "scenario": scenario, "overrides": list(overrides), "demos": demos,
-         "max_steps": max_steps, "reward": reward, "loop": dict(loop or {}),
-         "learner": dict(learner or {}), "learner_config": run.learner.config()},
-        indent=1, default=str))
+    demos = str(Path(demos).resolve())  # run.json must work from any working directory
+    spec = residual_spec(algorithm, base, seed=seed, demos=demos, scenario=scenario,
+                         overrides=overrides, max_steps=max_steps, loop=loop, learner=learner,
+                         reward=reward)
+    write_spec(spec, out_dir)
+    run = build_run(spec)
     counters = run.trainer(out_dir, overwrite=True).learn(steps)  # a cut trial starts over
     rows = finished_episodes(out_dir / "progress.csv")
     success = [int(float(r["success"])) for r in rows]
@@ -459,58 +434,3 @@ def train_residual(
             "episodes_until_reward_stable": (episodes_until_reward_stable(returns)
                                              if np.all(np.isfinite(returns)) else None),
             "returns": returns, "eval": _write_eval(out_dir, "final", evals)}
-
-
-def is_residual_folder(folder: str | Path) -> bool:
-    """True when ``folder`` holds a :func:`train_residual` run (its ``trial.json``)."""
-    path = Path(folder) / TRIAL_FILE
-    if not path.exists():
-        return False
-    try:
-        return json.loads(path.read_text()).get("kind") == RESIDUAL_KIND
-    except (json.JSONDecodeError, AttributeError):
-        return False
-
-
-def evaluate_residual_folder(folder: str | Path, *, episodes: int) -> dict:
-    """``precise-insert evaluate DIR`` for a :func:`train_residual` run folder.
-
-    Rebuilds the run from ``trial.json`` (same env, GMR fit and seed), loads
-    ``final/`` (else the newest checkpoint) and runs the deterministic policy
-    on the run's evaluation seeds, as ``evaluate`` does for ``run.json`` runs.
-
-    Returns:
-        :func:`~precise_insert.learning.core.evaluate_policy`'s summary with
-        ``algorithm``, ``env_id``, ``scenario``, ``weights`` and ``obs_shape``.
-    """
-    from precise_insert.learning.checkpoint import latest_checkpoint, load_learner
-    from precise_insert.learning.core import evaluate_policy
-
-    folder = Path(folder)
-    if not is_residual_folder(folder):
-        raise ValueError(f"{str(folder)!r} holds no residual trial ({TRIAL_FILE} with kind "
-                         f"{RESIDUAL_KIND!r})")
-    t = json.loads((folder / TRIAL_FILE).read_text())
-    missing = sorted({"algorithm", "base", "seed", "scenario", "overrides", "demos",
-                      "max_steps"} - set(t))
-    if missing:
-        raise ValueError(f"{str(folder / TRIAL_FILE)!r} lacks {missing}")
-    if not Path(t["demos"]).exists():
-        raise ValueError(f"demonstrations {t['demos']!r} of {str(folder)!r} are missing "
-                         "(the GMR base is fitted to them)")
-    weights = folder / "final" if (folder / "final").is_dir() else latest_checkpoint(folder)
-    if weights is None:
-        raise ValueError(f"{str(folder)!r} holds no weights (no final/ and no checkpoint)")
-    run = _residual_run(t["algorithm"], t["base"], seed=int(t["seed"]), demos=t["demos"],
-                        scenario=t["scenario"], overrides=list(t["overrides"]),
-                        max_steps=int(t["max_steps"]), loop=t.get("loop"),
-                        learner=t.get("learner"), reward=t.get("reward", ""))
-    state = load_learner(run.learner, weights)
-    result = evaluate_policy(run.env, run.learner, episodes=episodes, seed=int(t["seed"]),
-                             config=run.loop, radial_force=run.radial_force)
-    run.env.close()
-    label = "without initial policy" if t["base"] == "none" else f"residual on {t['base']}"
-    result.update(algorithm=f"{t['algorithm']} {label}",
-                  env_id="precise_insert/Insertion-v0", scenario=t["scenario"],
-                  weights=str(weights), obs_shape=list(state["obs_shape"]))
-    return result

@@ -41,8 +41,8 @@ import numpy as np
 import torch
 from torch import nn
 
-from precise_insert.envs.episode import end_reason
 from precise_insert.learning.replay import Batch, ReplayBuffer
+from precise_insert.learning.rollout import LearnerPolicy, evaluate, radial_force_default
 
 __all__ = [
     "LinearSchedule",
@@ -54,7 +54,9 @@ __all__ = [
     "UpdateResult",
     "episode_seed",
     "eval_seed",
+    "eval_seeds",
     "evaluate_policy",
+    "radial_force_default",
     "seed_everything",
 ]
 
@@ -295,19 +297,6 @@ class Counters:
     last_eval_step: int = 0
     recent_success: list = field(default_factory=list)
     last_eval: dict = field(default_factory=dict)
-
-
-def radial_force_default(obs: np.ndarray, info: dict) -> float:
-    """Radial contact force |(F_x, F_y)|, N, from ``info["state"]`` (NaN without one).
-
-    The default ``radial_force`` of the trainer and :func:`evaluate_policy`:
-    DiscreteInsertionEnv's state is [F_x, F_y, F_z, M_x, M_y, M_z, P_z] (SI);
-    toy envs carry an int state and give NaN.
-    """
-    state = info.get("state")  # DiscreteInsertionEnv: [F_x, F_y, F_z, M_x, M_y, M_z, P_z], SI
-    if state is not None and np.ndim(state) == 1 and len(state) >= 2:  # toy envs: an int
-        return float(math.hypot(state[0], state[1]))
-    return float("nan")
 
 
 class OffPolicyTrainer:
@@ -592,50 +581,23 @@ def evaluate_policy(
 ) -> dict:
     """Run the deterministic policy for ``episodes`` episodes on seeds ``eval_seed(seed, j)``.
 
+    The learner runs through :func:`precise_insert.learning.rollout.evaluate` (the one
+    rollout) as :class:`~precise_insert.learning.rollout.LearnerPolicy`.
     ``progress`` wraps the episode indices (e.g. a tqdm bar); None = plain.
 
     Returns:
         success_rate, mean_return, mean_steps, max_radial_force (N, NaN when
-        unknown) and ``episodes``: one dict per episode (seed, return, steps,
-        success, max_radial_force, end reason).
+        unknown) and ``episodes``: one row per episode (seed, return, steps,
+        success, max_radial_force, max_contact_force, end reason).
     """
     if isinstance(episodes, bool) or not isinstance(episodes, int) or episodes < 1:
         raise ValueError(f"episodes must be an integer >= 1, got {episodes!r}")
     cfg = config or LoopConfig()
-    radial = radial_force or radial_force_default
-    rows = []
-    for j in (progress or iter)(range(episodes)):
-        s = eval_seed(seed, j)
-        obs, info = env.reset(seed=s)
-        history: deque = deque(maxlen=learner.seq_len or 1)
-        ret, steps, f_max = 0.0, 0, float("nan")
-        while True:
-            lobs = np.asarray(obs, np.float32).reshape(-1)
-            if cfg.base_in_obs:
-                lobs = np.concatenate([lobs, np.asarray(info["base_action"], np.float32)])
-            history.append(lobs)
-            window = np.stack(history) if learner.seq_len else lobs
-            action = learner.act(window, explore=False, step=0, rng=np.random.default_rng(0))
-            if cfg.residual_add:
-                action = action + np.asarray(info["base_action"], np.float32)
-            obs, reward, terminated, truncated, info = env.step(action)
-            ret += float(reward)
-            steps += 1
-            f_max = float(np.fmax(f_max, radial(obs, info)))
-            if terminated or truncated:
-                break
-        rows.append({
-            "seed": s,
-            "return": ret,
-            "steps": steps,
-            "success": bool(info.get("is_success", False)),
-            "max_radial_force": f_max,
-            "end_reason": end_reason(info),
-        })
-    return {
-        "episodes": rows,
-        "success_rate": float(np.mean([r["success"] for r in rows])),
-        "mean_return": float(np.mean([r["return"] for r in rows])),
-        "mean_steps": float(np.mean([r["steps"] for r in rows])),
-        "max_radial_force": float(np.fmax.reduce([r["max_radial_force"] for r in rows])),
-    }
+    policy = LearnerPolicy(learner, base_in_obs=cfg.base_in_obs, residual_add=cfg.residual_add)
+    return evaluate(env, policy, seeds=eval_seeds(seed, episodes), radial_force=radial_force,
+                    progress=progress)
+
+
+def eval_seeds(seed: int, episodes: int) -> list[int]:
+    """The reset seeds ``eval_seed(seed, j)``, j < ``episodes``, of a run's evaluations."""
+    return [eval_seed(seed, j) for j in range(episodes)]

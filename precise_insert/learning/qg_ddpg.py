@@ -1,6 +1,6 @@
 """Qgraph-bounded DDPG with zero actions (seed 004 §III-C) on the core's TD3/DDPG.
 
-DDPG is :meth:`TD3Config.ddpg` (one critic, no target smoothing, no delay).
+DDPG is :class:`~precise_insert.learning.td3.DDPG` (one critic, no target smoothing, no delay).
 QG-DDPG adds the data graph (:class:`~precise_insert.learning.qgraph.QGraph`):
 every env step goes into the graph (``add_transition``) and its edge id is
 stored with the transition as the replay extra ``"graph_edge"`` (a scalar
@@ -34,35 +34,28 @@ Checkpoints keep the graph as the log of its insertions (replayed on load).
 
 from __future__ import annotations
 
-from dataclasses import asdict, dataclass, replace
+from dataclasses import asdict, dataclass
 
 import numpy as np
 
 from precise_insert.learning.qgraph import QGraph
-from precise_insert.learning.td3 import TD3, TD3Config
+from precise_insert.learning.td3 import DDPG, DDPGConfig
 
 __all__ = ["QGDDPG", "QGDDPGConfig", "seed004_ddpg_config"]
 
-_DDPG_DEFAULTS = dict(hidden=(100, 100), critic_lr=1e-3, actor_lr=1e-4, tau=1.0, gamma=0.99,
-                      exploration_noise=0.1)
 
-
-def seed004_ddpg_config(cls=TD3Config, **kwargs):
-    """``cls.ddpg`` with seed 004's hyperparameters, ``kwargs`` overriding them.
+def seed004_ddpg_config(**kwargs) -> DDPGConfig:
+    """Seed 004's DDPG settings with ``kwargs`` over them: :class:`DDPGConfig` (kept as a
+    name for old callers; DDPGConfig's defaults are seed 004's).
 
     Raises:
         ValueError: ``kwargs`` sets one of the switches that make it DDPG.
     """
-    fixed = sorted({"twin", "policy_delay", "target_noise", "target_noise_clip"} & set(kwargs))
-    if fixed:
-        raise ValueError(f"ddpg fixes {fixed} (one critic, no smoothing, no delay); use td3")
-    merged = {**_DDPG_DEFAULTS, **kwargs}
-    cfg = cls(**merged)
-    return replace(cfg, twin=False, policy_delay=1, target_noise=0.0)
+    return DDPGConfig(**kwargs)
 
 
 @dataclass(frozen=True)
-class QGDDPGConfig(TD3Config):
+class QGDDPGConfig(DDPGConfig):
     """DDPG hyperparameters plus the Qgraph settings.
 
     Attributes:
@@ -77,12 +70,6 @@ class QGDDPGConfig(TD3Config):
         stay_reward: ρ of the zero action under a state-independent reward.
     """
 
-    twin: bool = False
-    policy_delay: int = 1
-    target_noise: float = 0.0
-    hidden: tuple[int, ...] = (100, 100)
-    actor_lr: float = 1e-4
-    tau: float = 1.0
     bounds: bool = True
     zero_actions: bool = True
     reward_range: tuple[float, float] = (-1.0, 0.0)
@@ -91,11 +78,6 @@ class QGDDPGConfig(TD3Config):
 
     def __post_init__(self) -> None:
         super().__post_init__()
-        if self.twin or self.policy_delay != 1 or self.target_noise != 0.0:
-            raise ValueError(
-                "qg-ddpg is DDPG: twin=false, policy_delay=1, target_noise=0 "
-                f"(got {self.twin!r}, {self.policy_delay!r}, {self.target_noise!r})"
-            )
         lo, hi = (float(v) for v in self.reward_range)
         if not lo < hi:
             raise ValueError(f"reward_range must be (r_min, r_max), r_min < r_max, got "
@@ -113,7 +95,7 @@ class QGDDPGConfig(TD3Config):
                       zero_action_reward=rho)
 
 
-class QGDDPG(TD3):
+class QGDDPG(DDPG):
     """DDPG whose TD target is clipped to the Qgraph bounds (module docstring).
 
     Args:

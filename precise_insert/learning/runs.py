@@ -27,16 +27,20 @@ from pathlib import Path
 import numpy as np
 
 from precise_insert.configs.seed_defaults import SEED_SCENARIO, seed_env_defaults
+from precise_insert.learning import registry
 from precise_insert.learning.core import LoopConfig, OffPolicyTrainer, seed_everything
-from precise_insert.learning.replay import PrioritySpec, ReplayBuffer
+from precise_insert.learning.registry import DISCRETE_ID, INSERTION_ID
+from precise_insert.learning.replay import ReplayBuffer
 
-__all__ = ["ALGORITHMS", "Run", "RunSpec", "build_run", "read_spec", "write_spec"]
+__all__ = ["ALGORITHMS", "RUN_FILES", "Run", "RunSpec", "Trained", "build_run", "load_trained",
+           "read_spec", "write_spec"]
 
-ALGORITHMS = ("dqfd", "naf", "td3", "td3-recurrent", "ddpg", "qg-ddpg")
-INSERTION_ID = "precise_insert/Insertion-v0"
-DISCRETE_ID = "precise_insert/DiscreteInsertion-v0"
-_DEFAULT_ENV = {"dqfd": DISCRETE_ID, "naf": INSERTION_ID, "td3": INSERTION_ID,
-                "td3-recurrent": INSERTION_ID, "ddpg": INSERTION_ID, "qg-ddpg": INSERTION_ID}
+ALGORITHMS = registry.core_names()
+"""The off-policy core's algorithms (:data:`~precise_insert.learning.registry.REGISTRY`)."""
+RUN_FILES = ("run.json", "progress.csv", "checkpoints", "final")
+"""What a run folder holds, for every learner."""
+ZERO_GMR = "zero"
+"""``RunSpec.gmr_policy`` of a run without an initial policy (the zero GMR base)."""
 
 
 @dataclass
@@ -49,8 +53,10 @@ class RunSpec:
         scenario: scenario preset of a precise_insert env ("" = the algorithm's default).
         overrides: ``dotted.key=value`` scenario overrides.
         seed: the run's seed.
-        demos: demonstration file (dqfd: pretraining data; naf: GMR fit data).
-        gmr_policy: GmrPolicy file of the naf base (else fitted to ``demos``).
+        demos: demonstration file (dqfd: pretraining data; a GMR base: its fit data).
+        gmr_policy: GmrPolicy file of a GMR base (else fitted to ``demos``);
+            ``"zero"`` = the zero GMR (no initial policy; give the residual the
+            GMR's step limit with ``env.residual_limit``).
         max_episode_steps: env time limit (0 = the env's default).
         reward: a precise_insert env's reward (``configs.envs.ENV_REWARDS``, e.g.
             "pose" for seed 004's dense pose reward; "" = the algorithm's seed
@@ -64,6 +70,9 @@ class RunSpec:
             ``{"termination": {"force_limit": 80.0}}``), applied over the
             algorithm's seed defaults. The fields above (scenario, overrides,
             max_episode_steps, reward) are set there, not here.
+        seed_env: start the env config from the algorithm's seed-paper settings
+            (``configs.seed_defaults.seed_env_defaults``); False = the env
+            config's own defaults (an experiment that states its env in ``env``).
     """
 
     algorithm: str
@@ -79,19 +88,24 @@ class RunSpec:
     buffer_size: int = 0
     learner: dict = field(default_factory=dict)
     env: dict = field(default_factory=dict)
+    seed_env: bool = True
 
     def __post_init__(self) -> None:
-        if self.algorithm not in ALGORITHMS:
-            raise ValueError(f"unknown algorithm {self.algorithm!r}; choose one of {ALGORITHMS}")
-        self.env_id = self.env_id or _DEFAULT_ENV[self.algorithm]
-        if self.env_id.startswith("precise_insert/"):
-            self.scenario = self.scenario or SEED_SCENARIO[self.algorithm]
+        entry = registry.algorithm(self.algorithm)
+        if entry.family != "core":
+            raise ValueError(f"{self.algorithm!r} runs on stable-baselines3's loop, not the "
+                             f"off-policy core's; choose one of {ALGORITHMS}")
+        self.env_id = self.env_id or entry.env_id
+        if self.env_id.startswith("precise_insert/") and self.seed_env:
+            self.scenario = self.scenario or SEED_SCENARIO.get(self.algorithm, "")
         names = {f.name for f in fields(LoopConfig)}
         unknown = sorted(set(self.loop) - names)
         if unknown:
             raise ValueError(f"unknown loop settings {unknown}")
         self._check_reward()
         self._check_env()
+        if entry.check is not None:
+            entry.check(self)
 
     def _check_env(self) -> None:
         if not self.env:
@@ -110,13 +124,6 @@ class RunSpec:
         unknown = sorted(set(self.env) - names)
         if unknown:
             raise ValueError(f"unknown {cls.__name__} settings {unknown}; known: {sorted(names)}")
-        if self.algorithm == "qg-ddpg" and self.reward in ("", "sparse"):
-            # QG-DDPG's a-priori Q bounds take every sparse reward in [-1, 0]
-            for name in ("success_reward", "step_reward", "failure_reward"):
-                value = self.env.get(name)
-                if value is not None and not -1.0 <= float(value) <= 0.0:
-                    raise ValueError(f"qg-ddpg needs env.{name} in [-1, 0] (the Qgraph's "
-                                     f"bounds), got {value!r}")
 
     def _check_reward(self) -> None:
         if not self.reward:
@@ -127,13 +134,6 @@ class RunSpec:
             raise ValueError(f"reward applies to precise_insert envs only, not {self.env_id!r}")
         if self.reward not in ENV_REWARDS:
             raise ValueError(f"reward must be one of {ENV_REWARDS}, got {self.reward!r}")
-        if self.algorithm == "qg-ddpg" and self.reward != "sparse":
-            # The Qgraph's zero-action self-loops need the reward of staying: dense mode.
-            if self.learner.get("dense") is False:
-                raise ValueError(
-                    f"qg-ddpg with the dense reward {self.reward!r} needs learner.dense=true"
-                )
-            self.learner = {**self.learner, "dense": True}
 
 
 @dataclass
@@ -148,7 +148,8 @@ class Run:
     seeds: object
     radial_force: object
 
-    def trainer(self, out_dir: str | Path | None, *, overwrite: bool = False) -> OffPolicyTrainer:
+    def trainer(self, out_dir: str | Path | None, *, overwrite: bool = False,
+                callbacks=()) -> OffPolicyTrainer:
         """The trainer of this run writing to ``out_dir``.
 
         Args:
@@ -157,20 +158,23 @@ class Run:
                 ``run.json``, ``checkpoints/`` or ``final/``): training starts its
                 log over, or resumes it after ``checkpoint.load_checkpoint``.
                 Without it such a folder is refused, as ``precise-insert train`` does.
+            callbacks: the trainer's callbacks (``f(trainer, event, data)``; see
+                :class:`~precise_insert.learning.core.OffPolicyTrainer`), e.g. an
+                experiment's test curve or an early stop.
 
         Raises:
             ValueError: ``out_dir`` holds a run and ``overwrite`` is False.
         """
         if out_dir is not None and not overwrite:
-            held = [n for n in ("progress.csv", "run.json", "checkpoints", "final")
-                    if (Path(out_dir) / n).exists()]
+            held = [n for n in RUN_FILES if (Path(out_dir) / n).exists()]
             if held:
                 raise ValueError(
                     f"run folder {str(out_dir)!r} already holds a run ({', '.join(held)}); "
                     "choose another folder, or pass overwrite=True to start over or resume in it"
                 )
         return OffPolicyTrainer(self.env, self.learner, self.buffer, self.loop, seeds=self.seeds,
-                                out_dir=out_dir, radial_force=self.radial_force)
+                                out_dir=out_dir, radial_force=self.radial_force,
+                                callbacks=callbacks)
 
 
 def write_spec(spec: RunSpec, out_dir: str | Path) -> None:
@@ -185,7 +189,12 @@ def read_spec(out_dir: str | Path) -> RunSpec:
     path = Path(out_dir) / "run.json"
     if not path.exists():
         raise ValueError(f"{str(out_dir)!r} holds no training run (no run.json)")
-    return RunSpec(**json.loads(path.read_text()))
+    try:
+        data = json.loads(path.read_text())
+    except json.JSONDecodeError as err:
+        raise ValueError(f"{str(path)!r} is not readable JSON ({err.msg}, line {err.lineno})"
+                         ) from None
+    return RunSpec(**data)
 
 
 _SPEC_ENV_FIELDS = ("scenario", "scenario_overrides", "max_episode_steps", "reward")
@@ -219,7 +228,7 @@ def env_config(spec: RunSpec):
     settings = dict(scenario=spec.scenario, scenario_overrides=list(spec.overrides))
     if spec.max_episode_steps:
         settings["max_episode_steps"] = spec.max_episode_steps
-    if spec.env_id != DISCRETE_ID:
+    if spec.env_id != DISCRETE_ID and spec.seed_env:
         settings.update(seed_env_defaults(spec.algorithm))
     if spec.reward:
         settings["reward"] = spec.reward
@@ -227,12 +236,14 @@ def env_config(spec: RunSpec):
     return cls(**settings)
 
 
-def _make_env(spec: RunSpec, gmr):
+def _make_env(spec: RunSpec, entry, demos):
     if spec.env_id in (INSERTION_ID, DISCRETE_ID):
         from precise_insert.envs import make_env
 
+        config = env_config(spec)
+        gmr = _gmr(spec, config, demos)
         extra = {"gmr_policy": gmr} if gmr is not None else {}
-        return make_env(spec.env_id, env_config(spec), **extra)
+        return make_env(spec.env_id, config, **extra)
     import gymnasium as gym
 
     try:
@@ -240,153 +251,125 @@ def _make_env(spec: RunSpec, gmr):
         env = gym.make(spec.env_id, **kwargs)
     except gym.error.Error as err:
         raise ValueError(f"unknown env {spec.env_id!r}: {err}") from None
-    if spec.algorithm == "naf" and isinstance(env.action_space, gym.spaces.Box):
+    if entry.rescale_actions and isinstance(env.action_space, gym.spaces.Box):
         env = gym.wrappers.RescaleAction(env, -1.0, 1.0)
     return env
 
 
-def _gmr(spec: RunSpec, demos):
+def _gmr(spec: RunSpec, config, demos):
+    """The GMR base of an Insertion-v0 run with ``base_policy="gmr"`` (None otherwise)."""
     from precise_insert.learning import demo_data
 
-    if spec.algorithm != "naf" or spec.env_id != INSERTION_ID:
+    if spec.env_id != INSERTION_ID or getattr(config, "base_policy", "") != "gmr":
         return None
+    if spec.gmr_policy == ZERO_GMR:
+        from precise_insert.demos import zero_gmr_policy
+
+        return zero_gmr_policy()
     if spec.gmr_policy:
         return demo_data.load_gmr_policy(spec.gmr_policy)
     if demos is None:
-        raise ValueError("naf on Insertion-v0 needs --gmr-policy FILE or --demos FILE (GMR fit)")
+        raise ValueError(f"{spec.algorithm} on Insertion-v0 with the GMR base needs "
+                         "--gmr-policy FILE or --demos FILE (GMR fit)")
     return demo_data.fit_gmr_policy(demos, seed=spec.seed)
 
 
 def build_run(spec: RunSpec, *, with_buffer: bool = True) -> Run:
-    """Seed everything, build the env, the learner and (optionally) the replay buffer."""
+    """Seed everything, build the env, the learner and (optionally) the replay buffer.
+
+    Everything algorithm-specific comes from the spec's
+    :class:`~precise_insert.learning.registry.Algorithm` entry.
+    """
     import gymnasium as gym
 
     from precise_insert.learning import demo_data
 
+    entry = registry.algorithm(spec.algorithm)
     seeds = seed_everything(spec.seed)
     demos = demo_data.load_demos(spec.demos) if spec.demos else None
-    env = _make_env(spec, _gmr(spec, demos))
+    env = _make_env(spec, entry, demos)
     insertion = spec.env_id == INSERTION_ID
     obs_dim = int(np.prod(env.observation_space.shape))
     space = env.action_space
     discrete = isinstance(space, gym.spaces.Discrete)
-    if (spec.algorithm == "dqfd") != discrete:
+    if entry.discrete != discrete:
         raise ValueError(
-            f"{spec.algorithm} needs a {'Discrete' if spec.algorithm == 'dqfd' else 'Box'} "
+            f"{spec.algorithm} needs a {'Discrete' if entry.discrete else 'Box'} "
             f"action space; {spec.env_id!r} has {space}"
         )
     a_dim = 1 if discrete else int(np.prod(space.shape))
     if insertion:
         obs_dim += a_dim  # base action appended
-    loop_kw, learner, capacity, priority = _algorithm(spec, obs_dim, space, a_dim, demos, env)
-    loop_kw.update(base_in_obs=insertion)
-    loop_kw.update(spec.loop)
-    loop = LoopConfig(**loop_kw)
+    learner = entry.make(obs_dim, space, entry.make_config(spec.learner), env)
+    loop = LoopConfig(**{**entry.loop(spec, demos), "base_in_obs": insertion, **spec.loop})
     buffer = None
     if with_buffer:
-        n_demo = demos.num_transitions if demos is not None and spec.algorithm == "dqfd" else 0
+        n_demo = demos.num_transitions if demos is not None and entry.demo_partition else 0
         buffer = ReplayBuffer(
-            spec.buffer_size or capacity, (obs_dim,), () if discrete else (a_dim,),
+            spec.buffer_size or entry.buffer_size, (obs_dim,), () if discrete else (a_dim,),
             rng=seeds.buffer_rng, action_dtype=np.int64 if discrete else np.float32,
-            demo_capacity=n_demo, priority=priority,
-            extras={"graph_edge": np.int64} if spec.algorithm == "qg-ddpg" else None,
+            demo_capacity=n_demo, priority=entry.priority, extras=entry.replay_extras,
         )
         if n_demo:
             demo_data.fill_demo_partition(buffer, demos)
     return Run(spec, env, learner, buffer, loop, seeds, demo_data.radial_force_fn(env))
 
 
-def _overrides(cls, overrides: dict) -> dict:
-    """``overrides`` of a learner config dataclass, checked: known fields, values of the
-    default's kind (a number for a number, a list for a tuple, a string for a string)."""
-    import dataclasses
+@dataclass
+class Trained:
+    """A trained run folder ready to evaluate (any learner, :func:`load_trained`).
 
-    by_name = {f.name: f for f in fields(cls)}
-    unknown = sorted(set(overrides) - set(by_name))
-    if unknown:
-        raise ValueError(f"unknown {cls.__name__} settings {unknown}; known: {sorted(by_name)}")
-    out = {}
-    for key, value in overrides.items():
-        value = tuple(value) if isinstance(value, list) else value
-        f = by_name[key]
-        default = (f.default if f.default is not dataclasses.MISSING
-                   else f.default_factory() if f.default_factory is not dataclasses.MISSING
-                   else None)
-        if not _same_kind(default, value):
-            raise ValueError(f"learner setting {key!r} must be {_kind(default)} like its "
-                             f"default {default!r}, got {value!r}")
-        out[key] = value
-    return out
+    Attributes:
+        env: the run's env, rebuilt.
+        policy: the trained policy (``reset(info)``, ``act(obs, info)``;
+            :mod:`precise_insert.learning.rollout`).
+        seeds: ``seeds(n)`` → the reset seeds of the run's own evaluations.
+        radial_force: ``f(obs, info) -> N`` of the logs (None = the default).
+        info: algorithm, env_id, scenario, weights (the folder loaded) and
+            what else describes the weights (obs_shape, step).
+    """
+
+    env: object
+    policy: object
+    seeds: object
+    radial_force: object
+    info: dict
 
 
-def _kind(default) -> str:
-    if isinstance(default, bool):
-        return "true or false"
-    if isinstance(default, int | float):
-        return "a number"
-    return "a list" if isinstance(default, tuple) else f"a {type(default).__name__}"
+def load_trained(out_dir: str | Path) -> Trained:
+    """The trained policy of a run folder and its env, for every registered learner.
 
+    Off-policy core runs load ``final/`` (else the newest checkpoint) into the
+    learner of ``run.json``'s spec; an entry with a ``load`` (stable-baselines3)
+    loads its own way. Either way the seeds are the run's evaluation seeds.
 
-def _same_kind(default, value) -> bool:
-    if default is None:
-        return True
-    if isinstance(default, bool):
-        return isinstance(value, bool)
-    if isinstance(default, int | float):
-        return isinstance(value, int | float) and not isinstance(value, bool)
-    if isinstance(default, tuple | str):
-        return isinstance(value, type(default))
-    return True
+    Raises:
+        ValueError: no run.json, an unknown algorithm, or no weights.
+        CheckpointError: the weights are damaged (the file named).
+    """
+    from precise_insert.learning.checkpoint import latest_checkpoint, load_learner
+    from precise_insert.learning.core import eval_seeds
+    from precise_insert.learning.rollout import LearnerPolicy
 
-
-def _config(cls, overrides: dict):
-    return cls(**_overrides(cls, overrides))
-
-
-def _algorithm(spec: RunSpec, obs_dim, space, a_dim, demos, env):
-    if spec.algorithm == "dqfd":
-        from precise_insert.learning.dqfd import DQfD, DQfDConfig
-
-        learner = DQfD(obs_dim, int(space.n), _config(DQfDConfig, spec.learner))
-        pre = 8000 if demos is not None else 0
-        loop = dict(batch_size=64, learning_starts=1 if demos is not None else 64,
-                    pretrain_updates=pre, learning_starts_episodes=20)  # E_threshold
-        return loop, learner, 10000, PrioritySpec(alpha=0.4, eps=1e-3, demo_bonus=1.0)
-    if spec.algorithm == "naf":
-        from precise_insert.learning.naf import NAF, NAFConfig
-        from precise_insert.learning.naf_exploration import fuzzy_baseline_for
-
-        learner = NAF(obs_dim, a_dim, _config(NAFConfig, spec.learner),
-                      baseline_reward=fuzzy_baseline_for(env))
-        return dict(batch_size=64, learning_starts=64), learner, 1_000_000, PrioritySpec()
-    from precise_insert.learning.td3 import TD3, TD3Config
-
-    low, high = np.broadcast_to(space.low, (a_dim,)), np.broadcast_to(space.high, (a_dim,))
-    if spec.algorithm != "td3":
-        return _seed_algorithm(spec, obs_dim, low, high)
-    learner = TD3(obs_dim, low, high, _config(TD3Config, spec.learner))
-    starts = 100 if spec.env_id == INSERTION_ID else 1000
-    rand = 0 if spec.env_id == INSERTION_ID else starts
-    return dict(batch_size=256, learning_starts=starts, random_steps=rand), learner, 1_000_000, None
-
-
-def _seed_algorithm(spec: RunSpec, obs_dim, low, high):
-    """td3-recurrent (seed 002), ddpg and qg-ddpg (seed 004) with their seeds' settings."""
-    if spec.algorithm == "td3-recurrent":
-        from precise_insert.learning.recurrent_td3 import RecurrentTD3, RecurrentTD3Config
-
-        learner = RecurrentTD3(obs_dim, low, high, _config(RecurrentTD3Config, spec.learner))
-        b = 500  # Algorithm 1's b random-policy steps (the paper gives no number)
-        return dict(batch_size=64, learning_starts=b, random_steps=b), learner, 1_000_000, None
-    from precise_insert.learning.qg_ddpg import QGDDPG, QGDDPGConfig, seed004_ddpg_config
-    from precise_insert.learning.td3 import TD3, TD3Config
-
-    # seed 004: train after every cycle of 20 steps, 10 iterations; memory 300 transitions
-    loop = dict(batch_size=64, learning_starts=64, train_freq=20, gradient_steps=10)
-    if spec.algorithm == "ddpg":
-        config = seed004_ddpg_config(**_overrides(TD3Config, spec.learner))
-        learner = TD3(obs_dim, low, high, config)
-        learner.name = "ddpg"
-        return loop, learner, 300, None
-    learner = QGDDPG(obs_dim, low, high, _config(QGDDPGConfig, spec.learner))
-    return loop, learner, 300, None
+    out = Path(out_dir)
+    path = out / "run.json"
+    if not path.exists():
+        raise ValueError(f"{str(out)!r} holds no training run (no run.json)")
+    try:
+        name = str(json.loads(path.read_text()).get("algorithm", ""))
+    except (json.JSONDecodeError, AttributeError) as err:
+        raise ValueError(f"{str(path)!r} is not a run's JSON object ({err})") from None
+    entry = registry.algorithm(name)
+    if entry.load is not None:
+        return entry.load(out)
+    spec = read_spec(out)
+    folder = out / "final" if (out / "final").is_dir() else latest_checkpoint(out)
+    if folder is None:
+        raise ValueError(f"{str(out)!r} holds no weights (no final/ and no checkpoint)")
+    built = build_run(spec, with_buffer=False)
+    state = load_learner(built.learner, folder)
+    policy = LearnerPolicy(built.learner, base_in_obs=built.loop.base_in_obs,
+                           residual_add=built.loop.residual_add)
+    return Trained(built.env, policy, lambda n: eval_seeds(spec.seed, n), built.radial_force,
+                   {"algorithm": spec.algorithm, "env_id": spec.env_id, "scenario": spec.scenario,
+                    "weights": str(folder), "obs_shape": list(state["obs_shape"])})

@@ -19,7 +19,6 @@ import gymnasium as gym
 import numpy as np
 
 from precise_insert.configs.seed_defaults import S003_RADIUS_BINS
-from precise_insert.envs.episode import end_reason
 
 
 def success_by_radius(radius: Sequence[float], success: Sequence[bool]) -> dict[str, dict]:
@@ -55,8 +54,29 @@ def success_by_radius(radius: Sequence[float], success: Sequence[bool]) -> dict[
     return out
 
 
+SB3_ROW_NAMES = {"return": "episode_return", "steps": "episode_length",
+                 "max_radial_force": "max_radial_force_N"}
+"""The one rollout's row names → the names of ``evaluation_episodes.csv`` and
+seed 003's tables (:mod:`precise_insert.experiments.s003_table`)."""
+SB3_ROW_KEYS = ("seed", "hole_offset_x_m", "hole_offset_y_m", "hole_radius_m",
+                "episode_return", "episode_length", "success", "max_radial_force_N",
+                "end_reason")
+
+
+def sb3_row(row: dict) -> dict:
+    """A :func:`precise_insert.learning.rollout.rollout` row in the SB3 tables' names
+    (:data:`SB3_ROW_KEYS`; NaN hole offsets where the env has none)."""
+    named = {SB3_ROW_NAMES.get(k, k): v for k, v in row.items()}
+    named["end_reason"] = named.get("end_reason") or "ended"
+    return {k: named.get(k, math.nan) for k in SB3_ROW_KEYS}
+
+
 def rollout(model, env: gym.Env, seed: int, options: dict | None = None) -> dict:
     """One deterministic-policy episode of ``model`` on ``env`` reset with ``seed``.
+
+    The one rollout (:func:`precise_insert.learning.rollout.rollout` with
+    :class:`~precise_insert.learning.rollout.SB3Policy`), its row in the SB3
+    tables' names (:func:`sb3_row`).
 
     Args:
         model: a stable-baselines3 algorithm (``predict``), or any object
@@ -65,41 +85,13 @@ def rollout(model, env: gym.Env, seed: int, options: dict | None = None) -> dict
         seed: reset seed.
         options: reset options (Skill-v0: ``{"hole_offset": (dx, dy)}``).
 
-    Returns:
-        Row: seed, hole_offset_x_m, hole_offset_y_m, hole_radius_m (NaN when the
-        env has no ``hole_offset``), episode_return, episode_length (skills
-        used), success, max_radial_force_N (NaN when the env reports none),
-        end_reason.
-
     Raises:
         FloatingPointError: the policy produced a non-finite action.
     """
-    obs, info = env.reset(seed=int(seed), options=options)
-    offset = np.asarray(info.get("hole_offset", (math.nan, math.nan)), dtype=float)
-    total, length, f_max, success, reason = 0.0, 0, math.nan, False, "running"
-    while True:
-        action, _ = model.predict(obs, deterministic=True)
-        if not np.all(np.isfinite(action)):
-            raise FloatingPointError(f"policy action is not finite: {action!r}")
-        obs, reward, terminated, truncated, info = env.step(action)
-        total += float(reward)
-        length += 1
-        f_max = _nanmax(f_max, info.get("max_radial_force", math.nan))
-        if terminated or truncated:
-            success = bool(info.get("is_success", False))
-            reason = end_reason(info, default="ended")
-            break
-    return {
-        "seed": int(seed),
-        "hole_offset_x_m": float(offset[0]),
-        "hole_offset_y_m": float(offset[1]),
-        "hole_radius_m": float(np.hypot(*offset[:2])),
-        "episode_return": total,
-        "episode_length": length,
-        "success": success,
-        "max_radial_force_N": f_max,
-        "end_reason": str(reason),
-    }
+    from precise_insert.learning.rollout import SB3Policy
+    from precise_insert.learning.rollout import rollout as one_rollout
+
+    return sb3_row(one_rollout(env, SB3Policy(model), seed=seed, options=options))
 
 
 def summarize(rows: Sequence[dict]) -> dict:
@@ -121,10 +113,3 @@ def summarize(rows: Sequence[dict]) -> dict:
         "mean_episode_length": float(length.mean()),
         "success_by_radius": success_by_radius([r["hole_radius_m"] for r in rows], success),
     }
-
-
-def _nanmax(a: float, b) -> float:
-    b = float(b)
-    if math.isnan(a):
-        return b
-    return a if math.isnan(b) else max(a, b)

@@ -60,7 +60,7 @@ from precise_insert.learning.sb3_config import (
     make_learner_config,
 )
 from precise_insert.learning.sb3_env import EpisodeTracker, env_spec, make_env_from_spec
-from precise_insert.learning.sb3_evaluate import rollout, summarize
+from precise_insert.learning.sb3_evaluate import sb3_row, summarize
 from precise_insert.learning.sb3_loop import (
     FILES,
     LOSS_KEYS,
@@ -324,6 +324,35 @@ def _load_sb3_model(algorithm, config, start: Path, venv=None):
 
 
 
+def load_trained(run_dir: str | Path):
+    """The newest checkpoint's policy of a run and its env (:class:`~.runs.Trained`).
+
+    The seeds are the run's evaluation seeds, ``eval_seed + i`` of its
+    :class:`RunSettings` (what every evaluation during training used).
+
+    Raises:
+        ValueError: no run or checkpoint in ``run_dir``.
+        CheckpointError: a damaged ``model.zip`` (named).
+    """
+    from precise_insert.learning.rollout import SB3Policy
+    from precise_insert.learning.runs import Trained
+
+    run = _read_run(Path(run_dir))
+    algorithm = check_algorithm(run["algorithm"])
+    config = config_from_dict(algorithm, run["learner"])
+    start = ckpt.latest_checkpoint(Path(run_dir) / "checkpoints")
+    if start is None:
+        raise ValueError(f"run_dir {str(run_dir)!r} holds no complete checkpoint")
+    model = _load_sb3_model(algorithm, config, start)  # names a damaged model.zip
+    first = int(run.get("settings", {}).get("eval_seed", RunSettings().eval_seed))
+    env_spec_ = run["env"]
+    scenario = (env_spec_.get("config") or {}).get("scenario", "")
+    return Trained(make_env_from_spec(env_spec_), SB3Policy(model),
+                   lambda n: [first + i for i in range(n)], None,
+                   {"algorithm": algorithm, "env_id": env_spec_["id"], "scenario": scenario,
+                    "weights": str(start), "step": int(model.num_timesteps)})
+
+
 def evaluate_run(
     run_dir: str | Path, episodes: int, seed: int, reset_options: Sequence[dict] | None = None,
     progress: Callable | None = None,
@@ -343,35 +372,24 @@ def evaluate_run(
         "success_rate", "mean_return", "mean_skills_used" (mean length of the
         successful episodes, NaN if none), "mean_episode_length",
         "success_by_radius" ({bucket: {episodes, successes, success_rate}}),
-        "table" (one dict per episode: seed, hole_offset_x_m, hole_offset_y_m,
-        hole_radius_m, episode_return, episode_length, success,
-        max_radial_force_N, end_reason)}``.
+        "table" (one dict per episode, :func:`~.sb3_evaluate.rollout`'s row)}``.
 
     Raises:
         ValueError: bad ``episodes``/``seed``, or no run or checkpoint in ``run_dir``.
     """
+    from precise_insert.learning.rollout import evaluate
+
     _check_int("episodes", episodes, 1)
     _check_int("seed", seed, 0)
-    if reset_options is not None and len(reset_options) != episodes:
-        raise ValueError(
-            f"reset_options must hold one dict per episode ({episodes}), "
-            f"got {len(reset_options)}"
-        )
-    run = _read_run(Path(run_dir))
-    algorithm = check_algorithm(run["algorithm"])
-    config = config_from_dict(algorithm, run["learner"])
-    start = ckpt.latest_checkpoint(Path(run_dir) / "checkpoints")
-    if start is None:
-        raise ValueError(f"run_dir {str(run_dir)!r} holds no complete checkpoint")
-    env = make_env_from_spec(run["env"])
-    model = _load_sb3_model(algorithm, config, start)  # names a damaged model.zip
-    options = [None] * episodes if reset_options is None else list(reset_options)
-    rows = [rollout(model, env, seed + i, options[i]) for i in (progress or iter)(range(episodes))]
+    trained = load_trained(run_dir)
+    result = evaluate(trained.env, trained.policy, seeds=[seed + i for i in range(episodes)],
+                      options=reset_options, progress=progress)
+    rows = [sb3_row(r) for r in result["episodes"]]
     return {
         "run_dir": str(run_dir),
-        "algorithm": algorithm,
-        "checkpoint": str(start),
-        "step": int(model.num_timesteps),
+        "algorithm": trained.info["algorithm"],
+        "checkpoint": trained.info["weights"],
+        "step": trained.info["step"],
         **summarize(rows),
         "table": rows,
     }

@@ -4,8 +4,8 @@ Update (Fujimoto et al. 2018): target a' = clip(π'(s') + clip(ε, −c, c)),
 ε ~ N(0, σ̃²), y = R + γ^m (1 − done) min_k Q'_k(s', a') on the sampled n-step
 fields; critic loss Σ_k mean_i w_i (Q_k(s_i, a_i) − y_i)² with the PER weights
 w; every ``policy_delay`` critic updates the actor maximises Q_1(s, π(s)) and
-the targets move (Polyak τ). :meth:`TD3Config.ddpg` gives DDPG: one critic, no
-target smoothing, no delay.
+the targets move (Polyak τ). DDPG is :class:`DDPG` / :class:`DDPGConfig`, the
+one spelling of it: TD3 with one critic, no target smoothing, no delay.
 
 ``td_target_bounds(batch) -> (lower, upper)`` (tensors shaped like y, or None)
 clips y before the loss: the hook of seed 004's Qgraph bounds.
@@ -20,7 +20,7 @@ from __future__ import annotations
 
 import copy
 from collections.abc import Callable
-from dataclasses import asdict, dataclass, replace
+from dataclasses import asdict, dataclass
 
 import numpy as np
 import torch
@@ -30,7 +30,7 @@ from precise_insert.learning.core import OffPolicyLearner, TargetSpec, UpdateRes
 from precise_insert.learning.networks import Actor, Critic
 from precise_insert.learning.replay import Batch
 
-__all__ = ["TD3", "TD3Config"]
+__all__ = ["DDPG", "TD3", "DDPGConfig", "TD3Config"]
 
 Bounds = Callable[[Batch], tuple[torch.Tensor | None, torch.Tensor | None]]
 
@@ -82,10 +82,38 @@ class TD3Config:
             if getattr(self, name) < 0:
                 raise ValueError(f"{name} must be >= 0, got {getattr(self, name)!r}")
 
-    @classmethod
-    def ddpg(cls, **kwargs) -> TD3Config:
-        """DDPG as a TD3 configuration: one critic, no smoothing, no delay."""
-        return replace(cls(**kwargs), twin=False, policy_delay=1, target_noise=0.0)
+
+
+@dataclass(frozen=True)
+class DDPGConfig(TD3Config):
+    """DDPG hyperparameters: TD3's fields with the three DDPG switches fixed.
+
+    One critic (``twin`` false), no target smoothing (``target_noise`` 0) and
+    no delayed actor (``policy_delay`` 1); setting any of them otherwise is
+    refused (use TD3). The defaults are seed 004's, the only seed paper that
+    states DDPG's settings: two hidden layers of 100, critic lr 1e-3 with the
+    actor at one tenth, τ = 1 (no target networks: the target is the online
+    net of the previous update), γ = 0.99, Gaussian exploration 0.1 (in units
+    of the half action range; the paper does not state it). An experiment that
+    wants other settings states them (seed 001's DDPG baseline does).
+    """
+
+    twin: bool = False
+    policy_delay: int = 1
+    target_noise: float = 0.0
+    hidden: tuple[int, ...] = (100, 100)
+    actor_lr: float = 1e-4
+    critic_lr: float = 1e-3
+    tau: float = 1.0
+
+    def __post_init__(self) -> None:
+        super().__post_init__()
+        if self.twin or self.policy_delay != 1 or self.target_noise != 0.0:
+            raise ValueError(
+                "ddpg fixes twin=false, policy_delay=1, target_noise=0 (one critic, no "
+                f"smoothing, no delay; use td3), got twin={self.twin!r}, "
+                f"policy_delay={self.policy_delay!r}, target_noise={self.target_noise!r}"
+            )
 
 
 class TD3(OffPolicyLearner):
@@ -225,3 +253,18 @@ class TD3(OffPolicyLearner):
 
     def load_extra_state(self, state):
         self._critic_updates = int(state["critic_updates"])
+
+
+class DDPG(TD3):
+    """DDPG: :class:`TD3` under a :class:`DDPGConfig` (one critic, no smoothing, no delay).
+
+    Args: as :class:`TD3`; ``config`` must be a :class:`DDPGConfig`.
+    """
+
+    name = "ddpg"
+
+    def __init__(self, obs_dim, action_low, action_high, config=None, **kwargs) -> None:
+        cfg = config or DDPGConfig()
+        if not isinstance(cfg, DDPGConfig):
+            raise TypeError(f"config must be a DDPGConfig, got {type(cfg).__name__}")
+        super().__init__(obs_dim, action_low, action_high, cfg, **kwargs)

@@ -47,7 +47,7 @@ def _check_progress(folder):
     rows = read_progress(folder / "progress.csv")
     assert rows, f"{folder}/progress.csv has no episode rows"
     assert set(COLUMNS) <= set(rows[0]), f"{folder}/progress.csv lacks columns"
-    assert (folder / "run.json").exists() or (folder / "trial.json").exists(), folder
+    assert (folder / "run.json").exists(), folder
     assert (folder / "result.json").exists(), folder
 
 
@@ -92,8 +92,11 @@ def test_s001_quick_writes_table_progress_and_figures(tmp_path, capsys):
         assert {"eval", "episodes_until_stable", "episodes_until_reward_stable", "returns",
                 "episodes"} <= set(result), result
         assert len(result["returns"]) == result["episodes"], result
-        trial = json.loads((folder / "trial.json").read_text())
-        assert trial["kind"] == "residual" and Path(trial["demos"]).is_absolute(), trial
+        spec = json.loads((folder / "run.json").read_text())
+        assert spec["algorithm"] in ("naf", "ddpg") and not spec["seed_env"], spec
+        assert spec["demos"] == "" or Path(spec["demos"]).is_absolute(), spec
+        if kind == "ddpg_gmr":  # seed 001's DDPG states its own settings over DDPG's
+            assert spec["learner"]["hidden"] == [256, 256] and spec["learner"]["tau"] == 0.005
     gmr = json.loads((out / "runs" / "pin_header" / "gmr_alone" / "seed0" /
                       "result.json").read_text())
     assert {"success_rate", "steps_per_insertion", "gmm_components"} <= set(gmr), gmr
@@ -108,8 +111,8 @@ def test_s001_quick_writes_table_progress_and_figures(tmp_path, capsys):
 
 
 def test_evaluate_command_reproduces_a_residual_trials_own_evaluation(tmp_path, capsys):
-    """A tiny s001 residual run: `precise-insert evaluate DIR` reads its trial.json folder
-    and, on the same evaluation seeds, reproduces the trial's final evaluation exactly."""
+    """A tiny s001 residual run: `precise-insert evaluate DIR` reads its run folder (the one
+    format) and, on the same evaluation seeds, reproduces the trial's final evaluation."""
     from precise_insert.experiments import s001
     from precise_insert.experiments.trials import record_demos, train_residual
 
@@ -122,8 +125,8 @@ def test_evaluate_command_reproduces_a_residual_trials_own_evaluation(tmp_path, 
                             demos=demos["path"], scenario="pin_header",
                             overrides=s001.FAST_PIN, steps=8, max_steps=50, eval_episodes=1,
                             loop={"learning_starts": 4, "batch_size": 4})
-    assert (run_dir / "trial.json").exists() and (run_dir / "final").is_dir()
-    assert not (run_dir / "run.json").exists(), "the folder is a trial.json folder"
+    assert (run_dir / "run.json").exists() and (run_dir / "final").is_dir()
+    assert not (run_dir / "trial.json").exists(), "one run-folder format"
     rc = main(["evaluate", str(run_dir), "--episodes", "1", "--json"])
     assert rc in (0, None), f"evaluate exited {rc}"
     printed = json.loads(capsys.readouterr().out)
@@ -132,4 +135,4 @@ def test_evaluate_command_reproduces_a_residual_trials_own_evaluation(tmp_path, 
     assert (got["seed"], got["steps"], got["success"]) == (own["seed"], own["steps"],
                                                           own["success"]), (got, own)
     assert printed["success_rate"] == result["eval"]["success_rate"]
-    assert printed["algorithm"] == "naf residual on gmr" and printed["scenario"] == "pin_header"
+    assert printed["algorithm"] == "naf" and printed["scenario"] == "pin_header"

@@ -13,8 +13,9 @@ import pytest
 import torch
 
 from precise_insert.learning.core import LoopConfig, OffPolicyTrainer, seed_everything
-from precise_insert.learning.qg_ddpg import QGDDPG, QGDDPGConfig, seed004_ddpg_config
+from precise_insert.learning.qg_ddpg import QGDDPG, QGDDPGConfig
 from precise_insert.learning.replay import ReplayBuffer
+from precise_insert.learning.td3 import DDPGConfig
 from precise_insert.testing import ChainEnv, chain_q_star
 
 N, GAMMA = 4, 0.9
@@ -99,12 +100,12 @@ def test_checkpoint_state_rebuilds_the_same_graph(stored):
 
 
 def test_ddpg_configuration_and_bad_settings():
-    cfg = seed004_ddpg_config()
+    cfg = DDPGConfig()
     assert (cfg.twin, cfg.policy_delay, cfg.target_noise, cfg.hidden, cfg.tau) == (
         False, 1, 0.0, (100, 100), 1.0)
     with pytest.raises(ValueError, match="ddpg fixes"):
-        seed004_ddpg_config(twin=True)
-    with pytest.raises(ValueError, match="qg-ddpg is DDPG"):
+        DDPGConfig(twin=True)
+    with pytest.raises(ValueError, match="ddpg fixes"):
         QGDDPGConfig(twin=True)
     with pytest.raises(ValueError, match="stay_reward"):
         QGDDPGConfig(stay_reward=1.0)

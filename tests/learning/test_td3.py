@@ -7,7 +7,7 @@ import torch
 
 from precise_insert.learning.core import LoopConfig, OffPolicyTrainer, seed_everything
 from precise_insert.learning.replay import ReplayBuffer
-from precise_insert.learning.td3 import TD3, TD3Config
+from precise_insert.learning.td3 import DDPG, TD3, DDPGConfig, TD3Config
 
 
 def pendulum_run(steps=20000, seed=0, out_dir=None):
@@ -41,9 +41,10 @@ def _batch(gamma=0.99):
 
 def test_ddpg_is_a_td3_configuration_and_target_matches_hand_computation():
     seed_everything(0)
-    cfg = TD3Config.ddpg(gamma=0.9)
+    cfg = DDPGConfig(gamma=0.9)
     assert (cfg.twin, cfg.policy_delay, cfg.target_noise) == (False, 1, 0.0)
-    learner = TD3(2, [-1.0], [1.0], cfg, actor=None)
+    learner = DDPG(2, [-1.0], [1.0], cfg, actor=None)
+    assert learner.name == "ddpg"
     assert len(learner.critics) == 1
     batch = _batch(gamma=0.9)
     with torch.no_grad():
