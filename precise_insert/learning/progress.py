@@ -1,6 +1,14 @@
 """Training logs: ``progress.csv`` (one row per finished episode), TensorBoard, tqdm.
 
-``progress.csv`` columns are :data:`COLUMNS`. Every column but ``wall_s`` and
+``progress.csv`` columns are :data:`COLUMNS`, for every learner (the off-policy
+core's and the stable-baselines3 ones): ``steps`` (env steps at the row),
+``episodes``, ``updates``, ``return``, ``success`` (0/1), ``success_rate``
+(running, last ``success_window`` episodes), ``episode_length``,
+``max_radial_force`` and ``max_contact_force`` (N), ``eval_return`` and
+``eval_success_rate`` (the last evaluation), the losses and learner values
+as ``;``-joined names and values, ``wall_s`` and ``updates_per_s``. A missing
+value (NaN) is an empty cell, everywhere; :func:`cells` is the one formatter
+and :func:`named_values` reads the ``;``-joined pairs back. Every column but ``wall_s`` and
 ``updates_per_s`` (wall-clock timings) is a deterministic function of the
 seed, so two runs with the same seed write the same values there. Rows are
 appended and flushed as they come; on resume the file is cut back to the rows
@@ -20,7 +28,7 @@ from pathlib import Path
 
 from precise_insert.atomic import write_text_atomically
 
-__all__ = ["COLUMNS", "ProgressLog", "read_progress"]
+__all__ = ["COLUMNS", "TIMING_COLUMNS", "ProgressLog", "cells", "named_values", "read_progress"]
 
 COLUMNS = (
     "steps",
@@ -45,9 +53,34 @@ TIMING_COLUMNS = ("wall_s", "updates_per_s")
 
 
 def _fmt(value) -> str:
+    if isinstance(value, bool):
+        return "1" if value else "0"
     if isinstance(value, float):
         return "" if math.isnan(value) else repr(value)
     return str(value)
+
+
+def cells(row: dict) -> list[str]:
+    """One progress row as its :data:`COLUMNS` cells (``losses`` and ``learner_values``:
+    name → float dicts, written as ``;``-joined names and values; NaN and a missing
+    key are empty cells; floats round-trip (``repr``))."""
+    values = dict(row)
+    for names, key in (("loss_names", "losses"), ("learner_value_names", "learner_values")):
+        pairs = row.get(key, {})
+        values[names] = ";".join(pairs)
+        values[key] = ";".join(_fmt(float(v)) for v in pairs.values())
+    return [_fmt(values.get(c, float("nan"))) for c in COLUMNS]
+
+
+def named_values(row: dict[str, str], key: str = "losses") -> dict[str, float]:
+    """The ``;``-joined pairs of a read row: ``losses`` or ``learner_values`` (name → float,
+    NaN for an empty value)."""
+    names = row.get("loss_names" if key == "losses" else "learner_value_names", "")
+    if not names:
+        return {}
+    values = row.get(key, "").split(";")
+    return {n: float(v) if v else float("nan") for n, v in zip(names.split(";"), values,
+                                                              strict=True)}
 
 
 class ProgressLog:
@@ -97,13 +130,8 @@ class ProgressLog:
     def write(self, row: dict) -> None:
         """Append one row (keys of :data:`COLUMNS`; ``losses`` and ``learner_values``
         name → float dicts, written as ``;``-joined names and values)."""
-        values = dict(row)
-        for names, key in (("loss_names", "losses"), ("learner_value_names", "learner_values")):
-            pairs = row.get(key, {})
-            values[names] = ";".join(pairs)
-            values[key] = ";".join(_fmt(float(v)) for v in pairs.values())
         losses = row.get("losses", {})
-        self._csv.writerow([_fmt(values.get(c, float("nan"))) for c in COLUMNS])
+        self._csv.writerow(cells(row))
         self._file.flush()
         self.rows += 1
         if self._tb is not None:

@@ -39,7 +39,8 @@ def capture_rng(model, env_rng_state: dict) -> dict:
 
     Args:
         model: the SB3 algorithm.
-        env_rng_state: ``env.np_random.bit_generator.state`` to store for the env.
+        env_rng_state: the env's generator states to store
+            (:func:`~precise_insert.learning.sb3_env.generator_states`).
     """
     kind, keys, pos, has_gauss, cached = np.random.get_state()  # noqa: NPY002 (SB3 draws from it)
     py_version, py_state, py_gauss = random.getstate()
@@ -52,15 +53,17 @@ def capture_rng(model, env_rng_state: dict) -> dict:
     }
 
 
-def restore_rng(rng: dict, model, env_generator: np.random.Generator) -> None:
-    """Inverse of :func:`capture_rng` (sets the env's generator in place)."""
+def restore_rng(rng: dict, model, env) -> None:
+    """Inverse of :func:`capture_rng` (sets the env's generators in place)."""
+    from precise_insert.learning.sb3_env import set_generator_states
+
     kind, keys, pos, has_gauss, cached = rng["numpy"]
     np.random.set_state((kind, np.asarray(keys, dtype=np.uint32), pos, has_gauss, cached))  # noqa: NPY002
     version, state, gauss = rng["python"]
     random.setstate((version, tuple(state), gauss))
     torch.set_rng_state(torch.tensor(rng["torch"], dtype=torch.uint8))
     model.action_space.np_random.bit_generator.state = rng["action_space"]
-    env_generator.bit_generator.state = rng["env"]
+    set_generator_states(env, rng["env"])
 
 
 def save_checkpoint(*, root: Path, model, state: dict, with_replay: bool, keep: int) -> Path:

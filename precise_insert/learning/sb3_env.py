@@ -17,14 +17,46 @@ import gymnasium as gym
 import numpy as np
 
 
+def generator_states(env: gym.Env) -> dict[str, dict]:
+    """Every numpy Generator of ``env.unwrapped`` by attribute name → its bit-generator state.
+
+    ``np_random`` is gymnasium's; an env may keep more (Skill-v0 draws its
+    joint and sensor noise from a second generator that only ``reset(seed=…)``
+    reseeds), and SB3 resets without a seed, so an exact resume must restore
+    them all, not only ``np_random``.
+    """
+    env = env.unwrapped
+    env.np_random  # noqa: B018 - gymnasium makes it on first use: make it before listing
+    return {("np_random" if name == "_np_random" else name): dict(value.bit_generator.state)
+            for name, value in sorted(vars(env).items())
+            if isinstance(value, np.random.Generator)}
+
+
+def set_generator_states(env: gym.Env, states: dict) -> None:
+    """Inverse of :func:`generator_states` (an old single ``np_random`` state works too).
+
+    Raises:
+        ValueError: a named generator the env does not have.
+    """
+    env = env.unwrapped
+    if "bit_generator" in states:  # checkpoints before issue 25: np_random only
+        states = {"np_random": states}
+    for name, state in states.items():
+        generator = getattr(env, name, None)
+        if not isinstance(generator, np.random.Generator):
+            raise ValueError(f"the env has no generator {name!r} to restore")
+        generator.bit_generator.state = state
+
+
 class EpisodeTracker(gym.Wrapper):
     """Sums each episode, remembers the env generator before each reset, rejects NaN actions.
 
-    At an episode's end the step's info gains ``runner_episode``: episode_return,
-    episode_length, success (the env's ``is_success``) and max_radial_force_N
+    At an episode's end the step's info gains ``runner_episode``: return,
+    episode_length, success (the env's ``is_success``) and max_radial_force
     (max of the env's ``max_radial_force`` over the episode, NaN if it has none).
-    ``rng_before_reset`` is the env generator's state just before the last
-    reset (what a checkpoint stores so that a resumed reset draws the same start).
+    ``rng_before_reset`` is the env generators' states (:func:`generator_states`)
+    just before the last reset (what a checkpoint stores so that a resumed reset
+    draws the same start).
     """
 
     def __init__(self, env: gym.Env) -> None:
@@ -33,7 +65,7 @@ class EpisodeTracker(gym.Wrapper):
         self._begin()
 
     def reset(self, **kwargs):
-        self.rng_before_reset = dict(self.env.unwrapped.np_random.bit_generator.state)
+        self.rng_before_reset = generator_states(self.env)
         obs, info = self.env.reset(**kwargs)
         self._begin()
         return obs, info
@@ -48,11 +80,11 @@ class EpisodeTracker(gym.Wrapper):
         self._f_max = f if math.isnan(self._f_max) else max(self._f_max, f)
         if terminated or truncated:
             info = dict(info)
-            info["runner_episode"] = {
-                "episode_return": self._return,
+            info["runner_episode"] = {  # progress.csv's names (progress.COLUMNS)
+                "return": self._return,
                 "episode_length": self._length,
                 "success": bool(info.get("is_success", False)),
-                "max_radial_force_N": self._f_max,
+                "max_radial_force": self._f_max,
             }
         return obs, reward, terminated, truncated, info
 

@@ -19,18 +19,11 @@ import numpy as np
 from precise_insert.atomic import write_text_atomically
 from precise_insert.configs.seed_defaults import S003_RADIUS_BINS
 from precise_insert.learning import sb3_checkpoint as ckpt
+from precise_insert.learning.progress import COLUMNS, cells
 from precise_insert.learning.sb3_config import check_algorithm
-from precise_insert.learning.sb3_env import make_env_from_spec
+from precise_insert.learning.sb3_env import generator_states, make_env_from_spec
 from precise_insert.learning.sb3_evaluate import rollout, summarize
 
-PROGRESS_BASE = (
-    "step",
-    "episode",
-    "episode_return",
-    "episode_length",
-    "success",
-    "max_radial_force_N",
-)
 LOSS_KEYS = {
     "sb3-sac": ("actor_loss", "critic_loss", "ent_coef", "ent_coef_loss"),
     "sb3-td3": ("actor_loss", "critic_loss"),
@@ -91,6 +84,8 @@ class RunSettings:
             ``eval_seed + i``, the same for every evaluation of the run.
         torch_threads: ``torch.set_num_threads`` for the run (1 keeps runs on a
             shared machine reproducible and polite).
+        success_window: episodes of ``progress.csv``'s running success rate
+            (the core's ``LoopConfig.success_window``).
     """
 
     checkpoint_every: int = 1000
@@ -99,6 +94,7 @@ class RunSettings:
     eval_episodes: int = 5
     eval_seed: int = 1_000_000
     torch_threads: int = 1
+    success_window: int = 20
 
     def validate(self) -> RunSettings:
         """Raise ValueError naming the field and quoting the value; returns self."""
@@ -109,6 +105,7 @@ class RunSettings:
             "eval_episodes": 1,
             "eval_seed": 0,
             "torch_threads": 1,
+            "success_window": 1,
         }
         for name, low in lows.items():
             value = getattr(self, name)
@@ -118,19 +115,20 @@ class RunSettings:
 
 
 def progress_columns(algorithm: str) -> tuple[str, ...]:
-    """Columns of ``progress.csv`` for ``algorithm``; one row per finished training episode.
+    """Columns of ``progress.csv``: :data:`precise_insert.learning.progress.COLUMNS`, the
+    one vocabulary of every learner; one row per finished training episode.
 
-    step: env steps (skill executions) at the episode's end; episode: 1-based
-    count; episode_return: undiscounted sum of rewards; episode_length: steps;
-    success: the last step's ``is_success`` (0/1); max_radial_force_N: max of
-    the env's ``max_radial_force`` over the episode (NaN if the env has none);
-    then the losses as SB3 logs them (``train/<key>``), averaged over the
-    update phases since the previous row (NaN if none, e.g. before
-    ``learning_starts`` or between PPO rollouts); updates_per_s: SB3
-    ``n_updates`` since the previous row per second spent in ``model.train``
-    (gradient steps for SAC/TD3, epochs over the rollout for PPO).
+    The SB3 runs fill them so: steps = env steps (skill executions) at the
+    episode's end; updates = SB3's ``n_updates``; max_radial_force = the max of
+    the env's ``max_radial_force`` over the episode (empty if the env has none);
+    max_contact_force empty; the losses as SB3 logs them (``train/<key>``),
+    averaged over the update phases since the previous row (none before
+    ``learning_starts`` or between PPO rollouts); updates_per_s = ``n_updates``
+    since the previous row per second spent in ``model.train`` (gradient steps
+    for SAC/TD3, epochs over the rollout for PPO).
     """
-    return (*PROGRESS_BASE, *LOSS_KEYS[check_algorithm(algorithm)], "updates_per_s")
+    check_algorithm(algorithm)
+    return COLUMNS
 
 
 def write_csv_rows(
@@ -141,7 +139,7 @@ def write_csv_rows(
     With ``keep_rows`` the file is first cut, atomically, to its header and
     first ``keep_rows`` rows (used on resume). Each append is flushed and
     fsynced. Floats are written with ``repr`` (round-trip exact), bools as 0/1,
-    missing values as ``nan``.
+    missing values (and NaN) as empty cells, as in ``progress.csv``.
 
     Raises:
         ValueError: a row has a key that is not a column.
@@ -169,7 +167,7 @@ def _cell(value) -> str:
     if isinstance(value, bool | np.bool_):
         return "1" if value else "0"
     if isinstance(value, float | np.floating):
-        return repr(float(value))
+        return "" if math.isnan(value) else repr(float(value))
     text = str(value)
     if "," in text or "\n" in text:
         raise ValueError(f"CSV cell must not contain ',' or a newline, got {text!r}")
@@ -250,7 +248,7 @@ class RunState:
         self.algorithm, self.out, self.settings = algorithm, out, settings
         self.env_spec, self.tracker, self.logger = env_spec, tracker, logger
         self.c = counters  # episodes, next_eval, next_checkpoint, rows per file, evaluations
-        self.columns = progress_columns(algorithm)
+        self.t_start = time.perf_counter()
         self.on_policy = algorithm == "sb3-ppo"
         self.t_rollout_end: float | None = None
         self.train_seconds, self.updates_at_row, self.train_seconds_at_row = 0.0, None, 0.0
@@ -309,15 +307,25 @@ class RunState:
     def _write_progress(self, model, summary: dict) -> None:
         updates = model._n_updates - self.updates_at_row
         seconds = self.train_seconds - self.train_seconds_at_row
+        window = self.settings.success_window
+        recent = (self.c.get("recent_success", []) + [int(summary["success"])])[-window:]
+        self.c["recent_success"] = recent
+        last_eval = self.c.get("last_eval", {})
         row = {
-            "step": model.num_timesteps,
-            "episode": self.c["episodes"],
+            "steps": model.num_timesteps,
+            "episodes": self.c["episodes"],
+            "updates": model._n_updates,
             **summary,
-            **self.logger.take(),
+            "success": int(summary["success"]),
+            "success_rate": float(np.mean(recent)),
+            "eval_return": last_eval.get("mean_return", math.nan),
+            "eval_success_rate": last_eval.get("success_rate", math.nan),
+            "losses": {k: v for k, v in self.logger.take().items() if not math.isnan(v)},
+            "wall_s": time.perf_counter() - self.t_start,
             "updates_per_s": updates / seconds if updates and seconds > 0 else math.nan,
         }
         self.updates_at_row, self.train_seconds_at_row = model._n_updates, self.train_seconds
-        self._append("progress", self.columns, [row])
+        self._append_lines("progress", COLUMNS, [cells(row)])
 
     def evaluate(self, model) -> None:
         if self.eval_env is None:
@@ -327,6 +335,8 @@ class RunState:
         self.c["evaluations"] += 1
         k, step = self.c["evaluations"], model.num_timesteps
         result = summarize(rows)
+        self.c["last_eval"] = {"mean_return": result["mean_return"],
+                               "success_rate": result["success_rate"]}
         table = {f"success_{n}": v["success_rate"] for n, v in result["success_by_radius"].items()}
         row = {"step": step, "evaluation": k, **{c: result[c] for c in EVAL_COLUMNS[2:6]}, **table}
         self._append("evaluations", EVAL_COLUMNS, [row])
@@ -341,7 +351,7 @@ class RunState:
         env_rng = (
             self.tracker.rng_before_reset
             if exact
-            else dict(self.tracker.unwrapped.np_random.bit_generator.state)
+            else generator_states(self.tracker)
         )
         state = {
             "num_timesteps": int(model.num_timesteps),
@@ -366,3 +376,16 @@ class RunState:
     def _append(self, name: str, columns, rows) -> None:
         write_csv_rows(self.out / FILES[name], columns, rows)
         self.c[f"rows_{name}"] += len(rows)
+
+    def _append_lines(self, name: str, columns, lines: list[list[str]]) -> None:
+        """Append pre-formatted rows (``progress.cells``) with the same fsync as
+        :func:`write_csv_rows`."""
+        path = self.out / FILES[name]
+        if not path.exists():
+            write_text_atomically(path, ",".join(columns) + "\n")
+        with open(path, "a", encoding="utf-8") as f:
+            for line in lines:
+                f.write(",".join(line) + "\n")
+            f.flush()
+            os.fsync(f.fileno())
+        self.c[f"rows_{name}"] += len(lines)

@@ -303,7 +303,7 @@ def _load_model(algorithm, config, start: Path, venv, tracker, seed: int):
             raise CheckpointError(path, problem) from None
     try:
         rng = state["rng"]
-        ckpt.restore_rng(rng, model, tracker.unwrapped.np_random)
+        ckpt.restore_rng(rng, model, tracker)
     except (KeyError, TypeError, ValueError) as err:
         problem = f"bad RNG state ({describe_error(err)})"
         raise CheckpointError(start / "state.json", problem) from None

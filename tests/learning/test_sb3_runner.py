@@ -18,6 +18,7 @@ import torch
 from stable_baselines3 import PPO, SAC, TD3
 
 from precise_insert.learning import sb3_checkpoint as ckpt
+from precise_insert.learning.progress import TIMING_COLUMNS, named_values
 from precise_insert.learning.sb3_config import (
     PpoConfig,
     SacConfig,
@@ -237,18 +238,20 @@ def test_progress_csv_is_well_formed(sac_run):
     assert tuple(header) == progress_columns("sb3-sac")
     rows = _rows(out / "progress.csv")
     assert len(rows) == result["episodes"] >= 120 // HORIZON
-    steps = [int(r["step"]) for r in rows]
+    steps = [int(r["steps"]) for r in rows]
     lengths = [int(r["episode_length"]) for r in rows]
-    assert [int(r["episode"]) for r in rows] == list(range(1, len(rows) + 1))
+    assert [int(r["episodes"]) for r in rows] == list(range(1, len(rows) + 1))
     assert steps == list(np.cumsum(lengths)), "step must be the env steps at each episode's end"
     for r in rows:
         # Reach ends early only on success, so success ⇔ length < HORIZON.
         assert (r["success"] == "1") == (int(r["episode_length"]) < HORIZON), r
-        assert float(r["episode_return"]) <= 0 and 0 <= float(r["max_radial_force_N"]) <= 1
-        trained = int(r["step"]) > 10 + int(r["episode_length"])  # learning_starts = 10
-        for key in ("actor_loss", "critic_loss", "ent_coef", "ent_coef_loss", "updates_per_s"):
-            value = float(r[key])
-            assert math.isfinite(value) if trained else True, (key, r)
+        assert float(r["return"]) <= 0 and 0 <= float(r["max_radial_force"]) <= 1
+        assert r["max_contact_force"] == "", "the one NaN convention: an empty cell"
+        trained = int(r["steps"]) > 10 + int(r["episode_length"])  # learning_starts = 10
+        losses = named_values(r)
+        for key in ("actor_loss", "critic_loss", "ent_coef", "ent_coef_loss"):
+            assert math.isfinite(losses[key]) if trained else True, (key, r)
+        assert math.isfinite(float(r["updates_per_s"])) if trained else True, r
     evals = _rows(out / "evaluations.csv")
     assert [int(r["step"]) for r in evals] == [50, 100] and result["evaluations"] == 2
     episodes = _rows(out / "evaluation_episodes.csv")
@@ -260,7 +263,7 @@ def test_progress_csv_is_well_formed(sac_run):
 def test_checkpoints_are_complete_directories(sac_run):
     out, result = sac_run
     root = out / "checkpoints"
-    episode_ends = {int(r["step"]) for r in _rows(out / "progress.csv")}
+    episode_ends = {int(r["steps"]) for r in _rows(out / "progress.csv")}
     names = sorted(p.name for p in root.iterdir())
     assert not [n for n in names if n.startswith(".")], f"temporary leftovers: {names}"
     assert len(names) <= 3 and result["checkpoint"] == str(root / names[-1])
@@ -324,7 +327,7 @@ def test_resume_after_a_crash_reproduces_the_uninterrupted_run(tmp_path, algorit
     assert a.keys() == b.keys()
     for key in a:
         assert torch.equal(a[key], b[key]), f"{key} differs after resume"
-    drop = {"updates_per_s"}  # wall-clock
+    drop = set(TIMING_COLUMNS)  # wall-clock
     for name in ("progress.csv", "evaluations.csv", "evaluation_episodes.csv"):
         rows_a, rows_b = _rows(tmp_path / "whole" / name), _rows(tmp_path / "cut" / name)
         strip = [
@@ -354,10 +357,10 @@ def test_ppo_resume_continues_the_step_count(tmp_path):
     after = _weights(Path(resumed["checkpoint"]), PPO)
     assert any(not torch.equal(before[k], after[k]) for k in before), "PPO did not update"
     rows = _rows(tmp_path / "ppo" / "progress.csv")
-    assert int(rows[-1]["step"]) <= 128 and all(
-        int(b["step"]) > int(a["step"]) for a, b in zip(rows, rows[1:], strict=False)
+    assert int(rows[-1]["steps"]) <= 128 and all(
+        int(b["steps"]) > int(a["steps"]) for a, b in zip(rows, rows[1:], strict=False)
     )
-    assert any(math.isfinite(float(r["value_loss"])) for r in rows)
+    assert any(math.isfinite(named_values(r).get("value_loss", math.nan)) for r in rows)
 
 
 def test_evaluate_run_is_deterministic_and_consistent(sac_run):
@@ -403,13 +406,13 @@ def test_sac_on_skill_env_30_skills_finite_and_resumable(tmp_path):
     t_train = time.perf_counter() - t0
     rows = _rows(tmp_path / "skill" / "progress.csv")
     assert result["steps"] == 30 and rows, "at least one finished episode"
-    trained = [r for r in rows if int(r["step"]) > 10 + int(r["episode_length"])]
+    trained = [r for r in rows if int(r["steps"]) > 10 + int(r["episode_length"])]
     assert trained, "no episode after learning_starts"
     for r in trained:
         for key in ("actor_loss", "critic_loss", "ent_coef"):
-            assert math.isfinite(float(r[key])), (key, r)
+            assert math.isfinite(named_values(r)[key]), (key, r)
     for r in rows:
-        assert math.isfinite(float(r["max_radial_force_N"])) and float(r["episode_return"]) <= 0
+        assert math.isfinite(float(r["max_radial_force"])) and float(r["return"]) <= 0
     root = tmp_path / "skill" / "checkpoints"
     exact = [p for p in ckpt.list_checkpoints(root) if ckpt.read_state(p)["exact_resume"]]
     assert exact, "no checkpoint at an episode end"
@@ -421,7 +424,7 @@ def test_sac_on_skill_env_30_skills_finite_and_resumable(tmp_path):
     assert resumed["steps"] == step0 + 2 and resumed["resumed_from"] == str(exact[-1])
     assert resumed["resume_exact"] is True, "Drake reset did not reproduce the checkpoint"
     again = _rows(tmp_path / "skill" / "progress.csv")
-    drop = {"updates_per_s"}
+    drop = set(TIMING_COLUMNS)
     same = [{k: v for k, v in r.items() if k not in drop} for r in again]
     first = [{k: v for k, v in r.items() if k not in drop} for r in rows[: len(again)]]
     assert same == first, "resumed episodes differ from the uninterrupted ones"
