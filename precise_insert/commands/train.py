@@ -5,18 +5,19 @@ ALGO is ``dqfd`` (seed 000, DiscreteInsertion-v0 on micro_peg), ``naf`` (seed
 residual), ``td3-recurrent`` (seed 002), ``ddpg`` or ``qg-ddpg`` (seed 004),
 on the off-policy core with defaults in :mod:`precise_insert.learning.runs`;
 ``sb3-sac``, ``sb3-td3``, ``sb3-ppo`` (seed 003, stable-baselines3 unchanged on
-Skill-v0 through :mod:`precise_insert.learning.sb3_runner`, same run folder
-the run folder described below, checkpoints with the replay buffer);
+Skill-v0 through :mod:`precise_insert.learning.sb3_runner`: the run folder
+described below, checkpoints with the replay buffer); every name comes from
+:mod:`precise_insert.learning.registry`;
 ``--set learner.KEY=VALUE`` (JSON value) overrides an algorithm setting
 (``--learner-set KEY=VALUE`` is the older spelling of the same), ``--set env.KEY=VALUE`` an env
 config field of a precise_insert env (e.g. ``env.failure_reward=-100``; other
 ``--set`` items are scenario overrides); ``--env ID`` picks any gymnasium
-id for toy runs (Pendulum-v1, CartPole-v1). The run folder gets ``run.json``
-(the run's spec), ``progress.csv``, ``checkpoints/``
-every ``--checkpoint-every`` steps (at the next episode end) and ``final/``
-(the SB3 learners write ``run.json``, ``progress.csv``, ``evaluations.csv``,
-``evaluation_episodes.csv`` and ``checkpoints/step_N/``, the last one at the
-end of training: no ``final/``). ``--resume`` continues
+id for toy runs (Pendulum-v1, CartPole-v1). Every learner's run folder gets
+``run.json`` (the run's spec), ``progress.csv`` (the same columns for every
+learner, :data:`precise_insert.learning.progress.COLUMNS`),
+``checkpoints/step_N/`` every ``--checkpoint-every`` steps (at the next
+episode end) and ``final/`` (the SB3 learners add ``evaluations.csv`` and
+``evaluation_episodes.csv``). ``--resume`` continues
 the newest checkpoint of DIR up to ``--steps`` steps in all; at most one
 checkpoint interval (plus the episode it fell due in) is recomputed after a
 crash. The two newest checkpoints are kept: when the newest is damaged (a

@@ -46,6 +46,7 @@ from precise_insert.atomic import (
 __all__ = [
     "KEEP_CHECKPOINTS",
     "CheckpointError",
+    "checkpoint_name",
     "checkpoints",
     "describe_error",
     "latest_checkpoint",
@@ -58,7 +59,8 @@ __all__ = [
 KEEP_CHECKPOINTS = 2
 """Newest resumable checkpoints kept on disk: one to resume, one to fall back to."""
 
-_PREFIX = "step_"
+PREFIX = "step_"
+"""Name prefix of a resumable checkpoint folder, ``step_<env steps>`` (every learner)."""
 _STATE_KEYS = ("algorithm", "learner_config", "learner_extra", "obs_shape", "action_shape",
                "trainer")
 
@@ -80,6 +82,11 @@ def describe_error(err: BaseException) -> str:
     """``'TypeName: first line of the message'`` of an exception (for one-line errors)."""
     text = str(err).strip().splitlines()
     return f"{type(err).__name__}: {text[0] if text else ''}".rstrip(": ")
+
+
+def checkpoint_name(steps: int) -> str:
+    """The folder name of the checkpoint at ``steps`` env steps (every learner's)."""
+    return f"{PREFIX}{int(steps):09d}"
 
 
 def _write_files(trainer, folder: Path, include_replay: bool) -> None:
@@ -122,10 +129,10 @@ def save_checkpoint(trainer, out_dir: str | Path, *, final: bool = False) -> Pat
             out, "final", lambda tmp: _write_files(trainer, tmp, include_replay=False)
         )
     root = out / "checkpoints"
-    name = f"{_PREFIX}{trainer.counters.steps:09d}"
+    name = checkpoint_name(trainer.counters.steps)
     folder = write_folder_atomically(
         root, name, lambda tmp: _write_files(trainer, tmp, include_replay=True),
-        keep=KEEP_CHECKPOINTS, prefix=_PREFIX,
+        keep=KEEP_CHECKPOINTS, prefix=PREFIX,
     )
     write_text_atomically(root / "latest", name + "\n")
     return folder
@@ -133,7 +140,7 @@ def save_checkpoint(trainer, out_dir: str | Path, *, final: bool = False) -> Pat
 
 def checkpoints(out_dir: str | Path) -> list[Path]:
     """The resumable checkpoint folders of a run, newest first ([] when none)."""
-    return complete_folders(Path(out_dir) / "checkpoints", _PREFIX)[::-1]
+    return complete_folders(Path(out_dir) / "checkpoints", PREFIX)[::-1]
 
 
 def latest_checkpoint(out_dir: str | Path) -> Path | None:

@@ -1,6 +1,7 @@
 """Atomic checkpoint directories of the stable-baselines3 runner, RNG capture and restore.
 
-A checkpoint is a directory ``checkpoints/step_<num_timesteps>`` holding
+A checkpoint is a directory ``checkpoints/step_<num_timesteps>`` (named and
+found as the core's, :func:`precise_insert.learning.checkpoint.checkpoint_name`) holding
 
 - ``model.zip``: ``model.save`` (policy, critics, optimisers, SB3 counters),
 - ``replay_buffer.pkl``: ``model.save_replay_buffer`` (SAC/TD3 only),
@@ -29,9 +30,12 @@ import numpy as np
 import torch
 
 from precise_insert.atomic import complete_folders, write_folder_atomically, write_text_atomically
-from precise_insert.learning.checkpoint import CheckpointError, describe_error
-
-_PREFIX = "step_"
+from precise_insert.learning.checkpoint import (
+    PREFIX,
+    CheckpointError,
+    checkpoint_name,
+    describe_error,
+)
 
 
 def capture_rng(model, env_rng_state: dict) -> dict:
@@ -79,7 +83,7 @@ def save_checkpoint(*, root: Path, model, state: dict, with_replay: bool, keep: 
     Returns:
         The checkpoint directory.
     """
-    name = f"{_PREFIX}{int(model.num_timesteps):010d}"
+    name = checkpoint_name(model.num_timesteps)
 
     def write(tmp: Path) -> None:
         model.save(tmp / "model.zip")
@@ -87,12 +91,12 @@ def save_checkpoint(*, root: Path, model, state: dict, with_replay: bool, keep: 
             model.save_replay_buffer(tmp / "replay_buffer.pkl")
         write_text_atomically(tmp / "state.json", json.dumps(state))
 
-    return write_folder_atomically(root, name, write, keep=keep, prefix=_PREFIX)
+    return write_folder_atomically(root, name, write, keep=keep, prefix=PREFIX)
 
 
 def list_checkpoints(root: Path) -> list[Path]:
     """Complete checkpoint directories under ``root``, oldest first."""
-    return complete_folders(root, _PREFIX)
+    return complete_folders(root, PREFIX)
 
 
 def latest_checkpoint(root: Path) -> Path | None:

@@ -8,10 +8,12 @@ output directory, and evaluates them.
 Run directory::
 
     run.json                 algorithm, learner config, run settings, env, seed
-    progress.csv             one row per finished training episode (PROGRESS columns)
+    progress.csv             one row per finished training episode (progress.COLUMNS,
+                             the core's vocabulary)
     evaluations.csv          one row per evaluation (every ``eval_every`` steps)
     evaluation_episodes.csv  one row per evaluation rollout
     checkpoints/step_N/      model.zip, replay_buffer.pkl (SAC/TD3), state.json
+    final/                   model.zip at the end of training (what ``evaluate`` loads)
 
 Evaluation (seed 003 §IV-B): every ``eval_every`` = 200 env steps, five
 deterministic-policy rollouts on the fixed reset seeds ``eval_seed + i`` (so
@@ -49,7 +51,7 @@ import gymnasium as gym
 import numpy as np
 import torch
 
-from precise_insert.atomic import write_text_atomically
+from precise_insert.atomic import write_folder_atomically, write_text_atomically
 from precise_insert.learning import sb3_checkpoint as ckpt
 from precise_insert.learning.checkpoint import CheckpointError, describe_error
 from precise_insert.learning.sb3_config import (
@@ -196,6 +198,8 @@ def train(
     remaining = total_steps - model.num_timesteps
     if remaining > 0:
         model.learn(remaining, callback=callback_class()(run), reset_num_timesteps=start is None)
+    # final/: the trained policy (no replay), as the core's runs end (checkpoint.save_checkpoint)
+    write_folder_atomically(out, "final", lambda tmp: model.save(tmp / "model.zip"))
     return {
         "run_dir": str(out),
         "algorithm": algorithm,
@@ -325,7 +329,8 @@ def _load_sb3_model(algorithm, config, start: Path, venv=None):
 
 
 def load_trained(run_dir: str | Path):
-    """The newest checkpoint's policy of a run and its env (:class:`~.runs.Trained`).
+    """The trained policy of a run (``final/``, else the newest checkpoint) and its env
+    (:class:`~.runs.Trained`).
 
     The seeds are the run's evaluation seeds, ``eval_seed + i`` of its
     :class:`RunSettings` (what every evaluation during training used).
@@ -340,9 +345,11 @@ def load_trained(run_dir: str | Path):
     run = _read_run(Path(run_dir))
     algorithm = check_algorithm(run["algorithm"])
     config = config_from_dict(algorithm, run["learner"])
-    start = ckpt.latest_checkpoint(Path(run_dir) / "checkpoints")
+    final = Path(run_dir) / "final"
+    start = final if final.is_dir() else ckpt.latest_checkpoint(Path(run_dir) / "checkpoints")
     if start is None:
-        raise ValueError(f"run_dir {str(run_dir)!r} holds no complete checkpoint")
+        raise ValueError(f"run_dir {str(run_dir)!r} holds no weights (no final/ and no "
+                         "complete checkpoint)")
     model = _load_sb3_model(algorithm, config, start)  # names a damaged model.zip
     first = int(run.get("settings", {}).get("eval_seed", RunSettings().eval_seed))
     env_spec_ = run["env"]

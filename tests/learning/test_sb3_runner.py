@@ -445,6 +445,7 @@ def test_damaged_newest_checkpoint_is_named_and_resume_uses_the_previous(tmp_pat
         with pytest.raises(ValueError, match="damaged checkpoint file .*state.json"):
             ckpt.read_state(newest)
     if damage == "model.zip":
+        shutil.rmtree(out / "final")  # evaluate loads final/ first; without it the newest
         with pytest.raises(ValueError, match=f"damaged checkpoint file '{path}': SB3 load failed"):
             evaluate_run(out, episodes=1, seed=0)
     warnings = []
