@@ -4,8 +4,9 @@
    Insertion-v0; the paper used 4) and fit the GMR initial policy to them.
 2. Per learner seed, in parallel through the sweep runner: the GMR policy
    alone (zero residual), NAF residual on GMR (the paper's method), DDPG
-   residual on GMR (the core's TD3 with one critic, no target smoothing, no
-   delayed actor: ``TD3Config.ddpg()``), and NAF without the initial policy
+   residual on GMR (the core's DDPG, ``learning.td3.DDPG``, with seed 001's
+   settings ``trials.S001_DDPG``: the paper gives none, ours are TD3's
+   widths, learning rates and Polyak τ), and NAF without the initial policy
    (the paper's ANAF: the learner's action is the whole stage step).
 3. Each trained policy is evaluated on the same fixed seeds: steps per
    insertion and the mean over trials of the maximum radial force f_m.
