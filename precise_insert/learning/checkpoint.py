@@ -49,6 +49,7 @@ __all__ = [
     "checkpoint_name",
     "checkpoints",
     "describe_error",
+    "first_readable",
     "latest_checkpoint",
     "load_checkpoint",
     "load_learner",
@@ -236,6 +237,44 @@ def load_learner(learner, folder: str | Path, *, restore_rng: bool = False) -> d
     return state
 
 
+def first_readable(candidates, load: Callable[[Path], Any], *,
+                   warn: Callable[[str], None] | None = None, fallback: bool = True):
+    """``(folder, load(folder))`` of the first of ``candidates`` (newest first) that loads.
+
+    The one fallback rule of both checkpoint paths: a :class:`CheckpointError`
+    passes over to the next candidate, and when one loads after a damaged one
+    ``warn`` gets one line naming every damaged file and the folder used
+    (default :func:`warnings.warn`).
+
+    Raises:
+        CheckpointError: every candidate is damaged (the newest one's file
+            named first), or the first one with ``fallback=False``.
+    """
+    damaged: list[CheckpointError] = []
+    for folder in candidates:
+        try:
+            loaded = load(folder)
+        except CheckpointError as err:
+            if not fallback:
+                raise
+            damaged.append(err)
+            continue
+        if damaged:
+            message = (
+                "; ".join(str(e) for e in damaged)
+                + f"; resuming from the previous checkpoint {str(folder)!r}"
+            )
+            (warn or (lambda m: warnings.warn(m, stacklevel=4)))(message)
+        return folder, loaded
+    if len(damaged) == 1:
+        raise damaged[0]
+    raise CheckpointError(
+        damaged[0].path,
+        damaged[0].problem + "; no earlier checkpoint is readable either ("
+        + "; ".join(str(e) for e in damaged[1:]) + ")",
+    )
+
+
 def load_checkpoint(
     trainer, out_dir: str | Path, *, fallback: bool = True,
     warn: Callable[[str], None] | None = None,
@@ -249,7 +288,7 @@ def load_checkpoint(
         trainer: an :class:`~precise_insert.learning.core.OffPolicyTrainer`.
         out_dir: run folder.
         fallback: on a damaged newest checkpoint, use the previous one (with a
-            warning); False raises on the first damaged one.
+            warning, :func:`first_readable`); False raises on the first damaged one.
         warn: receives the one-line warning (default :func:`warnings.warn`).
 
     Returns:
@@ -262,32 +301,14 @@ def load_checkpoint(
     found = checkpoints(out_dir)
     if not found:
         raise ValueError(f"no checkpoint to resume in {str(out_dir)!r}")
-    damaged: list[CheckpointError] = []
-    for folder in found:
-        try:
-            state = read_state(folder)
-            _check_compatible(state, trainer.learner, trainer.buffer)
-            tensors = _read_tensors(folder, trainer.learner.modules())
-            arrays = _read_replay(folder)
-        except CheckpointError as err:
-            if not fallback:
-                raise
-            damaged.append(err)
-            continue
-        if damaged:
-            message = (
-                "; ".join(str(e) for e in damaged)
-                + f"; resuming from the previous checkpoint {str(folder)!r}"
-            )
-            (warn or (lambda m: warnings.warn(m, stacklevel=3)))(message)
-        _apply_learner(trainer.learner, state, tensors, restore_rng=True)
-        trainer.buffer.load_state_dict(arrays)
-        trainer.load_state(state["trainer"])
-        return int(state["trainer"]["progress_rows"])
-    if len(damaged) == 1:
-        raise damaged[0]
-    raise CheckpointError(
-        damaged[0].path,
-        damaged[0].problem + "; no earlier checkpoint is readable either ("
-        + "; ".join(str(e) for e in damaged[1:]) + ")",
-    )
+
+    def read(folder: Path):
+        state = read_state(folder)
+        _check_compatible(state, trainer.learner, trainer.buffer)
+        return state, _read_tensors(folder, trainer.learner.modules()), _read_replay(folder)
+
+    _, (state, tensors, arrays) = first_readable(found, read, warn=warn, fallback=fallback)
+    _apply_learner(trainer.learner, state, tensors, restore_rng=True)
+    trainer.buffer.load_state_dict(arrays)
+    trainer.load_state(state["trainer"])
+    return int(state["trainer"]["progress_rows"])

@@ -42,7 +42,6 @@ from __future__ import annotations
 
 import dataclasses
 import json
-import warnings
 from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import Any
@@ -53,7 +52,7 @@ import torch
 
 from precise_insert.atomic import write_folder_atomically, write_text_atomically
 from precise_insert.learning import sb3_checkpoint as ckpt
-from precise_insert.learning.checkpoint import CheckpointError, describe_error
+from precise_insert.learning.checkpoint import CheckpointError, describe_error, first_readable
 from precise_insert.learning.sb3_config import (
     ALGORITHMS,
     check_algorithm,
@@ -184,15 +183,8 @@ def train(
             if (out / file).exists():
                 write_csv_rows(out / file, (), [], keep_rows=counters[f"rows_{name}"])
     model.set_logger(logger)
-    run = RunState(
-        algorithm=algorithm,
-        out=out,
-        settings=settings,
-        env_spec=spec,
-        tracker=tracker,
-        logger=logger,
-        counters=counters,
-    )
+    run = RunState(algorithm=algorithm, out=out, settings=settings, env_spec=spec,
+                   tracker=tracker, logger=logger, counters=counters)
     if start is not None:
         run.restore(state)
     remaining = total_steps - model.num_timesteps
@@ -266,25 +258,15 @@ def _new_counters(settings: RunSettings) -> dict:
 
 
 def _load_newest(algorithm, config, candidates, venv, tracker, seed: int, warn):
-    """The newest checkpoint of ``candidates`` (newest first) that loads; warns on a fallback.
+    """The newest checkpoint of ``candidates`` (newest first) that loads; warns on a
+    fallback (:func:`~precise_insert.learning.checkpoint.first_readable`).
 
     Raises:
         CheckpointError: every candidate is damaged (the newest one's file named).
     """
-    damaged: list[CheckpointError] = []
-    for start in candidates:
-        try:
-            model, state = _load_model(algorithm, config, start, venv, tracker, seed)
-        except CheckpointError as err:
-            damaged.append(err)
-            continue
-        if damaged:
-            message = "; ".join(map(str, damaged)) + (
-                f"; resuming from the previous checkpoint {str(start)!r}"
-            )
-            (warn or (lambda m: warnings.warn(m, stacklevel=4)))(message)
-        return model, state, start
-    raise damaged[0]
+    start, (model, state) = first_readable(
+        candidates, lambda c: _load_model(algorithm, config, c, venv, tracker, seed), warn=warn)
+    return model, state, start
 
 
 def _load_model(algorithm, config, start: Path, venv, tracker, seed: int):
