@@ -238,21 +238,6 @@ def train_dqfd(
 # ---------------------------------------------------------------- s001: residual learners
 
 
-def _insertion_env(scenario: str, overrides: list[str], *, base: str, gmr, max_steps: int,
-                   reward: str = ""):
-    from precise_insert.configs.envs import InsertionEnvConfig
-    from precise_insert.demos import zero_gmr_policy
-    from precise_insert.envs import make_env
-
-    cfg = InsertionEnvConfig(base_policy="gmr", scenario=scenario,
-                             scenario_overrides=list(overrides), max_episode_steps=max_steps,
-                             reward=reward)
-    if base == "none":  # no initial policy: the learner's action is the whole stage step
-        cfg.residual_limit = list(cfg.gmr_step_limit)
-        gmr = zero_gmr_policy()
-    return make_env("precise_insert/Insertion-v0", cfg, gmr_policy=gmr)
-
-
 def _fit_gmr(demos: str, seed: int):
     from precise_insert.learning import demo_data
 
@@ -268,11 +253,15 @@ def eval_gmr_alone(
     Returns:
         The evaluation summary (see :func:`summarize_episodes`) and the GMM's K.
     """
+    from precise_insert.envs import make_env
     from precise_insert.learning.demo_data import radial_force_fn
     from precise_insert.learning.rollout import ConstantPolicy
+    from precise_insert.learning.runs import env_config
 
     gmr = _fit_gmr(demos, seed)
-    env = _insertion_env(scenario, overrides, base="gmr", gmr=gmr, max_steps=max_steps)
+    spec = residual_spec("naf", "gmr", seed=seed, demos=demos, scenario=scenario,
+                         overrides=overrides, max_steps=max_steps)  # the residual runs' env
+    env = make_env(spec.env_id, env_config(spec), gmr_policy=gmr)
     zero = ConstantPolicy(np.zeros(env.action_space.shape, dtype=np.float32))
     rows = _scripted_episodes(env, zero, seed=seed, episodes=episodes,
                               radial=radial_force_fn(env))
