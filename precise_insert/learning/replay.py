@@ -34,6 +34,7 @@ empty slots).
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import partialmethod
 from typing import Any, NamedTuple
 
 import numpy as np
@@ -260,68 +261,47 @@ class ReplayBuffer:
         episode_id,
         step_in_episode,
         extras: dict[str, Any] | None = None,
+        demo: bool = False,
     ) -> np.ndarray:
-        """Store N agent transitions (arrays with a leading N) in order at the write pointer.
+        """Store N transitions (arrays with a leading N); returns the slots written.
 
-        Equivalent to N calls of :meth:`add`; when N > capacity only the last
-        ``capacity`` are kept. Returns the slots written.
+        Agent transitions (``demo`` false) go in order to the write pointer,
+        as N calls of :meth:`add` would (when N > capacity only the last
+        ``capacity`` are kept). Demonstrations (``demo`` true, or
+        :meth:`add_demonstrations`) are appended to the demo partition.
+
+        Raises:
+            ValueError: the demo partition would overflow.
         """
         n = int(np.asarray(reward).shape[0])
-        keep = slice(max(0, n - self.capacity), n)
-        n_keep = keep.stop - keep.start
-        self.ptr = (self.ptr + keep.start) % self.capacity
-        slots = self.demo_capacity + (self.ptr + np.arange(n_keep)) % self.capacity
+        if demo:
+            if self.num_demos + n > self.demo_capacity:
+                raise ValueError(
+                    f"demo_capacity {self.demo_capacity} is too small for "
+                    f"{self.num_demos + n} demonstration transitions"
+                )
+            keep, slots = slice(0, n), np.arange(self.num_demos, self.num_demos + n)
+        else:
+            keep = slice(max(0, n - self.capacity), n)
+            self.ptr = (self.ptr + keep.start) % self.capacity
+            slots = self.demo_capacity + (self.ptr + np.arange(keep.stop - keep.start)
+                                          ) % self.capacity
         cut = lambda v: np.asarray(v)[keep]  # noqa: E731
         self._write(
             slots, obs=cut(obs), action=cut(action), reward=cut(reward), next_obs=cut(next_obs),
             terminated=cut(terminated), truncated=cut(truncated), episode_id=cut(episode_id),
-            step_in_episode=cut(step_in_episode), is_demo=np.zeros(n_keep, bool),
+            step_in_episode=cut(step_in_episode), is_demo=np.full(slots.shape[0], demo),
             extras={k: cut(v) for k, v in (extras or {}).items()},
         )
-        self.ptr = (self.ptr + n_keep) % self.capacity
-        self.agent_size = min(self.agent_size + n_keep, self.capacity)
+        if demo:
+            self.num_demos += n
+        else:
+            self.ptr = (self.ptr + slots.shape[0]) % self.capacity
+            self.agent_size = min(self.agent_size + slots.shape[0], self.capacity)
         return slots
 
-    def add_demonstrations(
-        self,
-        obs,
-        action,
-        reward,
-        next_obs,
-        terminated,
-        truncated,
-        *,
-        episode_id,
-        step_in_episode,
-        extras: dict[str, Any] | None = None,
-    ) -> np.ndarray:
-        """Append N demonstration transitions (arrays with a leading N) to the partition.
-
-        Raises:
-            ValueError: the partition would overflow.
-        """
-        n = int(np.asarray(reward).shape[0])
-        if self.num_demos + n > self.demo_capacity:
-            raise ValueError(
-                f"demo_capacity {self.demo_capacity} is too small for "
-                f"{self.num_demos + n} demonstration transitions"
-            )
-        slots = np.arange(self.num_demos, self.num_demos + n)
-        self._write(
-            slots,
-            obs=obs,
-            action=action,
-            reward=reward,
-            next_obs=next_obs,
-            terminated=terminated,
-            truncated=truncated,
-            episode_id=episode_id,
-            step_in_episode=step_in_episode,
-            is_demo=np.ones(n, bool),
-            extras=extras or {},
-        )
-        self.num_demos += n
-        return slots
+    add_demonstrations = partialmethod(add_batch, demo=True)
+    """Append N demonstration transitions to the partition (:meth:`add_batch` with ``demo``)."""
 
     def _write(self, slots: np.ndarray, *, extras: dict, **fields) -> None:
         n = slots.shape[0]

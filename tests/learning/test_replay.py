@@ -29,11 +29,20 @@ def test_sum_tree_frequencies_follow_priorities_chi_square(priorities, seed):
     assert np.all(p[idx] > 0), "sampled an item of zero priority"
     np.testing.assert_array_equal(got_p, p[idx])
     counts = np.bincount(idx, minlength=p.size)
-    nz = p > 0
-    expected = draws * p[nz] / p.sum()
-    if nz.sum() > 1:
-        chi2, pval = stats.chisquare(counts[nz], expected)
-        assert pval > 1e-4, f"frequencies {counts[nz]} vs expected {expected} (p={pval:.2e})"
+    expected = draws * p / p.sum()
+    # Pearson's χ² needs expected counts of about 5 or more: pool the rarer items in one bin
+    # (hypothesis found an item of 1.5e-2 expected draws drawn once, p = 5e-11).
+    big = expected >= 5
+    obs, exp = counts[big].astype(float), expected[big]
+    rare_obs, rare_exp = counts[~big].sum(), expected[~big].sum()
+    if rare_exp >= 5 or not big.any():
+        obs, exp = np.append(obs, rare_obs), np.append(exp, rare_exp)
+    elif rare_exp > 0:  # too rare for a bin of its own: joins the smallest one
+        k = int(np.argmin(exp))
+        obs[k], exp[k] = obs[k] + rare_obs, exp[k] + rare_exp
+    if (exp > 0).sum() > 1:
+        chi2, pval = stats.chisquare(obs, exp)
+        assert pval > 1e-4, f"frequencies {obs} vs expected {exp} (p={pval:.2e})"
 
 
 # Priorities are 0 or |δ| + ε (ε ≥ 1e-12): subnormal ones would make the reference's own
