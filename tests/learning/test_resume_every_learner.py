@@ -56,9 +56,7 @@ def test_every_core_learner_is_covered():
     assert set(TINY) == set(core_names()), "a registered learner lacks a resume test"
 
 
-@pytest.mark.parametrize("name", [
-    pytest.param(n, marks=pytest.mark.training) if n == "td3-recurrent" else n  # LSTM: ~40 s
-    for n in sorted(TINY)])
+@pytest.mark.parametrize("name", sorted(TINY))
 def test_cut_and_resume_equals_the_whole_run(tmp_path, name):
     whole, cut = tmp_path / "whole", tmp_path / "cut"
     spec = _spec(name)
