@@ -1,6 +1,7 @@
 """Atomic checkpoint directories of the stable-baselines3 runner, RNG capture and restore.
 
-A checkpoint is a directory ``checkpoints/step_<num_timesteps>`` holding
+A checkpoint is a directory ``checkpoints/step_<num_timesteps>`` (named and
+found as the core's, :func:`precise_insert.learning.checkpoint.checkpoint_name`) holding
 
 - ``model.zip``: ``model.save`` (policy, critics, optimisers, SB3 counters),
 - ``replay_buffer.pkl``: ``model.save_replay_buffer`` (SAC/TD3 only),
@@ -29,9 +30,12 @@ import numpy as np
 import torch
 
 from precise_insert.atomic import complete_folders, write_folder_atomically, write_text_atomically
-from precise_insert.learning.checkpoint import CheckpointError, describe_error
-
-_PREFIX = "step_"
+from precise_insert.learning.checkpoint import (
+    PREFIX,
+    CheckpointError,
+    checkpoint_name,
+    describe_error,
+)
 
 
 def capture_rng(model, env_rng_state: dict) -> dict:
@@ -39,7 +43,8 @@ def capture_rng(model, env_rng_state: dict) -> dict:
 
     Args:
         model: the SB3 algorithm.
-        env_rng_state: ``env.np_random.bit_generator.state`` to store for the env.
+        env_rng_state: the env's generator states to store
+            (:func:`~precise_insert.learning.sb3_env.generator_states`).
     """
     kind, keys, pos, has_gauss, cached = np.random.get_state()  # noqa: NPY002 (SB3 draws from it)
     py_version, py_state, py_gauss = random.getstate()
@@ -52,15 +57,17 @@ def capture_rng(model, env_rng_state: dict) -> dict:
     }
 
 
-def restore_rng(rng: dict, model, env_generator: np.random.Generator) -> None:
-    """Inverse of :func:`capture_rng` (sets the env's generator in place)."""
+def restore_rng(rng: dict, model, env) -> None:
+    """Inverse of :func:`capture_rng` (sets the env's generators in place)."""
+    from precise_insert.learning.sb3_env import set_generator_states
+
     kind, keys, pos, has_gauss, cached = rng["numpy"]
     np.random.set_state((kind, np.asarray(keys, dtype=np.uint32), pos, has_gauss, cached))  # noqa: NPY002
     version, state, gauss = rng["python"]
     random.setstate((version, tuple(state), gauss))
     torch.set_rng_state(torch.tensor(rng["torch"], dtype=torch.uint8))
     model.action_space.np_random.bit_generator.state = rng["action_space"]
-    env_generator.bit_generator.state = rng["env"]
+    set_generator_states(env, rng["env"])
 
 
 def save_checkpoint(*, root: Path, model, state: dict, with_replay: bool, keep: int) -> Path:
@@ -76,7 +83,7 @@ def save_checkpoint(*, root: Path, model, state: dict, with_replay: bool, keep: 
     Returns:
         The checkpoint directory.
     """
-    name = f"{_PREFIX}{int(model.num_timesteps):010d}"
+    name = checkpoint_name(model.num_timesteps)
 
     def write(tmp: Path) -> None:
         model.save(tmp / "model.zip")
@@ -84,12 +91,12 @@ def save_checkpoint(*, root: Path, model, state: dict, with_replay: bool, keep: 
             model.save_replay_buffer(tmp / "replay_buffer.pkl")
         write_text_atomically(tmp / "state.json", json.dumps(state))
 
-    return write_folder_atomically(root, name, write, keep=keep, prefix=_PREFIX)
+    return write_folder_atomically(root, name, write, keep=keep, prefix=PREFIX)
 
 
 def list_checkpoints(root: Path) -> list[Path]:
     """Complete checkpoint directories under ``root``, oldest first."""
-    return complete_folders(root, _PREFIX)
+    return complete_folders(root, PREFIX)
 
 
 def latest_checkpoint(root: Path) -> Path | None:

@@ -8,10 +8,12 @@ output directory, and evaluates them.
 Run directory::
 
     run.json                 algorithm, learner config, run settings, env, seed
-    progress.csv             one row per finished training episode (PROGRESS columns)
+    progress.csv             one row per finished training episode (progress.COLUMNS,
+                             the core's vocabulary)
     evaluations.csv          one row per evaluation (every ``eval_every`` steps)
     evaluation_episodes.csv  one row per evaluation rollout
     checkpoints/step_N/      model.zip, replay_buffer.pkl (SAC/TD3), state.json
+    final/                   model.zip at the end of training (what ``evaluate`` loads)
 
 Evaluation (seed 003 §IV-B): every ``eval_every`` = 200 env steps, five
 deterministic-policy rollouts on the fixed reset seeds ``eval_seed + i`` (so
@@ -40,7 +42,6 @@ from __future__ import annotations
 
 import dataclasses
 import json
-import warnings
 from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import Any
@@ -49,9 +50,9 @@ import gymnasium as gym
 import numpy as np
 import torch
 
-from precise_insert.atomic import write_text_atomically
+from precise_insert.atomic import write_folder_atomically, write_text_atomically
 from precise_insert.learning import sb3_checkpoint as ckpt
-from precise_insert.learning.checkpoint import CheckpointError, describe_error
+from precise_insert.learning.checkpoint import CheckpointError, describe_error, first_readable
 from precise_insert.learning.sb3_config import (
     ALGORITHMS,
     check_algorithm,
@@ -60,7 +61,7 @@ from precise_insert.learning.sb3_config import (
     make_learner_config,
 )
 from precise_insert.learning.sb3_env import EpisodeTracker, env_spec, make_env_from_spec
-from precise_insert.learning.sb3_evaluate import rollout, summarize
+from precise_insert.learning.sb3_evaluate import sb3_row, summarize
 from precise_insert.learning.sb3_loop import (
     FILES,
     LOSS_KEYS,
@@ -182,20 +183,15 @@ def train(
             if (out / file).exists():
                 write_csv_rows(out / file, (), [], keep_rows=counters[f"rows_{name}"])
     model.set_logger(logger)
-    run = RunState(
-        algorithm=algorithm,
-        out=out,
-        settings=settings,
-        env_spec=spec,
-        tracker=tracker,
-        logger=logger,
-        counters=counters,
-    )
+    run = RunState(algorithm=algorithm, out=out, settings=settings, env_spec=spec,
+                   tracker=tracker, logger=logger, counters=counters)
     if start is not None:
         run.restore(state)
     remaining = total_steps - model.num_timesteps
     if remaining > 0:
         model.learn(remaining, callback=callback_class()(run), reset_num_timesteps=start is None)
+    # final/: the trained policy (no replay), as the core's runs end (checkpoint.save_checkpoint)
+    write_folder_atomically(out, "final", lambda tmp: model.save(tmp / "model.zip"))
     return {
         "run_dir": str(out),
         "algorithm": algorithm,
@@ -262,25 +258,15 @@ def _new_counters(settings: RunSettings) -> dict:
 
 
 def _load_newest(algorithm, config, candidates, venv, tracker, seed: int, warn):
-    """The newest checkpoint of ``candidates`` (newest first) that loads; warns on a fallback.
+    """The newest checkpoint of ``candidates`` (newest first) that loads; warns on a
+    fallback (:func:`~precise_insert.learning.checkpoint.first_readable`).
 
     Raises:
         CheckpointError: every candidate is damaged (the newest one's file named).
     """
-    damaged: list[CheckpointError] = []
-    for start in candidates:
-        try:
-            model, state = _load_model(algorithm, config, start, venv, tracker, seed)
-        except CheckpointError as err:
-            damaged.append(err)
-            continue
-        if damaged:
-            message = "; ".join(map(str, damaged)) + (
-                f"; resuming from the previous checkpoint {str(start)!r}"
-            )
-            (warn or (lambda m: warnings.warn(m, stacklevel=4)))(message)
-        return model, state, start
-    raise damaged[0]
+    start, (model, state) = first_readable(
+        candidates, lambda c: _load_model(algorithm, config, c, venv, tracker, seed), warn=warn)
+    return model, state, start
 
 
 def _load_model(algorithm, config, start: Path, venv, tracker, seed: int):
@@ -303,7 +289,7 @@ def _load_model(algorithm, config, start: Path, venv, tracker, seed: int):
             raise CheckpointError(path, problem) from None
     try:
         rng = state["rng"]
-        ckpt.restore_rng(rng, model, tracker.unwrapped.np_random)
+        ckpt.restore_rng(rng, model, tracker)
     except (KeyError, TypeError, ValueError) as err:
         problem = f"bad RNG state ({describe_error(err)})"
         raise CheckpointError(start / "state.json", problem) from None
@@ -322,6 +308,38 @@ def _load_sb3_model(algorithm, config, start: Path, venv=None):
     except Exception as err:  # BadZipFile, RuntimeError, EOFError, …
         raise CheckpointError(path, f"SB3 load failed ({describe_error(err)})") from None
 
+
+
+def load_trained(run_dir: str | Path):
+    """The trained policy of a run (``final/``, else the newest checkpoint) and its env
+    (:class:`~.runs.Trained`).
+
+    The seeds are the run's evaluation seeds, ``eval_seed + i`` of its
+    :class:`RunSettings` (what every evaluation during training used).
+
+    Raises:
+        ValueError: no run or checkpoint in ``run_dir``.
+        CheckpointError: a damaged ``model.zip`` (named).
+    """
+    from precise_insert.learning.rollout import SB3Policy
+    from precise_insert.learning.runs import Trained
+
+    run = _read_run(Path(run_dir))
+    algorithm = check_algorithm(run["algorithm"])
+    config = config_from_dict(algorithm, run["learner"])
+    final = Path(run_dir) / "final"
+    start = final if final.is_dir() else ckpt.latest_checkpoint(Path(run_dir) / "checkpoints")
+    if start is None:
+        raise ValueError(f"run_dir {str(run_dir)!r} holds no weights (no final/ and no "
+                         "complete checkpoint)")
+    model = _load_sb3_model(algorithm, config, start)  # names a damaged model.zip
+    first = int(run.get("settings", {}).get("eval_seed", RunSettings().eval_seed))
+    env_spec_ = run["env"]
+    scenario = (env_spec_.get("config") or {}).get("scenario", "")
+    return Trained(make_env_from_spec(env_spec_), SB3Policy(model),
+                   lambda n: [first + i for i in range(n)], None,
+                   {"algorithm": algorithm, "env_id": env_spec_["id"], "scenario": scenario,
+                    "weights": str(start), "step": int(model.num_timesteps)})
 
 
 def evaluate_run(
@@ -343,35 +361,24 @@ def evaluate_run(
         "success_rate", "mean_return", "mean_skills_used" (mean length of the
         successful episodes, NaN if none), "mean_episode_length",
         "success_by_radius" ({bucket: {episodes, successes, success_rate}}),
-        "table" (one dict per episode: seed, hole_offset_x_m, hole_offset_y_m,
-        hole_radius_m, episode_return, episode_length, success,
-        max_radial_force_N, end_reason)}``.
+        "table" (one dict per episode, :func:`~.sb3_evaluate.rollout`'s row)}``.
 
     Raises:
         ValueError: bad ``episodes``/``seed``, or no run or checkpoint in ``run_dir``.
     """
+    from precise_insert.learning.rollout import evaluate
+
     _check_int("episodes", episodes, 1)
     _check_int("seed", seed, 0)
-    if reset_options is not None and len(reset_options) != episodes:
-        raise ValueError(
-            f"reset_options must hold one dict per episode ({episodes}), "
-            f"got {len(reset_options)}"
-        )
-    run = _read_run(Path(run_dir))
-    algorithm = check_algorithm(run["algorithm"])
-    config = config_from_dict(algorithm, run["learner"])
-    start = ckpt.latest_checkpoint(Path(run_dir) / "checkpoints")
-    if start is None:
-        raise ValueError(f"run_dir {str(run_dir)!r} holds no complete checkpoint")
-    env = make_env_from_spec(run["env"])
-    model = _load_sb3_model(algorithm, config, start)  # names a damaged model.zip
-    options = [None] * episodes if reset_options is None else list(reset_options)
-    rows = [rollout(model, env, seed + i, options[i]) for i in (progress or iter)(range(episodes))]
+    trained = load_trained(run_dir)
+    result = evaluate(trained.env, trained.policy, seeds=[seed + i for i in range(episodes)],
+                      options=reset_options, progress=progress)
+    rows = [sb3_row(r) for r in result["episodes"]]
     return {
         "run_dir": str(run_dir),
-        "algorithm": algorithm,
-        "checkpoint": str(start),
-        "step": int(model.num_timesteps),
+        "algorithm": trained.info["algorithm"],
+        "checkpoint": trained.info["weights"],
+        "step": trained.info["step"],
         **summarize(rows),
         "table": rows,
     }
