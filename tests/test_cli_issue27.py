@@ -112,10 +112,36 @@ def test_sb3_ppo_rollout_above_the_budget_is_refused_in_one_line(tmp_path, capsy
 def test_sb3_ppo_default_rollout_is_clipped_to_the_budget():
     from precise_insert.commands.train import _ppo_rollout_within_budget
 
-    assert _ppo_rollout_within_budget([], 4000) == []
+    assert _ppo_rollout_within_budget([], 4096) == []
     assert _ppo_rollout_within_budget([], 100) == ["learner.n_steps=100"]
     assert _ppo_rollout_within_budget([], 20) == ["learner.n_steps=20", "learner.batch_size=20"]
-    assert _ppo_rollout_within_budget(["learner.n_steps=8"], 20) == ["learner.n_steps=8"]
+    assert _ppo_rollout_within_budget(["learner.n_steps=10"], 20) == ["learner.n_steps=10"]
+
+
+def test_sb3_ppo_budget_that_is_not_whole_rollouts_is_refused(tmp_path, capsys):
+    from precise_insert.commands.train import _ppo_rollout_within_budget
+
+    with pytest.raises(ValueError, match="--steps 3000 is not a multiple.*would run 4096"):
+        _ppo_rollout_within_budget([], 3000)
+    with pytest.raises(ValueError, match="--steps 20 .*learner.n_steps = 8.*would run 24"):
+        _ppo_rollout_within_budget(["learner.n_steps=8"], 20)
+    out = tmp_path / "ppo"
+    code = main(["train", "sb3-ppo", "--steps", "3000", "--out", str(out)])
+    err = capsys.readouterr().err
+    assert code == 2 and "pass --steps 2048 or 4096" in err, err
+    assert len(err.strip().splitlines()) == 1 and not out.exists(), err
+
+
+@pytest.mark.parametrize("algo", ["sb3-sac", "sb3-td3"])
+def test_off_policy_sb3_budget_without_an_update_is_refused(tmp_path, capsys, algo):
+    out = tmp_path / "r"
+    code = main(["train", algo, "--steps", "50", "--out", str(out)])
+    err = capsys.readouterr().err
+    assert code == 2 and f"{algo}'s learning_starts 100 >= --steps 50" in err, err
+    assert len(err.strip().splitlines()) == 1 and not out.exists(), err
+    from precise_insert.commands.train import _off_policy_updates_within_budget
+
+    _off_policy_updates_within_budget(algo, ["learner.learning_starts=20"], 50)  # accepted
 
 
 def test_dqfd_pretraining_default_follows_the_budget():

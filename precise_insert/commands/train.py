@@ -28,7 +28,8 @@ Budgets: ``--steps N`` bounds the env steps. dqfd with ``--demos`` runs
 ``--pretrain-updates`` updates first, by default ``min(8000, N)`` (seed 000's
 8000, cut to one update per budgeted step); sb3-ppo's rollout ``n_steps``
 (2048) is clipped to ``N`` with a warning, and a ``learner.n_steps`` above
-``N`` is refused. Pretraining and training show tqdm bars on stderr unless
+``N`` or an ``N`` that is not a multiple of the rollout is refused; sb3-sac and
+sb3-td3 refuse ``N <= learning_starts`` (no update would run). Pretraining and training show tqdm bars on stderr unless
 ``--json`` or ``--quiet``. A run that fails before its first checkpoint
 leaves no ``--out`` folder behind.
 
@@ -264,6 +265,8 @@ def _run_sb3(args: argparse.Namespace) -> dict:
     learner += [f"learner.{o}" for o in args.learner_set]  # the older spelling
     if args.algo == "sb3-ppo" and not args.resume:
         learner = _ppo_rollout_within_budget(learner, args.steps)
+    elif args.algo in ("sb3-sac", "sb3-td3") and not args.resume:
+        _off_policy_updates_within_budget(args.algo, learner, args.steps)
     scenario_sets = [o for o in args.overrides if not o.startswith("learner.")]
     env_config = None
     if not args.env or args.env == "precise_insert/Skill-v0":
@@ -311,8 +314,11 @@ def _ppo_rollout_within_budget(learner: list[str], steps: int) -> list[str]:
                 f"learner.n_steps={n} exceeds --steps {steps}: sb3-ppo would run {n} steps "
                 f"(one whole rollout); pass learner.n_steps <= {steps}"
             )
+        if isinstance(n, int) and not isinstance(n, bool) and n >= 2:
+            _whole_rollouts(n, steps, "learner.n_steps")
         return learner
     if steps >= SB3_PPO_N_STEPS:
+        _whole_rollouts(SB3_PPO_N_STEPS, steps, "its default n_steps")
         return learner
     out = [*learner, f"learner.n_steps={steps}"]
     note = ""
@@ -322,6 +328,31 @@ def _ppo_rollout_within_budget(learner: list[str], steps: int) -> list[str]:
     print(f"precise-insert: warning: sb3-ppo's rollout n_steps {SB3_PPO_N_STEPS} clipped to "
           f"--steps {steps}{note} (set learner.n_steps to choose)", file=sys.stderr)
     return out
+
+
+def _whole_rollouts(n_steps: int, steps: int, which: str) -> None:
+    """PPO stops only after a whole rollout: refuse a --steps it would overrun."""
+    if steps % n_steps:
+        up = -(-steps // n_steps) * n_steps
+        raise ValueError(
+            f"--steps {steps} is not a multiple of sb3-ppo's rollout ({which} = {n_steps}): it "
+            f"would run {up} steps; pass --steps {up - n_steps or n_steps} or {up}, or a "
+            "learner.n_steps that divides --steps"
+        )
+
+
+def _off_policy_updates_within_budget(algo: str, learner: list[str], steps: int) -> None:
+    """SAC/TD3 act at random for ``learning_starts`` steps: refuse a budget with no update."""
+    from precise_insert.learning.sb3_config import SacConfig, Td3Config
+
+    given = _key_values([o[len("learner."):] for o in learner], "--set learner.")
+    default = (SacConfig if algo == "sb3-sac" else Td3Config).learning_starts
+    starts = given.get("learning_starts", default)
+    if isinstance(starts, int) and not isinstance(starts, bool) and starts >= steps:
+        raise ValueError(
+            f"{algo}'s learning_starts {starts} >= --steps {steps}: the run would act at "
+            f"random and never update; pass learner.learning_starts < {steps} or more --steps"
+        )
 
 
 def _count(n: int, noun: str) -> str:

@@ -77,6 +77,12 @@ METHODS = {
 }
 BIN_METRICS = {"le_2.5mm": "success % r <= 2.5 mm", "le_5mm": "success % r <= 5 mm",
                "le_10mm": "success % r <= 10 mm", "total": "success % total"}
+#: Why "total" may sit below every "r <= x" bin: it alone holds the square's corners.
+TOTAL_NOTE = (
+    "; total = every hole of the ±10 mm square, including its corners (10 < r <= 14.1 mm, "
+    f"{100 * (1 - math.pi / 4):.1f} % of the area, the hardest holes), so it can be below "
+    "every r <= x bin"
+)
 #: Seed 003's randomisations (§III-B, §IV-A) as SkillEnvConfig fields, set
 #: explicitly so a run records them: force noise σ 0.2 N per sample; the
 #: 0.02 rad joint-position noise read as a per-episode offset (a per-sample
@@ -237,6 +243,8 @@ def method_rows(label: str, key: str, runs: list[dict], cfg: dict) -> list[Row]:
             note += f"; paper short runs (long: {long[j]:.2f} %)"
         elif key == "ppo_t1":
             note += "; paper: PPO 'did not yield any significant success' (no number)"
+        if bin_name == "total":
+            note += TOTAL_NOTE
         rows.append(Row(label, TASK, BIN_METRICS[bin_name], ours,
                         None if paper is None else paper[j], note))
     skills = [r["mean_skills_used"] for r in runs if r["mean_skills_used"] is not None]

@@ -101,6 +101,10 @@ def test_method_rows_carry_table_i_of_the_paper():
         [100.0, 100.0, 100 * 25 / 100, 100 * math.pi * 25 / 400]
     )
     assert rows[4].ours == 2.5
+    # total (19.6 %) is below every bin here: its note must say why (the corners)
+    assert rows[3].ours < min(r.ours for r in rows[:3])
+    assert "corners" in rows[3].note and "21.5 %" in rows[3].note, rows[3].note
+    assert all("corners" not in r.note for r in rows[:3])
     assert s003.PAPER_LONG["td3_t1"][3] == 97.32 and s003.PAPER_SHORT["td3_t1"][3] == 67.62
     ppo = s003.method_rows("PPO", "ppo_t1", [run], s003._QUICK)
     assert all(r.paper is None for r in ppo)
