@@ -159,6 +159,12 @@ def progress_wrapper(args: argparse.Namespace, *, desc: str, unit: str = "it"):
     return wrap
 
 
+def with_progress(args: argparse.Namespace, items, *, desc: str, unit: str = "it"):
+    """``items``, shown as a tqdm bar on stderr unless --json/--quiet."""
+    wrap = progress_wrapper(args, desc=desc, unit=unit)
+    return items if wrap is None else wrap(items)
+
+
 def build_parser() -> argparse.ArgumentParser:
     """The full argument parser (subcommands import lazily at run time)."""
     parser = _Parser(prog="precise-insert", description=_DESCRIPTION)

@@ -212,3 +212,16 @@ def test_a_result_note_is_printed_first():
 
     text = _note_first("table\nrow\nused X", {"note": "used X"})
     assert text.splitlines() == ["note: used X", "table", "row"], text
+
+
+def test_bench_shows_progress_on_stderr_unless_quiet(capsys):
+    from argparse import Namespace
+
+    from precise_insert.cli import with_progress
+
+    items = [1, 2, 3]
+    assert with_progress(Namespace(json=True), items, desc="x") is items
+    assert with_progress(Namespace(quiet=True), items, desc="x") is items
+    assert list(with_progress(Namespace(), items, desc="bench x", unit="run")) == items
+    err = capsys.readouterr().err
+    assert "bench x" in err and "3/3" in err, err

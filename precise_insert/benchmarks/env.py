@@ -170,10 +170,12 @@ def run(args: argparse.Namespace, scenario) -> dict:
     def overrides(label: str, variant: str) -> list[str]:
         return baseline_overrides(_scenario_of(variant)) if label == "before" else []
 
-    for variant in args.variants or _VARIANTS:
-        for label in settings:
-            rows.append(_env_row(variant, args, overrides(label, variant)))
-            rows[-1]["defaults"] = label
+    from precise_insert.cli import with_progress
+
+    cases = [(v, label) for v in args.variants or _VARIANTS for label in settings]
+    for variant, label in with_progress(args, cases, desc="bench env", unit="env"):
+        rows.append(_env_row(variant, args, overrides(label, variant)))
+        rows[-1]["defaults"] = label
     result: dict = {}
     for label in settings:
         before_or_after = overrides(label, _VECTOR_VARIANT)

@@ -135,16 +135,18 @@ def run(args: argparse.Namespace, scenario) -> dict:
         from precise_insert.checks import output_file
 
         output_file("--plot", plot)  # before the run, not after it
+    from precise_insert.cli import with_progress
+
     runs, first_log = [], None
-    for step in steps or [None]:
-        for seed in seeds or [scenario.seed]:
-            sc = copy.deepcopy(scenario)
-            sc.seed = seed
-            if step is not None:
-                sc.time_step = sc.control_period = float(step)
-            run_result, log = _one_run(sc.validate(), duration)
-            runs.append(run_result)
-            first_log = first_log or log
+    cases = [(h, s) for h in steps or [None] for s in seeds or [scenario.seed]]
+    for step, seed in with_progress(args, cases, desc="bench estimator", unit="run"):
+        sc = copy.deepcopy(scenario)
+        sc.seed = seed
+        if step is not None:
+            sc.time_step = sc.control_period = float(step)
+        run_result, log = _one_run(sc.validate(), duration)
+        runs.append(run_result)
+        first_log = first_log or log
     by_step: dict = {}
     for r in runs:
         entry = by_step.setdefault(str(r["time_step_s"]), {"seeds": [], "met_on": []})

@@ -710,7 +710,10 @@ def run(args: argparse.Namespace, scenario: Scenario) -> dict:
     probe = ProbeConfig(travel_factor=args.travel_factor).validate()
     baseline = bool(getattr(args, "baseline_defaults", False))
     chosen = _selected(args, scenario)
-    rows = [row for s in chosen for row in _bench_rows(s, probe, baseline)]
+    from precise_insert.cli import with_progress
+
+    bar = with_progress(args, chosen, desc="bench sim", unit="preset")
+    rows = [row for s in bar for row in _bench_rows(s, probe, baseline)]
     reference = make_scenario(REFERENCE)
     if args.seed is not None:
         reference.seed = args.seed
@@ -735,7 +738,7 @@ def run(args: argparse.Namespace, scenario: Scenario) -> dict:
                 ),
                 "overrides": sets,
             }
-            for label, sets in SWEEP
+            for label, sets in with_progress(args, SWEEP, desc="sweep", unit="row")
         ]
     return result
 

@@ -29,9 +29,9 @@ Budgets: ``--steps N`` bounds the env steps. dqfd with ``--demos`` runs
 8000, cut to one update per budgeted step); sb3-ppo's rollout ``n_steps``
 (2048) is clipped to ``N`` with a warning, and a ``learner.n_steps`` above
 ``N`` or an ``N`` that is not a multiple of the rollout is refused; sb3-sac and
-sb3-td3 refuse ``N <= learning_starts`` (no update would run). Pretraining and training show tqdm bars on stderr unless
-``--json`` or ``--quiet``. A run that fails before its first checkpoint
-leaves no ``--out`` folder behind.
+sb3-td3 refuse ``N <= learning_starts`` (no update would run). Pretraining
+and training show tqdm bars on stderr unless ``--json`` or ``--quiet``. A run
+that fails before its first checkpoint leaves no ``--out`` folder behind.
 
 Errors (exit 2, one line): unknown algorithm, DIR exists without
 ``--resume``, a checkpoint of another algorithm or observation size, every
