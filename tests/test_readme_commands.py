@@ -189,3 +189,34 @@ def test_readme_learner_snippet_runs_small_and_refuses_its_folder_twice(tmp_path
         f"{second.stderr[-500:]!r}")
     assert (run_dir / "progress.csv").read_text() == before, (
         "the refused rerun changed progress.csv")
+
+
+# Wall-clock figures a quoted output may carry: compared as "<t> s".
+_WALL = re.compile(r"\b\d+(?:\.\d+)? s \(shipped")
+
+
+def _quoted_outputs() -> list[tuple[str, str]]:
+    """(command, printed text) of every README block that starts ``$ precise-insert ...``."""
+    out = []
+    for block in re.findall(r"```[a-z]*\n(.*?)```", README.read_text(), re.S):
+        first, _, rest = block.partition("\n")
+        if first.startswith("$ precise-insert "):
+            out.append((first.removeprefix("$ "), rest.rstrip("\n")))
+    return out
+
+
+def test_readme_quotes_outputs():
+    assert len(_quoted_outputs()) >= 2, "the README's analyze examples are gone"
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize(("command", "quoted"), _quoted_outputs(), ids=lambda v: v[:60])
+def test_readme_quoted_output_is_what_the_tool_prints(command, quoted):
+    argv = shlex.split(command)[1:]
+    proc = subprocess.run([sys.executable, "-m", "precise_insert.cli", *argv],
+                          capture_output=True, text=True, cwd=ROOT, timeout=600)
+    assert proc.returncode == 0, proc.stderr
+    printed = _WALL.sub("<t> s (shipped", proc.stdout.rstrip("\n"))
+    assert printed == _WALL.sub("<t> s (shipped", quoted), (
+        f"README quotes for `{command}`:\n{quoted}\nthe tool prints:\n{proc.stdout}"
+    )
