@@ -127,6 +127,10 @@ class Scenario:
         insertion_depth: depth of the peg tip below the hole's top face that
             counts as inserted, m.
         seed: seed of every random draw made for this scenario.
+        fidelity: "faithful" (the preset as validated) or "train" (the
+            preset's cheaper tier, :data:`TRAIN_TIERS`, for training only;
+            evaluate on "faithful"). Set it with ``--set fidelity=train``,
+            which applies the tier's overrides at that point of the list.
     """
 
     name: str = DEFAULT_SCENARIO
@@ -143,6 +147,7 @@ class Scenario:
     duration: float = 2.0
     insertion_depth: float = 2e-3
     seed: int = 0
+    fidelity: str = "faithful"
 
     def validate(self) -> "Scenario":
         """Check every field; raise ValueError naming the field and value.
@@ -174,6 +179,8 @@ class Scenario:
             )
         if isinstance(self.seed, bool) or not isinstance(self.seed, int) or self.seed < 0:
             raise ValueError(f"seed must be a non-negative integer, got {self.seed!r}")
+        if self.fidelity not in FIDELITY_TIERS:
+            raise ValueError(f"fidelity must be one of {FIDELITY_TIERS}, got {self.fidelity!r}")
         return self
 
     @property
@@ -642,6 +649,29 @@ def save_scenario(scenario: Scenario, path: str | Path) -> None:
     write_text_atomically(path, scenario_to_yaml(scenario))
 
 
+FIDELITY_TIERS = ("faithful", "train")
+#: Each preset's cheaper "train" tier as ``--set`` assignments, with what was measured
+#: (BENCHMARKS.md, "Speed under the fidelity contract"). Train on it, evaluate faithfully.
+TRAIN_TIERS: dict[str, list[str]] = {
+    # 3.5x CPU RTF; penetration 47 % (faithful 75 %), travel 1.06x; the stage strategy
+    # inserts 26/30 seeded starts (faithful 30/30): the stiffer peg jams more often.
+    "micro_peg": [
+        "time_step=2e-3",
+        "contact.peg_hydroelastic_modulus=5e10",
+        "contact.model=convex",
+    ],
+}
+
+
+def _train_tier(scenario: Scenario) -> list[str]:
+    if scenario.name not in TRAIN_TIERS:
+        raise ValueError(
+            f"fidelity=train: preset {scenario.name!r} has no train tier; "
+            f"presets with one: {sorted(TRAIN_TIERS)}"
+        )
+    return list(TRAIN_TIERS[scenario.name])
+
+
 def apply_overrides(scenario: Scenario, assignments: Sequence[str]) -> Scenario:
     """Return a copy of ``scenario`` with ``dotted.key=value`` assignments applied.
 
@@ -654,10 +684,20 @@ def apply_overrides(scenario: Scenario, assignments: Sequence[str]) -> Scenario:
     import yaml
 
     result = copy.deepcopy(scenario)
-    for assignment in assignments:
+    pending = list(assignments)
+    while pending:
+        assignment = pending.pop(0)
         key, sep, raw = assignment.partition("=")
         if not sep or not key:
             raise ValueError(f"--set expects dotted.key=value, got {assignment!r}")
+        if key.strip() == "fidelity" and raw.strip() == "train" and result.fidelity != "train":
+            pending[:0] = _train_tier(result)  # the tier's fields, at this point of the list
+            result.fidelity = "train"
+            continue
+        if key.strip() == "fidelity" and raw.strip() == "faithful" and result.fidelity == "train":
+            raise ValueError(
+                "fidelity=faithful cannot undo a train tier already applied; start from the preset"
+            )
         *parents, leaf = key.strip().split(".")
         target = result
         for part in parents:

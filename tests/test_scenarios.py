@@ -142,3 +142,30 @@ def test_top_face_rings_override_and_type():
     base.hole.top_face_rings = 1
     with pytest.raises(TypeError, match=r"hole\.top_face_rings.*1"):
         base.validate()
+
+
+def test_train_tier_applies_the_presets_cheaper_settings_where_it_stands():
+    from precise_insert.scenarios import TRAIN_TIERS
+
+    faithful = make_scenario("micro_peg")
+    train = apply_overrides(faithful, ["fidelity=train"])
+    assert (faithful.fidelity, train.fidelity) == ("faithful", "train")
+    assert (train.time_step, train.contact.model) == (2e-3, "convex")
+    assert train.contact.peg_hydroelastic_modulus == 5e10
+    assert train.peg == faithful.peg and train.hole == faithful.hole, "same parts"
+    # later assignments win over the tier's, earlier ones are overwritten by it
+    later = apply_overrides(faithful, ["fidelity=train", "time_step=1e-3"])
+    earlier = apply_overrides(faithful, ["time_step=1e-3", "fidelity=train"])
+    assert (later.time_step, earlier.time_step) == (1e-3, 2e-3)
+    assert apply_overrides(train, ["fidelity=train"]) == train, "applying it twice changes nothing"
+    assert set(TRAIN_TIERS) <= set(preset_names())
+
+
+def test_train_tier_refusals_name_the_preset_and_value():
+    with pytest.raises(ValueError, match="preset 'pin_header' has no train tier"):
+        apply_overrides(make_scenario("pin_header"), ["fidelity=train"])
+    with pytest.raises(ValueError, match="fidelity must be one of .*got 'fast'"):
+        apply_overrides(make_scenario("micro_peg"), ["fidelity=fast"])
+    train = apply_overrides(make_scenario("micro_peg"), ["fidelity=train"])
+    with pytest.raises(ValueError, match="cannot undo a train tier"):
+        apply_overrides(train, ["fidelity=faithful"])

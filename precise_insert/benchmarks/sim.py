@@ -529,6 +529,7 @@ def measure(scenario: Scenario, trial, *, name: str, engine: str) -> dict:
         "plant_time_step_s": float(scenario.time_step),
         "control_period_s": float(scenario.control_period),
         "contact_model": scenario.contact.model,
+        "fidelity": scenario.fidelity,
         "arm_mode": scenario.controller.arm_mode if scenario.robot.kind == "arm" else None,
         "seed": int(scenario.seed),
     }
