@@ -175,6 +175,11 @@ class GmrBase(_Base):
         super().__init__(cfg, scenario, limit)
         self._target = np.zeros(6)
 
+    @property
+    def policy(self) -> GmrPolicy:
+        """The fitted GMR initial policy Π(s)."""
+        return self._policy
+
     def reset(self, sim, rng, q0):
         super().reset(sim, rng, q0)
         self._target = np.array(q0, dtype=float)

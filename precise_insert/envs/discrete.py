@@ -33,12 +33,17 @@ from precise_insert.controllers import wiring
 from precise_insert.controllers.discrete_actions import NUM_ACTIONS, DiscreteActionSet
 from precise_insert.envs._core import build_station_sim, load_env_scenario, policy_period
 from precise_insert.envs.episode import JamDetector
-from precise_insert.envs.observation import DISCRETE_STATE_NAMES
+from precise_insert.envs.observation import (
+    DISCRETE_OBS_CLIP,
+    DISCRETE_STATE_NAMES,
+    discrete_state,
+    scaled_discrete_state,
+)
 from precise_insert.envs.reward_choice import chosen_reward, step_signals
 from precise_insert.envs.spec import EpisodeLimitSpec
 from precise_insert.rewards import log_ratio_force_reward
 
-_OBS_CLIP = 10.0
+_OBS_CLIP = DISCRETE_OBS_CLIP
 
 
 class DiscreteInsertionEnv(EpisodeLimitSpec, gym.Env):
@@ -159,14 +164,10 @@ class DiscreteInsertionEnv(EpisodeLimitSpec, gym.Env):
     # ----------------------------------------------------------------- helpers
     def _state(self) -> np.ndarray:
         """s = [F_x, F_y, F_z, M_x, M_y, M_z, P_z] (N, N·m, m)."""
-        F = self._sim.F_observed()
-        return np.concatenate([F[3:], F[:3], [self._sim.depth()]])
+        return discrete_state(self._sim.F_observed(), self._sim.depth())
 
     def _scaled(self, state: np.ndarray) -> np.ndarray:
-        s = state / self._scale
-        if not np.all(np.isfinite(s)):
-            raise FloatingPointError(f"non-finite state {state!r}")
-        return np.clip(s, -_OBS_CLIP, _OBS_CLIP).astype(np.float32)
+        return scaled_discrete_state(state, self._scale)
 
     def _termination(self, state: np.ndarray, force: float) -> str | None:
         cfg = self.config

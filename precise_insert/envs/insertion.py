@@ -127,6 +127,11 @@ class InsertionEnv(EpisodeLimitSpec, gym.Env):
         """
         return self._base.p_goal.copy()
 
+    @property
+    def base_policy(self):
+        """The base policy (:mod:`precise_insert.envs.base_policies`): its ``limit``, goals."""
+        return self._base
+
     # ----------------------------------------------------------------- API
     def reset(self, *, seed: int | None = None, options: dict | None = None):
         """Restore the start state, draw a new pose error and assumed goal.

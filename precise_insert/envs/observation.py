@@ -62,6 +62,33 @@ def observation_frame(
     return np.clip(frame, -cfg.clip, cfg.clip).astype(np.float32)
 
 
+DISCRETE_OBS_CLIP = 10.0
+"""Bound of DiscreteInsertionEnv's scaled state."""
+
+
+def discrete_state(F_E_W: np.ndarray, depth: float) -> np.ndarray:
+    """Seed 000's s = [F_x, F_y, F_z, M_x, M_y, M_z, P_z] (N, N·m, m), (7,) float.
+
+    Args:
+        F_E_W: (6,) contact wrench on the part, about Eo, in W, Drake order [τ; f].
+        depth: tip depth below the hole's top face, m.
+    """
+    F = np.asarray(F_E_W, dtype=float)
+    return np.concatenate([F[3:], F[:3], [depth]])
+
+
+def scaled_discrete_state(state: np.ndarray, scale: np.ndarray) -> np.ndarray:
+    """DiscreteInsertionEnv's observation: ``state / scale`` clipped to ±10, float32 (7,).
+
+    Raises:
+        FloatingPointError: a non-finite entry.
+    """
+    s = state / scale
+    if not np.all(np.isfinite(s)):
+        raise FloatingPointError(f"non-finite state {state!r}")
+    return np.clip(s, -DISCRETE_OBS_CLIP, DISCRETE_OBS_CLIP).astype(np.float32)
+
+
 def wrench_names(wrench_axes: str) -> tuple[str, ...]:
     """Names of the wrench entries of a frame for ``wrench_axes`` ("all", "force", "xy")."""
     return tuple(DRAKE_WRENCH_NAMES[i] for i in WRENCH_INDEX[wrench_axes])
