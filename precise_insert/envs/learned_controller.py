@@ -374,8 +374,9 @@ class LearnedController:
         rng = episode_rng(seed)
         diagram = simulator.get_system()
         root = simulator.get_mutable_context()
-        root.SetTime(0.0)
-        diagram.SetDefaultContext(root)
+        # a fresh default context, as the env restores its saved one (SetDefaultContext on a
+        # used context left the next episode 1.3e-5 m off the env's after one step)
+        root.SetTimeStateAndParametersFrom(diagram.CreateDefaultContext())
         h = self.station
         error = sample_initial_pose_error(self.scenario.pose_error, rng)
         q0 = np.asarray(robot_positions_for(h, h.X_WH @ initial_X_HE(self.scenario, error)),

@@ -1,0 +1,174 @@
+"""policy_system + add_learned_controller: the env's episode, bitwise, in a plain Drake Simulator.
+
+Ground truth is the env itself: each run is trained for a handful of steps in
+a tmp folder, one seeded episode runs through ``load_trained``'s env and
+policy (what ``precise-insert evaluate`` runs), and the same seed runs through
+a diagram built from the station, :func:`add_learned_controller` and
+:func:`policy_system`. The plant state (q, v) after every policy step must be
+equal bitwise: the diagram holds the same floating-point operations in the
+same order, so any difference is a wiring or timing error, not round-off.
+"""
+
+import json
+
+import numpy as np
+import pytest
+from pydrake.systems.analysis import Simulator
+from pydrake.systems.framework import DiagramBuilder
+
+from precise_insert.envs.learned_controller import add_learned_controller
+from precise_insert.learning import LearnedPolicySystem, policy_system
+from precise_insert.learning.runs import RunSpec, build_run, load_trained, write_spec
+from precise_insert.station import add_insertion_station
+
+SEED = 11
+RUNS = {
+    # seed 000: DQfD on the discrete stage env (micro_peg), modulated steps
+    "dqfd": (dict(max_episode_steps=12, learner={"torso": "mlp", "mlp_hidden": [8]},
+                  loop={"learning_starts": 4, "batch_size": 4,
+                        "learning_starts_episodes": 0}), 10),
+    # seed 002: recurrent TD3 residual over the decaying blend (frame_insert), window 3
+    "td3-recurrent": (dict(max_episode_steps=10, learner={
+        "input_fc": [8], "lstm": 4, "output_fc": [8], "hidden": [8, 8, 8, 8], "window": 3},
+        loop={"learning_starts": 4, "batch_size": 4, "random_steps": 2}), 8),
+    # seed 004: DDPG residual torques over the hybrid controller (shaft_bearing)
+    "ddpg": (dict(max_episode_steps=6, learner={"hidden": [8, 8]},
+                  loop={"learning_starts": 4, "batch_size": 4}), 8),
+    # seed 001: NAF over the (zero) GMR base's stage steps (pin_header)
+    "naf": (dict(max_episode_steps=6, gmr_policy="zero", learner={"hidden": [8, 8]},
+                 loop={"learning_starts": 4, "batch_size": 4}), 8),
+}
+
+
+@pytest.fixture(scope="module")
+def run_dirs(tmp_path_factory):
+    dirs = {}
+    for name, (settings, steps) in RUNS.items():
+        out = tmp_path_factory.mktemp(name)
+        spec = RunSpec(algorithm=name, seed=3, buffer_size=200, **settings)
+        run = build_run(spec)
+        write_spec(spec, out)
+        run.trainer(out, overwrite=True).learn(steps)
+        run.env.close()
+        dirs[name] = out
+    return dirs
+
+
+def _state(handles, context):
+    return handles.plant.GetPositionsAndVelocities(handles.plant.GetMyContextFromRoot(context))
+
+
+def _env_episode(run_dir):
+    """(plant states after reset and after each step, the step end times, the actions)."""
+    trained = load_trained(run_dir)
+    env, policy = trained.env, trained.policy
+    obs, info = env.reset(seed=SEED)
+    policy.reset(info)
+    sim = env.unwrapped.sim
+    states, times, actions = [_state(sim.handles, sim.context)], [], []
+    while True:
+        action = policy.act(obs, info)
+        actions.append(np.asarray(action))
+        obs, _, terminated, truncated, info = env.step(action)
+        states.append(_state(sim.handles, sim.context))
+        times.append(sim.time)
+        if terminated or truncated:
+            break
+    env.close()
+    return np.array(states), times, actions
+
+
+def _diagram(run_dir):
+    policy = policy_system(run_dir)
+    builder = DiagramBuilder()
+    station = add_insertion_station(builder=builder, scenario=policy.scenario)
+    learned = add_learned_controller(builder=builder, station=station, policy_system=policy,
+                                     scenario=policy.scenario)
+    simulator = Simulator(builder.Build())
+    return policy, station, learned, simulator
+
+
+def _diagram_episode(run_dir, times):
+    policy, station, learned, simulator = _diagram(run_dir)
+    learned.start_episode(simulator, seed=SEED)
+    states = [_state(station, simulator.get_context())]
+    for t in times:
+        simulator.AdvanceTo(t)
+        states.append(_state(station, simulator.get_context()))
+    return np.array(states), policy, learned, simulator
+
+
+@pytest.mark.parametrize("name", sorted(RUNS))
+def test_diagram_episode_equals_the_env_episode_bitwise(run_dirs, name):
+    env_states, times, _ = _env_episode(run_dirs[name])
+    states, policy, _, simulator = _diagram_episode(run_dirs[name], times)
+    assert len(times) >= 2, f"{name}: the env episode ended after {len(times)} step(s)"
+    moved = np.abs(env_states[-1] - env_states[0]).max()
+    assert moved > 1e-5, f"{name}: the robot did not move ({moved!r}); the test would be vacuous"
+    diff = np.abs(states - env_states).max(axis=1)
+    bad = np.flatnonzero(diff)
+    assert not bad.size, (f"{name}: diagram state differs from the env's from policy step "
+                          f"{bad[0]} on (max |Δ| per step {diff.tolist()})")
+    ctx = policy.GetMyContextFromRoot(simulator.get_context())
+    assert policy.steps(ctx) == len(times), (
+        f"{name}: the policy acted {policy.steps(ctx)} times over {len(times)} env steps")
+
+
+def test_the_policy_output_is_the_env_action_in_si_units(run_dirs):
+    """td3-recurrent: action_commanded after step k = the learner's action k × residual_limit."""
+    run_dir = run_dirs["td3-recurrent"]
+    _, times, actions = _env_episode(run_dir)
+    policy, _, learned, simulator = _diagram(run_dir)
+    learned.start_episode(simulator, seed=SEED)
+    limit = np.asarray(load_trained(run_dir).env.unwrapped.base_policy.limit)
+    out = policy.get_output_port(0)
+    for k, t in enumerate([0.0, *times[:-1]]):
+        simulator.AdvanceTo(t + 1e-9)  # just past the policy instant
+        got = out.Eval(policy.GetMyContextFromRoot(simulator.get_context()))
+        want = np.clip(np.asarray(actions[k], float), -1, 1) * limit
+        assert np.array_equal(got, want), f"step {k}: action_commanded {got} != {want} (SI)"
+
+
+def test_restarting_or_restoring_the_context_restarts_the_recurrent_window(run_dirs):
+    """The window and the clock are Context state: a second start_episode, or a context
+    saved mid-episode and restored, replays the same trajectory bitwise."""
+    run_dir = run_dirs["td3-recurrent"]
+    env_states, times, _ = _env_episode(run_dir)
+    policy, station, learned, simulator = _diagram(run_dir)
+    for _ in range(2):  # the second episode must not see the first one's window
+        learned.start_episode(simulator, seed=SEED)
+        for t in times:
+            simulator.AdvanceTo(t)
+        final = _state(station, simulator.get_context())
+        assert np.array_equal(final, env_states[-1]), "a restarted episode left the env's path"
+    learned.start_episode(simulator, seed=SEED)
+    simulator.AdvanceTo(times[2])
+    saved = simulator.get_context().Clone()
+    simulator.AdvanceTo(times[-1])
+    first = _state(station, simulator.get_context())
+    simulator.get_mutable_context().SetTimeStateAndParametersFrom(saved)
+    simulator.Initialize()
+    simulator.AdvanceTo(times[-1])
+    again = _state(station, simulator.get_context())
+    assert np.array_equal(first, again), "a restored mid-episode context did not replay"
+
+
+def test_bad_run_dirs_and_checkpoints_are_named(tmp_path, run_dirs):
+    with pytest.raises(ValueError, match="no run.json"):
+        policy_system(tmp_path)
+    toy = tmp_path / "toy"
+    toy.mkdir()
+    (toy / "run.json").write_text(json.dumps({"algorithm": "td3", "env_id": "Pendulum-v1"}))
+    with pytest.raises(ValueError, match="Pendulum-v1"):
+        policy_system(toy)
+    with pytest.raises(ValueError, match="checkpoint 'nope' is not a checkpoint"):
+        policy_system(run_dirs["dqfd"], checkpoint="nope")
+    with pytest.raises(TypeError, match="checkpoint must be"):
+        policy_system(run_dirs["dqfd"], checkpoint=1.5)
+    system = policy_system(run_dirs["dqfd"], checkpoint="final")
+    assert isinstance(system, LearnedPolicySystem) and system.info["weights"].endswith("final")
+    builder = DiagramBuilder()
+    station = add_insertion_station(builder=builder, scenario=system.scenario)
+    with pytest.raises(TypeError, match="policy_system must be a LeafSystem"):
+        add_learned_controller(builder=builder, station=station, policy_system=object(),
+                               scenario=system.scenario)
