@@ -172,3 +172,49 @@ def test_bad_run_dirs_and_checkpoints_are_named(tmp_path, run_dirs):
     with pytest.raises(TypeError, match="policy_system must be a LeafSystem"):
         add_learned_controller(builder=builder, station=station, policy_system=object(),
                                scenario=system.scenario)
+
+
+def _cli(*args):
+    import os
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    root = Path(__file__).resolve().parents[2]
+    env = dict(os.environ, PYTHONPATH=str(root), OMP_NUM_THREADS="1")
+    return subprocess.run([sys.executable, "-m", "precise_insert.cli", *args], cwd=root, env=env,
+                          capture_output=True, text=True, timeout=300)
+
+
+def _meshcat_paths(html: str) -> set[str]:
+    """Meshcat paths the recording's (base64 msgpack) commands touch."""
+    import base64
+    import re
+
+    blobs = [base64.b64decode(b) for b in re.findall(r"base64,([A-Za-z0-9+/=]+)", html)]
+    return {m.decode() for b in blobs for m in re.findall(rb"/drake/[A-Za-z0-9_+./]+", b)}
+
+
+def test_evaluate_html_records_the_first_episode_with_its_contact_forces(run_dirs, tmp_path):
+    """ddpg on shaft_bearing touches the bearing in its 6 steps (radial force > 0): the
+    recording holds the scene, an animation and hydroelastic contact-force arrows."""
+    out = tmp_path / "episode.html"
+    done = _cli("evaluate", str(run_dirs["ddpg"]), "--episodes", "1", "--html", str(out),
+                "--json")
+    assert done.returncode == 0, done.stderr
+    result = json.loads(done.stdout)
+    assert result["html"] == str(out) and out.stat().st_size > 100_000, (
+        f"no recording written: {result.get('html')!r}, {out.stat().st_size} bytes")
+    assert result["max_radial_force"] > 0, "the episode never touched: no force to show"
+    html = out.read_text()
+    paths = _meshcat_paths(html)
+    assert "animation" in html, "the HTML holds no recorded animation"
+    assert any(p.startswith("/drake/illustration/peg") for p in paths), sorted(paths)[:20]
+    forces = [p for p in paths if p.startswith("/drake/contact_forces/") and "force_C_W" in p]
+    assert forces, f"no contact force arrows in the recording: {sorted(paths)[:20]}"
+
+
+def test_evaluate_html_refuses_an_unwritable_file_before_the_run(run_dirs, tmp_path):
+    done = _cli("evaluate", str(run_dirs["dqfd"]), "--html", str(tmp_path / "no" / "x.html"))
+    assert done.returncode == 2 and "--html" in done.stderr, (done.returncode, done.stderr)
+    assert "Traceback" not in done.stderr
