@@ -218,3 +218,33 @@ def test_evaluate_html_refuses_an_unwritable_file_before_the_run(run_dirs, tmp_p
     done = _cli("evaluate", str(run_dirs["dqfd"]), "--html", str(tmp_path / "no" / "x.html"))
     assert done.returncode == 2 and "--html" in done.stderr, (done.returncode, done.stderr)
     assert "Traceback" not in done.stderr
+
+
+def test_readme_diagram_example_runs_and_logs_the_episode_contact_force(run_dirs, tmp_path):
+    """The README's policy-system example, on a copy of the ddpg run at runs/ddpg: it plots the
+    contact force, and its peak is at least evaluate's max contact force of that episode (the
+    logger samples every simulator step of the same trajectory, and runs to the time limit)."""
+    import re
+    import shutil
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    from precise_insert.learning.rollout import rollout
+
+    readme = (Path(__file__).resolve().parents[2] / "README.md").read_text()
+    blocks = [b for b in re.findall(r"```python\n(.*?)```", readme, re.S) if "policy_system(" in b]
+    assert len(blocks) == 1, "README must hold one policy_system example"
+    assert len(blocks[0].strip().splitlines()) <= 30, "the README example grew past ~20 lines"
+    shutil.copytree(run_dirs["ddpg"], tmp_path / "runs" / "ddpg")
+    done = subprocess.run([sys.executable, "-c", blocks[0]], cwd=tmp_path, capture_output=True,
+                          text=True, timeout=300)
+    assert done.returncode == 0, done.stderr
+    peak = float(re.search(r"peak contact force \[N\]: ([-0-9.e]+)", done.stdout).group(1))
+    assert (tmp_path / "contact_force.png").stat().st_size > 1000, "no plot written"
+    trained = load_trained(run_dirs["ddpg"])
+    row = rollout(trained.env, trained.policy, seed=trained.seeds(1)[0])
+    trained.env.close()
+    assert row["max_contact_force"] > 0 and peak >= row["max_contact_force"], (
+        f"logged peak {peak} N below the env episode's max contact force "
+        f"{row['max_contact_force']} N")
