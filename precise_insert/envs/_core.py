@@ -209,6 +209,37 @@ class StationSim:
         return float(-self.X_HE().translation()[2])
 
 
+def add_env_controller(
+    *,
+    builder: DiagramBuilder,
+    station: StationHandles,
+    scenario: Scenario,
+    add_controller: Callable[[DiagramBuilder, StationHandles, Scenario], ControllerWiring],
+) -> tuple[ControllerWiring, WrenchSource]:
+    """The controller and wrench source an env puts around its station (the one wiring).
+
+    Adds the controller of ``add_controller`` (an env adder of
+    :mod:`precise_insert.controllers.wiring`), then the scenario's wrench
+    source (the EKF reads the arm controller's ``arm_torque_commanded``), and
+    feeds the controller's ``wrench_input`` from it. Used by
+    :func:`build_station_sim` and by
+    :func:`precise_insert.envs.learned_controller.add_learned_controller`.
+
+    Returns:
+        (the ControllerWiring, the WrenchSource).
+    """
+    wiring = add_controller(builder, station, scenario)
+    torque = None
+    if station.robot_kind == "arm":
+        torque = wiring.controller.GetOutputPort("arm_torque_commanded")
+    wrench = add_wrench_source(
+        builder=builder, station=station, scenario=scenario, torque_port=torque
+    )
+    if wiring.wrench_input is not None:
+        builder.Connect(wrench.port, wiring.wrench_input)
+    return wiring, wrench
+
+
 def build_station_sim(
     *,
     scenario: Scenario,
@@ -226,17 +257,10 @@ def build_station_sim(
     scenario = copy.deepcopy(scenario).validate()
     builder = DiagramBuilder()
     handles = add_insertion_station(builder=builder, scenario=scenario)
-    wiring = add_controller(builder, handles, scenario)
-    controller, inputs, wrench_input = wiring.controller, wiring.inputs, wiring.wrench_input
-    hooks = wiring.reset_hooks
-    torque = None
-    if handles.robot_kind == "arm":
-        torque = controller.GetOutputPort("arm_torque_commanded")
-    wrench = add_wrench_source(
-        builder=builder, station=handles, scenario=scenario, torque_port=torque
+    wiring, wrench = add_env_controller(
+        builder=builder, station=handles, scenario=scenario, add_controller=add_controller
     )
-    if wrench_input is not None:
-        builder.Connect(wrench.port, wrench_input)
+    controller, inputs, hooks = wiring.controller, wiring.inputs, wiring.reset_hooks
     exported = {name: builder.ExportInput(port, name) for name, port in inputs.items()}
     diagram = builder.Build()
     diagram.set_name(f"env[{scenario.name}]")

@@ -3,7 +3,8 @@
 :func:`add_learned_controller` adds, to a builder that already holds an
 insertion station, what an env adds around its station (the controller of
 the env's base policy and the scenario's wrench source, through the same
-adders :func:`~precise_insert.envs._core.build_station_sim` uses) and, in
+function :func:`~precise_insert.envs._core.build_station_sim` uses,
+:func:`~precise_insert.envs._core.add_env_controller`) and, in
 place of the env's Python step loop, three kinds of systems:
 
 - :class:`TaskSignals` (stateless): what the policy observes besides the
@@ -46,11 +47,8 @@ from pydrake.systems.framework import BasicVector, Context, DiagramBuilder, Leaf
 from precise_insert.controllers import wiring
 from precise_insert.controllers.blend import nominal_action
 from precise_insert.controllers.discrete_actions import DiscreteActionSet
-from precise_insert.estimation.wrench_source import (
-    WrenchSource,
-    add_wrench_source,
-    reset_wrench_source,
-)
+from precise_insert.envs._core import add_env_controller
+from precise_insert.estimation.wrench_source import WrenchSource, reset_wrench_source
 from precise_insert.rewards import log_ratio_force_reward
 from precise_insert.scenarios import Scenario, sample_initial_pose_error
 from precise_insert.station import StationHandles, initial_X_HE, robot_positions_for
@@ -488,13 +486,9 @@ def add_learned_controller(
             raise ValueError("a modulated DiscreteInsertion-v0 policy needs seed 000's reward "
                              f"(env_config.reward ''), got {cfg.reward!r}")
         add = wiring.add_admittance
-    controller_wiring = add(builder, station, scenario)
+    controller_wiring, wrench = add_env_controller(builder=builder, station=station,
+                                                   scenario=scenario, add_controller=add)
     ctrl = controller_wiring.controller
-    torque = ctrl.GetOutputPort("arm_torque_commanded") if station.robot_kind == "arm" else None
-    wrench = add_wrench_source(builder=builder, station=station, scenario=scenario,
-                               torque_port=torque)
-    if controller_wiring.wrench_input is not None:
-        builder.Connect(wrench.port, controller_wiring.wrench_input)
     if insertion:
         task = builder.AddSystem(TaskSignals(
             X_WH=station.X_WH, base=cfg.base_policy, action_size=n,

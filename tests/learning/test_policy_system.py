@@ -34,10 +34,22 @@ RUNS = {
     # seed 004: DDPG residual torques over the hybrid controller (shaft_bearing)
     "ddpg": (dict(max_episode_steps=6, learner={"hidden": [8, 8]},
                   loop={"learning_starts": 4, "batch_size": 4}), 8),
-    # seed 001: NAF over the (zero) GMR base's stage steps (pin_header)
-    "naf": (dict(max_episode_steps=6, gmr_policy="zero", learner={"hidden": [8, 8]},
+    # seed 001: NAF over a GMR base's force-dependent stage steps (pin_header)
+    "naf": (dict(max_episode_steps=6, gmr_policy="{gmr}", learner={"hidden": [8, 8]},
                  loop={"learning_starts": 4, "batch_size": 4}), 8),
 }
+
+
+def _gmr_file(folder):
+    """A GMR over [a, s]: a = [0, 0, −30 µm] + 0.5 µm/N · f (one Gaussian, known gain)."""
+    from precise_insert.policies.gmr import GmrPolicy
+
+    cov = np.zeros((6, 6))
+    cov[:3, :3], cov[3:, 3:] = 1e-10 * np.eye(3), np.eye(3)
+    cov[:3, 3:] = cov[3:, :3] = 5e-7 * np.eye(3)
+    policy = GmrPolicy.from_mixture(weights=[1.0], means=[[0, 0, -30e-6, 0, 0, 0]],
+                                    covariances=[cov], dim_a=3)
+    return str(policy.save(folder / "gmr.npz"))
 
 
 @pytest.fixture(scope="module")
@@ -45,6 +57,8 @@ def run_dirs(tmp_path_factory):
     dirs = {}
     for name, (settings, steps) in RUNS.items():
         out = tmp_path_factory.mktemp(name)
+        if settings.get("gmr_policy") == "{gmr}":
+            settings = {**settings, "gmr_policy": _gmr_file(out)}
         spec = RunSpec(algorithm=name, seed=3, buffer_size=200, **settings)
         run = build_run(spec)
         write_spec(spec, out)
