@@ -31,8 +31,9 @@ RUNS = {
     "td3-recurrent": (dict(max_episode_steps=10, learner={
         "input_fc": [8], "lstm": 4, "output_fc": [8], "hidden": [8, 8, 8, 8], "window": 3},
         loop={"learning_starts": 4, "batch_size": 4, "random_steps": 2}), 8),
-    # seed 004: DDPG residual torques over the hybrid controller (shaft_bearing)
-    "ddpg": (dict(max_episode_steps=6, learner={"hidden": [8, 8]},
+    # seed 004: DDPG residual torques over the hybrid controller (shaft_bearing); its steps
+    # 9-11 are "late" ones (test_the_episodes_cover_steps_where_k_times_T_would_differ)
+    "ddpg": (dict(max_episode_steps=12, learner={"hidden": [8, 8]},
                   loop={"learning_starts": 4, "batch_size": 4}), 8),
     # seed 001: NAF over a GMR base's force-dependent stage steps (pin_header)
     "naf": (dict(max_episode_steps=6, gmr_policy="{gmr}", learner={"hidden": [8, 8]},
@@ -126,6 +127,31 @@ def test_diagram_episode_equals_the_env_episode_bitwise(run_dirs, name):
     ctx = policy.GetMyContextFromRoot(simulator.get_context())
     assert policy.steps(ctx) == len(times), (
         f"{name}: the policy acted {policy.steps(ctx)} times over {len(times)} env steps")
+
+
+def _ticks_where_k_T_differs(period: float, control_period: float, steps: int) -> list[int]:
+    """Policy steps k whose first controller tick at/after the env's t_k (the accumulated
+    AdvanceTo target) is not the first one at/after k·T (a plain periodic event's time)."""
+    t, out = 0.0, []
+    for k in range(1, steps + 1):
+        t = t + period
+        tick = round(k * period / control_period) * control_period
+        if (tick >= t) != (tick >= k * period):
+            out.append(k)
+    return out
+
+
+@pytest.mark.parametrize("name", ["dqfd", "ddpg"])
+def test_the_episodes_cover_steps_where_k_times_T_would_differ(run_dirs, name):
+    """The bitwise tests are not vacuous on timing: these episodes hold steps where a policy
+    event at k·T would act one controller tick away from the env (policy_system acts at the
+    env's instants instead)."""
+    system = policy_system(run_dirs[name])
+    _, times, _ = _env_episode(run_dirs[name])
+    differ = _ticks_where_k_T_differs(system.policy_period, system.scenario.control_period,
+                                      len(times) - 1)
+    assert differ, (f"{name}: no step of the {len(times)}-step episode separates k·T from the "
+                    f"env's t_k; lengthen it")
 
 
 def test_the_policy_output_is_the_env_action_in_si_units(run_dirs):
