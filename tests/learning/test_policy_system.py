@@ -35,6 +35,9 @@ RUNS = {
     # 9-11 are "late" ones (test_the_episodes_cover_steps_where_k_times_T_would_differ)
     "ddpg": (dict(max_episode_steps=12, learner={"hidden": [8, 8]},
                   loop={"learning_starts": 4, "batch_size": 4}), 8),
+    # seed 004: the Qgraph-bounded DDPG on the same hybrid
+    "qg-ddpg": (dict(max_episode_steps=5, learner={"hidden": [8, 8]},
+                     loop={"learning_starts": 4, "batch_size": 4}), 6),
     # seed 001: NAF over a GMR base's force-dependent stage steps (pin_header)
     "naf": (dict(max_episode_steps=6, gmr_policy="{gmr}", learner={"hidden": [8, 8]},
                  loop={"learning_starts": 4, "batch_size": 4}), 8),
