@@ -161,9 +161,10 @@ def test_top_level_help_examples_run(tmp_path):
 
 def _learner_snippet(steps: int) -> str:
     blocks = re.findall(r"```python\n(.*?)```", README.read_text(), re.S)
-    assert len(blocks) == 3, (
+    assert len(blocks) == 4, (
         f"README has {len(blocks)} Python blocks; tests/test_readme.py runs three "
-        "(station, env, learner): add a test for a new one")
+        "(station, env, learner), tests/learning/test_policy_system.py the fourth (policy "
+        "system): add a test for a new one")
     code = blocks[2]
     assert "trainer.learn(2_000)" in code, "learner snippet's budget changed: update this test"
     return code.replace("trainer.learn(2_000)", f"trainer.learn({steps})").replace(

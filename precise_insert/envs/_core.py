@@ -80,6 +80,28 @@ def load_env_scenario(source, overrides: list[str], field_name: str = "env.scena
     return scenario
 
 
+def sample_robot_start(
+    handles: StationHandles,
+    scenario: Scenario,
+    rng: np.random.Generator,
+    X_HE: RigidTransform | None = None,
+):
+    """An episode's robot start: a pose-error draw (5 values from ``rng``) or a given X_HE.
+
+    The one start draw of every env (:meth:`StationSim.sample_q0`) and of
+    :meth:`precise_insert.envs.learned_controller.LearnedController.start_episode`.
+
+    Returns:
+        (q0 (nq_robot,), the InitialPoseError or None).
+    """
+    error: InitialPoseError | None = None
+    if X_HE is None:
+        error = sample_initial_pose_error(scenario.pose_error, rng)
+        X_HE = initial_X_HE(scenario, error)
+    q0 = robot_positions_for(handles, handles.X_WH @ X_HE)
+    return np.asarray(q0, dtype=float), error
+
+
 @dataclass
 class StationSim:
     """A built station diagram with its simulator, ready for repeated episodes.
@@ -133,13 +155,7 @@ class StationSim:
         Returns:
             (q0 (nq_robot,), the InitialPoseError or None).
         """
-        error: InitialPoseError | None = None
-        if X_HE is None:
-            error = sample_initial_pose_error(self.scenario.pose_error, rng)
-            X_HE = initial_X_HE(self.scenario, error)
-        h = self.handles
-        q0 = robot_positions_for(h, h.X_WH @ X_HE)
-        return np.asarray(q0, dtype=float), error
+        return sample_robot_start(self.handles, self.scenario, rng, X_HE)
 
     def reset(self, q0: np.ndarray, rng: np.random.Generator | None = None) -> None:
         """Restore the default context and put the robot at rest at ``q0``.

@@ -47,11 +47,11 @@ from pydrake.systems.framework import BasicVector, Context, DiagramBuilder, Leaf
 from precise_insert.controllers import wiring
 from precise_insert.controllers.blend import nominal_action
 from precise_insert.controllers.discrete_actions import DiscreteActionSet
-from precise_insert.envs._core import add_env_controller
+from precise_insert.envs._core import add_env_controller, sample_robot_start
 from precise_insert.estimation.wrench_source import WrenchSource, reset_wrench_source
 from precise_insert.rewards import log_ratio_force_reward
-from precise_insert.scenarios import Scenario, sample_initial_pose_error
-from precise_insert.station import StationHandles, initial_X_HE, robot_positions_for
+from precise_insert.scenarios import Scenario
+from precise_insert.station import StationHandles
 
 __all__ = ["DiscreteStageCommand", "LearnedController", "PolicyClock", "ResidualCommand",
            "TaskSignals", "add_learned_controller", "episode_rng"]
@@ -376,9 +376,7 @@ class LearnedController:
         # used context left the next episode 1.3e-5 m off the env's after one step)
         root.SetTimeStateAndParametersFrom(diagram.CreateDefaultContext())
         h = self.station
-        error = sample_initial_pose_error(self.scenario.pose_error, rng)
-        q0 = np.asarray(robot_positions_for(h, h.X_WH @ initial_X_HE(self.scenario, error)),
-                        dtype=float)
+        q0, _ = sample_robot_start(h, self.scenario, rng)
         plant_ctx = h.plant.GetMyMutableContextFromRoot(root)
         h.plant.SetPositions(plant_ctx, h.robot_instance, q0)
         h.plant.SetVelocities(plant_ctx, h.robot_instance,
