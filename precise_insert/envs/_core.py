@@ -80,6 +80,28 @@ def load_env_scenario(source, overrides: list[str], field_name: str = "env.scena
     return scenario
 
 
+def sample_robot_start(
+    handles: StationHandles,
+    scenario: Scenario,
+    rng: np.random.Generator,
+    X_HE: RigidTransform | None = None,
+):
+    """An episode's robot start: a pose-error draw (5 values from ``rng``) or a given X_HE.
+
+    The one start draw of every env (:meth:`StationSim.sample_q0`) and of
+    :meth:`precise_insert.envs.learned_controller.LearnedController.start_episode`.
+
+    Returns:
+        (q0 (nq_robot,), the InitialPoseError or None).
+    """
+    error: InitialPoseError | None = None
+    if X_HE is None:
+        error = sample_initial_pose_error(scenario.pose_error, rng)
+        X_HE = initial_X_HE(scenario, error)
+    q0 = robot_positions_for(handles, handles.X_WH @ X_HE)
+    return np.asarray(q0, dtype=float), error
+
+
 @dataclass
 class StationSim:
     """A built station diagram with its simulator, ready for repeated episodes.
@@ -133,13 +155,7 @@ class StationSim:
         Returns:
             (q0 (nq_robot,), the InitialPoseError or None).
         """
-        error: InitialPoseError | None = None
-        if X_HE is None:
-            error = sample_initial_pose_error(self.scenario.pose_error, rng)
-            X_HE = initial_X_HE(self.scenario, error)
-        h = self.handles
-        q0 = robot_positions_for(h, h.X_WH @ X_HE)
-        return np.asarray(q0, dtype=float), error
+        return sample_robot_start(self.handles, self.scenario, rng, X_HE)
 
     def reset(self, q0: np.ndarray, rng: np.random.Generator | None = None) -> None:
         """Restore the default context and put the robot at rest at ``q0``.
@@ -209,6 +225,37 @@ class StationSim:
         return float(-self.X_HE().translation()[2])
 
 
+def add_env_controller(
+    *,
+    builder: DiagramBuilder,
+    station: StationHandles,
+    scenario: Scenario,
+    add_controller: Callable[[DiagramBuilder, StationHandles, Scenario], ControllerWiring],
+) -> tuple[ControllerWiring, WrenchSource]:
+    """The controller and wrench source an env puts around its station (the one wiring).
+
+    Adds the controller of ``add_controller`` (an env adder of
+    :mod:`precise_insert.controllers.wiring`), then the scenario's wrench
+    source (the EKF reads the arm controller's ``arm_torque_commanded``), and
+    feeds the controller's ``wrench_input`` from it. Used by
+    :func:`build_station_sim` and by
+    :func:`precise_insert.envs.learned_controller.add_learned_controller`.
+
+    Returns:
+        (the ControllerWiring, the WrenchSource).
+    """
+    wiring = add_controller(builder, station, scenario)
+    torque = None
+    if station.robot_kind == "arm":
+        torque = wiring.controller.GetOutputPort("arm_torque_commanded")
+    wrench = add_wrench_source(
+        builder=builder, station=station, scenario=scenario, torque_port=torque
+    )
+    if wiring.wrench_input is not None:
+        builder.Connect(wrench.port, wiring.wrench_input)
+    return wiring, wrench
+
+
 def build_station_sim(
     *,
     scenario: Scenario,
@@ -226,17 +273,10 @@ def build_station_sim(
     scenario = copy.deepcopy(scenario).validate()
     builder = DiagramBuilder()
     handles = add_insertion_station(builder=builder, scenario=scenario)
-    wiring = add_controller(builder, handles, scenario)
-    controller, inputs, wrench_input = wiring.controller, wiring.inputs, wiring.wrench_input
-    hooks = wiring.reset_hooks
-    torque = None
-    if handles.robot_kind == "arm":
-        torque = controller.GetOutputPort("arm_torque_commanded")
-    wrench = add_wrench_source(
-        builder=builder, station=handles, scenario=scenario, torque_port=torque
+    wiring, wrench = add_env_controller(
+        builder=builder, station=handles, scenario=scenario, add_controller=add_controller
     )
-    if wrench_input is not None:
-        builder.Connect(wrench.port, wrench_input)
+    controller, inputs, hooks = wiring.controller, wiring.inputs, wiring.reset_hooks
     exported = {name: builder.ExportInput(port, name) for name, port in inputs.items()}
     diagram = builder.Build()
     diagram.set_name(f"env[{scenario.name}]")
