@@ -181,6 +181,7 @@ CHANGES = {
         "hydroelastic_margin": 1e-5,
         "relaxation_time": 1e-3,
         "model": "convex",
+        "approximation": "lagged",
     },
     "hole": {
         "style": "bearing",
