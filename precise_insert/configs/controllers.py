@@ -249,7 +249,16 @@ class BlendConfig:
         goal_guess: P_gc, assumed goal position of E in W, m, [x, y, z];
             empty = the hole frame origin.
         clip: half-width of the clip of P_gc − P_t per axis, m.
-        horizon: T of λ_t = max(0, (T − t)/T), s.
+        horizon: T of λ_t = max(0, (T − t)/T) in seconds of simulated time,
+            used when ``horizon_steps`` is 0, s.
+        horizon_steps: T counted in actions (seed 002 §3.2.2: λ falls
+            linearly "at each time step" and the episode is T = 100 actions):
+            λ_k = max(0, 1 − k/T) with k the index of the action (whole
+            ``action_period`` s since the episode start), held over that
+            action; 0 = use ``horizon`` (s) instead.
+        action_period: duration of one action, s; 0 = the policy period of
+            the environment that drives the blend (an env fills it in); must
+            be > 0 when ``horizon_steps`` > 0 and the blend is built alone.
         decay: True: eq 7's decaying blend; False: no decay (seed 002's
             ablation "residual without decay"): λ_t = 0 and the env adds the
             residual to the nominal, a′_t = a_ct + residual.
@@ -258,6 +267,8 @@ class BlendConfig:
     goal_guess: list[float] = field(default_factory=list)
     clip: list[float] = field(default_factory=lambda: [0.01, 0.01, 0.01])
     horizon: float = 3.0
+    horizon_steps: int = 0
+    action_period: float = 0.0
     decay: bool = True
 
     def validate(self, prefix: str = "controller.blend") -> "BlendConfig":
@@ -271,6 +282,8 @@ class BlendConfig:
         if c.shape != (3,) or not np.all(np.isfinite(c)) or np.any(c <= 0):
             raise ValueError(f"{prefix}.clip must be 3 finite values > 0, got {self.clip!r}")
         checks.positive(f"{prefix}.horizon", self.horizon)
+        checks.int_at_least(f"{prefix}.horizon_steps", self.horizon_steps, 0)
+        checks.non_negative(f"{prefix}.action_period", self.action_period)
         checks.boolean(f"{prefix}.decay", self.decay)
         return self
 

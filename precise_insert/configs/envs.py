@@ -168,6 +168,13 @@ class InsertionEnvConfig:
         goal_noise_std: σ of the Gaussian error of the assumed goal P_gc
             per W axis [x, y, z], m, drawn on every reset (seed 002: 15 mm on
             each axis; default for "hybrid" and "gmr" is zero).
+        start_above_goal: > 0: every reset puts the part this far along the
+            approach (+z of the hole frame) from the episode's assumed goal
+            P_gc, at the scenario's orientation error (seed 002 §4.1: ≈ 0.1 m
+            "in front of the assumed goal position"), m; 0 = the scenario's
+            start (``robot.standoff`` above the hole plus its pose error).
+            The start is never lower than the scenario's own start height.
+            Widen ``termination.workspace_*`` to match.
         gmr_policy_path: .npz file written by ``GmrPolicy.save`` (for "gmr";
             or pass the policy object to the env constructor).
         gmr_step_limit: bound of each GMR base step [dx, dy, dz], m.
@@ -204,6 +211,7 @@ class InsertionEnvConfig:
     max_episode_steps: int = 100
     residual_limit: list[float] = field(default_factory=list)
     goal_noise_std: list[float] | None = None
+    start_above_goal: float = 0.0
     gmr_policy_path: str = ""
     gmr_step_limit: list[float] = field(default_factory=lambda: [20e-6, 20e-6, 40e-6])
     observation: ObservationConfig = field(default_factory=ObservationConfig)
@@ -255,6 +263,7 @@ class InsertionEnvConfig:
             )
         if self.goal_noise_std is not None:
             _checks_vector(f"{prefix}.goal_noise_std", self.goal_noise_std, 3)
+        _non_negative(f"{prefix}.start_above_goal", self.start_above_goal)
         if not isinstance(self.gmr_policy_path, str):
             raise TypeError(
                 f"{prefix}.gmr_policy_path must be a string, got {self.gmr_policy_path!r}"

@@ -6,9 +6,14 @@
 P_t is the measured position of E, P_gc the assumed goal, a_t the residual
 (learned) action, a′_t the reference sent to the impedance controller. The
 paper works in the object frame; here every position is in W (pass a goal
-guess in W). t counts from the start of the episode in seconds, sampled at the
-control period, so λ falls from 1 to 0 over the horizon T.
+guess in W). With ``BlendConfig.horizon_steps`` = T > 0 (seed 002: "reduced
+at each time step linearly", T = 100 actions at 15 Hz) t counts actions:
+λ_k = max(0, 1 − k/T) for the k-th action, held over that action; with
+``horizon_steps`` = 0, t counts seconds from the episode start, sampled at the
+control period, and λ falls from 1 to 0 over ``horizon`` s.
 """
+
+import math
 
 import numpy as np
 from pydrake.common.value import AbstractValue
@@ -29,6 +34,24 @@ def blend_weight(t: float, horizon: float) -> float:
     if horizon <= 0:
         raise ValueError(f"horizon must be > 0 s, got {horizon!r}")
     return max(0.0, (horizon - t) / horizon)
+
+
+def step_blend_weight(t: float, action_period: float, horizon_steps: int) -> float:
+    """λ_k = max(0, 1 − k/T) for the action k = ⌊t / action_period⌋ running at t.
+
+    Args:
+        t: time since the episode start, s (>= 0).
+        action_period: duration of one action, s (> 0).
+        horizon_steps: T, actions (>= 1).
+    """
+    if not action_period > 0:
+        raise ValueError(f"action_period must be > 0 s, got {action_period!r}")
+    if isinstance(horizon_steps, bool) or not isinstance(horizon_steps, int) or horizon_steps < 1:
+        raise ValueError(f"horizon_steps must be an integer >= 1, got {horizon_steps!r}")
+    # The blend updates on control ticks, which land on action boundaries up to
+    # rounding: a tick within 1e-6 of a period belongs to the action it starts.
+    k = math.floor(t / action_period + 1e-6)
+    return max(0.0, 1.0 - k / horizon_steps)
 
 
 def blended_action(a_t: np.ndarray, a_ct: np.ndarray, t: float, horizon: float) -> np.ndarray:
@@ -95,6 +118,11 @@ class DecayingBlend(LeafSystem):
         if not isinstance(config, BlendConfig):
             raise TypeError(f"config must be a BlendConfig, got {type(config).__name__}")
         config.validate()
+        if config.decay and config.horizon_steps > 0 and not config.action_period > 0:
+            raise ValueError(
+                "controller.blend.action_period must be > 0 s when horizon_steps > 0 "
+                f"(an env fills it in with its policy period), got {config.action_period!r}"
+            )
         goal = _goal_vector(config.goal_guess if p_goal is None else p_goal)
         if not (isinstance(control_period, (int, float)) and 0 < control_period < np.inf):
             raise ValueError(f"control_period must be > 0 s, got {control_period!r}")
@@ -146,7 +174,13 @@ class DecayingBlend(LeafSystem):
             if not np.isfinite(value).all():  # stop with the reason; never pass NaN on
                 raise RuntimeError(f"decaying blend: {name} is not finite: {value!r}")
         t = context.get_time() - self._t0
-        lam = blend_weight(t, self._cfg.horizon) if self._cfg.decay else 0.0
+        cfg = self._cfg
+        if not cfg.decay:
+            lam = 0.0
+        elif cfg.horizon_steps > 0:
+            lam = step_blend_weight(t, cfg.action_period, cfg.horizon_steps)
+        else:
+            lam = blend_weight(t, cfg.horizon)
         discrete_state.get_mutable_vector(self._p_index).SetFromVector(
             (1.0 - lam) * np.asarray(a_t, dtype=float) + lam * a_ct  # eq 7
         )

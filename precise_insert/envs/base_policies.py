@@ -51,11 +51,20 @@ class _Base:
         self.p_goal = np.zeros(3)
         self.p_goal_assumed = np.zeros(3)
 
-    def reset(self, sim: StationSim, rng: np.random.Generator, q0: np.ndarray) -> None:
-        """Draw the assumed goal (3 normal draws, always) and fix the initial commands."""
+    def draw_goal(self, sim: StationSim, rng: np.random.Generator) -> None:
+        """Set P_g and draw the assumed goal P_gc = P_g + σ·N(0, I) (3 normal draws)."""
         X_WH = sim.handles.X_WH
         self.p_goal = X_WH @ np.array([0.0, 0.0, -self._depth])
         self.p_goal_assumed = self.p_goal + self._noise * rng.standard_normal(3)
+
+    def reset(
+        self, sim: StationSim, rng: np.random.Generator, q0: np.ndarray, *,
+        goal_drawn: bool = False,
+    ) -> None:
+        """Draw the assumed goal (unless ``goal_drawn``: :meth:`draw_goal` ran for
+        this episode already) and fix the initial commands."""
+        if not goal_drawn:
+            self.draw_goal(sim, rng)
 
     def base_action(self, sim: StationSim) -> np.ndarray:  # pragma: no cover - abstract
         """Base action at the current state, physical units."""
@@ -99,8 +108,8 @@ class BlendBase(_Base):
         blend = sim.diagram.GetSubsystemByName(wiring.BLEND_NAME)
         return blend, blend.GetMyMutableContextFromRoot(sim.context)
 
-    def reset(self, sim, rng, q0):
-        super().reset(sim, rng, q0)
+    def reset(self, sim, rng, q0, *, goal_drawn=False):
+        super().reset(sim, rng, q0, goal_drawn=goal_drawn)
         blend, ctx = self._system(sim)
         blend.set_goal(ctx, self.p_goal_assumed)
         p_t = np.array(sim.X_WE().translation())
@@ -135,8 +144,8 @@ class HybridBase(_Base):
         limit = cfg.residual_limit or [gains.residual_torque_limit] * 2
         super().__init__(cfg, scenario, limit)
 
-    def reset(self, sim, rng, q0):
-        super().reset(sim, rng, q0)
+    def reset(self, sim, rng, q0, *, goal_drawn=False):
+        super().reset(sim, rng, q0, goal_drawn=goal_drawn)
         X_WH = sim.handles.X_WH
         sim.fix("X_WE_desired", RigidTransform(X_WH.rotation(), self.p_goal_assumed))
         sim.fix("F_E_E_desired", np.zeros(6))
@@ -175,8 +184,8 @@ class GmrBase(_Base):
         super().__init__(cfg, scenario, limit)
         self._target = np.zeros(6)
 
-    def reset(self, sim, rng, q0):
-        super().reset(sim, rng, q0)
+    def reset(self, sim, rng, q0, *, goal_drawn=False):
+        super().reset(sim, rng, q0, goal_drawn=goal_drawn)
         self._target = np.array(q0, dtype=float)
         sim.fix("stage_position_desired", self._target)
 

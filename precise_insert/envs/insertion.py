@@ -37,6 +37,7 @@ import math
 
 import gymnasium as gym
 import numpy as np
+from pydrake.math import RigidTransform
 
 from precise_insert.configs.envs import InsertionEnvConfig
 from precise_insert.envs._core import build_station_sim, load_env_scenario, policy_period
@@ -51,6 +52,7 @@ from precise_insert.envs.observation import (
 from precise_insert.envs.reward_choice import chosen_reward, step_signals
 from precise_insert.envs.spec import EpisodeLimitSpec
 from precise_insert.rewards import SparseRewardParams, sparse_reward
+from precise_insert.station import initial_X_HE
 
 
 class InsertionEnv(EpisodeLimitSpec, gym.Env):
@@ -77,10 +79,12 @@ class InsertionEnv(EpisodeLimitSpec, gym.Env):
         cfg = copy.deepcopy(config) if config is not None else InsertionEnvConfig()
         self.config = cfg.validate()
         scenario = load_env_scenario(cfg.scenario_name, cfg.scenario_overrides)
+        self.policy_period = policy_period(cfg.policy_hz, scenario, "env.policy_hz")
+        if cfg.base_policy == "blend":
+            _blend_action_period(scenario, self.policy_period)
         self.scenario = scenario
         self._base = make_base(cfg, scenario, gmr_policy)
         self._sim = build_station_sim(scenario=scenario, add_controller=self._base.add_controller)
-        self.policy_period = policy_period(cfg.policy_hz, scenario, "env.policy_hz")
         self._reward = SparseRewardParams(step=cfg.step_reward, success=cfg.success_reward)
         self._reward.validate()
         self._failure_reward = cfg.resolved_failure_reward()
@@ -137,9 +141,15 @@ class InsertionEnv(EpisodeLimitSpec, gym.Env):
         super().reset(seed=seed)
         rng = self.np_random
         sim = self._sim
-        q0, _ = sim.sample_q0(rng)
-        sim.reset(q0, rng=self.np_random)
-        self._base.reset(sim, rng, q0)
+        q0, error = sim.sample_q0(rng)
+        if self.config.start_above_goal > 0:  # seed 002: start in front of P_gc
+            self._base.draw_goal(sim, rng)
+            q0 = self._start_above_assumed_goal(error)
+            sim.reset(q0, rng=self.np_random)
+            self._base.reset(sim, rng, q0, goal_drawn=True)
+        else:
+            sim.reset(q0, rng=self.np_random)
+            self._base.reset(sim, rng, q0)
         sim.simulator.Initialize()
         self._steps = 0
         self._needs_reset = False
@@ -223,6 +233,26 @@ class InsertionEnv(EpisodeLimitSpec, gym.Env):
         return obs, reward, terminated, truncated, info
 
     # ----------------------------------------------------------------- helpers
+    def _start_above_assumed_goal(self, error) -> np.ndarray:
+        """q0 with E at P_gc + ``start_above_goal``·z_H, at the draw's orientation error.
+
+        Seed 002 §4.1: the object starts ≈ 10 cm in front of the assumed goal
+        along the approach (the hole frame's +z), so the nominal controller
+        approaches P_gc straight along −z_H. The draw's lateral position
+        error is replaced by the assumed goal's; the height is never below the
+        scenario's own start (``robot.standoff`` above the face, plus the
+        tilt's lift), so an assumed goal drawn far below the frame cannot
+        start the part in contact.
+        """
+        sim = self._sim
+        X_WH = sim.handles.X_WH
+        p_HGc = X_WH.inverse() @ self._base.p_goal_assumed  # P_gc in H, m
+        X_HE_scenario = initial_X_HE(self.scenario, error)
+        p_HE = p_HGc + np.array([0.0, 0.0, self.config.start_above_goal])
+        p_HE[2] = max(p_HE[2], X_HE_scenario.translation()[2])
+        q0, _ = sim.sample_q0(None, X_HE=RigidTransform(X_HE_scenario.rotation(), p_HE))
+        return q0
+
     def _radial_force(self) -> float:
         """‖(f_x, f_y)‖ of the observed contact force in W, N (as ``step_signals``)."""
         F = self._sim.F_observed()
@@ -233,3 +263,22 @@ class InsertionEnv(EpisodeLimitSpec, gym.Env):
         wrench = self._sim.F_observed() if cfg.wrench else np.zeros(6)
         error = self._base.p_goal_assumed - self._sim.X_WE().translation()
         return observation_frame(cfg, wrench, error, depth)
+
+
+def _blend_action_period(scenario, period: float) -> None:
+    """Fill ``controller.blend.action_period`` of the env's own scenario with ``period``.
+
+    An explicit value must equal the env's policy period (else λ would not
+    step with the actions).
+
+    Raises:
+        ValueError: an explicit ``action_period`` differs from ``period``.
+    """
+    blend = scenario.controller.blend
+    if blend.action_period == 0.0:
+        blend.action_period = period
+    elif abs(blend.action_period - period) > 1e-9:
+        raise ValueError(
+            f"controller.blend.action_period must be 0 (the env's policy period) or equal "
+            f"the policy period {period!r} s, got {blend.action_period!r}"
+        )
