@@ -1,10 +1,12 @@
-"""Experiment tables: the success-rate interval against its closed form, the s002 rows' notes."""
+"""Experiment tables: the success-rate interval against its closed form, end-reason counts.
+
+The s002 rows and claims are tested in ``test_s002_claims.py``.
+"""
 
 import math
 
 import pytest
 
-from precise_insert.experiments import s002
 from precise_insert.experiments.report import end_reason_counts, success_interval
 
 
@@ -37,29 +39,6 @@ def test_success_interval_of_seven_in_a_hundred():
 def test_success_interval_names_the_bad_field(args, kwargs, error, field):
     with pytest.raises(error, match=field):
         success_interval(*args, **kwargs)
-
-
-def test_s002_learner_rows_quote_best_seed_and_pooled_intervals():
-    cfg = dict(s002._FULL, methods=("rtd3_decay",), eval_episodes=20)
-    by_name = {"rtd3_decay/seed0": {"success_rate": 0.25},
-               "rtd3_decay/seed1": {"success_rate": 0.1}}
-    (row,) = s002._learner_rows(by_name, cfg, 2)
-    assert row.ours == 25.0, row
-    low, high = _wilson(5, 20)
-    assert f"best seed 5/20 (95 % Wilson {low:.1f}–{high:.1f} %)" in row.note, row.note
-    low, high = _wilson(7, 40)
-    assert f"pooled 7/40, 95 % Wilson {low:.1f}–{high:.1f} %" in row.note, row.note
-
-
-def test_s002_learner_rows_sum_the_episode_ends_over_seeds():
-    cfg = dict(s002._FULL, methods=("rtd3",), eval_episodes=4)
-    by_name = {"rtd3/seed0": {"success_rate": 0.25, "end_reasons": {"success": 1, "time_limit": 3}},
-               "rtd3/seed1": {"success_rate": 0.5, "end_reasons": {"force_limit": 2, "success": 2}}}
-    (row,) = s002._learner_rows(by_name, cfg, 2)
-    assert row.note.endswith("; ends: force_limit 2, success 3, time_limit 3"), row.note
-    del by_name["rtd3/seed1"]["end_reasons"]  # a run from before the field: no partial sum
-    (row,) = s002._learner_rows(by_name, cfg, 2)
-    assert "ends:" not in row.note, row.note
 
 
 def test_end_reason_counts_tallies_every_episode_by_reason():

@@ -40,12 +40,15 @@ def test_blind_success_rejects_bad_input(kwargs, field):
         s002.blind_success_probability(**args)
 
 
-def test_capture_geometry_of_preset_and_funnel_variant():
+def test_capture_geometry_of_preset_and_paper_task():
     base = s002.capture_geometry([])
     assert base["r"] == pytest.approx(1.5e-3 + 1e-3 + 1e-3), base  # clearance + two chamfers
     assert base["z_margin"] == pytest.approx(5e-3), base  # depth 15 mm − success at 10 mm
-    funnel = s002.capture_geometry(s002.FUNNEL)
-    assert funnel["r"] == pytest.approx(12.5e-3) and funnel["z_margin"] == pytest.approx(20e-3)
+    task = s002.capture_geometry(s002.PAPER_TASK)
+    assert task["r"] == pytest.approx(1.5e-3 + 10e-3 + 3e-3), task  # the funnel
+    assert task["z_margin"] == pytest.approx(30e-3), task  # 45 mm deep, success at 15 mm
+    p = s002.blind_success_probability(task["r"], s002.SIGMA, task["k"], task["z_margin"])
+    assert 0.3 <= p <= 0.5, p  # the blind estimate sits at the paper's 40 % anchor
 
 
 @pytest.mark.training
@@ -56,7 +59,13 @@ def test_quick_experiment_writes_tables_logs_and_figures(tmp_path):
                          capture_output=True, text=True, timeout=900)
     assert res.returncode == 0, res.stderr[-2000:]
     report = json.loads(res.stdout)
-    assert set(report) == {"experiment", "quick", "wall_time_s", "seeds", "rows", "figures"}
+    assert set(report) == {"experiment", "quick", "wall_time_s", "seeds", "rows", "figures",
+                           "claims", "machine", "progress"}
+    assert report["progress"]["trials_finished"] == report["progress"]["trials"], report
+    assert report["progress"]["eval_seeds_disjoint_from_training"] is True
+    assert report["machine"]["trial_torch_threads"] and report["machine"]["torch"]
+    for claim in report["claims"]:
+        assert set(claim) == {"claim", "paper", "ours", "test", "p_value", "holds"}, claim
     assert report["experiment"] == "s002" and report["quick"] is True
     assert (out / "table.csv").read_text().startswith("method,task,metric,ours,paper,note")
     assert json.loads((out / "table.json").read_text())["rows"] == report["rows"]
@@ -95,7 +104,7 @@ def test_paper_scale_is_the_papers_budget_and_refused_where_not_built(tmp_path):
 
 def test_sweep_runs_the_no_rl_rows_first_then_the_learners_seed_by_seed():
     names = [t.name for t in s002.sweep_trials(s002._PAPER, 5, loop={})]
-    assert names[:3] == ["ic/seed0", "ic_decay/seed0", "ic_funnel/seed0"], names[:3]
+    assert names[:3] == ["ic/seed0", "ic_decay/seed0", "ic_preset/seed0"], names[:3]
     learners = names[3:]
     n_methods = len(s002._PAPER["methods"])
     assert len(learners) == 5 * n_methods, learners
