@@ -334,6 +334,7 @@ def tabulate(out: Path, cfg: dict, n_seeds: int, *, quick: bool) -> S002Report:
     per = {key: _learner_stats(out, key, n_seeds) for key in cfg["methods"]}
     report.rows.extend(_learner_rows(per, cfg))
     report.rows.extend(_ic_rows(by_name))
+    report.rows.extend(_funnel_rows(out, per, by_name))
     report.claims = claims(per, by_name.get("ic/seed0"), cfg)
     report.machine = machine(by_name)
     total = len(IC_TRIALS) + n_seeds * len(cfg["methods"])
@@ -462,6 +463,58 @@ def _ic_rows(by_name: dict) -> list[Row]:
     return rows
 
 
+def goal_errors(reset_seeds, overrides=PAPER_TASK) -> dict[int, list[float]]:
+    """P_gc − P_g (3, m, W) of the env's reset with each seed in ``reset_seeds``.
+
+    The assumed goal depends on the reset seed alone, so this recovers the goal
+    error of any stored episode (learners' evaluations record only the seed).
+    """
+    from precise_insert.envs import make_env
+
+    env = make_env("precise_insert/Insertion-v0", paper_env_config(overrides))
+    out = {}
+    for s in sorted(set(int(x) for x in reset_seeds)):
+        _, info = env.reset(seed=s)
+        out[s] = [float(e) for e in info["goal_assumed"] - env.unwrapped.p_goal]
+    env.close()
+    return out
+
+
+def _outside(error, r: float) -> bool:
+    """The lateral goal error leaves the funnel (no contact cue toward the hole there)."""
+    return bool(max(abs(error[0]), abs(error[1])) >= r)
+
+
+def _funnel_rows(out: Path, per: dict, by_name: dict) -> list[Row]:
+    """Success inside and outside the funnel (lateral error < r or not), per controller.
+
+    Outside the funnel the part lands on the frame's flat face, whose contact
+    force carries no direction toward the hole: only a search inserts there.
+    """
+    ic = by_name.get("ic/seed0")
+    if ic is None:
+        return []
+    r = ic["r"]
+    groups = {"Impedance control without RL (nominal, no decay)":
+              json.loads((out / "runs" / "ic" / "seed0" / "episodes.json").read_text())}
+    seeds = [e["seed"] for st in per.values() for s in st["seeds"] for e in st["evals"][s]]
+    errors = goal_errors(seeds) if seeds else {}
+    for key, st in per.items():
+        if st["seeds"]:
+            groups[METHODS[key][0]] = [dict(e, error=errors[e["seed"]]) for s in st["seeds"]
+                                       for e in st["evals"][s]]
+    rows = []
+    for label, eps in groups.items():
+        parts = {side: [e for e in eps if _outside(e["error"], r) == (side == "outside")]
+                 for side in ("inside", "outside")}
+        for side, part in parts.items():
+            k, n = _wins(part), len(part)
+            rows.append(Row(label, TASK, f"success % with the lateral goal error {side} the "
+                            f"funnel (r = {r * 1e3:.1f} mm)", 100.0 * k / n if n else None, None,
+                            f"{k}/{n}" + (f" ({_interval(k, n)})" if n else "")))
+    return rows
+
+
 # ------------------------------------------------------------------ claims
 def _claim(claim, paper, ours, test, p_value, holds) -> dict:
     return {"claim": claim, "paper": paper, "ours": ours, "test": test,
@@ -474,7 +527,7 @@ def claims(per: dict, ic: dict | None, cfg: dict) -> list[dict]:
 
     1. Recurrent TD3 with decay reaches >= 80 % on its best seed (chosen by
        its training curve) within the training budget: holds when the
-       evaluation rate is >= 80 %; p: exact binomial P(X <= k | p = 0.8).
+       evaluation rate is >= 80 %; p: exact binomial P(X <= k; p = 0.8).
     2. It beats impedance control alone: one-sided Fisher exact test of its
        best seed's evaluation against IC alone; holds at p < 0.01.
     3. The paper's order of the four learners (94 > 69 > 24 > 10 %), pair by
@@ -501,7 +554,7 @@ def claims(per: dict, ic: dict | None, cfg: dict) -> list[dict]:
             f"Residual recurrent TD3 with decay reaches >= 80 % success on its best seed "
             f"within {budget}", "94 % of 100 (Table 1); > 80 % within 3000 steps (Fig. 4)",
             f"{100 * k / n:.1f} % ({k}/{n}, {_interval(k, n)}), best seed {main['best']} of "
-            f"seeds {main['seeds']}", "exact binomial, P(X <= k | p = 0.8)",
+            f"seeds {main['seeds']}", "exact binomial, P(X <= k; p = 0.8)",
             binomtest(k, n, 0.8, alternative="less").pvalue, k / n >= 0.8))
         if ic_k is not None:
             p = fisher_exact([[k, n - k], [ic_k, ic_n - ic_k]], alternative="greater")[1]

@@ -11,7 +11,7 @@ from precise_insert.experiments.report import success_interval
 
 
 def _episodes(wins: int, n: int, steps_won: int = 40) -> list[dict]:
-    return [{"success": j < wins, "steps": steps_won if j < wins else 100,
+    return [{"seed": j % 7, "success": j < wins, "steps": steps_won if j < wins else 100,
              "end_reason": "inserted" if j < wins else "time_limit"} for j in range(n)]
 
 
@@ -30,6 +30,8 @@ def _learner(out, key, seed, wins, n=100, train_rate=0.5):
 def _ic(out, name, wins, n=100):
     d = out / "runs" / name / "seed0"
     d.mkdir(parents=True)
+    eps = [dict(e, error=[0.02 * (j % 2), 0.0, 0.0]) for j, e in enumerate(_episodes(wins, n))]
+    (d / "episodes.json").write_text(json.dumps(eps))
     (d / "result.json").write_text(json.dumps({
         "success_rate": wins / n, "successes": wins, "episodes": n, "mean_steps": 70.0,
         "end_reasons": {"inserted": wins, "time_limit": n - wins}, "r": 0.0135,
@@ -97,3 +99,20 @@ def test_ic_outside_the_calibration_band_fails_the_claim(tmp_path):
     _ic(tmp_path, "ic", 7)
     report = s002.partial_report(tmp_path, paper_scale=True)
     assert _by_claim(report, "30–50 %")["holds"] is False
+
+
+def test_goal_errors_recover_the_stored_episodes_goal_errors(tmp_path):
+    """Ground truth: the goal error an IC episode recorded while it ran."""
+    s002.ic_trial(out_dir=tmp_path, seed=3, episodes=2, overrides=list(s002.PAPER_TASK))
+    episodes = json.loads((tmp_path / "episodes.json").read_text())
+    errors = s002.goal_errors([e["reset_seed"] for e in episodes])
+    for e in episodes:
+        assert errors[e["reset_seed"]] == pytest.approx(e["error"], abs=1e-12), e
+
+
+def test_funnel_split_of_ic_episodes(tmp_path):
+    _ic(tmp_path, "ic", 10, n=20)  # even episodes inside (error 0), odd 20 mm outside
+    report = s002.partial_report(tmp_path, paper_scale=True)
+    rows = {r.metric.split(" the funnel")[0].rsplit(" ", 1)[1]: r for r in report.rows
+            if "funnel" in r.metric}
+    assert rows["inside"].note.startswith("5/10") and rows["outside"].note.startswith("5/10")
