@@ -606,6 +606,18 @@ def _seeds_disjoint(per: dict, cfg: dict) -> bool:
     return not (evals & train)
 
 
+def _running(rows: list[dict], col: str, average: bool, window: int = 20) -> np.ndarray:
+    """Column ``col`` of progress rows; with ``average``, its mean over the last ``window`` rows
+    (episodes), as ``success_rate`` already is."""
+    v = np.array([float(r[col]) for r in rows])
+    if not average:
+        return v
+    c = np.concatenate([[0.0], np.cumsum(v)])
+    i = np.arange(1, len(v) + 1)
+    lo = np.maximum(0, i - window)
+    return (c[i] - c[lo]) / (i - lo)
+
+
 def _fig4(out: Path, methods, n_seeds):
     """Fig. 4: running success rate and episode length over training steps over seeds."""
     from matplotlib.figure import Figure
@@ -626,13 +638,14 @@ def _fig4(out: Path, methods, n_seeds):
         grid = np.linspace(0, max(float(c[-1]["steps"]) for c in curves), 60)
         for ax, col, scale in ((ax_s, "success_rate", 100.0), (ax_l, "episode_length", 1.0)):
             ys = np.array([np.interp(grid, [float(r["steps"]) for r in c],
-                                     [float(r[col]) * scale for r in c]) for c in curves])
+                                     _running(c, col, col == "episode_length") * scale)
+                           for c in curves])
             (line,) = ax.plot(grid, ys.mean(axis=0),
                               label=f"{METHODS[key][0]} ({len(curves)} seeds)")
             ax.fill_between(grid, ys.min(axis=0), ys.max(axis=0), color=line.get_color(),
                             alpha=0.15, linewidth=0)
     ax_s.set(xlabel="training steps", ylabel="success rate (last 20 episodes), %", ylim=(-2, 102))
-    ax_l.set(xlabel="training steps", ylabel="episode length, steps")
+    ax_l.set(xlabel="training steps", ylabel="episode length (last 20 episodes), steps")
     if shown:
         ax_s.legend(fontsize=7)
     fig.suptitle(f"s002 (seed 002's task), σ = 15 mm: mean and min–max over up to {shown} "

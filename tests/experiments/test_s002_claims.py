@@ -116,3 +116,10 @@ def test_funnel_split_of_ic_episodes(tmp_path):
     rows = {r.metric.split(" the funnel")[0].rsplit(" ", 1)[1]: r for r in report.rows
             if "funnel" in r.metric}
     assert rows["inside"].note.startswith("5/10") and rows["outside"].note.startswith("5/10")
+
+
+def test_fig4_episode_length_is_the_mean_of_the_last_20_episodes():
+    rows = [{"episode_length": float(v)} for v in range(1, 31)]
+    got = s002._running(rows, "episode_length", True)
+    assert got[0] == 1.0 and got[1] == 1.5 and got[19] == 10.5  # mean of 1..20
+    assert got[29] == pytest.approx(sum(range(11, 31)) / 20)  # mean of 11..30
