@@ -467,6 +467,13 @@ def add_learned_controller(
         builder.AddSystem(policy_system)
     cfg = env_config if env_config is not None else getattr(policy_system, "env_config", None)
     insertion = _insertion(cfg)
+    if insertion and getattr(cfg, "start_above_goal", 0.0) > 0:
+        # the env draws the goal first and starts above it (seed 002's task);
+        # start_episode repeats the default order only
+        raise ValueError(
+            f"env_config.start_above_goal {cfg.start_above_goal!r} m is not wired into the "
+            "diagram's start_episode yet; use the env for seed 002's task"
+        )
     period = float(policy_system.policy_period)
     gmr = gmr_policy if gmr_policy is not None else getattr(policy_system, "gmr_policy", None)
     blend = None
