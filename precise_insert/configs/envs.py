@@ -126,6 +126,9 @@ class TerminationConfig:
             "jammed"; 0 disables the check.
         jam_progress: depth gain that counts as progress, m.
         jam_force: contact force magnitude that counts as pressing, N.
+        radial_force_limit: radial force ‖(f_x, f_y)‖ of the observed
+            contact force above which the episode fails with "radial_force",
+            N; 0 disables it (seed 001 §IV-A stops at 30 mN).
     """
 
     force_limit: float = 50.0
@@ -134,6 +137,7 @@ class TerminationConfig:
     jam_steps: int = 0
     jam_progress: float = 1e-5
     jam_force: float = 1.0
+    radial_force_limit: float = 0.0
 
     def validate(self, prefix: str = "termination") -> "TerminationConfig":
         """Raise ValueError/TypeError naming the field; returns self."""
@@ -141,6 +145,7 @@ class TerminationConfig:
             _positive(f"{prefix}.{name}", getattr(self, name))
         _int_at_least(f"{prefix}.jam_steps", self.jam_steps, 0)
         _non_negative(f"{prefix}.jam_progress", self.jam_progress)
+        _non_negative(f"{prefix}.radial_force_limit", self.radial_force_limit)
         return self
 
 
@@ -183,7 +188,7 @@ class InsertionEnvConfig:
         success_reward: reward of the step that inserts (seed 002: +100).
         step_reward: reward of every other step (seed 002: −1).
         failure_reward: sparse reward of the step that ends the episode by a
-            failure termination (force_limit, left_workspace, jammed); None =
+            failure termination (force_limit, radial_force, left_workspace, jammed); None =
             ``step_reward``. Seed 002's episodes end only at the goal or after
             T steps, so a failure termination (terminal: no bootstrap) pays a
             learner whose steps cost −1 for crashing out early; a whole-episode
@@ -191,7 +196,7 @@ class InsertionEnvConfig:
             s002 (5 seeds × 100 insertions) it lifted recurrent TD3 with decay
             from 10.2 to 34.6 % and lowered TD3 with decay from 17.4 to 12.4 %
             (EXPERIMENTS.md), so it is an option, not the default.
-        safety_stops: how a failure (force_limit, left_workspace, jammed)
+        safety_stops: how a failure (force_limit, radial_force, left_workspace, jammed)
             ends the episode: "terminate" (``terminated``, no bootstrap) or
             "truncate" (``truncated`` with ``truncation_reason`` = the failure:
             a learner bootstraps the last state's value as if the episode went

@@ -1,9 +1,10 @@
 """Episode bookkeeping shared by the environments: reasons, jam detection, checks.
 
 Terminations (``info["termination_reason"]``): "inserted", "force_limit",
-"left_workspace", "jammed". Truncations (``info["truncation_reason"]``):
-"time_limit", "simulator_failure"; InsertionEnv with ``safety_stops="truncate"``
-reports its failures as truncations under their termination reason.
+"radial_force" (seed 001's stop, off by default), "left_workspace", "jammed".
+Truncations (``info["truncation_reason"]``): "time_limit", "simulator_failure";
+InsertionEnv with ``safety_stops="truncate"`` reports its failures as
+truncations under their termination reason.
 """
 
 from __future__ import annotations
@@ -16,7 +17,7 @@ import numpy as np
 if TYPE_CHECKING:  # keeps this module free of pydrake for the learners that import it
     from pydrake.math import RigidTransform
 
-TERMINATION_REASONS = ("inserted", "force_limit", "left_workspace", "jammed")
+TERMINATION_REASONS = ("inserted", "force_limit", "radial_force", "left_workspace", "jammed")
 TRUNCATION_REASONS = ("time_limit", "simulator_failure")
 
 
@@ -69,11 +70,13 @@ def check_termination(
     workspace_radius: float,
     workspace_height: float,
     jammed: bool,
+    radial_force: float = 0.0,
+    radial_force_limit: float = 0.0,
 ) -> str | None:
     """The termination reason after a step, or None.
 
-    Order: force_limit, inserted, left_workspace, jammed (a violation wins
-    over success in the same step).
+    Order: force_limit, radial_force, inserted, left_workspace, jammed (a
+    violation wins over success in the same step).
 
     Args:
         X_HE: pose of E in the hole frame.
@@ -83,10 +86,15 @@ def check_termination(
         workspace_radius: m, lateral distance from the hole axis.
         workspace_height: m, height above the hole's top face.
         jammed: the jam detector's verdict.
+        radial_force: ‖(f_x, f_y)‖ of the observed contact force, N.
+        radial_force_limit: N; above it the step ends with "radial_force"
+            (seed 001 §IV-A: f_r outside [0, 30] mN fails); 0 disables it.
     """
     p = X_HE.translation()
     if float(np.linalg.norm(F_true[3:])) > force_limit:
         return "force_limit"
+    if radial_force_limit > 0 and radial_force > radial_force_limit:
+        return "radial_force"
     if -p[2] >= insertion_depth:
         return "inserted"
     if math.hypot(p[0], p[1]) > workspace_radius or p[2] > workspace_height:

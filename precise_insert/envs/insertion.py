@@ -202,6 +202,8 @@ class InsertionEnv(EpisodeLimitSpec, gym.Env):
             workspace_radius=term.workspace_radius,
             workspace_height=term.workspace_height,
             jammed=self._jam.update(depth, force),
+            radial_force=self._radial_force(),
+            radial_force_limit=term.radial_force_limit,
         )
         success = reason == "inserted"
         failed = reason is not None and not success

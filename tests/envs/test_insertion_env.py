@@ -101,6 +101,37 @@ def test_force_limit_termination():
     assert info["contact_force"] > 0.5, f"force {info['contact_force']} N below the limit"
 
 
+def test_radial_force_stop_fails_the_episode_at_the_first_sideways_push():
+    def run(limit):
+        cfg = InsertionEnvConfig(goal_noise_std=[0.0, 0.0, 0.0], max_episode_steps=40,
+                                 scenario_overrides=["hole.clearance=0.0001"])
+        cfg.termination.radial_force_limit = limit
+        env = InsertionEnv(cfg)
+        env.reset(seed=0)
+        peak = 0.0
+        for _ in range(40):  # sideways into the frame's wall, as the force-limit test
+            _, r, te, tr, info = env.step(np.array([1.0, 0.0, -1.0]))
+            peak = max(peak, info["f_radial"])
+            if te or tr:
+                return info, r, peak
+        return info, r, peak
+
+    free_info, _, free_peak = run(0.0)
+    assert free_info.get("termination_reason") != "radial_force", free_info
+    limit = 0.5 * free_peak  # a stop the same episode must cross
+    info, r, _ = run(limit)
+    assert info["termination_reason"] == "radial_force" and not info["is_success"], info
+    assert info["f_radial"] > limit, f"stopped at f_r {info['f_radial']} N, limit {limit} N"
+    assert r == InsertionEnvConfig().resolved_failure_reward()
+
+
+def test_radial_force_limit_is_checked():
+    from precise_insert.configs.envs import TerminationConfig
+
+    with pytest.raises(ValueError, match="termination.radial_force_limit"):
+        TerminationConfig(radial_force_limit=-0.03).validate()
+
+
 class _FailingSimulator:
     def __init__(self, inner):
         self._inner = inner
