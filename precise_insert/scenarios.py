@@ -515,7 +515,7 @@ def _shaft_bearing() -> Scenario:
             # observer follows (EKF insertion RMS 1.03 N, limit 0.92 N, seed 0).
             # SAP's Hunt–Crossley variant ("lagged") removes the rocking. With it
             # the 2 µm margin lets the shaft penetrate 198 % of the clearance, so
-            # there is none and the shaft is stiffer: 10 GPa gives 48 % (5 GPa
+            # there is none and the shaft is stiffer: 10 GPa gives 47 % (5 GPa
             # 62 %; 20 GPa lifts the hybrid's preloaded press off the face), and
             # 100 s/m stops a 0.1 m/s touchdown bouncing (5 s/m bounces for 0.5 s;
             # 50 s/m leaves a 0.09 N limit cycle in the hybrid's press); EKF 0.74 N

@@ -265,7 +265,7 @@ def _run_sb3(args: argparse.Namespace) -> dict:
     learner += [f"learner.{o}" for o in args.learner_set]  # the older spelling
     if args.algo == "sb3-ppo" and not args.resume:
         learner = _ppo_rollout_within_budget(learner, args.steps)
-    elif args.algo in ("sb3-sac", "sb3-td3") and not args.resume:
+    elif not args.resume:
         _off_policy_updates_within_budget(args.algo, learner, args.steps)
     scenario_sets = [o for o in args.overrides if not o.startswith("learner.")]
     env_config = None
@@ -343,11 +343,13 @@ def _whole_rollouts(n_steps: int, steps: int, which: str) -> None:
 
 def _off_policy_updates_within_budget(algo: str, learner: list[str], steps: int) -> None:
     """SAC/TD3 act at random for ``learning_starts`` steps: refuse a budget with no update."""
-    from precise_insert.learning.sb3_config import SacConfig, Td3Config
+    from precise_insert.learning import registry
 
+    config = registry.algorithm(algo).config
+    if not hasattr(config, "learning_starts"):  # on-policy: no warm-up phase
+        return
     given = _key_values([o[len("learner."):] for o in learner], "--set learner.")
-    default = (SacConfig if algo == "sb3-sac" else Td3Config).learning_starts
-    starts = given.get("learning_starts", default)
+    starts = given.get("learning_starts", config.learning_starts)
     if isinstance(starts, int) and not isinstance(starts, bool) and starts >= steps:
         raise ValueError(
             f"{algo}'s learning_starts {starts} >= --steps {steps}: the run would act at "

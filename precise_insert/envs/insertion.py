@@ -193,6 +193,7 @@ class InsertionEnv(EpisodeLimitSpec, gym.Env):
         X_HE, F_true = sim.X_HE(), sim.F_true()
         depth = float(-X_HE.translation()[2])
         force = float(np.linalg.norm(F_true[3:]))
+        f_radial = self._radial_force()
         term = self.config.termination
         reason = check_termination(
             X_HE=X_HE,
@@ -202,7 +203,7 @@ class InsertionEnv(EpisodeLimitSpec, gym.Env):
             workspace_radius=term.workspace_radius,
             workspace_height=term.workspace_height,
             jammed=self._jam.update(depth, force),
-            radial_force=self._radial_force(),
+            radial_force=f_radial,
             radial_force_limit=term.radial_force_limit,
         )
         success = reason == "inserted"
@@ -226,7 +227,7 @@ class InsertionEnv(EpisodeLimitSpec, gym.Env):
             base_action_si=next_base,
             depth=depth,
             contact_force=force,
-            f_radial=self._radial_force(),
+            f_radial=f_radial,
             d_z=d_z,
             is_success=success,
         )
