@@ -102,6 +102,49 @@ def sample_robot_start(
     return np.asarray(q0, dtype=float), error
 
 
+def set_robot_start(
+    handles: StationHandles,
+    root: Context,
+    q0: np.ndarray,
+    reset_hooks: list[Callable[[Context, np.ndarray], None]] = (),
+) -> None:
+    """Put the robot at rest at ``q0`` (rad / m) in ``root`` and run the controller hooks.
+
+    The one robot start of every env (:meth:`StationSim.reset`) and of the
+    shared env wiring (:meth:`precise_insert.envs.learned_controller.EnvWiring.start`).
+    """
+    plant_ctx = handles.plant.GetMyMutableContextFromRoot(root)
+    handles.plant.SetPositions(plant_ctx, handles.robot_instance, q0)
+    nv = handles.plant.num_velocities(handles.robot_instance)
+    handles.plant.SetVelocities(plant_ctx, handles.robot_instance, np.zeros(nv))
+    for hook in reset_hooks:
+        hook(root, q0)
+
+
+@dataclass
+class SimParts:
+    """What a ``wire`` function of :func:`build_sim` added around the station.
+
+    Attributes:
+        controller: the controller LeafSystem.
+        wrench: the wrench source.
+        inputs: input ports to export from the diagram by name (fixed by the
+            env before each ``advance``).
+        reset_hooks: callables (root_context, q0) for :meth:`StationSim.reset`.
+        commands: output ports to export by name: the values the controller's
+            command inputs receive where a system drives them.
+        systems: anything else the env needs (e.g. the
+            :class:`~precise_insert.envs.learned_controller.EnvWiring`).
+    """
+
+    controller: object
+    wrench: WrenchSource
+    inputs: dict[str, InputPort]
+    reset_hooks: list[Callable[[Context, np.ndarray], None]] = field(default_factory=list)
+    commands: dict = field(default_factory=dict)
+    systems: object = None
+
+
 @dataclass
 class StationSim:
     """A built station diagram with its simulator, ready for repeated episodes.
@@ -113,9 +156,14 @@ class StationSim:
         simulator: the one Simulator of this env.
         controller: the controller LeafSystem.
         wrench: the wrench source (its port is F_E_W, about Eo, in W).
-        inputs: exported command input ports by name.
+        inputs: exported input ports by name (what :meth:`fix` sets).
         reset_hooks: callables (root_context, q0) run on every reset after
             the robot state is set, e.g. to start a controller's state at q0.
+        commands: exported output ports by name carrying what the
+            controller's command inputs receive (``stage_position_desired``,
+            ``residual_desired``, ``F_E_E_desired``, ``X_WE_desired``) where a
+            system of the diagram drives them; ``port.Eval(sim.context)``.
+        systems: the env wiring of :func:`build_sim`'s ``wire`` (or None).
     """
 
     scenario: Scenario
@@ -126,6 +174,8 @@ class StationSim:
     wrench: WrenchSource
     inputs: dict[str, InputPort]
     reset_hooks: list[Callable[[Context, np.ndarray], None]] = field(default_factory=list)
+    commands: dict = field(default_factory=dict)
+    systems: object = None
 
     def __post_init__(self) -> None:
         self._default = self.simulator.get_context().Clone()
@@ -157,6 +207,10 @@ class StationSim:
         """
         return sample_robot_start(self.handles, self.scenario, rng, X_HE)
 
+    def restore_default(self) -> None:
+        """Restore the saved default context (time 0, default state and parameters)."""
+        self.context.SetTimeStateAndParametersFrom(self._default)
+
     def reset(self, q0: np.ndarray, rng: np.random.Generator | None = None) -> None:
         """Restore the default context and put the robot at rest at ``q0``.
 
@@ -165,17 +219,10 @@ class StationSim:
         one noise sequence. Fix the command inputs, then call
         ``simulator.Initialize()``.
         """
-        ctx = self.context
-        ctx.SetTimeStateAndParametersFrom(self._default)
-        h = self.handles
-        plant_ctx = self._plant_ctx_of(ctx)
-        h.plant.SetPositions(plant_ctx, h.robot_instance, q0)
-        nv = h.plant.num_velocities(h.robot_instance)
-        h.plant.SetVelocities(plant_ctx, h.robot_instance, np.zeros(nv))
-        for hook in self.reset_hooks:
-            hook(ctx, q0)
+        self.restore_default()
+        set_robot_start(self.handles, self.context, q0, self.reset_hooks)
         if self.wrench.kind == "sensed":
-            reset_wrench_source(self.wrench, ctx, self.X_WE(), rng=rng)
+            reset_wrench_source(self.wrench, self.context, self.X_WE(), rng=rng)
 
     def fix(self, name: str, value) -> None:
         """Fix the exported input ``name`` to ``value`` (vector or abstract)."""
@@ -256,6 +303,41 @@ def add_env_controller(
     return wiring, wrench
 
 
+def build_sim(
+    *,
+    scenario: Scenario,
+    wire: Callable[[DiagramBuilder, StationHandles, Scenario], SimParts],
+) -> StationSim:
+    """Build station + what ``wire`` adds into one diagram with a Simulator.
+
+    Args:
+        scenario: validated Scenario (copied; not mutated).
+        wire: ``f(builder, handles, scenario) -> SimParts``: adds the
+            controller, the wrench source and anything else around the
+            station; its ``inputs`` and ``commands`` are exported by name.
+    """
+    scenario = copy.deepcopy(scenario).validate()
+    builder = DiagramBuilder()
+    handles = add_insertion_station(builder=builder, scenario=scenario)
+    parts = wire(builder, handles, scenario)
+    exported = {name: builder.ExportInput(port, name) for name, port in parts.inputs.items()}
+    outputs = {name: builder.ExportOutput(port, name) for name, port in parts.commands.items()}
+    diagram = builder.Build()
+    diagram.set_name(f"env[{scenario.name}]")
+    return StationSim(
+        scenario=scenario,
+        handles=handles,
+        diagram=diagram,
+        simulator=Simulator(diagram),
+        controller=parts.controller,
+        wrench=parts.wrench,
+        inputs={name: diagram.get_input_port(index) for name, index in exported.items()},
+        reset_hooks=list(parts.reset_hooks),
+        commands={name: diagram.get_output_port(index) for name, index in outputs.items()},
+        systems=parts.systems,
+    )
+
+
 def build_station_sim(
     *,
     scenario: Scenario,
@@ -270,28 +352,14 @@ def build_station_sim(
             are exported by name, its ``wrench_input`` is fed with the wrench
             source, and its ``reset_hooks`` run on every reset.
     """
-    scenario = copy.deepcopy(scenario).validate()
-    builder = DiagramBuilder()
-    handles = add_insertion_station(builder=builder, scenario=scenario)
-    wiring, wrench = add_env_controller(
-        builder=builder, station=handles, scenario=scenario, add_controller=add_controller
-    )
-    controller, inputs, hooks = wiring.controller, wiring.inputs, wiring.reset_hooks
-    exported = {name: builder.ExportInput(port, name) for name, port in inputs.items()}
-    diagram = builder.Build()
-    diagram.set_name(f"env[{scenario.name}]")
-    exported_ports = {name: diagram.get_input_port(index) for name, index in exported.items()}
-    simulator = Simulator(diagram)
-    return StationSim(
-        scenario=scenario,
-        handles=handles,
-        diagram=diagram,
-        simulator=simulator,
-        controller=controller,
-        wrench=wrench,
-        inputs=exported_ports,
-        reset_hooks=list(hooks),
-    )
+
+    def wire(builder, handles, scenario):
+        wiring, wrench = add_env_controller(
+            builder=builder, station=handles, scenario=scenario, add_controller=add_controller
+        )
+        return SimParts(wiring.controller, wrench, dict(wiring.inputs), list(wiring.reset_hooks))
+
+    return build_sim(scenario=scenario, wire=wire)
 
 
 def policy_period(policy_hz: float, scenario: Scenario, field_name: str) -> float:

@@ -1,8 +1,13 @@
 """Base policies of :class:`~precise_insert.envs.InsertionEnv` (the residual's partner).
 
-Each base policy wires its controller, samples its episode quantities on
-reset (the assumed goal P_gc), gives the base action at the current state and
-applies base + residual by fixing the controller inputs for one policy period.
+Each base policy names its controller wiring, its action's scale (the
+residual limit) and what the env reports of a step; the base action itself
+and the residual sum are Drake systems of the env's diagram, the ones
+:func:`~precise_insert.envs.learned_controller.add_learned_controller` wires
+around a policy system (:class:`~precise_insert.envs.learned_controller.TaskSignals`
+forms the base action, :class:`~precise_insert.envs.learned_controller.ResidualCommand`
+base + residual; :func:`~precise_insert.envs.learned_controller.add_env_wiring`
+is the one wiring of both).
 
 - :class:`BlendBase` (seed 002): a′ = (1 − λ_t)·a_t + λ_t·a_ct with the
   nominal a_ct = P_t + clip(P_gc − P_t) (eqs 7–8): a
@@ -26,7 +31,6 @@ applies base + residual by fixing the controller inputs for one policy period.
 """
 
 import numpy as np
-from pydrake.math import RigidTransform
 
 from precise_insert.configs.envs import InsertionEnvConfig
 from precise_insert.controllers import wiring
@@ -35,46 +39,21 @@ from precise_insert.policies.gmr import GmrPolicy
 
 
 class _Base:
-    """Shared goal bookkeeping: P_g (true goal) and P_gc (assumed).
+    """Shared: the residual limit, and the episode's goals as the env last drew them.
 
-    P_g is E fully in the hole part (depth ``hole.depth`` on the hole axis);
-    success is counted earlier, at ``insertion_depth``, so a controller with
-    a small steady-state error still reaches it.
+    ``p_goal`` (P_g) is E fully in the hole part (depth ``hole.depth`` on the
+    hole axis); success is counted earlier, at ``insertion_depth``, so a
+    controller with a small steady-state error still reaches it.
+    ``p_goal_assumed`` (P_gc) is this episode's draw (the env sets both on
+    reset from :meth:`~precise_insert.envs.learned_controller.EnvWiring.start`).
     """
 
     add_controller = None
 
     def __init__(self, cfg: InsertionEnvConfig, scenario, limit: np.ndarray) -> None:
         self.limit = np.asarray(limit, dtype=float)
-        self._noise = np.asarray(cfg.resolved_goal_noise(), dtype=float)
-        self._depth = scenario.hole.depth
         self.p_goal = np.zeros(3)
         self.p_goal_assumed = np.zeros(3)
-
-    def draw_goal(self, sim: StationSim, rng: np.random.Generator) -> None:
-        """Set P_g and draw the assumed goal P_gc = P_g + σ·N(0, I) (3 normal draws)."""
-        X_WH = sim.handles.X_WH
-        self.p_goal = X_WH @ np.array([0.0, 0.0, -self._depth])
-        self.p_goal_assumed = self.p_goal + self._noise * rng.standard_normal(3)
-
-    def reset(
-        self, sim: StationSim, rng: np.random.Generator, q0: np.ndarray, *,
-        goal_drawn: bool = False,
-    ) -> None:
-        """Draw the assumed goal (unless ``goal_drawn``: :meth:`draw_goal` ran for
-        this episode already) and fix the initial commands."""
-        if not goal_drawn:
-            self.draw_goal(sim, rng)
-
-    def base_action(self, sim: StationSim) -> np.ndarray:  # pragma: no cover - abstract
-        """Base action at the current state, physical units."""
-        raise NotImplementedError
-
-    def apply(
-        self, sim: StationSim, base: np.ndarray, residual: np.ndarray
-    ) -> None:  # pragma: no cover
-        """Fix the controller inputs for base + residual (physical units)."""
-        raise NotImplementedError
 
     def normalised(self, base: np.ndarray) -> np.ndarray:
         """Base action in units of the residual limit (float32)."""
@@ -108,30 +87,10 @@ class BlendBase(_Base):
         blend = sim.diagram.GetSubsystemByName(wiring.BLEND_NAME)
         return blend, blend.GetMyMutableContextFromRoot(sim.context)
 
-    def reset(self, sim, rng, q0, *, goal_drawn=False):
-        super().reset(sim, rng, q0, goal_drawn=goal_drawn)
-        blend, ctx = self._system(sim)
-        blend.set_goal(ctx, self.p_goal_assumed)
-        p_t = np.array(sim.X_WE().translation())
-        blend.set_reference(ctx, p_t)
-        sim.fix("residual_desired", p_t)
-
     def goal_in_context(self, sim: StationSim) -> np.ndarray:
         """(3,) the assumed goal P_gc the blend uses (from its Context), m, in W."""
         blend, ctx = self._system(sim)
         return blend.get_goal(ctx)
-
-    def base_action(self, sim):
-        from precise_insert.controllers.blend import nominal_action
-
-        p_t = np.array(sim.X_WE().translation())
-        return nominal_action(p_t, self.goal_in_context(sim), self._blend.clip) - p_t
-
-    def apply(self, sim, base, residual):
-        p_t = np.array(sim.X_WE().translation())
-        if not self._blend.decay:  # no decay: λ = 0 and a′ = a_ct + residual
-            p_t = p_t + np.asarray(base, dtype=float)
-        sim.fix("residual_desired", p_t + residual * self.limit)
 
 
 class HybridBase(_Base):
@@ -143,19 +102,6 @@ class HybridBase(_Base):
         gains = scenario.controller.hybrid
         limit = cfg.residual_limit or [gains.residual_torque_limit] * 2
         super().__init__(cfg, scenario, limit)
-
-    def reset(self, sim, rng, q0, *, goal_drawn=False):
-        super().reset(sim, rng, q0, goal_drawn=goal_drawn)
-        X_WH = sim.handles.X_WH
-        sim.fix("X_WE_desired", RigidTransform(X_WH.rotation(), self.p_goal_assumed))
-        sim.fix("F_E_E_desired", np.zeros(6))
-
-    def base_action(self, sim):
-        return np.zeros(2)
-
-    def apply(self, sim, base, residual):
-        tau = base + residual * self.limit
-        sim.fix("F_E_E_desired", np.array([tau[0], tau[1], 0.0, 0.0, 0.0, 0.0]))
 
 
 class GmrBase(_Base):
@@ -182,25 +128,11 @@ class GmrBase(_Base):
         self._step_limit = np.asarray(cfg.gmr_step_limit, dtype=float)
         limit = cfg.residual_limit or list(cfg.gmr_step_limit)
         super().__init__(cfg, scenario, limit)
-        self._target = np.zeros(6)
 
     @property
     def policy(self) -> GmrPolicy:
         """The fitted GMR initial policy Π(s)."""
         return self._policy
-
-    def reset(self, sim, rng, q0, *, goal_drawn=False):
-        super().reset(sim, rng, q0, goal_drawn=goal_drawn)
-        self._target = np.array(q0, dtype=float)
-        sim.fix("stage_position_desired", self._target)
-
-    def base_action(self, sim):
-        a = self._policy(sim.F_observed()[3:])
-        return np.clip(a, -self._step_limit, self._step_limit)
-
-    def apply(self, sim, base, residual):
-        self._target[:3] += base + residual * self.limit
-        sim.fix("stage_position_desired", self._target)
 
     def axial_feeds(self, sim, base, residual):
         """Feeds into the hole, −z_H · step (the stage's x, y, z axes are W's), m.

@@ -6,6 +6,14 @@ policy period by the stage admittance controller. With modulation on, the
 insertion step d_z is scaled by K = clip(e^r) with r the reward of the
 previous step.
 
+Diagram: the one :func:`~precise_insert.envs.learned_controller.add_learned_controller`
+builds around a trained policy (:func:`~precise_insert.envs.learned_controller.add_env_wiring`:
+stage admittance, wrench source, ``DiscreteStageCommand`` forming the
+modulated stage targets), with an ``ActionSource`` in the policy's place
+fed the action index before each advance; with another seed's reward
+(``config.reward``) and modulation on, the env also feeds that reward to the
+command's ``reward_measured``.
+
 State (seed 000): s = [F_x, F_y, F_z, M_x, M_y, M_z, P_z] — the contact
 wrench on the part (``scenario.estimation.wrench_source``) in W, N and N·m,
 and the depth of the tip below the hole's top face, m — rescaled linearly by
@@ -24,15 +32,16 @@ progress; truncations "time_limit" and "simulator_failure".
 """
 
 import copy
+import math
 
 import gymnasium as gym
 import numpy as np
 
 from precise_insert.configs.envs import DiscreteEnvConfig
-from precise_insert.controllers import wiring
 from precise_insert.controllers.discrete_actions import NUM_ACTIONS, DiscreteActionSet
-from precise_insert.envs._core import build_station_sim, load_env_scenario, policy_period
+from precise_insert.envs._core import load_env_scenario, policy_period
 from precise_insert.envs.episode import JamDetector
+from precise_insert.envs.learned_controller import build_env_sim
 from precise_insert.envs.observation import (
     DISCRETE_OBS_CLIP,
     DISCRETE_STATE_NAMES,
@@ -70,19 +79,21 @@ class DiscreteInsertionEnv(EpisodeLimitSpec, gym.Env):
         discrete = copy.deepcopy(scenario.controller.discrete)
         discrete.modulate = cfg.modulate
         self.actions = DiscreteActionSet(discrete)
-        self._sim = build_station_sim(scenario=scenario, add_controller=wiring.add_admittance)
         self.policy_period = policy_period(cfg.policy_hz, scenario, "env.policy_hz")
+        self._reward_fn = chosen_reward(cfg.reward, "log_ratio")
+        # the command forms seed 000's eq 8 itself; another reward it is fed
+        self._feed_reward = bool(cfg.modulate and self._reward_fn is not None)
+        self._sim = build_env_sim(scenario=scenario, env_config=self.config,
+                                  period=self.policy_period, reward_input=self._feed_reward)
         self._scale = np.asarray(cfg.state_scale, dtype=float)
         self._jam = JamDetector(cfg.jam_steps, 1e-6, cfg.jam_force)
         self.observation_space = gym.spaces.Box(-_OBS_CLIP, _OBS_CLIP, (7,), np.float32)
         self.action_space = gym.spaces.Discrete(NUM_ACTIONS)
-        self._target = np.zeros(6)
         self._last_reward: float | None = None
         self._last_obs = np.zeros(7, np.float32)
         self._steps = 0
         self._needs_reset = True
         self.np_random, _ = gym.utils.seeding.np_random(cfg.seed)
-        self._reward_fn = chosen_reward(cfg.reward, "log_ratio")
         self._prev_depth = 0.0
         self._set_default_spec(config=self.config)
 
@@ -104,10 +115,11 @@ class DiscreteInsertionEnv(EpisodeLimitSpec, gym.Env):
         """Restore the start state with a fresh pose-error draw."""
         super().reset(seed=seed)
         sim = self._sim
-        q0, _ = sim.sample_q0(self.np_random)
-        sim.reset(q0, rng=self.np_random)
-        self._target = q0.copy()
-        sim.fix("stage_position_desired", self._target)
+        sim.restore_default()
+        sim.systems.start(sim.context, self.np_random)
+        sim.fix("action_requested", [0.0])
+        if self._feed_reward:
+            sim.fix("reward_measured", [math.nan])  # step 0 reads none (K = 1)
         sim.simulator.Initialize()
         self._steps, self._last_reward, self._needs_reset = 0, None, False
         state = self._state()
@@ -129,9 +141,9 @@ class DiscreteInsertionEnv(EpisodeLimitSpec, gym.Env):
             raise ValueError(f"action must be an int in [0, {NUM_ACTIONS}), got {action!r}")
         index = int(action)
         modulation = self.actions.modulation(self._last_reward)
-        self._target += self.actions.stage_delta(index, self._last_reward)
         sim = self._sim
-        sim.fix("stage_position_desired", self._target)
+        # DiscreteStageCommand moves the targets by stage_delta(index, last reward)
+        sim.fix("action_requested", [float(index)])
         failure = sim.advance(self.policy_period)
         self._steps += 1
         info = {"modulation": modulation}
@@ -149,6 +161,8 @@ class DiscreteInsertionEnv(EpisodeLimitSpec, gym.Env):
             signals = step_signals(sim, success=success, steps=self._steps, d_z=d_z)
             reward = float(self._reward_fn(signals))
         self._last_reward = reward
+        if self._feed_reward:
+            sim.fix("reward_measured", [reward])
         self._prev_depth = float(state[6])
         terminated = reason is not None
         truncated = not terminated and self._steps >= self.config.max_episode_steps

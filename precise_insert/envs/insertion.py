@@ -5,6 +5,14 @@ One step = one policy period (default 15 Hz → 67 ms, i.e. 67 ticks of the
 ``config.residual_limit`` and added to the base policy's action (see
 :mod:`precise_insert.envs.base_policies`).
 
+Diagram: the env's is the one :func:`~precise_insert.envs.learned_controller.add_learned_controller`
+builds around a trained policy (:func:`~precise_insert.envs.learned_controller.add_env_wiring`:
+controller, wrench source, the base action in ``TaskSignals``, base + residual
+in ``ResidualCommand``), with an ``ActionSource`` in the policy's place: the
+env fixes the scaled residual on its input before each advance. What stays
+in Python is what a gym env is: the reset's generator, the observation
+history, the reward, the termination checks and the info.
+
 Observation (float32, each frame scaled by ``config.observation``, the
 newest frame last when ``history`` > 1): the contact wrench on the part from
 ``scenario.estimation.wrench_source`` (true, sensed or EKF-estimated), in W;
@@ -37,12 +45,12 @@ import math
 
 import gymnasium as gym
 import numpy as np
-from pydrake.math import RigidTransform
 
 from precise_insert.configs.envs import InsertionEnvConfig
-from precise_insert.envs._core import build_station_sim, load_env_scenario, policy_period
+from precise_insert.envs._core import load_env_scenario, policy_period
 from precise_insert.envs.base_policies import make_base
 from precise_insert.envs.episode import JamDetector, check_action, check_termination
+from precise_insert.envs.learned_controller import build_env_sim
 from precise_insert.envs.observation import (
     History,
     frame_size,
@@ -52,7 +60,6 @@ from precise_insert.envs.observation import (
 from precise_insert.envs.reward_choice import chosen_reward, step_signals
 from precise_insert.envs.spec import EpisodeLimitSpec
 from precise_insert.rewards import SparseRewardParams, sparse_reward
-from precise_insert.station import initial_X_HE
 
 
 class InsertionEnv(EpisodeLimitSpec, gym.Env):
@@ -84,7 +91,14 @@ class InsertionEnv(EpisodeLimitSpec, gym.Env):
             _blend_action_period(scenario, self.policy_period)
         self.scenario = scenario
         self._base = make_base(cfg, scenario, gmr_policy)
-        self._sim = build_station_sim(scenario=scenario, add_controller=self._base.add_controller)
+        self._sim = build_env_sim(scenario=scenario, env_config=self.config,
+                                  period=self.policy_period,
+                                  gmr_policy=getattr(self._base, "policy", None))
+        systems = self._sim.systems
+        self._base.p_goal = systems.p_goal
+        task_ports = systems.task.GetOutputPort
+        self._base_port = task_ports("base_action_desired")
+        self._error_port = task_ports("p_EG_W_estimated")
         self._reward = SparseRewardParams(step=cfg.step_reward, success=cfg.success_reward)
         self._reward.validate()
         self._failure_reward = cfg.resolved_failure_reward()
@@ -144,17 +158,11 @@ class InsertionEnv(EpisodeLimitSpec, gym.Env):
             (observation, info) with ``info["base_action"]``.
         """
         super().reset(seed=seed)
-        rng = self.np_random
         sim = self._sim
-        q0, error = sim.sample_q0(rng)
-        if self.config.start_above_goal > 0:  # seed 002: start in front of P_gc
-            self._base.draw_goal(sim, rng)
-            q0 = self._start_above_assumed_goal(error)
-            sim.reset(q0, rng=self.np_random)
-            self._base.reset(sim, rng, q0, goal_drawn=True)
-        else:
-            sim.reset(q0, rng=self.np_random)
-            self._base.reset(sim, rng, q0)
+        sim.restore_default()
+        start = sim.systems.start(sim.context, self.np_random)
+        self._base.p_goal_assumed = start["goal_assumed"]
+        sim.fix("action_requested", np.zeros(self.action_space.shape[0]))
         sim.simulator.Initialize()
         self._steps = 0
         self._needs_reset = False
@@ -163,7 +171,7 @@ class InsertionEnv(EpisodeLimitSpec, gym.Env):
         self._prev_depth = depth
         obs = self._history.reset(self._frame(depth))
         self._last_obs = obs
-        base = self._base.base_action(sim)
+        base = self._base_action()
         info = {
             "base_action": self._base.normalised(base),
             "base_action_si": base,
@@ -180,7 +188,7 @@ class InsertionEnv(EpisodeLimitSpec, gym.Env):
             raise RuntimeError("InsertionEnv.step called before reset() or after the episode ended")
         residual = check_action(action, self.action_space.shape[0])
         sim, base = self._sim, self._pending_base
-        self._base.apply(sim, base, residual)
+        sim.fix("action_requested", residual * self._base.limit)  # ResidualCommand adds base
         failure = sim.advance(self.policy_period)
         self._steps += 1
         info = {"base_action_applied": self._base.normalised(base)}
@@ -220,7 +228,7 @@ class InsertionEnv(EpisodeLimitSpec, gym.Env):
         truncated = stop or (not terminated and self._steps >= self.config.max_episode_steps)
         obs = self._history.push(self._frame(depth))
         self._last_obs = obs
-        next_base = self._base.base_action(sim)
+        next_base = self._base_action()
         self._pending_base = next_base
         info.update(
             base_action=self._base.normalised(next_base),
@@ -241,25 +249,9 @@ class InsertionEnv(EpisodeLimitSpec, gym.Env):
         return obs, reward, terminated, truncated, info
 
     # ----------------------------------------------------------------- helpers
-    def _start_above_assumed_goal(self, error) -> np.ndarray:
-        """q0 with E at P_gc + ``start_above_goal``·z_H, at the draw's orientation error.
-
-        Seed 002 §4.1: the object starts ≈ 10 cm in front of the assumed goal
-        along the approach (the hole frame's +z), so the nominal controller
-        approaches P_gc straight along −z_H. The draw's lateral position
-        error is replaced by the assumed goal's; the height is never below the
-        scenario's own start (``robot.standoff`` above the face, plus the
-        tilt's lift), so an assumed goal drawn far below the frame cannot
-        start the part in contact.
-        """
-        sim = self._sim
-        X_WH = sim.handles.X_WH
-        p_HGc = X_WH.inverse() @ self._base.p_goal_assumed  # P_gc in H, m
-        X_HE_scenario = initial_X_HE(self.scenario, error)
-        p_HE = p_HGc + np.array([0.0, 0.0, self.config.start_above_goal])
-        p_HE[2] = max(p_HE[2], X_HE_scenario.translation()[2])
-        q0, _ = sim.sample_q0(None, X_HE=RigidTransform(X_HE_scenario.rotation(), p_HE))
-        return q0
+    def _base_action(self) -> np.ndarray:
+        """The base action at the current state, SI (TaskSignals' ``base_action_desired``)."""
+        return np.array(self._sim.eval(self._base_port), dtype=float)
 
     def _radial_force(self) -> float:
         """‖(f_x, f_y)‖ of the observed contact force in W, N (as ``step_signals``)."""
@@ -269,7 +261,7 @@ class InsertionEnv(EpisodeLimitSpec, gym.Env):
     def _frame(self, depth: float) -> np.ndarray:
         cfg = self.config.observation
         wrench = self._sim.F_observed() if cfg.wrench else np.zeros(6)
-        error = self._base.p_goal_assumed - self._sim.X_WE().translation()
+        error = np.array(self._sim.eval(self._error_port), dtype=float)  # P_gc − P_t, m, in W
         return observation_frame(cfg, wrench, error, depth)
 
 

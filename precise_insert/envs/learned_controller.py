@@ -47,14 +47,15 @@ from pydrake.systems.framework import BasicVector, Context, DiagramBuilder, Leaf
 from precise_insert.controllers import wiring
 from precise_insert.controllers.blend import nominal_action
 from precise_insert.controllers.discrete_actions import DiscreteActionSet
-from precise_insert.envs._core import add_env_controller, sample_robot_start
+from precise_insert.envs._core import add_env_controller, sample_robot_start, set_robot_start
 from precise_insert.estimation.wrench_source import WrenchSource, reset_wrench_source
 from precise_insert.rewards import log_ratio_force_reward
 from precise_insert.scenarios import Scenario
-from precise_insert.station import StationHandles
+from precise_insert.station import StationHandles, initial_X_HE
 
-__all__ = ["DiscreteStageCommand", "LearnedController", "PolicyClock", "ResidualCommand",
-           "TaskSignals", "add_learned_controller", "episode_rng"]
+__all__ = ["ActionSource", "DiscreteStageCommand", "EnvWiring", "LearnedController",
+           "PolicyClock", "ResidualCommand", "TaskSignals", "add_env_wiring",
+           "add_learned_controller", "build_env_sim", "episode_rng", "start_above_goal_q0"]
 
 BASE_KINDS = ("blend", "gmr", "hybrid")
 """``InsertionEnvConfig.base_policy`` values this wiring supports."""
@@ -244,6 +245,17 @@ class ResidualCommand(LeafSystem):
                 "hybrid": "F_E_E_desired"}[base]
         self.DeclareVectorOutputPort(name, 3 if base == "blend" else 6, self._calc_command)
 
+    def hold(self, context: Context, *, p_t, targets) -> None:
+        """Set what is held before the first policy step in this system's ``context``.
+
+        Until step 0 samples them, the output is the command of a zero residual
+        and base at the episode's start: the blend's P_t (3, m, in W), the
+        stage ``targets`` (6, m / rad; the robot's q0), zero tool torques.
+        """
+        context.SetDiscreteState(self._p_index, np.asarray(p_t, dtype=float))
+        context.SetDiscreteState(self._b_index, np.zeros(self._size))
+        context.SetDiscreteState(self._S_index, np.asarray(targets, dtype=float))
+
     def _command(self, context) -> np.ndarray:
         res = np.asarray(self._res_port.Eval(context), dtype=float)
         base = context.get_discrete_state(self._b_index).get_value()
@@ -289,16 +301,24 @@ class DiscreteStageCommand(LeafSystem):
     force gives the last reward r = seed 000 eq 8 for K = clip(e^r) (with
     modulation on). ``stage_position_desired``: 6, the stage targets [x, y, z
     (m), rx, ry, rz (rad)]: over period k the targets of period k − 1 plus
-    ``stage_delta(a_k, r_k)`` (r_0: none, K = 1), the env's ``target +=``.
+    ``stage_delta(a_k, r_k)`` (r_0: none, K = 1), the env's ``target +=``;
+    before step 0, the targets held (:meth:`hold`).
     State (Context): the clock, the targets before step k, r_k.
+
+    With ``reward_input``, an input ``reward_measured`` (1) gives r_k instead
+    of eq 8 of the wrench: DiscreteInsertionEnv with another seed's reward
+    (``config.reward``) feeds the reward it computed for step k there.
     """
 
-    def __init__(self, *, actions: DiscreteActionSet, period: float) -> None:
+    def __init__(self, *, actions: DiscreteActionSet, period: float,
+                 reward_input: bool = False) -> None:
         super().__init__()
         self._actions = actions
         self._a_port = self.DeclareVectorInputPort("action_commanded", 1)
         self._F_port = self.DeclareVectorInputPort("F_E_W_measured", 6)
         self._q_port = self.DeclareVectorInputPort("robot_state_measured", 12)
+        self._reward_port = (self.DeclareVectorInputPort("reward_measured", 1) if reward_input
+                             else None)
         self._S_index = self.DeclareDiscreteState(BasicVector(np.zeros(6)))
         self._r_index = self.DeclareDiscreteState(BasicVector([math.nan]))  # NaN = no reward yet
         self.clock = PolicyClock(self, period, self._act)
@@ -318,53 +338,195 @@ class DiscreteStageCommand(LeafSystem):
             S, r = np.asarray(self._q_port.Eval(context), dtype=float)[:6], math.nan
         else:
             S = self._targets(context)
-            F = self._F_port.Eval(context)
-            r = float(log_ratio_force_reward(np.hypot(F[3], F[4])))
+            if self._reward_port is not None:
+                r = float(self._reward_port.Eval(context)[0])
+            else:
+                F = self._F_port.Eval(context)
+                r = float(log_ratio_force_reward(np.hypot(F[3], F[4])))
         state.get_mutable_discrete_state(self._S_index).SetFromVector(S)
         state.get_mutable_discrete_state(self._r_index).SetFromVector([r])
 
+    def hold(self, context: Context, *, targets) -> None:
+        """Hold the stage ``targets`` (6, m / rad; the robot's q0) until step 0."""
+        context.SetDiscreteState(self._S_index, np.asarray(targets, dtype=float))
+        context.SetDiscreteState(self._r_index, np.array([math.nan]))
+
     def _calc_stage_position_desired(self, context, output) -> None:
+        if self.clock.steps(context) == 0:
+            output.SetFromVector(context.get_discrete_state(self._S_index).get_value())
+            return
         output.SetFromVector(self._targets(context))
 
 
+class ActionSource(LeafSystem):
+    """An env's action as a policy system presents it: latched at the env's policy instants.
+
+    .. pydrake_system::
+
+        name: ActionSource
+        input_ports:
+        - action_requested
+        output_ports:
+        - action_commanded
+
+    ``action_requested``: the action of the coming policy step (SI units, as
+    the policy system's ``action_commanded``: Insertion-v0's residual, 3 m or
+    2 N·m; DiscreteInsertion-v0's index), fixed by the env before it advances.
+    ``action_commanded``: the action latched at the last policy instant t_k,
+    held over the period (state, default zeros). The latch is the
+    :class:`PolicyClock` a policy system has: a fixed input would change the
+    commands' inputs at once, before the command systems sample the period's
+    start (the GMR's and the discrete env's held targets read the old action).
+    """
+
+    def __init__(self, *, size: int, period: float) -> None:
+        super().__init__()
+        self._in = self.DeclareVectorInputPort("action_requested", int(size))
+        self._a_index = self.DeclareDiscreteState(BasicVector(np.zeros(int(size))))
+        self.clock = PolicyClock(self, period, self._act)
+        self.DeclareStateOutputPort("action_commanded", self._a_index)
+
+    def _act(self, context, state, k: int) -> None:
+        state.get_mutable_discrete_state(self._a_index).SetFromVector(
+            np.asarray(self._in.Eval(context), dtype=float))
+
+
+def start_above_goal_q0(handles: StationHandles, scenario: Scenario, error, goal,
+                        height: float) -> np.ndarray:
+    """q0 with E at P_gc + ``height``·z_H, at the draw's orientation error (seed 002 §4.1).
+
+    The object starts ≈ 10 cm in front of the assumed goal along the approach
+    (the hole frame's +z), so the nominal controller approaches P_gc straight
+    along −z_H. The draw's lateral position error is replaced by the assumed
+    goal's; the height is never below the scenario's own start
+    (``robot.standoff`` above the face, plus the tilt's lift), so an assumed
+    goal drawn far below the frame cannot start the part in contact.
+
+    Args:
+        handles: the station.
+        scenario: its scenario.
+        error: the episode's InitialPoseError (its orientation is kept).
+        goal: (3,) the assumed goal P_gc in W, m.
+        height: ``start_above_goal``, m.
+    """
+    p_HGc = handles.X_WH.inverse() @ np.asarray(goal, dtype=float)  # P_gc in H, m
+    X_HE_scenario = initial_X_HE(scenario, error)
+    p_HE = p_HGc + np.array([0.0, 0.0, height])
+    p_HE[2] = max(p_HE[2], X_HE_scenario.translation()[2])
+    q0, _ = sample_robot_start(handles, scenario, None,
+                               RigidTransform(X_HE_scenario.rotation(), p_HE))
+    return q0
+
+
 @dataclass
-class LearnedController:
-    """What :func:`add_learned_controller` added (systems and the episode start).
+class EnvWiring:
+    """What :func:`add_env_wiring` added around a station: the env's systems, and its start.
+
+    The one wiring of Insertion-v0 / DiscreteInsertion-v0 and of
+    :func:`add_learned_controller` (module docstring).
 
     Attributes:
         station: the StationHandles.
         scenario: the scenario (a private copy).
-        env_config: the env config the policy was trained with.
-        policy: the policy system.
+        env_config: the InsertionEnvConfig / DiscreteEnvConfig.
         controller: the controller LeafSystem of the base policy.
-        wrench: the wrench source (its port feeds the policy and the controller).
+        wrench: the wrench source (its port feeds the controller, the task
+            signals and the policy).
         task: the :class:`TaskSignals`.
         command: the :class:`ResidualCommand` / :class:`DiscreteStageCommand`.
+        action_input: the command's input to drive with the action
+            (``residual_commanded`` / ``action_commanded``, SI units).
+        commands: the controller's command inputs' sources by input name
+            (output ports: what ``stage_position_desired``,
+            ``residual_desired``, ``F_E_E_desired``, ``X_WE_desired`` receive).
         blend: the DecayingBlend (blend base) or None.
         reset_hooks: the controller wiring's hooks ``(root_context, q0)``.
+        goal_noise: (3,) σ of the assumed goal, m (Insertion-v0), else None.
+        hole_depth: the true goal's depth below the hole's face, m.
+        start_above_goal: ``env_config.start_above_goal``, m (0: off).
     """
 
     station: StationHandles
     scenario: Scenario
     env_config: object
-    policy: LeafSystem
     controller: LeafSystem
     wrench: WrenchSource
     task: TaskSignals
     command: LeafSystem
+    action_input: object = None
+    commands: dict = field(default_factory=dict)
     blend: LeafSystem | None = None
     reset_hooks: list = field(default_factory=list)
     goal_noise: np.ndarray | None = None
     hole_depth: float = 0.0
+    start_above_goal: float = 0.0
+
+    @property
+    def p_goal(self) -> np.ndarray:
+        """(3,) the true goal P_g: E fully in the hole (``hole.depth`` on its axis), m, in W."""
+        return self.station.X_WH @ np.array([0.0, 0.0, -self.hole_depth])
+
+    def start(self, root: Context, rng: np.random.Generator) -> dict:
+        """Set an episode's start in ``root`` (at its default time, state and parameters).
+
+        The env's reset order of draws from ``rng``: the start pose error (5
+        draws); with ``start_above_goal`` the assumed goal next (3 normal
+        draws) and the start moved above it; the F/T sensor's episode seed
+        (sensed wrench: 1 draw); else then the assumed goal (Insertion-v0:
+        3 normal draws). Sets the robot at rest at q0, the controller's hooks,
+        the goal in the task signals and the blend (with its reference P_t),
+        and what the command holds before step 0. Call
+        ``simulator.Initialize()`` next.
+
+        Returns:
+            {"q0": robot positions (rad / m), "goal_assumed": P_gc (3, m, W)
+            or None, "pose_error": the InitialPoseError}.
+        """
+        h = self.station
+        q0, error = sample_robot_start(h, self.scenario, rng)
+        goal = None
+        if self.goal_noise is not None and self.start_above_goal > 0:
+            goal = self.p_goal + self.goal_noise * rng.standard_normal(3)
+            q0 = start_above_goal_q0(h, self.scenario, error, goal, self.start_above_goal)
+        set_robot_start(h, root, q0, self.reset_hooks)
+        port = h.ports["X_WE"]
+        X_WE = RigidTransform(port.Eval(port.get_system().GetMyContextFromRoot(root)))
+        if self.wrench.kind == "sensed":
+            reset_wrench_source(self.wrench, root, X_WE, rng=rng)
+        p_t = np.array(X_WE.translation())
+        if self.goal_noise is not None:
+            if goal is None:
+                goal = self.p_goal + self.goal_noise * rng.standard_normal(3)
+            self.task.set_goal(self.task.GetMyMutableContextFromRoot(root), goal)
+            if self.blend is not None:
+                ctx = self.blend.GetMyMutableContextFromRoot(root)
+                self.blend.set_goal(ctx, goal)
+                self.blend.set_reference(ctx, p_t)
+        targets = np.array(q0[:6] if len(q0) == 6 else np.zeros(6), dtype=float)
+        ctx = self.command.GetMyMutableContextFromRoot(root)
+        if isinstance(self.command, ResidualCommand):
+            self.command.hold(ctx, p_t=p_t, targets=targets)
+        else:
+            self.command.hold(ctx, targets=targets)
+        return {"q0": q0, "goal_assumed": goal, "pose_error": error}
+
+
+@dataclass
+class LearnedController(EnvWiring):
+    """What :func:`add_learned_controller` added: the env's wiring and the policy.
+
+    Attributes (besides :class:`EnvWiring`'s):
+        policy: the policy system.
+    """
+
+    policy: LeafSystem | None = None
 
     def start_episode(self, simulator, *, seed: int) -> dict:
         """Start the episode an env's ``reset(seed=seed)`` starts, then ``Initialize``.
 
-        Restores the diagram's default state and parameters at time 0, draws the
-        start pose error (5 draws), the F/T sensor's episode seed (sensed
-        wrench: 1 draw) and the assumed goal (Insertion-v0: 3 normal draws)
-        from gymnasium's generator of ``seed``, in the env's order, and sets
-        them through the systems' setters.
+        Restores the diagram's default state and parameters at time 0 and runs
+        :meth:`EnvWiring.start` (the env's draws, in the env's order, seed 002's
+        ``start_above_goal`` included) on gymnasium's generator of ``seed``.
 
         Returns:
             {"q0": robot positions (rad / m), "goal_assumed": P_gc (3, m, W) or None}.
@@ -375,29 +537,9 @@ class LearnedController:
         # a fresh default context, as the env restores its saved one (SetDefaultContext on a
         # used context left the next episode 1.3e-5 m off the env's after one step)
         root.SetTimeStateAndParametersFrom(diagram.CreateDefaultContext())
-        h = self.station
-        q0, _ = sample_robot_start(h, self.scenario, rng)
-        plant_ctx = h.plant.GetMyMutableContextFromRoot(root)
-        h.plant.SetPositions(plant_ctx, h.robot_instance, q0)
-        h.plant.SetVelocities(plant_ctx, h.robot_instance,
-                              np.zeros(h.plant.num_velocities(h.robot_instance)))
-        for hook in self.reset_hooks:
-            hook(root, q0)
-        X_WE = RigidTransform(h.ports["X_WE"].Eval(h.ports["X_WE"].get_system()
-                                                   .GetMyContextFromRoot(root)))
-        if self.wrench.kind == "sensed":
-            reset_wrench_source(self.wrench, root, X_WE, rng=rng)
-        goal = None
-        if self.goal_noise is not None:
-            p_goal = h.X_WH @ np.array([0.0, 0.0, -self.hole_depth])
-            goal = p_goal + self.goal_noise * rng.standard_normal(3)
-            self.task.set_goal(self.task.GetMyMutableContextFromRoot(root), goal)
-            if self.blend is not None:
-                ctx = self.blend.GetMyMutableContextFromRoot(root)
-                self.blend.set_goal(ctx, goal)
-                self.blend.set_reference(ctx, np.array(X_WE.translation()))
+        start = self.start(root, rng)
         simulator.Initialize()
-        return {"q0": q0, "goal_assumed": goal}
+        return {"q0": start["q0"], "goal_assumed": start["goal_assumed"]}
 
 
 def _insertion(env_config) -> bool:
@@ -411,6 +553,105 @@ def _insertion(env_config) -> bool:
                     f"{type(env_config).__name__}")
 
 
+def add_env_wiring(
+    *,
+    builder: DiagramBuilder,
+    station: StationHandles,
+    scenario: Scenario,
+    env_config,
+    period: float,
+    gmr_policy=None,
+    reward_input: bool = False,
+    wiring_class: type = EnvWiring,
+) -> EnvWiring:
+    """The systems an env puts around its station, the one wiring of the envs and of
+    :func:`add_learned_controller`: everything but the source of the action.
+
+    Adds the base policy's controller and the scenario's wrench source
+    (:func:`~precise_insert.envs._core.add_env_controller`), the
+    :class:`TaskSignals` and the command system (:class:`ResidualCommand` /
+    :class:`DiscreteStageCommand`), whose output drives the controller's input
+    (blend: ``residual_desired``; GMR / discrete: ``stage_position_desired``;
+    hybrid: ``F_E_E_desired``, with the task's ``X_WE_desired``). The caller
+    connects the action (SI units) to ``EnvWiring.action_input``: a policy
+    system, or the env's :class:`ActionSource`.
+
+    Args:
+        builder: the builder holding the station.
+        station: the station's handles.
+        scenario: the station's scenario (copied).
+        env_config: an InsertionEnvConfig or DiscreteEnvConfig.
+        period: the policy period, s.
+        gmr_policy: the fitted GmrPolicy of a GMR base.
+        reward_input: DiscreteInsertion-v0 only: the command reads the
+            modulation's reward from an input ``reward_measured`` (the env's
+            chosen reward) instead of forming seed 000's eq 8.
+        wiring_class: EnvWiring or a subclass to return.
+
+    Raises:
+        TypeError / ValueError: a bad argument, named with its value.
+    """
+    from precise_insert.envs.base_policies import make_base
+
+    scenario = copy.deepcopy(scenario).validate()
+    insertion = _insertion(env_config)
+    cfg = env_config
+    blend, noise, depth, above = None, None, 0.0, 0.0
+    if insertion:
+        if cfg.base_policy not in BASE_KINDS:
+            raise ValueError(f"env_config.base_policy must be one of {BASE_KINDS}, "
+                             f"got {cfg.base_policy!r}")
+        base = make_base(cfg, scenario, gmr_policy if cfg.base_policy == "gmr" else None)
+        add = base.add_controller
+        n = int(cfg.action_size)
+        noise, depth = np.asarray(cfg.resolved_goal_noise(), dtype=float), scenario.hole.depth
+        above = float(cfg.start_above_goal)
+    else:
+        add = wiring.add_admittance
+    controller_wiring, wrench = add_env_controller(builder=builder, station=station,
+                                                   scenario=scenario, add_controller=add)
+    commands = {}
+    if insertion:
+        task = builder.AddSystem(TaskSignals(
+            X_WH=station.X_WH, base=cfg.base_policy, action_size=n,
+            clip=scenario.controller.blend.clip, gmr_policy=getattr(base, "policy", None),
+            gmr_step_limit=cfg.gmr_step_limit))
+        command = builder.AddSystem(ResidualCommand(
+            base=cfg.base_policy, size=n, period=period, decay=scenario.controller.blend.decay))
+        builder.Connect(task.GetOutputPort("base_action_desired"),
+                        command.GetInputPort("base_action_desired"))
+        builder.Connect(station.ports["X_WE"], command.GetInputPort("X_WE_measured"))
+        action_input = command.GetInputPort("residual_commanded")
+        if cfg.base_policy == "blend":
+            blend = builder.GetMutableSubsystemByName(wiring.BLEND_NAME)
+        if cfg.base_policy == "hybrid":
+            builder.Connect(task.GetOutputPort("X_WE_desired"),
+                            controller_wiring.inputs["X_WE_desired"])
+            commands["X_WE_desired"] = task.GetOutputPort("X_WE_desired")
+    else:
+        task = builder.AddSystem(TaskSignals(X_WH=station.X_WH, base="", action_size=0))
+        discrete = copy.deepcopy(scenario.controller.discrete)
+        discrete.modulate = cfg.modulate
+        command = builder.AddSystem(DiscreteStageCommand(
+            actions=DiscreteActionSet(discrete), period=period, reward_input=reward_input))
+        builder.Connect(wrench.port, command.GetInputPort("F_E_W_measured"))
+        action_input = command.GetInputPort("action_commanded")
+    (name,) = [k for k in controller_wiring.inputs if k != "X_WE_desired"]
+    nq = station.plant.num_positions(station.robot_instance)
+    if nq == 6:
+        builder.Connect(station.ports["robot_state_measured"],
+                        command.GetInputPort("robot_state_measured"))
+    builder.Connect(command.get_output_port(0), controller_wiring.inputs[name])
+    commands[name] = command.get_output_port(0)
+    builder.Connect(station.ports["X_WE"], task.GetInputPort("X_WE_measured"))
+    builder.Connect(wrench.port, task.GetInputPort("F_E_W_measured"))
+    return wiring_class(
+        station=station, scenario=scenario, env_config=cfg, controller=controller_wiring.controller,
+        wrench=wrench, task=task, command=command, action_input=action_input, commands=commands,
+        blend=blend, reset_hooks=list(controller_wiring.reset_hooks), goal_noise=noise,
+        hole_depth=depth, start_above_goal=above)
+
+
 def add_learned_controller(
     *,
     builder: DiagramBuilder,
@@ -422,16 +663,14 @@ def add_learned_controller(
 ) -> LearnedController:
     """Wire a policy system, its env's base policy and the residual sum to a station.
 
-    What the env builds around its station, in the same order with the same
-    adders (the base policy's controller wiring, then the scenario's wrench
-    source into the controller), plus :class:`TaskSignals`, the policy and the
-    command system (module docstring). Connects: wrench source →
-    ``policy.F_E_W_measured``; task → ``policy.depth_measured``,
-    ``policy.p_EG_W_estimated``, ``policy.base_action_desired``;
-    ``policy.action_commanded`` → command → the controller's input (blend:
-    ``residual_desired``; GMR / discrete: ``stage_position_desired``; hybrid:
-    ``F_E_E_desired`` and the task's ``X_WE_desired``). A policy port the
-    policy does not declare is skipped.
+    The env's own wiring (:func:`add_env_wiring`: the base policy's
+    controller, the scenario's wrench source into it, :class:`TaskSignals`
+    and the command system) with the policy as the action's source.
+    Connects: wrench source → ``policy.F_E_W_measured``; task →
+    ``policy.depth_measured``, ``policy.p_EG_W_estimated``,
+    ``policy.base_action_desired``; ``policy.action_commanded`` → command →
+    the controller's input. A policy port the policy does not declare is
+    skipped.
 
     Args:
         builder: the builder holding the station.
@@ -450,8 +689,6 @@ def add_learned_controller(
     Raises:
         TypeError / ValueError: a bad argument, named with its value.
     """
-    from precise_insert.envs.base_policies import make_base
-
     if not isinstance(builder, DiagramBuilder):
         raise TypeError(f"builder must be a DiagramBuilder, got {type(builder).__name__}")
     if not isinstance(station, StationHandles):
@@ -462,81 +699,53 @@ def add_learned_controller(
             "action_commanded"):
         raise TypeError("policy_system must be a LeafSystem with an 'action_commanded' output, "
                         f"got {policy_system!r}")
-    scenario = copy.deepcopy(scenario).validate()
+    cfg = env_config if env_config is not None else getattr(policy_system, "env_config", None)
+    if not _insertion(cfg) and cfg.modulate and cfg.reward:
+        raise ValueError("a modulated DiscreteInsertion-v0 policy needs seed 000's reward "
+                         f"(env_config.reward ''), got {cfg.reward!r}")
     if all(s is not policy_system for s in builder.GetSystems()):
         builder.AddSystem(policy_system)
-    cfg = env_config if env_config is not None else getattr(policy_system, "env_config", None)
-    insertion = _insertion(cfg)
-    if insertion and getattr(cfg, "start_above_goal", 0.0) > 0:
-        # the env draws the goal first and starts above it (seed 002's task);
-        # start_episode repeats the default order only
-        raise ValueError(
-            f"env_config.start_above_goal {cfg.start_above_goal!r} m is not wired into the "
-            "diagram's start_episode yet; use the env for seed 002's task"
-        )
-    period = float(policy_system.policy_period)
     gmr = gmr_policy if gmr_policy is not None else getattr(policy_system, "gmr_policy", None)
-    blend = None
-    noise, depth = None, 0.0
-    if insertion:
-        if cfg.base_policy not in BASE_KINDS:
-            raise ValueError(f"env_config.base_policy must be one of {BASE_KINDS}, "
-                             f"got {cfg.base_policy!r}")
-        base = make_base(cfg, scenario, gmr if cfg.base_policy == "gmr" else None)
-        add = base.add_controller
-        n = int(cfg.action_size)
-        noise, depth = np.asarray(cfg.resolved_goal_noise(), dtype=float), scenario.hole.depth
-    else:
-        if cfg.modulate and cfg.reward:
-            raise ValueError("a modulated DiscreteInsertion-v0 policy needs seed 000's reward "
-                             f"(env_config.reward ''), got {cfg.reward!r}")
-        add = wiring.add_admittance
-    controller_wiring, wrench = add_env_controller(builder=builder, station=station,
-                                                   scenario=scenario, add_controller=add)
-    ctrl = controller_wiring.controller
-    if insertion:
-        task = builder.AddSystem(TaskSignals(
-            X_WH=station.X_WH, base=cfg.base_policy, action_size=n,
-            clip=scenario.controller.blend.clip, gmr_policy=gmr,
-            gmr_step_limit=cfg.gmr_step_limit))
-        command = builder.AddSystem(ResidualCommand(
-            base=cfg.base_policy, size=n, period=period, decay=scenario.controller.blend.decay))
-        builder.Connect(task.GetOutputPort("base_action_desired"),
-                        command.GetInputPort("base_action_desired"))
-        builder.Connect(station.ports["X_WE"], command.GetInputPort("X_WE_measured"))
-        builder.Connect(policy_system.GetOutputPort("action_commanded"),
-                        command.GetInputPort("residual_commanded"))
-        if cfg.base_policy == "blend":
-            blend = builder.GetMutableSubsystemByName(wiring.BLEND_NAME)
-        if cfg.base_policy == "hybrid":
-            builder.Connect(task.GetOutputPort("X_WE_desired"),
-                            controller_wiring.inputs["X_WE_desired"])
-        (target,) = [p for name, p in controller_wiring.inputs.items() if name != "X_WE_desired"]
-    else:
-        task = builder.AddSystem(TaskSignals(X_WH=station.X_WH, base="", action_size=0))
-        discrete = copy.deepcopy(scenario.controller.discrete)
-        discrete.modulate = cfg.modulate
-        command = builder.AddSystem(DiscreteStageCommand(actions=DiscreteActionSet(discrete),
-                                                         period=period))
-        builder.Connect(policy_system.GetOutputPort("action_commanded"),
-                        command.GetInputPort("action_commanded"))
-        builder.Connect(wrench.port, command.GetInputPort("F_E_W_measured"))
-        (target,) = controller_wiring.inputs.values()
-    nq = station.plant.num_positions(station.robot_instance)
-    if nq == 6:
-        builder.Connect(station.ports["robot_state_measured"],
-                        command.GetInputPort("robot_state_measured"))
-    builder.Connect(command.get_output_port(0), target)
-    builder.Connect(station.ports["X_WE"], task.GetInputPort("X_WE_measured"))
-    builder.Connect(wrench.port, task.GetInputPort("F_E_W_measured"))
-    sources = {"F_E_W_measured": wrench.port,
+    learned = add_env_wiring(builder=builder, station=station, scenario=scenario, env_config=cfg,
+                             period=float(policy_system.policy_period), gmr_policy=gmr,
+                             wiring_class=LearnedController)
+    learned.policy = policy_system
+    builder.Connect(policy_system.GetOutputPort("action_commanded"), learned.action_input)
+    task = learned.task
+    sources = {"F_E_W_measured": learned.wrench.port,
                "depth_measured": task.GetOutputPort("depth_measured"),
                "p_EG_W_estimated": task.GetOutputPort("p_EG_W_estimated"),
                "base_action_desired": task.GetOutputPort("base_action_desired")}
     for name, port in sources.items():
         if policy_system.HasInputPort(name):
             builder.Connect(port, policy_system.GetInputPort(name))
-    return LearnedController(
-        station=station, scenario=scenario, env_config=cfg, policy=policy_system,
-        controller=ctrl, wrench=wrench, task=task, command=command, blend=blend,
-        reset_hooks=list(controller_wiring.reset_hooks), goal_noise=noise, hole_depth=depth)
+    return learned
+
+
+def build_env_sim(*, scenario: Scenario, env_config, period: float, gmr_policy=None,
+                  reward_input: bool = False):
+    """An env's StationSim: the station, :func:`add_env_wiring` and an :class:`ActionSource`.
+
+    The diagram :func:`add_learned_controller` builds, with the env's action
+    in place of the policy: the exported input ``action_requested`` (SI
+    units; DiscreteInsertion-v0: the index) feeds the ActionSource, and, with
+    ``reward_input``, ``reward_measured`` feeds the discrete command's
+    modulation reward. ``sim.systems`` is the :class:`EnvWiring`; the
+    controller's command sources are exported as ``sim.commands``.
+    """
+    from precise_insert.envs._core import SimParts, build_sim
+
+    def wire(builder, station, scenario):
+        systems = add_env_wiring(builder=builder, station=station, scenario=scenario,
+                                 env_config=env_config, period=period, gmr_policy=gmr_policy,
+                                 reward_input=reward_input)
+        size = systems.action_input.size()
+        source = builder.AddSystem(ActionSource(size=size, period=period))
+        builder.Connect(source.get_output_port(0), systems.action_input)
+        inputs = {"action_requested": source.get_input_port(0)}
+        if reward_input:
+            inputs["reward_measured"] = systems.command.GetInputPort("reward_measured")
+        return SimParts(systems.controller, systems.wrench, inputs, list(systems.reset_hooks),
+                        commands=dict(systems.commands), systems=systems)
+
+    return build_sim(scenario=scenario, wire=wire)
