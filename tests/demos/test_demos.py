@@ -208,7 +208,7 @@ def test_forces_and_depth_decoded_from_the_observation_match_the_simulator(pin_e
 
 
 def test_stage_steps_add_up_to_the_target_motion(pin_env):
-    target = pin_env.sim.inputs["stage_position_desired"]
+    target = pin_env.sim.commands["stage_position_desired"]
     pin_env.reset(seed=5)
     q0 = np.array(target.Eval(pin_env.sim.context))
     d = record_demonstrations(pin_env, StageStepDemonstrator(), episodes=1, seed=5)

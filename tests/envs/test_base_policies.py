@@ -36,10 +36,10 @@ def test_check_env_gmr(gmr_env):
 def test_gmr_step_moves_stage_target_by_base_plus_residual(gmr_env):
     _, info = gmr_env.reset(seed=0)
     assert np.allclose(info["base_action_si"], A_FREE, atol=1e-12), info["base_action_si"]
-    q0 = np.array(gmr_env.sim.inputs["stage_position_desired"].Eval(gmr_env.sim.context))
+    q0 = np.array(gmr_env.sim.commands["stage_position_desired"].Eval(gmr_env.sim.context))
     residual = np.array([0.5, -1.0, 0.25])
     gmr_env.step(residual)
-    q1 = np.array(gmr_env.sim.inputs["stage_position_desired"].Eval(gmr_env.sim.context))
+    q1 = np.array(gmr_env.sim.commands["stage_position_desired"].Eval(gmr_env.sim.context))
     limit = np.array(gmr_env.config.gmr_step_limit)
     expected = A_FREE + residual * limit
     assert np.allclose(q1[:3] - q0[:3], expected, atol=1e-15), f"{q1[:3] - q0[:3]} != {expected}"
@@ -69,7 +69,7 @@ def test_hybrid_residual_is_fed_forward_as_tool_torque():
     _, info = env.reset(seed=0)
     assert np.array_equal(info["base_action"], np.zeros(2, np.float32))
     env.step(np.array([0.5, -1.0]))
-    tau = np.array(env.sim.inputs["F_E_E_desired"].Eval(env.sim.context))
+    tau = np.array(env.sim.commands["F_E_E_desired"].Eval(env.sim.context))
     limit = env.scenario.controller.hybrid.residual_torque_limit
     assert np.allclose(tau, [0.5 * limit, -limit, 0, 0, 0, 0]), tau
 

@@ -17,7 +17,7 @@ def env():
 
 
 def _target(env):
-    return np.array(env.sim.inputs["stage_position_desired"].Eval(env.sim.context))
+    return np.array(env.sim.commands["stage_position_desired"].Eval(env.sim.context))
 
 
 def test_check_env(env):

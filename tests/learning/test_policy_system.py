@@ -38,6 +38,16 @@ RUNS = {
     # seed 004: the Qgraph-bounded DDPG on the same hybrid
     "qg-ddpg": (dict(max_episode_steps=5, learner={"hidden": [8, 8]},
                      loop={"learning_starts": 4, "batch_size": 4}), 6),
+    # seed 002's task order (issue 30): the goal drawn first, the start 10 cm above it, then the
+    # F/T sensor's episode seed (a sensed wrench), as EnvWiring.start repeats it
+    "td3-recurrent-start-above": (dict(
+        algorithm="td3-recurrent", max_episode_steps=6,
+        overrides=["estimation.wrench_source=sensed"],
+        env={"start_above_goal": 0.1,
+             "termination": {"workspace_radius": 0.12, "workspace_height": 0.2}},
+        learner={"input_fc": [8], "lstm": 4, "output_fc": [8], "hidden": [8, 8, 8, 8],
+                 "window": 2},
+        loop={"learning_starts": 4, "batch_size": 4, "random_steps": 2}), 6),
     # seed 001: NAF over a GMR base's force-dependent stage steps (pin_header)
     "naf": (dict(max_episode_steps=6, gmr_policy="{gmr}", learner={"hidden": [8, 8]},
                  loop={"learning_starts": 4, "batch_size": 4}), 8),
@@ -63,7 +73,8 @@ def run_dirs(tmp_path_factory):
         out = tmp_path_factory.mktemp(name)
         if settings.get("gmr_policy") == "{gmr}":
             settings = {**settings, "gmr_policy": _gmr_file(out)}
-        spec = RunSpec(algorithm=name, seed=3, buffer_size=200, **settings)
+        settings = {"algorithm": name, **settings}
+        spec = RunSpec(seed=3, buffer_size=200, **settings)
         run = build_run(spec)
         write_spec(spec, out)
         run.trainer(out, overwrite=True).learn(steps)
