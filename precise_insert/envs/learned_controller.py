@@ -1,36 +1,43 @@
-"""A learned policy wired to a station the way the environments wire it, as Drake systems.
+"""The envs' wiring, and a learned policy wired to a station by it, as Drake systems.
 
-:func:`add_learned_controller` adds, to a builder that already holds an
-insertion station, what an env adds around its station (the controller of
-the env's base policy and the scenario's wrench source, through the same
-function :func:`~precise_insert.envs._core.build_station_sim` uses,
-:func:`~precise_insert.envs._core.add_env_controller`) and, in
-place of the env's Python step loop, three kinds of systems:
+:func:`add_env_wiring` is the one wiring of Insertion-v0 / DiscreteInsertion-v0:
+it adds, to a builder that already holds an insertion station, the
+controller of the env's base policy and the scenario's wrench source
+(:func:`~precise_insert.envs._core.add_env_controller`) and three kinds of
+systems that used to be the env's Python step:
 
 - :class:`TaskSignals` (stateless): what the policy observes besides the
   wrench — ``depth_measured``, ``p_EG_W_estimated`` (P_gc − P_t) and the base
   policy's action ``base_action_desired`` — and, for the hybrid base, the held
   ``X_WE_desired``;
-- the policy (any system with the ports of
-  :func:`precise_insert.learning.policy_system`);
+- the action's source, left to the caller: the policy (any system with the
+  ports of :func:`precise_insert.learning.policy_system`), connected by
+  :func:`add_learned_controller`, or the env's :class:`ActionSource`, whose
+  input the env fixes before each advance (:func:`build_env_sim`);
 - a command system (:class:`ResidualCommand` for Insertion-v0,
   :class:`DiscreteStageCommand` for DiscreteInsertion-v0): the residual sum
-  base + residual of the env's ``apply`` (the blend's a_t = P_t + residual, the
-  GMR's stage target, the hybrid's tool torque) or seed 000's modulated stage
-  increment, fed to the controller's input.
+  base + residual (the blend's a_t = P_t + residual, the GMR's stage target,
+  the hybrid's tool torque) or seed 000's modulated stage increment, fed to
+  the controller's input.
+
+:meth:`EnvWiring.start` is the one episode start (the env's draws in the env's
+order); the env's ``reset`` and :meth:`LearnedController.start_episode` run it.
 
 Timing (why there is a :class:`PolicyClock`): the env advances its Simulator
 to t_k = t_{k−1} + T (T the policy period, the sum accumulated in floating
-point) and fixes its commands there, so a controller tick at time t sees
-action k when t ≥ t_k. A plain periodic event at k·T lands on the other side
+point) and fixes its next action there, so a controller tick at time t sees
+action k when t ≥ t_k (before issue 28 item 2 the env fixed the controller's
+commands themselves; its trajectories are unchanged,
+``tests/envs/test_env_fingerprints.py``). A plain periodic event at k·T lands on the other side
 of a controller tick in hundreds of steps of 5000 (measured: 776 on
-frame_insert, 2474 on micro_peg), so the policy and command systems keep
+frame_insert, 2474 on micro_peg), so the policy, action-source and command systems keep
 t_k in their Context (``next_policy_time``) and act in an unrestricted update
 at the start of the first simulator step at or after t_k. Drake handles
 unrestricted updates before the discrete ones of the same instant, so the
 controllers, the plant and the blend see the new command at that very tick,
 exactly as in the env; the same seeded episode gives the env's trajectory
-bitwise (``tests/envs/test_learned_controller.py``).
+bitwise (``tests/envs/test_learned_controller.py``,
+``tests/learning/test_policy_system.py``).
 """
 
 from __future__ import annotations
