@@ -479,7 +479,7 @@ class EnvWiring:
         The env's reset order of draws from ``rng``: the start pose error (5
         draws); with ``start_above_goal`` the assumed goal next (3 normal
         draws) and the start moved above it; the F/T sensor's episode seed
-        (sensed wrench: 1 draw); else then the assumed goal (Insertion-v0:
+        (sensed wrench: 1 draw); without it the assumed goal last (Insertion-v0:
         3 normal draws). Sets the robot at rest at q0, the controller's hooks,
         the goal in the task signals and the blend (with its reference P_t),
         and what the command holds before step 0. Call
