@@ -13,10 +13,14 @@ env wiring before the change) on this project's CPU machine by::
 
     PYTHONPATH=. python tests/envs/test_env_fingerprints.py
 
-(which prints the table). They are bitwise CPU figures: a different CPU or
-Drake/numpy build may round differently and needs a new table from its own
-base commit; a change of the env's physics or observation does too (say so
-in the commit).
+(which prints the table). The digests are bitwise CPU figures: a different CPU
+or Drake/numpy build may round differently (numpy's SIMD kernels differ between
+processors). So each case also records three sums of the same episodes
+(:data:`SUMS`: the rewards, ‖(q, v)‖ and the observations over every step,
+recorded with the digests' code, bitwise equal to 59520d7's), which a
+machine whose digest differs must match to 1e-6 relative: rounding moves
+them by ~1e-12, a changed trajectory by far more. A change of the env's
+physics or observation needs both tables anew (say so in the commit).
 """
 
 from __future__ import annotations
@@ -97,13 +101,14 @@ def _feed(h, value) -> None:
         h.update(np.ascontiguousarray(a).tobytes())
 
 
-def fingerprint(name: str) -> tuple[str, int]:
-    """(sha256 hex of the case's episodes, number of steps taken)."""
+def fingerprint(name: str) -> tuple[str, int, tuple[float, float, float]]:
+    """(sha256 hex of the case's episodes, steps taken, (Σ reward, Σ ‖(q, v)‖, Σ obs))."""
     make, seeds, steps = CASES[name]
     env = make()
     h = hashlib.sha256()
     plant = env.sim.handles.plant
     taken = 0
+    sums = np.zeros(3)
 
     def plant_state():
         return plant.GetPositionsAndVelocities(plant.GetMyContextFromRoot(env.sim.context))
@@ -119,12 +124,15 @@ def fingerprint(name: str) -> tuple[str, int]:
                 action = rng.uniform(-1.0, 1.0, env.action_space.shape).astype(np.float32)
             obs, reward, terminated, truncated, info = env.step(action)
             taken += 1
+            x = plant_state()
             _feed(h, {"obs": obs, "r": reward, "te": terminated, "tr": truncated, "info": info,
-                      "x": plant_state()})
+                      "x": x})
+            sums += (float(reward), float(np.linalg.norm(x)),
+                     float(np.sum(np.asarray(obs, dtype=float))))
             if terminated or truncated:
                 break
     env.close()
-    return h.hexdigest(), taken
+    return h.hexdigest(), taken, tuple(float(v) for v in sums)
 
 
 RECORDED = {
@@ -147,16 +155,33 @@ RECORDED = {
 }
 
 
+SUMS = {  # (Σ reward, Σ ‖(q, v)‖, Σ obs) printed beside the digests above (same episodes)
+    "blend_frame_insert": (-12.0, 43.41842309274785, -2.6809480759548023),
+    "blend_no_decay_estimated": (-5.0, 18.141855755800485, -1.6309216722729616),
+    "blend_s002_start_above_goal": (-12.0, 42.292770626371855, -32.838280748343095),
+    "blend_s002_start_above_goal_sensed": (-4.0, 14.197830795305356, -10.744698305297788),
+    "hybrid_shaft_bearing": (85.0, 58.27193565235752, 25.56259147272749),
+    "gmr_pin_header_sensed": (-12.0, 0.16475695702370893, -0.4668546413486183),
+    "discrete_micro_peg": (3.211005776741248, 0.33091765019610214, 0.8377838628657628),
+    "discrete_micro_peg_pose_reward_modulated": (-0.12714287719471373, 0.10934905021335346,
+                                                 0.02404973903321661),
+}
+
+
 @pytest.mark.parametrize("name", sorted(CASES))
 def test_env_trajectory_matches_the_recorded_fingerprint(name):
-    digest, taken = fingerprint(name)
+    digest, taken, sums = fingerprint(name)
     want, want_steps = RECORDED[name]
     assert taken == want_steps, f"{name}: {taken} steps, recorded {want_steps}"
-    assert digest == want, (f"{name}: the seeded episodes changed (sha256 {digest}, recorded "
-                            f"{want}); the env's trajectory is no longer the base commit's")
+    if digest == want:
+        return
+    np.testing.assert_allclose(sums, SUMS[name], rtol=1e-6, err_msg=(
+        f"{name}: the seeded episodes changed (sha256 {digest}, recorded {want}, and the sums "
+        "(reward, |(q, v)|, obs) differ beyond rounding); the env's trajectory is no longer "
+        "the base commit's"))
 
 
 if __name__ == "__main__":
     for case in CASES:
-        digest, steps = fingerprint(case)
-        print(f'    "{case}":\n        ("{digest}", {steps}),', flush=True)
+        digest, steps, sums = fingerprint(case)
+        print(f'    "{case}":\n        ("{digest}", {steps}), {sums!r}', flush=True)
