@@ -34,7 +34,7 @@ from precise_insert.models_sdf.geometry import (
 )
 
 ROBOT_KINDS = ("stage", "arm")
-POSE_ERROR_DISTRIBUTIONS = ("uniform", "normal")
+POSE_ERROR_DISTRIBUTIONS = ("uniform", "normal", "ring8")
 DEFAULT_SCENARIO = "micro_peg"
 
 __all__ = [
@@ -93,8 +93,12 @@ class PoseErrorConfig:
     """Distribution of the part's initial pose error relative to the hole.
 
     Attributes:
-        distribution: "uniform" (each value is a half width) or "normal"
-            (each value is a standard deviation).
+        distribution: "uniform" (each value is a half width), "normal"
+            (each value is a standard deviation) or "ring8" (seed 004 §V: one
+            of eight initial inclinations: a tilt of exactly ``tilt`` about
+            the horizontal axis at azimuth k·45°, k = 0…7 drawn uniformly;
+            position and yaw uniform with half widths ``position_xy`` and
+            ``yaw``).
         position_xy: lateral position error, per axis x and y, m.
         tilt: tilt error about x and about y, rad.
         yaw: rotation error about the hole axis, rad.
@@ -349,6 +353,11 @@ def sample_initial_pose_error(
     )
     if config.distribution == "uniform":
         draw = rng.uniform(-1.0, 1.0, size=5) * scales
+    elif config.distribution == "ring8":
+        unit = rng.uniform(-1.0, 1.0, size=5)
+        draw = unit * scales
+        k = min(7, math.floor(4.0 * (unit[2] + 1.0)))  # which of the eight inclinations
+        draw[2:4] = config.tilt * math.cos(k * math.pi / 4), config.tilt * math.sin(k * math.pi / 4)
     else:
         draw = rng.standard_normal(5) * scales
     return InitialPoseError(

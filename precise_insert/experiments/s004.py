@@ -1,42 +1,57 @@
 """Seed 004: Qgraph-bounded DDPG vs DDPG on shaft_bearing over the paper's hyperparameter grid.
 
-Paper: critic learning rate in {1e-5, 1e-4, 1e-3, 1e-2} (actor one tenth)
-× {10, 50} training iterations per 20-step cycle = 8 settings, 3 seeds, 40
-training episodes (≤ 1000 steps) and 8 test episodes (≤ 200 steps); the
-figure of merit is the mean test time (steps to insert, 200 when it fails).
-QG beats every random baseline in 6 of 8 settings, DDPG in 1 of 8 (Fig. 4);
-Fig. 5 the best and worst test-time curves; Fig. 7 the sparse-reward and
-300-transition-memory variants; Fig. 2 the 100-state chain toy.
+Paper (§V, §VI): critic learning rate in {1e-5, 1e-4, 1e-3, 1e-2} (actor
+one tenth) × {10, 50} training iterations per 20-step cycle = 8 settings,
+3 seeds, 40 training episodes (each ends at the goal or after 1000 steps)
+from eight initial inclinations, then 8 test episodes (≤ 200 steps, all
+inclinations); the figure of merit is the mean test time (steps to insert,
+200 when it fails). QG beats every random baseline in 6 of 8 settings, DDPG
+in 1 of 8 (Fig. 4, the dense reward); Fig. 5 the best and worst curves;
+Fig. 6 the mean Q over training (only DDPG under bad settings diverges);
+Fig. 7 the sparse-reward and 300-transition-memory variants at each
+algorithm's best setting (QG better than random, DDPG not); Fig. 2 the
+100-state chain toy.
 
-Our env (runs.py's seed-004 defaults): Insertion-v0 with the hybrid base on
-shaft_bearing and the sparse −1/0 reward. Test time is :func:`test_time`
-(an unsolved episode, also one ended early by a force limit or a jam, counts
-``max_steps``); tests run after every ``eval_every`` training steps
-(``test_curve.json`` in each run folder; the full run tests once, at the
-end), and Fig. 5 draws them beside each training episode's time
-(:func:`train_times`), as the paper's Fig. 5 shows train and test.
+Our task (:data:`TASK_OVERRIDES` on the shaft_bearing preset; the preset
+itself is unchanged): Insertion-v0 with the hybrid base (the paper's
+constant part, f_z = −15 N along the tool axis, with the hybrid
+force/impedance controller of the paper's gains) and residual tool torques
+in ±3 N·m; the start is one of eight inclinations (``ring8``: a 2° tilt at
+azimuth k·45°, the video's "different inclinations"; the paper gives no
+angle) with the preset's ±0.1 mm lateral error; and a lubricated fit,
+μ = 0.2 (the preset's dry 0.4 jams the −15 N press in every probe, so the
+prior never inserts; with μ = 0.2 it inserts in some episodes on its own,
+as the paper's prior does — :data:`PRIOR` is that baseline, measured on the
+tests' seeds). The grid runs the paper's dense pose reward
+(``RunSpec.reward = "pose"``, QG-DDPG's Qgraph in dense mode); the variants
+are the sparse −1/0 reward and the 300-transition memory, 3 seeds each.
 
-Random baselines (§ VI-A): the actor replaced by random residual torques in
+Test time is :func:`test_time` (an unsolved episode, also one ended early by
+a force limit or a jam, counts ``test_max_steps``); each trained policy is
+tested once, after its 40 training episodes, on 8 fixed evaluation seeds
+(``core.eval_seeds``, disjoint from the training resets); the random
+baselines and the prior run on the same 8 seeds per seed index. Each
+training episode logs the critic's mean Q over the newest 1000 transitions
+of the memory (Fig. 6, :func:`precise_insert.learning.critic_probe.mean_q`).
+
+Random baselines (§VI-A): the actor replaced by random residual torques in
 the same ±3 N·m range, uniform, Gaussian ("normal") and Ornstein-Uhlenbeck
 (θ = 1, dt = 0.01) with several σ (the paper gives no σ; ours are in
-:data:`RANDOM_FULL` / :data:`RANDOM_QUICK`), see
-:mod:`precise_insert.experiments.random_residuals`. A setting "beats random"
-when its mean test time is below every random baseline's (Fig. 4: "entries
-beating all random baselines").
+:data:`RANDOM_FULL`), :mod:`precise_insert.experiments.random_residuals`.
+A setting "beats random" by the paper's rule when its mean test time is
+below every random baseline's; the claims also ask that a one-sided
+Mann–Whitney test over the pooled test episodes puts it below the best
+baseline at p < 0.05 (:mod:`precise_insert.experiments.s004_claims`).
 
-Variants (Fig. 7) at each algorithm's best grid setting (lowest mean test
-time, found by the grid first): the other reward (the grid runs the sparse
-−1/0 reward of :data:`GRID_REWARD`; the variant the dense pose reward,
-``RunSpec.reward = "pose"``, which puts QG-DDPG's Qgraph in dense mode) and
-the 300-transition memory. The paper's grid used its dense reward and ran
-sparse as the variant; ours is the other way round (the grid's sparse reward
-is what the test time measures), so the dense row sits beside the grid's
-sparse one at the same setting.
+``table.json`` carries ``claims`` and ``machine``; :func:`partial_report`
+tabulates a sweep cut short (finished trials only, ``progress`` says how
+many). The sweep resumes by finished trial.
 """
 
 from __future__ import annotations
 
 import json
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 
 import numpy as np
@@ -46,39 +61,48 @@ from precise_insert.experiments.report import ExperimentReport, Row, end_reason_
 from precise_insert.experiments.sweep import Trial, run_sweep
 
 TASK = "shaft_bearing"
+#: Seed 004's task on the shaft_bearing preset (module docstring): eight 2° inclinations,
+#: a lubricated fit (μ = 0.2).
+TASK_OVERRIDES = ["pose_error.distribution=ring8", "pose_error.tilt=0.03490658503988659",
+                  "contact.mu_static=0.2", "contact.mu_dynamic=0.2"]
 GRID = [(lr, it) for lr in (1e-5, 1e-4, 1e-3, 1e-2) for it in (10, 50)]
 ALGOS = {"ddpg": ("DDPG", 1.0), "qg-ddpg": ("QG-DDPG", 6.0)}  # paper settings beating random
 PAPER_BEST_RANDOM = 32.0  # § VI-A: uniform, the best random baseline, 32 steps on average
-GRID_REWARD, VARIANT_REWARD = "sparse", "pose"
+GRID_REWARD = "pose"  # the paper's grid: dense reward
+VARIANTS = {"sparse": ("sparse", None), "memory300": (GRID_REWARD, 300)}  # Fig. 7
 RANDOM_FULL = [RandomResidual("uniform"), RandomResidual("normal", 1.0),
                RandomResidual("normal", 3.0), RandomResidual("ou", 1.0),
                RandomResidual("ou", 3.0)]  # σ in N·m: 1/3 and 1 of the ±3 N·m range
 RANDOM_QUICK = [RandomResidual("uniform"), RandomResidual("normal", 1.0),
                 RandomResidual("ou", 3.0)]
-# Full: <= 30 min on two idle cores (measured, EXPERIMENTS.md). The deterministic tests of a
-# policy that does not insert run their whole 200 steps, so the test is the dearest part: one
-# test episode at the end (the random baselines run it and the next seed); Fig. 5 takes the
-# training episodes' times for its curve.
-_FULL = dict(seeds=1, steps=200, max_steps=200, eval_every=200, test_episodes=1, grid=GRID,
-             variant_steps=200, random=RANDOM_FULL, random_episodes=2, loop={},
-             fig2=dict(seeds=(0, 1, 2), updates=2000))
-# --paper-scale: the paper's 3 seeds and 8 test episodes (also per random baseline), and its
-# 40 training episodes at our 200-step episodes (8000 steps), tests every 2000 (~20 h idle).
-_PAPER = dict(_FULL, seeds=3, steps=8000, eval_every=2000, test_episodes=8,
-              variant_steps=8000, random_episodes=8, fig2=dict(seeds=(0, 1, 2), updates=6000))
+PRIOR = "prior"  # the zero residual: the constant −15 N part alone
+# --paper-scale: seed 004 §V — 3 seeds, 40 training episodes of <= 1000 steps, 8 test episodes
+# of <= 200 steps, the random bars and the prior on 8 test episodes × 3 seeds, the variants
+# at 3 seeds. Hours on two cores; resumes by finished trial.
+_PAPER = dict(seeds=3, train_episodes=40, train_max_steps=1000, test_max_steps=200,
+              test_episodes=8, grid=GRID, random=RANDOM_FULL, loop={},
+              fig2=dict(seeds=(0, 1, 2), updates=6000))
 PAPER_SCALE = True  # `experiment s004 --paper-scale` runs _PAPER
-# --quick checks the outputs only (<= 3 min on two idle cores): 40 training steps with
-# updates from step 20 on batches of 16, episodes and tests <= 20 steps.
-_QUICK = dict(seeds=1, steps=40, max_steps=20, eval_every=20, test_episodes=1,
-              grid=[(1e-3, 10)], variant_steps=20, random=RANDOM_QUICK, random_episodes=1,
+# Full (no flag): the same design at one seed and 10 training episodes (about an hour on two
+# cores): a first look, not the paper's comparison.
+_FULL = dict(_PAPER, seeds=1, train_episodes=10, fig2=dict(seeds=(0, 1, 2), updates=2000))
+# --quick checks the outputs only (minutes): one setting, 2 training episodes of <= 20 steps
+# with updates from step 20 on batches of 16, 1 test episode of <= 20 steps.
+_QUICK = dict(seeds=1, train_episodes=2, train_max_steps=20, test_max_steps=20,
+              test_episodes=1, grid=[(1e-3, 10)], random=RANDOM_QUICK,
               loop=dict(learning_starts=20, batch_size=16),
               fig2=dict(seeds=(0,), updates=400, snapshot_every=50))
 BIG_MEMORY = 100_000
+MEAN_Q_TRANSITIONS = 1000
 _FN = "precise_insert.experiments.s004:"
 
 
 def _name(algo: str, lr: float, it: int) -> str:
     return f"{algo}/lr{lr:.0e}_it{it}"
+
+
+def _setting(lr: float, it: int) -> str:
+    return f"lr{lr:.0e}_it{it}"
 
 
 def test_time(episodes: list[dict], max_steps: int) -> float:
@@ -89,69 +113,90 @@ def test_time(episodes: list[dict], max_steps: int) -> float:
     """
     if not episodes:
         raise ValueError("episodes must not be empty")
-    return float(np.mean(_episode_times(episodes, max_steps)))
+    return float(np.mean(episode_times(episodes, max_steps)))
 
 
 def test_time_sem(episodes: list[dict], max_steps: int) -> float:
     """Standard error of :func:`test_time`'s mean, steps (0 for a single episode)."""
-    t = _episode_times(episodes, max_steps)
+    t = episode_times(episodes, max_steps)
     return float(np.std(t, ddof=1) / np.sqrt(len(t))) if len(t) > 1 else 0.0
 
 
-def _episode_times(episodes: list[dict], max_steps: int) -> list[float]:
+def episode_times(episodes: list[dict], max_steps: int) -> list[float]:
     """Each episode's time, steps: its steps when it inserted, ``max_steps`` otherwise."""
     return [float(e["steps"]) if e["success"] else float(max_steps) for e in episodes]
 
 
-def learner_trial(*, out_dir: Path, seed: int, algorithm: str, critic_lr: float,
-                  gradient_steps: int, steps: int, max_steps: int, eval_every: int,
-                  test_episodes: int, buffer_size: int, reward: str = "",
-                  loop: dict | None = None) -> dict:
-    """Train DDPG or QG-DDPG with one grid setting, testing every ``eval_every`` steps.
+def _spec(*, algorithm: str, seed: int, max_steps: int, reward: str = "", buffer_size: int = 0,
+          learner: dict | None = None, loop: dict | None = None):
+    from precise_insert.learning.runs import RunSpec
 
-    One training run (the core's loop): its evaluation (``LoopConfig.eval_every``,
-    at the first episode end after every ``eval_every`` steps) runs
-    ``test_episodes`` deterministic episodes on the fixed evaluation seeds, and a
-    callback records each as one point of the test-time curve; the policy at
-    the end of training is tested too when the last evaluation came earlier.
+    return RunSpec(algorithm=algorithm, seed=seed, overrides=list(TASK_OVERRIDES),
+                   max_episode_steps=max_steps, reward="" if reward == "sparse" else reward,
+                   buffer_size=buffer_size, learner=dict(learner or {}), loop=dict(loop or {}))
+
+
+def _test_env(spec, test_max_steps: int):
+    """The run's env with the test episodes' time limit."""
+    from precise_insert.envs import make_env
+    from precise_insert.learning.runs import env_config
+
+    return make_env("precise_insert/Insertion-v0",
+                    env_config(replace(spec, max_episode_steps=test_max_steps)))
+
+
+def learner_trial(*, out_dir: Path, seed: int, algorithm: str, critic_lr: float,
+                  gradient_steps: int, train_episodes: int, train_max_steps: int,
+                  test_max_steps: int, test_episodes: int, buffer_size: int, reward: str,
+                  loop: dict | None = None) -> dict:
+    """Train DDPG or QG-DDPG for ``train_episodes`` episodes, then test it.
+
+    One training run of the core's loop (a callback stops it after the last
+    episode and records the critic's mean Q at every episode end); the final
+    policy is tested on ``test_episodes`` deterministic episodes of at most
+    ``test_max_steps`` steps on the run's evaluation seeds. A trial cut short
+    starts over (the sweep resumes by finished trial).
 
     Args:
-        reward: ``RunSpec.reward`` ("" = the seed-004 sparse −1/0, "pose" = dense).
+        reward: "pose" (the dense reward, the grid's) or "sparse" (−1/0).
         loop: further LoopConfig overrides (the quick run's small batches).
     """
     from precise_insert.atomic import write_text_atomically
-    from precise_insert.learning.runs import RunSpec, build_run, write_spec
+    from precise_insert.learning.core import eval_seeds
+    from precise_insert.learning.critic_probe import mean_q
+    from precise_insert.learning.rollout import LearnerPolicy, evaluate
+    from precise_insert.learning.runs import build_run, write_spec
 
-    if not 1 <= eval_every <= steps:
-        raise ValueError(f"eval_every must be in [1, steps={steps}], got {eval_every!r}")
-    spec = RunSpec(algorithm=algorithm, seed=seed, max_episode_steps=max_steps,
-                   buffer_size=buffer_size, reward=reward,
-                   learner={"critic_lr": critic_lr, "actor_lr": critic_lr / 10},
-                   loop={**(loop or {}), "gradient_steps": gradient_steps,
-                         "eval_every": eval_every, "eval_episodes": test_episodes})
+    spec = _spec(algorithm=algorithm, seed=seed, max_steps=train_max_steps, reward=reward,
+                 buffer_size=buffer_size,
+                 learner={"critic_lr": critic_lr, "actor_lr": critic_lr / 10},
+                 loop={**(loop or {}), "gradient_steps": gradient_steps})
     write_spec(spec, out_dir)
     run = build_run(spec)
-    curve, evaluated = [], []
+    q_curve = []
 
-    def record(trainer, event: str, result: dict) -> None:
-        if event != "evaluation":
-            return
-        curve.append({"steps": trainer.counters.steps, "episodes": trainer.counters.episodes,
-                      "test_time": test_time(result["episodes"], max_steps),
-                      "test_time_sem": test_time_sem(result["episodes"], max_steps)})
-        evaluated.extend(result["episodes"])
-        record.last = result
+    def on_episode(trainer, event: str, row: dict) -> bool | None:
+        if event != "episode":
+            return None
+        q_curve.append(mean_q(trainer.learner, trainer.buffer, count=MEAN_Q_TRANSITIONS))
+        return trainer.counters.episodes < train_episodes
 
-    record.last = None
-    trainer = run.trainer(out_dir, overwrite=True, callbacks=[record])  # a cut trial starts over
-    trainer.learn(steps)
-    if not curve or curve[-1]["steps"] != trainer.counters.steps:
-        record(trainer, "evaluation", trainer.evaluate(test_episodes))
+    trainer = run.trainer(out_dir, overwrite=True, callbacks=[on_episode])
+    trainer.learn(train_episodes * train_max_steps)
     run.env.close()
-    write_text_atomically(Path(out_dir) / "test_curve.json", json.dumps(curve, indent=1))
-    return {"test_time": curve[-1]["test_time"], "success_rate": record.last["success_rate"],
-            "curve": curve, "end_reasons": end_reason_counts(evaluated),
-            "train_times": train_times(Path(out_dir) / "progress.csv", max_steps)}
+    env = _test_env(spec, test_max_steps)
+    policy = LearnerPolicy(run.learner, base_in_obs=run.loop.base_in_obs)
+    rows = evaluate(env, policy, seeds=eval_seeds(seed, test_episodes),
+                    radial_force=run.radial_force)["episodes"]
+    env.close()
+    write_text_atomically(Path(out_dir) / "test_episodes.json", json.dumps(rows, indent=1))
+    return {"test_time": test_time(rows, test_max_steps),
+            "test_time_sem": test_time_sem(rows, test_max_steps),
+            "test_times": episode_times(rows, test_max_steps),
+            "success_rate": float(np.mean([r["success"] for r in rows])),
+            "end_reasons": end_reason_counts(rows), "mean_q": q_curve,
+            "train_episodes": trainer.counters.episodes, "train_steps": trainer.counters.steps,
+            "train_times": train_times(Path(out_dir) / "progress.csv", train_max_steps)}
 
 
 def train_times(progress_csv: Path, max_steps: int) -> list[float]:
@@ -163,7 +208,7 @@ def train_times(progress_csv: Path, max_steps: int) -> list[float]:
     from precise_insert.experiments.plots import finished_episodes
 
     rows = finished_episodes(progress_csv)
-    return _episode_times([{"steps": int(r["episode_length"]), "success": int(r["success"])}
+    return episode_times([{"steps": int(r["episode_length"]), "success": int(r["success"])}
                            for r in rows], max_steps)
 
 
@@ -171,31 +216,42 @@ def random_trial(*, out_dir: Path, seed: int, max_steps: int, episodes: int, kin
                  sigma: float = 0.0) -> dict:
     """A random baseline's test time: random residual torques instead of the actor.
 
-    The torques of episode j come from :meth:`RandomResidual.episode` with a
-    generator seeded by (``seed``, j) on the evaluation seeds of the learners'
-    tests (the one rollout, :func:`precise_insert.learning.rollout.evaluate`);
-    ``episodes.json`` keeps each episode's row (steps, end, peak contact force).
+    ``kind`` "prior" is the zero residual (the constant part alone). The
+    torques of episode j come from :meth:`RandomResidual.episode` with a
+    generator seeded by (``seed``, j), on the evaluation seeds of the
+    learners' tests of the same seed index (the one rollout,
+    :func:`precise_insert.learning.rollout.evaluate`); ``episodes.json`` keeps
+    each episode's row (steps, end, peak contact force).
     """
     from precise_insert.atomic import write_text_atomically
+    from precise_insert.envs import make_env
     from precise_insert.learning.core import eval_seeds
-    from precise_insert.learning.rollout import SequencePolicy, evaluate
-    from precise_insert.learning.runs import RunSpec, build_run
+    from precise_insert.learning.demo_data import radial_force_fn
+    from precise_insert.learning.rollout import ConstantPolicy, SequencePolicy, evaluate
+    from precise_insert.learning.runs import env_config
 
-    process = RandomResidual(kind, sigma)
-    run = build_run(RunSpec(algorithm="ddpg", seed=seed, max_episode_steps=max_steps),
-                    with_buffer=False)
-    env = run.env
-    scale = process.limit / np.asarray(env.action_space.high, dtype=float)  # N·m per unit
+    env = make_env("precise_insert/Insertion-v0",
+                   env_config(_spec(algorithm="ddpg", seed=seed, max_steps=max_steps)))
     n = env.action_space.shape[0]
-    policy = SequencePolicy(lambda j: (process.episode(
-        max_steps, n, np.random.default_rng([seed, j])) / scale).astype(np.float32))
+    if kind == PRIOR:
+        policy, label = ConstantPolicy(np.zeros(n, np.float32)), PRIOR_LABEL
+    else:
+        process = RandomResidual(kind, sigma)
+        scale = process.limit / np.asarray(env.action_space.high, dtype=float)  # N·m per unit
+        policy = SequencePolicy(lambda j: (process.episode(
+            max_steps, n, np.random.default_rng([seed, j])) / scale).astype(np.float32))
+        label = process.label
     rows = evaluate(env, policy, seeds=eval_seeds(seed, episodes),
-                    radial_force=run.radial_force)["episodes"]
+                    radial_force=radial_force_fn(env))["episodes"]
     env.close()
     write_text_atomically(Path(out_dir) / "episodes.json", json.dumps(rows, indent=1))
-    return {"test_time": test_time(rows, max_steps), "label": process.label,
+    return {"test_time": test_time(rows, max_steps), "label": label,
+            "test_times": episode_times(rows, max_steps),
             "success_rate": float(np.mean([r["success"] for r in rows])),
             "end_reasons": end_reason_counts(rows)}
+
+
+PRIOR_LABEL = "Prior alone (zero residual: f_z = -15 N, hybrid controller)"
 
 
 def fig2_trial(*, out_dir: Path, seed: int, seeds: list[int], **kwargs) -> dict:
@@ -208,79 +264,130 @@ def fig2_trial(*, out_dir: Path, seed: int, seeds: list[int], **kwargs) -> dict:
     return {c: {k: float(result[c][k]) for k in keys} for c in result}
 
 
+def bar_names(cfg: dict) -> list[str]:
+    """Names of the baselines (the prior, then the random bars), e.g. ``uniform``."""
+    return [PRIOR, *(p.name for p in cfg["random"])]
+
+
 def first_sweep(cfg: dict, n_seeds: int) -> list[Trial]:
     """The first sweep's trials, in the order the pool starts them.
 
-    The bar (random baselines) and the toy first, then each grid setting for
-    both algorithms side by side, so an interrupted sweep leaves paired DDPG /
+    The baselines (prior and random bars, every seed) and the toy first,
+    then the grid seed by seed, each setting for both algorithms side by
+    side, so an interrupted sweep leaves whole seeds of paired DDPG /
     QG-DDPG rows (a rerun resumes by trial name).
     """
-    trials = [Trial(f"random/{p.name}/seed0", _FN + "random_trial", 0,
-                    dict(max_steps=cfg["max_steps"], episodes=cfg["random_episodes"],
-                         kind=p.kind, sigma=p.sigma)) for p in cfg["random"]]
+    trials = []
+    for s in range(n_seeds):
+        trials.append(Trial(f"random/{PRIOR}/seed{s}", _FN + "random_trial", s, dict(
+            max_steps=cfg["test_max_steps"], episodes=cfg["test_episodes"], kind=PRIOR)))
+        trials += [Trial(f"random/{p.name}/seed{s}", _FN + "random_trial", s,
+                         dict(max_steps=cfg["test_max_steps"], episodes=cfg["test_episodes"],
+                              kind=p.kind, sigma=p.sigma)) for p in cfg["random"]]
     trials.append(Trial("fig2/seed0", _FN + "fig2_trial", 0, dict(cfg["fig2"])))
     trials += [Trial(f"{_name(algo, lr, it)}/seed{s}", _FN + "learner_trial", s,
-                     _learner_params(cfg, algo, lr, it, cfg["steps"], BIG_MEMORY, GRID_REWARD))
-               for lr, it in cfg["grid"] for s in range(n_seeds) for algo in ALGOS]
+                     _learner_params(cfg, algo, lr, it, BIG_MEMORY, GRID_REWARD))
+               for s in range(n_seeds) for lr, it in cfg["grid"] for algo in ALGOS]
     return trials
+
+
+def variant_sweep(cfg: dict, n_seeds: int, best: dict) -> list[Trial]:
+    """Fig. 7's trials: each variant at each algorithm's best grid setting, every seed."""
+    trials = []
+    for s in range(n_seeds):
+        for algo, (lr, it) in best.items():
+            for variant, (reward, memory) in VARIANTS.items():
+                trials.append(Trial(
+                    f"{algo}/{variant}_{_setting(lr, it)}/seed{s}", _FN + "learner_trial", s,
+                    _learner_params(cfg, algo, lr, it, memory or BIG_MEMORY, reward)))
+    return trials
+
+
+def _config(quick: bool, paper_scale: bool) -> dict:
+    if quick and paper_scale:
+        raise ValueError("quick and paper_scale exclude each other")
+    return _QUICK if quick else _PAPER if paper_scale else _FULL
 
 
 def run(*, quick: bool, seeds: int | None, out_dir: Path, backend: str,
         ray_address: str | None, paper_scale: bool = False) -> ExperimentReport:
-    """Grid count, random baselines, the reward and memory variants, Fig. 5 and the Fig. 2 toy.
+    """Grid, baselines, the Fig. 7 variants, Figs. 4–7 and the Fig. 2 toy.
 
-    Full (fits 30 min on two idle cores): 8 settings × 2 algorithms × 1 seed
-    × 200 training steps (one episode of ≤ 200 steps), one test episode at
-    the end (paper: 3 seeds, 40 training episodes of ≤ 1000 steps, i.e. up
-    to 40 000 steps, 8 test episodes: 3× fewer seeds, up to 200× fewer
-    steps, 8× fewer test episodes); five random baselines × 2 episodes (the
-    test's seed and the next); the variants at each algorithm's best
-    setting, 200 steps; Fig. 2 with 3 seeds × 2000 updates. ``paper_scale``: 3 seeds,
-    8000 training steps (40 episodes of ≤ 200 steps), 8 test episodes every
-    2000 steps and per random baseline, Fig. 2 with 6000 updates. Quick:
-    one setting (1e-3, 10) × 2 algorithms × 40 steps (episodes ≤ 20), 1
-    test episode after every 20 steps, three random baselines × 1 episode,
-    variants 20 steps, Fig. 2 with 1 seed and 400 updates.
+    ``paper_scale``: :data:`_PAPER` (seed 004 §V). Full: the same design at
+    one seed and 10 training episodes. Quick: one setting (1e-3, 10) × 2
+    algorithms × 2 training episodes of ≤ 20 steps, 1 test episode, three
+    random bars, Fig. 2 with 1 seed and 400 updates.
 
-    Two sweeps: the grid, the random baselines and the toy first; then the
-    variants at the best setting each algorithm found.
+    Two sweeps: the grid, the baselines and the toy first; then the variants
+    at the best setting each algorithm found.
     """
-    if quick and paper_scale:
-        raise ValueError("quick and paper_scale exclude each other")
-    cfg = _QUICK if quick else _PAPER if paper_scale else _FULL
+    cfg = _config(quick, paper_scale)
     n_seeds = seeds or cfg["seeds"]
     runs = Path(out_dir) / "runs"
-    trials = first_sweep(cfg, n_seeds)
-    results = {r["trial"]: r for r in run_sweep(trials, out_dir=runs, backend=backend,
-                                                ray_address=ray_address)}
+    results = {r["trial"]: r for r in run_sweep(first_sweep(cfg, n_seeds), out_dir=runs,
+                                                backend=backend, ray_address=ray_address)}
     best = {algo: best_setting(results, cfg, algo, n_seeds) for algo in ALGOS}
-    variants = []
-    for algo, (lr, it) in best.items():
-        steps = cfg["variant_steps"]
-        variants += [
-            Trial(f"{algo}/{VARIANT_REWARD}_{_setting(lr, it)}/seed0", _FN + "learner_trial", 0,
-                  _learner_params(cfg, algo, lr, it, steps, BIG_MEMORY, VARIANT_REWARD)),
-            Trial(f"{algo}/memory300_{_setting(lr, it)}/seed0", _FN + "learner_trial", 0,
-                  _learner_params(cfg, algo, lr, it, steps, 300, GRID_REWARD)),
-        ]
-    results.update({r["trial"]: r for r in run_sweep(variants, out_dir=runs, backend=backend,
-                                                     ray_address=ray_address)})
-    report = ExperimentReport("s004", quick, list(range(n_seeds)))
-    report.rows.extend(_rows(results, cfg, n_seeds, best))
-    fig = _fig5(results, cfg, n_seeds)
-    report.figures.append(save_figure(fig, Path(out_dir) / "fig5_test_time.png"))
-    report.figures.append(str(runs / "fig2" / "seed0" / "fig2_chain.png"))
+    run_sweep(variant_sweep(cfg, n_seeds, best), out_dir=runs, backend=backend,
+              ray_address=ray_address)
+    return tabulate(Path(out_dir), cfg, n_seeds, quick=quick)
+
+
+def partial_report(out_dir: Path, *, paper_scale: bool = True, quick: bool = False,
+                   seeds: int | None = None) -> ExperimentReport:
+    """The report of a sweep cut short: the trials with a ``result.json`` only.
+
+    Runs nothing; write it with ``report.write_report(report, out_dir)``.
+    """
+    cfg = _config(quick, paper_scale)
+    return tabulate(Path(out_dir), cfg, seeds or cfg["seeds"], quick=quick)
+
+
+@dataclass
+class S004Report(ExperimentReport):
+    """The report with the computed ``claims``, the ``machine`` and the sweep's progress."""
+
+    claims: list[dict] = field(default_factory=list)
+    machine: dict = field(default_factory=dict)
+    progress: dict = field(default_factory=dict)
+
+    def to_json(self) -> dict:
+        return {**super().to_json(), "claims": list(self.claims), "machine": dict(self.machine),
+                "progress": dict(self.progress)}
+
+
+def finished_results(runs: Path) -> dict[str, dict]:
+    """Trial name → result of every finished trial (a ``result.json``) under ``runs``."""
+    found = {}
+    for path in sorted(Path(runs).rglob("result.json")):
+        found[str(path.parent.relative_to(runs))] = json.loads(path.read_text())
+    return found
+
+
+def tabulate(out: Path, cfg: dict, n_seeds: int, *, quick: bool) -> S004Report:
+    """Rows, claims and figures from the finished trials under ``out/runs``."""
+    from precise_insert.experiments import s004_claims, s004_figures
+    from precise_insert.experiments.s000 import machine
+
+    results = finished_results(out / "runs")
+    report = S004Report("s004", quick, list(range(n_seeds)))
+    grid = s004_claims.grid_summary(results, cfg, n_seeds)
+    report.rows.extend(_rows(results, cfg, n_seeds, grid))
+    report.claims = s004_claims.claims(results, cfg, n_seeds, grid)
+    report.machine = machine()
+    expected = len(first_sweep(cfg, n_seeds)) + len(ALGOS) * len(VARIANTS) * n_seeds
+    report.progress = {"trials_finished": len(results), "trials": expected,
+                       "grid_seeds_finished": grid["seeds_finished"]}
+    for name, figure in s004_figures.figures(results, cfg, n_seeds, grid).items():
+        report.figures.append(save_figure(figure, out / name))
+    if "fig2/seed0" in results:
+        report.figures.append(str(out / "runs" / "fig2" / "seed0" / "fig2_chain.png"))
     return report
 
 
-def _setting(lr: float, it: int) -> str:
-    return f"lr{lr:.0e}_it{it}"
-
-
-def _learner_params(cfg, algo, lr, it, steps, memory, reward) -> dict:
-    return dict(algorithm=algo, critic_lr=lr, gradient_steps=it, steps=steps,
-                buffer_size=memory, reward="" if reward == "sparse" else reward,
-                max_steps=cfg["max_steps"], eval_every=min(cfg["eval_every"], steps),
+def _learner_params(cfg, algo, lr, it, memory, reward) -> dict:
+    return dict(algorithm=algo, critic_lr=lr, gradient_steps=it, buffer_size=memory,
+                reward=reward, train_episodes=cfg["train_episodes"],
+                train_max_steps=cfg["train_max_steps"], test_max_steps=cfg["test_max_steps"],
                 test_episodes=cfg["test_episodes"], loop=dict(cfg["loop"]))
 
 
@@ -294,8 +401,9 @@ def best_setting(results: dict, cfg: dict, algo: str, n_seeds: int) -> tuple[flo
 
 
 def random_baselines(results: dict) -> dict[str, dict]:
-    """Trial name → result of every random baseline in ``results``."""
-    return {k: v for k, v in results.items() if k.startswith("random/")}
+    """Trial name → result of every random baseline (not the prior) in ``results``."""
+    return {k: v for k, v in results.items()
+            if k.startswith("random/") and not k.startswith(f"random/{PRIOR}/")}
 
 
 def beats_every_baseline(test_time_steps: float, baseline_times: list[float]) -> bool:
@@ -310,41 +418,43 @@ def _mean_time(results, algo, lr, it, n_seeds) -> float:
                           for s in range(n_seeds)]))
 
 
-def _rows(results, cfg, n_seeds, best) -> list[Row]:
-    rand = random_baselines(results)
-    rand_times = [r["test_time"] for r in rand.values()]
-    n = len(cfg["grid"])
+def _rows(results, cfg, n_seeds, grid) -> list[Row]:
     rows = []
-    for r in rand.values():
-        uniform = r["label"].startswith("Random residual, uniform")
-        rows.append(Row(r["label"], TASK, "mean test time, steps", r["test_time"],
+    for name, bar in grid["bars"].items():
+        uniform = name == "uniform"
+        rows.append(Row(bar["label"], TASK, "mean test time, steps", bar["mean"],
                         PAPER_BEST_RANDOM if uniform else None,
-                        f"{cfg['random_episodes']} episodes <= {cfg['max_steps']} steps "
-                        f"(unsolved = {cfg['max_steps']}); ends {r['end_reasons']}"
-                        + ("; paper: 32 steps, episodes <= 1000 (Sec. VI-A, Fig. 3)"
-                           if uniform else "; paper: Fig. 3 only, sigma not given")))
+                        f"{bar['episodes']} test episodes ({bar['seeds']} seed(s)) <= "
+                        f"{cfg['test_max_steps']} steps (unsolved = {cfg['test_max_steps']}); "
+                        f"inserted {bar['successes']}/{bar['episodes']}; ends {bar['ends']}"
+                        + ("; paper: 32 steps, episodes <= 1000 (Sec. VI-A, Fig. 3)" if uniform
+                           else "" if name == PRIOR else "; paper: Fig. 3 only, sigma not given")))
     for algo, (label, paper) in ALGOS.items():
-        times = {(lr, it): _mean_time(results, algo, lr, it, n_seeds) for lr, it in cfg["grid"]}
-        wins = sum(beats_every_baseline(t, rand_times) for t in times.values())
-        detail = ", ".join(f"{lr:.0e}/{it}: {t:.0f}" for (lr, it), t in times.items())
-        rows.append(Row(label, TASK, f"settings beating every random baseline (of {n})",
-                        float(wins), paper if n == 8 else None,
-                        f"paper: of 8 (Fig. 4, 'beating all random baselines'); best random "
-                        f"{min(rand_times):.0f} of {len(rand_times)} baselines; test times "
-                        f"{detail}; {cfg['steps']} steps, {n_seeds} seed(s), sparse reward"))
-        lr, it = best[algo]
-        rows.append(Row(label, TASK, "best mean test time, steps", times[(lr, it)], None,
-                        f"setting {lr:.0e}/{it}, sparse reward (the grid's); paper Fig. 5 gives "
+        g = grid["algos"][algo]
+        detail = ", ".join(f"{lr:.0e}/{it}: {t:.0f}" for (lr, it), t in g["times"].items())
+        rows.append(Row(label, TASK, f"settings beating every random baseline (of "
+                        f"{len(cfg['grid'])})", float(g["wins_paper_rule"]),
+                        paper if len(cfg["grid"]) == 8 else None,
+                        f"paper rule (mean below every bar's mean); with Mann-Whitney p < 0.05 "
+                        f"against the best bar: {g['wins_significant']}; test times {detail}; "
+                        f"{g['seeds']} seed(s) x {cfg['test_episodes']} test episodes, "
+                        f"{cfg['train_episodes']} training episodes, dense reward"))
+        if g["best"] is None:
+            continue
+        lr, it = g["best"]
+        rows.append(Row(label, TASK, "best mean test time, steps", g["times"][(lr, it)], None,
+                        f"setting {lr:.0e}/{it}, dense reward (the grid's); paper Fig. 5 gives "
                         "curves, no single number"))
-        for variant, what in ((VARIANT_REWARD, "dense pose reward (RunSpec.reward 'pose'"
-                               + ("; Qgraph in dense mode)" if algo == "qg-ddpg" else ")")),
-                              ("memory300", "300-transition memory, sparse reward")):
-            r = results[f"{algo}/{variant}_{_setting(lr, it)}/seed0"]
-            rows.append(Row(f"{label}, {what.split(' (')[0]}", TASK, "mean test time, steps",
-                            r["test_time"], None,
-                            f"{what}; best setting {lr:.0e}/{it}, {cfg['variant_steps']} steps, "
-                            f"seed 0; paper Fig. 7: QG better than random, DDPG not"))
-    for cond, summary in results["fig2/seed0"].items():
+        for variant, what in (("sparse", "sparse -1/0 reward"),
+                              ("memory300", "300-transition memory, dense reward")):
+            v = grid["variants"].get((algo, variant))
+            if v is None:
+                continue
+            rows.append(Row(f"{label}, {what}", TASK, "mean test time, steps", v["mean"], None,
+                            f"best grid setting {lr:.0e}/{it}, {v['seeds']} seed(s) x "
+                            f"{cfg['test_episodes']} test episodes; paper Fig. 7: QG better than "
+                            "random, DDPG not"))
+    for cond, summary in results.get("fig2/seed0", {}).items():
         if cond in ("trial", "seed"):
             continue
         rows.append(Row(f"Fig. 2 chain, {cond}", "chain toy", "Q spread, states k > 50",
@@ -352,39 +462,3 @@ def _rows(results, cfg, n_seeds, best) -> list[Row]:
                         f"mean |Q − Q*| {summary['abs_err_mean']:.3g}; below LB "
                         f"{100 * summary['frac_below_lower']:.1f} %"))
     return rows
-
-
-def _fig5(results, cfg, n_seeds):
-    """Fig. 5: time per training episode (lines) and the tests (markers with ±1 s.e.m.),
-    best and worst grid setting per algorithm, over training episodes."""
-    from matplotlib.figure import Figure
-
-    fig = Figure(figsize=(6, 4))
-    ax = fig.subplots()
-    for algo, (label, _) in ALGOS.items():
-        times = {g: _mean_time(results, algo, *g, n_seeds) for g in cfg["grid"]}
-        best, worst = min(times, key=times.get), max(times, key=times.get)
-        picks = {"best": best, "worst": worst} if times[best] < times[worst] else {
-            "every setting tied, first": best}
-        for which, (lr, it) in picks.items():
-            runs = [results[f"{_name(algo, lr, it)}/seed{k}"] for k in range(n_seeds)]
-            train = [r.get("train_times", []) for r in runs]
-            n = min(len(t) for t in train)
-            style = "-" if algo == "qg-ddpg" else "--"
-            line = ax.plot(np.arange(1, n + 1), np.mean([t[:n] for t in train], axis=0),
-                           style, marker=".", label=f"{label} {which} ({lr:.0e}, {it}): "
-                           "training")[0]
-            n = min(len(r["curve"]) for r in runs)  # tests fall at episode ends: counts differ
-            x = [p["episodes"] + 0.5 for p in runs[0]["curve"][:n]]  # a test follows its episodes
-            y = np.mean([[p["test_time"] for p in r["curve"][:n]] for r in runs], axis=0)
-            sem = np.mean([[p.get("test_time_sem", 0.0) for p in r["curve"][:n]] for r in runs],
-                          axis=0)
-            ax.errorbar(x, y, yerr=sem, fmt="o", color=line.get_color(), capsize=3,
-                        label=f"{label} {which}: test")
-    best_random = min(r["test_time"] for r in random_baselines(results).values())
-    ax.axhline(best_random, color="grey", lw=0.8, label="best random baseline")
-    ax.set(xlabel="training episodes", ylabel="steps per episode (max = not solved)",
-           ylim=(0, cfg["max_steps"] * 1.05), title="s004 shaft_bearing (Fig. 5)")
-    ax.legend(fontsize=6)
-    fig.tight_layout()
-    return fig
