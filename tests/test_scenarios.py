@@ -129,6 +129,25 @@ def test_pose_error_sampling_is_seeded_and_bounded():
         sample_initial_pose_error(config, 3)
 
 
+def test_ring8_draws_exactly_the_eight_inclinations_evenly():
+    # seed 004 §V: eight initial poses with different inclinations; ring8 = a tilt of exactly
+    # `tilt` about the horizontal axis at azimuth k·45°, k uniform over 0…7
+    config = apply_overrides(make_scenario("shaft_bearing"), ["pose_error.distribution=ring8",
+                                                              "pose_error.tilt=0.03"]).pose_error
+    draws = [sample_initial_pose_error(config, np.random.default_rng(s)) for s in range(800)]
+    tilt = np.array([d.tilt_xy for d in draws])
+    np.testing.assert_allclose(np.hypot(tilt[:, 0], tilt[:, 1]), 0.03, rtol=1e-12,
+                               err_msg="every ring8 draw tilts by exactly pose_error.tilt")
+    k = np.round(np.arctan2(tilt[:, 1], tilt[:, 0]) / (np.pi / 4)).astype(int) % 8
+    np.testing.assert_allclose(np.arctan2(tilt[:, 1], tilt[:, 0]),
+                               np.angle(np.exp(1j * k * np.pi / 4)), atol=1e-12,
+                               err_msg="azimuths must be multiples of 45°")
+    counts = np.bincount(k, minlength=8)
+    assert counts.min() >= 70 and counts.max() <= 130, f"k not uniform over 0..7: {counts}"
+    p = np.array([d.p_xy for d in draws])
+    assert np.abs(p).max() <= config.position_xy and np.abs(p).max() > 0.9 * config.position_xy
+
+
 def test_default_scenario_is_valid():
     scenario = Scenario()
     assert scenario.validate() is scenario, "validate() must return the scenario itself"

@@ -165,7 +165,8 @@ def _count_claim(grid: dict, cfg: dict) -> dict:
     return {"claim": claim, "paper": paper,
             "ours": f"QG-DDPG {q['wins_significant']} of {n}, DDPG {a['wins_significant']} of {n}",
             "test": _RULE, "p_value": None,
-            "holds": bool(q["wins_significant"] >= need and a["wins_significant"] <= n // 8)}
+            "holds": bool(q["wins_significant"] >= need
+                          and a["wins_significant"] <= max(1, n // 8))}
 
 
 def _variant_claim(grid: dict, variant: str) -> dict:

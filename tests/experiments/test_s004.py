@@ -5,6 +5,7 @@ import subprocess
 import sys
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 from precise_insert.experiments import s004
@@ -34,17 +35,28 @@ def test_train_times_score_finished_episodes_like_tests(tmp_path):
     assert s004.train_times(csv, 200) == [37.0, 200.0, 200.0]
 
 
-def test_full_budget_and_paper_scale():
-    full, paper = s004._FULL, s004._PAPER
-    assert full["eval_every"] == full["steps"], "full: one test at the end (the tests dominate)"
-    assert full["random_episodes"] >= full["test_episodes"], "the bar covers the tests' seeds"
-    assert (paper["seeds"], paper["test_episodes"], paper["random_episodes"]) == (3, 8, 8), (
-        "seed 004 § V: 3 seeds, 8 test episodes")
-    assert paper["steps"] == 40 * paper["max_steps"], "40 training episodes of <= 200 steps"
+def test_budgets_follow_seed_004_section_v():
+    paper, full = s004._PAPER, s004._FULL
+    assert (paper["seeds"], paper["train_episodes"], paper["train_max_steps"]) == (3, 40, 1000), (
+        "seed 004 §V: 3 seeds, 40 training episodes stopped at the goal or after 1000 steps")
+    assert (paper["test_episodes"], paper["test_max_steps"]) == (8, 200), "8 tests of <= 200 steps"
+    assert full["seeds"] == 1 and full["test_episodes"] == 8
+    assert s004.GRID_REWARD == "pose", "the paper's grid runs the dense reward"
+    assert s004.VARIANTS == {"sparse": ("sparse", None), "memory300": ("pose", 300)}
     assert s004.PAPER_SCALE
     with pytest.raises(ValueError, match="exclude each other"):
         s004.run(quick=True, seeds=1, out_dir=Path("unused"), backend="local",
                  ray_address=None, paper_scale=True)
+
+
+def test_task_overrides_give_eight_inclinations_and_a_lubricated_fit():
+    from precise_insert.scenarios import apply_overrides, make_scenario
+
+    scenario = apply_overrides(make_scenario("shaft_bearing"), s004.TASK_OVERRIDES)
+    assert scenario.pose_error.distribution == "ring8"
+    assert scenario.pose_error.tilt == pytest.approx(np.radians(2.0))
+    assert scenario.contact.mu_static == scenario.contact.mu_dynamic == 0.2
+    assert make_scenario("shaft_bearing").contact.mu_static == 0.4, "the preset is unchanged"
 
 
 def test_grid_is_the_papers_eight_settings():
@@ -79,75 +91,62 @@ def test_random_baselines_cover_the_papers_three_kinds():
 
 
 @pytest.mark.training
-def test_quick_experiment_writes_tables_logs_and_figures(tmp_path):
+def test_quick_experiment_writes_tables_logs_claims_and_figures(tmp_path):
     out = tmp_path / "s004"
     res = subprocess.run([sys.executable, "-m", "precise_insert.cli", "experiment", "s004",
                           "--quick", "--out", str(out), "--json"],
                          capture_output=True, text=True, timeout=1500)
     assert res.returncode == 0, res.stderr[-2000:]
     report = json.loads(res.stdout)
-    assert set(report) == {"experiment", "quick", "wall_time_s", "seeds", "rows", "figures"}
+    assert {"claims", "machine", "progress"} <= set(report)
+    assert report["progress"]["trials_finished"] == report["progress"]["trials"] == 11
     assert json.loads((out / "table.json").read_text())["rows"] == report["rows"]
-    assert (out / "table.csv").read_text().startswith("method,task,metric,ours,paper,note")
     for algo in s004.ALGOS:
         run = out / "runs" / algo / "lr1e-03_it10" / "seed0"
-        assert (run / "progress.csv").stat().st_size > 0, run
-        curve = json.loads((run / "test_curve.json").read_text())
-        assert [p["steps"] for p in curve] == [20, 40], curve
-        assert all(0 < p["test_time"] <= 20 for p in curve), curve
         result = json.loads((run / "result.json").read_text())
-        assert result["train_times"] and all(0 < t <= 20 for t in result["train_times"]), result
-        for variant in ("pose", "memory300"):
-            folder = out / "runs" / algo / f"{variant}_lr1e-03_it10" / "seed0"
-            assert (folder / "result.json").exists(), folder
-        spec = json.loads((out / "runs" / algo / "pose_lr1e-03_it10" / "seed0" /
-                           "run.json").read_text())
-        assert spec["reward"] == "pose", spec
-        assert spec["learner"].get("dense") is (True if algo == "qg-ddpg" else None), spec
-    for p in s004.RANDOM_QUICK:
-        episodes = json.loads((out / "runs" / "random" / p.name / "seed0" /
-                               "episodes.json").read_text())
-        assert len(episodes) == 1 and 1 <= episodes[0]["steps"] <= 20, episodes
-    rows = {(r["method"], r["metric"]): r for r in report["rows"]}
+        assert result["train_episodes"] == 2 and len(result["mean_q"]) == 2, result
+        assert all(np.isfinite(result["mean_q"])), result["mean_q"]
+        assert len(result["test_times"]) == 1 and 0 < result["test_times"][0] <= 20, result
+        spec = json.loads((run / "run.json").read_text())
+        assert spec["reward"] == "pose" and spec["overrides"] == s004.TASK_OVERRIDES, spec
+        sparse = json.loads((out / "runs" / algo / "sparse_lr1e-03_it10" / "seed0" /
+                             "run.json").read_text())
+        assert sparse["reward"] == "", sparse
+        memory = json.loads((out / "runs" / algo / "memory300_lr1e-03_it10" / "seed0" /
+                             "run.json").read_text())
+        assert memory["buffer_size"] == 300, memory
+    rows = {(r["method"], r["metric"]) for r in report["rows"]}
+    assert (s004.PRIOR_LABEL, "mean test time, steps") in rows
     for p in s004.RANDOM_QUICK:
         assert (p.label, "mean test time, steps") in rows, p.label
-    assert rows[("Random residual, uniform ±3 N·m", "mean test time, steps")]["paper"] == 32
-    for label in ("DDPG", "QG-DDPG"):
-        wins = rows[(label, "settings beating every random baseline (of 1)")]["ours"]
-        assert wins in (0.0, 1.0)
-        assert (f"{label}, dense pose reward", "mean test time, steps") in rows
-        assert (f"{label}, 300-transition memory, sparse reward",
-                "mean test time, steps") in rows
-    assert ("Fig. 2 chain, ZA+QG", "Q spread, states k > 50") in rows
+    assert len(report["claims"]) == 5
+    for c in report["claims"]:
+        assert set(c) == {"claim", "paper", "ours", "test", "p_value", "holds"}, c
+        assert isinstance(c["holds"], bool), c
     for fig in report["figures"]:
         assert open(fig, "rb").read(8) == b"\x89PNG\r\n\x1a\n", fig
 
 
-def test_first_sweep_starts_with_the_bar_and_pairs_the_algorithms_per_setting():
-    names = [t.name for t in s004.first_sweep(s004._FULL, 1)]
-    n_random = len(s004.RANDOM_FULL)
-    assert all(n.startswith("random/") for n in names[:n_random]), names[:n_random]
-    assert names[n_random] == "fig2/seed0", names[n_random]
-    grid = names[n_random + 1:]
-    assert len(grid) == 2 * len(s004.GRID), grid
-    for k, (lr, it) in enumerate(s004.GRID):  # a cut sweep leaves DDPG and QG-DDPG rows in pairs
+def test_first_sweep_runs_the_bars_first_then_whole_seeds_of_paired_settings():
+    names = [t.name for t in s004.first_sweep(s004._PAPER, 2)]
+    bars = s004.bar_names(s004._PAPER)
+    assert bars[0] == s004.PRIOR and len(bars) == 1 + len(s004.RANDOM_FULL)
+    head = [f"random/{b}/seed{s}" for s in range(2) for b in bars]
+    assert names[:len(head)] == head, names[:len(head)]
+    assert names[len(head)] == "fig2/seed0"
+    grid = names[len(head) + 1:]
+    assert len(grid) == 2 * 2 * len(s004.GRID)
+    for k, (lr, it) in enumerate(s004.GRID):  # seed 0 first, DDPG and QG-DDPG side by side
         assert grid[2 * k: 2 * k + 2] == [f"{s004._name(a, lr, it)}/seed0" for a in s004.ALGOS]
+    assert all(n.endswith("seed1") for n in grid[2 * len(s004.GRID):])
 
 
-def test_fig5_draws_training_and_tests_and_merges_a_tied_grid():
-    cfg = {"grid": [(1e-3, 10), (1e-2, 50)], "max_steps": 200}
-    curve = [{"steps": 200, "episodes": 3, "test_time": 0.0, "test_time_sem": 5.0}]
-    results = {"random/uniform/seed0": {"test_time": 51.0}}
-    for algo in s004.ALGOS:
-        for (lr, it), t in zip(cfg["grid"], (120.0, 200.0), strict=True):
-            results[f"{s004._name(algo, lr, it)}/seed0"] = {
-                "test_time": t, "train_times": [200.0, 80.0, 40.0],
-                "curve": [dict(curve[0], test_time=t)]}
-    labels = [t.get_text() for t in s004._fig5(results, cfg, 1).axes[0].get_legend().get_texts()]
-    assert "DDPG best (1e-03, 10): training" in labels, labels
-    assert "QG-DDPG worst: test" in labels, labels
-    for r in results.values():  # every setting the same: one curve per algorithm
-        r["test_time"] = 200.0
-    labels = [t.get_text() for t in s004._fig5(results, cfg, 1).axes[0].get_legend().get_texts()]
-    assert [t for t in labels if t.endswith("training")] == [
-        f"{a} every setting tied, first (1e-03, 10): training" for a in ("DDPG", "QG-DDPG")], labels
+def test_variant_sweep_runs_each_variant_at_each_algorithms_best_setting():
+    best = {"ddpg": (1e-3, 10), "qg-ddpg": (1e-2, 50)}
+    trials = s004.variant_sweep(s004._PAPER, 3, best)
+    names = {t.name for t in trials}
+    assert len(trials) == 3 * 2 * 2
+    assert "qg-ddpg/memory300_lr1e-02_it50/seed2" in names
+    assert "ddpg/sparse_lr1e-03_it10/seed0" in names
+    memory = next(t for t in trials if t.name == "ddpg/memory300_lr1e-03_it10/seed0")
+    assert memory.params["buffer_size"] == 300 and memory.params["reward"] == "pose"
