@@ -58,13 +58,14 @@ def _summary(episodes: list[dict]) -> str:
 
 
 def steps_claim(claim: str, paper: str, a: list[dict], b: list[dict], *, name_a: str,
-                name_b: str, max_steps: int) -> dict:
+                name_b: str, max_steps: int, min_trials: int = MIN_TRIALS) -> dict:
     """"``name_a`` needs fewer steps than ``name_b``": one-sided Mann–Whitney on the trials.
 
     Args:
         claim, paper: the claim and the paper's figures, as text.
         a, b: evaluation episodes (``steps``, ``success``) of the two methods.
         max_steps: the episodes' step limit (a failure counts as one more).
+        min_trials: trials each method needs for the claim to hold (seed 000: 30).
 
     Returns:
         The claim row; ``ours`` gives both means, inserted counts and the ratio
@@ -75,13 +76,13 @@ def steps_claim(claim: str, paper: str, a: list[dict], b: list[dict], *, name_a:
     xa, xb = steps_for_test(a, max_steps), steps_for_test(b, max_steps)
     p = float(mannwhitneyu(xa, xb, alternative="less").pvalue) if xa.size and xb.size else None
     ratio = float(xa.mean() / xb.mean()) if xa.size and xb.size else float("nan")
-    enough = min(xa.size, xb.size) >= MIN_TRIALS
+    enough = min(xa.size, xb.size) >= min_trials
     ours = (f"{name_a} {_summary(a)} vs {name_b} {_summary(b)}; ratio of means {ratio:.2f}"
             f" ({'fewer' if ratio < 1 else 'not fewer'} by {abs(1 - ratio) * 100:.0f} %)")
     return {"claim": claim, "paper": paper, "ours": ours,
             "test": (f"Mann-Whitney U one-sided ({name_a} < {name_b}), {xa.size} vs {xb.size}"
                      f" trials, failures ranked last; holds if p < {ALPHA} and >= "
-                     f"{MIN_TRIALS} trials each"),
+                     f"{min_trials} trials each"),
             "p_value": p, "holds": bool(p is not None and p < ALPHA and enough)}
 
 

@@ -24,14 +24,24 @@ Paper figures: § IV-B-3 / Fig. 9 (episodes: NAF ~160, DDPG ~200, ANAF ~250),
 (proposed 25 steps, f_m 12.24 mN; the 31 steps / 19.50 mN there are the paper's
 "Method [13]", not DDPG: the paper reports no DDPG steps or f_m).
 
+Seed 001's end conditions are on (issue 29): an episode fails (r₂ = −1, the
+env's failure "radial_force") when the radial force f_r leaves [0, 30] mN
+(:data:`RADIAL_STOP`, ``termination.radial_force_limit``), and ends after
+k_max = 50 steps. ``table.json`` carries the computed ``claims``
+(:mod:`precise_insert.experiments.s001_claims`) and the ``machine``.
+
 Scaled down: the fast pin_header variant (one pin, 50 µm standoff, 0.3 mm
-insertion, as in tests/learning/test_seed_tasks.py), far fewer episodes than
-the paper's 160-250, fewer seeds (paper 5) and evaluation trials (paper 20);
-the full run adds the triode (3 pins, fast variant) for GMR alone and NAF.
+insertion, as in tests/learning/test_seed_tasks.py) instead of the paper's
+four-pin header; the full run: the paper's 5 seeds and ≥ 20 evaluation
+trials per method, 1600 training steps per run (≈ 40–80 episodes, the paper's
+160–250: the largest that fits about an hour of two idle cores);
+``--paper-scale`` 8000 steps (≈ 250 episodes of ≈ 30 steps). Both add the
+triode (3 pins, fast variant) for GMR alone and NAF, one seed.
 """
 
 from __future__ import annotations
 
+from dataclasses import dataclass, field
 from pathlib import Path
 
 from precise_insert.experiments.report import ExperimentReport, Row, save_figure
@@ -51,10 +61,16 @@ PAPER_TRIODE_STEPS = 42.0  # Fig. 12, the learned policy on the triode
 PAPER_SEEDS, PAPER_TRIALS = 5, 20
 STABLE_WINDOW, REWARD_TOLERANCE = 10, 1.0  # episodes; seed 001: "variation less than 1"
 
+RADIAL_STOP = 0.03  # N: seed 001 §IV-A, failure when f_r leaves [0, 30] mN
+K_MAX = 50  # seed 001 §IV-A: k_max = 50 steps per episode
+
 BUDGET = {
-    True: dict(demos=2, steps=40, eval_episodes=2, max_steps=50, seeds=1, triode=False),
-    False: dict(demos=4, steps=400, eval_episodes=10, max_steps=50, seeds=3, triode=True),
+    True: dict(demos=2, steps=40, eval_episodes=2, max_steps=K_MAX, seeds=1, triode=False),
+    False: dict(demos=4, steps=1600, eval_episodes=6, max_steps=K_MAX, seeds=5, triode=True),
+    "paper": dict(demos=4, steps=8000, eval_episodes=6, max_steps=K_MAX, seeds=5,
+                  triode=True),
 }
+PAPER_SCALE = True  # `experiment s001 --paper-scale` runs BUDGET["paper"]
 LOOP = {"learning_starts": 32, "batch_size": 32}
 # seed 001's hierarchical reward (r1 = 1 - k/k_max, fuzzy r2): it also gives NAF's adaptive
 # exploration its r^in (learning/naf_exploration.py)
@@ -67,7 +83,7 @@ def _trials(seeds: list[int], b: dict, demos: dict[str, str]) -> list[Trial]:
     tasks = [("pin_header", FAST_PIN)] + ([("triode", FAST)] if b["triode"] else [])
     for task, overrides in tasks:
         common = dict(demos=demos[task], scenario=task, overrides=overrides,
-                      max_steps=b["max_steps"])
+                      max_steps=b["max_steps"], radial_force_limit=RADIAL_STOP)
         for s in seeds:
             out.append(Trial(f"{task}/gmr_alone/seed{s}", FN + "eval_gmr_alone", s,
                              dict(common, episodes=b["eval_episodes"])))
@@ -97,7 +113,8 @@ def _n(value_mn: float | None) -> float | None:
 
 def _rows(results: dict[tuple[str, str], list[dict]], b: dict) -> list[Row]:
     scale = (f"scaled: fast variant (0.3 mm insertion), {b['steps']} training steps per run, "
-             f"{b['eval_episodes']} evaluation trials per seed (paper {PAPER_TRIALS})")
+             f"{b['eval_episodes']} evaluation trials per seed (paper {PAPER_TRIALS}), "
+             f"failure stop at f_r > {RADIAL_STOP * 1e3:g} mN, k_max = {b['max_steps']}")
     rows = []
     for (task, kind), res in results.items():
         label = "GMR initial policy alone" if kind == "gmr_alone" else METHODS[kind][0]
@@ -174,10 +191,26 @@ def _figures(out_dir: Path, seeds: list[int]) -> list[str]:
     return [save_figure(fig, out_dir / "fig9_learning_curves.png")]
 
 
+@dataclass
+class S001Report(ExperimentReport):
+    """The report with the computed ``claims`` and the ``machine`` in its JSON."""
+
+    claims: list[dict] = field(default_factory=list)
+    machine: dict = field(default_factory=dict)
+
+    def to_json(self) -> dict:
+        return {**super().to_json(), "claims": list(self.claims), "machine": dict(self.machine)}
+
+
 def run(*, quick: bool, seeds: int | None, out_dir: Path, backend: str,
-        ray_address: str | None) -> ExperimentReport:
+        ray_address: str | None, paper_scale: bool = False) -> ExperimentReport:
     """Run s001 into ``out_dir`` (resumable); see the module docstring."""
-    b = BUDGET[bool(quick)]
+    from precise_insert.experiments import s001_claims
+    from precise_insert.experiments.s000 import machine
+
+    if quick and paper_scale:
+        raise ValueError("quick and paper_scale exclude each other")
+    b = BUDGET["paper" if paper_scale else bool(quick)]
     seed_list = list(range(seeds if seeds is not None else b["seeds"]))
     out_dir = Path(out_dir)
     tasks = {"pin_header": FAST_PIN, **({"triode": FAST} if b["triode"] else {})}
@@ -194,6 +227,8 @@ def run(*, quick: bool, seeds: int | None, out_dir: Path, backend: str,
     for t, r in zip(trials, results, strict=True):
         task, kind, _ = t.name.split("/")
         grouped.setdefault((task, kind), []).append(r)
-    report = ExperimentReport("s001", bool(quick), seed_list, rows=_rows(grouped, b))
+    report = S001Report("s001", bool(quick), seed_list, rows=_rows(grouped, b))
+    report.claims = s001_claims.claims(out_dir / "runs", grouped, b)
+    report.machine = machine()
     report.figures = _figures(out_dir, seed_list)
     return report

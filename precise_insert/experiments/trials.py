@@ -246,7 +246,7 @@ def _fit_gmr(demos: str, seed: int):
 
 def eval_gmr_alone(
     *, out_dir: Path, seed: int, demos: str, scenario: str, overrides: list[str],
-    episodes: int, max_steps: int,
+    episodes: int, max_steps: int, radial_force_limit: float = 0.0,
 ) -> dict:
     """Seed 001's initial policy alone: GMR fitted to the demonstrations, zero residual.
 
@@ -260,7 +260,8 @@ def eval_gmr_alone(
 
     gmr = _fit_gmr(demos, seed)
     spec = residual_spec("naf", "gmr", seed=seed, demos=demos, scenario=scenario,
-                         overrides=overrides, max_steps=max_steps)  # the residual runs' env
+                         overrides=overrides, max_steps=max_steps,
+                         radial_force_limit=radial_force_limit)  # the residual runs' env
     env = make_env(spec.env_id, env_config(spec), gmr_policy=gmr)
     zero = ConstantPolicy(np.zeros(env.action_space.shape, dtype=np.float32))
     rows = _scripted_episodes(env, zero, seed=seed, episodes=episodes,
@@ -344,7 +345,8 @@ S001_MEMORY = 100_000
 
 def residual_spec(algorithm: str, base: str, *, seed: int, demos: str, scenario: str,
                   overrides: list[str], max_steps: int, loop: dict | None = None,
-                  learner: dict | None = None, reward: str = ""):
+                  learner: dict | None = None, reward: str = "",
+                  radial_force_limit: float = 0.0):
     """The :class:`~precise_insert.learning.runs.RunSpec` of a seed-001 residual run.
 
     NAF or DDPG on Insertion-v0 with the GMR stage base (``base="gmr"``, fitted
@@ -353,7 +355,10 @@ def residual_spec(algorithm: str, base: str, *, seed: int, demos: str, scenario:
     starts from the env config's defaults, not a seed paper's (``seed_env``
     false); ``reward`` is the env's ("" = sparse; "hierarchical" = seed
     001's, which gives NAF's adaptive exploration its r^in, see
-    :func:`~precise_insert.learning.naf_exploration.fuzzy_baseline_for`).
+    :func:`~precise_insert.learning.naf_exploration.fuzzy_baseline_for`);
+    ``radial_force_limit`` (N, 0 = off) ends an episode as the failure
+    "radial_force" once the radial force leaves [0, limit] (seed 001 §IV-A:
+    30 mN, ``termination.radial_force_limit``).
     """
     from precise_insert.configs.envs import InsertionEnvConfig
     from precise_insert.learning.runs import ZERO_GMR, RunSpec
@@ -363,6 +368,8 @@ def residual_spec(algorithm: str, base: str, *, seed: int, demos: str, scenario:
     if base not in BASES:
         raise ValueError(f"base must be one of {BASES}, got {base!r}")
     env: dict = {"base_policy": "gmr"}
+    if radial_force_limit:
+        env["termination"] = {"radial_force_limit": float(radial_force_limit)}
     if base == "none":
         env["residual_limit"] = list(InsertionEnvConfig().gmr_step_limit)
     return RunSpec(algorithm=algorithm, scenario=scenario, overrides=list(overrides), seed=seed,
@@ -378,6 +385,7 @@ def train_residual(
     *, out_dir: Path, seed: int, algorithm: str, base: str, demos: str, scenario: str,
     overrides: list[str], steps: int, max_steps: int, eval_episodes: int,
     loop: dict | None = None, learner: dict | None = None, reward: str = "",
+    radial_force_limit: float = 0.0,
 ) -> dict:
     """Train NAF or DDPG on Insertion-v0 (seed 001), over the GMR policy or from scratch.
 
@@ -390,6 +398,8 @@ def train_residual(
         steps: env steps of interaction.
         loop: LoopConfig overrides; learner: config overrides.
         reward: the env's reward (see :func:`residual_spec`).
+        radial_force_limit: the radial-force failure stop, N (0 = off; see
+            :func:`residual_spec`).
 
     The folder is a run folder as ``precise-insert train`` writes it
     (``run.json``, ``progress.csv``, ``final/``), so ``precise-insert
@@ -409,7 +419,7 @@ def train_residual(
     demos = str(Path(demos).resolve())  # run.json must work from any working directory
     spec = residual_spec(algorithm, base, seed=seed, demos=demos, scenario=scenario,
                          overrides=overrides, max_steps=max_steps, loop=loop, learner=learner,
-                         reward=reward)
+                         reward=reward, radial_force_limit=radial_force_limit)
     write_spec(spec, out_dir)
     run = build_run(spec)
     counters = run.trainer(out_dir, overwrite=True).learn(steps)  # a cut trial starts over

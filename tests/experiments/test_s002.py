@@ -88,10 +88,18 @@ def test_quick_experiment_writes_tables_logs_and_figures(tmp_path):
 def test_paper_scale_is_the_papers_budget_and_refused_where_not_built(tmp_path):
     assert (s002._PAPER["seeds"], s002._PAPER["eval_episodes"], s002._PAPER["steps"]) == (
         5, 100, 3000), "seed 002 Table 1: 5 seeds, 100 insertions after 3000 steps"
-    for args, needle in (
-        (["s001", "--paper-scale"], "not built for s001 (built for: s000, s002, s004)"),
-        (["s002", "--paper-scale", "--quick"], "exclude each other"),
-    ):
+    import importlib
+
+    from precise_insert.experiments import EXPERIMENTS
+
+    built = {n: getattr(importlib.import_module(m), "PAPER_SCALE", False)
+             for n, m in sorted(EXPERIMENTS.items())}
+    cases = [(["s002", "--paper-scale", "--quick"], "exclude each other")]
+    unbuilt = [n for n, b in built.items() if not b]
+    if unbuilt:
+        cases.append(([unbuilt[0], "--paper-scale"], f"not built for {unbuilt[0]} (built for: "
+                      + ", ".join(n for n, b in built.items() if b) + ")"))
+    for args, needle in cases:
         res = subprocess.run([sys.executable, "-m", "precise_insert.cli", "experiment", *args,
                               "--out", str(tmp_path / "x")], capture_output=True, text=True,
                              timeout=120)

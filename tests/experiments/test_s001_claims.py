@@ -1,0 +1,68 @@
+"""Seed 001's claims on stored episodes whose answers are known; the 30 mN stop reaches the env."""
+
+import json
+import math
+
+import pytest
+
+from precise_insert.experiments import s001, s001_claims
+from precise_insert.experiments.trials import residual_spec
+
+
+def _write(runs, task, kind, seed, name, episodes):
+    folder = runs / task / kind / f"seed{seed}"
+    folder.mkdir(parents=True, exist_ok=True)
+    (folder / f"eval_{name}.json").write_text(json.dumps({"episodes": episodes}))
+
+
+def _ep(steps, success, force):
+    return {"steps": steps, "success": success, "max_radial_force": force,
+            "end_reason": "inserted" if success else "radial_force"}
+
+
+def test_stable_interval_censors_runs_that_never_got_there():
+    mean, low, high = s001_claims.stable_interval([10, 12, 14], [50, 50, 50])
+    assert mean == 12.0
+    assert high - mean == pytest.approx(mean - low) == pytest.approx(4.303 * 2 / math.sqrt(3),
+                                                                     rel=1e-3)
+    mean, low, high = s001_claims.stable_interval([10, None, 14], [50, 40, 50])
+    assert mean == pytest.approx(64 / 3) and high == math.inf, "censored at 40 episodes"
+    with pytest.raises(ValueError, match="equal-length"):
+        s001_claims.stable_interval([1], [])
+
+
+def test_claims_hold_on_the_papers_pattern_and_fail_without_it(tmp_path):
+    b = dict(s001.BUDGET[False], seeds=2)
+    for s in range(2):
+        _write(tmp_path, "pin_header", "gmr_alone", s, "gmr_alone",
+               [_ep(40 + k, True, 0.020) for k in range(12)])
+        _write(tmp_path, "pin_header", "naf_gmr", s, "final",
+               [_ep(25 + k, True, 0.012) for k in range(12)])
+    _write(tmp_path, "triode", "naf_gmr", 0, "final", [_ep(42, True, 0.01)] * 10)
+
+    def res(values):
+        return [{"episodes_until_reward_stable": v, "episodes": 300} for v in values]
+
+    grouped = {("pin_header", "naf_gmr"): res([150, 160, 170]),
+               ("pin_header", "ddpg_gmr"): res([195, 200, 205]),
+               ("pin_header", "naf_no_initial"): res([245, 250, 255])}
+    claims = s001_claims.claims(tmp_path, grouped, b)
+    assert [c["holds"] for c in claims] == [True, True, True, True], claims
+    assert claims[0]["p_value"] < 1e-6
+    grouped[("pin_header", "ddpg_gmr")] = res([150, None, 205])  # one DDPG seed never stable
+    _write(tmp_path, "pin_header", "naf_gmr", 1, "final",
+           [_ep(50, False, 0.031)] * 12)  # seed 1 fails at the stop every trial
+    claims = s001_claims.claims(tmp_path, grouped, b)
+    assert [c["holds"] for c in claims[1:3]] == [False, False], claims
+
+
+def test_the_stop_reaches_the_env_config():
+    spec = residual_spec("naf", "gmr", seed=0, demos="d.npz", scenario="pin_header",
+                         overrides=[], max_steps=s001.K_MAX, radial_force_limit=s001.RADIAL_STOP)
+    assert spec.env["termination"] == {"radial_force_limit": 0.03}
+    from precise_insert.learning.runs import env_config
+
+    config = env_config(spec)
+    assert config.termination.radial_force_limit == 0.03 and config.max_episode_steps == 50
+    assert "termination" not in residual_spec("naf", "gmr", seed=0, demos="d", scenario="x",
+                                              overrides=[], max_steps=50).env, "0 = off"
