@@ -20,6 +20,7 @@ ALLOCATIONS = ("clip", "qp")
 ARM_MODES = ("torque", "joint_pd")
 #: How the stage admittance integrates its virtual dynamics over one control period.
 ADMITTANCE_DISCRETIZATIONS = ("semi_implicit", "exact", "implicit")
+ADMITTANCE_REFERENCES = ("spring", "feedforward")
 
 
 def _diag6(values: Sequence[float]) -> list[list[float]]:
@@ -196,6 +197,16 @@ class AdmittanceGains:
             Neither of the last two lifts the bound that the contact loop
             (force fed back through the part and servo stiffness) puts on
             the period: see ``precise-insert analyze admittance``.
+        reference: how the target enters. "spring" (default): the virtual
+            spring pulls the stage toward it, M ẍ + D ẋ + K (x − x_d) = f,
+            so free space follows a target step at D/K. "feedforward": the
+            command is x_d + e with M ë + D ė + K e = f, the compliant offset
+            e alone obeying the admittance (the stage executes each target
+            step at once, up to ``max_speed``, and yields to contact force as
+            before). The contact loop is the same in both (x_d is an input
+            of the loop; ``analyze admittance`` breaks it at the force), so
+            the margins carry over. Seed 001's stage executes every GMR step
+            (issue 29); see :func:`precise_insert.controllers.admittance`.
 
     The translational defaults (issue 24) are a damping-dominated admittance
     whose sampled contact loop is stable with PM >= 45° and GM >= 6 dB over
@@ -222,9 +233,13 @@ class AdmittanceGains:
     )
     max_speed: list[float] = field(default_factory=lambda: [5e-3, 5e-3, 5e-3, 0.1, 0.1, 0.1])
     discretization: str = "implicit"
+    reference: str = "spring"
 
     def validate(self, prefix: str = "controller.admittance") -> "AdmittanceGains":
         """Raise ValueError naming the field on an impossible value."""
+        if self.reference not in ADMITTANCE_REFERENCES:
+            raise ValueError(f"{prefix}.reference must be one of {ADMITTANCE_REFERENCES}, "
+                             f"got {self.reference!r}")
         if self.discretization not in ADMITTANCE_DISCRETIZATIONS:
             raise ValueError(
                 f"{prefix}.discretization must be one of {ADMITTANCE_DISCRETIZATIONS}, "

@@ -4,6 +4,10 @@ A virtual mass–spring–damper per stage joint (x, y, z in m; rx, ry, rz in ra
 
     M ẍ + D ẋ + K (x − x_desired) = f_ext
 
+(``gains.reference`` "spring"; with "feedforward" the command is
+x_desired + e and the same law acts on the compliant offset e alone,
+M ë + D ė + K e = f_ext, so a target step is executed at once and the
+command's displacement per period is bounded by ``max_speed``·h),
 advanced once per control period h, with the speed clamped to ``max_speed``
 and the command quantised to the stage resolution (seed 000: 1 µm, 0.02°).
 ``gains.discretization`` picks the step:
@@ -203,7 +207,9 @@ class StageAdmittanceController(LeafSystem):
         self._h_over_den = self._h / (M + self._h * self._Dv + self._h**2 * self._K)
         self._F_port = self.DeclareVectorInputPort("F_E_W_measured", 6)
         self._des_port = self.DeclareVectorInputPort("stage_position_desired", 6)
-        self._x_index = self.DeclareDiscreteState(BasicVector(np.concatenate([q0, np.zeros(6)])))
+        self._feedforward = gains.reference == "feedforward"
+        # spring: the virtual state [x, ẋ]; feedforward: the compliant offset [e, ė]
+        self._x_index = self.DeclareDiscreteState(BasicVector(self._rest_state(q0)))
         self._out_index = self.DeclareDiscreteState(BasicVector(quantize(q0, self._res)))
         self.DeclarePeriodicDiscreteUpdateEvent(self._h, 0.0, self.calc_discrete_update)
         self.DeclareStateOutputPort("stage_position_commanded", self._out_index)
@@ -221,8 +227,11 @@ class StageAdmittanceController(LeafSystem):
         q0 = np.asarray(q0, dtype=float)
         if q0.shape != (6,) or not np.all(np.isfinite(q0)):
             raise ValueError(f"q0 must be 6 finite values, got {q0!r}")
-        context.SetDiscreteState(self._x_index, np.concatenate([q0, np.zeros(6)]))
+        context.SetDiscreteState(self._x_index, self._rest_state(q0))
         context.SetDiscreteState(self._out_index, quantize(q0, self._res))
+
+    def _rest_state(self, q0: np.ndarray) -> np.ndarray:
+        return np.zeros(12) if self._feedforward else np.concatenate([q0, np.zeros(6)])
 
     def calc_discrete_update(self, context, discrete_state) -> None:
         """The periodic update handler: the next virtual state and held command.
@@ -238,21 +247,28 @@ class StageAdmittanceController(LeafSystem):
         for name, value in (("F_E_W_measured", F), ("stage_position_desired", x_des)):
             if not np.isfinite(value).all():  # stop with the reason; never pass NaN on
                 raise RuntimeError(f"stage admittance: {name} is not finite: {value!r}")
+        target = np.zeros(6) if self._feedforward else x_des  # the offset relaxes to 0
         if self._disc == "exact":
-            x, xd = _exact_step(s[:6], s[6:], f_ext, x_des, self._exact, self._vmax, self._h)
+            x, xd = _exact_step(s[:6], s[6:], f_ext, target, self._exact, self._vmax, self._h)
         elif self._disc == "implicit":
             x, xd = _implicit_step(
-                s[:6], s[6:], f_ext, x_des, self._h_over_den, self._M, self._K, self._vmax, self._h
+                s[:6], s[6:], f_ext, target, self._h_over_den, self._M, self._K, self._vmax, self._h
             )
         else:
             x, xd = _step(
-                s[:6], s[6:], f_ext, x_des, self._h_over_m, self._K, self._Dv, self._vmax, self._h
+                s[:6], s[6:], f_ext, target, self._h_over_m, self._K, self._Dv, self._vmax, self._h
             )
         state = np.concatenate([x, xd])
         if not np.isfinite(state).all():
             raise RuntimeError(f"admittance state became non-finite: {x!r}")
+        command = x
+        if self._feedforward:  # x_d + e, moving at most max_speed·h per period
+            held = context.get_discrete_state(self._out_index).get_value()
+            step = self._vmax * self._h
+            command = held + np.clip(x_des + x - held, -step, step)
         discrete_state.get_mutable_vector(self._x_index).SetFromVector(state)
-        discrete_state.get_mutable_vector(self._out_index).SetFromVector(quantize(x, self._res))
+        discrete_state.get_mutable_vector(self._out_index).SetFromVector(
+            quantize(command, self._res))
 
 
 def add_stage_admittance_controller(

@@ -47,7 +47,13 @@ from pathlib import Path
 from precise_insert.experiments.report import ExperimentReport, Row, save_figure
 from precise_insert.experiments.sweep import Trial, run_sweep
 
-FAST = ["robot.standoff=5e-5", "insertion_depth=3e-4"]
+# The stage executes each GMR step (seed 001's position-controlled stage): the admittance
+# feeds the target forward and only the contact offset yields (issue 29). With the default
+# spring reference the target is followed at D/K = 0.65 s, the steps pile up, and the
+# demonstrations peak at 54-80 mN, GMR alone at 0.2-0.9 N inserting 2 of 6 (2026-12-23);
+# fed forward: demonstrations 3-19 mN, GMR alone 6/6 in 20.5 steps at 17-35 mN.
+STAGE = ["controller.admittance.reference=feedforward"]
+FAST = ["robot.standoff=5e-5", "insertion_depth=3e-4", *STAGE]
 FAST_PIN = ["peg.num_pins=1", *FAST]
 METHODS = {  # trial kind -> (label, algorithm, base)
     "naf_gmr": ("NAF residual on GMR", "naf", "gmr"),
