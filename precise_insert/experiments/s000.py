@@ -43,10 +43,19 @@ from precise_insert.experiments.report import ExperimentReport, Row, save_figure
 from precise_insert.experiments.sweep import Trial, run_sweep
 
 TASK = "micro_peg"
-FAST = ["robot.standoff=5e-5", "insertion_depth=3e-4"]
+# The stage executes each action's step (issue 29; s001.STAGE): with the default spring
+# reference the admittance follows a target at D/K = 0.65 s and the classic strategy on the
+# fast variant needed 14.0 steps at 0.36 N peak radial force; fed forward 7.25 steps at 0.10 N
+# (4 trials of learner seed 0, 2026-12-23; the 2026-12-16 table before issue 24: 7.3).
+STAGE = ["controller.admittance.reference=feedforward"]
+FAST = ["robot.standoff=5e-5", "insertion_depth=3e-4", *STAGE]
 # The paper's task: the 4 mm peg through the whole 3 mm hole from micro_peg's 0.2 mm standoff
-# (the classic strategy: 61.5 steps, 2 seeds, 2026-12-22; the paper's 54).
-FAITHFUL = ["insertion_depth=3e-3"]
+# (the classic strategy with the spring reference: 61.5 steps, 2 seeds, 2026-12-22; the paper's
+# 54).
+FAITHFUL = ["insertion_depth=3e-3", *STAGE]
+#: --paper-scale trains on micro_peg's train tier (3.5x CPU RTF, scenarios.TRAIN_TIERS) and
+#: evaluates every method on the faithful preset (issue 26's contract, issue 29's rule).
+TRAIN_TIER = ["fidelity=train"]
 PAPER_SCALE = True
 # micro_peg's hole.clearance is radial: 8 and 15 µm diametral are 4 and 7.5 µm radial.
 VARIANTS = {"clearance_8um": ["hole.clearance=4e-6"], "clearance_15um": ["hole.clearance=7.5e-6"]}
@@ -70,7 +79,7 @@ BUDGET = {
     # step measured on this 2-core machine, ~8-9 h.
     "paper": dict(demos=16, pretrain=8000, steps=12000, eval_episodes=17, max_steps=120,
                   variants=VARIANTS, e_threshold=20, seeds=3, overrides=FAITHFUL,
-                  depth="3 mm insertion, the paper's"),
+                  train_overrides=TRAIN_TIER, depth="3 mm insertion, the paper's"),
 }
 FN = "precise_insert.experiments.trials:"
 
@@ -94,7 +103,8 @@ def _trials(seeds: list[int], b: dict, demos: str) -> list[Trial]:
     out = []
     for s in seeds:
         dq = dict(common, demos=demos, steps=b["steps"], eval_episodes=b["eval_episodes"],
-                  e_threshold=b["e_threshold"], learner=learner_settings(b))
+                  e_threshold=b["e_threshold"], learner=learner_settings(b),
+                  train_overrides=list(b.get("train_overrides", [])))
         out.append(Trial(f"dqfd_pretrained/seed{s}", FN + "train_dqfd", s,
                          dict(dq, pretrain_updates=b["pretrain"], variants=b["variants"])))
         out.append(Trial(f"dqfd_no_pretraining/seed{s}", FN + "train_dqfd", s,

@@ -178,6 +178,7 @@ def train_dqfd(
     *, out_dir: Path, seed: int, demos: str, overrides: list[str], steps: int,
     pretrain_updates: int, max_steps: int, eval_episodes: int, learner: dict | None = None,
     variants: dict[str, list[str]] | None = None, e_threshold: int | None = None,
+    train_overrides: list[str] | None = None,
 ) -> dict:
     """Train DQfD (seed 000) on micro_peg, then evaluate with and without K = e^r.
 
@@ -196,6 +197,9 @@ def train_dqfd(
         e_threshold: finished episodes before the first interaction update
             (seed 000's E_threshold, ``LoopConfig.learning_starts_episodes``);
             None = the DQfD run's default (20, the paper's).
+        train_overrides: overrides of the training env only, after ``overrides``
+            (e.g. ``["fidelity=train"]``: train on micro_peg's cheaper tier);
+            every evaluation runs on ``overrides`` alone (the faithful tier).
 
     Every training step's exploration flag and reward go to ``actions.csv``
     (:mod:`precise_insert.experiments.action_log`, seed 000 Fig. 7(b)).
@@ -209,7 +213,8 @@ def train_dqfd(
     from precise_insert.experiments.action_log import ActionRecorder
     from precise_insert.learning.runs import RunSpec, build_run, write_spec
 
-    spec = RunSpec(algorithm="dqfd", scenario="micro_peg", overrides=list(overrides), seed=seed,
+    spec = RunSpec(algorithm="dqfd", scenario="micro_peg",
+                   overrides=[*overrides, *(train_overrides or [])], seed=seed,
                    demos=demos if pretrain_updates else "", max_episode_steps=max_steps,
                    loop={"pretrain_updates": pretrain_updates,
                          **({} if e_threshold is None else

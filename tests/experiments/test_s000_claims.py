@@ -89,10 +89,27 @@ def test_episodes_of_reads_eval_files_in_order(tmp_path):
 def test_s000_paper_scale_runs_the_faithful_depth_with_the_papers_budget():
     b = s000.BUDGET["paper"]
     trials = s000._trials([0, 1, 2], b, "demos.npz")
-    assert all(t.params["overrides"] == ["insertion_depth=3e-3"] for t in trials)
+    assert all(t.params["overrides"] == ["insertion_depth=3e-3", *s000.STAGE] for t in trials)
+    assert all(t.params["train_overrides"] == ["fidelity=train"] for t in trials
+               if t.name.startswith("dqfd")), "DQfD trains on the train tier"
+    assert all("train_overrides" not in t.params for t in trials
+               if t.name.startswith("classic")), "the classic strategy runs faithfully"
     dq = [t.params for t in trials if t.name.startswith("dqfd_pretrained")]
     assert len(dq) == 3 and dq[0]["pretrain_updates"] == 8000 and dq[0]["e_threshold"] == 20
     assert 3 * b["eval_episodes"] >= s000.PAPER_TRIALS
     with pytest.raises(ValueError, match="exclude"):
         s000.run(quick=True, paper_scale=True, seeds=None, out_dir="x", backend="local",
                  ray_address=None)
+
+
+@pytest.mark.slow
+def test_train_dqfd_trains_on_the_train_tier_and_evaluates_faithfully(tmp_path):
+    from precise_insert.experiments import trials
+    from precise_insert.learning.runs import read_spec
+
+    result = trials.train_dqfd(out_dir=tmp_path, seed=0, demos="", overrides=list(s000.FAST),
+                               steps=2, pretrain_updates=0, max_steps=2, eval_episodes=1,
+                               train_overrides=["fidelity=train"], e_threshold=0)
+    spec = read_spec(tmp_path)
+    assert spec.overrides == [*s000.FAST, "fidelity=train"], spec.overrides
+    assert result["steps"] == 2 and "eval_fixed_step" in result
