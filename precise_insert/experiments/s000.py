@@ -153,6 +153,14 @@ def _rows(results: dict[str, list[dict]], b: dict) -> list[Row]:
                          _mean([e["steps_per_insertion"] for e in ev]), paper, note),
                      Row(method, f"{TASK} {var}", "success rate",
                          _mean([e["success_rate"] for e in ev]), None, "")]
+    if "eval_modulated_train_tier" in pre[0]:
+        ev = [r["eval_modulated_train_tier"] for r in pre]
+        note = ("the same trained policy on the train tier it trained on (fidelity=train), "
+                "beside the faithful row 'DQfD, K = e^r': the transfer (issue 26)")
+        rows += [Row("DQfD, K = e^r, on its train tier", TASK, "steps per insertion",
+                     _mean([e["steps_per_insertion"] for e in ev]), None, note),
+                 Row("DQfD, K = e^r, on its train tier", TASK, "success rate",
+                     _mean([e["success_rate"] for e in ev]), None, note)]
     for name in ("dqfd_pretrained", "dqfd_no_pretraining"):
         label = f"DQfD {name.removeprefix('dqfd_').replace('_', ' ')}"
         res = results[name]

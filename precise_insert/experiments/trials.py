@@ -208,7 +208,9 @@ def train_dqfd(
         Training counters, ``action_correctness_rate`` (final running rate of
         positive-reward greedy actions; None without a greedy action),
         ``greedy_actions`` and one evaluation summary per setting:
-        ``eval_modulated``, ``eval_fixed_step`` and ``eval_modulated_<variant>``.
+        ``eval_modulated``, ``eval_fixed_step``, ``eval_modulated_<variant>`` and, with
+        ``train_overrides``, ``eval_modulated_train_tier`` (the tier it trained on, beside
+        the faithful ``eval_modulated``: the transfer).
     """
     from precise_insert.experiments.action_log import ActionRecorder
     from precise_insert.learning.runs import RunSpec, build_run, write_spec
@@ -231,6 +233,8 @@ def train_dqfd(
               "greedy_actions": sum(not explored for _, explored, _ in recorder.steps)}
     settings = {"modulated": ([], True), "fixed_step": ([], False)}
     settings.update({f"modulated_{k}": (v, True) for k, v in (variants or {}).items()})
+    if train_overrides:  # the transfer: the same policy on the tier it trained on
+        settings["modulated_train_tier"] = (list(train_overrides), True)
     for name, (extra, modulate) in settings.items():
         env = _discrete_env([*overrides, *extra], modulate=modulate, max_steps=max_steps)
         rows = _learner_episodes(env, run, seed=seed, episodes=eval_episodes)

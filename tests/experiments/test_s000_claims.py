@@ -113,3 +113,4 @@ def test_train_dqfd_trains_on_the_train_tier_and_evaluates_faithfully(tmp_path):
     spec = read_spec(tmp_path)
     assert spec.overrides == [*s000.FAST, "fidelity=train"], spec.overrides
     assert result["steps"] == 2 and "eval_fixed_step" in result
+    assert "eval_modulated_train_tier" in result, "the transfer row: the policy on its tier"
