@@ -20,9 +20,19 @@ Input contract (both networks):
 * ``action`` (critic only): float tensor (B, act_dim), the action taken at the
   current step.
 
-The LSTM starts from a zero state at the first real step; padded steps are
-excluded (packed sequences), so their content cannot change the output, and
-their gradient is zero. Reading chosen for the critic: TF-Agents feeds the
+The LSTM starts from a zero state at the first real step; padded steps
+cannot change the output and get zero gradient. Realisation (issue 26): the
+window is left-aligned (real steps first, padding zeroed), the LSTM runs over
+the whole padded batch at once and each row's output is read at its last real
+step; the LSTM is causal, so the steps after it cannot reach that output.
+This computes what packed sequences compute (the earlier realisation, kept as
+:meth:`_LstmSummary.packed` for the cross-check) at about a third of the cost
+on CPU, where packing splits the batch into one small step per length.
+Callers that already hold left-aligned, zero-padded windows and their lengths
+(the recurrent TD3 validates each sampled window set once per update) call
+the ``*_aligned`` methods and skip the per-call validation.
+
+Reading chosen for the critic: TF-Agents feeds the
 action of every window step into the joint layer; the agreed contract gives
 only the current action, so the critic embeds the observation history with
 the LSTM and joins the current action after it (FC 200 on the action, then
@@ -101,6 +111,19 @@ def check_window(
     return first, lengths
 
 
+def aligned_window(
+    obs: torch.Tensor, mask: torch.Tensor, obs_dim: int
+) -> tuple[torch.Tensor, torch.Tensor]:
+    """Validate a window (:func:`check_window`); return it left-aligned and zero-padded.
+
+    Returns:
+        ``(obs (B, L, obs_dim), lengths (B,) int64)``: row b's real steps at
+        positions 0 … lengths[b] − 1, oldest first, zeros after them.
+    """
+    first, lengths = check_window(obs, mask, obs_dim)
+    return _left_align(obs, first, lengths), lengths
+
+
 def _left_align(x: torch.Tensor, first: torch.Tensor, lengths: torch.Tensor) -> torch.Tensor:
     """Move each row's real run to the front and zero the rest (B, L, D)."""
     L = x.shape[1]
@@ -120,9 +143,12 @@ class _LstmSummary(nn.Module):
         self.lstm = nn.LSTM(in_dim, hidden, batch_first=True)
 
     def forward(self, x: torch.Tensor, lengths: torch.Tensor) -> torch.Tensor:
-        if bool((lengths == x.shape[1]).all()):  # no padding: plain run, same result
-            _, (h_n, _) = self.lstm(x)
-            return h_n[-1]
+        """Hidden state after step ``lengths − 1`` of left-aligned ``x`` (B, L, in) → (B, H)."""
+        out, _ = self.lstm(x)  # causal: steps after a row's last real one cannot reach it
+        return out[torch.arange(x.shape[0], device=x.device), lengths - 1]
+
+    def packed(self, x: torch.Tensor, lengths: torch.Tensor) -> torch.Tensor:
+        """The same summary over packed sequences (the realisation before issue 26)."""
         packed = pack_padded_sequence(x, lengths.cpu(), batch_first=True, enforce_sorted=False)
         _, (h_n, _) = self.lstm(packed)
         return h_n[-1]
@@ -158,12 +184,18 @@ class RecurrentActor(nn.Module):
 
     def preactivation(self, obs: torch.Tensor, mask: torch.Tensor) -> torch.Tensor:
         """The tanh's argument (B, act_dim), for the actor's saturation penalty."""
-        first, lengths = check_window(obs, mask, self.obs_dim)
-        x = self.input_fc(_left_align(obs, first, lengths))
-        return self.head(self.memory(x, lengths))
+        return self.preactivation_aligned(*aligned_window(obs, mask, self.obs_dim))
+
+    def preactivation_aligned(self, obs: torch.Tensor, lengths: torch.Tensor) -> torch.Tensor:
+        """:meth:`preactivation` of an :func:`aligned_window` (not validated again)."""
+        return self.head(self.memory(self.input_fc(obs), lengths))
+
+    def forward_aligned(self, obs: torch.Tensor, lengths: torch.Tensor) -> torch.Tensor:
+        """:meth:`forward` of an :func:`aligned_window` (not validated again)."""
+        return self.action_scale * torch.tanh(self.preactivation_aligned(obs, lengths))
 
     def forward(self, obs: torch.Tensor, mask: torch.Tensor) -> torch.Tensor:
-        return self.action_scale * torch.tanh(self.preactivation(obs, mask))
+        return self.forward_aligned(*aligned_window(obs, mask, self.obs_dim))
 
 
 class RecurrentCritic(nn.Module):
@@ -194,7 +226,7 @@ class RecurrentCritic(nn.Module):
         self.head = _mlp([joint_out, *sizes.output_fc, 1], last_activation=False)
 
     def forward(self, obs: torch.Tensor, mask: torch.Tensor, action: torch.Tensor) -> torch.Tensor:
-        first, lengths = check_window(obs, mask, self.obs_dim)
+        aligned = aligned_window(obs, mask, self.obs_dim)
         if not isinstance(action, torch.Tensor) or tuple(action.shape) != (
             obs.shape[0],
             self.act_dim,
@@ -203,9 +235,21 @@ class RecurrentCritic(nn.Module):
             raise ValueError(
                 f"action must have shape ({obs.shape[0]}, {self.act_dim}), got {shape}"
             )
-        h = self.memory(self.obs_fc(_left_align(obs, first, lengths)), lengths)
-        joint = self.joint_fc(torch.cat([h, self.action_fc(action)], dim=1))
-        return self.head(joint)
+        return self.forward_aligned(*aligned, action)
+
+    def summary(self, obs: torch.Tensor, lengths: torch.Tensor) -> torch.Tensor:
+        """LSTM summary (B, lstm) of an :func:`aligned_window` (the part of Q that ignores a)."""
+        return self.memory(self.obs_fc(obs), lengths)
+
+    def q_from_summary(self, summary: torch.Tensor, action: torch.Tensor) -> torch.Tensor:
+        """Q (B, 1) from :meth:`summary` (B, lstm) and the current action (B, act_dim)."""
+        return self.head(self.joint_fc(torch.cat([summary, self.action_fc(action)], dim=1)))
+
+    def forward_aligned(
+        self, obs: torch.Tensor, lengths: torch.Tensor, action: torch.Tensor
+    ) -> torch.Tensor:
+        """:meth:`forward` of an :func:`aligned_window` (neither is validated again)."""
+        return self.q_from_summary(self.summary(obs, lengths), action)
 
 
 def make_window(observations: np.ndarray, window: int) -> tuple[np.ndarray, np.ndarray]:

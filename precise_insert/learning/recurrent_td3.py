@@ -6,8 +6,12 @@ only the networks change: seed 002's LSTM actor and twin critics
 read a window of the last w = 20 observations, cut from the core's flat
 replay at sample time (zero initial state, masked at the episode start,
 :class:`~precise_insert.learning.replay.SequenceBatch`). To reuse TD3's update
-unchanged, a window travels as one tensor (B, L, D + 1) whose last channel is
-the 0/1 mask (:func:`pack_window`); the adapters below unpack it.
+unchanged, a window travels as one object in the batch's ``obs`` slot: for
+acting one tensor (B, L, D + 1) whose last channel is the 0/1 mask
+(:func:`pack_window`), validated on each call; in an update a
+:class:`Windows` (left-aligned windows and their lengths), validated once per
+sampled window set and read by every network of the update without further
+checks. The adapters below accept both.
 
 What is residual about it lives in the env, not here: on
 ``Insertion-v0`` with ``base_policy="blend"`` the env forms the executed
@@ -32,6 +36,7 @@ target noise 0.2 clipped at 0.5, exploration noise 0.1 (half-range units).
 from __future__ import annotations
 
 from dataclasses import asdict, dataclass
+from typing import NamedTuple
 
 import numpy as np
 import torch
@@ -42,12 +47,13 @@ from precise_insert.learning.recurrent import (
     RecurrentActor,
     RecurrentCritic,
     RecurrentSizes,
+    aligned_window,
     make_window,
 )
 from precise_insert.learning.replay import Batch
 from precise_insert.learning.td3 import TD3, TD3Config
 
-__all__ = ["NominalPolicy", "RecurrentTD3", "RecurrentTD3Config", "pack_window"]
+__all__ = ["NominalPolicy", "RecurrentTD3", "RecurrentTD3Config", "Windows", "pack_window"]
 
 
 @dataclass(frozen=True)
@@ -88,32 +94,55 @@ def pack_window(obs: torch.Tensor, mask: torch.Tensor) -> torch.Tensor:
     return torch.cat([obs, mask.to(obs.dtype).unsqueeze(-1)], dim=-1)
 
 
+class Windows(NamedTuple):
+    """Validated windows (:func:`~precise_insert.learning.recurrent.aligned_window`).
+
+    Attributes:
+        obs: (B, L, D) float32, row b's real steps first (oldest first), zeros after.
+        lengths: (B,) int64 real steps per row, in [1, L].
+    """
+
+    obs: torch.Tensor
+    lengths: torch.Tensor
+
+    @classmethod
+    def of(cls, obs: torch.Tensor, mask: torch.Tensor) -> Windows:
+        """Validate (B, L, D) windows and their (B, L) mask once."""
+        return cls(*aligned_window(obs, mask, obs.shape[-1]))
+
+
 def _unpack(x: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
     return x[..., :-1], x[..., -1] > 0.5
 
 
 class _PackedActor(nn.Module):
-    """(B, L, D + 1) packed window → (B, A) in [−1, 1]."""
+    """Packed window (B, L, D + 1) or :class:`Windows` → (B, A) in [−1, 1]."""
 
     def __init__(self, net: RecurrentActor) -> None:
         super().__init__()
         self.net = net
 
-    def preactivation(self, x: torch.Tensor) -> torch.Tensor:
+    def preactivation(self, x: torch.Tensor | Windows) -> torch.Tensor:
+        if isinstance(x, Windows):
+            return self.net.preactivation_aligned(*x)
         return self.net.preactivation(*_unpack(x))
 
-    def forward(self, x: torch.Tensor) -> torch.Tensor:
+    def forward(self, x: torch.Tensor | Windows) -> torch.Tensor:
+        if isinstance(x, Windows):
+            return self.net.forward_aligned(*x)
         return self.net(*_unpack(x))
 
 
 class _PackedCritic(nn.Module):
-    """(packed window (B, L, D + 1), action (B, A)) → Q (B,)."""
+    """(packed window (B, L, D + 1) or :class:`Windows`, action (B, A)) → Q (B,)."""
 
     def __init__(self, net: RecurrentCritic) -> None:
         super().__init__()
         self.net = net
 
-    def forward(self, x: torch.Tensor, action: torch.Tensor) -> torch.Tensor:
+    def forward(self, x: torch.Tensor | Windows, action: torch.Tensor) -> torch.Tensor:
+        if isinstance(x, Windows):
+            return self.net.forward_aligned(*x, action).squeeze(-1)
         obs, mask = _unpack(x)
         return self.net(obs, mask, action).squeeze(-1)
 
@@ -164,9 +193,8 @@ class RecurrentTD3(TD3):
             raise ValueError("recurrent TD3 needs sequence windows: sample with seq_len")
         nxt = (seq.next_obs, seq.next_mask) if seq.nstep_obs is None else (
             seq.nstep_obs, seq.nstep_mask)
-        packed = batch._replace(obs=pack_window(seq.obs, seq.mask),
-                                nstep_next_obs=pack_window(*nxt))
-        return super().update(packed)
+        return super().update(batch._replace(obs=Windows.of(seq.obs, seq.mask),
+                                             nstep_next_obs=Windows.of(*nxt)))
 
     def config(self):
         return {"obs_dim": self.obs_dim, **asdict(self.cfg)}

@@ -369,22 +369,33 @@ class ReplayBuffer:
             active &= ~(d["terminated"][last] | d["truncated"][last])
         return ret, last, count
 
-    def _window(self, end: np.ndarray, length: int) -> tuple[np.ndarray, np.ndarray]:
-        """Slots (B, L) of the window ending at ``end``, left-aligned, and the lengths (B,)."""
-        back = np.empty((end.shape[0], length), np.int64)
-        back[:, 0] = end
-        valid = np.ones(end.shape[0], bool)
-        n_valid = np.ones(end.shape[0], np.int64)
-        for k in range(1, length):
-            prev, ok = self._neighbour(back[:, k - 1], -1)
-            valid &= ok
-            back[:, k] = np.where(valid, prev, back[:, k - 1])
-            n_valid = n_valid + valid
-        # back[:, k] is k steps before `end`; left-align: position j holds n_valid-1-j steps back
-        pos = np.arange(length)[None, :]
-        src = np.clip(n_valid[:, None] - 1 - pos, 0, length - 1)
-        slots = np.take_along_axis(back, src, axis=1)
-        return slots, n_valid
+    def _chain(self, end: np.ndarray, length: int) -> tuple[np.ndarray, np.ndarray]:
+        """Slots k = 0 … length − 1 steps before ``end`` (B, length) and the valid count (B,).
+
+        Column k is the slot that would hold step ``step_in_episode[end] − k`` of
+        the same episode (ring slots wrap, demonstration slots do not); it counts
+        while every column up to k holds exactly that step of that episode, the
+        test :meth:`_neighbour` applies one step at a time, here for all k at once.
+        Columns from the valid count on are not meaningful.
+        """
+        k = np.arange(length)
+        e = end[:, None]
+        demo = e < self.demo_capacity
+        ring = self.demo_capacity + (e - self.demo_capacity - k) % self.capacity
+        cand = np.where(demo, e - k, ring)
+        cand = np.where(demo & (cand < 0), e, cand)  # before the partition: fails below
+        ep, st = self.data["episode_id"], self.data["step_in_episode"]
+        ep_end, st_end = ep.take(end), st.take(end)
+        ok = (ep.take(cand) == ep_end[:, None]) & (st.take(cand) == st_end[:, None] - k)
+        ok &= (ep_end != _EMPTY)[:, None]
+        ok[:, 0] = True  # the sampled step itself
+        return cand, np.logical_and.accumulate(ok, axis=1).sum(axis=1)
+
+    @staticmethod
+    def _left_aligned(chain: np.ndarray, n_valid: np.ndarray, length: int) -> np.ndarray:
+        """Window slots (B, length), oldest first: position j holds n_valid − 1 − j steps back."""
+        src = np.clip(n_valid[:, None] - 1 - np.arange(length)[None, :], 0, length - 1)
+        return np.take_along_axis(chain[:, :length], src, axis=1)
 
     # ------------------------------------------------------------------ sampling
     def sample(
@@ -474,24 +485,33 @@ class ReplayBuffer:
     def _sequences(self, idx, last, seq_len: int, n_step: int) -> SequenceBatch:
         d = self.data
         t = torch.from_numpy
-        slots, length = self._window(idx, seq_len)
+        chain, length = self._chain(idx, seq_len)
+        slots = self._left_aligned(chain, length, seq_len)
         mask = _mask(length, seq_len)
         obs = d["obs"][slots] * _bcast(mask, d["obs"])
         action = d["action"][slots] * _bcast(mask, d["action"]).astype(d["action"].dtype)
         reward = (d["reward"][slots] * mask).astype(np.float32)
-        nxt = self._next_history(idx, seq_len)
+        # the window of length L − 1 at the same end is a prefix of the same chain
+        nxt = self._next_history(idx, seq_len, (chain, np.minimum(length, seq_len - 1)))
         nstep = self._next_history(last, seq_len) if n_step > 1 else (None, None, None)
         return SequenceBatch(t(obs), t(action), t(reward), t(mask), t(length), *nxt, *nstep)
 
-    def _next_history(self, end: np.ndarray, seq_len: int):
-        """History (obs (B, L, ...), mask, length) of next_obs[end]: L − 1 obs to end, then it."""
+    def _next_history(self, end: np.ndarray, seq_len: int, chain=None):
+        """History (obs (B, L, ...), mask, length) of next_obs[end]: L − 1 obs to end, then it.
+
+        ``chain``: :meth:`_chain` of ``end`` over at least L − 1 steps with its valid
+        count capped at L − 1, when the caller has it.
+        """
         d = self.data
         out = np.zeros((end.shape[0], seq_len, *self.obs_shape), np.float32)
         rows = np.arange(end.shape[0])
         if seq_len == 1:
             n_prev = np.zeros(end.shape[0], np.int64)
         else:
-            slots, n_prev = self._window(end, seq_len - 1)
+            if chain is None:
+                chain = self._chain(end, seq_len - 1)
+            slots = self._left_aligned(chain[0], chain[1], seq_len - 1)
+            n_prev = chain[1]
             prev_mask = _mask(n_prev, seq_len - 1)
             out[:, : seq_len - 1] = d["obs"][slots] * _bcast(prev_mask, d["obs"])
         out[rows, n_prev] = d["next_obs"][end]

@@ -215,9 +215,20 @@ class TD3(OffPolicyLearner):
         losses = {"critic": critic_loss.item()}
         delayed = self._critic_updates % self.cfg.policy_delay == 0
         if delayed:
-            actor_loss = self._actor_loss(batch.obs)
-            self.actor_opt.zero_grad(set_to_none=True)
-            actor_loss.backward()
+            # The actor's step needs dQ/da only: with the critics' weights frozen autograd
+            # skips their weight gradients (which the critic step would discard) and an
+            # observation-only branch (the recurrent critic's LSTM) runs without a graph.
+            # The actor's gradient is the same, bit for bit.
+            frozen = [p for p in self.critics.parameters() if p.requires_grad]
+            for p in frozen:
+                p.requires_grad_(False)
+            try:
+                actor_loss = self._actor_loss(batch.obs)
+                self.actor_opt.zero_grad(set_to_none=True)
+                actor_loss.backward()
+            finally:
+                for p in frozen:
+                    p.requires_grad_(True)
             self.actor_opt.step()
             losses["actor"] = actor_loss.item()
         td = (qs[0].detach() - y).numpy()
