@@ -154,7 +154,8 @@ class DQfD(OffPolicyLearner):
         self.q = q_net
         self.recurrent = bool(getattr(q_net, "recurrent", False))
         self.q_target = copy.deepcopy(q_net).requires_grad_(False)
-        self.opt = torch.optim.Adam(self.q.parameters(), lr=c.lr, eps=c.adam_eps)
+        # fused: Adam's update in one pass per tensor (as TD3's, see there)
+        self.opt = torch.optim.Adam(self.q.parameters(), lr=c.lr, eps=c.adam_eps, fused=True)
         self.gamma, self.n_step = c.gamma, c.n_step
         self.seq_len = c.seq_len if self.recurrent else None
         self.target = TargetSpec("hard", period=c.target_period)
@@ -215,7 +216,7 @@ class DQfD(OffPolicyLearner):
         self.opt.zero_grad(set_to_none=True)
         loss.backward()
         self.opt.step()
-        values = torch.stack([loss.detach()] + [t.detach() for _, t in terms.values()]).tolist()
+        values = [loss.item()] + [t.item() for _, t in terms.values()]  # CPU: no sync to save
         active = dict(zip(("loss", *terms), values, strict=True))
         losses = {k: active.get(k, 0.0) for k in ("loss", "j_dq", "j_n", "j_e", "l2")}
         return UpdateResult(losses, td_errors=(q_sa.detach() - y1).numpy())

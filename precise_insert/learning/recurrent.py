@@ -135,21 +135,38 @@ def _left_align(x: torch.Tensor, first: torch.Tensor, lengths: torch.Tensor) -> 
     return torch.where((steps < lengths.unsqueeze(1)).unsqueeze(2), aligned, 0.0)
 
 
+def _time_major(obs: torch.Tensor) -> torch.Tensor:
+    """(B, L, D) → contiguous (L, B, D).
+
+    The position-wise input layers then write their (wide) outputs time-major,
+    the layout the LSTM runs in, so it needs no transposing copy of them.
+    """
+    return obs.transpose(0, 1).contiguous()
+
+
 class _LstmSummary(nn.Module):
     """LSTM from a zero state over the real steps; returns the last hidden state (B, H)."""
 
     def __init__(self, in_dim: int, hidden: int) -> None:
         super().__init__()
-        self.lstm = nn.LSTM(in_dim, hidden, batch_first=True)
+        self.lstm = nn.LSTM(in_dim, hidden)  # time-major: (L, B, in)
 
     def forward(self, x: torch.Tensor, lengths: torch.Tensor) -> torch.Tensor:
-        """Hidden state after step ``lengths − 1`` of left-aligned ``x`` (B, L, in) → (B, H)."""
-        out, _ = self.lstm(x)  # causal: steps after a row's last real one cannot reach it
-        return out[torch.arange(x.shape[0], device=x.device), lengths - 1]
+        """Hidden state after step ``lengths − 1`` of left-aligned, time-major ``x`` (L, B, in).
+
+        The LSTM runs over the whole padded batch; it is causal, so the steps
+        after a row's last real one cannot reach that row's output, and their
+        gradient is zero.
+
+        Returns:
+            (B, H).
+        """
+        out, _ = self.lstm(x)
+        return out[lengths - 1, torch.arange(x.shape[1], device=x.device)]
 
     def packed(self, x: torch.Tensor, lengths: torch.Tensor) -> torch.Tensor:
-        """The same summary over packed sequences (the realisation before issue 26)."""
-        packed = pack_padded_sequence(x, lengths.cpu(), batch_first=True, enforce_sorted=False)
+        """:meth:`forward` over packed sequences (the realisation before issue 26)."""
+        packed = pack_padded_sequence(x, lengths.cpu(), enforce_sorted=False)
         _, (h_n, _) = self.lstm(packed)
         return h_n[-1]
 
@@ -188,7 +205,7 @@ class RecurrentActor(nn.Module):
 
     def preactivation_aligned(self, obs: torch.Tensor, lengths: torch.Tensor) -> torch.Tensor:
         """:meth:`preactivation` of an :func:`aligned_window` (not validated again)."""
-        return self.head(self.memory(self.input_fc(obs), lengths))
+        return self.head(self.memory(self.input_fc(_time_major(obs)), lengths))
 
     def forward_aligned(self, obs: torch.Tensor, lengths: torch.Tensor) -> torch.Tensor:
         """:meth:`forward` of an :func:`aligned_window` (not validated again)."""
@@ -239,7 +256,7 @@ class RecurrentCritic(nn.Module):
 
     def summary(self, obs: torch.Tensor, lengths: torch.Tensor) -> torch.Tensor:
         """LSTM summary (B, lstm) of an :func:`aligned_window` (the part of Q that ignores a)."""
-        return self.memory(self.obs_fc(obs), lengths)
+        return self.memory(self.obs_fc(_time_major(obs)), lengths)
 
     def q_from_summary(self, summary: torch.Tensor, action: torch.Tensor) -> torch.Tensor:
         """Q (B, 1) from :meth:`summary` (B, lstm) and the current action (B, act_dim)."""

@@ -107,8 +107,26 @@ class Windows(NamedTuple):
 
     @classmethod
     def of(cls, obs: torch.Tensor, mask: torch.Tensor) -> Windows:
-        """Validate (B, L, D) windows and their (B, L) mask once."""
+        """Validate (B, L, D) windows and their (B, L) mask once (any layout)."""
         return cls(*aligned_window(obs, mask, obs.shape[-1]))
+
+    @classmethod
+    def of_replay(cls, obs: torch.Tensor, mask: torch.Tensor, length: torch.Tensor) -> Windows:
+        """Windows as the replay's :class:`SequenceBatch` gives them (left-aligned).
+
+        Checks in a few whole-batch operations what :meth:`of` checks step by
+        step: ``mask`` is exactly the prefix of ``length`` (1 <= length <= L) and
+        ``obs`` is finite, padding included (finite padding cannot reach the
+        output, and its gradient contribution is exactly zero). Anything else
+        goes the general way, :meth:`of`.
+        """
+        if obs.dim() == 3 and mask.shape == obs.shape[:2] and length.shape == obs.shape[:1]:
+            steps = torch.arange(obs.shape[1])
+            prefix = (steps < length.unsqueeze(1)).to(mask.dtype)
+            if (bool((length >= 1).all()) and torch.equal(mask, prefix)
+                    and bool(torch.isfinite(obs).all())):
+                return cls(obs, length.long())
+        return cls.of(obs, mask)
 
 
 def _unpack(x: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
@@ -191,10 +209,10 @@ class RecurrentTD3(TD3):
         seq = batch.sequences
         if seq is None:
             raise ValueError("recurrent TD3 needs sequence windows: sample with seq_len")
-        nxt = (seq.next_obs, seq.next_mask) if seq.nstep_obs is None else (
-            seq.nstep_obs, seq.nstep_mask)
-        return super().update(batch._replace(obs=Windows.of(seq.obs, seq.mask),
-                                             nstep_next_obs=Windows.of(*nxt)))
+        nxt = (seq.next_obs, seq.next_mask, seq.next_length) if seq.nstep_obs is None else (
+            seq.nstep_obs, seq.nstep_mask, seq.nstep_length)
+        return super().update(batch._replace(obs=Windows.of_replay(seq.obs, seq.mask, seq.length),
+                                             nstep_next_obs=Windows.of_replay(*nxt)))
 
     def config(self):
         return {"obs_dim": self.obs_dim, **asdict(self.cfg)}

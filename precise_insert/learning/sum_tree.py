@@ -85,6 +85,9 @@ class SumTree:
         b = idx
         k = self.K
         for lower, upper in zip(self._blocks[:-1], self._levels[1:], strict=True):
+            if lower.shape[0] <= idx.size:  # a level of few blocks: all sums at once
+                upper[: lower.shape[0]] = np.add.reduce(lower, axis=1)  # (the same row sums)
+                continue
             b = b // k  # duplicates write the same sum: harmless
             upper[b] = np.add.reduce(lower.take(b, axis=0), axis=1)  # = .sum(axis=1)
 
@@ -105,21 +108,31 @@ class SumTree:
     def _find(self, u: np.ndarray) -> np.ndarray:
         """:meth:`find` without the checks; ``u`` (B,) float64 is not modified."""
         n = u.shape[0]
-        zeros, _, base = self._batch_consts(n)
-        b = zeros  # block of each row in the current level
+        _, _, base = self._batch_consts(n)
         last = len(self._blocks) - 1
+        b = None  # block of each row in the current level (the top level has one)
         for depth, blocks in enumerate(reversed(self._blocks)):
-            # (B, K): the block of each row (take is faster than fancy indexing)
-            vals = blocks.take(b, axis=0)
-            cs = vals @ self._upper  # cumulative sums (one BLAS call beats np.cumsum here)
+            if depth == 0:
+                # every row reads the one top block: its cumulative sums once. Two
+                # copies, not one: BLAS rounds a one-row product (gemv) differently
+                # from the rows of a (B, K) product, which this reproduces for B >= 2.
+                vals = blocks if n == 1 else np.repeat(blocks, 2, axis=0)
+                cs = (vals @ self._upper)[:1]
+                vals = vals[:1]
+            else:
+                # (B, K): the block of each row (take is faster than fancy indexing)
+                vals = blocks.take(b, axis=0)
+                cs = vals @ self._upper  # cumulative sums (one BLAS call beats np.cumsum)
             above = cs > u[:, None]
             j = above.argmax(axis=1)  # first entry whose cumulative sum exceeds u
             if np.count_nonzero(above[:, -1]) < n:  # (count_nonzero: cheaper than .all())
                 over = cs[:, -1] <= u  # u beyond the block's sum (rounding): last non-zero
                 if over.any():
-                    j[over] = self.K - 1 - np.argmax(vals[over, ::-1] > 0, axis=1)
+                    rows = vals if depth > 0 else np.broadcast_to(vals, (n, self.K))
+                    j[over] = self.K - 1 - np.argmax(rows[over, ::-1] > 0, axis=1)
             if depth < last:  # the leaf level needs no remainder
-                u = u - (cs - vals).take(base + j)  # the sum before entry j
+                before = cs - vals  # the sum before entry j
+                u = u - (before[0].take(j) if depth == 0 else before.take(base + j))
             b = j if depth == 0 else b * self.K + j
         return b
 
