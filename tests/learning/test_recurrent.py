@@ -186,3 +186,66 @@ def test_make_window_left_pads_with_a_mask():
     w, m = make_window(obs, 2)
     np.testing.assert_array_equal(w, obs[1:])
     assert m.all()
+
+
+def _left_aligned_batch(B=9, L=7, obs_dim=3, seed=5):
+    """Left-aligned windows of mixed lengths (1 … L), zero padding, as the replay cuts them."""
+    g = torch.Generator().manual_seed(seed)
+    lengths = torch.tensor([L, 1, 3, L - 1, 2, 5, L, 4, 1][:B])
+    obs = torch.randn(B, L, obs_dim, generator=g)
+    mask = torch.arange(L).unsqueeze(0) < lengths.unsqueeze(1)
+    return obs * mask.unsqueeze(2), mask, lengths
+
+
+def _packed_reference(net, obs, lengths, action=None):
+    """The networks' output with the LSTM over packed sequences (the old realisation)."""
+    x = obs.transpose(0, 1)
+    if action is None:
+        h = net.memory.packed(net.input_fc(x), lengths)
+        return net.action_scale * torch.tanh(net.head(h))
+    return net.q_from_summary(net.memory.packed(net.obs_fc(x), lengths), action)
+
+
+def _grads(net, out, weights):
+    net.zero_grad(set_to_none=True)
+    (out * weights).sum().backward()
+    return {n: p.grad.clone() for n, p in net.named_parameters()}
+
+
+@pytest.mark.parametrize("sizes", [TINY, RecurrentSizes()], ids=["tiny", "seed002"])
+def test_padded_batch_and_gather_equal_packed_sequences_with_their_gradients(sizes):
+    """Issue 26: the LSTM over the padded batch, read at each row's last real step, computes
+    what packed sequences compute: the same outputs and the same parameter gradients."""
+    torch.manual_seed(6)
+    obs, mask, lengths = _left_aligned_batch()
+    actor, critic = RecurrentActor(3, 2, sizes), RecurrentCritic(3, 2, sizes)
+    action = torch.randn(9, 2)
+    w_a, w_q = torch.randn(9, 2), torch.randn(9, 1)
+    for net, args, w in ((actor, (), w_a), (critic, (action,), w_q)):
+        fast = net(obs, mask, *args)
+        ref = _packed_reference(net, obs, lengths, *args)
+        name = type(net).__name__
+        torch.testing.assert_close(fast, ref, rtol=1e-5, atol=1e-6,
+                                   msg=lambda m, n=name: f"{n} output: {m}")
+        g_fast, g_ref = _grads(net, net(obs, mask, *args), w), _grads(
+            net, _packed_reference(net, obs, lengths, *args), w)
+        for name in g_ref:
+            torch.testing.assert_close(g_fast[name], g_ref[name], rtol=1e-4, atol=1e-6,
+                                       msg=lambda m, p=name: f"gradient of {p}: {m}")
+
+
+def test_padding_content_reaches_neither_the_output_nor_the_gradients():
+    """Finite garbage after a row's last real step (the aligned path keeps what it gets)."""
+    torch.manual_seed(7)
+    obs, mask, lengths = _left_aligned_batch()
+    garbage = torch.where(mask.unsqueeze(2), obs, torch.full_like(obs, 123.0))
+    critic = RecurrentCritic(3, 2, TINY)
+    action, w = torch.randn(9, 2), torch.randn(9, 1)
+    clean = critic.forward_aligned(obs, lengths, action)
+    dirty = critic.forward_aligned(garbage, lengths, action)
+    torch.testing.assert_close(dirty, clean, rtol=0, atol=0)
+    g_clean, g_dirty = _grads(critic, clean, w), _grads(
+        critic, critic.forward_aligned(garbage, lengths, action), w)
+    for name in g_clean:
+        torch.testing.assert_close(g_dirty[name], g_clean[name], rtol=1e-6, atol=1e-7,
+                                   msg=lambda m, p=name: f"gradient of {p}: {m}")

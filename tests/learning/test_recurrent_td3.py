@@ -108,3 +108,35 @@ def test_recurrent_td3_remembers_the_cue_where_feed_forward_cannot():
     feed_forward = _success(*_train(False, 800)[:2])
     assert recurrent >= 0.9, f"recurrent TD3 succeeded in {recurrent:.2f} of episodes"
     assert feed_forward <= 0.75, f"feed-forward TD3 succeeded in {feed_forward:.2f} (bound 1/2)"
+
+
+def test_replay_windows_take_the_short_check_and_anything_else_the_full_one():
+    from precise_insert.learning.recurrent_td3 import Windows
+
+    rng = np.random.default_rng(0)
+    buf = ReplayBuffer(200, (2,), (1,), rng=np.random.default_rng(1))
+    step = np.arange(200) % 7
+    buf.add_batch(rng.normal(size=(200, 2)).astype(np.float32),
+                  rng.uniform(-1, 1, (200, 1)).astype(np.float32), rng.normal(size=200),
+                  rng.normal(size=(200, 2)).astype(np.float32), step == 6, np.zeros(200, bool),
+                  episode_id=np.arange(200) // 7, step_in_episode=step)
+    s = buf.sample(32, seq_len=5).sequences
+    assert bool((s.length < 5).any()) and bool((s.length == 5).any())
+    for obs, mask, length in ((s.obs, s.mask, s.length), (s.next_obs, s.next_mask, s.next_length)):
+        fast, full = Windows.of_replay(obs, mask, length), Windows.of(obs, mask)
+        assert torch.equal(fast.obs, full.obs) and torch.equal(fast.lengths, full.lengths)
+    # a right-aligned window (acting layout) is not the replay's: the full check aligns it
+    right = torch.zeros(1, 3, 2)
+    right[0, 1:] = torch.tensor([[1.0, 2.0], [3.0, 4.0]])
+    w = Windows.of_replay(right, torch.tensor([[0.0, 1.0, 1.0]]), torch.tensor([2]))
+    assert torch.equal(w.obs[0, :2], right[0, 1:]) and w.lengths.tolist() == [2]
+    with pytest.raises(ValueError, match="contiguous"):
+        Windows.of_replay(right, torch.tensor([[1.0, 0.0, 1.0]]), torch.tensor([2]))
+    bad = s.obs.clone()
+    bad[0, -1, 0] = float("inf")  # on padding or not: the short check refuses it
+    if int(s.length[0]) < 5:
+        w = Windows.of_replay(bad, s.mask, s.length)  # padding: the full check zeroes it
+        assert bool(torch.isfinite(w.obs).all())
+    else:
+        with pytest.raises(ValueError, match="NaN or inf"):
+            Windows.of_replay(bad, s.mask, s.length)

@@ -115,3 +115,57 @@ def test_preactivation_penalty_keeps_the_actor_able_to_follow_the_critic():
     with pytest.raises(TypeError, match="preactivation"):
         TD3(2, [-1.0], [1.0], TD3Config(preactivation_penalty=0.01),
             actor=torch.nn.Linear(2, 1))
+
+
+def _reference_update(learner, batch):
+    """TD3's update as written before issue 26: the actor's loss backpropagates into the
+    critics too (their weight gradients computed, then discarded by the next critic step)."""
+    y = learner.td_target(batch)
+    qs = [c(batch.obs, batch.action) for c in learner.critics]
+    loss = sum((batch.weights * (q - y) ** 2).mean() for q in qs)
+    learner.critic_opt.zero_grad(set_to_none=True)
+    loss.backward()
+    learner.critic_opt.step()
+    critic_grads = [p.grad.clone() for p in learner.critics.parameters()]
+    actor_loss = learner._actor_loss(batch.obs)
+    learner.actor_opt.zero_grad(set_to_none=True)
+    actor_loss.backward()
+    actor_grads = [p.grad.clone() for p in learner.actor.parameters()]
+    learner.actor_opt.step()
+    return critic_grads, actor_grads
+
+
+@pytest.mark.parametrize("recurrent", [False, True], ids=["mlp", "lstm"])
+def test_the_frozen_critic_actor_step_equals_the_full_backward_bit_for_bit(recurrent):
+    import copy
+
+    from precise_insert.learning.recurrent_td3 import RecurrentTD3, RecurrentTD3Config, Windows
+
+    torch.manual_seed(0)
+    rng = np.random.default_rng(0)
+    buf = ReplayBuffer(400, (3,), (1,), rng=np.random.default_rng(1))
+    step = np.arange(400) % 25
+    buf.add_batch(rng.normal(size=(400, 3)).astype(np.float32),
+                  rng.uniform(-1, 1, (400, 1)).astype(np.float32), rng.normal(size=400),
+                  rng.normal(size=(400, 3)).astype(np.float32), step == 24, np.zeros(400, bool),
+                  episode_id=np.arange(400) // 25, step_in_episode=step)
+    cfg = RecurrentTD3Config(recurrent=recurrent, window=5, input_fc=(16,), lstm=8,
+                             output_fc=(16,), hidden=(16, 16), policy_delay=1)
+    ours = RecurrentTD3(3, [-1.0], [1.0], cfg)
+    ref = copy.deepcopy(ours)
+    for k in range(3):
+        batch = buf.sample(16, seq_len=ours.seq_len)
+        torch.manual_seed(k)  # the target smoothing noise
+        ours.update(batch)
+        if recurrent:
+            s = batch.sequences
+            batch = batch._replace(obs=Windows.of(s.obs, s.mask),
+                                   nstep_next_obs=Windows.of(s.next_obs, s.next_mask))
+        torch.manual_seed(k)
+        critic_grads, actor_grads = _reference_update(ref, batch)
+        for got, want in zip(ours.actor.parameters(), ref.actor.parameters(), strict=True):
+            assert torch.equal(got.grad, want.grad) and torch.equal(got, want), (
+                f"update {k}: the actor's gradient or weights differ from the full backward")
+        for got, want in zip(ours.critics.parameters(), critic_grads, strict=True):
+            assert got.requires_grad, "a critic weight stayed frozen after the actor step"
+            assert torch.equal(got.grad, want), f"update {k}: the actor step changed a critic grad"
