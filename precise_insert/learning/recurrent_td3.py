@@ -172,7 +172,9 @@ class RecurrentTD3(TD3):
         obs_dim: observation size D (after the core's base-action append).
         action_low, action_high: (A,) bounds of the stored (residual) action.
         config: hyperparameters (:class:`RecurrentTD3Config`).
-        td_target_bounds: optional TD-target clipping hook (as TD3's).
+        td_target_bounds: optional TD-target clipping hook (as TD3's; in an update
+            the batch it receives carries :class:`Windows` in ``obs`` and
+            ``nstep_next_obs``).
 
     ``act`` takes the episode's last T <= w observations (T, D), oldest
     first (the core's history); with ``recurrent=False`` the current (D,).
