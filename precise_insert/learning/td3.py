@@ -229,7 +229,8 @@ class TD3(OffPolicyLearner):
             try:
                 actor_loss = self._actor_loss(batch.obs)
                 self.actor_opt.zero_grad(set_to_none=True)
-                actor_loss.backward()
+                if actor_loss.requires_grad:  # else a frozen actor (s004_fig2's): no step
+                    actor_loss.backward()
             finally:
                 for p in frozen:
                     p.requires_grad_(True)
