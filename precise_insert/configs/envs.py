@@ -24,6 +24,11 @@ from precise_insert.checks import vector as _checks_vector
 BASE_POLICIES = ("blend", "gmr", "hybrid")
 SAFETY_STOPS = ("terminate", "truncate")
 SKILL_ACTION_SETS = ("slide2", "slide4")
+#: SkillEnvConfig.joint_noise_renewal: a fresh per-sample joint draw every
+#: ``sample_period`` ("sample") or every controller update ("control").
+JOINT_NOISE_RENEWALS = ("sample", "control")
+#: SkillEnvConfig.joint_noise_loop: where the per-sample joint draw goes.
+JOINT_NOISE_LOOPS = ("impedance", "skills")
 #: SkillEnvConfig's default overrides of peg_skill: the start is the env's own
 #: draw (no lateral pose error), and the plate covers the K = 70 mm zone.
 SKILL_SCENARIO_OVERRIDES = ("pose_error.position_xy=0", "hole.outer_half_width=0.1")
@@ -428,6 +433,8 @@ class SkillEnvConfig:
     force_noise_std: float = 0.2
     joint_offset_std: float = 0.02
     joint_noise_std: float = 0.0
+    joint_noise_renewal: str = "sample"
+    joint_noise_loop: str = "impedance"
 
     @property
     def action_size(self) -> int:
@@ -461,4 +468,10 @@ class SkillEnvConfig:
         _seed(f"{prefix}.seed", self.seed)
         for name in ("force_noise_std", "joint_offset_std", "joint_noise_std"):
             _non_negative(f"{prefix}.{name}", getattr(self, name))
+        for name, choices in (("joint_noise_renewal", JOINT_NOISE_RENEWALS),
+                              ("joint_noise_loop", JOINT_NOISE_LOOPS)):
+            if getattr(self, name) not in choices:
+                raise ValueError(
+                    f"{prefix}.{name} must be one of {choices}, got {getattr(self, name)!r}"
+                )
         return self

@@ -220,7 +220,11 @@ class SkillEnv(EpisodeLimitSpec, gym.Env):
         self._q_error = np.zeros(self._nq)
         self._noise_rng = np.random.default_rng([cfg.seed, _NOISE_STREAM])
         ratio = cfg.sample_period / scenario.control_period
-        self._period = max(1, round(ratio)) * scenario.control_period
+        self._controls_per_sample = max(1, round(ratio))
+        self._control_period = scenario.control_period
+        self._period = self._controls_per_sample * scenario.control_period
+        self._renew_per_control = cfg.joint_noise_std > 0 and cfg.joint_noise_renewal == "control"
+        self._max_force = 0.0
         self._p_WH = self._sim.handles.X_WH.translation().copy()
         self._R_WH = self._sim.handles.X_WH.rotation()
         self._p_ideal = self._p_WH.copy()
@@ -282,12 +286,13 @@ class SkillEnv(EpisodeLimitSpec, gym.Env):
         sim.reset(q0)
         self._q_offset = self._noise_rng.normal(0.0, 1.0, self._nq) * cfg.joint_offset_std
         self._draw_joint_error()
-        # the controller starts at rest where it believes the tip is
-        self._X_cmd = self.believed_X_WE() if self._joint_noisy() else RigidTransform(sim.X_WE())
+        # the controller starts at rest where its impedance loop believes the tip is
+        # (FK of the q it receives: with joint_noise_loop "skills", q + the offset only)
+        self._X_cmd = self._impedance_X_WE() if self._joint_noisy() else RigidTransform(sim.X_WE())
         sim.fix("X_WE_desired", self._X_cmd)
         sim.simulator.Initialize()
         self._samples.clear()
-        self._max_radial_force = 0.0
+        self._max_radial_force = self._max_force = 0.0
         self._steps, self._needs_reset = 0, False
         info = {"hole_offset": self.hole_offset}
         try:
@@ -295,6 +300,7 @@ class SkillEnv(EpisodeLimitSpec, gym.Env):
             info["approach_outcome"] = report.outcome
         except _SimulatorFailure as err:
             info["approach_outcome"] = f"simulator_failure: {err}"
+        info["approach_max_force"] = self._max_force
         self._last = self._observation()
         self._prev_depth = sim.depth()
         return self._last, info
@@ -305,7 +311,7 @@ class SkillEnv(EpisodeLimitSpec, gym.Env):
             raise RuntimeError("SkillEnv.step called before reset() or after the episode ended")
         params = skill_parameters(check_action(action, self.action_space.shape[0]))
         self._steps += 1
-        self._max_radial_force = 0.0
+        self._max_radial_force = self._max_force = 0.0
         info = {"skill_parameters": params}
         try:
             report = self._run([SkillSpec("slide", params)])
@@ -347,6 +353,7 @@ class SkillEnv(EpisodeLimitSpec, gym.Env):
             d_xy=d_xy,
             is_success=reason == "inserted",
             max_radial_force=self._max_radial_force,
+            max_force=self._max_force,
             allocation_fallbacks=self._allocation_fallbacks(),
         )
         if terminated:
@@ -384,19 +391,43 @@ class SkillEnv(EpisodeLimitSpec, gym.Env):
         sim = self._sim
         self._X_cmd = RigidTransform(X_WE_desired)
         sim.fix("X_WE_desired", self._X_cmd)
-        failure = sim.advance(self._period)
-        if failure is not None:
-            raise _SimulatorFailure(failure)
+        if self._renew_per_control:
+            # a fresh joint-noise draw for every controller update of the sample period
+            for _ in range(self._controls_per_sample):
+                self._draw_joint_error()
+                failure = sim.advance(self._control_period)
+                if failure is not None:
+                    raise _SimulatorFailure(failure)
+        else:
+            failure = sim.advance(self._period)
+            if failure is not None:
+                raise _SimulatorFailure(failure)
         return self._observe()
 
     def _joint_noisy(self) -> bool:
         return self.config.joint_noise_std > 0 or self.config.joint_offset_std > 0
 
     def _draw_joint_error(self) -> None:
-        """New per-sample joint noise; fix the controller's state error [δq; 0]."""
+        """New per-sample joint noise; fix the controller's state error [δq; 0].
+
+        ``joint_noise_loop`` "impedance": the impedance controller receives
+        offset + noise; "skills": it receives the offset only and the noise
+        enters the believed pose alone (what the skills and the observation read).
+        """
         noise = self._noise_rng.normal(0.0, 1.0, self._nq) * self.config.joint_noise_std
         self._q_error = self._q_offset + noise
-        self._sim.fix(wiring.STATE_ERROR_INPUT, np.concatenate([self._q_error, np.zeros(self._nv)]))
+        fed = self._q_error if self.config.joint_noise_loop == "impedance" else self._q_offset
+        self._sim.fix(wiring.STATE_ERROR_INPUT, np.concatenate([fed, np.zeros(self._nv)]))
+
+    def _impedance_X_WE(self) -> RigidTransform:
+        """Pose of E the impedance loop believes now: FK of the q it receives."""
+        if self.config.joint_noise_loop == "impedance":
+            return self.believed_X_WE()
+        h = self._sim.handles
+        plant = h.plant
+        q = plant.GetPositions(plant.GetMyContextFromRoot(self._sim.context), h.robot_instance)
+        plant.SetPositions(self._fk_context, h.robot_instance, q + self._q_offset)
+        return plant.CalcRelativeTransform(self._fk_context, plant.world_frame(), h.frame_E)
 
     def believed_X_WE(self) -> RigidTransform:
         """Pose of E the robot believes now: forward kinematics of q + :attr:`joint_error`
@@ -412,7 +443,8 @@ class SkillEnv(EpisodeLimitSpec, gym.Env):
         sim, cfg = self._sim, self.config
         X_true, F = RigidTransform(sim.X_WE()), sim.F_observed()  # copy: X_WE() aliases a cache
         self._max_radial_force = max(self._max_radial_force, math.hypot(F[3], F[4]))
-        if cfg.joint_noise_std > 0:
+        self._max_force = max(self._max_force, float(np.linalg.norm(F[3:])))
+        if cfg.joint_noise_std > 0 and not self._renew_per_control:
             self._draw_joint_error()
         X_WE = self.believed_X_WE() if self._joint_noisy() else X_true
         if cfg.force_noise_std > 0:
