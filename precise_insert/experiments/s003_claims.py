@@ -184,3 +184,78 @@ def rate_claim(claim: str, paper: str, rows_by_seed: dict[int, Sequence[dict]], 
     holds = bool(not math.isnan(rate) and rate >= target)
     return {"claim": claim, "paper": paper, "ours": ours, "test": test, "p_value": p,
             "holds": holds}
+
+
+# ------------------------------------------------------------------ s003's claims
+_PAPER_VS_UNTRAINED = ("Table I: short runs insert 67.62–92.83 % in total (long runs up to "
+                       "97.32 %), learning up from a low start (Fig. 4)")
+_PAPER_LE_5MM = {"sac_t1": "Table I: SAC T̂1 100 % (short) / 99.75 % (long) within r <= 5 mm",
+                 "td3_t1": "Table I: TD3 T̂1 96.30 % (short) / 99.75 % (long) within r <= 5 mm"}
+_PAPER_PPO = "§IV-B: 'the training with PPO did not yield any significant success'"
+
+
+def s003_claims(episodes: dict, cfg: dict) -> list[dict]:
+    """The claims of seed 003 from the stored episodes of every reading of a design.
+
+    Args:
+        episodes: ``{noise: {key: {seed: [rows]}}}`` with ``key`` a method of
+            :data:`~precise_insert.experiments.s003.METHODS`, its ``<key>_untrained``
+            policy, or a control of :data:`~precise_insert.experiments.s003.CONTROLS`
+            (one seed, 0).
+        cfg: the design (its ``readings``: methods and controls per noise reading).
+
+    Returns:
+        Per reading (main first): each SAC/TD3 configuration vs its untrained
+        policy; each learner vs the zero action of its action set and vs the
+        straight slide; SAC T̂1 and TD3 T̂1 >= 95 % within r <= 5 mm; PPO T̂1 below
+        SAC T̂1 and below TD3 T̂1. A claim on a method outside the design is left out.
+    """
+    from precise_insert.experiments.s003 import CONTROLS, METHODS, NOISE_LABELS, UNTRAINED
+
+    out = []
+    for noise, part in cfg["readings"].items():
+        eps, tag = episodes.get(noise, {}), NOISE_LABELS[noise]
+        methods = list(part["methods"])
+
+        def seeds_of(key, _eps=eps):
+            return _eps.get(key, {})
+
+        def label(key):
+            return METHODS[key][0]
+
+        for key in methods:
+            if not key.startswith(("sac", "td3")):
+                continue
+            a, b = seeds_of(key), seeds_of(key + UNTRAINED)
+            common = sorted(set(a) & set(b))
+            out.append(paired_claim(
+                f"{label(key)} inserts more often than its own untrained policy on the same "
+                f"offsets{tag}", _PAPER_VS_UNTRAINED, {s: a[s] for s in common},
+                {s: b[s] for s in common}, name_a=label(key), name_b="untrained"))
+        for key in methods:
+            zero = "zero_t1" if METHODS[key][2] == "slide2" else "zero_t2"
+            for control in (zero, "straight"):
+                if control not in part["controls"]:
+                    continue
+                rows = seeds_of(control).get(0)
+                a = seeds_of(key) if rows is not None else {}
+                out.append(paired_claim(
+                    f"{label(key)} inserts more often than the {CONTROLS[control][0]} on the "
+                    f"same offsets{tag}", "no such control in the paper", a, rows or [],
+                    name_a=label(key), name_b=control))
+        for key in ("sac_t1", "td3_t1"):
+            if key in methods:
+                out.append(rate_claim(
+                    f"{label(key)} reaches >= 95 % success within r <= 5 mm{tag}",
+                    _PAPER_LE_5MM[key], seeds_of(key), name=label(key)))
+        if "ppo_t1" in methods:
+            for key in ("sac_t1", "td3_t1"):
+                if key not in methods:
+                    continue
+                a, b = seeds_of(key), seeds_of("ppo_t1")
+                common = sorted(set(a) & set(b))
+                out.append(paired_claim(
+                    f"PPO T̂1 inserts less often than {label(key)} on the same offsets{tag}",
+                    _PAPER_PPO, {s: a[s] for s in common}, {s: b[s] for s in common},
+                    name_a=label(key), name_b="PPO T̂1"))
+    return out

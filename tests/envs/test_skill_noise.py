@@ -123,3 +123,58 @@ def test_state_error_input_is_exported():
     env.reset(seed=0)
     err = env.sim.eval(env.sim.inputs[STATE_ERROR_INPUT])
     assert np.all(np.asarray(err) == 0.0), f"noise off but state error {err}"
+
+
+@pytest.mark.parametrize("field", ["joint_noise_renewal", "joint_noise_loop"])
+def test_bad_joint_noise_choices_are_named(field):
+    with pytest.raises(ValueError, match=field):
+        SkillEnvConfig(**{field: "every_step"}).validate()
+
+
+@pytest.mark.parametrize(("renewal", "draws_per_sample"), [("sample", 1), ("control", 2)])
+def test_joint_noise_is_renewed_at_the_chosen_rate(monkeypatch, renewal, draws_per_sample):
+    # the skills loop: in the impedance loop 0.02 rad trips the force limit within the skill
+    env = _env(force_noise_std=0.0, joint_noise_std=0.02, joint_offset_std=0.0,
+               joint_noise_renewal=renewal, joint_noise_loop="skills")
+    assert env.scenario.control_period * 2 == pytest.approx(env.config.sample_period), (
+        "this test assumes two controller updates per 10 ms sample")
+    env.reset(seed=3)
+    draws, samples = [], []
+    original_draw, original_observe = env._draw_joint_error, env._observe
+    monkeypatch.setattr(env, "_draw_joint_error", lambda: (draws.append(1), original_draw())[1])
+    monkeypatch.setattr(env, "_observe", lambda: (samples.append(1), original_observe())[1])
+    env.step(np.zeros(2))
+    assert len(samples) > 5, f"only {len(samples)} samples in a 0.1 s skill"
+    # one draw per sample (in _observe) or one per controller update (in _advance, with the
+    # skill's first observation drawing none)
+    want = draws_per_sample * (len(samples) - 1)
+    assert len(draws) in (want, want + 1), (
+        f"{renewal}: {len(draws)} draws over {len(samples)} samples, want ≈ {want}")
+
+
+def test_skills_loop_keeps_the_noise_out_of_the_impedance_controller():
+    env = _env(force_noise_std=0.0, joint_noise_std=0.02, joint_offset_std=0.01,
+               joint_noise_loop="skills")
+    obs, info = env.reset(seed=5)
+    sim, h = env.sim, env.sim.handles
+    q = h.plant.GetPositions(h.plant.GetMyContextFromRoot(sim.context), h.robot_instance)
+    seen = np.asarray(sim.eval(sim.controller.GetInputPort("robot_state_measured")))[: q.size]
+    offset = env._q_offset
+    assert np.linalg.norm(offset) > 1e-3, "no per-episode offset drawn"
+    assert np.allclose(seen, q + offset, rtol=0, atol=1e-12), "the controller gets q + offset"
+    noise = env.joint_error - offset
+    assert np.linalg.norm(noise) > 1e-3, f"no per-sample draw in the believed pose: {noise}"
+    # the skills and the observation believe FK(q + offset + noise)
+    ctx = h.plant.CreateDefaultContext()
+    h.plant.SetPositions(ctx, h.robot_instance, q + env.joint_error)
+    p_fk = h.plant.CalcRelativeTransform(ctx, h.plant.world_frame(), h.frame_E).translation()
+    p_obs = obs[5:8] * env.config.position_scale + env._p_ideal
+    assert np.allclose(p_obs, p_fk, atol=1e-6), f"observed tip {p_obs} vs FK {p_fk}"
+    assert info["approach_max_force"] >= 0.0
+    # the default reading feeds the impedance controller the noise as well
+    imp = _env(force_noise_std=0.0, joint_noise_std=0.02, joint_offset_std=0.0)
+    imp.reset(seed=5)
+    qi = imp.sim.handles.plant.GetPositions(
+        imp.sim.handles.plant.GetMyContextFromRoot(imp.sim.context), imp.sim.handles.robot_instance)
+    seen = np.asarray(imp.sim.eval(imp.sim.controller.GetInputPort("robot_state_measured")))
+    assert np.allclose(seen[: qi.size], qi + imp.joint_error, rtol=0, atol=1e-12)

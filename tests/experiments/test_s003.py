@@ -4,6 +4,7 @@ import json
 import math
 import subprocess
 import sys
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -96,11 +97,12 @@ def test_method_rows_carry_table_i_of_the_paper():
     bins = table_i([1e-3, 3e-3, 7e-3, 12e-3], [True, True, False, False])
     run = {"bins": bins, "mean_skills_used": 2.5, "episodes": 4}
     rows = s003.method_rows("SAC", "sac_t1", [run], s003._QUICK)
-    assert [r.paper for r in rows] == [100.0, 100.0, 98.36, 92.83, 3.0]
+    assert [r.paper for r in rows] == [100.0, 100.0, 98.36, 92.83, None, 3.0]
     assert [r.ours for r in rows[:4]] == pytest.approx(
         [100.0, 100.0, 100 * 25 / 100, 100 * math.pi * 25 / 400]
     )
-    assert rows[4].ours == 2.5
+    assert rows[4].metric == "episodes inserted" and rows[4].ours == 2.0, rows[4]
+    assert rows[5].ours == 2.5
     # total (19.6 %) is below every bin here: its note must say why (the corners)
     assert rows[3].ours < min(r.ours for r in rows[:3])
     assert "corners" in rows[3].note and "21.5 %" in rows[3].note, rows[3].note
@@ -118,16 +120,74 @@ def test_straight_policy_is_omega_zero_at_top_speed():
     assert p["slide_angle"] == 0.0 and p["slide_speed"] == pytest.approx(10e-3)
 
 
+def test_zero_action_is_omega_zero_at_mid_speed_and_mid_force_law():
+    from precise_insert.envs.skill import skill_parameters
+
+    _, action_set, action = s003.CONTROLS["zero_t1"]
+    assert action_set == "slide2"
+    p = skill_parameters(s003.FixedPolicy(action).predict(None)[0])
+    assert p == pytest.approx({"slide_angle": 0.0, "slide_speed": 6.25e-3}), p
+    _, action_set, action = s003.CONTROLS["zero_t2"]
+    p = skill_parameters(s003.FixedPolicy(action).predict(None)[0])
+    assert action_set == "slide4"
+    assert p == pytest.approx({"slide_angle": 0.0, "slide_speed": 6.25e-3,
+                               "pd_factor": 5.5e-4, "contact_force": 10.5}), p
+    with pytest.raises(ValueError, match="control"):
+        s003.control_trial(out_dir=Path("/nonexistent"), seed=0, control="zero", max_skills=1,
+                           per_stratum=1)
+
+
 def test_learner_overrides_fit_the_budget():
     from precise_insert.learning.sb3_config import make_learner_config
 
-    for mode, cfg in (("full", s003._FULL), ("quick", s003._QUICK)):
+    for mode, cfg in (("full", s003._FULL), ("quick", s003._QUICK), ("paper", s003._PAPER)):
         ppo = make_learner_config("sb3-ppo", s003.learner_overrides("sb3-ppo", mode))
         assert ppo.n_steps <= cfg["steps"], (mode, ppo.n_steps)
         sac = make_learner_config("sb3-sac", s003.learner_overrides("sb3-sac", mode))
         assert sac.learning_starts < cfg["steps"], (mode, sac.learning_starts)
     with pytest.raises(ValueError, match="mode"):
         s003.learner_overrides("sb3-sac", "long")
+
+
+@pytest.mark.parametrize("algorithm", ["sb3-sac", "sb3-td3", "sb3-ppo"])
+def test_untrained_model_is_the_model_a_run_of_that_seed_starts_from(tmp_path, algorithm):
+    import gymnasium as gym
+    from stable_baselines3 import PPO, SAC, TD3
+
+    from precise_insert.learning.sb3_runner import RunSettings, train
+
+    cls = {"sb3-sac": SAC, "sb3-td3": TD3, "sb3-ppo": PPO}[algorithm]
+    overrides = (["learner.n_steps=4", "learner.batch_size=4"] if algorithm == "sb3-ppo"
+                 else ["learner.learning_starts=50"])
+    env = gym.make("Pendulum-v1")
+    fresh = s003.untrained_model(algorithm, overrides, env, 7)
+    other = s003.untrained_model(algorithm, overrides, env, 8)
+    if algorithm == "sb3-ppo":
+        # PPO updates after its first rollout, so no run holds its initial weights:
+        # check seeding and the config instead
+        again = s003.untrained_model(algorithm, overrides, env, 7)
+        for x, y in zip(fresh.policy.parameters(), again.policy.parameters(), strict=True):
+            assert torch_equal(x, y), "same seed, different untrained PPO weights"
+        assert fresh.n_steps == 4
+    else:
+        # one env step < learning_starts: the run's final weights are its initial ones
+        train(algorithm, out_dir=tmp_path / "run", total_steps=1, seed=7,
+              learner_overrides=overrides, env_id="Pendulum-v1",
+              settings=RunSettings(checkpoint_every=1, eval_every=0))
+        run = cls.load(tmp_path / "run" / "final" / "model.zip")
+        pairs = zip(fresh.policy.parameters(), run.policy.parameters(), strict=True)
+        assert all(torch_equal(x, y) for x, y in pairs), "untrained model != the run's start"
+    differs = any(not torch_equal(x, y) for x, y in
+                  zip(fresh.policy.parameters(), other.policy.parameters(), strict=True))
+    assert differs, "seed 7 and seed 8 built the same weights"
+    with pytest.raises(ValueError, match="algorithm"):
+        s003.untrained_model("sb3-ddpg", [], env, 0)
+
+
+def torch_equal(x, y) -> bool:
+    import torch
+
+    return bool(torch.equal(x.detach().cpu(), y.detach().cpu()))
 
 
 @pytest.mark.training
@@ -142,56 +202,114 @@ def test_quick_experiment_writes_tables_logs_and_figures(tmp_path):
 
 def check_quick_outputs(out, report):
     """What the quick run must leave in ``out`` and print (also run on a kept output folder)."""
-    assert set(report) == {"experiment", "quick", "wall_time_s", "seeds", "rows", "figures"}
+    assert set(report) == {"experiment", "quick", "wall_time_s", "seeds", "rows", "figures",
+                           "claims", "machine", "progress"}
     assert report["experiment"] == "s003" and report["quick"] is True
     assert (out / "table.csv").read_text().startswith("method,task,metric,ours,paper,note")
     assert json.loads((out / "table.json").read_text())["rows"] == report["rows"]
+    assert report["progress"]["unfinished"] == [], report["progress"]
     n_offsets = 4 * s003._QUICK["per_stratum"]
-    for key in (*s003._QUICK["methods"], s003.SCRIPTED):
-        folder = out / "runs" / key / "seed0"
+    part = s003._QUICK["readings"][s003.MAIN_NOISE]
+    keys = [*part["methods"], *(k + s003.UNTRAINED for k in part["methods"]), *part["controls"]]
+    for key in keys:
+        folder = out / "runs" / s003.trial_name(s003.MAIN_NOISE, key, 0)
         episodes = json.loads((folder / "final_episodes.json").read_text())
         assert len(episodes) == n_offsets, (key, len(episodes))
-        if key != s003.SCRIPTED:
+        if key in part["methods"]:
             assert (folder / "progress.csv").stat().st_size > 0, key
             assert (folder / "evaluations.csv").read_text().count("\n") >= 2, key
     methods = {r["method"] for r in report["rows"]}
-    assert len(methods) == len(s003._QUICK["methods"]) + 1, methods
+    assert len(methods) == len(keys), methods
     for row in report["rows"]:
         assert {"method", "task", "metric", "ours", "paper"} <= set(row), row
         if row["metric"].startswith("success"):
             assert row["ours"] is None or 0.0 <= row["ours"] <= 100.0, row
+        elif row["metric"] == "episodes inserted":
+            assert row["ours"] is None or 0 <= row["ours"] <= n_offsets, row
         else:
             assert row["ours"] is None or 1.0 <= row["ours"] <= s003._QUICK["max_skills"], row
+    for claim in report["claims"]:
+        assert set(claim) == {"claim", "paper", "ours", "test", "p_value", "holds"}, claim
+        assert isinstance(claim["holds"], bool)
+    assert report["machine"]["trial_torch_threads"] == [1], report["machine"]
     for fig in report["figures"]:
         assert open(fig, "rb").read(8) == b"\x89PNG\r\n\x1a\n", fig
 
 
-def test_full_design_wires_every_method_and_the_reference(tmp_path, monkeypatch):
-    seen = {}
+def _fake_rows(successes, per_stratum):
+    """final_episodes rows on the design's offsets and reset seeds."""
+    options = s003.evaluation_options(per_stratum)
+    rows = []
+    for i, (o, ok) in enumerate(zip(options, successes, strict=True)):
+        dx, dy = o["hole_offset"]
+        rows.append({"seed": s003.FINAL_SEED + i, "hole_offset_x_m": dx, "hole_offset_y_m": dy,
+                     "hole_radius_m": math.hypot(dx, dy), "episode_return": -1.0,
+                     "episode_length": 3 if ok else 15, "success": bool(ok),
+                     "max_radial_force_N": 1.0, "end_reason": "inserted" if ok else
+                     "time_limit"})
+    return rows
 
-    def fake_sweep(trials, *, out_dir, backend, ray_address):
-        seen["trials"] = trials
-        bins = table_i([1e-3, 3e-3, 7e-3, 12e-3], [True, True, True, False])
-        return [{"trial": t.name, "seed": t.seed, "bins": bins, "mean_skills_used": 2.0,
-                 "episodes": 4} for t in trials]
+
+def test_full_design_trials_and_claims_from_stored_episodes(tmp_path, monkeypatch):
+    """The session design's trials in order, then tabulate on fabricated stored episodes."""
+    seen = {}
+    cfg = s003._FULL
+    n = 4 * cfg["per_stratum"]
+
+    def fake_sweep(trials, *, out_dir, backend, ray_address, workers):
+        seen["trials"], seen["workers"] = trials, workers
+        for t in trials:
+            key = t.name.split("/")[1]
+            # learners insert everything, untrained policies and controls the first quarter
+            ok = [True] * n if key in s003.METHODS else [i < n // 4 for i in range(n)]
+            folder = Path(out_dir) / t.name
+            result = s003._finish(folder, _fake_rows(ok, cfg["per_stratum"]))
+            (folder / "result.json").write_text(json.dumps(result))
+        return []
 
     monkeypatch.setattr(s003, "run_sweep", fake_sweep)
-    report = s003.run(quick=False, seeds=2, out_dir=tmp_path, backend="local", ray_address=None)
+    report = s003.run(quick=False, seeds=3, out_dir=tmp_path, backend="local", ray_address=None)
     names = [t.name for t in seen["trials"]]
-    assert names == [f"{k}/seed{s}" for k in s003.METHODS for s in range(2)] + ["straight/seed0"]
-    for t in seen["trials"][:-1]:
+    main, variant = s003.MAIN_NOISE, s003.VARIANT_NOISE
+    t1 = ("sac_t1", "td3_t1", "ppo_t1")
+    assert names == ([f"{main}/zero_t1/seed0", f"{main}/straight/seed0"]
+                     + [f"{main}/{k}_untrained/seed{s}" for s in range(3) for k in t1]
+                     + [f"{main}/{k}/seed{s}" for s in range(3) for k in t1]
+                     + [f"{variant}/zero_t1/seed0", f"{variant}/straight/seed0"]), names
+    assert seen["workers"] == 1, "one worker"
+    for t in seen["trials"]:
         t.validate()
-        assert t.params["steps"] == 60 and t.params["max_skills"] == 15, t
-    assert len(report.rows) == 6 * 5, "4 bins + mean skills per method and the reference"
-    total = [r for r in report.rows if r.metric == "success % total"]
-    assert total[0].ours == pytest.approx(100 * math.pi / 4)  # every stratum but the corners
+        if "learner_trial" in t.fn:
+            assert t.params["steps"] == 60 and t.params["checkpoint_every"] == 20, t
+    assert report.progress["unfinished"] == []
+    claims = {c["claim"]: c for c in report.claims}
+    c = claims["SAC, T\u03021 inserts more often than its own untrained policy on the same "
+               "offsets"]
+    # 3 seeds x 12 offsets: 9 pairs both inserted, 27 only the learner
+    assert "0 only untrained" in c["ours"] and "27 only SAC" in c["ours"], c["ours"]
+    assert c["p_value"] == pytest.approx(0.5**27) and c["holds"] is True
+    rate = claims["TD3, T\u03021 reaches >= 95 % success within r <= 5 mm"]
+    assert rate["holds"] is True and "18/18" in rate["ours"], rate["ours"]
+    ppo = claims["PPO T\u03021 inserts less often than SAC, T\u03021 on the same offsets"]
+    assert ppo["holds"] is False and ppo["p_value"] == 1.0, ppo  # both insert everything
+    assert not any("T\u03022" in c for c in claims), "T̂2 is not in the session design"
+    assert not any("per-episode" in c for c in claims), "the variant has no learner here"
+    assert any("per-episode" in r.method for r in report.rows), "the variant's control rows"
+    inserted = [r for r in report.rows if r.metric == "episodes inserted"]
+    assert inserted[0].ours == 3 * n and "Wilson" in inserted[0].note
     assert open(report.figures[0], "rb").read(4) == b"\x89PNG"
+    partial = s003.partial_report(tmp_path, paper_scale=False)
+    assert partial.claims == report.claims
 
 
 def test_the_env_carries_seed_003s_randomisations():
     cfg = s003._env_config("slide4", 15).validate()
     assert cfg.force_noise_std == 0.2, "seed 003 §IV-A: N(0 N, 0.2² N²) force noise"
-    assert cfg.joint_offset_std == 0.02, "seed 003 §III-B: N(0 rad, 0.02² rad²) per joint"
-    assert cfg.joint_noise_std == 0.0, "per-sample reading off (it trips the force limit)"
+    assert cfg.joint_noise_std == 0.02, "seed 003 §III-B: N(0 rad, 0.02² rad²) per sample"
+    assert (cfg.joint_offset_std, cfg.joint_noise_loop) == (0.0, "skills"), "main reading"
+    var = s003._env_config("slide2", 15, s003.VARIANT_NOISE).validate()
+    assert (var.joint_offset_std, var.joint_noise_std) == (0.02, 0.0), "per-episode variant"
     assert cfg.hole_offset == 10e-3 and cfg.start_jitter == 5e-3, "§III-B: ±10 mm hole, ±5 mm start"
     assert (cfg.action_set, cfg.max_skills) == ("slide4", 15)
+    with pytest.raises(ValueError, match="noise"):
+        s003._env_config("slide2", 15, "per_step")
