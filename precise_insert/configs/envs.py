@@ -407,13 +407,19 @@ class SkillEnvConfig:
             positioning inaccuracy (the controller's forward kinematics puts
             the tip elsewhere than it is; ~19 mm RMS in xy at 0.02 rad on
             the shipped arm). Default 0.02, the paper's σ. 0 = off.
-        joint_noise_std: σ of a per-sample Gaussian draw added on top, rad,
-            renewed every ``sample_period`` and held in between (the "sensor
-            noise" reading). Default 0: at the paper's 0.02 rad the torque
-            impedance controller shakes the peg into the plate and the
-            approach trips the 50 N force limit (peaks 77 and 99 N, reset
-            seeds 21 and 22; 0.005 rad: approach peaks 19 and 13 N vs 5 and
-            10 N without). 0 = off.
+        joint_noise_std: σ of a per-sample Gaussian draw added on top, rad
+            (the "sensor noise" reading). Default 0. Fed into the impedance
+            loop at the paper's 0.02 rad it trips the 50 N force limit
+            (approach peaks 56–186 N on 8 reset seeds); s003's main reading
+            feeds it to the skills only (``joint_noise_loop``). 0 = off.
+        joint_noise_renewal: "sample": a fresh per-sample draw every
+            ``sample_period``, held in between; "control": a fresh draw at
+            every controller update (``scenario.control_period``).
+        joint_noise_loop: where the per-sample draw goes: "impedance" (the
+            arm controller's measured state and the believed pose) or
+            "skills" (the believed pose only: the skills and the
+            observation; the impedance controller receives q + the
+            per-episode offset).
     """
 
     scenario: object = "peg_skill"

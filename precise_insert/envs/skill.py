@@ -55,10 +55,12 @@ offset from the ideal position (m, each within ±``hole_offset``) instead of
 the draw (the draw is still made, so the start is the same as without it):
 evaluations on chosen offsets (seed 003 Table I's radius bins).
 
-Info: reset gives ``hole_offset`` (true minus ideal hole position, x, y, m);
-each step gives ``max_radial_force``, the largest planar contact force sample
-of the skill before the force noise below, N (seed 001's figure of merit,
-logged for every learner).
+Info: reset gives ``hole_offset`` (true minus ideal hole position, x, y, m)
+and ``approach_max_force`` (largest |f| contact force sample of the approach,
+N, before the force noise); each step gives ``max_radial_force``, the largest
+planar contact force sample of the skill before the force noise below, N
+(seed 001's figure of merit, logged for every learner), and ``max_force``,
+the largest |f|.
 
 Noise (seed 003's two simulation randomisations, all three σ in the config):
 
@@ -76,28 +78,35 @@ Noise (seed 003's two simulation randomisations, all three σ in the config):
 - Joint positions (§III-B, "the joint position signals that the robot
   controller receives are randomized by adding a component to them from
   N(0 rad, 0.02² rad²) to model the positioning inaccuracies and the sensor
-  noise of the robot"): the arm controller's ``robot_state_measured`` input
-  is the plant's state plus an error on q (v untouched), the sum of a
-  per-episode offset N(0, ``joint_offset_std``²) ("positioning
-  inaccuracies") and a per-sample draw N(0, ``joint_noise_std``²) renewed
-  every ``sample_period`` and held in between ("sensor noise"). The robot
-  believes its tip is at the forward kinematics of the noisy q: the skills'
-  references and slide directions and the observation's p_e use that
-  believed pose; the success monitors ("found", push "success"), the reward
-  and the K zone use the true pose. Default reading: the per-episode offset
-  at the paper's 0.02 rad, no per-sample draw. On this arm 0.02 rad per joint
-  moves the believed tip by ~19 mm RMS in xy (σ 12 / 15 mm in x / y, 2.7°
-  mean orientation error), so the hole the robot has to find is off by that
-  much on top of the ±10 mm draw. The per-sample reading at 0.02 rad breaks
-  the task physically: the torque impedance controller (600 N/m) turns ~2 cm
-  of apparent tip jitter at 100 Hz into ≈ 600 N/m × 19 mm ≈ 11 N of force
-  jitter and the
-  approach trips the 50 N force limit (peaks 77 and 99 N on reset seeds 21
-  and 22; 0.005 rad raises its peaks to 19 and 13 N from 5 and 10 N).
-  Caveat: Table I's success falling with the hole radius (100 % at ≤ 2.5 mm)
-  suggests the paper's robot was not off by ~2 cm per episode; the offset
-  reading is the one of the two that runs at the paper's σ, and a smaller
-  ``joint_offset_std`` is the knob if it proves too hard.
+  noise of the robot"): an error δq on q (v untouched), the sum of a
+  per-episode offset N(0, ``joint_offset_std``²) and a per-sample draw
+  N(0, ``joint_noise_std``²), renewed every ``sample_period`` (10 ms) or, with
+  ``joint_noise_renewal`` "control", at every controller update (5 ms) and
+  held in between. The robot believes its tip is at the forward kinematics
+  of q + δq: the skills' references and slide directions and the
+  observation's p_e use that believed pose; the success monitors ("found",
+  push "success"), the reward and the K zone use the true pose. Where the
+  per-sample draw goes is ``joint_noise_loop``: "impedance" adds offset +
+  draw to the arm controller's ``robot_state_measured``; "skills" gives the
+  impedance controller q + offset only, so the draw enters the believed pose
+  alone (what the skill layer and the observation read).
+  Why the per-sample draw cannot go into the impedance loop (measured, see
+  EXPERIMENTS.md s003 "Noise"): one 0.02 rad draw per joint moves the
+  believed pose by 23.5 mm RMS (19.8 mm in xy) and 3.05° RMS; the impedance
+  law turns that into 14 N RMS of force and 1.6 N·m RMS of torque (600 N/m,
+  30 N·m/rad), and with the peg's rim on the plate the torque is reacted at
+  its 19.5 mm radius, ≈ 82 N RMS of contact force, so the approach's 50 N
+  limit trips (peaks 56–186 N). Renewing the draw at the controller's 5 ms
+  rate does not help: in contact the plate reacts the torque statically,
+  there is no inertia to average it. The paper's arm had no such loop (its
+  joint velocities were written into MuJoCo directly, with a compliant
+  flange-peg member), so the noise reached only its skill controller: that
+  is the "skills" reading.
+  The per-episode offset at 0.02 rad moves the believed tip by ~19 mm RMS
+  in xy for a whole episode; the controller starts at rest where its
+  impedance loop believes the tip is, so a constant offset commands no force.
+  Defaults: the per-episode offset at 0.02 rad, no per-sample draw (s003
+  sets its two readings explicitly, :data:`precise_insert.experiments.s003.NOISE_READINGS`).
 - The draws come from a generator of their own, seeded with the reset seed
   (``reset(seed=s)``: same seed, same noise), so the hole offset and the
   start of an episode are the same with and without noise.

@@ -125,14 +125,13 @@ _OFF_POLICY = {"full": ["learner.learning_starts=20"], "quick": ["learner.learni
 _PPO = {"full": ["learner.n_steps=20", "learner.batch_size=10"],
         "quick": ["learner.n_steps=3", "learner.batch_size=3"], "paper": []}
 _T1_METHODS = ("sac_t1", "td3_t1", "ppo_t1")
-#: The design that fits one session here (~1 s of CPU per skill execution on the shared
-#: 2-core machine): T̂1 learners × 3 seeds × 60 skill executions, each with its untrained
-#: policy, the zero action and the straight slide on 12 stratified offsets; the
-#: per-episode variant with the two fixed controls only.
-_FULL = dict(seeds=3, steps=60, max_skills=15, eval_every=30, eval_episodes=2,
-             checkpoint_every=20, per_stratum=3, mode="full", workers=1,
-             readings={MAIN_NOISE: dict(methods=_T1_METHODS, controls=("zero_t1", SCRIPTED)),
-                       VARIANT_NOISE: dict(methods=(), controls=("zero_t1", SCRIPTED))})
+#: The design that fits one session here (~1 s of CPU per skill execution, the 2-core
+#: machine shared with 4 other jobs): T̂1 learners × 3 seeds × 60 skill executions, each
+#: with its untrained policy, the zero action and the straight slide on 8 stratified
+#: offsets, the main noise reading only (the variant is in :data:`_PAPER`).
+_FULL = dict(seeds=3, steps=60, max_skills=15, eval_every=30, eval_episodes=1,
+             checkpoint_every=20, per_stratum=2, mode="full", workers=1,
+             readings={MAIN_NOISE: dict(methods=_T1_METHODS, controls=("zero_t1", SCRIPTED))})
 #: What the issue asks (runs across sessions, resuming by finished trial and from SB3
 #: checkpoints inside a trial): all 5 learners × 3 seeds × 5000 skill executions with
 #: SB3's defaults, the paper's curves (5 rollouts every 200), Table I on 80 stratified
@@ -339,7 +338,8 @@ def trial_name(noise: str, key: str, seed: int) -> str:
 
 
 def sweep_trials(cfg: dict, n_seeds: int) -> list[Trial]:
-    """Per noise reading (main first): fixed controls, untrained policies, then learners."""
+    """Per noise reading (main first): fixed controls, then per seed the untrained policies
+    and the learners."""
     fn = "precise_insert.experiments.s003:"
     trials = []
     for noise, part in cfg["readings"].items():
@@ -347,7 +347,7 @@ def sweep_trials(cfg: dict, n_seeds: int) -> list[Trial]:
             trials.append(Trial(trial_name(noise, control, 0), fn + "control_trial", 0, dict(
                 control=control, max_skills=cfg["max_skills"], per_stratum=cfg["per_stratum"],
                 noise=noise)))
-        for s in range(n_seeds):
+        for s in range(n_seeds):  # seed by seed, so that a partial sweep has whole pairs
             for key in part["methods"]:
                 _, algo, action_set = METHODS[key]
                 trials.append(Trial(trial_name(noise, key + UNTRAINED, s),
@@ -355,7 +355,6 @@ def sweep_trials(cfg: dict, n_seeds: int) -> list[Trial]:
                     algorithm=algo, action_set=action_set, max_skills=cfg["max_skills"],
                     per_stratum=cfg["per_stratum"], noise=noise,
                     overrides=learner_overrides(algo, cfg["mode"]))))
-        for s in range(n_seeds):
             for key in part["methods"]:
                 _, algo, action_set = METHODS[key]
                 trials.append(Trial(trial_name(noise, key, s), fn + "learner_trial", s, dict(

@@ -272,10 +272,14 @@ def test_full_design_trials_and_claims_from_stored_episodes(tmp_path, monkeypatc
     names = [t.name for t in seen["trials"]]
     main, variant = s003.MAIN_NOISE, s003.VARIANT_NOISE
     t1 = ("sac_t1", "td3_t1", "ppo_t1")
+    per_seed = [[f"{main}/{k}_untrained/seed{s}" for k in t1] + [f"{main}/{k}/seed{s}"
+                                                                  for k in t1] for s in range(3)]
     assert names == ([f"{main}/zero_t1/seed0", f"{main}/straight/seed0"]
-                     + [f"{main}/{k}_untrained/seed{s}" for s in range(3) for k in t1]
-                     + [f"{main}/{k}/seed{s}" for s in range(3) for k in t1]
-                     + [f"{variant}/zero_t1/seed0", f"{variant}/straight/seed0"]), names
+                     + [n for seed in per_seed for n in seed]), names
+    assert not any(n.startswith(variant) for n in names), "the session design: main only"
+    paper = [t.name for t in s003.sweep_trials(s003._PAPER, 3)]
+    assert len(paper) == 2 * (3 + 3 * 5 * 2) and paper[0] == f"{main}/zero_t1/seed0", paper[:3]
+    assert paper[len(paper) // 2] == f"{variant}/zero_t1/seed0", "the variant after the main"
     assert seen["workers"] == 1, "one worker"
     for t in seen["trials"]:
         t.validate()
@@ -285,16 +289,15 @@ def test_full_design_trials_and_claims_from_stored_episodes(tmp_path, monkeypatc
     claims = {c["claim"]: c for c in report.claims}
     c = claims["SAC, T\u03021 inserts more often than its own untrained policy on the same "
                "offsets"]
-    # 3 seeds x 12 offsets: 9 pairs both inserted, 27 only the learner
-    assert "0 only untrained" in c["ours"] and "27 only SAC" in c["ours"], c["ours"]
-    assert c["p_value"] == pytest.approx(0.5**27) and c["holds"] is True
+    # 3 seeds x 8 offsets: 6 pairs both inserted, 18 only the learner
+    assert "0 only untrained" in c["ours"] and "18 only SAC" in c["ours"], c["ours"]
+    assert c["p_value"] == pytest.approx(0.5**18) and c["holds"] is True
     rate = claims["TD3, T\u03021 reaches >= 95 % success within r <= 5 mm"]
-    assert rate["holds"] is True and "18/18" in rate["ours"], rate["ours"]
+    assert rate["holds"] is True and "12/12" in rate["ours"], rate["ours"]
     ppo = claims["PPO T\u03021 inserts less often than SAC, T\u03021 on the same offsets"]
     assert ppo["holds"] is False and ppo["p_value"] == 1.0, ppo  # both insert everything
     assert not any("T\u03022" in c for c in claims), "T̂2 is not in the session design"
-    assert not any("per-episode" in c for c in claims), "the variant has no learner here"
-    assert any("per-episode" in r.method for r in report.rows), "the variant's control rows"
+    assert not any("per-episode" in c for c in claims), "no variant in the session design"
     inserted = [r for r in report.rows if r.metric == "episodes inserted"]
     assert inserted[0].ours == 3 * n and "Wilson" in inserted[0].note
     assert open(report.figures[0], "rb").read(4) == b"\x89PNG"
