@@ -10,26 +10,34 @@ up to 97.32 %); the mean skill count "converged towards 3"; Fig. 4 the
 average return, success rate and skills used over training.
 
 Ours: ``Skill-v0`` (peg_skill, the paper's start 45 mm from the ideal hole
-at 45°, ±5 mm; hole ±10 mm; N = 15; K = 70 mm; γ = 0.99; seed 003's two
-simulation randomisations, :data:`NOISE`: force noise N(0, 0.2² N²) per
-sample and a per-episode joint-position offset N(0, 0.02² rad²) per joint
-that the arm controller believes, see :mod:`precise_insert.envs.skill`)
-with the SB3
-learners of :mod:`precise_insert.learning.sb3_runner` unchanged except for
-the warm-up / rollout sizes the tiny budget forces (``_FULL``/``_QUICK``).
+at 45°, ±5 mm; hole ±10 mm; N = 15; K = 70 mm; γ = 0.99) with seed 003's
+force noise N(0, 0.2² N²) per sample and its joint-position noise
+N(0, 0.02² rad²) in two readings (:data:`NOISE_READINGS`): per sample into
+the skill controller and the observation (the main setting) or as a
+per-episode offset (the variant); see :mod:`precise_insert.envs.skill` for
+why a per-sample draw cannot enter the torque impedance loop. SB3 learners
+of :mod:`precise_insert.learning.sb3_runner` unchanged except for the
+warm-up / rollout sizes a small budget forces (:func:`learner_overrides`).
+
+Controls, on the same stratified hole offsets and reset seeds as the
+learners (so episodes pair): each learner's untrained policy (same
+algorithm, config and seed, 0 skill executions: :func:`untrained_model`),
+the zero action of T̂1 and T̂2 (ω = 0, v_xy = 6.25 mm/s; T̂2 also k = 5.5e-4
+m/(N·s), F_z = 10.5 N) and the scripted straight slide (ω = 0, 10 mm/s).
+Claims: :mod:`precise_insert.experiments.s003_claims`, from the stored
+``final_episodes.json`` of every trial.
+
 Learning curves: the runner's evaluations (every ``eval_every`` skill
 executions, ``eval_episodes`` rollouts on fixed reset seeds). Table I: after
-training, the deterministic policy on a stratified set of hole offsets (the
-same offsets for every method; :mod:`precise_insert.experiments.s003_table`
-says how the bins are read and weighted). A scripted reference, "slide
-straight at the ideal hole at full speed" (ω = 0, v_xy = 10 mm/s, and the
-slide's default force law for T̂2's entries), runs on the same offsets: it
-bounds what the task asks of a learner.
+training, the deterministic policy on a stratified set of hole offsets
+(:mod:`precise_insert.experiments.s003_table` says how the bins are read and
+weighted).
 
-Budget: one skill execution costs ~4 s of CPU on this machine (measured,
-EXPERIMENTS_s003 draft), so the full run trains ``steps`` = 60 skill
-executions per run, 1 seed: 4 167× fewer than the paper's 5 seeds × 50 000
-short-run skill executions per method.
+Budgets: :data:`_FULL` (the default) fits one session on the shared 2-core
+machine (~1 s of CPU per skill execution); :data:`_PAPER`
+(``--paper-scale``) is what the issue asks, all five learners × 3 seeds ×
+5000 skill executions with both noise readings (tens of hours on one
+worker), resuming by finished trial and from SB3 checkpoints inside a trial.
 """
 
 from __future__ import annotations
