@@ -24,6 +24,11 @@ from precise_insert.checks import vector as _checks_vector
 BASE_POLICIES = ("blend", "gmr", "hybrid")
 SAFETY_STOPS = ("terminate", "truncate")
 SKILL_ACTION_SETS = ("slide2", "slide4")
+#: SkillEnvConfig.joint_noise_renewal: a fresh per-sample joint draw every
+#: ``sample_period`` ("sample") or every controller update ("control").
+JOINT_NOISE_RENEWALS = ("sample", "control")
+#: SkillEnvConfig.joint_noise_loop: where the per-sample joint draw goes.
+JOINT_NOISE_LOOPS = ("impedance", "skills")
 #: SkillEnvConfig's default overrides of peg_skill: the start is the env's own
 #: draw (no lateral pose error), and the plate covers the K = 70 mm zone.
 SKILL_SCENARIO_OVERRIDES = ("pose_error.position_xy=0", "hole.outer_half_width=0.1")
@@ -402,13 +407,19 @@ class SkillEnvConfig:
             positioning inaccuracy (the controller's forward kinematics puts
             the tip elsewhere than it is; ~19 mm RMS in xy at 0.02 rad on
             the shipped arm). Default 0.02, the paper's σ. 0 = off.
-        joint_noise_std: σ of a per-sample Gaussian draw added on top, rad,
-            renewed every ``sample_period`` and held in between (the "sensor
-            noise" reading). Default 0: at the paper's 0.02 rad the torque
-            impedance controller shakes the peg into the plate and the
-            approach trips the 50 N force limit (peaks 77 and 99 N, reset
-            seeds 21 and 22; 0.005 rad: approach peaks 19 and 13 N vs 5 and
-            10 N without). 0 = off.
+        joint_noise_std: σ of a per-sample Gaussian draw added on top, rad
+            (the "sensor noise" reading). Default 0. Fed into the impedance
+            loop at the paper's 0.02 rad it trips the 50 N force limit
+            (approach peaks 56–186 N on 8 reset seeds); s003's main reading
+            feeds it to the skills only (``joint_noise_loop``). 0 = off.
+        joint_noise_renewal: "sample": a fresh per-sample draw every
+            ``sample_period``, held in between; "control": a fresh draw at
+            every controller update (``scenario.control_period``).
+        joint_noise_loop: where the per-sample draw goes: "impedance" (the
+            arm controller's measured state and the believed pose) or
+            "skills" (the believed pose only: the skills and the
+            observation; the impedance controller receives q + the
+            per-episode offset).
     """
 
     scenario: object = "peg_skill"
@@ -428,6 +439,8 @@ class SkillEnvConfig:
     force_noise_std: float = 0.2
     joint_offset_std: float = 0.02
     joint_noise_std: float = 0.0
+    joint_noise_renewal: str = "sample"
+    joint_noise_loop: str = "impedance"
 
     @property
     def action_size(self) -> int:
@@ -461,4 +474,10 @@ class SkillEnvConfig:
         _seed(f"{prefix}.seed", self.seed)
         for name in ("force_noise_std", "joint_offset_std", "joint_noise_std"):
             _non_negative(f"{prefix}.{name}", getattr(self, name))
+        for name, choices in (("joint_noise_renewal", JOINT_NOISE_RENEWALS),
+                              ("joint_noise_loop", JOINT_NOISE_LOOPS)):
+            if getattr(self, name) not in choices:
+                raise ValueError(
+                    f"{prefix}.{name} must be one of {choices}, got {getattr(self, name)!r}"
+                )
         return self

@@ -55,10 +55,12 @@ offset from the ideal position (m, each within ±``hole_offset``) instead of
 the draw (the draw is still made, so the start is the same as without it):
 evaluations on chosen offsets (seed 003 Table I's radius bins).
 
-Info: reset gives ``hole_offset`` (true minus ideal hole position, x, y, m);
-each step gives ``max_radial_force``, the largest planar contact force sample
-of the skill before the force noise below, N (seed 001's figure of merit,
-logged for every learner).
+Info: reset gives ``hole_offset`` (true minus ideal hole position, x, y, m)
+and ``approach_max_force`` (largest |f| contact force sample of the approach,
+N, before the force noise); each step gives ``max_radial_force``, the largest
+planar contact force sample of the skill before the force noise below, N
+(seed 001's figure of merit, logged for every learner), and ``max_force``,
+the largest |f|.
 
 Noise (seed 003's two simulation randomisations, all three σ in the config):
 
@@ -76,28 +78,35 @@ Noise (seed 003's two simulation randomisations, all three σ in the config):
 - Joint positions (§III-B, "the joint position signals that the robot
   controller receives are randomized by adding a component to them from
   N(0 rad, 0.02² rad²) to model the positioning inaccuracies and the sensor
-  noise of the robot"): the arm controller's ``robot_state_measured`` input
-  is the plant's state plus an error on q (v untouched), the sum of a
-  per-episode offset N(0, ``joint_offset_std``²) ("positioning
-  inaccuracies") and a per-sample draw N(0, ``joint_noise_std``²) renewed
-  every ``sample_period`` and held in between ("sensor noise"). The robot
-  believes its tip is at the forward kinematics of the noisy q: the skills'
-  references and slide directions and the observation's p_e use that
-  believed pose; the success monitors ("found", push "success"), the reward
-  and the K zone use the true pose. Default reading: the per-episode offset
-  at the paper's 0.02 rad, no per-sample draw. On this arm 0.02 rad per joint
-  moves the believed tip by ~19 mm RMS in xy (σ 12 / 15 mm in x / y, 2.7°
-  mean orientation error), so the hole the robot has to find is off by that
-  much on top of the ±10 mm draw. The per-sample reading at 0.02 rad breaks
-  the task physically: the torque impedance controller (600 N/m) turns ~2 cm
-  of apparent tip jitter at 100 Hz into ≈ 600 N/m × 19 mm ≈ 11 N of force
-  jitter and the
-  approach trips the 50 N force limit (peaks 77 and 99 N on reset seeds 21
-  and 22; 0.005 rad raises its peaks to 19 and 13 N from 5 and 10 N).
-  Caveat: Table I's success falling with the hole radius (100 % at ≤ 2.5 mm)
-  suggests the paper's robot was not off by ~2 cm per episode; the offset
-  reading is the one of the two that runs at the paper's σ, and a smaller
-  ``joint_offset_std`` is the knob if it proves too hard.
+  noise of the robot"): an error δq on q (v untouched), the sum of a
+  per-episode offset N(0, ``joint_offset_std``²) and a per-sample draw
+  N(0, ``joint_noise_std``²), renewed every ``sample_period`` (10 ms) or, with
+  ``joint_noise_renewal`` "control", at every controller update (5 ms) and
+  held in between. The robot believes its tip is at the forward kinematics
+  of q + δq: the skills' references and slide directions and the
+  observation's p_e use that believed pose; the success monitors ("found",
+  push "success"), the reward and the K zone use the true pose. Where the
+  per-sample draw goes is ``joint_noise_loop``: "impedance" adds offset +
+  draw to the arm controller's ``robot_state_measured``; "skills" gives the
+  impedance controller q + offset only, so the draw enters the believed pose
+  alone (what the skill layer and the observation read).
+  Why the per-sample draw cannot go into the impedance loop (measured, see
+  EXPERIMENTS.md s003 "Noise"): one 0.02 rad draw per joint moves the
+  believed pose by 23.5 mm RMS (19.8 mm in xy) and 3.05° RMS; the impedance
+  law turns that into 14 N RMS of force and 1.6 N·m RMS of torque (600 N/m,
+  30 N·m/rad), and with the peg's rim on the plate the torque is reacted at
+  its 19.5 mm radius, ≈ 82 N RMS of contact force, so the approach's 50 N
+  limit trips (peaks 56–186 N). Renewing the draw at the controller's 5 ms
+  rate does not help: in contact the plate reacts the torque statically,
+  there is no inertia to average it. The paper's arm had no such loop (its
+  joint velocities were written into MuJoCo directly, with a compliant
+  flange-peg member), so the noise reached only its skill controller: that
+  is the "skills" reading.
+  The per-episode offset at 0.02 rad moves the believed tip by ~19 mm RMS
+  in xy for a whole episode; the controller starts at rest where its
+  impedance loop believes the tip is, so a constant offset commands no force.
+  Defaults: the per-episode offset at 0.02 rad, no per-sample draw (s003
+  sets its two readings explicitly, :data:`precise_insert.experiments.s003.NOISE_READINGS`).
 - The draws come from a generator of their own, seeded with the reset seed
   (``reset(seed=s)``: same seed, same noise), so the hole offset and the
   start of an episode are the same with and without noise.
@@ -220,7 +229,11 @@ class SkillEnv(EpisodeLimitSpec, gym.Env):
         self._q_error = np.zeros(self._nq)
         self._noise_rng = np.random.default_rng([cfg.seed, _NOISE_STREAM])
         ratio = cfg.sample_period / scenario.control_period
-        self._period = max(1, round(ratio)) * scenario.control_period
+        self._controls_per_sample = max(1, round(ratio))
+        self._control_period = scenario.control_period
+        self._period = self._controls_per_sample * scenario.control_period
+        self._renew_per_control = cfg.joint_noise_std > 0 and cfg.joint_noise_renewal == "control"
+        self._max_force = 0.0
         self._p_WH = self._sim.handles.X_WH.translation().copy()
         self._R_WH = self._sim.handles.X_WH.rotation()
         self._p_ideal = self._p_WH.copy()
@@ -282,12 +295,13 @@ class SkillEnv(EpisodeLimitSpec, gym.Env):
         sim.reset(q0)
         self._q_offset = self._noise_rng.normal(0.0, 1.0, self._nq) * cfg.joint_offset_std
         self._draw_joint_error()
-        # the controller starts at rest where it believes the tip is
-        self._X_cmd = self.believed_X_WE() if self._joint_noisy() else RigidTransform(sim.X_WE())
+        # the controller starts at rest where its impedance loop believes the tip is
+        # (FK of the q it receives: with joint_noise_loop "skills", q + the offset only)
+        self._X_cmd = self._impedance_X_WE() if self._joint_noisy() else RigidTransform(sim.X_WE())
         sim.fix("X_WE_desired", self._X_cmd)
         sim.simulator.Initialize()
         self._samples.clear()
-        self._max_radial_force = 0.0
+        self._max_radial_force = self._max_force = 0.0
         self._steps, self._needs_reset = 0, False
         info = {"hole_offset": self.hole_offset}
         try:
@@ -295,6 +309,7 @@ class SkillEnv(EpisodeLimitSpec, gym.Env):
             info["approach_outcome"] = report.outcome
         except _SimulatorFailure as err:
             info["approach_outcome"] = f"simulator_failure: {err}"
+        info["approach_max_force"] = self._max_force
         self._last = self._observation()
         self._prev_depth = sim.depth()
         return self._last, info
@@ -305,7 +320,7 @@ class SkillEnv(EpisodeLimitSpec, gym.Env):
             raise RuntimeError("SkillEnv.step called before reset() or after the episode ended")
         params = skill_parameters(check_action(action, self.action_space.shape[0]))
         self._steps += 1
-        self._max_radial_force = 0.0
+        self._max_radial_force = self._max_force = 0.0
         info = {"skill_parameters": params}
         try:
             report = self._run([SkillSpec("slide", params)])
@@ -347,6 +362,7 @@ class SkillEnv(EpisodeLimitSpec, gym.Env):
             d_xy=d_xy,
             is_success=reason == "inserted",
             max_radial_force=self._max_radial_force,
+            max_force=self._max_force,
             allocation_fallbacks=self._allocation_fallbacks(),
         )
         if terminated:
@@ -384,19 +400,43 @@ class SkillEnv(EpisodeLimitSpec, gym.Env):
         sim = self._sim
         self._X_cmd = RigidTransform(X_WE_desired)
         sim.fix("X_WE_desired", self._X_cmd)
-        failure = sim.advance(self._period)
-        if failure is not None:
-            raise _SimulatorFailure(failure)
+        if self._renew_per_control:
+            # a fresh joint-noise draw for every controller update of the sample period
+            for _ in range(self._controls_per_sample):
+                self._draw_joint_error()
+                failure = sim.advance(self._control_period)
+                if failure is not None:
+                    raise _SimulatorFailure(failure)
+        else:
+            failure = sim.advance(self._period)
+            if failure is not None:
+                raise _SimulatorFailure(failure)
         return self._observe()
 
     def _joint_noisy(self) -> bool:
         return self.config.joint_noise_std > 0 or self.config.joint_offset_std > 0
 
     def _draw_joint_error(self) -> None:
-        """New per-sample joint noise; fix the controller's state error [δq; 0]."""
+        """New per-sample joint noise; fix the controller's state error [δq; 0].
+
+        ``joint_noise_loop`` "impedance": the impedance controller receives
+        offset + noise; "skills": it receives the offset only and the noise
+        enters the believed pose alone (what the skills and the observation read).
+        """
         noise = self._noise_rng.normal(0.0, 1.0, self._nq) * self.config.joint_noise_std
         self._q_error = self._q_offset + noise
-        self._sim.fix(wiring.STATE_ERROR_INPUT, np.concatenate([self._q_error, np.zeros(self._nv)]))
+        fed = self._q_error if self.config.joint_noise_loop == "impedance" else self._q_offset
+        self._sim.fix(wiring.STATE_ERROR_INPUT, np.concatenate([fed, np.zeros(self._nv)]))
+
+    def _impedance_X_WE(self) -> RigidTransform:
+        """Pose of E the impedance loop believes now: FK of the q it receives."""
+        if self.config.joint_noise_loop == "impedance":
+            return self.believed_X_WE()
+        h = self._sim.handles
+        plant = h.plant
+        q = plant.GetPositions(plant.GetMyContextFromRoot(self._sim.context), h.robot_instance)
+        plant.SetPositions(self._fk_context, h.robot_instance, q + self._q_offset)
+        return plant.CalcRelativeTransform(self._fk_context, plant.world_frame(), h.frame_E)
 
     def believed_X_WE(self) -> RigidTransform:
         """Pose of E the robot believes now: forward kinematics of q + :attr:`joint_error`
@@ -412,7 +452,8 @@ class SkillEnv(EpisodeLimitSpec, gym.Env):
         sim, cfg = self._sim, self.config
         X_true, F = RigidTransform(sim.X_WE()), sim.F_observed()  # copy: X_WE() aliases a cache
         self._max_radial_force = max(self._max_radial_force, math.hypot(F[3], F[4]))
-        if cfg.joint_noise_std > 0:
+        self._max_force = max(self._max_force, float(np.linalg.norm(F[3:])))
+        if cfg.joint_noise_std > 0 and not self._renew_per_control:
             self._draw_joint_error()
         X_WE = self.believed_X_WE() if self._joint_noisy() else X_true
         if cfg.force_noise_std > 0:
