@@ -98,6 +98,21 @@ def success_interval(successes: int, trials: int, *,
     return 100.0 * float(ci.low), 100.0 * float(ci.high)
 
 
+def cpu_model() -> str:
+    """The CPU's model name (``/proc/cpuinfo``; ``platform.processor()`` elsewhere).
+
+    ``table.json``'s ``machine`` records it: a claim must survive a rerun on another CPU.
+    """
+    import platform
+
+    try:
+        with open("/proc/cpuinfo") as f:
+            return next((ln.split(":", 1)[1].strip() for ln in f
+                         if ln.startswith("model name")), platform.processor())
+    except OSError:
+        return platform.processor()
+
+
 def write_report(report: ExperimentReport, out_dir: str | Path) -> None:
     """Write ``table.csv`` and ``table.json`` into ``out_dir``."""
     out = Path(out_dir)

@@ -222,14 +222,9 @@ def machine() -> dict:
     """CPU model, ``nproc``, torch version and the trials' torch threads (one each)."""
     import torch
 
-    cpu = platform.processor() or ""
-    try:
-        with open("/proc/cpuinfo") as f:
-            cpu = next((ln.split(":", 1)[1].strip() for ln in f
-                        if ln.startswith("model name")), cpu)
-    except OSError:
-        pass
-    return {"cpu": cpu, "nproc": os.cpu_count(), "torch": torch.__version__,
+    from precise_insert.experiments.report import cpu_model
+
+    return {"cpu": cpu_model(), "nproc": os.cpu_count(), "torch": torch.__version__,
             "torch_threads_per_trial": 1, "python": platform.python_version()}
 
 

@@ -64,6 +64,7 @@ from precise_insert.envs.episode import end_reason
 from precise_insert.experiments.report import (
     ExperimentReport,
     Row,
+    cpu_model,
     end_reason_counts,
     save_figure,
     success_interval,
@@ -234,19 +235,8 @@ def learner_trial(*, out_dir: Path, seed: int, algorithm: str, decay: bool, step
     return {"success_rate": result["success_rate"], "mean_steps": result["mean_steps"],
             "successes": int(sum(bool(e["success"]) for e in episodes)),
             "episodes": len(episodes), "end_reasons": end_reason_counts(episodes),
-            "cpu": _cpu_model(), "torch": torch.__version__,
+            "cpu": cpu_model(), "torch": torch.__version__,
             "torch_threads": torch.get_num_threads()}
-
-
-def _cpu_model() -> str:
-    import platform
-
-    try:
-        with open("/proc/cpuinfo") as f:
-            return next((ln.split(":", 1)[1].strip() for ln in f
-                         if ln.startswith("model name")), platform.processor())
-    except OSError:
-        return platform.processor()
 
 
 def sweep_trials(cfg: dict, n_seeds: int, *, loop: dict) -> list[Trial]:
@@ -354,7 +344,7 @@ def machine(by_name: dict) -> dict:
     import torch
 
     learners = [r for r in by_name.values() if "torch_threads" in r]
-    return {"cpu": _cpu_model(), "nproc": os.cpu_count(), "torch": torch.__version__,
+    return {"cpu": cpu_model(), "nproc": os.cpu_count(), "torch": torch.__version__,
             "python": platform.python_version(),
             "trial_cpus": sorted({r["cpu"] for r in learners}),
             "trial_torch_threads": sorted({r["torch_threads"] for r in learners})}

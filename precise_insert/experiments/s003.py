@@ -181,9 +181,9 @@ def _env_config(action_set: str, max_skills: int, noise: str = MAIN_NOISE):
 def _machine() -> dict:
     import torch
 
-    from precise_insert.experiments.s002 import _cpu_model
+    from precise_insert.experiments.report import cpu_model
 
-    return {"cpu": _cpu_model(), "torch": torch.__version__,
+    return {"cpu": cpu_model(), "torch": torch.__version__,
             "torch_threads": torch.get_num_threads()}
 
 
@@ -457,9 +457,9 @@ def _report_machine(results: list[dict]) -> dict:
 
     import torch
 
-    from precise_insert.experiments.s002 import _cpu_model
+    from precise_insert.experiments.report import cpu_model
 
-    return {"cpu": _cpu_model(), "nproc": os.cpu_count(), "torch": torch.__version__,
+    return {"cpu": cpu_model(), "nproc": os.cpu_count(), "torch": torch.__version__,
             "python": platform.python_version(),
             "trial_cpus": sorted({r["cpu"] for r in results if "cpu" in r}),
             "trial_torch_threads": sorted({r["torch_threads"] for r in results
