@@ -60,7 +60,6 @@ from pathlib import Path
 import numpy as np
 
 from precise_insert.atomic import write_text_atomically
-from precise_insert.envs.episode import end_reason
 from precise_insert.experiments.report import (
     ExperimentReport,
     Row,
@@ -169,23 +168,28 @@ def paper_env_config(overrides=PAPER_TASK, env: dict | None = None):
 
 # ------------------------------------------------------------------ trials
 def ic_trial(*, out_dir: Path, seed: int, episodes: int, overrides: list[str]) -> dict:
-    """Impedance control over the nominal alone (zero residual), goal errors recorded."""
+    """Impedance control over the nominal alone (zero residual), goal errors recorded.
+
+    The episodes run through the one rollout (:func:`precise_insert.learning.rollout.evaluate`)
+    on the core's evaluation seeds; the policy records each reset's goal error.
+    """
     from precise_insert.envs import make_env
     from precise_insert.learning.core import eval_seed
+    from precise_insert.learning.rollout import ConstantPolicy, evaluate
 
     env = make_env("precise_insert/Insertion-v0", paper_env_config(overrides))
-    rows = []
-    for j in range(episodes):
-        reset_seed = eval_seed(seed, j)
-        _, info = env.reset(seed=reset_seed)
-        error = info["goal_assumed"] - env.unwrapped.p_goal  # P_gc − P_g, m, W
-        steps, done, step_info = 0, False, {}
-        while not done:
-            _, _, term, trunc, step_info = env.step(np.zeros(3, np.float32))
-            steps, done = steps + 1, term or trunc
-        rows.append({"reset_seed": reset_seed, "error": [float(e) for e in error],
-                     "steps": steps, "success": bool(step_info.get("is_success", False)),
-                     "end_reason": end_reason(step_info)})
+    errors: list[list[float]] = []
+
+    class ZeroResidual(ConstantPolicy):
+        def reset(self, info: dict) -> None:
+            error = info["goal_assumed"] - env.unwrapped.p_goal  # P_gc − P_g, m, W
+            errors.append([float(e) for e in error])
+
+    result = evaluate(env, ZeroResidual(np.zeros(3, np.float32)),
+                      seeds=[eval_seed(seed, j) for j in range(episodes)])
+    rows = [{"reset_seed": e["seed"], "error": error, "steps": e["steps"],
+             "success": e["success"], "end_reason": e["end_reason"]}
+            for e, error in zip(result["episodes"], errors, strict=True)]
     env.close()
     geo = capture_geometry(overrides)
     predicted = [_captured(r["error"], geo) for r in rows]

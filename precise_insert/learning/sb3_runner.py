@@ -53,43 +53,29 @@ import torch
 from precise_insert.atomic import write_folder_atomically, write_text_atomically
 from precise_insert.learning import sb3_checkpoint as ckpt
 from precise_insert.learning.checkpoint import CheckpointError, describe_error, first_readable
+from precise_insert.learning.progress import ProgressLog
 from precise_insert.learning.sb3_config import (
     ALGORITHMS,
     check_algorithm,
     config_from_dict,
     config_to_dict,
     make_learner_config,
+    sb3_class,
 )
 from precise_insert.learning.sb3_env import EpisodeTracker, env_spec, make_env_from_spec
 from precise_insert.learning.sb3_evaluate import sb3_row, summarize
 from precise_insert.learning.sb3_loop import (
     FILES,
     LOSS_KEYS,
+    LossLogger,
+    RunCallback,
     RunSettings,
-    RunState,
-    callback_class,
-    loss_logger,
-    progress_columns,
-    write_csv_rows,
+    cut_rows,
 )
 
-__all__ = [
-    "ALGORITHMS",
-    "DEFAULT_ENV_ID",
-    "RunSettings",
-    "evaluate_run",
-    "progress_columns",
-    "train",
-    "write_csv_rows",
-]
+__all__ = ["ALGORITHMS", "DEFAULT_ENV_ID", "RunSettings", "evaluate_run", "load_trained", "train"]
 
 DEFAULT_ENV_ID = "precise_insert/Skill-v0"
-
-
-def _algorithm_class(algorithm: str):
-    from stable_baselines3 import PPO, SAC, TD3
-
-    return {"sb3-sac": SAC, "sb3-td3": TD3, "sb3-ppo": PPO}[algorithm]
 
 
 def _build_model(algorithm: str, config, venv, seed: int):
@@ -98,10 +84,9 @@ def _build_model(algorithm: str, config, venv, seed: int):
         from stable_baselines3.common.noise import NormalActionNoise
 
         n = venv.action_space.shape[0]
-        kwargs["action_noise"] = NormalActionNoise(
-            np.zeros(n), np.full(n, config.action_noise_sigma)
-        )
-    return _algorithm_class(algorithm)("MlpPolicy", venv, seed=seed, verbose=0, **kwargs)
+        kwargs["action_noise"] = NormalActionNoise(np.zeros(n),
+                                                   np.full(n, config.action_noise_sigma))
+    return sb3_class(algorithm)("MlpPolicy", venv, seed=seed, verbose=0, **kwargs)
 
 
 # --------------------------------------------------------------------------- API
@@ -173,23 +158,26 @@ def train(
 
     tracker = EpisodeTracker(env_factory() if env_factory else make_env_from_spec(spec))
     venv = DummyVecEnv([lambda: tracker])
-    logger = loss_logger(LOSS_KEYS[algorithm])
+    logger = LossLogger(LOSS_KEYS[algorithm])
     if not resume:
         model, counters = _build_model(algorithm, config, venv, seed), _new_counters(settings)
     else:
         model, state, start = _load_newest(algorithm, config, candidates, venv, tracker, seed, warn)
         counters = state["counters"]
-        for name, file in FILES.items():
-            if (out / file).exists():
-                write_csv_rows(out / file, (), [], keep_rows=counters[f"rows_{name}"])
+        for name in ("evaluations", "evaluation_episodes"):
+            cut_rows(out / FILES[name], counters[f"rows_{name}"])
     model.set_logger(logger)
-    run = RunState(algorithm=algorithm, out=out, settings=settings, env_spec=spec,
-                   tracker=tracker, logger=logger, counters=counters)
+    progress = ProgressLog(out, keep_rows=None if start is None else counters["rows_progress"])
+    run = RunCallback(algorithm=algorithm, out=out, settings=settings, env_spec=spec,
+                      tracker=tracker, logger=logger, counters=counters, progress=progress)
     if start is not None:
         run.restore(state)
     remaining = total_steps - model.num_timesteps
-    if remaining > 0:
-        model.learn(remaining, callback=callback_class()(run), reset_num_timesteps=start is None)
+    try:
+        if remaining > 0:
+            model.learn(remaining, callback=run, reset_num_timesteps=start is None)
+    finally:
+        progress.close()
     # final/: the trained policy (no replay), as the core's runs end (checkpoint.save_checkpoint)
     write_folder_atomically(out, "final", lambda tmp: model.save(tmp / "model.zip"))
     return {
@@ -214,7 +202,7 @@ def _resume_inputs(out: Path, algorithm, seed, overrides, env_id, env_config):
     if seed is not None and seed != stored["seed"]:
         raise ValueError(f"resume: seed {seed!r} contradicts the run's {stored['seed']!r}")
     config = config_from_dict(algorithm, stored["learner"])
-    if overrides and config_to_dict(make_learner_config(algorithm, overrides)) != stored["learner"]:
+    if overrides and make_learner_config(algorithm, overrides) != config:
         raise ValueError(
             f"resume: learner overrides {list(overrides)!r} contradict the run's "
             f"learner config {stored['learner']!r}"
@@ -302,7 +290,7 @@ def _load_sb3_model(algorithm, config, start: Path, venv=None):
     if not path.is_file():
         raise CheckpointError(path, "missing")
     try:
-        return _algorithm_class(algorithm).load(
+        return sb3_class(algorithm).load(
             path, env=venv, device=config.device, custom_objects={"seed": None}
         )
     except Exception as err:  # BadZipFile, RuntimeError, EOFError, …

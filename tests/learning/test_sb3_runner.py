@@ -18,20 +18,17 @@ import torch
 from stable_baselines3 import PPO, SAC, TD3
 
 from precise_insert.learning import sb3_checkpoint as ckpt
-from precise_insert.learning.progress import TIMING_COLUMNS, named_values
+from precise_insert.learning.progress import COLUMNS, TIMING_COLUMNS, named_values
 from precise_insert.learning.sb3_config import (
     PpoConfig,
     SacConfig,
     Td3Config,
+    config_from_dict,
+    config_to_dict,
     make_learner_config,
 )
 from precise_insert.learning.sb3_evaluate import success_by_radius, summarize
-from precise_insert.learning.sb3_runner import (
-    RunSettings,
-    evaluate_run,
-    progress_columns,
-    train,
-)
+from precise_insert.learning.sb3_runner import RunSettings, evaluate_run, train
 
 REACH_ID = "PreciseInsertTestReach-v0"
 HORIZON = 10
@@ -129,23 +126,38 @@ def _weights(checkpoint: Path, cls) -> dict:
 
 # ------------------------------------------------------------------- configs
 def test_defaults_are_sb3_defaults_except_the_documented_choices():
-    """Seed 003 names only γ = 0.99; the rest must be the installed SB3's defaults."""
-    deviations = {"buffer_size", "device", "net_arch", "action_noise_sigma"}
-    for cls, ours in ((SAC, SacConfig()), (TD3, Td3Config()), (PPO, PpoConfig())):
-        params = inspect.signature(cls.__init__).parameters
-        for name, value in vars(ours).items():
-            if name in deviations:
-                continue
-            assert params[name].default == value, (cls.__name__, name, params[name].default, value)
-        assert ours.gamma == 0.99, "seed 003 §III-B: γ = 0.99"
+    """Seed 003 names only γ = 0.99; every other default is the installed SB3's own."""
+    choices = {"gamma": 0.99, "device": "cpu"}
+    off = {**choices, "buffer_size": 200_000}
     env = Reach()
-    for cls, ours in ((SAC, SacConfig()), (TD3, Td3Config()), (PPO, PpoConfig())):
+    for cls, config, expect in ((SAC, SacConfig(), off), (TD3, Td3Config(), off),
+                                (PPO, PpoConfig(), choices)):
+        params = inspect.signature(cls.__init__).parameters
+        assert config.sb3_kwargs() == expect, (cls.__name__, config.sb3_kwargs())
+        for name, value in config.effective().items():
+            if name not in (*expect, "net_arch", "action_noise_sigma"):
+                assert params[name].default == value, (cls.__name__, name, value)
         kwargs = {"buffer_size": 10} if cls is not PPO else {}
-        policy = cls("MlpPolicy", env, device="cpu", **kwargs).policy
+        policy = cls("MlpPolicy", env, **{**config.sb3_kwargs(), **kwargs}).policy
         arch = policy.net_arch if cls is not PPO else policy.net_arch["pi"]
-        assert tuple(arch) == ours.net_arch, (cls.__name__, arch)
-    assert SacConfig().buffer_size == Td3Config().buffer_size == 200_000
-    assert Td3Config().action_noise_sigma == 0.1
+        default_arch = {SAC: [256, 256], TD3: [400, 300], PPO: [64, 64]}[cls]
+        assert list(arch) == default_arch, (cls.__name__, arch)
+        assert config.net_arch is None, "None: the SB3 policy's own default"
+    assert Td3Config().action_noise_sigma == 0.1 and SacConfig.learning_starts == 100
+    assert Td3Config.learning_rate == 1e-3 and not hasattr(PpoConfig, "learning_starts")
+
+
+def test_config_round_trips_and_reads_an_old_full_dict():
+    cfg = make_learner_config("sb3-td3", ["learner.net_arch=[8,8]", "learner.tau=0.01"])
+    data = config_to_dict(cfg)
+    assert data == {"gamma": 0.99, "device": "cpu", "buffer_size": 200_000,
+                    "action_noise_sigma": 0.1, "net_arch": [8, 8], "tau": 0.01}, data
+    assert config_from_dict("sb3-td3", data) == cfg
+    old = {**cfg.effective(), "net_arch": [8, 8]}  # run.json before issue 25: every field
+    assert config_from_dict("sb3-td3", old) == cfg, "same effective values: same config"
+    assert make_learner_config("sb3-td3") != cfg
+    with pytest.raises(ValueError, match="unknown learner keys.*'bogus'"):
+        config_from_dict("sb3-td3", {"bogus": 1})
 
 
 def test_overrides_parse_by_field_type():
@@ -235,7 +247,7 @@ def test_progress_csv_is_well_formed(sac_run):
     out, result = sac_run
     with open(out / "progress.csv") as f:
         header = f.readline().strip().split(",")
-    assert tuple(header) == progress_columns("sb3-sac")
+    assert tuple(header) == COLUMNS
     rows = _rows(out / "progress.csv")
     assert len(rows) == result["episodes"] >= 120 // HORIZON
     steps = [int(r["steps"]) for r in rows]
