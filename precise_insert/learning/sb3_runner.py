@@ -160,9 +160,12 @@ def train(
     venv = DummyVecEnv([lambda: tracker])
     logger = LossLogger(LOSS_KEYS[algorithm])
     if not resume:
-        model, counters = _build_model(algorithm, config, venv, seed), _new_counters(settings)
-    else:
-        model, state, start = _load_newest(algorithm, config, candidates, venv, tracker, seed, warn)
+        model = _build_model(algorithm, config, venv, seed)
+        counters = {"episodes": 0, "evaluations": 0, "next_eval": settings.eval_every,
+                    "next_checkpoint": settings.checkpoint_every, **{f"rows_{n}": 0 for n in FILES}}
+    else:  # the newest checkpoint that loads (a damaged one is named in a warning)
+        start, (model, state) = first_readable(
+            candidates, lambda c: _load_model(algorithm, config, c, venv, tracker, seed), warn=warn)
         counters = state["counters"]
         for name in ("evaluations", "evaluation_episodes"):
             cut_rows(out / FILES[name], counters[f"rows_{name}"])
@@ -180,16 +183,11 @@ def train(
         progress.close()
     # final/: the trained policy (no replay), as the core's runs end (checkpoint.save_checkpoint)
     write_folder_atomically(out, "final", lambda tmp: model.save(tmp / "model.zip"))
-    return {
-        "run_dir": str(out),
-        "algorithm": algorithm,
-        "steps": int(model.num_timesteps),
-        "episodes": counters["episodes"],
-        "evaluations": counters["evaluations"],
-        "checkpoint": str(run.last_checkpoint or start),
-        "resumed_from": None if start is None else str(start),
-        "resume_exact": run.resume_exact,
-    }
+    return {"run_dir": str(out), "algorithm": algorithm, "steps": int(model.num_timesteps),
+            "episodes": counters["episodes"], "evaluations": counters["evaluations"],
+            "checkpoint": str(run.last_checkpoint or start),
+            "resumed_from": None if start is None else str(start),
+            "resume_exact": run.resume_exact}
 
 
 def _resume_inputs(out: Path, algorithm, seed, overrides, env_id, env_config):
@@ -218,43 +216,15 @@ def _resume_inputs(out: Path, algorithm, seed, overrides, env_id, env_config):
 
 
 def _start_run(out: Path, algorithm, seed, config, spec, settings) -> None:
+    import stable_baselines3
+
     if (out / "run.json").exists():
-        raise ValueError(
-            f"out_dir {str(out)!r} already holds a run; pass resume=True or "
-            "choose another directory"
-        )
+        raise ValueError(f"out_dir {str(out)!r} already holds a run; pass resume=True or "
+                         "choose another directory")
     out.mkdir(parents=True, exist_ok=True)
-    run = {
-        "algorithm": algorithm,
-        "seed": seed,
-        "env": spec,
-        "learner": config_to_dict(config),
-        "settings": dataclasses.asdict(settings),
-        "sb3_version": _sb3_version(),
-    }
+    run = {"algorithm": algorithm, "seed": seed, "env": spec, "learner": config_to_dict(config),
+           "settings": dataclasses.asdict(settings), "sb3_version": stable_baselines3.__version__}
     write_text_atomically(out / "run.json", json.dumps(run, indent=2))
-
-
-def _new_counters(settings: RunSettings) -> dict:
-    return {
-        "episodes": 0,
-        "evaluations": 0,
-        "next_eval": settings.eval_every,
-        "next_checkpoint": settings.checkpoint_every,
-        **{f"rows_{n}": 0 for n in FILES},
-    }
-
-
-def _load_newest(algorithm, config, candidates, venv, tracker, seed: int, warn):
-    """The newest checkpoint of ``candidates`` (newest first) that loads; warns on a
-    fallback (:func:`~precise_insert.learning.checkpoint.first_readable`).
-
-    Raises:
-        CheckpointError: every candidate is damaged (the newest one's file named).
-    """
-    start, (model, state) = first_readable(
-        candidates, lambda c: _load_model(algorithm, config, c, venv, tracker, seed), warn=warn)
-    return model, state, start
 
 
 def _load_model(algorithm, config, start: Path, venv, tracker, seed: int):
@@ -276,8 +246,7 @@ def _load_model(algorithm, config, start: Path, venv, tracker, seed: int):
             problem = f"load_replay_buffer failed ({describe_error(err)})"
             raise CheckpointError(path, problem) from None
     try:
-        rng = state["rng"]
-        ckpt.restore_rng(rng, model, tracker)
+        ckpt.restore_rng(state["rng"], model, tracker)
     except (KeyError, TypeError, ValueError) as err:
         problem = f"bad RNG state ({describe_error(err)})"
         raise CheckpointError(start / "state.json", problem) from None
@@ -295,7 +264,6 @@ def _load_sb3_model(algorithm, config, start: Path, venv=None):
         )
     except Exception as err:  # BadZipFile, RuntimeError, EOFError, …
         raise CheckpointError(path, f"SB3 load failed ({describe_error(err)})") from None
-
 
 
 def load_trained(run_dir: str | Path):
@@ -334,7 +302,7 @@ def evaluate_run(
     run_dir: str | Path, episodes: int, seed: int, reset_options: Sequence[dict] | None = None,
     progress: Callable | None = None,
 ) -> dict:
-    """Roll out the newest checkpoint's policy of a run (deterministic actions).
+    """Roll out a run's trained policy (:func:`load_trained`; deterministic actions).
 
     Args:
         run_dir: a directory written by :func:`train`.
@@ -361,15 +329,11 @@ def evaluate_run(
     trained = load_trained(run_dir)
     result = evaluate(trained.env, trained.policy, seeds=[seed + i for i in range(episodes)],
                       options=reset_options, progress=progress)
+    trained.env.close()
     rows = [sb3_row(r) for r in result["episodes"]]
-    return {
-        "run_dir": str(run_dir),
-        "algorithm": trained.info["algorithm"],
-        "checkpoint": trained.info["weights"],
-        "step": trained.info["step"],
-        **summarize(rows),
-        "table": rows,
-    }
+    return {"run_dir": str(run_dir), "algorithm": trained.info["algorithm"],
+            "checkpoint": trained.info["weights"], "step": trained.info["step"],
+            **summarize(rows), "table": rows}
 
 
 # ----------------------------------------------------------------------- helpers
@@ -383,9 +347,3 @@ def _read_run(out: Path) -> dict:
     if not path.is_file():
         raise ValueError(f"run_dir {str(out)!r} holds no run.json (not a run directory)")
     return json.loads(path.read_text())
-
-
-def _sb3_version() -> str:
-    import stable_baselines3
-
-    return stable_baselines3.__version__
