@@ -124,7 +124,7 @@ def env_spec(env_id: str, env_config: Any) -> dict:
         return {
             "id": env_id,
             "config_class": f"{cls.__module__}:{cls.__qualname__}",
-            "config": _to_plain(env_config),
+            "config": dataclasses.asdict(env_config),
         }
     if env_config is not None and not isinstance(env_config, dict):
         raise TypeError(f"env_config of a gymnasium id must be a kwargs dict, got {env_config!r}")
@@ -141,13 +141,8 @@ def _load_env_config(env_spec: dict):
     return _from_plain(cls, env_spec["config"])
 
 
-def _to_plain(config) -> dict:
-    """A config dataclass as JSON-able nested dicts (its fields, recursively)."""
-    return dataclasses.asdict(config)
-
-
 def _from_plain(cls, values: dict):
-    """Rebuild ``cls`` from :func:`_to_plain`'s dict; unknown keys fail naming them."""
+    """Rebuild ``cls`` from ``dataclasses.asdict``'s dict; unknown keys fail naming them."""
     import typing
 
     hints = typing.get_type_hints(cls)
