@@ -45,7 +45,9 @@ class Algorithm:
     Attributes:
         name: the ``precise-insert train`` name (also the learner's ``name``,
             which checkpoints carry).
-        config: the config dataclass; ``--set learner.KEY=VALUE`` sets its fields.
+        config: the config dataclass (the SB3 family: an
+            :class:`~precise_insert.learning.sb3_config.Sb3Config` over SB3's own
+            defaults); ``--set learner.KEY=VALUE`` sets its fields.
         make: ``make(obs_dim, action_space, config, env) -> learner`` (core family).
         env_id: default env id.
         family: "core" (the off-policy core) or "sb3" (stable-baselines3's loop).
