@@ -433,7 +433,8 @@ def _rows(results, cfg, n_seeds, grid) -> list[Row]:
         g = grid["algos"][algo]
         detail = ", ".join(f"{lr:.0e}/{it}: {t:.0f}" for (lr, it), t in g["times"].items())
         rows.append(Row(label, TASK, f"settings beating every random baseline (of "
-                        f"{len(cfg['grid'])})", float(g["wins_paper_rule"]),
+                        f"{len(cfg['grid'])})",
+                        None if g["wins_paper_rule"] is None else float(g["wins_paper_rule"]),
                         paper if len(cfg["grid"]) == 8 else None,
                         f"paper rule (mean below every bar's mean); with Mann-Whitney p < 0.05 "
                         f"against the best bar: {g['wins_significant']}; test times {detail}; "

@@ -91,3 +91,19 @@ def test_a_setting_below_the_bar_by_chance_does_not_count():
     grid = s004_claims.grid_summary(results, CFG, 1)
     assert grid["algos"]["qg-ddpg"]["wins_paper_rule"] == 2
     assert grid["algos"]["qg-ddpg"]["wins_significant"] == 0
+
+
+def test_a_sweep_with_only_the_baselines_tabulates_and_claims_nothing(tmp_path):
+    import json
+
+    results = {k: v for k, v in _results(qg=[[10] * 8] * 2, ddpg=[[10] * 8] * 2).items()
+               if k.startswith("random/")}
+    for name, r in results.items():
+        folder = tmp_path / "runs" / name
+        folder.mkdir(parents=True)
+        (folder / "result.json").write_text(json.dumps({**r, "test_time": 50.0}))
+    report = s004.tabulate(tmp_path, {**s004._QUICK, **CFG}, 1, quick=True)
+    assert report.progress["trials_finished"] == len(results)
+    rows = {(r.method, r.metric): r for r in report.rows}
+    assert rows[("DDPG", "settings beating every random baseline (of 2)")].ours is None
+    assert all(c["holds"] is None for c in report.claims), report.claims
