@@ -72,8 +72,10 @@ def test_experiment_refuses_scenario_options_and_leaves_no_folder(tmp_path, caps
 
 def test_failed_experiment_leaves_no_folder(tmp_path, capsys):
     out = tmp_path / "exp"
-    assert main(["experiment", "s001", "--paper-scale", "--out", str(out)]) == 2
-    assert "not built for s001" in capsys.readouterr().err
+    # refused after the experiment is looked up (every experiment now has --paper-scale, so
+    # the refusal is the flags' conflict; an unbuilt --paper-scale would also do)
+    assert main(["experiment", "s001", "--paper-scale", "--quick", "--out", str(out)]) == 2
+    assert "exclude each other" in capsys.readouterr().err
     assert not out.exists(), "a failed experiment left an empty --out folder"
 
 
