@@ -71,6 +71,19 @@ class ExperimentReport:
         }
 
 
+@dataclass
+class ClaimsReport(ExperimentReport):
+    """A report with the computed ``claims``, the ``machine`` and the sweep's ``progress``."""
+
+    claims: list[dict] = field(default_factory=list)
+    machine: dict = field(default_factory=dict)
+    progress: dict = field(default_factory=dict)
+
+    def to_json(self) -> dict[str, Any]:
+        return {**super().to_json(), "claims": list(self.claims), "machine": dict(self.machine),
+                "progress": dict(self.progress)}
+
+
 def end_reason_counts(episodes: list[dict]) -> dict[str, int]:
     """How many episodes ended for each ``end_reason``, keyed by reason in name order."""
     return dict(sorted(Counter(str(e["end_reason"]) for e in episodes).items()))

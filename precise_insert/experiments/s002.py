@@ -54,13 +54,13 @@ from __future__ import annotations
 import json
 import math
 from collections import Counter
-from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
 
 from precise_insert.atomic import write_text_atomically
 from precise_insert.experiments.report import (
+    ClaimsReport,
     ExperimentReport,
     Row,
     cpu_model,
@@ -262,17 +262,7 @@ def sweep_trials(cfg: dict, n_seeds: int, *, loop: dict) -> list[Trial]:
 
 
 # ------------------------------------------------------------------ experiment
-@dataclass
-class S002Report(ExperimentReport):
-    """The report with the computed ``claims``, the ``machine`` and the sweep's progress."""
-
-    claims: list[dict] = field(default_factory=list)
-    machine: dict = field(default_factory=dict)
-    progress: dict = field(default_factory=dict)
-
-    def to_json(self) -> dict:
-        return {**super().to_json(), "claims": list(self.claims), "machine": dict(self.machine),
-                "progress": dict(self.progress)}
+S002Report = ClaimsReport  # claims, machine and the sweep's progress
 
 
 def _config(quick: bool, paper_scale: bool) -> dict:

@@ -46,12 +46,12 @@ import csv
 import json
 import math
 import shutil
-from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
 
 from precise_insert.experiments.report import (
+    ClaimsReport,
     ExperimentReport,
     Row,
     save_figure,
@@ -321,17 +321,7 @@ def _none_if_nan(x: float) -> float | None:
 
 
 # ------------------------------------------------------------------ experiment
-@dataclass
-class S003Report(ExperimentReport):
-    """The report with the computed ``claims``, the ``machine`` and the sweep's progress."""
-
-    claims: list[dict] = field(default_factory=list)
-    machine: dict = field(default_factory=dict)
-    progress: dict = field(default_factory=dict)
-
-    def to_json(self) -> dict:
-        return {**super().to_json(), "claims": list(self.claims), "machine": dict(self.machine),
-                "progress": dict(self.progress)}
+S003Report = ClaimsReport  # claims, machine and the sweep's progress
 
 
 def _config(quick: bool, paper_scale: bool) -> dict:

@@ -51,13 +51,19 @@ many). The sweep resumes by finished trial.
 from __future__ import annotations
 
 import json
-from dataclasses import dataclass, field, replace
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
 
 from precise_insert.experiments.random_residuals import RandomResidual
-from precise_insert.experiments.report import ExperimentReport, Row, end_reason_counts, save_figure
+from precise_insert.experiments.report import (
+    ClaimsReport,
+    ExperimentReport,
+    Row,
+    end_reason_counts,
+    save_figure,
+)
 from precise_insert.experiments.sweep import Trial, run_sweep
 
 TASK = "shaft_bearing"
@@ -342,17 +348,7 @@ def partial_report(out_dir: Path, *, paper_scale: bool = True, quick: bool = Fal
     return tabulate(Path(out_dir), cfg, seeds or cfg["seeds"], quick=quick)
 
 
-@dataclass
-class S004Report(ExperimentReport):
-    """The report with the computed ``claims``, the ``machine`` and the sweep's progress."""
-
-    claims: list[dict] = field(default_factory=list)
-    machine: dict = field(default_factory=dict)
-    progress: dict = field(default_factory=dict)
-
-    def to_json(self) -> dict:
-        return {**super().to_json(), "claims": list(self.claims), "machine": dict(self.machine),
-                "progress": dict(self.progress)}
+S004Report = ClaimsReport  # claims, machine and the sweep's progress
 
 
 def finished_results(runs: Path) -> dict[str, dict]:
