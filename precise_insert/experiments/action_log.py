@@ -93,6 +93,22 @@ class ActionRecorder:
         self._pending = None
         self._inner.observe(action, reward, info)
 
+    def episode_steps(self, episode: int) -> list[list]:
+        """``[explored, reward]`` of each step of the newest ``episode`` (a side record)."""
+        rows = []
+        for ep, explored, r in reversed(self.steps):
+            if ep != episode:
+                break
+            rows.append([explored, r])
+        return rows[::-1]
+
+    def restore(self, episodes: list[list[list]]) -> None:
+        """Restart the record from finished episodes' :meth:`episode_steps` (a resume)."""
+        self.steps = [(ep, bool(explored), float(r))
+                      for ep, rows in enumerate(episodes) for explored, r in rows]
+        self._episode = len(episodes) - 1
+        self._pending = None
+
     def write(self, path: str | Path) -> float | None:
         """Write the record as CSV (:data:`COLUMNS`) atomically; returns the final rate."""
         rate = correctness_rate([s[1] for s in self.steps], [s[2] for s in self.steps])

@@ -77,9 +77,11 @@ BUDGET = {
     # --paper-scale: the faithful depth, E_m = 200 episodes of ~60 steps, E_threshold 20,
     # 3 seeds x 17 = 51 trials per method (the paper's 50). Not run: at the 0.67 s per
     # step measured on this 2-core machine, ~8-9 h.
+    # Hours per DQfD run: it checkpoints every 500 steps and resumes mid-run.
     "paper": dict(demos=16, pretrain=8000, steps=12000, eval_episodes=17, max_steps=120,
                   variants=VARIANTS, e_threshold=20, seeds=3, overrides=FAITHFUL,
-                  train_overrides=TRAIN_TIER, depth="3 mm insertion, the paper's"),
+                  train_overrides=TRAIN_TIER, depth="3 mm insertion, the paper's",
+                  checkpoint_every=500),
 }
 FN = "precise_insert.experiments.trials:"
 
@@ -104,7 +106,8 @@ def _trials(seeds: list[int], b: dict, demos: str) -> list[Trial]:
     for s in seeds:
         dq = dict(common, demos=demos, steps=b["steps"], eval_episodes=b["eval_episodes"],
                   e_threshold=b["e_threshold"], learner=learner_settings(b),
-                  train_overrides=list(b.get("train_overrides", [])))
+                  train_overrides=list(b.get("train_overrides", [])),
+                  checkpoint_every=b.get("checkpoint_every", 0))
         out.append(Trial(f"dqfd_pretrained/seed{s}", FN + "train_dqfd", s,
                          dict(dq, pretrain_updates=b["pretrain"], variants=b["variants"])))
         out.append(Trial(f"dqfd_no_pretraining/seed{s}", FN + "train_dqfd", s,

@@ -86,7 +86,7 @@ PRIOR = "prior"  # the zero residual: the constant −15 N part alone
 # of <= 200 steps, the random bars and the prior on 8 test episodes × 3 seeds, the variants
 # at 3 seeds. Hours on two cores; resumes by finished trial.
 _PAPER = dict(seeds=3, train_episodes=40, train_max_steps=1000, test_max_steps=200,
-              test_episodes=8, grid=GRID, random=RANDOM_FULL, loop={},
+              test_episodes=8, grid=GRID, random=RANDOM_FULL, loop={}, checkpoint_every=2000,
               fig2=dict(seeds=(0, 1, 2), updates=6000))
 PAPER_SCALE = True  # `experiment s004 --paper-scale` runs _PAPER
 # Full (no flag): the same design at one seed and 10 training episodes (about an hour on two
@@ -96,7 +96,7 @@ _FULL = dict(_PAPER, seeds=1, train_episodes=10, fig2=dict(seeds=(0, 1, 2), upda
 # with updates from step 20 on batches of 16, 1 test episode of <= 20 steps.
 _QUICK = dict(seeds=1, train_episodes=2, train_max_steps=20, test_max_steps=20,
               test_episodes=1, grid=[(1e-3, 10)], random=RANDOM_QUICK,
-              loop=dict(learning_starts=20, batch_size=16),
+              loop=dict(learning_starts=20, batch_size=16), checkpoint_every=20,
               fig2=dict(seeds=(0,), updates=400, snapshot_every=50))
 BIG_MEMORY = 100_000
 MEAN_Q_TRANSITIONS = 1000
@@ -154,20 +154,23 @@ def _test_env(spec, test_max_steps: int):
 def learner_trial(*, out_dir: Path, seed: int, algorithm: str, critic_lr: float,
                   gradient_steps: int, train_episodes: int, train_max_steps: int,
                   test_max_steps: int, test_episodes: int, buffer_size: int, reward: str,
-                  loop: dict | None = None) -> dict:
+                  loop: dict | None = None, checkpoint_every: int = 0) -> dict:
     """Train DDPG or QG-DDPG for ``train_episodes`` episodes, then test it.
 
     One training run of the core's loop (a callback stops it after the last
     episode and records the critic's mean Q at every episode end); the final
     policy is tested on ``test_episodes`` deterministic episodes of at most
     ``test_max_steps`` steps on the run's evaluation seeds. A trial cut short
-    starts over (the sweep resumes by finished trial).
+    resumes from its newest checkpoint, mean Q curve included
+    (:func:`~precise_insert.experiments.resumable.learn_resumably`).
 
     Args:
         reward: "pose" (the dense reward, the grid's) or "sparse" (−1/0).
         loop: further LoopConfig overrides (the quick run's small batches).
+        checkpoint_every: env steps between checkpoints (0 = ``train_max_steps``).
     """
     from precise_insert.atomic import write_text_atomically
+    from precise_insert.experiments.resumable import EpisodeRecord, learn_resumably
     from precise_insert.learning.core import eval_seeds
     from precise_insert.learning.critic_probe import mean_q
     from precise_insert.learning.rollout import LearnerPolicy, evaluate
@@ -176,10 +179,11 @@ def learner_trial(*, out_dir: Path, seed: int, algorithm: str, critic_lr: float,
     spec = _spec(algorithm=algorithm, seed=seed, max_steps=train_max_steps, reward=reward,
                  buffer_size=buffer_size,
                  learner={"critic_lr": critic_lr, "actor_lr": critic_lr / 10},
-                 loop={**(loop or {}), "gradient_steps": gradient_steps})
+                 loop={**(loop or {}), "gradient_steps": gradient_steps,
+                       "checkpoint_every": checkpoint_every or train_max_steps})
     write_spec(spec, out_dir)
     run = build_run(spec)
-    q_curve = []
+    q_curve = EpisodeRecord(Path(out_dir) / "mean_q.json")
 
     def on_episode(trainer, event: str, row: dict) -> bool | None:
         if event != "episode":
@@ -187,8 +191,10 @@ def learner_trial(*, out_dir: Path, seed: int, algorithm: str, critic_lr: float,
         q_curve.append(mean_q(trainer.learner, trainer.buffer, count=MEAN_Q_TRANSITIONS))
         return trainer.counters.episodes < train_episodes
 
-    trainer = run.trainer(out_dir, overwrite=True, callbacks=[on_episode])
-    trainer.learn(train_episodes * train_max_steps)
+    trainer = learn_resumably(
+        run, out_dir, train_episodes * train_max_steps, callbacks=[on_episode],
+        on_resume=lambda t: q_curve.restore(t.counters.episodes),
+        finished=lambda t: t.counters.episodes >= train_episodes)
     run.env.close()
     env = _test_env(spec, test_max_steps)
     policy = LearnerPolicy(run.learner, base_in_obs=run.loop.base_in_obs)
@@ -200,7 +206,7 @@ def learner_trial(*, out_dir: Path, seed: int, algorithm: str, critic_lr: float,
             "test_time_sem": test_time_sem(rows, test_max_steps),
             "test_times": episode_times(rows, test_max_steps),
             "success_rate": float(np.mean([r["success"] for r in rows])),
-            "end_reasons": end_reason_counts(rows), "mean_q": q_curve,
+            "end_reasons": end_reason_counts(rows), "mean_q": q_curve.entries,
             "train_episodes": trainer.counters.episodes, "train_steps": trainer.counters.steps,
             "train_times": train_times(Path(out_dir) / "progress.csv", train_max_steps)}
 
@@ -384,7 +390,8 @@ def _learner_params(cfg, algo, lr, it, memory, reward) -> dict:
     return dict(algorithm=algo, critic_lr=lr, gradient_steps=it, buffer_size=memory,
                 reward=reward, train_episodes=cfg["train_episodes"],
                 train_max_steps=cfg["train_max_steps"], test_max_steps=cfg["test_max_steps"],
-                test_episodes=cfg["test_episodes"], loop=dict(cfg["loop"]))
+                test_episodes=cfg["test_episodes"], loop=dict(cfg["loop"]),
+                checkpoint_every=cfg["checkpoint_every"])
 
 
 def best_setting(results: dict, cfg: dict, algo: str, n_seeds: int) -> tuple[float, int]:

@@ -178,7 +178,7 @@ def train_dqfd(
     *, out_dir: Path, seed: int, demos: str, overrides: list[str], steps: int,
     pretrain_updates: int, max_steps: int, eval_episodes: int, learner: dict | None = None,
     variants: dict[str, list[str]] | None = None, e_threshold: int | None = None,
-    train_overrides: list[str] | None = None,
+    train_overrides: list[str] | None = None, checkpoint_every: int = 0,
 ) -> dict:
     """Train DQfD (seed 000) on micro_peg, then evaluate with and without K = e^r.
 
@@ -200,6 +200,9 @@ def train_dqfd(
         train_overrides: overrides of the training env only, after ``overrides``
             (e.g. ``["fidelity=train"]``: train on micro_peg's cheaper tier);
             every evaluation runs on ``overrides`` alone (the faithful tier).
+        checkpoint_every: env steps between checkpoints (0 = one at the end only): a
+            trial cut short resumes from its newest checkpoint
+            (:func:`~precise_insert.experiments.resumable.learn_resumably`).
 
     Every training step's exploration flag and reward go to ``actions.csv``
     (:mod:`precise_insert.experiments.action_log`, seed 000 Fig. 7(b)).
@@ -213,12 +216,14 @@ def train_dqfd(
         the faithful ``eval_modulated``: the transfer).
     """
     from precise_insert.experiments.action_log import ActionRecorder
+    from precise_insert.experiments.resumable import EpisodeRecord, learn_resumably
     from precise_insert.learning.runs import RunSpec, build_run, write_spec
 
     spec = RunSpec(algorithm="dqfd", scenario="micro_peg",
                    overrides=[*overrides, *(train_overrides or [])], seed=seed,
                    demos=demos if pretrain_updates else "", max_episode_steps=max_steps,
                    loop={"pretrain_updates": pretrain_updates,
+                         "checkpoint_every": checkpoint_every or steps,
                          **({} if e_threshold is None else
                             {"learning_starts_episodes": e_threshold})},
                    learner=dict(learner or {}))
@@ -226,7 +231,18 @@ def train_dqfd(
     write_spec(spec, out_dir)
     run = build_run(spec)
     recorder = run.learner = ActionRecorder(run.learner)
-    counters = run.trainer(out_dir, overwrite=True).learn(steps)  # a cut trial starts over
+    record = EpisodeRecord(out_dir / "actions_by_episode.json")  # the action log, resumable
+
+    def log_actions(trainer, event: str, row: dict) -> None:
+        if event == "episode" and len(record.entries) < trainer.counters.episodes:
+            record.append(recorder.episode_steps(trainer.counters.episodes - 1))  # finished
+
+    def resumed(trainer) -> None:
+        record.restore(trainer.counters.episodes)
+        recorder.restore(record.entries)
+
+    counters = learn_resumably(run, out_dir, steps, callbacks=[log_actions],
+                               on_resume=resumed).counters
     result = {"steps": counters.steps, "episodes": counters.episodes,
               "updates": counters.updates, "pretrain_updates": counters.pretrain_done,
               "action_correctness_rate": recorder.write(out_dir / "actions.csv"),
