@@ -218,7 +218,10 @@ class Slide(Skill):
         dt = obs.t - self._t_last
         self._t_last = obs.t
         self._z_ref += self.cfg.pd_factor * (axial_contact_force(obs) - self.cfg.contact_force) * dt
-        p = self.X_start.translation() + self.cfg.slide_speed * (obs.t - self.t0) * self.direction
+        # Anchored on the pose commanded last, not the measured one: with joint noise the
+        # measured start is one noisy sample, and a reference that jumps to it by ~2 cm
+        # lifts the peg off the surface (seed 003 commands velocities, which never jump).
+        p = self.X_ref0.translation() + self.cfg.slide_speed * (obs.t - self.t0) * self.direction
         return RigidTransform(self.orientation(obs.t), [p[0], p[1], self._z_ref])
 
     def goal_reached(self, obs):

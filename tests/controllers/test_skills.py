@@ -113,6 +113,24 @@ def test_next_slide_starts_from_upright_not_from_the_previous_tilt():
     assert math.isclose(_tilt_deg(X), 15.0, abs_tol=1e-9), f"tilts add up: {_tilt_deg(X)}°"
 
 
+def test_slide_position_starts_at_the_commanded_pose_not_a_noisy_measured_one():
+    cfg = SkillConfig(slide_angle=0.0, slide_speed=5e-3, slide_tilt_time=0.0)
+    X_commanded = RigidTransform([0.01, 0.0, 2e-4])
+    believed = RigidTransform([0.01, 0.02, 0.0])  # one joint-noise sample: 2 cm off in y
+    slide = Slide(cfg)
+    slide.start(SkillObservation(0.0, believed, np.zeros(6), P_WH, P_WH), X_commanded)
+    # the direction comes from where the robot believes it is (toward the ideal hole) ...
+    assert np.allclose(slide.direction[:2], -np.array([0.01, 0.02]) / np.hypot(0.01, 0.02))
+    first = slide.reference(SkillObservation(H, believed, np.zeros(6), P_WH, P_WH))
+    # ... the reference continues the command: no 2 cm jump toward the noisy sample
+    expected = X_commanded.translation()[:2] + H * 5e-3 * slide.direction[:2]
+    assert np.allclose(first.translation()[:2], expected, atol=1e-12), (
+        f"slide reference jumps to {first.translation()[:2]} from the commanded "
+        f"{X_commanded.translation()[:2]}")
+    z_expected = 2e-4 + cfg.pd_factor * (0.0 - cfg.contact_force) * H  # the force law, no force
+    assert math.isclose(first.translation()[2], z_expected), "z starts off the commanded height"
+
+
 class AliasingPeg(KinematicPeg):
     """Like a Drake output port: each observation returns the *same* pose, updated in place."""
 
