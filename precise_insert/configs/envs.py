@@ -201,6 +201,15 @@ class InsertionEnvConfig:
             s002 (5 seeds × 100 insertions) it lifted recurrent TD3 with decay
             from 10.2 to 34.6 % and lowered TD3 with decay from 17.4 to 12.4 %
             (EXPERIMENTS.md), so it is an option, not the default.
+        failure_remaining_step_reward: reward of each step a failure termination cuts
+            off (None = none): the failing step k also pays this ×
+            (``max_episode_steps`` − k), whatever ``reward`` is. With −1, the worst
+            per-step reward of seed 001's fuzzy r₂, a failure costs what running out
+            the episode at the worst rate would; without it, seed 001's reward (−1
+            once at the stop) pays a learner for failing early (the s001 run of
+            2026-12-23: DDPG's failed training episodes returned −3.67, its
+            successful ones −4.36). Only with ``safety_stops="terminate"`` (a
+            truncation bootstraps the cut-off steps' value instead).
         safety_stops: how a failure (force_limit, radial_force, left_workspace, jammed)
             ends the episode: "terminate" (``terminated``, no bootstrap) or
             "truncate" (``truncated`` with ``truncation_reason`` = the failure:
@@ -229,6 +238,7 @@ class InsertionEnvConfig:
     success_reward: float = 100.0
     step_reward: float = -1.0
     failure_reward: float | None = None
+    failure_remaining_step_reward: float | None = None
     safety_stops: str = "terminate"
     reward: str = ""
     seed: int = 0
@@ -288,6 +298,14 @@ class InsertionEnvConfig:
         if self.safety_stops not in SAFETY_STOPS:
             raise ValueError(f"{prefix}.safety_stops must be one of {SAFETY_STOPS}, "
                              f"got {self.safety_stops!r}")
+        if self.failure_remaining_step_reward is not None:
+            _number(f"{prefix}.failure_remaining_step_reward",
+                    self.failure_remaining_step_reward)
+            if self.safety_stops != "terminate":
+                raise ValueError(
+                    f"{prefix}.failure_remaining_step_reward needs safety_stops='terminate' "
+                    f"(a truncation bootstraps the cut-off steps), got "
+                    f"{self.safety_stops!r}")
         _seed(f"{prefix}.seed", self.seed)
         return self
 

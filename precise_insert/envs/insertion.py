@@ -23,7 +23,9 @@ Reward: seed 002's sparse reward, ``step_reward`` per step and
 ``failure_reward`` (default ``step_reward``) on a step that ends the episode
 by a failure (a termination, or with ``safety_stops="truncate"`` a truncation
 named by the failure); or another seed's by ``config.reward``
-(:mod:`precise_insert.envs.reward_choice`).
+(:mod:`precise_insert.envs.reward_choice`). With
+``failure_remaining_step_reward`` a failure also pays that for each step it
+cuts off.
 
 Info: ``base_action`` — the base action at the returned state, in action
 units (residual learners add it; physical units in ``base_action_si``);
@@ -222,6 +224,9 @@ class InsertionEnv(EpisodeLimitSpec, gym.Env):
         else:
             signals = step_signals(sim, success=success, steps=self._steps, d_z=d_z)
             reward = float(self._reward_fn(signals))
+        rest = self.config.failure_remaining_step_reward
+        if failed and rest is not None:  # the steps the stop cuts off, at the given rate
+            reward += rest * max(self.config.max_episode_steps - self._steps, 0)
         self._prev_depth = depth
         stop = failed and self.config.safety_stops == "truncate"
         terminated = reason is not None and not stop

@@ -27,7 +27,11 @@ Paper figures: § IV-B-3 / Fig. 9 (episodes: NAF ~160, DDPG ~200, ANAF ~250),
 Seed 001's end conditions are on (issue 29): an episode fails (r₂ = −1, the
 env's failure "radial_force") when the radial force f_r leaves [0, 30] mN
 (:data:`RADIAL_STOP`, ``termination.radial_force_limit``), and ends after
-k_max = 50 steps. ``table.json`` carries the computed ``claims``
+k_max = 50 steps. Our one departure from the paper's reward: the learners train
+with a failure also costing each step it cuts off at the worst r₂ (−1,
+:data:`FAILURE_PRICE`), since the paper's single −1 pays failing early; the
+reward criterion and Fig. 9's reward curve are on the paper's reward (the
+price taken back out). ``table.json`` carries the computed ``claims``
 (:mod:`precise_insert.experiments.s001_claims`) and the ``machine``.
 
 Scaled down: the fast pin_header variant (one pin, 50 µm standoff, 0.3 mm
@@ -43,6 +47,8 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 from pathlib import Path
+
+import numpy as np
 
 from precise_insert.experiments.report import ExperimentReport, Row, save_figure
 from precise_insert.experiments.sweep import Trial, run_sweep
@@ -69,6 +75,12 @@ STABLE_WINDOW, REWARD_TOLERANCE = 10, 1.0  # episodes; seed 001: "variation less
 
 RADIAL_STOP = 0.03  # N: seed 001 §IV-A, failure when f_r leaves [0, 30] mN
 K_MAX = 50  # seed 001 §IV-A: k_max = 50 steps per episode
+# Our departure from seed 001's reward: a failure stop also costs each step it cuts off at
+# the worst r2 (-1). With the paper's -1 once at the stop, failing early paid: the
+# 2026-12-23 run (EXPERIMENTS.md "Issue 29 full run") had DDPG's failed training episodes
+# return -3.67 against -4.36 for its insertions. Learners train on the priced reward; the
+# reward criterion and the curves stay on seed 001's (trials.unpriced_returns).
+FAILURE_PRICE = -1.0
 
 BUDGET = {
     True: dict(demos=2, steps=40, eval_episodes=2, max_steps=K_MAX, seeds=1, triode=False),
@@ -100,7 +112,8 @@ def _trials(seeds: list[int], b: dict, demos: dict[str, str]) -> list[Trial]:
                 out.append(Trial(f"{task}/{kind}/seed{s}", FN + "train_residual", s,
                                  dict(common, algorithm=algorithm, base=base, steps=b["steps"],
                                       eval_episodes=b["eval_episodes"], loop=LOOP,
-                                      reward=REWARD)))
+                                      reward=REWARD,
+                                      failure_remaining_step_reward=FAILURE_PRICE)))
     return out
 
 
@@ -120,7 +133,9 @@ def _n(value_mn: float | None) -> float | None:
 def _rows(results: dict[tuple[str, str], list[dict]], b: dict) -> list[Row]:
     scale = (f"scaled: fast variant (0.3 mm insertion), {b['steps']} training steps per run, "
              f"{b['eval_episodes']} evaluation trials per seed (paper {PAPER_TRIALS}), "
-             f"failure stop at f_r > {RADIAL_STOP * 1e3:g} mN, k_max = {b['max_steps']}")
+             f"failure stop at f_r > {RADIAL_STOP * 1e3:g} mN, k_max = {b['max_steps']}, "
+             f"learners trained with a failure priced {FAILURE_PRICE:g} per step cut off "
+             "(ours)")
     rows = []
     for (task, kind), res in results.items():
         label = "GMR initial policy alone" if kind == "gmr_alone" else METHODS[kind][0]
@@ -182,7 +197,12 @@ def _figures(out_dir: Path, seeds: list[int]) -> list[str]:
     runs = {}
     for kind, (label, _, _) in METHODS.items():
         path = out_dir / "runs" / "pin_header" / kind / f"seed{seeds[0]}" / "progress.csv"
-        runs[label] = progress_columns(path, ("return", "episode_length", "max_radial_force"))
+        runs[label] = progress_columns(path, ("return", "episode_length", "max_radial_force",
+                                              "success"))
+        failed = (runs[label]["success"] == 0) & (runs[label]["episode_length"] < K_MAX)
+        # seed 001's reward: the failure price taken back out (trials.unpriced_returns)
+        runs[label]["return"] = runs[label]["return"] - np.where(
+            failed, FAILURE_PRICE * (K_MAX - runs[label]["episode_length"]), 0.0)
 
     def by_episode(name):
         return {k: (range(1, v[name].size + 1), v[name]) for k, v in runs.items()}

@@ -32,6 +32,7 @@ __all__ = [
     "summarize_episodes",
     "train_dqfd",
     "train_residual",
+    "unpriced_returns",
 ]
 
 RESIDUAL_ALGORITHMS = ("naf", "ddpg")
@@ -371,7 +372,8 @@ S001_MEMORY = 100_000
 def residual_spec(algorithm: str, base: str, *, seed: int, demos: str, scenario: str,
                   overrides: list[str], max_steps: int, loop: dict | None = None,
                   learner: dict | None = None, reward: str = "",
-                  radial_force_limit: float = 0.0):
+                  radial_force_limit: float = 0.0,
+                  failure_remaining_step_reward: float | None = None):
     """The :class:`~precise_insert.learning.runs.RunSpec` of a seed-001 residual run.
 
     NAF or DDPG on Insertion-v0 with the GMR stage base (``base="gmr"``, fitted
@@ -383,7 +385,9 @@ def residual_spec(algorithm: str, base: str, *, seed: int, demos: str, scenario:
     :func:`~precise_insert.learning.naf_exploration.fuzzy_baseline_for`);
     ``radial_force_limit`` (N, 0 = off) ends an episode as the failure
     "radial_force" once the radial force leaves [0, limit] (seed 001 §IV-A:
-    30 mN, ``termination.radial_force_limit``).
+    30 mN, ``termination.radial_force_limit``); ``failure_remaining_step_reward``
+    also prices such a failure as the steps it cuts off at that rate (the env
+    option of that name; None = seed 001's reward alone).
     """
     from precise_insert.configs.envs import InsertionEnvConfig
     from precise_insert.learning.runs import ZERO_GMR, RunSpec
@@ -395,6 +399,8 @@ def residual_spec(algorithm: str, base: str, *, seed: int, demos: str, scenario:
     env: dict = {"base_policy": "gmr"}
     if radial_force_limit:
         env["termination"] = {"radial_force_limit": float(radial_force_limit)}
+    if failure_remaining_step_reward is not None:
+        env["failure_remaining_step_reward"] = float(failure_remaining_step_reward)
     if base == "none":
         env["residual_limit"] = list(InsertionEnvConfig().gmr_step_limit)
     return RunSpec(algorithm=algorithm, scenario=scenario, overrides=list(overrides), seed=seed,
@@ -410,7 +416,7 @@ def train_residual(
     *, out_dir: Path, seed: int, algorithm: str, base: str, demos: str, scenario: str,
     overrides: list[str], steps: int, max_steps: int, eval_episodes: int,
     loop: dict | None = None, learner: dict | None = None, reward: str = "",
-    radial_force_limit: float = 0.0,
+    radial_force_limit: float = 0.0, failure_remaining_step_reward: float | None = None,
 ) -> dict:
     """Train NAF or DDPG on Insertion-v0 (seed 001), over the GMR policy or from scratch.
 
@@ -425,6 +431,10 @@ def train_residual(
         reward: the env's reward (see :func:`residual_spec`).
         radial_force_limit: the radial-force failure stop, N (0 = off; see
             :func:`residual_spec`).
+        failure_remaining_step_reward: the learner's price of a failure per step cut
+            off (see :func:`residual_spec`); ``returns`` and the reward criterion
+            stay on seed 001's reward (the price taken back out of each failed
+            episode's return), ``returns_trained`` are the priced ones.
 
     The folder is a run folder as ``precise-insert train`` writes it
     (``run.json``, ``progress.csv``, ``final/``), so ``precise-insert
@@ -444,17 +454,35 @@ def train_residual(
     demos = str(Path(demos).resolve())  # run.json must work from any working directory
     spec = residual_spec(algorithm, base, seed=seed, demos=demos, scenario=scenario,
                          overrides=overrides, max_steps=max_steps, loop=loop, learner=learner,
-                         reward=reward, radial_force_limit=radial_force_limit)
+                         reward=reward, radial_force_limit=radial_force_limit,
+                         failure_remaining_step_reward=failure_remaining_step_reward)
     write_spec(spec, out_dir)
     run = build_run(spec)
     counters = run.trainer(out_dir, overwrite=True).learn(steps)  # a cut trial starts over
     rows = finished_episodes(out_dir / "progress.csv")
     success = [int(float(r["success"])) for r in rows]
-    returns = [float(r["return"]) for r in rows]
+    trained = [float(r["return"]) for r in rows]
+    returns = unpriced_returns(rows, max_steps, failure_remaining_step_reward)
     evals = _learner_episodes(run.env, run, seed=seed, episodes=eval_episodes)
     run.env.close()
     return {"steps": counters.steps, "episodes": counters.episodes,
             "updates": counters.updates, "episodes_until_stable": episodes_until_stable(success),
             "episodes_until_reward_stable": (episodes_until_reward_stable(returns)
                                              if np.all(np.isfinite(returns)) else None),
-            "returns": returns, "eval": _write_eval(out_dir, "final", evals)}
+            "returns": returns, "returns_trained": trained,
+            "eval": _write_eval(out_dir, "final", evals)}
+
+
+def unpriced_returns(rows: list[dict], max_steps: int, price: float | None) -> list[float]:
+    """Episode returns without the failure price (``failure_remaining_step_reward``).
+
+    A finished episode that neither inserted nor ran to ``max_steps`` ended by a
+    failure at step k and was paid ``price`` × (``max_steps`` − k) on top of the
+    reward; that is taken back out. ``rows``: finished progress rows.
+    """
+    out = []
+    for r in rows:
+        ret, k = float(r["return"]), int(float(r["episode_length"]))
+        failed = not int(float(r["success"])) and k < max_steps
+        out.append(ret - price * (max_steps - k) if price is not None and failed else ret)
+    return out

@@ -235,6 +235,24 @@ def test_failure_reward_prices_the_failing_step_only():
         InsertionEnv(cfg)
 
 
+@pytest.mark.parametrize("reward", ["", "hierarchical"])
+def test_failure_pays_the_steps_it_cuts_off_at_the_given_rate(reward):
+    plain, _ = _leave_sideways(InsertionEnvConfig(max_episode_steps=30, reward=reward))
+    priced, _ = _leave_sideways(InsertionEnvConfig(max_episode_steps=30, reward=reward,
+                                                   failure_remaining_step_reward=-1.0))
+    k = len(priced)
+    assert len(plain) == k < 30, f"the same drive must fail at the same step: {len(plain)}, {k}"
+    assert priced[:-1] == plain[:-1], "steps before the failure must pay as without the option"
+    assert priced[-1] == plain[-1] - (30 - k), (
+        f"failing at step {k} of 30 must also pay -1 for each of the {30 - k} steps cut off: "
+        f"{priced[-1]} vs {plain[-1]}")
+    with pytest.raises(ValueError, match="env.failure_remaining_step_reward must be finite"):
+        InsertionEnv(InsertionEnvConfig(failure_remaining_step_reward=float("inf")))
+    with pytest.raises(ValueError, match="needs safety_stops='terminate'.*'truncate'"):
+        InsertionEnv(InsertionEnvConfig(failure_remaining_step_reward=-1.0,
+                                        safety_stops="truncate"))
+
+
 def test_truncated_safety_stop_ends_the_same_episode_as_a_truncation_named_by_the_failure():
     stop, _ = _leave_sideways(InsertionEnvConfig(max_episode_steps=30))
     cut, _ = _leave_sideways(InsertionEnvConfig(max_episode_steps=30, safety_stops="truncate"))

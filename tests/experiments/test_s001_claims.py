@@ -66,3 +66,23 @@ def test_the_stop_reaches_the_env_config():
     assert config.termination.radial_force_limit == 0.03 and config.max_episode_steps == 50
     assert "termination" not in residual_spec("naf", "gmr", seed=0, demos="d", scenario="x",
                                               overrides=[], max_steps=50).env, "0 = off"
+
+
+def test_the_failure_price_reaches_the_learners_env_and_comes_back_out_of_the_returns():
+    trials = [t for t in s001._trials([0], s001.BUDGET[False], {"pin_header": "d",
+                                                                "triode": "t"})]
+    learners = [t for t in trials if t.fn.endswith("train_residual")]
+    assert learners and all(t.params["failure_remaining_step_reward"] == s001.FAILURE_PRICE
+                            for t in learners)
+    spec = residual_spec("naf", "gmr", seed=0, demos="d.npz", scenario="pin_header",
+                         overrides=[], max_steps=50, failure_remaining_step_reward=-1.0)
+    from precise_insert.learning.runs import env_config
+
+    assert env_config(spec).failure_remaining_step_reward == -1.0
+    from precise_insert.experiments.trials import unpriced_returns
+
+    rows = [{"return": "-3.5", "episode_length": "12", "success": "1"},   # inserted: as paid
+            {"return": "-44.0", "episode_length": "10", "success": "0"},  # failed at 10: +40
+            {"return": "-20.0", "episode_length": "50", "success": "0"}]  # ran out: as paid
+    assert unpriced_returns(rows, 50, -1.0) == [-3.5, -4.0, -20.0]
+    assert unpriced_returns(rows, 50, None) == [-3.5, -44.0, -20.0]
