@@ -126,8 +126,22 @@ def cpu_model() -> str:
         return platform.processor()
 
 
+def relative_figures(figures: list[str], out_dir: str | Path) -> list[str]:
+    """Figure paths inside ``out_dir`` relative to it (others as given).
+
+    ``table.json`` names its figures relative to its own folder, so that the
+    folder copied into ``docs/experiments/`` still points at its figures.
+    """
+    out = Path(out_dir).resolve()
+    rel = []
+    for f in figures:
+        path = Path(f).resolve()
+        rel.append(str(path.relative_to(out)) if path.is_relative_to(out) else str(f))
+    return rel
+
+
 def write_report(report: ExperimentReport, out_dir: str | Path) -> None:
-    """Write ``table.csv`` and ``table.json`` into ``out_dir``."""
+    """Write ``table.csv`` and ``table.json`` into ``out_dir`` (figures relative to it)."""
     out = Path(out_dir)
     buffer = io.StringIO()
     columns = ["method", "task", "metric", "ours", "paper", "note"]
@@ -136,7 +150,9 @@ def write_report(report: ExperimentReport, out_dir: str | Path) -> None:
     for row in report.rows:
         writer.writerow(asdict(row))
     write_text_atomically(out / "table.csv", buffer.getvalue())
-    text = json.dumps(report.to_json(), indent=1, allow_nan=False)
+    data = report.to_json()
+    data["figures"] = relative_figures(data["figures"], out)
+    text = json.dumps(data, indent=1, allow_nan=False)
     write_text_atomically(out / "table.json", text)
 
 

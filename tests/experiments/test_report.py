@@ -46,3 +46,17 @@ def test_end_reason_counts_tallies_every_episode_by_reason():
     assert end_reason_counts(episodes) == {"force_limit": 1, "inserted": 1, "time_limit": 2}
     assert list(end_reason_counts(episodes)) == ["force_limit", "inserted", "time_limit"]
     assert end_reason_counts([]) == {}
+
+
+def test_table_json_names_its_figures_relative_to_its_folder(tmp_path):
+    import json
+
+    from precise_insert.experiments.report import ExperimentReport, write_report
+
+    (tmp_path / "runs").mkdir()
+    inside, outside = tmp_path / "runs" / "fig.png", "/elsewhere/fig9.png"
+    report = ExperimentReport("s000", False, [0], figures=[str(inside), outside])
+    write_report(report, tmp_path)
+    stored = json.loads((tmp_path / "table.json").read_text())["figures"]
+    assert stored == ["runs/fig.png", outside], stored
+    assert report.to_json()["figures"][0] == str(inside), "the printed report keeps full paths"
