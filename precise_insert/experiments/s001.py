@@ -79,7 +79,10 @@ K_MAX = 50  # seed 001 §IV-A: k_max = 50 steps per episode
 # the worst r2 (-1). With the paper's -1 once at the stop, failing early paid: the
 # 2026-12-23 run (EXPERIMENTS.md "Issue 29 full run") had DDPG's failed training episodes
 # return -3.67 against -4.36 for its insertions. Learners train on the priced reward; the
-# reward criterion and the curves stay on seed 001's (trials.unpriced_returns).
+# reward criterion and the curves stay on seed 001's (trials.unpriced_returns). NAF's
+# adaptive exploration sees the priced r on the failing step (one per episode): its
+# Δr = r − r^in enters through tanh, so that step widens σ by at most (1 + ξ) instead of
+# about (1 + 0.3 ξ).
 FAILURE_PRICE = -1.0
 
 BUDGET = {
