@@ -10,7 +10,10 @@ radial-force failure stop on (:data:`~precise_insert.experiments.s001.RADIAL_STO
   p < 0.05 with >= 20 trials each (issue 29).
 - f_m: the mean over trials of each trial's peak radial force, NAF at or
   below GMR's (point estimates; the p-value is the one-sided Mann–Whitney
-  test that NAF's peaks are higher, for the reader).
+  test that NAF's peaks are higher, for the reader), *while inserting*: it
+  holds only if NAF's success rate is not below GMR alone's (one-sided Fisher
+  exact, p >= 0.05), since a residual that never touches the part keeps f_m
+  at zero (the 2026-12-23 priced-failure run: 0/30 inserted at 9.8 mN).
 - episodes to a stable policy (the paper's reward-variation criterion, per
   seed): NAF < DDPG < ANAF holds only where the 95 % t-intervals over seeds
   separate; a seed that never got there is censored at its episode count and
@@ -74,22 +77,28 @@ def claims(runs: Path, grouped: dict, b: dict) -> list[dict]:
 
 
 def _force_claim(naf: list[dict], gmr: list[dict]) -> dict:
-    from scipy.stats import mannwhitneyu
+    from scipy.stats import fisher_exact, mannwhitneyu
 
     claim = "NAF on GMR keeps f_m at or below GMR alone's (30 mN stop on)"
     paper = "NAF 12.24 mN (Table II); GMR alone not given"
     f = {k: np.array([e["max_radial_force"] for e in v if e["max_radial_force"] is not None],
                      dtype=float) for k, v in (("naf", naf), ("gmr", gmr))}
-    test = ("f_m = mean over trials of the peak radial force; holds if NAF's <= GMR's; p_value: "
-            "one-sided Mann-Whitney U that NAF's peaks are higher")
+    test = ("f_m = mean over trials of the peak radial force; holds if NAF's <= GMR's and NAF "
+            "inserts as often (one-sided Fisher exact that NAF inserts less, p >= 0.05); "
+            "p_value: one-sided Mann-Whitney U that NAF's peaks are higher")
     if not f["naf"].size or not f["gmr"].size:
         return {"claim": claim, "paper": paper, "ours": "not measured", "test": test,
                 "p_value": None, "holds": None}
     p = float(mannwhitneyu(f["naf"], f["gmr"], alternative="greater").pvalue)
+    inserted = {k: sum(bool(e["success"]) for e in v) for k, v in (("naf", naf), ("gmr", gmr))}
+    p_fewer = float(fisher_exact([[inserted["naf"], len(naf) - inserted["naf"]],
+                                  [inserted["gmr"], len(gmr) - inserted["gmr"]]],
+                                 alternative="less").pvalue)
     ours = (f"NAF {1e3 * f['naf'].mean():.1f} mN vs GMR alone {1e3 * f['gmr'].mean():.1f} mN "
-            f"({f['naf'].size} vs {f['gmr'].size} trials)")
+            f"({f['naf'].size} vs {f['gmr'].size} trials); inserted {inserted['naf']}/{len(naf)} "
+            f"vs {inserted['gmr']}/{len(gmr)} (Fisher p = {p_fewer:.2g} that NAF inserts less)")
     return {"claim": claim, "paper": paper, "ours": ours, "test": test, "p_value": p,
-            "holds": bool(f["naf"].mean() <= f["gmr"].mean())}
+            "holds": bool(f["naf"].mean() <= f["gmr"].mean() and p_fewer >= 0.05)}
 
 
 def _stability_claim(grouped: dict) -> dict:

@@ -56,6 +56,18 @@ def test_claims_hold_on_the_papers_pattern_and_fail_without_it(tmp_path):
     assert [c["holds"] for c in claims[1:3]] == [False, False], claims
 
 
+def test_a_residual_that_never_touches_the_part_does_not_keep_f_m_low(tmp_path):
+    b = dict(s001.BUDGET[False], seeds=2)
+    for s in range(2):
+        _write(tmp_path, "pin_header", "gmr_alone", s, "gmr_alone",
+               [_ep(20, True, 0.017) for _ in range(12)])
+        _write(tmp_path, "pin_header", "naf_gmr", s, "final",
+               [_ep(50, False, 0.0) for _ in range(12)])  # hovers: time limit, no contact
+    force = s001_claims.claims(tmp_path, {}, b)[1]
+    assert force["holds"] is False, force
+    assert "inserted 0/24 vs 24/24" in force["ours"], force["ours"]
+
+
 def test_the_stop_reaches_the_env_config():
     spec = residual_spec("naf", "gmr", seed=0, demos="d.npz", scenario="pin_header",
                          overrides=[], max_steps=s001.K_MAX, radial_force_limit=s001.RADIAL_STOP)
