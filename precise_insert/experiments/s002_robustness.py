@@ -97,6 +97,7 @@ def robustness_trial(*, out_dir: Path, seed: int, run_dir: Path,
     finally:
         run.env.close()
     rows = result["episodes"]
+    Path(out_dir).mkdir(parents=True, exist_ok=True)
     write_text_atomically(Path(out_dir) / "eval_episodes.json", json.dumps(rows, indent=1))
     wins = int(sum(bool(e["success"]) for e in rows))
     steps = [float(e["steps"]) for e in rows if e["success"]]

@@ -39,6 +39,13 @@ def test_bad_run_dir_is_named(tmp_path):
         robustness_trial(out_dir=tmp_path, seed=0, run_dir=spec_only, overrides=[], episodes=1)
 
 
+def _networks(learner) -> dict:
+    """The learner's torch networks (its modules() also holds the optimisers)."""
+    import torch
+
+    return {k: m for k, m in learner.modules().items() if isinstance(m, torch.nn.Module)}
+
+
 def _stored_run(folder, seed):
     """A td3-recurrent run on seed 002's task (4-step episodes), its actor moved off its
     initialisation, saved as ``final/``; returns the in-process trainer."""
@@ -54,7 +61,7 @@ def _stored_run(folder, seed):
     run = build_run(spec)
     gen = torch.Generator().manual_seed(7)
     with torch.no_grad():
-        for module in run.learner.modules().values():
+        for module in _networks(run.learner).values():
             for p in module.parameters():
                 p.add_(0.3 * torch.randn(p.shape, generator=gen))
     trainer = run.trainer(folder, overwrite=True)
@@ -86,7 +93,9 @@ def test_robustness_trial_evaluates_the_stored_weights_on_the_learner_seeds(tmp_
 
     loaded, _ = load_run(run_dir=run_dir)
     fresh = build_run(spec, with_buffer=False)
-    for name, module in loaded.learner.modules().items():
+    networks = _networks(loaded.learner)
+    assert networks
+    for name, module in networks.items():
         saved = run.learner.modules()[name].state_dict()
         for key, value in module.state_dict().items():
             assert torch.equal(value, saved[key]), (name, key)
