@@ -1,4 +1,7 @@
-"""Run one robustness trial and write its result.json: python run_trial.py KIND OUT [EPISODES].
+"""Run one robustness trial and write its result.json.
+
+python run_trial.py KIND OUT [EPISODES [MODULUS]] (MODULUS, Pa: ic_foam only, a
+sensitivity run with contact.peg_hydroelastic_modulus=MODULUS after s002.FOAM_TASK).
 
 KIND: base (the stored best policy on the base task, today's code), foam (it on
 s002.FOAM, no training), ic_foam (impedance control alone, s002.ic_trial on
@@ -28,8 +31,10 @@ elif kind == "foam":
     result = robustness_trial(out_dir=out, seed=3, run_dir=RUN, overrides=list(s002.FOAM),
                               episodes=episodes)
 elif kind == "ic_foam":
+    extra = ([f"contact.peg_hydroelastic_modulus={float(sys.argv[4]):g}"]
+             if len(sys.argv) > 4 else [])
     result = s002.ic_trial(out_dir=out, seed=0, episodes=episodes,
-                           overrides=[*s002.FOAM_TASK, s002.NO_DECAY])
+                           overrides=[*s002.FOAM_TASK, s002.NO_DECAY, *extra])
 else:
     raise SystemExit(f"unknown kind {kind!r}")
 result["wall_s"] = time.time() - t0
