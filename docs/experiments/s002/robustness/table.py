@@ -81,3 +81,45 @@ for name, p in pairs.items():
     print(f"- {name}: {p['paired_seeds']} paired seeds, inserted only by the first "
           f"{p['only_first']}, only by the second {p['only_second']}, exact McNemar "
           f"p = {p['p_two_sided']:.2g}")
+
+# Where the inserted part ended laterally (core_probe.py): o = max(|x|, |y|) of E
+# from the hole axis at the episode's end, m. Bins: core clear of the walls
+# (o <= 2 mm: the 10 mm core inside the 11.5 mm opening, 0.5 mm allowed for tilt,
+# grasp error and contact penetration; a 5 mm foam layer compressed <= 5.5 mm);
+# part centre in the opening but the core in the wall (2–11.5 mm); centre outside
+# the opening (11.5 mm up to the frame's outer half width 45 mm − the part's half
+# side); over or past the frame's 45 mm outer
+# edge (o >= 45 mm − half side: "inserted" by depth alone, beside the frame).
+BINS = (("core clear of the walls (o <= 2 mm)", 0.002),
+        ("centre in the opening, core in the wall (2 < o <= 11.5 mm)", 0.0115),
+        ("centre outside the opening, on or in the frame", None),
+        ("over or past the frame's outer edge (o >= 45 mm − half side)", "beside"))
+HALF_SIDE = {"policy": 0.015, "ic": 0.015, "policy_base": 0.010, "ic_base": 0.010,
+             "policy_E1.5e5": 0.015, "ic_E1.5e5": 0.015}
+core = {}
+for kind, half in HALF_SIDE.items():
+    path = HERE / f"core_probe_{kind}.json"
+    if not path.exists():
+        continue
+    wins = [r for r in json.loads(path.read_text()) if r["success"]]
+    counts = dict.fromkeys((b[0] for b in BINS), 0)
+    for r in wins:
+        o = max(abs(v) for v in r["final_lateral_m"])
+        if o <= 0.002:
+            counts[BINS[0][0]] += 1
+        elif o <= 0.0115:
+            counts[BINS[1][0]] += 1
+        elif o >= 0.045 - half:
+            counts[BINS[3][0]] += 1
+        else:
+            counts[BINS[2][0]] += 1
+    core[kind] = {"episodes": len(json.loads(path.read_text())), "inserted": len(wins),
+                  "bins": counts}
+if core:
+    (HERE / "core_table.json").write_text(json.dumps(core, indent=1))
+    print()
+    print("| probe | inserted | " + " | ".join(b[0] for b in BINS) + " |")
+    print("|---|---|" + "---|" * len(BINS))
+    for kind, c in core.items():
+        print(f"| {kind} | {c['inserted']}/{c['episodes']} | "
+              + " | ".join(str(v) for v in c["bins"].values()) + " |")
