@@ -108,7 +108,10 @@ FOAM_MODULUS = 5e4
 #: friction (μ 0.3) and the funnel, below the nominal's 12 N (EXPERIMENTS.md).
 #: The compliant box ignores ``peg_resolution_hint`` (Drake meshes a Box on
 #: its medial axis), so the preset's hint stays. Not modelled: the foam under
-#: the tip (the part's length and its 3 mm tip chamfer stay), foam densification.
+#: the tip (the part's length and its 3 mm tip chamfer stay), foam densification,
+#: and the rigid 10 mm core: the box is soft to its medial axis, so the part can
+#: sink 5–15 mm into the frame's walls where a 5 mm layer over a core could not
+#: (measured: most foam insertions end so; EXPERIMENTS.md, "Robustness").
 FOAM = (
     "peg.radius=0.015",  # m, half side: 10 mm + 5 mm foam
     "hole.clearance=-0.0035",  # m: frame half opening 11.5 mm, part 15 mm
