@@ -72,6 +72,7 @@ def check_termination(
     jammed: bool,
     radial_force: float = 0.0,
     radial_force_limit: float = 0.0,
+    bore_half_width: float = math.inf,
 ) -> str | None:
     """The termination reason after a step, or None.
 
@@ -89,13 +90,17 @@ def check_termination(
         radial_force: ‖(f_x, f_y)‖ of the observed contact force, N.
         radial_force_limit: N; above it the step ends with "radial_force"
             (seed 001 §IV-A: f_r outside [0, 30] mN fails); 0 disables it.
+        bore_half_width: m; "inserted" also needs the tip within this lateral
+            distance of the hole axis (the bore's half width, peg radius +
+            clearance): a part pushed down beside the hole part reaches the depth
+            too, and is not in the hole.
     """
     p = X_HE.translation()
     if float(np.linalg.norm(F_true[3:])) > force_limit:
         return "force_limit"
     if radial_force_limit > 0 and radial_force > radial_force_limit:
         return "radial_force"
-    if -p[2] >= insertion_depth:
+    if -p[2] >= insertion_depth and math.hypot(p[0], p[1]) <= bore_half_width:
         return "inserted"
     if math.hypot(p[0], p[1]) > workspace_radius or p[2] > workspace_height:
         return "left_workspace"

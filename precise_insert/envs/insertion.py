@@ -215,6 +215,7 @@ class InsertionEnv(EpisodeLimitSpec, gym.Env):
             jammed=self._jam.update(depth, force),
             radial_force=f_radial,
             radial_force_limit=term.radial_force_limit,
+            bore_half_width=self.scenario.peg.radius + self.scenario.hole.clearance,
         )
         success = reason == "inserted"
         failed = reason is not None and not success
