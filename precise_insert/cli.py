@@ -55,6 +55,7 @@ BENCHMARKS = {
     "env": "environment steps per second and vector speed-up",
     "gmr_policy": "the GMR initial policy alone on pin_header (seed 001)",
     "learners": "learner updates/s vs stable-baselines3; PER vs cpprb",
+    "transfer": "a run trained on a train tier, evaluated on it and on the faithful preset",
 }
 
 
