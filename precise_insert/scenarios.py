@@ -71,6 +71,11 @@ class RobotConfig:
             the hole's top face) in world, m, [x, y, z]; for the stage, the
             offset of H from the point ``standoff`` below the part tip at
             q = 0, m (zero centres the hole under the tool mid-travel).
+        hole_rpy: for the arm, the orientation of H in W as roll-pitch-yaw,
+            rad (zero: the hole axis +z_H is vertical, every preset). A rotated
+            frame is seed 002's hanging setup (§4.2.3); the env's policy sees
+            and commands in H, so a policy is indifferent to it. The stage
+            carries its hole upright: non-zero is refused there.
         standoff: gap between the peg tip and the hole's top face at the
             start, along the hole axis, m.
         stage_kp_linear: stage PD stiffness of x, y, z, N/m.
@@ -81,6 +86,7 @@ class RobotConfig:
 
     kind: str = "stage"
     hole_position: list[float] = field(default_factory=lambda: [0.0, 0.0, 0.0])
+    hole_rpy: list[float] = field(default_factory=lambda: [0.0, 0.0, 0.0])
     standoff: float = 0.2e-3
     stage_kp_linear: float = 2.0e5
     stage_kd_linear: float = 2.0e3
@@ -300,6 +306,17 @@ def _validate_robot(robot: RobotConfig) -> None:
         )
     for i, value in enumerate(robot.hole_position):
         _finite(f"robot.hole_position[{i}]", value)
+    if len(robot.hole_rpy) != 3:
+        raise ValueError(
+            f"robot.hole_rpy must have 3 entries [roll, pitch, yaw], rad, got {robot.hole_rpy!r}"
+        )
+    for i, value in enumerate(robot.hole_rpy):
+        _finite(f"robot.hole_rpy[{i}]", value)
+    if robot.kind == "stage" and any(robot.hole_rpy):
+        raise ValueError(
+            f"robot.hole_rpy must be [0, 0, 0] for the stage (its hole is upright), "
+            f"got {robot.hole_rpy!r}"
+        )
     _non_negative("robot.standoff", robot.standoff)
     for name in ("stage_kp_linear", "stage_kd_linear", "stage_kp_angular", "stage_kd_angular"):
         _positive(f"robot.{name}", getattr(robot, name))

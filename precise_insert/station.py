@@ -16,7 +16,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 from pydrake.geometry import Meshcat, SceneGraph
-from pydrake.math import RigidTransform, RotationMatrix
+from pydrake.math import RigidTransform, RollPitchYaw, RotationMatrix
 from pydrake.multibody.parsing import Parser
 from pydrake.multibody.plant import (
     AddMultibodyPlant,
@@ -225,7 +225,7 @@ def _hole_pose(peg_sdf, kind: str, scenario: Scenario) -> RigidTransform:
     stage starts near the middle of its travel."""
     offset = np.asarray(scenario.robot.hole_position, dtype=float)
     if kind == "arm":
-        return RigidTransform(offset)
+        return RigidTransform(RollPitchYaw(scenario.robot.hole_rpy), offset)
     # The plant is not finalised yet: compute the tip position at q = 0 from the
     # SDF poses on a scratch plant holding the same robot and part.
     scratch = MultibodyPlant(0.0)

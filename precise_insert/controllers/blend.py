@@ -5,9 +5,11 @@
 
 P_t is the measured position of E, P_gc the assumed goal, a_t the residual
 (learned) action, a′_t the reference sent to the impedance controller. The
-paper works in the object frame; here every position is in W (pass a goal
-guess in W). With ``BlendConfig.horizon_steps`` = T > 0 (seed 002: "reduced
-at each time step linearly", T = 100 actions at 15 Hz) t counts actions:
+paper works in the hanger frame; here every position is in W (pass a goal
+guess in W) and the clip acts along the desired orientation's axes R_WD,
+which the wiring sets to the hole frame's (lateral, lateral, approach).
+With ``BlendConfig.horizon_steps`` = T > 0 (seed 002: "reduced at each time
+step linearly", T = 100 actions at 15 Hz) t counts actions:
 λ_k = max(0, 1 − k/T) for the k-th action, held over that action; with
 ``horizon_steps`` = 0, t counts seconds from the episode start, sampled at the
 control period, and λ falls from 1 to 0 over ``horizon`` s.
@@ -23,10 +25,19 @@ from pydrake.systems.framework import BasicVector, DiagramBuilder, LeafSystem
 from precise_insert.configs.controllers import BlendConfig
 
 
-def nominal_action(p_t: np.ndarray, p_goal: np.ndarray, clip: np.ndarray) -> np.ndarray:
-    """Eq 8: P_t + clip(P_gc − P_t, −clip, clip); all (3,), m."""
+def nominal_action(p_t: np.ndarray, p_goal: np.ndarray, clip: np.ndarray,
+                   R_WH: RotationMatrix | None = None) -> np.ndarray:
+    """Eq 8: P_t + clip(P_gc − P_t, −clip, clip); all (3,), m, in W.
+
+    The clip acts along the hole frame's axes (lateral, lateral, approach):
+    with ``R_WH`` (orientation of H in W; None or the identity = W's axes)
+    the error is clipped in H and mapped back.
+    """
     clip = np.asarray(clip, dtype=float)
-    return p_t + np.clip(p_goal - p_t, -clip, clip)
+    R = None if R_WH is None else np.asarray(R_WH.matrix())
+    if R is None or np.array_equal(R, np.eye(3)):
+        return p_t + np.clip(p_goal - p_t, -clip, clip)
+    return p_t + R @ np.clip(R.T @ (p_goal - p_t), -clip, clip)
 
 
 def blend_weight(t: float, horizon: float) -> float:
@@ -168,7 +179,7 @@ class DecayingBlend(LeafSystem):
     def _update(self, context, discrete_state) -> None:
         p_t = self._X_port.Eval(context).translation()
         goal = context.get_numeric_parameter(self._goal_index).get_value()
-        a_ct = nominal_action(p_t, goal, self._clip)
+        a_ct = nominal_action(p_t, goal, self._clip, self._R)  # R_WD = R_WH (wiring)
         a_t = self._a_port.Eval(context) if self._a_port.HasValue(context) else a_ct
         for name, value in (("X_WE_measured", p_t), ("residual_desired", a_t)):
             if not np.isfinite(value).all():  # stop with the reason; never pass NaN on

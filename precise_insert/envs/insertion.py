@@ -31,7 +31,7 @@ Info: ``base_action`` — the base action at the returned state, in action
 units (residual learners add it; physical units in ``base_action_si``);
 ``base_action_applied`` — the one used for the step just taken;
 ``depth`` (m), ``contact_force`` (|f| of the true contact force, N),
-``f_radial`` (‖(f_x, f_y)‖ of the observed contact force in W, N — the radial
+``f_radial`` (‖(f_x, f_y)‖ of the observed contact force in H's axes, N — the radial
 force the seeds' rewards read; also in the reset info), ``d_z`` (axial feed
 realised by the step: depth gained, m, < 0 when backing out — the feed the
 fuzzy reward reads), ``is_success``, and ``termination_reason`` /
@@ -55,6 +55,7 @@ from precise_insert.envs.episode import JamDetector, check_action, check_termina
 from precise_insert.envs.learned_controller import build_env_sim
 from precise_insert.envs.observation import (
     History,
+    PolicyFrame,
     frame_size,
     observation_frame,
     observation_names,
@@ -97,6 +98,7 @@ class InsertionEnv(EpisodeLimitSpec, gym.Env):
                                   period=self.policy_period,
                                   gmr_policy=getattr(self._base, "policy", None))
         systems = self._sim.systems
+        self.policy_frame = PolicyFrame(self._sim.handles.X_WH.rotation())
         self._base.p_goal = systems.p_goal
         task_ports = systems.task.GetOutputPort
         self._base_port = task_ports("base_action_desired")
@@ -175,7 +177,7 @@ class InsertionEnv(EpisodeLimitSpec, gym.Env):
         self._last_obs = obs
         base = self._base_action()
         info = {
-            "base_action": self._base.normalised(base),
+            "base_action": self._policy_base(base),
             "base_action_si": base,
             "depth": depth,
             "f_radial": self._radial_force(),
@@ -193,7 +195,7 @@ class InsertionEnv(EpisodeLimitSpec, gym.Env):
         sim.fix("action_requested", residual * self._base.limit)  # ResidualCommand adds base
         failure = sim.advance(self.policy_period)
         self._steps += 1
-        info = {"base_action_applied": self._base.normalised(base)}
+        info = {"base_action_applied": self._policy_base(base)}
         feeds = self._base.axial_feeds(sim, base, residual)
         if failure is not None:
             self._needs_reset = True
@@ -237,7 +239,7 @@ class InsertionEnv(EpisodeLimitSpec, gym.Env):
         next_base = self._base_action()
         self._pending_base = next_base
         info.update(
-            base_action=self._base.normalised(next_base),
+            base_action=self._policy_base(next_base),
             base_action_si=next_base,
             depth=depth,
             contact_force=force,
@@ -259,15 +261,22 @@ class InsertionEnv(EpisodeLimitSpec, gym.Env):
         """The base action at the current state, SI (TaskSignals' ``base_action_desired``)."""
         return np.array(self._sim.eval(self._base_port), dtype=float)
 
+    def _policy_base(self, base: np.ndarray) -> np.ndarray:
+        """The base action as the policy sees it: in units of the limit, the blend's step in H."""
+        if self.config.base_policy == "blend":
+            base = self.policy_frame.to_H(base)
+        return self._base.normalised(base)
+
     def _radial_force(self) -> float:
-        """‖(f_x, f_y)‖ of the observed contact force in W, N (as ``step_signals``)."""
-        F = self._sim.F_observed()
+        """‖(f_x, f_y)‖ of the observed contact force in H's axes, N (radial to the hole axis)."""
+        F = self.policy_frame.wrench_to_H(self._sim.F_observed())
         return math.hypot(F[3], F[4])
 
     def _frame(self, depth: float) -> np.ndarray:
         cfg = self.config.observation
-        wrench = self._sim.F_observed() if cfg.wrench else np.zeros(6)
-        error = np.array(self._sim.eval(self._error_port), dtype=float)  # P_gc − P_t, m, in W
+        frame = self.policy_frame
+        wrench = frame.wrench_to_H(self._sim.F_observed()) if cfg.wrench else np.zeros(6)
+        error = frame.to_H(np.array(self._sim.eval(self._error_port), dtype=float))  # m
         return observation_frame(cfg, wrench, error, depth)
 
 

@@ -55,6 +55,7 @@ from precise_insert.controllers import wiring
 from precise_insert.controllers.blend import nominal_action
 from precise_insert.controllers.discrete_actions import DiscreteActionSet
 from precise_insert.envs._core import add_env_controller, sample_robot_start, set_robot_start
+from precise_insert.envs.observation import PolicyFrame
 from precise_insert.estimation.wrench_source import WrenchSource, reset_wrench_source
 from precise_insert.rewards import log_ratio_force_reward
 from precise_insert.scenarios import Scenario
@@ -193,7 +194,8 @@ class TaskSignals(LeafSystem):
     def _calc_base_action_desired(self, context, output) -> None:
         if self._base == "blend":
             p_t = self._p_t(context)
-            output.SetFromVector(nominal_action(p_t, self.get_goal(context), self._clip) - p_t)
+            a_ct = nominal_action(p_t, self.get_goal(context), self._clip, self._X_WH.rotation())
+            output.SetFromVector(a_ct - p_t)
         elif self._base == "gmr":
             a = self._gmr(np.array(self._F_port.Eval(context), dtype=float)[3:])
             output.SetFromVector(np.clip(a, -self._step_limit, self._step_limit))
@@ -225,20 +227,24 @@ class ResidualCommand(LeafSystem):
     ``residual_desired``, ``stage_position_desired`` or ``F_E_E_desired`` after
     the controller input it drives) is, over policy period k:
 
-    - blend: P_t(t_k) + residual (with the blend's decay off: P_t(t_k) +
-      base(t_k) + residual), 3, m, in W;
+    - blend: P_t(t_k) + R_WH·residual (with the blend's decay off: P_t(t_k) +
+      base(t_k) + R_WH·residual), 3, m, in W — the policy's residual is in
+      the hole frame H (:class:`~precise_insert.envs.observation.PolicyFrame`);
     - gmr: the stage targets (6, m / rad) moved by base(t_k) + residual;
     - hybrid: [τx, τy, 0, 0, 0, 0] = base + residual, about Eo, in E, Drake order.
 
     State (Context): the :class:`PolicyClock`, and what was sampled at t_k
-    (P_t, the base action, the stage targets before step k).
+    (P_t, the base action, the stage targets before step k). ``R_WH``: the
+    hole frame's orientation in W (None: unrotated).
     """
 
-    def __init__(self, *, base: str, size: int, period: float, decay: bool = True) -> None:
+    def __init__(self, *, base: str, size: int, period: float, decay: bool = True,
+                 R_WH=None) -> None:
         super().__init__()
         if base not in BASE_KINDS:
             raise ValueError(f"base must be one of {BASE_KINDS}, got {base!r}")
         self._base, self._size, self._decay = base, int(size), bool(decay)
+        self._frame = PolicyFrame(np.eye(3) if R_WH is None else R_WH)
         self._res_port = self.DeclareVectorInputPort("residual_commanded", size)
         self._base_port = self.DeclareVectorInputPort("base_action_desired", size)
         self._X_port = self.DeclareAbstractInputPort("X_WE_measured",
@@ -268,7 +274,7 @@ class ResidualCommand(LeafSystem):
         base = context.get_discrete_state(self._b_index).get_value()
         if self._base == "blend":
             p = context.get_discrete_state(self._p_index).get_value()
-            return (p if self._decay else p + base) + res
+            return (p if self._decay else p + base) + self._frame.to_W(res)
         if self._base == "gmr":
             S = context.get_discrete_state(self._S_index).get_value().copy()
             S[:3] += base + res
@@ -624,7 +630,8 @@ def add_env_wiring(
             clip=scenario.controller.blend.clip, gmr_policy=getattr(base, "policy", None),
             gmr_step_limit=cfg.gmr_step_limit))
         command = builder.AddSystem(ResidualCommand(
-            base=cfg.base_policy, size=n, period=period, decay=scenario.controller.blend.decay))
+            base=cfg.base_policy, size=n, period=period, decay=scenario.controller.blend.decay,
+            R_WH=station.X_WH.rotation()))
         builder.Connect(task.GetOutputPort("base_action_desired"),
                         command.GetInputPort("base_action_desired"))
         builder.Connect(station.ports["X_WE"], command.GetInputPort("X_WE_measured"))

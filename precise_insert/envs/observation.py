@@ -1,8 +1,9 @@
 """Observation layout, in one place: wrench axis selection, scaling, history, names, decoding.
 
-An InsertionEnv frame is the selected wrench entries (about Eo, in W, in the
-order of :data:`WRENCH_INDEX`), the pose error ``e_x, e_y, e_z`` (P_gc − P_t,
-W) and ``depth``, each divided by its scale; a history of h frames is stacked
+An InsertionEnv frame is the selected wrench entries (about Eo, in the hole
+frame H's axes — :class:`PolicyFrame`; H = W on every preset — in the order of
+:data:`WRENCH_INDEX`), the pose error ``e_x, e_y, e_z`` (P_gc − P_t, in H) and
+``depth``, each divided by its scale; a history of h frames is stacked
 oldest first. A DiscreteInsertionEnv state is :data:`DISCRETE_STATE_NAMES`,
 a SkillEnv observation :data:`SKILL_OBSERVATION_NAMES`. Each env exposes its
 names as ``env.unwrapped.observation_names``.
@@ -26,6 +27,47 @@ SKILL_OBSERVATION_NAMES = ("p_ideal_x", "p_ideal_y", "p_ideal_z") + tuple(
 )
 
 
+class PolicyFrame:
+    """The hole frame H, in which an InsertionEnv's policy observes and acts.
+
+    Seed 002 (§4.2.3) expresses the wrench, the pose error and the action in
+    the hanger frame, so a policy learnt on one frame pose runs on another
+    (its hanging setup). The env and the policy system map W vectors to H
+    before scaling, and ResidualCommand maps a blend residual back to W. On a
+    hole whose R_WH is exactly the identity (every preset) the maps are
+    skipped, so those envs' numbers are the W values, bit for bit.
+
+    Args:
+        R_WH: orientation of H in W (a RotationMatrix or a (3, 3) array).
+    """
+
+    def __init__(self, R_WH) -> None:
+        R = np.array(R_WH.matrix() if hasattr(R_WH, "matrix") else R_WH, dtype=float)
+        if R.shape != (3, 3) or not np.all(np.isfinite(R)):
+            raise ValueError(f"R_WH must be a finite 3 x 3 rotation, got {R_WH!r}")
+        self._R_WH = None if np.array_equal(R, np.eye(3)) else R
+
+    @property
+    def rotated(self) -> bool:
+        """True when H is rotated in W (the maps are not the identity)."""
+        return self._R_WH is not None
+
+    def to_H(self, v_W) -> np.ndarray:
+        """(3,) a W vector in H's axes (R_HW v)."""
+        v = np.asarray(v_W, dtype=float)
+        return v if self._R_WH is None else self._R_WH.T @ v
+
+    def to_W(self, v_H) -> np.ndarray:
+        """(3,) an H vector in W's axes (R_WH v)."""
+        v = np.asarray(v_H, dtype=float)
+        return v if self._R_WH is None else self._R_WH @ v
+
+    def wrench_to_H(self, F_W) -> np.ndarray:
+        """(6,) a Drake-order wrench [τ; f] (same point) with both halves in H's axes."""
+        F = np.asarray(F_W, dtype=float)
+        return F if self._R_WH is None else np.concatenate([self.to_H(F[:3]), self.to_H(F[3:])])
+
+
 def frame_size(cfg: ObservationConfig) -> int:
     """Entries of one (un-stacked) observation frame."""
     n = len(WRENCH_INDEX[cfg.wrench_axes]) if cfg.wrench else 0
@@ -33,14 +75,15 @@ def frame_size(cfg: ObservationConfig) -> int:
 
 
 def observation_frame(
-    cfg: ObservationConfig, F_E_W: np.ndarray, pose_error: np.ndarray, depth: float
+    cfg: ObservationConfig, F_E_H: np.ndarray, pose_error: np.ndarray, depth: float
 ) -> np.ndarray:
     """One scaled observation frame, float32, clipped to ±cfg.clip.
 
     Args:
         cfg: the layout.
-        F_E_W: (6,) contact wrench on the part, about Eo, in W, Drake order, N·m / N.
-        pose_error: (3,) P_gc − P_t in W, m.
+        F_E_H: (6,) contact wrench on the part, about Eo, in H's axes
+            (:meth:`PolicyFrame.wrench_to_H`), Drake order, N·m / N.
+        pose_error: (3,) P_gc − P_t in H's axes, m.
         depth: tip depth below the hole's top face, m.
 
     Returns:
@@ -51,7 +94,7 @@ def observation_frame(
     if cfg.wrench:
         idx = list(WRENCH_INDEX[cfg.wrench_axes])
         scale = np.array([cfg.torque_scale] * 3 + [cfg.force_scale] * 3)
-        parts.append(np.asarray(F_E_W, dtype=float)[idx] / scale[idx])
+        parts.append(np.asarray(F_E_H, dtype=float)[idx] / scale[idx])
     if cfg.pose_error:
         parts.append(np.asarray(pose_error, dtype=float) / cfg.position_scale)
     if cfg.depth:

@@ -120,6 +120,23 @@ FOAM = (
 )
 #: seed 002's task with the foam-wrapped object.
 FOAM_TASK = (*PAPER_TASK, *FOAM)
+#: seed 002 §4.2.3's hanging setup, overrides on top of :data:`PAPER_TASK`: "we
+#: rotate the frame and reposition it". The frame's axis tilts 45° toward the
+#: robot (H rotated −45° about y) and the frame is raised 10 cm; the policy
+#: observes and acts in H (``envs.observation.PolicyFrame``), as the paper's
+#: hanger-frame states, so the same weights run unchanged. 45°, not a vertical
+#: frame with a horizontal axis: the arm's inverse kinematics from its home
+#: configuration reaches no start 10 cm in front of a horizontal-axis frame at
+#: the six placements tried (0.2–0.5 m high, 0.45–0.7 m out), and random
+#: restarts found only flipped-wrist configurations at some (EXPERIMENTS.md).
+HANGING = (f"robot.hole_rpy=[0,{-math.pi / 4!r},0]", "robot.hole_position=[0.5,0,0.2]")
+#: seed 002's task on the rotated, repositioned frame.
+HANGING_TASK = (*PAPER_TASK, *HANGING)
+#: The robustness rows (§4.2.2–4.2.3): variant -> (overrides after the run's
+#: own task, the paper's insertions of 100 with its best policy).
+ROBUSTNESS = {"foam": (FOAM, 85.0), "hanging": (HANGING, 86.0)}
+#: the learner whose best seed the robustness rows evaluate (the paper's method).
+ROBUSTNESS_METHOD = "rrtd3_decay"
 #: seed 002's env settings (InsertionEnvConfig fields; RunSpec.env).
 PAPER_ENV = {
     "start_above_goal": 0.1,  # m, "≈ 10 cm in front of the assumed goal position"
@@ -198,7 +215,8 @@ def ic_trial(*, out_dir: Path, seed: int, episodes: int, overrides: list[str]) -
     """Impedance control over the nominal alone (zero residual), goal errors recorded.
 
     The episodes run through the one rollout (:func:`precise_insert.learning.rollout.evaluate`)
-    on the core's evaluation seeds; the policy records each reset's goal error.
+    on the core's evaluation seeds; the policy records each reset's goal error
+    P_gc − P_g in the hole frame's axes (m; W's on an unrotated frame).
     """
     from precise_insert.envs import make_env
     from precise_insert.learning.core import eval_seed
@@ -210,6 +228,7 @@ def ic_trial(*, out_dir: Path, seed: int, episodes: int, overrides: list[str]) -
     class ZeroResidual(ConstantPolicy):
         def reset(self, info: dict) -> None:
             error = info["goal_assumed"] - env.unwrapped.p_goal  # P_gc − P_g, m, W
+            error = env.unwrapped.policy_frame.to_H(error)  # lateral, lateral, axial
             errors.append([float(e) for e in error])
 
     result = evaluate(env, ZeroResidual(np.zeros(3, np.float32)),
@@ -287,6 +306,32 @@ def sweep_trials(cfg: dict, n_seeds: int, *, loop: dict) -> list[Trial]:
     return trials
 
 
+def robustness_trials(out: Path, cfg: dict, n_seeds: int) -> list[Trial]:
+    """Seed 002 §4.2.2–4.2.3, run after the learners: every :data:`ROBUSTNESS` variant.
+
+    Impedance control alone (nominal, no decay) on each variant, and the best
+    seed of :data:`ROBUSTNESS_METHOD` (chosen by its training curve, as its
+    Table 1 row) evaluated there without training, on its own evaluation seeds
+    (the episodes pair with its stored evaluation). The policy trials appear
+    only once every seed of that method has finished: the best seed is final.
+    """
+    trials = [Trial(f"ic_{kind}/seed0", "precise_insert.experiments.s002:ic_trial", 0,
+                    dict(episodes=cfg["ic_episodes"], overrides=[*PAPER_TASK, *ov, NO_DECAY]))
+              for kind, (ov, _) in ROBUSTNESS.items()]
+    if ROBUSTNESS_METHOD not in cfg["methods"]:
+        return trials
+    stats = _learner_stats(Path(out), ROBUSTNESS_METHOD, n_seeds)
+    if len(stats["seeds"]) < n_seeds:
+        return trials
+    best = stats["best"]
+    run_dir = Path(out).resolve() / "runs" / ROBUSTNESS_METHOD / f"seed{best}"
+    return trials + [
+        Trial(f"robust_{kind}/seed{best}",
+              "precise_insert.experiments.s002_robustness:robustness_trial", best,
+              dict(run_dir=str(run_dir), overrides=list(ov), episodes=cfg["eval_episodes"]))
+        for kind, (ov, _) in ROBUSTNESS.items()]
+
+
 # ------------------------------------------------------------------ experiment
 S002Report = ClaimsReport  # claims, machine and the sweep's progress
 
@@ -304,14 +349,18 @@ def run(*, quick: bool, seeds: int | None, out_dir: Path, backend: str,
     Full: 4 learners × 2 seeds × 3000 steps, 20 evaluation episodes per run,
     60 episodes of each no-RL controller. ``paper_scale``: the paper's 5 seeds
     and 100 evaluation insertions per run, 100 episodes of each no-RL
-    controller. Quick: 2 learners × 1 seed × 120 steps (learning from step
-    64, batch 16), 2 evaluation episodes, 3 episodes of each no-RL controller.
+    controller. Then the robustness rows (:func:`robustness_trials`: the foam
+    part and the hanging frame, as many episodes as a learner's evaluation).
+    Quick: 2 learners × 1 seed × 120 steps (learning from step 64, batch 16),
+    2 evaluation episodes, 3 episodes of each no-RL controller.
     The sweep resumes by finished trial (``runs/<trial>/result.json``).
     """
     cfg = _config(quick, paper_scale)
     n_seeds = seeds or cfg["seeds"]
     trials = sweep_trials(cfg, n_seeds, loop=_QUICK_LOOP if quick else {})
     run_sweep(trials, out_dir=Path(out_dir) / "runs", backend=backend, ray_address=ray_address)
+    run_sweep(robustness_trials(Path(out_dir), cfg, n_seeds), out_dir=Path(out_dir) / "runs",
+              backend=backend, ray_address=ray_address)
     return tabulate(Path(out_dir), cfg, n_seeds, quick=quick)
 
 
@@ -345,6 +394,7 @@ def tabulate(out: Path, cfg: dict, n_seeds: int, *, quick: bool) -> S002Report:
     report.rows.extend(_learner_rows(per, cfg))
     report.rows.extend(_ic_rows(by_name))
     report.rows.extend(_funnel_rows(out, per, by_name))
+    report.rows.extend(_robustness_rows(out, per, cfg))
     report.claims = claims(per, by_name.get("ic/seed0"), cfg)
     report.machine = machine(by_name)
     total = len(IC_TRIALS) + n_seeds * len(cfg["methods"])
@@ -470,6 +520,58 @@ def _ic_rows(by_name: dict) -> list[Row]:
                         f"{' '.join(IC_TRIALS[name])}"))
         rows.append(Row(f"Blind position control, analytic (2Φ(r/σ)−1)^2·Φ(z/σ) [{name}]",
                         task, "success %", 100.0 * r["analytic"], paper, geo_note(r)))
+    return rows
+
+
+def _mcnemar(first: list[dict], second: list[dict]) -> str:
+    """Paired exact McNemar of two episode lists on their shared reset seeds (two-sided)."""
+    from scipy.stats import binomtest
+
+    def by_seed(rows):
+        return {r.get("seed", r.get("reset_seed")): bool(r["success"]) for r in rows}
+
+    a, b = by_seed(first), by_seed(second)
+    common = sorted(set(a) & set(b))
+    only_a = sum(a[s] and not b[s] for s in common)
+    only_b = sum(b[s] and not a[s] for s in common)
+    p = binomtest(only_a, only_a + only_b, 0.5).pvalue if only_a + only_b else 1.0
+    return (f"paired on {len(common)} reset seeds: {only_a} inserted only on the base task, "
+            f"{only_b} only here, exact McNemar p = {p:.3g}")
+
+
+def _robustness_rows(out: Path, per: dict, cfg: dict) -> list[Row]:
+    """IC alone and the best policy on each :data:`ROBUSTNESS` variant (no retraining)."""
+    rows = []
+    label = METHODS[ROBUSTNESS_METHOD][0]
+    stats = per.get(ROBUSTNESS_METHOD)
+    for kind, (overrides, paper) in ROBUSTNESS.items():
+        task = f"{TASK} ({kind})"
+        ic = out / "runs" / f"ic_{kind}" / "seed0" / "result.json"
+        if ic.exists():
+            r = json.loads(ic.read_text())
+            k, n = r["successes"], r["episodes"]
+            ends = ", ".join(f"{a} {b}" for a, b in r["end_reasons"].items())
+            rows.append(Row(f"Impedance control without RL, {kind}", task, "success %",
+                            100.0 * r["success_rate"], None,
+                            f"{k}/{n} ({_interval(k, n)}); ends {ends}; overrides "
+                            f"{' '.join(overrides)}"))
+        best = stats["best"] if stats else None
+        folder = out / "runs" / f"robust_{kind}" / f"seed{best}"
+        if best is None or not (folder / "result.json").exists():
+            rows.append(Row(f"{label}, {kind}, no retraining", task, "success %", None, paper,
+                            f"not run yet (runs once every seed of {ROBUSTNESS_METHOD} "
+                            "has finished)"))
+            continue
+        eps = json.loads((folder / "eval_episodes.json").read_text())
+        k, n = _wins(eps), len(eps)
+        steps = _success_steps(eps)
+        ends = ", ".join(f"{a} {c}" for a, c in sorted(Counter(
+            str(e["end_reason"]) for e in eps).items()))
+        rows.append(Row(
+            f"{label}, {kind}, no retraining", task, "success %", 100.0 * k / n, paper,
+            f"best seed {best}'s weights; {k}/{n} ({_interval(k, n)}); mean steps of the "
+            f"successes {'—' if steps is None else f'{steps:.1f}'} (paper: foam 69, base 45); "
+            f"ends {ends}; {_mcnemar(stats['evals'][best], eps)}"))
     return rows
 
 

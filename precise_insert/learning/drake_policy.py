@@ -103,6 +103,8 @@ class LearnedPolicySystem(LeafSystem):
             from precise_insert.envs.observation import frame_size
 
             base = env.base_policy
+            self._policy_frame = env.policy_frame
+            self._blend_base = self.env_config.base_policy == "blend"
             self.gmr_policy = getattr(base, "policy", None)
             self._limit = np.asarray(base.limit, dtype=float)
             self._n = int(env.action_space.shape[0])
@@ -137,9 +139,9 @@ class LearnedPolicySystem(LeafSystem):
             return scaled_discrete_state(discrete_state(F, depth), self._scale), None
         from precise_insert.envs.observation import observation_frame
 
-        cfg = self.env_config.observation
-        frame = observation_frame(cfg, F if cfg.wrench else np.zeros(6),
-                                  np.array(self._e_port.Eval(context), dtype=float), depth)
+        cfg, H = self.env_config.observation, self._policy_frame
+        frame = observation_frame(cfg, H.wrench_to_H(F) if cfg.wrench else np.zeros(6),
+                                  H.to_H(np.array(self._e_port.Eval(context), dtype=float)), depth)
         if k == 0:  # the env's History.reset: the window filled with the first frame
             hist = np.tile(frame.astype(float), self._history)
         else:
@@ -147,6 +149,8 @@ class LearnedPolicySystem(LeafSystem):
             hist = np.concatenate([old[self._frame:], frame.astype(float)])
         state.get_mutable_discrete_state(self._hist_index).SetFromVector(hist)
         base = np.asarray(self._base_port.Eval(context), dtype=float)
+        if self._blend_base:  # the env's info["base_action"]: the blend's step in H
+            base = H.to_H(base)
         return hist.astype(np.float32), (base / self._limit).astype(np.float32)
 
     def _act(self, context, state, k: int) -> None:

@@ -79,6 +79,14 @@ def test_quick_experiment_writes_tables_logs_and_figures(tmp_path):
     for row in report["rows"]:
         assert {"method", "task", "metric", "ours", "paper"} <= set(row), row
         assert row["ours"] is None or 0.0 <= row["ours"] <= 100.0, row
+    robust = [r for r in report["rows"] if r["method"].endswith("no retraining")]
+    assert len(robust) == len(s002.ROBUSTNESS), robust  # foam, hanging: the best seed, no training
+    for row in robust:
+        assert row["ours"] is not None and "best seed 0's weights" in row["note"], row
+    for kind in s002.ROBUSTNESS:
+        evals = json.loads((out / "runs" / f"robust_{kind}" / "seed0" /
+                            "eval_episodes.json").read_text())
+        assert len(evals) == s002._QUICK["eval_episodes"], (kind, evals)
     episodes = json.loads((out / "runs" / "ic" / "seed0" / "episodes.json").read_text())
     assert len(episodes) == s002._QUICK["ic_episodes"] and len(episodes[0]["error"]) == 3
     for fig in report["figures"]:

@@ -123,3 +123,35 @@ def test_fig4_episode_length_is_the_mean_of_the_last_20_episodes():
     got = s002._running(rows, "episode_length", True)
     assert got[0] == 1.0 and got[1] == 1.5 and got[19] == 10.5  # mean of 1..20
     assert got[29] == pytest.approx(sum(range(11, 31)) / 20)  # mean of 11..30
+
+
+def test_robustness_trials_wait_for_every_seed_then_take_the_best_one(tmp_path):
+    cfg = dict(s002._PAPER, seeds=2)
+    ic_only = [t.name for t in s002.robustness_trials(tmp_path, cfg, 2)]
+    assert ic_only == ["ic_foam/seed0", "ic_hanging/seed0"], ic_only
+    _learner(tmp_path, "rrtd3_decay", 0, wins=95, train_rate=0.2)
+    assert [t.name for t in s002.robustness_trials(tmp_path, cfg, 2)] == ic_only  # seed 1 runs
+    _learner(tmp_path, "rrtd3_decay", 1, wins=60, train_rate=0.9)  # the best training curve
+    trials = {t.name: t for t in s002.robustness_trials(tmp_path, cfg, 2)}
+    assert set(trials) == {*ic_only, "robust_foam/seed1", "robust_hanging/seed1"}, trials
+    hang = trials["robust_hanging/seed1"]
+    assert hang.seed == 1 and hang.params["overrides"] == list(s002.HANGING), hang
+    assert hang.params["run_dir"].endswith("runs/rrtd3_decay/seed1"), hang
+    assert hang.params["episodes"] == 100
+    assert trials["ic_hanging/seed0"].params["overrides"] == [*s002.HANGING_TASK, s002.NO_DECAY]
+
+
+def test_robustness_row_pairs_the_variant_with_the_best_seeds_own_evaluation(tmp_path):
+    cfg = dict(s002._PAPER, seeds=1)
+    _learner(tmp_path, "rrtd3_decay", 0, wins=80)  # successes on j < 80 (reset seeds j % 7)
+    d = tmp_path / "runs" / "robust_foam" / "seed0"
+    d.mkdir(parents=True)
+    eps = _episodes(50, 100, steps_won=69)
+    (d / "eval_episodes.json").write_text(json.dumps(eps))
+    (d / "result.json").write_text(json.dumps({"successes": 50}))
+    report = s002.tabulate(tmp_path, cfg, 1, quick=False)
+    (row,) = [r for r in report.rows if r.method.endswith("foam, no retraining")]
+    assert row.ours == 50.0 and row.paper == 85.0, row
+    assert "mean steps of the successes 69.0" in row.note, row.note
+    (hang,) = [r for r in report.rows if r.method.endswith("hanging, no retraining")]
+    assert hang.ours is None and "not run yet" in hang.note, hang
