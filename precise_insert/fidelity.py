@@ -16,7 +16,8 @@ True geometry (frames as in docs/ARCHITECTURE.md):
   half side r, sides along E's x and y) from the tip face z = 0 to z = L, with
   a 45° tip chamfer of leg c: at height z < c its radius (half side) is
   r − c + z. Pins of a header sit on a row along E's x at
-  x_k = (k − (n − 1)/2)·pitch.
+  x_k = (k − (n − 1)/2)·pitch + e_k, e_k the pin's pitch error
+  (``peg.pin_offsets``; the bores stay at e_k = 0).
 - Hole part, in H: the slab −depth ≤ z ≤ 0 (lateral extent taken as
   unbounded, which changes nothing where a peg can reach), minus one bore per
   pin at (x_k, 0): round of radius R = r + clearance (square of half side R,
@@ -52,9 +53,15 @@ _SQRT2 = math.sqrt(2.0)
 
 
 def bore_centres(peg: PegGeometry) -> np.ndarray:
-    """x of each pin axis (in E) and of each bore axis (in H), m, (num_pins,)."""
+    """x of each bore axis in H (each pin's nominal place in E), m, (num_pins,)."""
     n = int(peg.num_pins)
     return (np.arange(n) - 0.5 * (n - 1)) * (peg.pitch if n > 1 else 0.0)
+
+
+def pin_axes(peg: PegGeometry) -> np.ndarray:
+    """x of each pin axis in E, m, (num_pins,): its bore's place plus its pitch error."""
+    errors = np.asarray(peg.pin_offsets, dtype=float) if peg.pin_offsets else 0.0
+    return bore_centres(peg) + errors
 
 
 # ---------------------------------------------------------------- peg surface
@@ -96,7 +103,7 @@ def _surface(peg: PegGeometry, pin: np.ndarray, s: np.ndarray, phi: np.ndarray) 
     """Points in E for (pin index, arc length, angle) triples, m, (k, 3)."""
     half, z = _profile(peg, s)
     xy = _section(peg.shape, phi) * half[:, None]
-    xy[:, 0] += bore_centres(peg)[pin]
+    xy[:, 0] += pin_axes(peg)[pin]
     return np.column_stack([xy, z])
 
 

@@ -32,6 +32,7 @@ from precise_insert.models_sdf.geometry import (
     HoleGeometry,
     PegGeometry,
 )
+from precise_insert.models_sdf.parts.validate import check_pin_offsets
 
 ROBOT_KINDS = ("stage", "arm")
 POSE_ERROR_DISTRIBUTIONS = ("uniform", "normal", "ring8")
@@ -225,6 +226,7 @@ def _validate_peg(peg: PegGeometry) -> None:
         raise ValueError(f"peg.num_pins must be an integer >= 1, got {peg.num_pins!r}")
     if peg.num_pins > 1:
         _positive("peg.pitch", peg.pitch)
+    check_pin_offsets(peg, "peg")
     # The robots reach a few hundred mm and carry a few kg: parts beyond these
     # limits are typos (a unit slip), not insertion tasks.
     _at_most("peg.radius", peg.radius, MAX_PEG_RADIUS, "m")
@@ -772,6 +774,8 @@ def _coerce(key: str, current: object, value: object) -> object:
             raise ValueError(f"{key} expects a string, got {value!r}")
         return value
     if isinstance(current, list):
+        if isinstance(value, list):  # YAML 1.1 reads 4e-6 (no dot) as a string
+            value = [_maybe_float(v) if isinstance(v, str) else v for v in value]
         if not isinstance(value, list) or not all(
             isinstance(v, (int, float)) and not isinstance(v, bool) for v in value
         ):

@@ -155,6 +155,12 @@ def test_square_peg_shift_and_pin_header():
     assert aligned.max_penetration_m == 0.0, aligned.max_penetration_m
     shifted = max_penetration(_pose(y=10e-6 + 2e-6, z=-1e-3), pins, pcb)
     assert shifted.max_penetration_m == pytest.approx(2e-6, abs=1e-9), shifted.max_penetration_m
+    # a pitch error of 12 µm on one pin: that pin alone is 2 µm into its bore's wall
+    pins.pin_offsets = [0.0, 12e-6, 0.0, 0.0]
+    bent = max_penetration(_pose(z=-1e-3), pins, pcb)
+    assert bent.max_penetration_m == pytest.approx(2e-6, abs=1e-9), bent.max_penetration_m
+    pins.pin_offsets = [6e-6, -6e-6, 6e-6, -6e-6]  # inside the 10 µm clearance
+    assert max_penetration(_pose(z=-1e-3), pins, pcb).max_penetration_m == 0.0
 
 
 def test_trajectory_reports_the_deepest_pose():

@@ -60,3 +60,20 @@ def test_every_preset_inserts_at_zero_pose_error(name):
     scenario = apply_overrides(make_scenario(name), ZERO_ERROR)
     run = run_insertion(scenario)
     assert run.inserted, f"{name}: not inserted at zero pose error: {run.summary()}"
+
+
+@pytest.mark.slow
+def test_header_pitch_errors_insert_inside_the_clearance_and_jam_beyond_it():
+    # pin_header: 10 µm radial clearance, rigid pins, holes on the nominal pitch.
+    # Alternating ±6 µm errors leave every pin inside its bore at zero pose
+    # error (no contact); ±15 µm cannot all fit at once: the header jams.
+    inside = apply_overrides(make_scenario("pin_header"),
+                             [*ZERO_ERROR, "peg.pin_offsets=[6e-6,-6e-6,6e-6,-6e-6]"])
+    run = run_insertion(inside)
+    assert run.inserted and run.max_contact_force_N < 1e-3, (
+        f"±6 µm pitch errors inside the 10 µm clearance should insert untouched: {run.summary()}")
+    beyond = apply_overrides(make_scenario("pin_header"),
+                             [*ZERO_ERROR, "peg.pin_offsets=[15e-6,-15e-6,15e-6,-15e-6]"])
+    run = run_insertion(beyond)
+    assert not run.inserted and run.max_contact_force_N > 0.3, (
+        f"±15 µm pitch errors exceed the clearance and should jam: {run.summary()}")

@@ -6,7 +6,7 @@ files). They hold data only: no Drake imports, no validation side effects.
 All lengths are in metres, masses in kilograms, moduli in pascals.
 """
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 PEG_SHAPES = ("round", "square")
 CONTACT_MODELS = ("primitive", "convex", "point")
@@ -28,6 +28,13 @@ class PegGeometry:
         mass: total mass of the part, kg.
         num_pins: number of pins; >1 makes a pin header (pins on a row along x).
         pitch: centre distance between neighbouring pins, m (only num_pins > 1).
+        pin_offsets: the pitch errors: x offset of each pin from its place on
+            the nominal pitch, m, one per pin (empty: none). The holes stay on
+            the nominal pitch, so an offset eats into that pin's clearance on
+            one side. Pins are rigid: a header pin of Ø0.88 mm and 3 mm free
+            length bends at ≈ 3.6e5 N/m at its tip (3EI/L³, brass), so 30 mN
+            of interference is 0.08 µm of bending: offsets beyond the
+            clearance jam, as they would at the paper's force limit.
     """
 
     shape: str = "round"
@@ -37,6 +44,7 @@ class PegGeometry:
     mass: float = 0.01
     num_pins: int = 1
     pitch: float = 0.0
+    pin_offsets: list[float] = field(default_factory=list)
 
 
 @dataclass

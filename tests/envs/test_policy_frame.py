@@ -118,13 +118,13 @@ def test_impedance_alone_inserts_into_the_tilted_frame_with_the_goal_known():
     try:
         for seed in (0, 1):
             env.reset(seed=seed)
-            for step in range(100):
+            steps, done = 0, False
+            while not done and steps < 100:
                 _, _, term, trunc, info = env.step(np.zeros(3, np.float32))
-                if term or trunc:
-                    break
+                steps, done = steps + 1, term or trunc
             assert info.get("termination_reason") == "inserted", (
                 f"seed {seed}: IC alone on the 45° frame with the goal known ended "
                 f"{info.get('termination_reason') or info.get('truncation_reason')} after "
-                f"{step + 1} steps at depth {info['depth'] * 1e3:.1f} mm")
+                f"{steps} steps at depth {info['depth'] * 1e3:.1f} mm")
     finally:
         env.close()

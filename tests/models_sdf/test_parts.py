@@ -162,6 +162,36 @@ def test_peg_top_and_pin_row(cache_dir):
     np.testing.assert_allclose(xs, (np.arange(4) - 1.5) * 2.54e-3, atol=1e-9)
 
 
+
+def test_pitch_errors_move_the_pins_not_the_holes(cache_dir):
+    scenario = make_scenario("pin_header")
+    offsets = [4e-6, -3e-6, 5e-6, -2e-6]
+    scenario.peg.pin_offsets = offsets
+    diagram, plant, scene_graph, context, peg, hole = _scene(scenario, cache_dir)
+    inspector = scene_graph.model_inspector()
+    nominal = (np.arange(4) - 1.5) * 2.54e-3
+
+    def shaft_xs(instance, body):
+        return sorted(inspector.GetPoseInFrame(g).translation()[0]
+                      for g in plant.GetCollisionGeometriesForBody(
+                          plant.GetBodyByName(body, instance))
+                      if "shaft" in inspector.GetName(g))
+
+    np.testing.assert_allclose(shaft_xs(peg, "peg"), nominal + offsets, atol=1e-12)
+
+
+@pytest.mark.parametrize("offsets, match", [
+    ([1e-6], r"pin_offsets must be empty or one offset \(m\) per pin \(4\)"),
+    ([0.0, 0.0, 0.0, 5e-4], r"pin_offsets\[3\] 0.0005 m must be smaller than the pin radius"),
+    ([0.0, math.inf, 0.0, 0.0], r"pin_offsets\[1\] must be a finite number"),
+])
+def test_bad_pitch_errors_are_named(offsets, match):
+    scenario = make_scenario("pin_header")
+    scenario.peg.pin_offsets = offsets
+    with pytest.raises(ValueError, match=match):
+        scenario.validate()
+
+
 CHANGES = {
     "peg": {
         "shape": "square",
@@ -171,6 +201,7 @@ CHANGES = {
         "mass": 3e-3,
         "num_pins": 2,
         "pitch": 7e-3,
+        "pin_offsets": [1e-6],
     },
     "contact": {
         "peg_hydroelastic_modulus": 1e8,

@@ -32,7 +32,7 @@ import numpy as np
 from precise_insert.models_sdf.geometry import ContactProperties, HoleGeometry, PegGeometry
 from precise_insert.models_sdf.parts import cache, meshes
 from precise_insert.models_sdf.parts.contact import point_properties, rigid_properties
-from precise_insert.models_sdf.parts.peg import DEFAULT_POINT_STIFFNESS, pin_x_positions
+from precise_insert.models_sdf.parts.peg import DEFAULT_POINT_STIFFNESS, nominal_pin_x_positions
 from precise_insert.models_sdf.parts.validate import (
     check_contact,
     check_hole,
@@ -86,7 +86,7 @@ class HoleLayout:
         self.sides = 4 if peg.shape == "square" else hole.num_sides
         self.half_angle = math.pi / self.sides
         self.inscribed = peg.radius + hole.clearance
-        self.centres_x = pin_x_positions(peg)
+        self.centres_x = nominal_pin_x_positions(peg)  # pitch errors are the pins'
         self.normals = 2.0 * math.pi * np.arange(self.sides) / self.sides
         mouth = (self.inscribed + hole.chamfer) / math.cos(self.half_angle)
         vertex_angles = self.normals + self.half_angle

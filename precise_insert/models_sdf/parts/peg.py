@@ -64,10 +64,19 @@ PIN_RGBA = (0.85, 0.7, 0.3, 1.0)
 HEADER_RGBA = (0.1, 0.1, 0.1, 1.0)
 
 
-def pin_x_positions(geometry: PegGeometry) -> np.ndarray:
-    """x of each pin axis in E, m, (num_pins,): a row centred on E."""
+def nominal_pin_x_positions(geometry: PegGeometry) -> np.ndarray:
+    """x of each pin's place on the nominal pitch in E, m, (num_pins,): a row centred on E.
+
+    The holes sit here (:mod:`precise_insert.models_sdf.parts.hole`).
+    """
     n = geometry.num_pins
     return (np.arange(n) - 0.5 * (n - 1)) * (geometry.pitch if n > 1 else 0.0)
+
+
+def pin_x_positions(geometry: PegGeometry) -> np.ndarray:
+    """x of each pin axis in E, m, (num_pins,): the nominal place plus its pitch error."""
+    x = nominal_pin_x_positions(geometry)
+    return x + np.asarray(geometry.pin_offsets, dtype=float) if geometry.pin_offsets else x
 
 
 def top_height(geometry: PegGeometry) -> float:

@@ -1,5 +1,7 @@
 """Input checks of the part generators (ValueError/TypeError naming the field)."""
 
+import math
+
 from precise_insert.checks import instance as _instance
 from precise_insert.checks import non_negative as _non_negative
 from precise_insert.checks import number as _number
@@ -34,6 +36,22 @@ def check_peg(peg: PegGeometry, name: str = "geometry") -> None:
             raise ValueError(
                 f"{name}.pitch {peg.pitch!r} m must exceed the pin diameter {2 * peg.radius!r} m"
             )
+    check_pin_offsets(peg, name)
+
+
+def check_pin_offsets(peg: PegGeometry, name: str = "peg") -> None:
+    """Raise unless ``peg.pin_offsets`` is empty or one finite offset per pin, each < the radius."""
+    offsets = peg.pin_offsets
+    if not isinstance(offsets, (list, tuple)) or (offsets and len(offsets) != peg.num_pins):
+        raise ValueError(f"{name}.pin_offsets must be empty or one offset (m) per pin "
+                         f"({peg.num_pins}), got {offsets!r}")
+    for k, value in enumerate(offsets):
+        number = isinstance(value, (int, float)) and not isinstance(value, bool)
+        if not number or not math.isfinite(value):
+            raise ValueError(f"{name}.pin_offsets[{k}] must be a finite number (m), got {value!r}")
+        if abs(value) >= peg.radius:
+            raise ValueError(f"{name}.pin_offsets[{k}] {value!r} m must be smaller than the pin "
+                             f"radius {peg.radius!r} m (a pitch error, not a misplaced pin)")
 
 
 def check_contact(contact: ContactProperties) -> None:
