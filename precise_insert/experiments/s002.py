@@ -95,23 +95,22 @@ PAPER_TASK = (
     "insertion_depth=0.015",  # m, below the 10 mm funnel
 )
 #: Drake hydroelastic modulus of the foam-wrapped part, Pa (seed 002 §4.2.2; see :data:`FOAM`).
-FOAM_MODULUS = 5e4
+FOAM_MODULUS = 1.5e5
 #: seed 002 §4.2.2's foam-wrapped object, overrides on top of :data:`PAPER_TASK`.
 #: The part is 5 mm larger per side (half side 15 mm) and soft; the frame keeps
 #: its 11.5 mm half opening (hence a negative clearance, 3.5 mm of interference
 #: per side, which the foam takes up). Drake's compliant box has a pressure
 #: field p = E·d/d_max with d_max = 15 mm (the half side, the medial axis),
 #: while a 5 mm foam layer of modulus E_f gives p = E_f·δ/5 mm: E = 3·E_f.
-#: E = 5e4 Pa is E_f ≈ 17 kPa, a soft polyurethane foam's secant modulus at
-#: large strain; the frame then compresses the foam 3.5 mm with p ≈ 12 kPa,
-#: and a lined-up part at the success depth needs ≈ 5 N of axial push against
-#: friction (μ 0.3) and the funnel, below the nominal's 12 N (EXPERIMENTS.md).
-#: The compliant box ignores ``peg_resolution_hint`` (Drake meshes a Box on
-#: its medial axis), so the preset's hint stays. Not modelled: the foam under
-#: the tip (the part's length and its 3 mm tip chamfer stay), foam densification,
-#: and the rigid 10 mm core: the box is soft to its medial axis, so the part can
-#: sink 5–15 mm into the frame's walls where a 5 mm layer over a core could not
-#: (measured: most foam insertions end so; EXPERIMENTS.md, "Robustness").
+#: E = 1.5e5 Pa is E_f ≈ 50 kPa, a firm polyurethane foam at large strain; the
+#: lined-up part inserts in 33 actions (the original object 21) below the
+#: nominal's 12 N push. Not 5e4 Pa (E_f ≈ 17 kPa, chosen first): the box is soft
+#: to its medial axis, and at 5e4 Pa most insertions ended with the part's
+#: 10 mm core inside the frame's wall (measured, EXPERIMENTS.md "Robustness");
+#: at 1.5e5 Pa none did, in the same probes. The compliant box ignores
+#: ``peg_resolution_hint`` (Drake meshes a Box on its medial axis), so the
+#: preset's hint stays. Not modelled: the foam under the tip (the part's length
+#: and its 3 mm tip chamfer stay), foam densification, and a rigid core.
 FOAM = (
     "peg.radius=0.015",  # m, half side: 10 mm + 5 mm foam
     "hole.clearance=-0.0035",  # m: frame half opening 11.5 mm, part 15 mm

@@ -20,7 +20,7 @@ def test_foam_task_is_the_paper_task_plus_the_foam_part():
     assert foam.peg.radius + foam.hole.clearance == pytest.approx(11.5e-3)
     assert base.peg.radius + base.hole.clearance == pytest.approx(11.5e-3)
     assert foam.hole.interference
-    assert foam.contact.peg_hydroelastic_modulus == s002.FOAM_MODULUS == 5e4
+    assert foam.contact.peg_hydroelastic_modulus == s002.FOAM_MODULUS == 1.5e5
     assert base.contact.peg_hydroelastic_modulus == 1e8
     for field in ("chamfer", "depth", "outer_half_width"):
         assert getattr(foam.hole, field) == getattr(base.hole, field)
