@@ -80,7 +80,8 @@ def operating_force(scenario) -> float:
 
 
 # fields added after identifications were stored: left out of the key while at these values
-_OPT_IN_DEFAULTS = {("hole", "top_face_rings"): False, ("contact", "approximation"): "sap"}
+_OPT_IN_DEFAULTS = {("hole", "top_face_rings"): False, ("contact", "approximation"): "sap",
+                    ("peg", "pin_offsets"): [], ("robot", "hole_rpy"): [0.0, 0.0, 0.0]}
 
 
 def scenario_key(scenario) -> str:
