@@ -279,14 +279,17 @@ def robot_positions_for(handles: StationHandles, X_WE: RigidTransform) -> np.nda
     """Robot joint positions that put the part frame E at ``X_WE``.
 
     Stage: exact (rotary joints, then the prismatic ones along W). Arm:
-    inverse kinematics from the home configuration. Independent of the
-    plant's default positions.
+    inverse kinematics from the home configuration, and if that finds none,
+    from the station's own start ``handles.q0`` (a tilted hole frame puts
+    some starts out of the home guess's reach). Independent of the plant's
+    default positions.
 
     Raises:
         RuntimeError: the pose is out of reach.
     """
     return _solve_initial_q(
-        handles.plant, handles.robot_instance, handles.robot_kind, handles.frame_E, X_WE
+        handles.plant, handles.robot_instance, handles.robot_kind, handles.frame_E, X_WE,
+        fallback_q=handles.q0,
     )
 
 
@@ -296,10 +299,11 @@ def _solve_initial_q(
     kind: str,
     frame_E: Frame,
     X_WE_desired: RigidTransform,
+    fallback_q: np.ndarray | None = None,
 ) -> np.ndarray:
     if kind == "stage":
         return _stage_q_for(plant, robot, frame_E, X_WE_desired)
-    return _arm_q_for(plant, robot, frame_E, X_WE_desired)
+    return _arm_q_for(plant, robot, frame_E, X_WE_desired, fallback_q)
 
 
 def _stage_q_for(plant, robot, frame_E, X_WE_desired) -> np.ndarray:
@@ -330,7 +334,22 @@ def _xyz_euler(R: np.ndarray) -> tuple[float, float, float]:
     return a, b, c
 
 
-def _arm_q_for(plant, robot, frame_E, X_WE_desired) -> np.ndarray:
+def _arm_q_for(plant, robot, frame_E, X_WE_desired, fallback_q=None) -> np.ndarray:
+    q_home = np.asarray(models_sdf.ARM_HOME_Q, dtype=float)
+    for guess in (q_home, fallback_q):
+        if guess is None:
+            continue
+        q = _arm_ik(plant, robot, frame_E, X_WE_desired, np.asarray(guess, dtype=float))
+        if q is not None:
+            return q
+    raise RuntimeError(
+        f"arm inverse kinematics found no configuration for the start pose "
+        f"p_WE={X_WE_desired.translation().tolist()}"
+    )
+
+
+def _arm_ik(plant, robot, frame_E, X_WE_desired, q_guess) -> np.ndarray | None:
+    """Joint positions reaching X_WE_desired, the nearest to ``q_guess`` from it; None if none."""
     from pydrake.multibody.inverse_kinematics import InverseKinematics
     from pydrake.solvers import Solve
 
@@ -346,18 +365,14 @@ def _arm_q_for(plant, robot, frame_E, X_WE_desired) -> np.ndarray:
     ik.AddOrientationConstraint(
         frame_E, RotationMatrix(), plant.world_frame(), X_WE_desired.rotation(), 1e-6
     )
-    q_home = np.asarray(models_sdf.ARM_HOME_Q, dtype=float)
     full_home = plant.GetPositions(plant.CreateDefaultContext()).copy()
-    plant.SetPositionsInArray(robot, q_home, full_home)
+    plant.SetPositionsInArray(robot, q_guess, full_home)
     prog = ik.get_mutable_prog()
     prog.AddQuadraticErrorCost(np.eye(len(full_home)) * 1e-2, full_home, q_var)
     prog.SetInitialGuess(q_var, full_home)
     result = Solve(prog)
     if not result.is_success():
-        raise RuntimeError(
-            f"arm inverse kinematics found no configuration for the start pose "
-            f"p_WE={X_WE_desired.translation().tolist()}"
-        )
+        return None
     return plant.GetPositionsFromArray(robot, result.GetSolution(q_var))
 
 

@@ -32,6 +32,8 @@ RUNNABLE = {
     "train": (["train", "dqfd", "--demos", "demos.npz", "--steps", "5",
                "--max-episode-steps", "5", "--out", "run_dqfd", "--json"], FAST),
     "evaluate": (["evaluate", "run_dqfd", "--episodes", "1", "--json"], FAST),
+    "bench transfer": (["bench", "transfer", "--run", "run_train_tier", "--episodes", "1",
+                        "--json"], FAST),
     "experiment": (["experiment", "s000", "--quick", "--out", "s000", "--json"], TRAINING),
     "bench sim": (["bench", "sim", "--json"], SLOW),
     "bench controllers": (["bench", "controllers", "--presets", "round_peg_20um",
@@ -131,8 +133,11 @@ def test_fast_readme_command_runs(key, workdir):
     if key == "evaluate" and not (workdir / "run_dqfd").exists():
         _run(RUNNABLE["demos record"][0], workdir)
         _run(RUNNABLE["train"][0], workdir)
-    if key == "train" and not (workdir / "demos.npz").exists():
+    if key in ("train", "bench transfer") and not (workdir / "demos.npz").exists():
         _run(RUNNABLE["demos record"][0], workdir)
+    if key == "bench transfer":  # a run trained on micro_peg's train tier
+        _run([*RUNNABLE["train"][0][:-3], "--set", "fidelity=train", "--out", "run_train_tier",
+              "--json"], workdir)
     proc = _run(argv, workdir)
     assert proc.returncode == 0, (f"README command {key!r} as `precise-insert "
                                   f"{shlex.join(argv)}` failed: {proc.stderr[-2000:]}")

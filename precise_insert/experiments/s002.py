@@ -121,14 +121,15 @@ FOAM = (
 FOAM_TASK = (*PAPER_TASK, *FOAM)
 #: seed 002 §4.2.3's hanging setup, overrides on top of :data:`PAPER_TASK`: "we
 #: rotate the frame and reposition it". The frame's axis tilts 45° toward the
-#: robot (H rotated −45° about y) and the frame is raised 10 cm; the policy
+#: robot (H rotated −45° about y) and the frame is raised 20 cm; the policy
 #: observes and acts in H (``envs.observation.PolicyFrame``), as the paper's
 #: hanger-frame states, so the same weights run unchanged. 45°, not a vertical
 #: frame with a horizontal axis: the arm's inverse kinematics from its home
 #: configuration reaches no start 10 cm in front of a horizontal-axis frame at
 #: the six placements tried (0.2–0.5 m high, 0.45–0.7 m out), and random
-#: restarts found only flipped-wrist configurations at some (EXPERIMENTS.md).
-HANGING = (f"robot.hole_rpy=[0,{-math.pi / 4!r},0]", "robot.hole_position=[0.5,0,0.2]")
+#: restarts found only flipped-wrist configurations at some (EXPERIMENTS.md);
+#: raised 20 cm, not 10: at 10 cm 3 of 300 evaluation resets had no IK solution.
+HANGING = (f"robot.hole_rpy=[0,{-math.pi / 4!r},0]", "robot.hole_position=[0.5,0,0.3]")
 #: seed 002's task on the rotated, repositioned frame.
 HANGING_TASK = (*PAPER_TASK, *HANGING)
 #: The robustness rows (§4.2.2–4.2.3): variant -> (overrides after the run's

@@ -111,6 +111,19 @@ def test_hanging_observation_is_the_goal_error_in_h(hanging_env):
 
 
 @pytest.mark.slow
+def test_every_evaluation_reset_of_the_hanging_frame_is_reachable(hanging_env):
+    from precise_insert.learning.core import eval_seed
+
+    failed = []
+    for seed in (eval_seed(s, j) for s in range(5) for j in range(100)):
+        try:
+            hanging_env.reset(seed=seed)
+        except RuntimeError as err:
+            failed.append((seed, str(err)[:80]))
+    assert not failed, f"{len(failed)} of 500 hanging-frame resets had no arm start: {failed[:3]}"
+
+
+@pytest.mark.slow
 def test_impedance_alone_inserts_into_the_tilted_frame_with_the_goal_known():
     cfg = s002.paper_env_config(overrides=[*s002.HANGING_TASK, s002.NO_DECAY],
                                 env={"goal_noise_std": [0.0, 0.0, 0.0]})
