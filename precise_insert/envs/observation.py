@@ -43,7 +43,8 @@ class PolicyFrame:
 
     def __init__(self, R_WH) -> None:
         R = np.array(R_WH.matrix() if hasattr(R_WH, "matrix") else R_WH, dtype=float)
-        if R.shape != (3, 3) or not np.all(np.isfinite(R)):
+        if (R.shape != (3, 3) or not np.all(np.isfinite(R))
+                or not np.allclose(R.T @ R, np.eye(3), atol=1e-9)):
             raise ValueError(f"R_WH must be a finite 3 x 3 rotation, got {R_WH!r}")
         self._R_WH = None if np.array_equal(R, np.eye(3)) else R
 

@@ -25,7 +25,7 @@ def test_identity_frame_passes_vectors_through_unchanged():
     frame = PolicyFrame(RotationMatrix())
     v = np.array([0.1, -2.0, 3.5])
     assert not frame.rotated
-    assert frame.to_H(v) is not None and np.array_equal(frame.to_H(v), v)
+    assert np.array_equal(frame.to_H(v), v) and np.array_equal(frame.to_W(v), v)
     assert np.array_equal(frame.wrench_to_H(np.arange(6.0)), np.arange(6.0))
 
 
@@ -43,6 +43,8 @@ def test_rotated_frame_maps_w_vectors_into_h_axes():
 def test_policy_frame_rejects_a_bad_rotation():
     with pytest.raises(ValueError, match="R_WH"):
         PolicyFrame(np.full((3, 3), np.nan))
+    with pytest.raises(ValueError, match="R_WH"):
+        PolicyFrame(2.0 * np.eye(3))  # a scaling, not a rotation
 
 
 def test_nominal_clip_acts_along_the_hole_axes():
