@@ -25,19 +25,27 @@ from pydrake.systems.framework import BasicVector, DiagramBuilder, LeafSystem
 from precise_insert.configs.controllers import BlendConfig
 
 
+def hole_axes(R_WH: RotationMatrix | None) -> np.ndarray | None:
+    """R_WH as a (3, 3) array for :func:`nominal_action`, or None when it is the identity."""
+    if R_WH is None:
+        return None
+    R = np.array(R_WH.matrix(), dtype=float)
+    return None if np.array_equal(R, np.eye(3)) else R
+
+
 def nominal_action(p_t: np.ndarray, p_goal: np.ndarray, clip: np.ndarray,
-                   R_WH: RotationMatrix | None = None) -> np.ndarray:
+                   R_WH: np.ndarray | None = None) -> np.ndarray:
     """Eq 8: P_t + clip(P_gc − P_t, −clip, clip); all (3,), m, in W.
 
     The clip acts along the hole frame's axes (lateral, lateral, approach):
-    with ``R_WH`` (orientation of H in W; None or the identity = W's axes)
+    ``R_WH`` is H's orientation in W as :func:`hole_axes` gives it, computed
+    once by the caller (None = W's axes, the unrotated frame of every preset);
     the error is clipped in H and mapped back.
     """
     clip = np.asarray(clip, dtype=float)
-    R = None if R_WH is None else np.asarray(R_WH.matrix())
-    if R is None or np.array_equal(R, np.eye(3)):
+    if R_WH is None:
         return p_t + np.clip(p_goal - p_t, -clip, clip)
-    return p_t + R @ np.clip(R.T @ (p_goal - p_t), -clip, clip)
+    return p_t + R_WH @ np.clip(R_WH.T @ (p_goal - p_t), -clip, clip)
 
 
 def blend_weight(t: float, horizon: float) -> float:
@@ -142,6 +150,7 @@ class DecayingBlend(LeafSystem):
         if not (isinstance(t0, (int, float)) and np.isfinite(t0)):
             raise ValueError(f"t0 must be a finite time, s, got {t0!r}")
         self._cfg, self._R, self._t0 = config, R_WD, float(t0)
+        self._clip_axes = hole_axes(R_WD)  # R_WD = R_WH (wiring): eq 8 clips along H
         self._clip = np.asarray(config.clip, dtype=float)
         self._X_port = self.DeclareAbstractInputPort(
             "X_WE_measured", AbstractValue.Make(RigidTransform())
@@ -179,7 +188,7 @@ class DecayingBlend(LeafSystem):
     def _update(self, context, discrete_state) -> None:
         p_t = self._X_port.Eval(context).translation()
         goal = context.get_numeric_parameter(self._goal_index).get_value()
-        a_ct = nominal_action(p_t, goal, self._clip, self._R)  # R_WD = R_WH (wiring)
+        a_ct = nominal_action(p_t, goal, self._clip, self._clip_axes)
         a_t = self._a_port.Eval(context) if self._a_port.HasValue(context) else a_ct
         for name, value in (("X_WE_measured", p_t), ("residual_desired", a_t)):
             if not np.isfinite(value).all():  # stop with the reason; never pass NaN on

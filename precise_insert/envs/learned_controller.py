@@ -52,7 +52,7 @@ from pydrake.math import RigidTransform
 from pydrake.systems.framework import BasicVector, Context, DiagramBuilder, LeafSystem
 
 from precise_insert.controllers import wiring
-from precise_insert.controllers.blend import nominal_action
+from precise_insert.controllers.blend import hole_axes, nominal_action
 from precise_insert.controllers.discrete_actions import DiscreteActionSet
 from precise_insert.envs._core import add_env_controller, sample_robot_start, set_robot_start
 from precise_insert.envs.observation import PolicyFrame
@@ -154,6 +154,7 @@ class TaskSignals(LeafSystem):
             raise ValueError(f"base must be one of {BASE_KINDS} or '', got {base!r}")
         self._base, self._X_WH, self._X_HW = base, X_WH, X_WH.inverse()
         self._clip = None if clip is None else np.asarray(clip, dtype=float)
+        self._clip_axes = hole_axes(X_WH.rotation())
         self._gmr = gmr_policy
         self._step_limit = None if gmr_step_limit is None else np.asarray(gmr_step_limit, float)
         self._X_port = self.DeclareAbstractInputPort("X_WE_measured",
@@ -194,7 +195,7 @@ class TaskSignals(LeafSystem):
     def _calc_base_action_desired(self, context, output) -> None:
         if self._base == "blend":
             p_t = self._p_t(context)
-            a_ct = nominal_action(p_t, self.get_goal(context), self._clip, self._X_WH.rotation())
+            a_ct = nominal_action(p_t, self.get_goal(context), self._clip, self._clip_axes)
             output.SetFromVector(a_ct - p_t)
         elif self._base == "gmr":
             a = self._gmr(np.array(self._F_port.Eval(context), dtype=float)[3:])

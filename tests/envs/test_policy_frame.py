@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 from pydrake.math import RollPitchYaw, RotationMatrix
 
-from precise_insert.controllers.blend import nominal_action
+from precise_insert.controllers.blend import hole_axes, nominal_action
 from precise_insert.envs import make_env
 from precise_insert.envs.learned_controller import ResidualCommand
 from precise_insert.envs.observation import PolicyFrame
@@ -54,12 +54,13 @@ def test_nominal_clip_acts_along_the_hole_axes():
     R = R_TILT.matrix()
     p_t = np.array([0.4, 0.0, 0.3])
     goal = p_t + R @ np.array([0.001, 0.0, -0.05])
-    step_H = R.T @ (nominal_action(p_t, goal, clip, R_TILT) - p_t)
+    step_H = R.T @ (nominal_action(p_t, goal, clip, hole_axes(R_TILT)) - p_t)
     np.testing.assert_allclose(step_H, [0.001, 0.0, -0.02], atol=1e-15)
     # W's axes would clip differently (the error is 35 mm on x and z each).
     step_W = nominal_action(p_t, goal, clip) - p_t
     assert not np.allclose(R.T @ step_W, step_H, atol=1e-4)
-    assert np.array_equal(nominal_action(p_t, goal, clip, RotationMatrix()),
+    assert hole_axes(RotationMatrix()) is None
+    assert np.array_equal(nominal_action(p_t, goal, clip, hole_axes(RotationMatrix())),
                           nominal_action(p_t, goal, clip))
 
 
