@@ -34,9 +34,10 @@ reward criterion and Fig. 9's reward curve are on the paper's reward (the
 price taken back out). ``table.json`` carries the computed ``claims``
 (:mod:`precise_insert.experiments.s001_claims`) and the ``machine``.
 
-Scaled down: the fast pin_header variant (one pin, 50 µm standoff, 0.3 mm
-insertion, as in tests/learning/test_seed_tasks.py) instead of the paper's
-four-pin header; the full run: the paper's 5 seeds and ≥ 20 evaluation
+The task: pin_header's fast variant (50 µm standoff, 0.3 mm insertion) with the
+paper's four pins, each off the nominal pitch by :data:`PITCH_ERRORS`
+(:data:`HEADER`); ``--quick`` runs one pin (:data:`FAST_PIN`, a smoke run at a
+quarter of the cost). The full run: the paper's 5 seeds and ≥ 20 evaluation
 trials per method, 1600 training steps per run (≈ 40–80 episodes, the paper's
 160–250: the largest that fits about an hour of two idle cores);
 ``--paper-scale`` 8000 steps (≈ 250 episodes of ≈ 30 steps). Both add the
@@ -61,6 +62,13 @@ from precise_insert.experiments.sweep import Trial, run_sweep
 STAGE = ["controller.admittance.reference=feedforward"]
 FAST = ["robot.standoff=5e-5", "insertion_depth=3e-4", *STAGE]
 FAST_PIN = ["peg.num_pins=1", *FAST]
+# Seed 001's four-pin header "with slight interference from pitch errors" (issue 29): each
+# pin off the nominal 2.54 mm pitch by these offsets (m, ours: the paper gives none), the
+# holes on it. The largest pin-to-pin error, 8 µm, lies inside the 10 µm radial clearance:
+# the built-in strategy inserts with ±6 µm untouched and jams with ±15 µm
+# (tests/test_strategies.py), so the errors load the pins without locking them.
+PITCH_ERRORS = (4e-6, -3e-6, 5e-6, -2e-6)
+HEADER = [f"peg.pin_offsets=[{','.join(f'{e:g}' for e in PITCH_ERRORS)}]", *FAST]
 METHODS = {  # trial kind -> (label, algorithm, base)
     "naf_gmr": ("NAF residual on GMR", "naf", "gmr"),
     "ddpg_gmr": ("DDPG residual on GMR", "ddpg", "gmr"),
@@ -86,10 +94,13 @@ K_MAX = 50  # seed 001 §IV-A: k_max = 50 steps per episode
 FAILURE_PRICE = -1.0
 
 BUDGET = {
-    True: dict(demos=2, steps=40, eval_episodes=2, max_steps=K_MAX, seeds=1, triode=False),
-    False: dict(demos=4, steps=1600, eval_episodes=6, max_steps=K_MAX, seeds=5, triode=True),
+    # quick: one pin (a smoke run of the code path, 4x cheaper); full and paper: the header
+    True: dict(demos=2, steps=40, eval_episodes=2, max_steps=K_MAX, seeds=1, triode=False,
+               header=FAST_PIN, header_name="one pin (quick)"),
+    False: dict(demos=4, steps=1600, eval_episodes=6, max_steps=K_MAX, seeds=5, triode=True,
+                header=HEADER, header_name="four-pin header with pitch errors"),
     "paper": dict(demos=4, steps=8000, eval_episodes=6, max_steps=K_MAX, seeds=5,
-                  triode=True),
+                  triode=True, header=HEADER, header_name="four-pin header with pitch errors"),
 }
 PAPER_SCALE = True  # `experiment s001 --paper-scale` runs BUDGET["paper"]
 LOOP = {"learning_starts": 32, "batch_size": 32}
@@ -99,10 +110,14 @@ REWARD = "hierarchical"
 FN = "precise_insert.experiments.trials:"
 
 
+def _tasks(b: dict) -> dict[str, list[str]]:
+    """Task name -> scenario overrides for budget ``b``."""
+    return {"pin_header": list(b["header"]), **({"triode": FAST} if b["triode"] else {})}
+
+
 def _trials(seeds: list[int], b: dict, demos: dict[str, str]) -> list[Trial]:
     out = []
-    tasks = [("pin_header", FAST_PIN)] + ([("triode", FAST)] if b["triode"] else [])
-    for task, overrides in tasks:
+    for task, overrides in _tasks(b).items():
         common = dict(demos=demos[task], scenario=task, overrides=overrides,
                       max_steps=b["max_steps"], radial_force_limit=RADIAL_STOP)
         for s in seeds:
@@ -134,7 +149,8 @@ def _n(value_mn: float | None) -> float | None:
 
 
 def _rows(results: dict[tuple[str, str], list[dict]], b: dict) -> list[Row]:
-    scale = (f"scaled: fast variant (0.3 mm insertion), {b['steps']} training steps per run, "
+    scale = (f"scaled: fast variant (0.3 mm insertion), pin_header = {b['header_name']}, "
+             f"{b['steps']} training steps per run, "
              f"{b['eval_episodes']} evaluation trials per seed (paper {PAPER_TRIALS}), "
              f"failure stop at f_r > {RADIAL_STOP * 1e3:g} mN, k_max = {b['max_steps']}, "
              f"learners trained with a failure priced {FAILURE_PRICE:g} per step cut off "
@@ -242,7 +258,7 @@ def run(*, quick: bool, seeds: int | None, out_dir: Path, backend: str,
     b = BUDGET["paper" if paper_scale else bool(quick)]
     seed_list = list(range(seeds if seeds is not None else b["seeds"]))
     out_dir = Path(out_dir)
-    tasks = {"pin_header": FAST_PIN, **({"triode": FAST} if b["triode"] else {})}
+    tasks = _tasks(b)
     demo_trials = [Trial(f"demos/{task}", FN + "record_demos", 100,
                          dict(kind="continuous", scenario=task, overrides=ov,
                               episodes=b["demos"], max_steps=b["max_steps"]))
