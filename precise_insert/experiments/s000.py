@@ -16,9 +16,9 @@ clearances 10 / 8 / 15 µm (diametral); ε from 1.0 to 0.1 over the first 80 %
 of each run (:func:`learner_settings`). Scaled down: the fast scenario variant
 (50 µm standoff, 0.3 mm insertion instead of the 3 mm hole, as in
 tests/learning/test_seed_tasks.py; the insertion ends at that depth, the
-shipped hole being a through hole, not on F_z > 800 mN at a bottom), 500 env
-steps per run (~57 episodes; the paper's E_m = 200), E_threshold 4 (~7 % of
-the episodes; the paper's 20 of 200 is 10 %), 3 seeds x 10 evaluation trials (the paper's 50
+shipped hole being a through hole, not on F_z > 800 mN at a bottom), 1500 env
+steps per run (~200 episodes, the paper's E_m), the paper's E_threshold of 20
+episodes, 3 seeds x 10 evaluation trials (the paper's 50
 trials); the absolute steps per insertion are therefore ~4x below the
 paper's. ``table.json`` adds ``claims`` (computed by
 :mod:`precise_insert.experiments.s000_claims` from the stored episodes) and
@@ -67,12 +67,12 @@ BUDGET = {
     True: dict(demos=2, pretrain=50, steps=10, eval_episodes=2, max_steps=30, variants={},
                e_threshold=0, seeds=1, overrides=FAST, depth="0.3 mm insertion (paper 3 mm)"),
     # Issue 29: the paper's 16 demonstrations and k = 8000 pretraining updates; 3 seeds x 10
-    # evaluation trials = 30 trials per method for the Mann-Whitney claims; 500 env steps per
-    # run so that ε reaches 0.1 at step 400 and Fig. 6 has 100 steps at the final ε (the
-    # 2026-12-22 run: ~57 episodes of ~9 steps, K on). E_threshold scaled with the episode
-    # budget: the paper's 20 of E_m = 200 episodes (10 %) -> 4 (~7 % of those 57).
-    False: dict(demos=16, pretrain=8000, steps=500, eval_episodes=10, max_steps=40,
-                variants=VARIANTS, e_threshold=4, seeds=3, overrides=FAST,
+    # evaluation trials = 30 trials per method for the Mann-Whitney claims; 1500 env steps per
+    # run: about the paper's E_m = 200 episodes at the fed-forward stage's ~7.5 steps per
+    # insertion (the 2026-12-22 run's 500 steps gave ~57 episodes of ~9 steps), so the
+    # paper's E_threshold of 20 episodes applies as it is; ε reaches 0.1 at step 1200.
+    False: dict(demos=16, pretrain=8000, steps=1500, eval_episodes=10, max_steps=40,
+                variants=VARIANTS, e_threshold=20, seeds=3, overrides=FAST,
                 depth="0.3 mm insertion (paper 3 mm)"),
     # --paper-scale: the faithful depth, E_m = 200 episodes of ~60 steps, E_threshold 20,
     # 3 seeds x 17 = 51 trials per method (the paper's 50). Not run: at the 0.67 s per
