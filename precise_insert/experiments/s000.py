@@ -17,7 +17,7 @@ of each run (:func:`learner_settings`). Scaled down: the fast scenario variant
 (50 µm standoff, 0.3 mm insertion instead of the 3 mm hole, as in
 tests/learning/test_seed_tasks.py; the insertion ends at that depth, the
 shipped hole being a through hole, not on F_z > 800 mN at a bottom), 1500 env
-steps per run (~200 episodes, the paper's E_m), the paper's E_threshold of 20
+steps per run (~370 episodes of ~4 steps; the paper's E_m = 200), the paper's E_threshold of 20
 episodes, 3 seeds x 10 evaluation trials (the paper's 50
 trials); the absolute steps per insertion are therefore ~4x below the
 paper's. ``table.json`` adds ``claims`` (computed by
@@ -68,9 +68,10 @@ BUDGET = {
                e_threshold=0, seeds=1, overrides=FAST, depth="0.3 mm insertion (paper 3 mm)"),
     # Issue 29: the paper's 16 demonstrations and k = 8000 pretraining updates; 3 seeds x 10
     # evaluation trials = 30 trials per method for the Mann-Whitney claims; 1500 env steps per
-    # run: about the paper's E_m = 200 episodes at the fed-forward stage's ~7.5 steps per
-    # insertion (the 2026-12-22 run's 500 steps gave ~57 episodes of ~9 steps), so the
-    # paper's E_threshold of 20 episodes applies as it is; ε reaches 0.1 at step 1200.
+    # run, at least the paper's E_m = 200 episodes (2026-12-24, seed 0: 374 and 367 episodes,
+    # ~4 steps each with K on and the fed-forward stage; the 2026-12-22 run's 500 steps gave
+    # ~57 of ~9 steps), so the paper's E_threshold of 20 episodes applies as it is; ε reaches
+    # 0.1 at step 1200.
     False: dict(demos=16, pretrain=8000, steps=1500, eval_episodes=10, max_steps=40,
                 variants=VARIANTS, e_threshold=20, seeds=3, overrides=FAST,
                 depth="0.3 mm insertion (paper 3 mm)"),
