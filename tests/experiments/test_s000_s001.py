@@ -24,7 +24,7 @@ def _run_quick(name, out, capsys):
     assert rc in (0, None), f"experiment {name} --quick exited {rc}"
     printed = json.loads(capsys.readouterr().out)
     base = {"experiment", "quick", "wall_time_s", "seeds", "rows", "figures"}
-    extra = {"claims", "machine"} if name == "s000" else set()  # issue 29: s000 has them
+    extra = {"claims", "machine"}  # issue 29: both experiments carry them
     assert set(printed) == base | extra, sorted(printed)
     assert printed["experiment"] == name and printed["quick"] is True
     table = json.loads((out / "table.json").read_text())
