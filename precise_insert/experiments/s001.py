@@ -38,9 +38,9 @@ The task: pin_header's fast variant (50 µm standoff, 0.3 mm insertion) with the
 paper's four pins, each off the nominal pitch by :data:`PITCH_ERRORS`
 (:data:`HEADER`); ``--quick`` runs one pin (:data:`FAST_PIN`, a smoke run at a
 quarter of the cost). The full run: the paper's 5 seeds and ≥ 20 evaluation
-trials per method, 1600 training steps per run (≈ 40–80 episodes, the paper's
-160–250: the largest that fits about an hour of two idle cores);
-``--paper-scale`` 8000 steps (≈ 250 episodes of ≈ 30 steps). Both add the
+trials per method, 1600 training steps per run (33–44 episodes on the header,
+the paper's 160–250; 46 min on one pin, 2 h 05 min on the header beside another
+run, 2026-12-24); ``--paper-scale`` 8000 steps (≈ 5× the episodes). Both add the
 triode (3 pins, fast variant) for GMR alone and NAF, one seed.
 """
 
