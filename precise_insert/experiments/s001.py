@@ -96,11 +96,11 @@ FAILURE_PRICE = -1.0
 BUDGET = {
     # quick: one pin (a smoke run of the code path, 4x cheaper); full and paper: the header
     True: dict(demos=2, steps=40, eval_episodes=2, max_steps=K_MAX, seeds=1, triode=False,
-               header=FAST_PIN, header_name="one pin (quick)"),
+               four_pins=False),
     False: dict(demos=4, steps=1600, eval_episodes=6, max_steps=K_MAX, seeds=5, triode=True,
-                header=HEADER, header_name="four-pin header with pitch errors"),
+                four_pins=True),
     "paper": dict(demos=4, steps=8000, eval_episodes=6, max_steps=K_MAX, seeds=5,
-                  triode=True, header=HEADER, header_name="four-pin header with pitch errors"),
+                  triode=True, four_pins=True),
 }
 PAPER_SCALE = True  # `experiment s001 --paper-scale` runs BUDGET["paper"]
 LOOP = {"learning_starts": 32, "batch_size": 32}
@@ -112,7 +112,8 @@ FN = "precise_insert.experiments.trials:"
 
 def _tasks(b: dict) -> dict[str, list[str]]:
     """Task name -> scenario overrides for budget ``b``."""
-    return {"pin_header": list(b["header"]), **({"triode": FAST} if b["triode"] else {})}
+    header = HEADER if b["four_pins"] else FAST_PIN
+    return {"pin_header": list(header), **({"triode": FAST} if b["triode"] else {})}
 
 
 def _trials(seeds: list[int], b: dict, demos: dict[str, str]) -> list[Trial]:
@@ -149,7 +150,8 @@ def _n(value_mn: float | None) -> float | None:
 
 
 def _rows(results: dict[tuple[str, str], list[dict]], b: dict) -> list[Row]:
-    scale = (f"scaled: fast variant (0.3 mm insertion), pin_header = {b['header_name']}, "
+    scale = (f"scaled: fast variant (0.3 mm insertion), pin_header = "
+             f"{'four-pin header with pitch errors' if b['four_pins'] else 'one pin (quick)'}, "
              f"{b['steps']} training steps per run, "
              f"{b['eval_episodes']} evaluation trials per seed (paper {PAPER_TRIALS}), "
              f"failure stop at f_r > {RADIAL_STOP * 1e3:g} mN, k_max = {b['max_steps']}, "
