@@ -92,6 +92,13 @@ K_MAX = 50  # seed 001 §IV-A: k_max = 50 steps per episode
 # Δr = r − r^in enters through tanh, so that step widens σ by at most (1 + ξ) instead of
 # about (1 + 0.3 ξ).
 FAILURE_PRICE = -1.0
+# Seed 001's a_m^mu (eq 29, "the designed threshold to limit action exploration"; no value
+# given): the bound of the residual over the GMR step, m (ours). At the GMR's own step limit
+# [20, 20, 40] um, NAF's initial noise (sigma0 = 0.3 action units) alone, no learning, cut
+# GMR's insertions on the header from 13/20 to 2/10, and the learners trained on the wreck
+# learned to hover (2026-12-24 header run: NAF, DDPG 0/30). At [5, 5, 20] um the same noise
+# keeps 13/20 (lateral 2 um: 13/20; axial 40 um: 7/20): docs/experiments/s001_residual_limit.
+RESIDUAL_LIMIT = (5e-6, 5e-6, 2e-5)
 
 BUDGET = {
     # quick: one pin (a smoke run of the code path, 4x cheaper); full and paper: the header
@@ -131,7 +138,7 @@ def _trials(seeds: list[int], b: dict, demos: dict[str, str]) -> list[Trial]:
                 out.append(Trial(f"{task}/{kind}/seed{s}", FN + "train_residual", s,
                                  dict(common, algorithm=algorithm, base=base, steps=b["steps"],
                                       eval_episodes=b["eval_episodes"], loop=LOOP,
-                                      reward=REWARD,
+                                      reward=REWARD, residual_limit=list(RESIDUAL_LIMIT),
                                       failure_remaining_step_reward=FAILURE_PRICE)))
     return out
 

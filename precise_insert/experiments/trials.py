@@ -373,7 +373,8 @@ def residual_spec(algorithm: str, base: str, *, seed: int, demos: str, scenario:
                   overrides: list[str], max_steps: int, loop: dict | None = None,
                   learner: dict | None = None, reward: str = "",
                   radial_force_limit: float = 0.0,
-                  failure_remaining_step_reward: float | None = None):
+                  failure_remaining_step_reward: float | None = None,
+                  residual_limit: list[float] | None = None):
     """The :class:`~precise_insert.learning.runs.RunSpec` of a seed-001 residual run.
 
     NAF or DDPG on Insertion-v0 with the GMR stage base (``base="gmr"``, fitted
@@ -387,7 +388,9 @@ def residual_spec(algorithm: str, base: str, *, seed: int, demos: str, scenario:
     "radial_force" once the radial force leaves [0, limit] (seed 001 §IV-A:
     30 mN, ``termination.radial_force_limit``); ``failure_remaining_step_reward``
     also prices such a failure as the steps it cuts off at that rate (the env
-    option of that name; None = seed 001's reward alone).
+    option of that name; None = seed 001's reward alone); ``residual_limit``
+    ([dx, dy, dz], m; None = the GMR's step limit) bounds the residual step, seed
+    001's a_m^μ of eq 29 (the paper gives no value).
     """
     from precise_insert.configs.envs import InsertionEnvConfig
     from precise_insert.learning.runs import ZERO_GMR, RunSpec
@@ -403,6 +406,8 @@ def residual_spec(algorithm: str, base: str, *, seed: int, demos: str, scenario:
         env["failure_remaining_step_reward"] = float(failure_remaining_step_reward)
     if base == "none":
         env["residual_limit"] = list(InsertionEnvConfig().gmr_step_limit)
+    elif residual_limit is not None:
+        env["residual_limit"] = [float(v) for v in residual_limit]
     return RunSpec(algorithm=algorithm, scenario=scenario, overrides=list(overrides), seed=seed,
                    demos=demos if base == "gmr" else "",
                    gmr_policy=ZERO_GMR if base == "none" else "",
@@ -417,6 +422,7 @@ def train_residual(
     overrides: list[str], steps: int, max_steps: int, eval_episodes: int,
     loop: dict | None = None, learner: dict | None = None, reward: str = "",
     radial_force_limit: float = 0.0, failure_remaining_step_reward: float | None = None,
+    residual_limit: list[float] | None = None,
 ) -> dict:
     """Train NAF or DDPG on Insertion-v0 (seed 001), over the GMR policy or from scratch.
 
@@ -435,6 +441,8 @@ def train_residual(
             off (see :func:`residual_spec`); ``returns`` and the reward criterion
             stay on seed 001's reward (the price taken back out of each failed
             episode's return), ``returns_trained`` are the priced ones.
+        residual_limit: bound of the residual step over the GMR base, m (see
+            :func:`residual_spec`; ignored with ``base="none"``).
 
     The folder is a run folder as ``precise-insert train`` writes it
     (``run.json``, ``progress.csv``, ``final/``), so ``precise-insert
@@ -455,7 +463,8 @@ def train_residual(
     spec = residual_spec(algorithm, base, seed=seed, demos=demos, scenario=scenario,
                          overrides=overrides, max_steps=max_steps, loop=loop, learner=learner,
                          reward=reward, radial_force_limit=radial_force_limit,
-                         failure_remaining_step_reward=failure_remaining_step_reward)
+                         failure_remaining_step_reward=failure_remaining_step_reward,
+                         residual_limit=residual_limit)
     write_spec(spec, out_dir)
     run = build_run(spec)
     counters = run.trainer(out_dir, overwrite=True).learn(steps)  # a cut trial starts over

@@ -98,3 +98,21 @@ def test_the_failure_price_reaches_the_learners_env_and_comes_back_out_of_the_re
             {"return": "-20.0", "episode_length": "50", "success": "0"}]  # ran out: as paid
     assert unpriced_returns(rows, 50, -1.0) == [-3.5, -4.0, -20.0]
     assert unpriced_returns(rows, 50, None) == [-3.5, -44.0, -20.0]
+
+
+def test_the_residual_bound_reaches_the_env_over_gmr_and_not_the_whole_step_learner():
+    trials = s001._trials([0], s001.BUDGET[False], {"pin_header": "d", "triode": "t"})
+    learners = [t for t in trials if t.fn.endswith("train_residual")]
+    assert all(t.params["residual_limit"] == list(s001.RESIDUAL_LIMIT) for t in learners)
+    from precise_insert.configs.envs import InsertionEnvConfig
+    from precise_insert.learning.runs import env_config
+
+    on_gmr = residual_spec("naf", "gmr", seed=0, demos="d.npz", scenario="pin_header",
+                           overrides=[], max_steps=50, residual_limit=[5e-6, 5e-6, 2e-5])
+    assert env_config(on_gmr).residual_limit == [5e-6, 5e-6, 2e-5]
+    whole = residual_spec("naf", "none", seed=0, demos="d.npz", scenario="pin_header",
+                          overrides=[], max_steps=50, residual_limit=[5e-6, 5e-6, 2e-5])
+    assert env_config(whole).residual_limit == list(InsertionEnvConfig().gmr_step_limit), (
+        "ANAF's action is the whole stage step: its bound is the GMR's step limit")
+    assert "residual_limit" not in residual_spec("naf", "gmr", seed=0, demos="d", scenario="x",
+                                                 overrides=[], max_steps=50).env
