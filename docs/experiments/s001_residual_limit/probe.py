@@ -1,5 +1,8 @@
 """Probe: does exploration noise alone (NAF's σ0 = 0.3 action units, no learning) keep GMR's
-insertions on the four-pin header? One residual limit per run; prints one JSON line."""
+insertions on the four-pin header?
+
+Usage: probe.py DX,DY,DZ SIGMA EPISODES SEED DEMOS (the residual bound in m, σ in action
+units, the header run's demos.npz); prints one JSON line."""
 import json, sys, time
 import numpy as np
 from precise_insert.envs import make_env
@@ -10,7 +13,7 @@ from precise_insert.learning.runs import env_config
 
 limit = [float(v) for v in sys.argv[1].split(",")]
 sigma = float(sys.argv[2]); episodes = int(sys.argv[3]); seed = int(sys.argv[4])
-demos = "/work/runs34/s001_header/demos/pin_header/demos.npz"
+demos = sys.argv[5]
 gmr = _fit_gmr(demos, seed)
 spec = residual_spec("naf", "gmr", seed=seed, demos=demos, scenario="pin_header",
                      overrides=s001.HEADER, max_steps=s001.K_MAX,
