@@ -93,12 +93,20 @@ K_MAX = 50  # seed 001 §IV-A: k_max = 50 steps per episode
 # about (1 + 0.3 ξ).
 FAILURE_PRICE = -1.0
 # Seed 001's a_m^mu (eq 29, "the designed threshold to limit action exploration"; no value
-# given): the bound of the residual over the GMR step, m (ours). At the GMR's own step limit
-# [20, 20, 40] um, NAF's initial noise (sigma0 = 0.3 action units) alone, no learning, cut
-# GMR's insertions on the header from 13/20 to 2/10, and the learners trained on the wreck
-# learned to hover (2026-12-24 header run: NAF, DDPG 0/30). At [5, 5, 20] um the same noise
-# keeps 13/20 (lateral 2 um: 13/20; axial 40 um: 7/20): docs/experiments/s001_residual_limit.
-RESIDUAL_LIMIT = (5e-6, 5e-6, 2e-5)
+# given): the bound of the residual over the GMR step [dx, dy, dz], m (ours). At the GMR's own
+# step limit [20, 20, 40] um NAF's initial noise alone (sigma0 = 0.3 action units, no
+# learning) cut GMR's header insertions from 13/20 to 2/10 and the learners hovered (header
+# run 2026-12-24: NAF, DDPG 0/30); [5, 5, 20] um kept the noise at 13/20, but a learned
+# lateral bias integrates step after step: DDPG there trained 13/52 insertions and evaluated
+# 0/6 (radial_force). At [1, 1, 20] um, seed 0: DDPG inserted in 57 of its first 99 training
+# episodes and evaluated 5/6 in 20 steps at 19 mN (docs/experiments/s001_residual_limit).
+RESIDUAL_LIMIT = (1e-6, 1e-6, 2e-5)
+# NAF's adaptive exploration (eqs 27-28) in our action units (fractions of a_m^mu): the
+# paper's kappa = 0.8 reads as um against its um-resolution stage, i.e. 0.04 of the 20 um
+# axial bound; the bounds are ours (safety, like eq 29). With kappa 0.8, |delta| <= 0.5 and
+# sigma <= 1 both ran to their bounds within 10 episodes (delta_r < 0 on most steps) and
+# NAF evaluated 0/6; with these: 3/6 (seed 0, docs/experiments/s001_residual_limit).
+NAF_EXPLORATION = {"kappa": 0.04, "delta_max": 0.1, "sigma_max": 0.3}
 
 BUDGET = {
     # quick: one pin (a smoke run of the code path, 4x cheaper); full and paper: the header
@@ -139,6 +147,8 @@ def _trials(seeds: list[int], b: dict, demos: dict[str, str]) -> list[Trial]:
                                  dict(common, algorithm=algorithm, base=base, steps=b["steps"],
                                       eval_episodes=b["eval_episodes"], loop=LOOP,
                                       reward=REWARD, residual_limit=list(RESIDUAL_LIMIT),
+                                      learner=dict(NAF_EXPLORATION) if algorithm == "naf"
+                                      else None,
                                       failure_remaining_step_reward=FAILURE_PRICE)))
     return out
 

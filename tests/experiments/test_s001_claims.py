@@ -104,6 +104,12 @@ def test_the_residual_bound_reaches_the_env_over_gmr_and_not_the_whole_step_lear
     trials = s001._trials([0], s001.BUDGET[False], {"pin_header": "d", "triode": "t"})
     learners = [t for t in trials if t.fn.endswith("train_residual")]
     assert all(t.params["residual_limit"] == list(s001.RESIDUAL_LIMIT) for t in learners)
+    naf = [t for t in learners if t.params["algorithm"] == "naf"]
+    assert naf and all(t.params["learner"] == s001.NAF_EXPLORATION for t in naf)
+    assert all(t.params["learner"] is None for t in learners if t not in naf)
+    from precise_insert.learning.naf import NAFConfig
+
+    NAFConfig(**s001.NAF_EXPLORATION)  # the overrides are NAF's fields and valid
     from precise_insert.configs.envs import InsertionEnvConfig
     from precise_insert.learning.runs import env_config
 
