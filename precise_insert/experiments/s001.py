@@ -31,16 +31,20 @@ k_max = 50 steps. Our one departure from the paper's reward: the learners train
 with a failure also costing each step it cuts off at the worst r₂ (−1,
 :data:`FAILURE_PRICE`), since the paper's single −1 pays failing early; the
 reward criterion and Fig. 9's reward curve are on the paper's reward (the
-price taken back out). ``table.json`` carries the computed ``claims``
+price taken back out). The residual over the GMR step is bounded by
+:data:`RESIDUAL_LIMIT` (seed 001's a_m^μ, eq 29, no value given; ours [1, 1, 20] µm) and
+NAF's adaptive exploration runs in our action units (:data:`NAF_EXPLORATION`): at the GMR's
+own step limit the exploration alone broke GMR's insertions and the learners learned to
+hover (both measured, the comments there). ``table.json`` carries the computed ``claims``
 (:mod:`precise_insert.experiments.s001_claims`) and the ``machine``.
 
 The task: pin_header's fast variant (50 µm standoff, 0.3 mm insertion) with the
 paper's four pins, each off the nominal pitch by :data:`PITCH_ERRORS`
 (:data:`HEADER`); ``--quick`` runs one pin (:data:`FAST_PIN`, a smoke run at a
 quarter of the cost). The full run: the paper's 5 seeds and ≥ 20 evaluation
-trials per method, 1600 training steps per run (33–44 episodes on the header,
-the paper's 160–250; 46 min on one pin, 2 h 05 min on the header beside another
-run, 2026-12-24); ``--paper-scale`` 8000 steps (≈ 5× the episodes). Both add the
+trials per method, 1600 training steps per run (on the header with the residual
+bounded 79–102 episodes, the paper's 160–250; 69 min beside another run, 2026-12-24;
+46 min on one pin); ``--paper-scale`` 8000 steps (≈ 5× the episodes). Both add the
 triode (3 pins, fast variant) for GMR alone and NAF, one seed.
 """
 
