@@ -1,7 +1,9 @@
 """Probe: one s001 learner trial (seed 0, the full budget's 1600 steps) on the header.
 
-Usage: train_probe.py ALGO DX,DY,DZ OUT DEMOS [LEARNER_JSON]: the residual bound in m, the
-header run's demos.npz, NAF's config overrides; prints one JSON line."""
+Usage: train_probe.py [--preset-depth] ALGO DX,DY,DZ OUT DEMOS [LEARNER_JSON]: the residual
+bound in m, the demonstrations' demos.npz, NAF's config overrides; prints one JSON line.
+``--preset-depth`` drops the fast variant's standoff and depth (pin_header's own 0.2 mm and
+1.0 mm; docs/experiments/s001_depth, with the demonstrations its probe.py records)."""
 import json
 import sys
 import time
@@ -10,13 +12,15 @@ from pathlib import Path
 from precise_insert.experiments import s001
 from precise_insert.experiments.trials import train_residual
 
-algo, limit, out = sys.argv[1], [float(v) for v in sys.argv[2].split(",")], sys.argv[3]
-demos = sys.argv[4]
-learner = json.loads(sys.argv[5]) if len(sys.argv) > 5 else None
+args = [a for a in sys.argv[1:] if a != "--preset-depth"]
+overrides = [s001.HEADER[0], *s001.STAGE] if "--preset-depth" in sys.argv else s001.HEADER
+algo, limit, out = args[0], [float(v) for v in args[1].split(",")], args[2]
+demos = args[3]
+learner = json.loads(args[4]) if len(args) > 4 else None
 t = time.time()
 r = train_residual(out_dir=Path(out), seed=0, algorithm=algo, base="gmr",
                    demos=demos,
-                   scenario="pin_header", overrides=s001.HEADER, steps=1600, max_steps=s001.K_MAX,
+                   scenario="pin_header", overrides=overrides, steps=1600, max_steps=s001.K_MAX,
                    eval_episodes=6, loop=s001.LOOP, learner=learner, reward=s001.REWARD,
                    radial_force_limit=s001.RADIAL_STOP, residual_limit=limit,
                    failure_remaining_step_reward=s001.FAILURE_PRICE)
