@@ -38,14 +38,13 @@ own step limit the exploration alone broke GMR's insertions and the learners lea
 hover (both measured, the comments there). ``table.json`` carries the computed ``claims``
 (:mod:`precise_insert.experiments.s001_claims`) and the ``machine``.
 
-The task: pin_header's fast variant (50 µm standoff, 0.3 mm insertion) with the
-paper's four pins, each off the nominal pitch by :data:`PITCH_ERRORS`
-(:data:`HEADER`); ``--quick`` runs one pin (:data:`FAST_PIN`, a smoke run at a
-quarter of the cost). The full run: the paper's 5 seeds and ≥ 20 evaluation
-trials per method, 1600 training steps per run (on the header with the residual
-bounded 79–102 episodes, the paper's 160–250; 69 min beside another run, 2026-12-24;
-46 min on one pin); ``--paper-scale`` 8000 steps (≈ 5× the episodes). Both add the
-triode (3 pins, fast variant) for GMR alone and NAF, one seed.
+The task: pin_header at its own depth (0.2 mm standoff, 1.0 mm insertion) with the
+paper's four pins, each off the nominal pitch by :data:`PITCH_ERRORS` (:data:`HEADER`);
+``--quick`` runs one pin on the fast variant (:data:`FAST_PIN`, 50 µm standoff, 0.3 mm
+insertion, a smoke run). The full run: the paper's 5 seeds and ≥ 20 evaluation trials per
+method, 1600 training steps per run (≈ 64 episodes at this depth, the paper's 160–250);
+``--paper-scale`` 8000 steps (≈ 5× the episodes). Both add the triode (3 pins, fast variant)
+for GMR alone (6 trials per seed) and NAF (one seed, :data:`TRIODE_TRIALS` trials).
 """
 
 from __future__ import annotations
@@ -72,7 +71,14 @@ FAST_PIN = ["peg.num_pins=1", *FAST]
 # the built-in strategy inserts with ±6 µm untouched and jams with ±15 µm
 # (tests/test_strategies.py), so the errors load the pins without locking them.
 PITCH_ERRORS = (4e-6, -3e-6, 5e-6, -2e-6)
-HEADER = [f"peg.pin_offsets=[{','.join(f'{e:g}' for e in PITCH_ERRORS)}]", *FAST]
+PIN_OFFSETS = f"peg.pin_offsets=[{','.join(f'{e:g}' for e in PITCH_ERRORS)}]"
+# The header at pin_header's own depth (0.2 mm standoff, 1.0 mm insertion), the full and
+# paper runs' task: there the demonstrations take 40.25 steps and GMR alone 44.5 (seed 001's
+# GMR: 41), leaving the residual the room the paper's 41 -> 25 needs; on the fast variant
+# (HEADER_FAST, the 2026-12-24 runs) GMR alone took 17.8 steps, fewer than the paper's learned
+# policy (docs/experiments/s001_depth).
+HEADER = [PIN_OFFSETS, *STAGE]
+HEADER_FAST = [PIN_OFFSETS, *FAST]
 METHODS = {  # trial kind -> (label, algorithm, base)
     "naf_gmr": ("NAF residual on GMR", "naf", "gmr"),
     "ddpg_gmr": ("DDPG residual on GMR", "ddpg", "gmr"),
@@ -112,15 +118,20 @@ RESIDUAL_LIMIT = (1e-6, 1e-6, 2e-5)
 # NAF evaluated 0/6; with these: 3/6 (seed 0, docs/experiments/s001_residual_limit).
 NAF_EXPLORATION = {"kappa": 0.04, "delta_max": 0.1, "sigma_max": 0.3}
 
+# The learned policy's evaluation trials on the triode (one seed): at 5/6 inserted (the
+# 2026-12-24 run) the Wilson interval reached down to 44 %, and >= 12 trials put its lower end
+# above 50 % at that rate.
+TRIODE_TRIALS = 12
 BUDGET = {
     # quick: one pin (a smoke run of the code path, 4x cheaper); full and paper: the header
     True: dict(demos=2, steps=40, eval_episodes=2, max_steps=K_MAX, seeds=1, triode=False,
-               four_pins=False),
+               four_pins=False, triode_eval_episodes=2),
     False: dict(demos=4, steps=1600, eval_episodes=6, max_steps=K_MAX, seeds=5, triode=True,
-                four_pins=True),
+                four_pins=True, triode_eval_episodes=TRIODE_TRIALS),
     "paper": dict(demos=4, steps=8000, eval_episodes=6, max_steps=K_MAX, seeds=5,
-                  triode=True, four_pins=True),
+                  triode=True, four_pins=True, triode_eval_episodes=TRIODE_TRIALS),
 }
+HEADER_NOTE = "four-pin header with pitch errors at the preset's depth (1.0 mm insertion)"
 PAPER_SCALE = True  # `experiment s001 --paper-scale` runs BUDGET["paper"]
 LOOP = {"learning_starts": 32, "batch_size": 32}
 # seed 001's hierarchical reward (r1 = 1 - k/k_max, fuzzy r2): it also gives NAF's adaptive
@@ -149,7 +160,8 @@ def _trials(seeds: list[int], b: dict, demos: dict[str, str]) -> list[Trial]:
                     continue  # the triode runs once: it is the slowest task
                 out.append(Trial(f"{task}/{kind}/seed{s}", FN + "train_residual", s,
                                  dict(common, algorithm=algorithm, base=base, steps=b["steps"],
-                                      eval_episodes=b["eval_episodes"], loop=LOOP,
+                                      eval_episodes=b["triode_eval_episodes"]
+                                      if task == "triode" else b["eval_episodes"], loop=LOOP,
                                       reward=REWARD, residual_limit=list(RESIDUAL_LIMIT),
                                       learner=dict(NAF_EXPLORATION) if algorithm == "naf"
                                       else None,
@@ -171,8 +183,9 @@ def _n(value_mn: float | None) -> float | None:
 
 
 def _rows(results: dict[tuple[str, str], list[dict]], b: dict) -> list[Row]:
-    scale = (f"scaled: fast variant (0.3 mm insertion), pin_header = "
-             f"{'four-pin header with pitch errors' if b['four_pins'] else 'one pin (quick)'}, "
+    scale = ("scaled: pin_header = "
+             f"{HEADER_NOTE if b['four_pins'] else 'one pin, fast variant (quick)'}, "
+             "triode = fast variant (0.3 mm insertion), "
              f"{b['steps']} training steps per run, "
              f"{b['eval_episodes']} evaluation trials per seed (paper {PAPER_TRIALS}), "
              f"failure stop at f_r > {RADIAL_STOP * 1e3:g} mN, k_max = {b['max_steps']}, "

@@ -13,7 +13,7 @@ from precise_insert.experiments.trials import eval_gmr_alone, record_demos
 
 out = Path(sys.argv[1])
 out.mkdir(parents=True, exist_ok=True)
-over = [s001.HEADER[0], *s001.STAGE]
+over = s001.HEADER
 t = time.time()
 d = record_demos(out_dir=out, seed=100, kind="continuous", scenario="pin_header",
                  overrides=over, episodes=4, max_steps=int(sys.argv[2]))

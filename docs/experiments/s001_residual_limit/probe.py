@@ -22,7 +22,7 @@ seed = int(sys.argv[4])
 demos = sys.argv[5]
 gmr = _fit_gmr(demos, seed)
 spec = residual_spec("naf", "gmr", seed=seed, demos=demos, scenario="pin_header",
-                     overrides=s001.HEADER, max_steps=s001.K_MAX,
+                     overrides=s001.HEADER_FAST, max_steps=s001.K_MAX,
                      radial_force_limit=s001.RADIAL_STOP, residual_limit=limit)
 env = make_env(spec.env_id, env_config(spec), gmr_policy=gmr)
 rng = np.random.default_rng(1000 + seed)

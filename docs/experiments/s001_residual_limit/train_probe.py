@@ -13,7 +13,7 @@ from precise_insert.experiments import s001
 from precise_insert.experiments.trials import train_residual
 
 args = [a for a in sys.argv[1:] if a != "--preset-depth"]
-overrides = [s001.HEADER[0], *s001.STAGE] if "--preset-depth" in sys.argv else s001.HEADER
+overrides = s001.HEADER if "--preset-depth" in sys.argv else s001.HEADER_FAST
 algo, limit, out = args[0], [float(v) for v in args[1].split(",")], args[2]
 demos = args[3]
 learner = json.loads(args[4]) if len(args) > 4 else None
