@@ -33,8 +33,8 @@ training, the deterministic policy on a stratified set of hole offsets
 (:mod:`precise_insert.experiments.s003_table` says how the bins are read and
 weighted).
 
-Budgets: :data:`_FULL` (the default) fits one session on the shared 2-core
-machine (~1 s of CPU per skill execution); :data:`_PAPER`
+Budgets: :data:`_FULL` (the default, ≈ 4 h on two workers at ~1 s of CPU per skill
+execution: five learners × 3 seeds × 1000 skill executions, main noise reading); :data:`_PAPER`
 (``--paper-scale``) is what the issue asks, all five learners × 3 seeds ×
 5000 skill executions with both noise readings (tens of hours on one
 worker), resuming by finished trial and from SB3 checkpoints inside a trial.
@@ -128,18 +128,20 @@ CONTROLS = {
     SCRIPTED: (SCRIPTED_LABEL, "slide2", (0.0, 1.0)),
 }
 UNTRAINED = "_untrained"
-_OFF_POLICY = {"full": ["learner.learning_starts=20"], "quick": ["learner.learning_starts=3"],
-               "paper": []}
-_PPO = {"full": ["learner.n_steps=20", "learner.batch_size=10"],
+_OFF_POLICY = {"full": [], "quick": ["learner.learning_starts=3"], "paper": []}
+# PPO's default rollout (2048) is longer than the default design's run: 200 gives it 5 updates
+_PPO = {"full": ["learner.n_steps=200", "learner.batch_size=50"],
         "quick": ["learner.n_steps=3", "learner.batch_size=3"], "paper": []}
 _T1_METHODS = ("sac_t1", "td3_t1", "ppo_t1")
-#: The design that fits one session here (~1 s of CPU per skill execution, the 2-core
-#: machine shared with 4 other jobs): T̂1 learners × 3 seeds × 60 skill executions, each
-#: with its untrained policy, the zero action and the straight slide on 8 stratified
-#: offsets, the main noise reading only (the variant is in :data:`_PAPER`).
-_FULL = dict(seeds=3, steps=60, max_skills=15, eval_every=30, eval_episodes=1,
-             checkpoint_every=20, per_stratum=2, mode="full", workers=1,
-             readings={MAIN_NOISE: dict(methods=_T1_METHODS, controls=("zero_t1", SCRIPTED))})
+#: The default design (issue 31's cut of the paper scale, the main noise reading only): all
+#: five learners × 3 seeds × 1000 skill executions with SB3's defaults (PPO's rollout cut to
+#: 200), the paper's curves (5 rollouts every 200), Table I on the 80 stratified offsets, every
+#: learner's untrained policy and the three controls. ≈ 1000 training + 100 curve + ~350
+#: Table I skill executions per learner trial at ~1 s each: ≈ 8 CPU h, ≈ 4 h on two workers;
+#: it resumes by finished trial and from the checkpoints inside a trial, across sessions.
+_FULL = dict(seeds=3, steps=1000, max_skills=15, eval_every=200, eval_episodes=5,
+             checkpoint_every=200, per_stratum=20, mode="full", workers=2,
+             readings={MAIN_NOISE: dict(methods=tuple(METHODS), controls=tuple(CONTROLS))})
 #: What the issue asks (runs across sessions, resuming by finished trial and from SB3
 #: checkpoints inside a trial): all 5 learners × 3 seeds × 5000 skill executions with
 #: SB3's defaults, the paper's curves (5 rollouts every 200), Table I on 80 stratified

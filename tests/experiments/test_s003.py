@@ -271,32 +271,32 @@ def test_full_design_trials_and_claims_from_stored_episodes(tmp_path, monkeypatc
     report = s003.run(quick=False, seeds=3, out_dir=tmp_path, backend="local", ray_address=None)
     names = [t.name for t in seen["trials"]]
     main, variant = s003.MAIN_NOISE, s003.VARIANT_NOISE
-    t1 = ("sac_t1", "td3_t1", "ppo_t1")
-    per_seed = [[f"{main}/{k}_untrained/seed{s}" for k in t1] + [f"{main}/{k}/seed{s}"
-                                                                  for k in t1] for s in range(3)]
-    assert names == ([f"{main}/zero_t1/seed0", f"{main}/straight/seed0"]
-                     + [n for seed in per_seed for n in seed]), names
+    methods = tuple(s003.METHODS)
+    per_seed = [[f"{main}/{k}_untrained/seed{s}" for k in methods]
+                + [f"{main}/{k}/seed{s}" for k in methods] for s in range(3)]
+    controls = [f"{main}/{c}/seed0" for c in ("zero_t1", "zero_t2", "straight")]
+    assert names == controls + [n for seed in per_seed for n in seed], names
     assert not any(n.startswith(variant) for n in names), "the session design: main only"
     paper = [t.name for t in s003.sweep_trials(s003._PAPER, 3)]
     assert len(paper) == 2 * (3 + 3 * 5 * 2) and paper[0] == f"{main}/zero_t1/seed0", paper[:3]
     assert paper[len(paper) // 2] == f"{variant}/zero_t1/seed0", "the variant after the main"
-    assert seen["workers"] == 1, "one worker"
+    assert seen["workers"] == 2, "two workers"
     for t in seen["trials"]:
         t.validate()
         if "learner_trial" in t.fn:
-            assert t.params["steps"] == 60 and t.params["checkpoint_every"] == 20, t
+            assert t.params["steps"] == 1000 and t.params["checkpoint_every"] == 200, t
     assert report.progress["unfinished"] == []
     claims = {c["claim"]: c for c in report.claims}
     c = claims["SAC, T\u03021 inserts more often than its own untrained policy on the same "
                "offsets"]
-    # 3 seeds x 8 offsets: 6 pairs both inserted, 18 only the learner
-    assert "0 only untrained" in c["ours"] and "18 only SAC" in c["ours"], c["ours"]
-    assert c["p_value"] == pytest.approx(0.5**18) and c["holds"] is True
+    # 3 seeds x 80 offsets: 60 pairs both inserted, 180 only the learner
+    assert "0 only untrained" in c["ours"] and "180 only SAC" in c["ours"], c["ours"]
+    assert c["p_value"] == pytest.approx(0.5**180) and c["holds"] is True
     rate = claims["TD3, T\u03021 reaches >= 95 % success within r <= 5 mm"]
-    assert rate["holds"] is True and "12/12" in rate["ours"], rate["ours"]
+    assert rate["holds"] is True and "120/120" in rate["ours"], rate["ours"]
     ppo = claims["PPO T\u03021 inserts less often than SAC, T\u03021 on the same offsets"]
     assert ppo["holds"] is False and ppo["p_value"] == 1.0, ppo  # both insert everything
-    assert not any("T\u03022" in c for c in claims), "T̂2 is not in the session design"
+    assert any("T\u03022" in c for c in claims), "T̂2 is in the default design"
     assert not any("per-episode" in c for c in claims), "no variant in the session design"
     inserted = [r for r in report.rows if r.metric == "episodes inserted"]
     assert inserted[0].ours == 3 * n and "Wilson" in inserted[0].note
