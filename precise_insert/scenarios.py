@@ -688,6 +688,14 @@ TRAIN_TIERS: dict[str, list[str]] = {
         "contact.peg_hydroelastic_modulus=5e10",
         "contact.model=convex",
     ],
+    # 2.4x CPU on two four-pin demonstrator episodes (69 % of a faithful header step is the
+    # pins' soft tetrahedra against the 48-sided rigid bores); both insert, but the peak
+    # radial force halves (10-16 mN against 26-43): measure the transfer with s001's 30 mN
+    # stop on before trusting a policy trained here (BENCHMARKS.md, "pin_header: ...").
+    "pin_header": [
+        "contact.peg_resolution_hint=2e-4",
+        "hole.num_sides=24",
+    ],
 }
 
 

@@ -178,11 +178,13 @@ def test_train_tier_applies_the_presets_cheaper_settings_where_it_stands():
     assert (later.time_step, earlier.time_step) == (1e-3, 2e-3)
     assert apply_overrides(train, ["fidelity=train"]) == train, "applying it twice changes nothing"
     assert set(TRAIN_TIERS) <= set(preset_names())
+    header = apply_overrides(make_scenario("pin_header"), ["fidelity=train"])
+    assert (header.contact.peg_resolution_hint, header.hole.num_sides) == (2e-4, 24)
 
 
 def test_train_tier_refusals_name_the_preset_and_value():
-    with pytest.raises(ValueError, match="preset 'pin_header' has no train tier"):
-        apply_overrides(make_scenario("pin_header"), ["fidelity=train"])
+    with pytest.raises(ValueError, match="preset 'frame_insert' has no train tier"):
+        apply_overrides(make_scenario("frame_insert"), ["fidelity=train"])
     with pytest.raises(ValueError, match="fidelity must be one of .*got 'fast'"):
         apply_overrides(make_scenario("micro_peg"), ["fidelity=fast"])
     train = apply_overrides(make_scenario("micro_peg"), ["fidelity=train"])

@@ -6,7 +6,7 @@ from precise_insert import demos as d
 from precise_insert.experiments import s001
 extra = sys.argv[1:]
 env = d.make_demo_env(d.CONTINUOUS_ENV_ID, scenario="pin_header",
-                      scenario_overrides=[*s001.HEADER, *extra], max_episode_steps=s001.K_MAX)
+                      scenario_overrides=[*s001.HEADER_FAST, *extra], max_episode_steps=s001.K_MAX)
 t0 = time.process_time()
 rec = d.record_demonstrations(env, d.StageStepDemonstrator(), episodes=2, seed=100)
 cpu = time.process_time() - t0

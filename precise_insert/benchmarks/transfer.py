@@ -16,12 +16,14 @@ SCENARIO_OPTIONS is off: the scenario is the run's own.
 JSON: ``{"run", "algorithm", "scenario", "episodes", "train_tier": {...},
 "faithful": {...}, "drop_points", "target_drop_points", "target_met"}``, each
 tier's entry ``{"overrides", "success_rate", "successes", "wilson95",
-"mean_steps", "end_reasons"}``.
+"mean_steps", "end_reasons", "mean_max_radial_force_N"}``.
 """
 
 import argparse
 import dataclasses
 from pathlib import Path
+
+import numpy as np
 
 SCENARIO_OPTIONS = False
 TRAIN_TIER = "fidelity=train"
@@ -44,9 +46,13 @@ def _tier(trained, overrides: list[str], episodes: int) -> dict:
                       radial_force=trained.radial_force)
     rows = result["episodes"]
     wins = int(sum(bool(r["success"]) for r in rows))
+    # the peak radial force per episode: a cheaper contact tier can press softer (pin_header)
+    # (NaN where the env reports none: the entry is then None)
+    peaks = [float(r["max_radial_force"]) for r in rows if np.isfinite(r["max_radial_force"])]
     return {"overrides": overrides, "success_rate": result["success_rate"], "successes": wins,
             "wilson95": list(success_interval(wins, len(rows))),
-            "mean_steps": result["mean_steps"], "end_reasons": end_reason_counts(rows)}
+            "mean_steps": result["mean_steps"], "end_reasons": end_reason_counts(rows),
+            "mean_max_radial_force_N": float(np.mean(peaks)) if peaks else None}
 
 
 def run(args: argparse.Namespace, scenario) -> dict:
@@ -83,6 +89,10 @@ def run(args: argparse.Namespace, scenario) -> dict:
             "target_met": bool(drop <= TARGET_DROP_POINTS)}
 
 
+def _peak_text(peak_n: float | None) -> str:
+    return "" if peak_n is None else f"mean peak radial force {1e3 * peak_n:.1f} mN, "
+
+
 def format_human(result: dict) -> str:
     """The two tiers side by side and the drop."""
     lines = [f"transfer of {result['algorithm']} on {result['scenario']} "
@@ -92,6 +102,7 @@ def format_human(result: dict) -> str:
         lo, hi = t["wilson95"]
         lines.append(f"{name:10s} {t['successes']:3d}/{result['episodes']} inserted "
                      f"({lo:.0f}-{hi:.0f} %), mean steps {t['mean_steps']:.1f}, "
+                     f"{_peak_text(t['mean_max_radial_force_N'])}"
                      f"ends {t['end_reasons']}")
     verdict = "met" if result["target_met"] else "missed"
     lines.append(f"drop {result['drop_points']:.1f} points (target <= "

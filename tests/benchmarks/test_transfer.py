@@ -31,6 +31,7 @@ def test_transfer_evaluates_the_same_policy_on_its_tier_and_on_the_faithful_pres
     for tier in ("train_tier", "faithful"):
         t = result[tier]
         assert sum(t["end_reasons"].values()) == 2 and 0 <= t["successes"] <= 2, t
+        assert t["mean_max_radial_force_N"] >= 0.0, "the stage env reports its radial force"
     drop = 100 * (result["train_tier"]["success_rate"] - result["faithful"]["success_rate"])
     assert result["drop_points"] == pytest.approx(drop)
     assert result["target_met"] == (drop <= 10.0)

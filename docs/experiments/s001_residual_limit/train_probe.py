@@ -1,9 +1,11 @@
 """Probe: one s001 learner trial (seed 0, the full budget's 1600 steps) on the header.
 
-Usage: train_probe.py [--preset-depth] ALGO DX,DY,DZ OUT DEMOS [LEARNER_JSON]: the residual
+Usage: train_probe.py [--preset-depth] [--train-tier] ALGO DX,DY,DZ OUT DEMOS [LEARNER_JSON]: the residual
 bound in m, the demonstrations' demos.npz, NAF's config overrides; prints one JSON line.
 ``--preset-depth`` drops the fast variant's standoff and depth (pin_header's own 0.2 mm and
-1.0 mm; docs/experiments/s001_depth, with the demonstrations its probe.py records)."""
+1.0 mm; docs/experiments/s001_depth, with the demonstrations its probe.py records);
+``--train-tier`` trains on pin_header's train tier (``fidelity=train``; ``precise-insert bench
+transfer --run OUT`` then evaluates the policy on both tiers)."""
 import json
 import sys
 import time
@@ -12,8 +14,9 @@ from pathlib import Path
 from precise_insert.experiments import s001
 from precise_insert.experiments.trials import train_residual
 
-args = [a for a in sys.argv[1:] if a != "--preset-depth"]
+args = [a for a in sys.argv[1:] if a not in ("--preset-depth", "--train-tier")]
 overrides = s001.HEADER if "--preset-depth" in sys.argv else s001.HEADER_FAST
+overrides = [*overrides, "fidelity=train"] if "--train-tier" in sys.argv else list(overrides)
 algo, limit, out = args[0], [float(v) for v in args[1].split(",")], args[2]
 demos = args[3]
 learner = json.loads(args[4]) if len(args) > 4 else None
