@@ -122,3 +122,23 @@ def test_the_residual_bound_reaches_the_env_over_gmr_and_not_the_whole_step_lear
         "ANAF's action is the whole stage step: its bound is the GMR's step limit")
     assert "residual_limit" not in residual_spec("naf", "gmr", seed=0, demos="d", scenario="x",
                                                  overrides=[], max_steps=50).env
+
+
+def test_full_runs_put_the_header_at_the_presets_depth_and_the_triode_on_twelve_trials():
+    from precise_insert.scenarios import apply_overrides, make_scenario
+
+    preset = make_scenario("pin_header")
+    for budget in (s001.BUDGET[False], s001.BUDGET["paper"]):
+        trials = s001._trials([0, 1], budget, {"pin_header": "d", "triode": "t"})
+        header = [t for t in trials if t.name.startswith("pin_header/")]
+        assert header and all(t.params["overrides"] == s001.HEADER for t in header)
+        task = apply_overrides(preset, s001.HEADER)
+        assert (task.insertion_depth, task.robot.standoff) == (
+            preset.insertion_depth, preset.robot.standoff) == (1e-3, 2e-4), "the preset's depth"
+        assert task.peg.pin_offsets == list(s001.PITCH_ERRORS)
+        triode = [t for t in trials if t.name.startswith("triode/naf_gmr/")]
+        assert [t.params["eval_episodes"] for t in triode] == [s001.TRIODE_TRIALS], triode
+        assert all(t.params["overrides"] == s001.FAST for t in trials
+                   if t.name.startswith("triode/")), "the triode stays on the fast variant"
+    quick = s001._trials([0], s001.BUDGET[True], {"pin_header": "d"})
+    assert all(t.params["overrides"] == s001.FAST_PIN for t in quick)
