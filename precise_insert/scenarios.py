@@ -696,6 +696,15 @@ TRAIN_TIERS: dict[str, list[str]] = {
         "contact.peg_resolution_hint=2e-4",
         "hole.num_sides=24",
     ],
+    # bench sim: 2.7x CPU RTF (0.511 -> 1.375, 2026-12-24), penetration 70 % of the 20 um
+    # clearance (faithful 47 %), travel 1.14x (1.27x), inserted from the seeded start and at
+    # zero pose error; the hybrid loop at 4 ms: PM 116 deg, GM 6.35 dB, stable over k/10..10k.
+    "shaft_bearing": [
+        "time_step=4e-3",
+        "control_period=4e-3",
+        "contact.peg_resolution_hint=1.2e-3",
+        "hole.num_sides=32",
+    ],
 }
 
 

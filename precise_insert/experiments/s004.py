@@ -134,10 +134,12 @@ def episode_times(episodes: list[dict], max_steps: int) -> list[float]:
 
 
 def _spec(*, algorithm: str, seed: int, max_steps: int, reward: str = "", buffer_size: int = 0,
-          learner: dict | None = None, loop: dict | None = None):
+          learner: dict | None = None, loop: dict | None = None,
+          extra_overrides: list[str] | None = None):
     from precise_insert.learning.runs import RunSpec
 
-    return RunSpec(algorithm=algorithm, seed=seed, overrides=list(TASK_OVERRIDES),
+    return RunSpec(algorithm=algorithm, seed=seed,
+                   overrides=[*TASK_OVERRIDES, *(extra_overrides or [])],
                    max_episode_steps=max_steps, reward="" if reward == "sparse" else reward,
                    buffer_size=buffer_size, learner=dict(learner or {}), loop=dict(loop or {}))
 
@@ -154,7 +156,8 @@ def _test_env(spec, test_max_steps: int):
 def learner_trial(*, out_dir: Path, seed: int, algorithm: str, critic_lr: float,
                   gradient_steps: int, train_episodes: int, train_max_steps: int,
                   test_max_steps: int, test_episodes: int, buffer_size: int, reward: str,
-                  loop: dict | None = None, checkpoint_every: int = 0) -> dict:
+                  loop: dict | None = None, checkpoint_every: int = 0,
+                  train_overrides: list[str] | None = None) -> dict:
     """Train DDPG or QG-DDPG for ``train_episodes`` episodes, then test it.
 
     One training run of the core's loop (a callback stops it after the last
@@ -168,6 +171,9 @@ def learner_trial(*, out_dir: Path, seed: int, algorithm: str, critic_lr: float,
         reward: "pose" (the dense reward, the grid's) or "sparse" (−1/0).
         loop: further LoopConfig overrides (the quick run's small batches).
         checkpoint_every: env steps between checkpoints (0 = ``train_max_steps``).
+        train_overrides: overrides of the training env only (``["fidelity=train"]``: the
+            preset's train tier); the test stays on the faithful task, and the same policy
+            is also tested on the tier it trained on (``train_tier_test``: the transfer).
     """
     from precise_insert.atomic import write_text_atomically
     from precise_insert.experiments.resumable import EpisodeRecord, learn_resumably
@@ -180,7 +186,8 @@ def learner_trial(*, out_dir: Path, seed: int, algorithm: str, critic_lr: float,
                  buffer_size=buffer_size,
                  learner={"critic_lr": critic_lr, "actor_lr": critic_lr / 10},
                  loop={**(loop or {}), "gradient_steps": gradient_steps,
-                       "checkpoint_every": checkpoint_every or train_max_steps})
+                       "checkpoint_every": checkpoint_every or train_max_steps},
+                 extra_overrides=train_overrides)
     write_spec(spec, out_dir)
     run = build_run(spec)
     q_curve = EpisodeRecord(Path(out_dir) / "mean_q.json")
@@ -196,13 +203,26 @@ def learner_trial(*, out_dir: Path, seed: int, algorithm: str, critic_lr: float,
         on_resume=lambda t: q_curve.restore(t.counters.episodes),
         finished=lambda t: t.counters.episodes >= train_episodes)
     run.env.close()
-    env = _test_env(spec, test_max_steps)
     policy = LearnerPolicy(run.learner, base_in_obs=run.loop.base_in_obs)
-    rows = evaluate(env, policy, seeds=eval_seeds(seed, test_episodes),
-                    radial_force=run.radial_force)["episodes"]
-    env.close()
-    write_text_atomically(Path(out_dir) / "test_episodes.json", json.dumps(rows, indent=1))
-    return {"test_time": test_time(rows, test_max_steps),
+
+    def test(test_spec, name: str) -> list[dict]:
+        env = _test_env(test_spec, test_max_steps)
+        rows = evaluate(env, policy, seeds=eval_seeds(seed, test_episodes),
+                        radial_force=run.radial_force)["episodes"]
+        env.close()
+        write_text_atomically(Path(out_dir) / name, json.dumps(rows, indent=1))
+        return rows
+
+    faithful = replace(spec, overrides=list(TASK_OVERRIDES)) if train_overrides else spec
+    rows = test(faithful, "test_episodes.json")
+    extra = {}
+    if train_overrides:
+        tier = test(spec, "test_episodes_train_tier.json")
+        extra["train_tier_test"] = {
+            "overrides": list(train_overrides), "test_time": test_time(tier, test_max_steps),
+            "success_rate": float(np.mean([r["success"] for r in tier])),
+            "end_reasons": end_reason_counts(tier)}
+    return {**extra, "test_time": test_time(rows, test_max_steps),
             "test_time_sem": test_time_sem(rows, test_max_steps),
             "test_times": episode_times(rows, test_max_steps),
             "success_rate": float(np.mean([r["success"] for r in rows])),
