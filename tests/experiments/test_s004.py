@@ -150,3 +150,27 @@ def test_variant_sweep_runs_each_variant_at_each_algorithms_best_setting():
     assert "ddpg/sparse_lr1e-03_it10/seed0" in names
     memory = next(t for t in trials if t.name == "ddpg/memory300_lr1e-03_it10/seed0")
     assert memory.params["buffer_size"] == 300 and memory.params["reward"] == "pose"
+
+
+def test_a_trial_trained_on_the_train_tier_is_tested_on_the_faithful_task_and_on_the_tier(
+        tmp_path, monkeypatch):
+    seen = []
+    real = s004._test_env
+
+    def recording(spec, test_max_steps):
+        seen.append(list(spec.overrides))
+        return real(spec, test_max_steps)
+
+    monkeypatch.setattr(s004, "_test_env", recording)
+    r = s004.learner_trial(out_dir=tmp_path, seed=0, algorithm="qg-ddpg", critic_lr=1e-3,
+                           gradient_steps=1, train_episodes=1, train_max_steps=4,
+                           test_max_steps=3, test_episodes=1, buffer_size=100, reward="pose",
+                           loop=dict(learning_starts=2, batch_size=2), checkpoint_every=4,
+                           train_overrides=["fidelity=train"])
+    trained_on = json.loads((tmp_path / "run.json").read_text())["overrides"]
+    assert trained_on == [*s004.TASK_OVERRIDES, "fidelity=train"], trained_on
+    assert seen == [list(s004.TASK_OVERRIDES), trained_on], "faithful test first, then the tier"
+    assert (tmp_path / "test_episodes_train_tier.json").exists()
+    tier = r["train_tier_test"]
+    assert tier["overrides"] == ["fidelity=train"] and sum(tier["end_reasons"].values()) == 1
+    assert r["test_time"] <= 3 and tier["test_time"] <= 3
