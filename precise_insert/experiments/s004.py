@@ -46,6 +46,11 @@ baseline at p < 0.05 (:mod:`precise_insert.experiments.s004_claims`).
 ``table.json`` carries ``claims`` and ``machine``; :func:`partial_report`
 tabulates a sweep cut short (finished trials only, ``progress`` says how
 many). The sweep resumes by finished trial.
+
+The learners of ``--paper-scale`` and the default train on shaft_bearing's train tier
+(:data:`TRAIN_TIER`, 2.7× cheaper contact) and are tested on the faithful task; each trial
+also tests its policy on the tier (``train_tier_test``: the transfer). The random bars and
+the prior run on the faithful task only (nothing is trained).
 """
 
 from __future__ import annotations
@@ -85,9 +90,14 @@ PRIOR = "prior"  # the zero residual: the constant −15 N part alone
 # --paper-scale: seed 004 §V — 3 seeds, 40 training episodes of <= 1000 steps, 8 test episodes
 # of <= 200 steps, the random bars and the prior on 8 test episodes × 3 seeds, the variants
 # at 3 seeds. Hours on two cores; resumes by finished trial.
+# The learners train on shaft_bearing's train tier (scenarios.TRAIN_TIERS: 2.7x CPU RTF) and
+# are tested on the faithful task (and on the tier, the transfer). Measured 2026-12-24 at the
+# paper's budget (docs/benchmarks/shaft_bearing_transfer.py, QG-DDPG lr 1e-3 x 10, seed 0):
+# 16/16 tests inserted on both, 27.75 steps faithful against 25.25 on the tier.
+TRAIN_TIER = ["fidelity=train"]
 _PAPER = dict(seeds=3, train_episodes=40, train_max_steps=1000, test_max_steps=200,
               test_episodes=8, grid=GRID, random=RANDOM_FULL, loop={}, checkpoint_every=2000,
-              fig2=dict(seeds=(0, 1, 2), updates=6000))
+              fig2=dict(seeds=(0, 1, 2), updates=6000), train_overrides=TRAIN_TIER)
 PAPER_SCALE = True  # `experiment s004 --paper-scale` runs _PAPER
 # Full (no flag): the same design at one seed and 10 training episodes (about an hour on two
 # cores): a first look, not the paper's comparison.
@@ -97,7 +107,7 @@ _FULL = dict(_PAPER, seeds=1, train_episodes=10, fig2=dict(seeds=(0, 1, 2), upda
 _QUICK = dict(seeds=1, train_episodes=2, train_max_steps=20, test_max_steps=20,
               test_episodes=1, grid=[(1e-3, 10)], random=RANDOM_QUICK,
               loop=dict(learning_starts=20, batch_size=16), checkpoint_every=20,
-              fig2=dict(seeds=(0,), updates=400, snapshot_every=50))
+              fig2=dict(seeds=(0,), updates=400, snapshot_every=50), train_overrides=[])
 BIG_MEMORY = 100_000
 MEAN_Q_TRANSITIONS = 1000
 _FN = "precise_insert.experiments.s004:"
@@ -411,7 +421,8 @@ def _learner_params(cfg, algo, lr, it, memory, reward) -> dict:
                 reward=reward, train_episodes=cfg["train_episodes"],
                 train_max_steps=cfg["train_max_steps"], test_max_steps=cfg["test_max_steps"],
                 test_episodes=cfg["test_episodes"], loop=dict(cfg["loop"]),
-                checkpoint_every=cfg["checkpoint_every"])
+                checkpoint_every=cfg["checkpoint_every"],
+                train_overrides=list(cfg["train_overrides"]) or None)
 
 
 def best_setting(results: dict, cfg: dict, algo: str, n_seeds: int) -> tuple[float, int]:

@@ -174,3 +174,15 @@ def test_a_trial_trained_on_the_train_tier_is_tested_on_the_faithful_task_and_on
     tier = r["train_tier_test"]
     assert tier["overrides"] == ["fidelity=train"] and sum(tier["end_reasons"].values()) == 1
     assert r["test_time"] <= 3 and tier["test_time"] <= 3
+
+
+def test_paper_and_default_learners_train_on_the_tier_and_the_bars_run_faithfully():
+    for cfg in (s004._PAPER, s004._FULL):
+        trials = s004.first_sweep(cfg, 1) + s004.variant_sweep(
+            cfg, 1, {"ddpg": (1e-3, 10), "qg-ddpg": (1e-3, 10)})
+        learners = [t for t in trials if t.fn.endswith("learner_trial")]
+        assert learners and all(t.params["train_overrides"] == ["fidelity=train"]
+                                for t in learners)
+        assert all("train_overrides" not in t.params for t in trials if t not in learners)
+    quick = [t for t in s004.first_sweep(s004._QUICK, 1) if t.fn.endswith("learner_trial")]
+    assert quick and all(t.params["train_overrides"] is None for t in quick)
