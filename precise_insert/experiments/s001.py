@@ -42,7 +42,8 @@ The task: pin_header at its own depth (0.2 mm standoff, 1.0 mm insertion) with t
 paper's four pins, each off the nominal pitch by :data:`PITCH_ERRORS` (:data:`HEADER`);
 ``--quick`` runs one pin on the fast variant (:data:`FAST_PIN`, 50 µm standoff, 0.3 mm
 insertion, a smoke run). The full run: the paper's 5 seeds and ≥ 20 evaluation trials per
-method, 1600 training steps per run (≈ 64 episodes at this depth, the paper's 160–250);
+method, 1600 training steps per run (≈ 55 episodes at this depth, the paper's 160–250; 93 min
+on two workers, 2026-12-24);
 ``--paper-scale`` 8000 steps (≈ 5× the episodes). Both add the triode (3 pins, fast variant)
 for GMR alone (6 trials per seed) and NAF (one seed, :data:`TRIODE_TRIALS` trials).
 """
