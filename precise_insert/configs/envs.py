@@ -134,6 +134,10 @@ class TerminationConfig:
         radial_force_limit: radial force ‖(f_x, f_y)‖ of the observed
             contact force above which the episode fails with "radial_force",
             N; 0 disables it (seed 001 §IV-A stops at 30 mN).
+        step_limit_failure: reaching ``max_episode_steps`` without inserting is
+            a failure termination "step_limit" (seed 001 §IV-A and eq 21: k >
+            k_max is a violation, r = −1) instead of the "time_limit" truncation
+            the learners bootstrap through (InsertionEnv; off by default).
     """
 
     force_limit: float = 50.0
@@ -143,6 +147,7 @@ class TerminationConfig:
     jam_progress: float = 1e-5
     jam_force: float = 1.0
     radial_force_limit: float = 0.0
+    step_limit_failure: bool = False
 
     def validate(self, prefix: str = "termination") -> "TerminationConfig":
         """Raise ValueError/TypeError naming the field; returns self."""
@@ -151,6 +156,9 @@ class TerminationConfig:
         _int_at_least(f"{prefix}.jam_steps", self.jam_steps, 0)
         _non_negative(f"{prefix}.jam_progress", self.jam_progress)
         _non_negative(f"{prefix}.radial_force_limit", self.radial_force_limit)
+        if not isinstance(self.step_limit_failure, bool):
+            raise TypeError(f"{prefix}.step_limit_failure must be a bool, got "
+                            f"{self.step_limit_failure!r}")
         return self
 
 

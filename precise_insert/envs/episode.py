@@ -1,7 +1,8 @@
 """Episode bookkeeping shared by the environments: reasons, jam detection, checks.
 
 Terminations (``info["termination_reason"]``): "inserted", "force_limit",
-"radial_force" (seed 001's stop, off by default), "left_workspace", "jammed".
+"radial_force" (seed 001's stop, off by default), "left_workspace", "jammed",
+"step_limit" (seed 001's k > k_max failure, off by default).
 Truncations (``info["truncation_reason"]``): "time_limit", "simulator_failure";
 InsertionEnv with ``safety_stops="truncate"`` reports its failures as
 truncations under their termination reason.
@@ -17,7 +18,8 @@ import numpy as np
 if TYPE_CHECKING:  # keeps this module free of pydrake for the learners that import it
     from pydrake.math import RigidTransform
 
-TERMINATION_REASONS = ("inserted", "force_limit", "radial_force", "left_workspace", "jammed")
+TERMINATION_REASONS = ("inserted", "force_limit", "radial_force", "left_workspace", "jammed",
+                       "step_limit")
 TRUNCATION_REASONS = ("time_limit", "simulator_failure")
 
 

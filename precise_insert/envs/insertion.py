@@ -64,6 +64,8 @@ from precise_insert.envs.reward_choice import chosen_reward, step_signals
 from precise_insert.envs.spec import EpisodeLimitSpec
 from precise_insert.rewards import SparseRewardParams, sparse_reward
 
+_PAST_ANY_STEP_LIMIT = 2**31 - 1  # the step count a step-limit failure is rewarded at
+
 
 class InsertionEnv(EpisodeLimitSpec, gym.Env):
     """Residual insertion environment over a Drake station (see module docstring).
@@ -219,13 +221,20 @@ class InsertionEnv(EpisodeLimitSpec, gym.Env):
             radial_force_limit=term.radial_force_limit,
             bore_half_width=self.scenario.peg.radius + self.scenario.hole.clearance,
         )
+        if reason is None and term.step_limit_failure and (
+                self._steps >= self.config.max_episode_steps):
+            reason = "step_limit"
         success = reason == "inserted"
         failed = reason is not None and not success
         d_z = depth - self._prev_depth
         if self._reward_fn is None:
             reward = self._failure_reward if failed else float(sparse_reward(success, self._reward))
         else:
-            signals = step_signals(sim, success=success, steps=self._steps, d_z=d_z)
+            # a step-limit failure is rewarded as a step past any step limit (seed 001 eq 21:
+            # k > k_max gives -1, whatever the reward's own k_max; rewards that ignore k give
+            # their usual value)
+            k = _PAST_ANY_STEP_LIMIT if reason == "step_limit" else self._steps
+            signals = step_signals(sim, success=success, steps=k, d_z=d_z)
             reward = float(self._reward_fn(signals))
         rest = self.config.failure_remaining_step_reward
         if failed and rest is not None:  # the steps the stop cuts off, at the given rate

@@ -374,7 +374,7 @@ def residual_spec(algorithm: str, base: str, *, seed: int, demos: str, scenario:
                   learner: dict | None = None, reward: str = "",
                   radial_force_limit: float = 0.0,
                   failure_remaining_step_reward: float | None = None,
-                  residual_limit: list[float] | None = None):
+                  residual_limit: list[float] | None = None, step_limit_failure: bool = False):
     """The :class:`~precise_insert.learning.runs.RunSpec` of a seed-001 residual run.
 
     NAF or DDPG on Insertion-v0 with the GMR stage base (``base="gmr"``, fitted
@@ -390,7 +390,9 @@ def residual_spec(algorithm: str, base: str, *, seed: int, demos: str, scenario:
     also prices such a failure as the steps it cuts off at that rate (the env
     option of that name; None = seed 001's reward alone); ``residual_limit``
     ([dx, dy, dz], m; None = the GMR's step limit) bounds the residual step, seed
-    001's a_m^μ of eq 29 (the paper gives no value).
+    001's a_m^μ of eq 29 (the paper gives no value); ``step_limit_failure`` makes reaching
+    ``max_steps`` without inserting the failure "step_limit" (seed 001: k > k_max, r = −1;
+    ``termination.step_limit_failure``) instead of a truncation.
     """
     from precise_insert.configs.envs import InsertionEnvConfig
     from precise_insert.learning.runs import ZERO_GMR, RunSpec
@@ -400,8 +402,11 @@ def residual_spec(algorithm: str, base: str, *, seed: int, demos: str, scenario:
     if base not in BASES:
         raise ValueError(f"base must be one of {BASES}, got {base!r}")
     env: dict = {"base_policy": "gmr"}
-    if radial_force_limit:
-        env["termination"] = {"radial_force_limit": float(radial_force_limit)}
+    termination = {**({"radial_force_limit": float(radial_force_limit)}
+                      if radial_force_limit else {}),
+                   **({"step_limit_failure": True} if step_limit_failure else {})}
+    if termination:
+        env["termination"] = termination
     if failure_remaining_step_reward is not None:
         env["failure_remaining_step_reward"] = float(failure_remaining_step_reward)
     if base == "none":
@@ -422,7 +427,7 @@ def train_residual(
     overrides: list[str], steps: int, max_steps: int, eval_episodes: int,
     loop: dict | None = None, learner: dict | None = None, reward: str = "",
     radial_force_limit: float = 0.0, failure_remaining_step_reward: float | None = None,
-    residual_limit: list[float] | None = None,
+    residual_limit: list[float] | None = None, step_limit_failure: bool = False,
 ) -> dict:
     """Train NAF or DDPG on Insertion-v0 (seed 001), over the GMR policy or from scratch.
 
@@ -443,6 +448,8 @@ def train_residual(
             episode's return), ``returns_trained`` are the priced ones.
         residual_limit: bound of the residual step over the GMR base, m (see
             :func:`residual_spec`; ignored with ``base="none"``).
+        step_limit_failure: reaching ``max_steps`` is the failure "step_limit"
+            (see :func:`residual_spec`).
 
     The folder is a run folder as ``precise-insert train`` writes it
     (``run.json``, ``progress.csv``, ``final/``), so ``precise-insert
@@ -464,7 +471,7 @@ def train_residual(
                          overrides=overrides, max_steps=max_steps, loop=loop, learner=learner,
                          reward=reward, radial_force_limit=radial_force_limit,
                          failure_remaining_step_reward=failure_remaining_step_reward,
-                         residual_limit=residual_limit)
+                         residual_limit=residual_limit, step_limit_failure=step_limit_failure)
     write_spec(spec, out_dir)
     run = build_run(spec)
     counters = run.trainer(out_dir, overwrite=True).learn(steps)  # a cut trial starts over

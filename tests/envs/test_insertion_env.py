@@ -125,6 +125,30 @@ def test_radial_force_stop_fails_the_episode_at_the_first_sideways_push():
     assert r == InsertionEnvConfig().resolved_failure_reward()
 
 
+def test_step_limit_failure_terminates_with_seed_001s_violation_reward():
+    def last_step(step_limit_failure, reward=""):
+        cfg = InsertionEnvConfig(max_episode_steps=3, reward=reward)
+        cfg.termination.step_limit_failure = step_limit_failure
+        env = InsertionEnv(cfg)
+        env.reset(seed=0)
+        for _ in range(3):  # the zero residual far above the hole: nothing else ends it
+            _, r, te, tr, info = env.step(np.zeros(env.action_space.shape, np.float32))
+        env.close()
+        return r, te, tr, info
+
+    r, te, tr, info = last_step(False)
+    assert (te, tr, info["truncation_reason"]) == (False, True, "time_limit"), info
+    r, te, tr, info = last_step(True)
+    assert (te, tr, info["termination_reason"]) == (True, False, "step_limit"), info
+    assert r == InsertionEnvConfig().resolved_failure_reward(), "the sparse failure reward"
+    r, *_ = last_step(True, "hierarchical")
+    assert r == -1.0, f"seed 001 eq 21: k > k_max is a violation (r = -1), got {r}"
+    from precise_insert.configs.envs import TerminationConfig
+
+    with pytest.raises(TypeError, match="termination.step_limit_failure"):
+        TerminationConfig(step_limit_failure=1).validate()
+
+
 def test_radial_force_limit_is_checked():
     from precise_insert.configs.envs import TerminationConfig
 

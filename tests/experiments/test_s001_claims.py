@@ -122,6 +122,12 @@ def test_the_residual_bound_reaches_the_env_over_gmr_and_not_the_whole_step_lear
         "ANAF's action is the whole stage step: its bound is the GMR's step limit")
     assert "residual_limit" not in residual_spec("naf", "gmr", seed=0, demos="d", scenario="x",
                                                  overrides=[], max_steps=50).env
+    stopped = residual_spec("naf", "gmr", seed=0, demos="d.npz", scenario="pin_header",
+                            overrides=[], max_steps=50, radial_force_limit=0.03,
+                            step_limit_failure=True)
+    term = env_config(stopped).termination
+    assert (term.radial_force_limit, term.step_limit_failure) == (0.03, True)
+    assert env_config(on_gmr).termination.step_limit_failure is False, "off unless asked"
 
 
 def test_full_runs_put_the_header_at_the_presets_depth_and_the_triode_on_twelve_trials():
