@@ -1,4 +1,4 @@
-"""Probe: one s001 learner trial (seed 0, the full budget's 1600 steps) on the header.
+"""Probe: one s001 learner trial (seed 0 unless --seed=N, the full budget's 1600 steps) on the header.
 
 Usage: train_probe.py [--preset-depth] [--train-tier] [--step-limit-failure] [--seed=N] ALGO DX,DY,DZ OUT DEMOS [LEARNER_JSON]: the residual
 bound in m, the demonstrations' demos.npz, NAF's config overrides; prints one JSON line.
