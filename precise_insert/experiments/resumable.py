@@ -18,6 +18,7 @@ from __future__ import annotations
 import json
 from collections.abc import Callable, Sequence
 from pathlib import Path
+from types import SimpleNamespace
 from typing import Any
 
 from precise_insert.atomic import write_text_atomically
@@ -83,6 +84,8 @@ def learn_resumably(run, out_dir: str | Path, total_steps: int, *,
     if not run.loop.checkpoint_every:
         raise ValueError("learn_resumably needs loop.checkpoint_every > 0, got 0")
     trainer = run.trainer(out_dir, overwrite=True, callbacks=callbacks)
+    if finished is not None and _restore_final(trainer, Path(out_dir), on_resume, finished):
+        return trainer  # trained to the end before; cut short after it (in the tests)
     rows = None
     if checkpoints(out_dir):
         rows = load_checkpoint(trainer, out_dir)
@@ -93,3 +96,30 @@ def learn_resumably(run, out_dir: str | Path, total_steps: int, *,
             return trainer
     trainer.learn(total_steps, resumed_rows=rows)
     return trainer
+
+
+def _restore_final(trainer, out_dir: Path, on_resume, finished) -> bool:
+    """Load ``OUT/final`` into ``trainer`` when it holds a finished run; True if it did.
+
+    ``finished`` is asked first on a trainer built from the final's state
+    alone, so an unfinished or damaged final leaves ``trainer`` untouched
+    (False): the newest checkpoint then resumes the run as usual.
+    """
+    from precise_insert.learning.checkpoint import CheckpointError, load_learner, read_state
+    from precise_insert.learning.core import Counters
+
+    final = out_dir / "final"
+    if not (final / "state.json").exists():
+        return False
+    try:
+        state = read_state(final)
+        done = finished(SimpleNamespace(counters=Counters(**state["trainer"]["counters"])))
+        if not done:
+            return False
+        state = load_learner(trainer.learner, final, restore_rng=True)
+    except (CheckpointError, KeyError, TypeError):
+        return False
+    trainer.load_state(state["trainer"])
+    if on_resume is not None:
+        on_resume(trainer)
+    return True

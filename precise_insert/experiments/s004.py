@@ -489,6 +489,13 @@ def _rows(results, cfg, n_seeds, grid) -> list[Row]:
                             f"best grid setting {lr:.0e}/{it}, {v['seeds']} seed(s) x "
                             f"{cfg['test_episodes']} test episodes; paper Fig. 7: QG better than "
                             "random, DDPG not"))
+    for algo, t in grid["transfer"].items():
+        rows.append(Row(f"{ALGOS[algo][0]}, trained on the train tier", TASK,
+                        "success on the faithful task, %", 100.0 * t["faithful_success"], None,
+                        f"same policies on the tier: {100.0 * t['tier_success']:.1f} % "
+                        f"(drop {t['drop_points']:.1f} points; target <= 10); mean test time "
+                        f"faithful {t['faithful_time']:.1f} vs tier {t['tier_time']:.1f} steps; "
+                        f"{t['trials']} finished trial(s) x {cfg['test_episodes']} episodes"))
     for cond, summary in results.get("fig2/seed0", {}).items():
         if cond in ("trial", "seed"):
             continue

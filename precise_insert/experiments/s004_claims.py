@@ -19,7 +19,8 @@ import math
 
 import numpy as np
 
-__all__ = ["ALPHA", "DIVERGENCE_MARGIN", "claims", "diverged", "faster_than", "grid_summary"]
+__all__ = ["ALPHA", "DIVERGENCE_MARGIN", "claims", "diverged", "faster_than", "grid_summary",
+           "transfer_summary"]
 
 ALPHA = 0.05
 #: A mean Q counts as diverged when it leaves the a-priori bounds
@@ -112,7 +113,33 @@ def grid_summary(results: dict, cfg: dict, n_seeds: int) -> dict:
                 variants[(algo, variant)] = {"mean": float(np.mean(times)), "times": times,
                                              "seeds": kv}
     return {"bars": bars, "best_bar": best_bar, "algos": algos, "variants": variants,
-            "seeds_finished": k}
+            "seeds_finished": k, "transfer": transfer_summary(results)}
+
+
+def transfer_summary(results: dict) -> dict:
+    """Per algorithm, the tier-to-faithful transfer over every finished trial that has one.
+
+    A learner trained on the train tier is tested on the faithful task and on
+    the tier, on the same evaluation seeds (``train_tier_test``); pooled here
+    over whatever grid settings and variants have finished. ``drop_points`` is
+    the tier's success rate minus the faithful one, in percentage points (the
+    speed issue's target: at most 10).
+    """
+    from precise_insert.experiments import s004
+
+    out = {}
+    for algo in s004.ALGOS:
+        rs = [r for name, r in results.items()
+              if name.startswith(f"{algo}/") and "train_tier_test" in r]
+        if not rs:
+            continue
+        faithful = float(np.mean([r["success_rate"] for r in rs]))
+        tier = float(np.mean([r["train_tier_test"]["success_rate"] for r in rs]))
+        out[algo] = {"trials": len(rs), "faithful_success": faithful, "tier_success": tier,
+                     "drop_points": 100.0 * (tier - faithful),
+                     "faithful_time": float(np.mean([r["test_time"] for r in rs])),
+                     "tier_time": float(np.mean([r["train_tier_test"]["test_time"] for r in rs]))}
+    return out
 
 
 def claims(results: dict, cfg: dict, n_seeds: int, grid: dict) -> list[dict]:

@@ -173,3 +173,33 @@ def test_s000_dqfd_trial_killed_mid_run_resumes_to_the_uninterrupted_result(
     assert (tmp_path / "cut" / "actions.csv").read_text() == \
         (tmp_path / "whole" / "actions.csv").read_text(), "action log differs after resume"
     _assert_same_run(tmp_path / "cut", tmp_path / "whole")
+
+
+@pytest.mark.slow
+def test_s004_learner_trial_cut_in_its_tests_resumes_from_final_without_training_again(
+        tmp_path, monkeypatch):
+    from precise_insert.experiments import s004
+    from precise_insert.learning import core, rollout
+
+    cfg = dict(s004._QUICK, train_episodes=2, checkpoint_every=1)
+    params = s004._learner_params(cfg, "qg-ddpg", 1e-3, 2, s004.BIG_MEMORY, s004.GRID_REWARD)
+    for name in ("whole", "cut"):
+        (tmp_path / name).mkdir()
+    whole = s004.learner_trial(out_dir=tmp_path / "whole", seed=1, **params)
+
+    def killed_test(*args, **kwargs):
+        raise _Killed("killed in the tests")
+
+    with monkeypatch.context() as m:
+        m.setattr(rollout, "evaluate", killed_test)
+        with pytest.raises(_Killed):
+            s004.learner_trial(out_dir=tmp_path / "cut", seed=1, **params)
+    assert (tmp_path / "cut" / "final" / "state.json").exists(), "training did not finish"
+
+    def no_training(self, *args, **kwargs):
+        raise AssertionError("a trial whose training had finished trained again")
+
+    monkeypatch.setattr(core.OffPolicyTrainer, "learn", no_training)
+    resumed = s004.learner_trial(out_dir=tmp_path / "cut", seed=1, **params)
+    assert resumed == whole
+    _assert_same_run(tmp_path / "cut", tmp_path / "whole")

@@ -107,3 +107,21 @@ def test_a_sweep_with_only_the_baselines_tabulates_and_claims_nothing(tmp_path):
     rows = {(r.method, r.metric): r for r in report.rows}
     assert rows[("DDPG", "settings beating every random baseline (of 2)")].ours is None
     assert all(c["holds"] is None for c in report.claims), report.claims
+
+
+def test_transfer_pools_every_trial_tested_on_both_tiers_and_reports_the_drop():
+    results = _results(qg=[[10] * 8] * 2, ddpg=[[10] * 8] * 2)
+    tiers = iter([(1.0, 0.5, 20.0, 110.0), (0.75, 0.75, 60.0, 60.0)])
+    for g in CFG["grid"]:
+        faithful, tier, t_f, t_t = next(tiers)
+        r = results[f"{s004._name('qg-ddpg', *g)}/seed0"]
+        r.update(success_rate=faithful, test_time=t_f,
+                 train_tier_test={"success_rate": tier, "test_time": t_t})
+    summary = s004_claims.transfer_summary(results)
+    assert set(summary) == {"qg-ddpg"}, "DDPG's trials have no tier test and must not appear"
+    t = summary["qg-ddpg"]
+    assert t["trials"] == 2
+    assert t["faithful_success"] == pytest.approx(0.875)
+    assert t["tier_success"] == pytest.approx(0.625)
+    assert t["drop_points"] == pytest.approx(-25.0), "the tier did worse: a negative drop"
+    assert (t["faithful_time"], t["tier_time"]) == (pytest.approx(40.0), pytest.approx(85.0))
