@@ -17,6 +17,9 @@ the imbalance averages out (the issue-14 option "more envs than workers").
 process: "before" with the pre-issue-14 defaults (the env config's
 ``scenario_overrides`` = :func:`precise_insert.benchmarks.sim.baseline_overrides` of its preset)
 and "after" with today's; rows carry ``"defaults": "before" | "after"``.
+``--train-tier`` adds, right after each env whose preset has a train tier
+(:data:`precise_insert.scenarios.TRAIN_TIERS`), a row of the same env at
+``fidelity=train`` (``"defaults": "train"``): the speed a learner trains at.
 
 JSON: ``{"envs": [{"id", "scenario", "policy_hz", "steps_per_s", ...}, ...],
 "vector_speedup_2": float, "vector_speedups": {"2": float, "4": float, ...}}``.
@@ -53,6 +56,11 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         action="store_true",
         help="time each env with the earlier shipped defaults ('before': 1 ms steps, "
         "primitive contact, torque-mode arm) and today's ('after')",
+    )
+    parser.add_argument(
+        "--train-tier",
+        action="store_true",
+        help="also time each env whose preset has a train tier at fidelity=train ('train')",
     )
 
 
@@ -168,11 +176,18 @@ def run(args: argparse.Namespace, scenario) -> dict:
         settings = ["before", "after"]
     rows = []
     def overrides(label: str, variant: str) -> list[str]:
+        if label == "train":
+            return ["fidelity=train"]
         return baseline_overrides(_scenario_of(variant)) if label == "before" else []
 
     from precise_insert.cli import with_progress
+    from precise_insert.scenarios import TRAIN_TIERS
 
-    cases = [(v, label) for v in args.variants or _VARIANTS for label in settings]
+    def labels(variant: str) -> list[str]:
+        tier = getattr(args, "train_tier", False) and _scenario_of(variant) in TRAIN_TIERS
+        return settings + (["train"] if tier else [])
+
+    cases = [(v, label) for v in args.variants or _VARIANTS for label in labels(v)]
     for variant, label in with_progress(args, cases, desc="bench env", unit="env"):
         rows.append(_env_row(variant, args, overrides(label, variant)))
         rows[-1]["defaults"] = label
