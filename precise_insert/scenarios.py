@@ -688,13 +688,16 @@ TRAIN_TIERS: dict[str, list[str]] = {
         "contact.peg_hydroelastic_modulus=5e10",
         "contact.model=convex",
     ],
-    # 2.4x CPU on two four-pin demonstrator episodes (69 % of a faithful header step is the
-    # pins' soft tetrahedra against the 48-sided rigid bores); both insert, but the peak
-    # radial force halves (10-16 mN against 26-43): measure the transfer with s001's 30 mN
-    # stop on before trusting a policy trained here (BENCHMARKS.md, "pin_header: ...").
+    # Coarser pins and bores: 2.4x CPU on two four-pin demonstrator episodes, but alone they
+    # halve the peak radial force (10-16 mN against 26-43) and a NAF trained there lost 30
+    # points on the faithful header under s001's 30 mN stop. The pins' modulus 2e9 Pa
+    # (faithful 5e8) gives the force back: NAF trained here, 20 evaluation seeds, 12/20 here
+    # and 11/20 faithful (drop 5 points), peak radial force 33.7 vs 35.2 mN (BENCHMARKS.md,
+    # "pin_header train tier ...", 2026-12-24).
     "pin_header": [
         "contact.peg_resolution_hint=2e-4",
         "hole.num_sides=24",
+        "contact.peg_hydroelastic_modulus=2e9",
     ],
     # bench sim: 2.7x CPU RTF (0.511 -> 1.375, 2026-12-24), penetration 70 % of the 20 um
     # clearance (faithful 47 %), travel 1.14x (1.27x), inserted from the seeded start and at

@@ -180,6 +180,7 @@ def test_train_tier_applies_the_presets_cheaper_settings_where_it_stands():
     assert set(TRAIN_TIERS) <= set(preset_names())
     header = apply_overrides(make_scenario("pin_header"), ["fidelity=train"])
     assert (header.contact.peg_resolution_hint, header.hole.num_sides) == (2e-4, 24)
+    assert header.contact.peg_hydroelastic_modulus == 2e9, "the pins' modulus keeps the force"
     shaft = apply_overrides(make_scenario("shaft_bearing"), ["fidelity=train"])
     assert (shaft.time_step, shaft.control_period, shaft.hole.num_sides) == (4e-3, 4e-3, 32)
     assert shaft.contact.peg_resolution_hint == 1.2e-3

@@ -129,9 +129,14 @@ BUDGET = {
                four_pins=False, triode_eval_episodes=2),
     False: dict(demos=4, steps=1600, eval_episodes=6, max_steps=K_MAX, seeds=5, triode=True,
                 four_pins=True, triode_eval_episodes=TRIODE_TRIALS),
+    # paper: the header's learners train on pin_header's train tier (the pins' modulus
+    # keeps the force; transfer drop 5 points, BENCHMARKS.md) and are evaluated on the
+    # faithful header; 8000-step trials checkpoint, so a cut sweep resumes mid-trial.
     "paper": dict(demos=4, steps=8000, eval_episodes=6, max_steps=K_MAX, seeds=5,
-                  triode=True, four_pins=True, triode_eval_episodes=TRIODE_TRIALS),
+                  triode=True, four_pins=True, triode_eval_episodes=TRIODE_TRIALS,
+                  train_tier=True, checkpoint_every=1000),
 }
+TRAIN_TIER = ["fidelity=train"]  # pin_header's (scenarios.TRAIN_TIERS); the triode has none
 HEADER_NOTE = "four-pin header with pitch errors at the preset's depth (1.0 mm insertion)"
 PAPER_SCALE = True  # `experiment s001 --paper-scale` runs BUDGET["paper"]
 LOOP = {"learning_starts": 32, "batch_size": 32}
@@ -166,7 +171,18 @@ def _trials(seeds: list[int], b: dict, demos: dict[str, str]) -> list[Trial]:
                                       reward=REWARD, residual_limit=list(RESIDUAL_LIMIT),
                                       learner=dict(NAF_EXPLORATION) if algorithm == "naf"
                                       else None,
-                                      failure_remaining_step_reward=FAILURE_PRICE)))
+                                      failure_remaining_step_reward=FAILURE_PRICE,
+                                      **_tier_params(task, b))))
+    return out
+
+
+def _tier_params(task: str, b: dict) -> dict:
+    """Training on the header's train tier and checkpoints, where the budget asks for them."""
+    out = {}
+    if b.get("train_tier") and task == "pin_header":
+        out["train_overrides"] = list(TRAIN_TIER)
+    if b.get("checkpoint_every"):
+        out["checkpoint_every"] = b["checkpoint_every"]
     return out
 
 

@@ -428,6 +428,7 @@ def train_residual(
     loop: dict | None = None, learner: dict | None = None, reward: str = "",
     radial_force_limit: float = 0.0, failure_remaining_step_reward: float | None = None,
     residual_limit: list[float] | None = None, step_limit_failure: bool = False,
+    train_overrides: list[str] | None = None, checkpoint_every: int = 0,
 ) -> dict:
     """Train NAF or DDPG on Insertion-v0 (seed 001), over the GMR policy or from scratch.
 
@@ -450,6 +451,13 @@ def train_residual(
             :func:`residual_spec`; ignored with ``base="none"``).
         step_limit_failure: reaching ``max_steps`` is the failure "step_limit"
             (see :func:`residual_spec`).
+        train_overrides: overrides of the training env only, after ``overrides``
+            (``["fidelity=train"]``: the preset's cheaper tier); the evaluation ``eval``
+            runs on ``overrides`` alone (the faithful task), and the same policy on the
+            tier it trained on gives ``eval_train_tier`` (the transfer).
+        checkpoint_every: env steps between checkpoints (0 = none: a cut trial starts
+            over); a trial cut short resumes from its newest checkpoint
+            (:func:`~precise_insert.experiments.resumable.learn_resumably`).
 
     The folder is a run folder as ``precise-insert train`` writes it
     (``run.json``, ``progress.csv``, ``final/``), so ``precise-insert
@@ -462,26 +470,43 @@ def train_residual(
         :func:`episodes_until_reward_stable`), the finished episodes'
         ``returns`` and the evaluation summary ``eval``.
     """
+    from dataclasses import replace
+
     from precise_insert.experiments.plots import finished_episodes
+    from precise_insert.experiments.resumable import learn_resumably
     from precise_insert.learning.runs import build_run, write_spec
 
     out_dir = Path(out_dir)
     demos = str(Path(demos).resolve())  # run.json must work from any working directory
+    loop = {**(loop or {}), **({"checkpoint_every": checkpoint_every} if checkpoint_every else {})}
     spec = residual_spec(algorithm, base, seed=seed, demos=demos, scenario=scenario,
-                         overrides=overrides, max_steps=max_steps, loop=loop, learner=learner,
+                         overrides=[*overrides, *(train_overrides or [])], max_steps=max_steps,
+                         loop=loop, learner=learner,
                          reward=reward, radial_force_limit=radial_force_limit,
                          failure_remaining_step_reward=failure_remaining_step_reward,
                          residual_limit=residual_limit, step_limit_failure=step_limit_failure)
     write_spec(spec, out_dir)
     run = build_run(spec)
-    counters = run.trainer(out_dir, overwrite=True).learn(steps)  # a cut trial starts over
+    if checkpoint_every:
+        counters = learn_resumably(run, out_dir, steps).counters
+    else:
+        counters = run.trainer(out_dir, overwrite=True).learn(steps)  # a cut trial starts over
     rows = finished_episodes(out_dir / "progress.csv")
     success = [int(float(r["success"])) for r in rows]
     trained = [float(r["return"]) for r in rows]
     returns = unpriced_returns(rows, max_steps, failure_remaining_step_reward)
-    evals = _learner_episodes(run.env, run, seed=seed, episodes=eval_episodes)
-    run.env.close()
-    return {"steps": counters.steps, "episodes": counters.episodes,
+    tier = {}
+    if train_overrides:  # the transfer: the same policy on the tier it trained on
+        rows_tier = _learner_episodes(run.env, run, seed=seed, episodes=eval_episodes)
+        tier = {"eval_train_tier": _write_eval(out_dir, "train_tier", rows_tier)}
+        run.env.close()
+        faithful = build_run(replace(spec, overrides=list(overrides)), with_buffer=False)
+        env = faithful.env
+    else:
+        env = run.env
+    evals = _learner_episodes(env, run, seed=seed, episodes=eval_episodes)
+    env.close()
+    return {**tier, "steps": counters.steps, "episodes": counters.episodes,
             "updates": counters.updates, "episodes_until_stable": episodes_until_stable(success),
             "episodes_until_reward_stable": (episodes_until_reward_stable(returns)
                                              if np.all(np.isfinite(returns)) else None),
