@@ -207,7 +207,9 @@ def _rows(results: dict[tuple[str, str], list[dict]], b: dict) -> list[Row]:
              f"{b['eval_episodes']} evaluation trials per seed (paper {PAPER_TRIALS}), "
              f"failure stop at f_r > {RADIAL_STOP * 1e3:g} mN, k_max = {b['max_steps']}, "
              f"learners trained with a failure priced {FAILURE_PRICE:g} per step cut off "
-             "(ours)")
+             "(ours)"
+             + ("; the header's learners trained on pin_header's train tier (fidelity=train), "
+                "evaluated on the faithful header" if b.get("train_tier") else ""))
     rows = []
     for (task, kind), res in results.items():
         label = "GMR initial policy alone" if kind == "gmr_alone" else METHODS[kind][0]
