@@ -71,7 +71,10 @@ def learn_resumably(run, out_dir: str | Path, total_steps: int, *,
             the side records to ``trainer.counters.episodes`` there).
         finished: True when a restored trainer has nothing left to do (a run stopped
             by a callback, not by the step budget); ``learn`` is then not called and
-            ``OUT/final`` is written from the checkpoint.
+            ``OUT/final`` is written from the checkpoint. A finished ``OUT/final``
+            (by ``finished``, or by the step budget without it) is restored instead
+            of the newest checkpoint: a run cut after training resumes without
+            training again.
 
     Returns:
         The trainer.
@@ -84,8 +87,9 @@ def learn_resumably(run, out_dir: str | Path, total_steps: int, *,
     if not run.loop.checkpoint_every:
         raise ValueError("learn_resumably needs loop.checkpoint_every > 0, got 0")
     trainer = run.trainer(out_dir, overwrite=True, callbacks=callbacks)
-    if finished is not None and _restore_final(trainer, Path(out_dir), on_resume, finished):
-        return trainer  # trained to the end before; cut short after it (in the tests)
+    done = finished or (lambda t: t.counters.steps >= total_steps)
+    if _restore_final(trainer, Path(out_dir), on_resume, done):
+        return trainer  # trained to the end before; cut short after it (in the evaluation)
     rows = None
     if checkpoints(out_dir):
         rows = load_checkpoint(trainer, out_dir)
