@@ -20,12 +20,21 @@ and "after" with today's; rows carry ``"defaults": "before" | "after"``.
 ``--train-tier`` adds, right after each env whose preset has a train tier
 (:data:`precise_insert.scenarios.TRAIN_TIERS`), a row of the same env at
 ``fidelity=train`` (``"defaults": "train"``): the speed a learner trains at.
+``--profile`` adds to each row, from a second pass of the same steps under
+cProfile (after the timed one, which it does not touch), ``native_share``:
+the share of the step spent inside Drake's ``Simulator.AdvanceTo`` itself,
+not in the Python systems it calls back. 1 / native_share bounds the
+speed-up that any change to the Python per-tick code can give; cProfile's
+hooks inflate the Python side, so the true share is higher and the bound
+tighter.
 
 JSON: ``{"envs": [{"id", "scenario", "policy_hz", "steps_per_s", ...}, ...],
 "vector_speedup_2": float, "vector_speedups": {"2": float, "4": float, ...}}``.
 """
 
 import argparse
+import cProfile
+import pstats
 import time
 
 import numpy as np
@@ -50,6 +59,11 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         nargs="+",
         default=[2, 4],
         help="AsyncVectorEnv sizes to time (each >= 2; default 2 4)",
+    )
+    parser.add_argument(
+        "--profile",
+        action="store_true",
+        help="add each env's native_share: Drake's AdvanceTo share of a step (cProfile pass)",
     )
     parser.add_argument(
         "--baseline-defaults",
@@ -122,6 +136,30 @@ def _time_env(env, steps: int) -> tuple[float, dict]:
             reasons[key] = reasons.get(key, 0) + 1
             env.reset()
     return steps / (time.perf_counter() - start), reasons
+
+
+def native_share(env, steps: int) -> float:
+    """Share of ``steps`` zero-action steps spent natively in ``AdvanceTo``, in (0, 1].
+
+    From ``reset(seed=0)``, the timed pass's start; cProfile attributes the
+    Python systems that the simulator calls back to themselves, so the
+    ``AdvanceTo`` entry's own time is Drake's C++ (plant, geometry, solver).
+    """
+    action = _zero_action(env)
+    env.reset(seed=0)
+    profile = cProfile.Profile()
+    profile.enable()
+    for _ in range(steps):
+        _, _, te, tr, _ = env.step(action)
+        if te or tr:
+            env.reset()
+    profile.disable()
+    stats = pstats.Stats(profile).stats
+    total = sum(entry[2] for entry in stats.values())
+    native = sum(entry[2] for key, entry in stats.items() if "AdvanceTo" in key[2])
+    if not (total > 0 and native > 0):
+        raise RuntimeError(f"profile saw no AdvanceTo call in {steps} steps (total {total} s)")
+    return native / total
 
 
 def _vector_speedup(steps: int, overrides: list[str] | None = None, n_envs: int = 2) -> dict:
@@ -211,6 +249,8 @@ def _env_row(variant: str, args: argparse.Namespace, overrides: list[str]) -> di
         steps = args.skill_steps if variant == "skill" else args.steps
         rate, reasons = _time_env(env, steps)
         period = getattr(env, "policy_period", None)
+        profile = getattr(args, "profile", False)
+        profiled = {"native_share": native_share(env, steps)} if profile else {}
         return {
             "id": env_id,
             "variant": variant,
@@ -221,6 +261,7 @@ def _env_row(variant: str, args: argparse.Namespace, overrides: list[str]) -> di
             "steps_per_s": rate,
             "real_time_factor": None if period is None else rate * period,
             "episode_ends": reasons,
+            **profiled,
         }
     finally:
         env.close()
@@ -230,15 +271,16 @@ def format_human(result: dict) -> str:
     """A table of the JSON result."""
     lines = [
         f"{'id':38s} {'variant':9s} {'defaults':8s} {'scenario':14s} {'h ms':>5s} {'Hz':>6s} "
-        f"{'steps/s':>8s} {'RTF':>6s}"
+        f"{'steps/s':>8s} {'RTF':>6s} {'native':>6s}"
     ]
     for row in result["envs"]:
         hz = "-" if row["policy_hz"] is None else f"{row['policy_hz']:.2f}"
         rtf = "-" if row["real_time_factor"] is None else f"{row['real_time_factor']:.2f}"
+        native = f"{row['native_share']:.2f}" if "native_share" in row else "-"
         lines.append(
             f"{row['id']:38s} {row['variant']:9s} {row.get('defaults', ''):8s} "
             f"{row['scenario']:14s} {row['plant_time_step_s'] * 1e3:5.1f} {hz:>6s} "
-            f"{row['steps_per_s']:8.2f} {rtf:>6s}"
+            f"{row['steps_per_s']:8.2f} {rtf:>6s} {native:>6s}"
         )
     if "vector_before" in result:
         before = result["vector_before"]["speedup"]

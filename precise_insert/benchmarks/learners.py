@@ -2,8 +2,10 @@
 
 Rows ``learners``: our TD3 vs SB3's TD3 (Pendulum-sized: 3 observations, 1
 action) with the same 256-256 networks and batch 256, and our DQN (the DQfD
-learner with n = 1, λ_E = λ2 = 0, plain 256-256 MLP Q-net, double-DQN
-targets) vs SB3's DQN (CartPole-sized: 4 observations, 2 actions), each pair
+learner with n = 1, λ_E = λ2 = 0, plain 256-256 MLP Q-net and SB3's
+max_a Q_target(s', a) target, ``double_q=False``; rows before 2026-12-24's
+ninth session used DQfD's double-DQN target, one forward pass more) vs
+SB3's DQN (CartPole-sized: 4 observations, 2 actions), each pair
 from replay filled with the same random transitions. One gradient step
 includes sampling the batch on both sides. The two sides alternate in
 ``--rounds`` rounds of ``--updates`` steps in one process; the best round
@@ -124,8 +126,9 @@ def _dqn_row(args, seed):
     seeds = seed_everything(seed)
     data = _fill(np.random.default_rng(seed + 1), 20000, 4, True)
     buf = _our_buffer(data, True, seeds.buffer_rng)
+    # SB3's DQN: one-step max_a Q_target(s', a) target, no margin or L2 term
     cfg = DQfDConfig(gamma=0.99, n_step=1, lambda_e=0.0, lambda_l2=0.0, torso="mlp",
-                     adam_eps=1e-8, lr=1e-4)
+                     adam_eps=1e-8, lr=1e-4, double_q=False)
     ours = DQfD(4, 2, cfg, q_net=MlpQNetwork(4, 2, (256, 256), dueling=False))
     model = _sb3_model("dqn", "CartPole-v1", seed)
     _sb3_fill(model, data, True)
@@ -137,7 +140,7 @@ def _dqn_row(args, seed):
     ups = _interleave({"ours": run_ours,
                        "sb3": lambda n: model.train(gradient_steps=n, batch_size=256)},
                       args.rounds, args.updates)
-    return _row("dqn (dqfd n=1, no margin/L2)", "stable-baselines3 DQN", ups)
+    return _row("dqn (dqfd n=1, no margin/L2, max target)", "stable-baselines3 DQN", ups)
 
 
 def _row(learner, peer, ups):

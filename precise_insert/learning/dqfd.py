@@ -92,6 +92,9 @@ class DQfDConfig:
         lstm_hidden: h of the LSTM (seed 000: 20).
         seq_len: history length L fed to the LSTM.
         mlp_hidden: hidden sizes of the "mlp" torso.
+        double_q: bootstrap with double DQN's Q_target(s', argmax_a Q(s', a)) (DQfD's
+            choice, the default); False: DQN's max_a Q_target(s', a), one forward
+            pass fewer per target (the like-for-like comparison with SB3's DQN).
     """
 
     gamma: float = 0.5
@@ -110,6 +113,7 @@ class DQfDConfig:
     lstm_hidden: int = 20
     seq_len: int = 8
     mlp_hidden: tuple[int, ...] = (64, 64)
+    double_q: bool = True
 
     def __post_init__(self) -> None:
         if self.torso not in ("lstm", "mlp"):
@@ -121,6 +125,8 @@ class DQfDConfig:
         for name in ("epsilon_start", "epsilon_end"):
             if not 0.0 <= getattr(self, name) <= 1.0:
                 raise ValueError(f"{name} must lie in [0, 1], got {getattr(self, name)!r}")
+        if not isinstance(self.double_q, bool):
+            raise TypeError(f"double_q must be a bool, got {self.double_q!r}")
 
 
 class DQfD(OffPolicyLearner):
@@ -191,14 +197,14 @@ class DQfD(OffPolicyLearner):
         q_sa = q_all.gather(1, a[:, None]).squeeze(1)
         with torch.no_grad():
             nxt = (s.next_obs, s.next_length) if self.recurrent else (None, None)
-            y1 = batch.reward + c.gamma * (1.0 - batch.terminated) * self._double_q(
+            y1 = batch.reward + c.gamma * (1.0 - batch.terminated) * self._next_value(
                 batch.next_obs, *nxt
             )
             if self.n_step > 1:
                 nn_ = (s.nstep_obs, s.nstep_length) if self.recurrent else (None, None)
                 yn = batch.nstep_reward + batch.nstep_discount * (
                     1.0 - batch.nstep_terminated
-                ) * self._double_q(batch.nstep_next_obs, *nn_)
+                ) * self._next_value(batch.nstep_next_obs, *nn_)
         w = batch.weights
         j_dq = (w * (q_sa - y1) ** 2).mean()
         # only the active terms enter the graph (a zero term still costs autograd nodes)
@@ -229,7 +235,10 @@ class DQfD(OffPolicyLearner):
         demo = batch.is_demo
         return (batch.weights * demo * j_e_each).sum() / demo.sum().clamp(min=1.0)
 
-    def _double_q(self, obs, seq, length) -> torch.Tensor:
+    def _next_value(self, obs, seq, length) -> torch.Tensor:
+        """Bootstrap value of the next observations, (B,): double DQN's or DQN's max."""
+        if not self.cfg.double_q:
+            return self._q(self.q_target, obs, seq, length).max(dim=1).values
         a_star = self._q(self.q, obs, seq, length).argmax(dim=1, keepdim=True)
         return self._q(self.q_target, obs, seq, length).gather(1, a_star).squeeze(1)
 

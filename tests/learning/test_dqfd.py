@@ -211,3 +211,36 @@ def test_epsilon_steps_for_refuses_a_bad_budget(bad):
         epsilon_steps_for(bad)
     with pytest.raises(ValueError, match="fraction"):
         epsilon_steps_for(100, 0.0)
+
+
+@pytest.mark.parametrize("double_q", [True, False])
+def test_bootstrap_is_double_dqn_or_dqn_max_as_configured(double_q):
+    """y1 = r + γ(1 − d)·V(s'), V by its formula on a target net that disagrees with the online one."""
+    torch.set_num_threads(1)
+    seed_everything(3)
+    cfg = DQfDConfig(torso="mlp", n_step=1, lambda_e=0.0, lambda_l2=0.0, gamma=0.7,
+                     mlp_hidden=(8,), double_q=double_q, lr=1e-12)
+    learner = DQfD(N_STATES, N_ACTIONS, cfg)
+    with torch.no_grad():  # a target net unlike the online one: the two rules then differ
+        for p in learner.q_target.parameters():
+            p.add_(torch.randn_like(p))
+    buf = ReplayBuffer(10, (N_STATES,), (), rng=np.random.default_rng(0), action_dtype=np.int64,
+                       demo_capacity=16)
+    _demos(buf, episodes=1)
+    batch = buf.sample(8, n_step=1)
+    with torch.no_grad():
+        q_next, q_next_target = learner.q(batch.next_obs), learner.q_target(batch.next_obs)
+        double = q_next_target.gather(1, q_next.argmax(1, keepdim=True)).squeeze(1)
+        plain = q_next_target.max(1).values
+        q_sa = learner.q(batch.obs).gather(1, batch.action[:, None].long()).squeeze(1)
+    assert not torch.allclose(double, plain), "test net too tame: both rules agree"
+    value = double if double_q else plain
+    y1 = batch.reward + 0.7 * (1.0 - batch.terminated) * value
+    td = learner.update(batch).td_errors
+    np.testing.assert_allclose(td, (q_sa - y1).numpy(), rtol=1e-5, atol=1e-6,
+                               err_msg=f"double_q={double_q}: TD error not against its target")
+
+
+def test_double_q_must_be_a_bool():
+    with pytest.raises(TypeError, match="double_q"):
+        DQfDConfig(double_q="no")
