@@ -1,7 +1,7 @@
 """``precise-insert experiment sNNN``: one seed paper's headline experiment.
 
 ``experiment s000|s001|s002|s003|s004 [--quick | --paper-scale] [--seeds N] [--out DIR]
-[--ray ADDRESS|local] [--json]`` runs the experiment of
+[--ray ADDRESS|local] [--report-only] [--json]`` runs the experiment of
 :mod:`precise_insert.experiments` with our learners on our tasks and writes
 into DIR the per-run logs (each run's ``progress.csv``), the evaluation table
 (``table.csv``, ``table.json``) and PNG figures. ``--json`` prints
@@ -12,6 +12,12 @@ none); the text table's header names the two columns ("ours", "paper") and
 scenario options are refused. A tqdm bar on stderr counts finished trials
 (off with ``--json`` or ``--quiet``). A run that fails before any trial
 finished leaves no ``--out`` folder behind (one it made itself).
+
+``--report-only`` runs nothing: it tabulates the trials already finished under
+``--out`` (a sweep still running or cut short; the same ``--quick`` /
+``--paper-scale`` / ``--seeds`` as the run's) and writes the table there, with
+the claims computed on what is in (experiments with a ``partial_report``:
+s002, s003, s004). ``wall_time_s`` is then the tabulation's.
 """
 
 import argparse
@@ -38,6 +44,11 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         help="the paper's seeds and evaluation counts (hours; experiments that define it)",
     )
     parser.add_argument("--out", metavar="DIR", required=True, help="output folder (resumable)")
+    parser.add_argument(
+        "--report-only",
+        action="store_true",
+        help="run nothing: tabulate the trials finished under --out so far (s002, s003, s004)",
+    )
     parser.add_argument(
         "--ray",
         metavar="ADDRESS",
@@ -71,6 +82,8 @@ def run(args: argparse.Namespace, scenario) -> dict:
             raise ValueError(f"--paper-scale is not built for {args.name} (built for: "
                              f"{', '.join(built)})")
         extra["paper_scale"] = True
+    if getattr(args, "report_only", False):
+        return _report_only(args, module, out, extra)
     from precise_insert.cli import progress_enabled
     from precise_insert.experiments.sweep import show_progress
 
@@ -91,6 +104,27 @@ def run(args: argparse.Namespace, scenario) -> dict:
         if created and not any(out.rglob("result.json")):  # nothing to resume: no debris
             shutil.rmtree(out, ignore_errors=True)
         raise
+    report.wall_time_s = time.perf_counter() - start
+    from precise_insert.experiments.report import write_report
+
+    write_report(report, out)
+    return report.to_json()
+
+
+def _report_only(args: argparse.Namespace, module, out: Path, extra: dict) -> dict:
+    """The table of the trials finished under ``out``; runs nothing."""
+    if not hasattr(module, "partial_report"):
+        built = [n for n, m in sorted(EXPERIMENTS.items())
+                 if hasattr(importlib.import_module(m), "partial_report")]
+        raise ValueError(f"--report-only is not built for {args.name} (built for: "
+                         f"{', '.join(built)})")
+    if args.ray:
+        raise ValueError("--report-only runs nothing: --ray does not apply")
+    if not (out / "runs").is_dir():
+        raise ValueError(f"--out {args.out!r} holds no runs/ folder: nothing to tabulate")
+    start = time.perf_counter()
+    report = module.partial_report(out, paper_scale=extra.get("paper_scale", False),
+                                   quick=args.quick, seeds=args.seeds)
     report.wall_time_s = time.perf_counter() - start
     from precise_insert.experiments.report import write_report
 

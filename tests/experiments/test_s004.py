@@ -186,3 +186,45 @@ def test_paper_and_default_learners_train_on_the_tier_and_the_bars_run_faithfull
         assert all("train_overrides" not in t.params for t in trials if t not in learners)
     quick = [t for t in s004.first_sweep(s004._QUICK, 1) if t.fn.endswith("learner_trial")]
     assert quick and all(t.params["train_overrides"] is None for t in quick)
+
+
+def _cli(*argv, timeout=300):
+    return subprocess.run([sys.executable, "-m", "precise_insert.cli", *argv],
+                          capture_output=True, text=True, timeout=timeout)
+
+
+def test_report_only_tabulates_the_finished_trials_and_runs_nothing(tmp_path):
+    """The prior's three committed paper-scale trials: the report's row is their mean test time."""
+    committed = Path(__file__).parents[2] / "docs/experiments/s004_paper_6a1ae73/runs/random/prior"
+    prior = tmp_path / "runs" / "random" / "prior"
+    times, runs = [], 0
+    for seed in (0, 1, 2):
+        src = committed / f"seed{seed}"
+        (prior / f"seed{seed}").mkdir(parents=True)
+        for name in ("result.json", "test_episodes.json"):
+            if (src / name).exists():
+                (prior / f"seed{seed}" / name).write_bytes((src / name).read_bytes())
+        times.append(json.loads((src / "result.json").read_text())["test_time"])
+        runs += 1
+    before = sorted(p.relative_to(tmp_path) for p in tmp_path.rglob("*"))
+    res = _cli("experiment", "s004", "--paper-scale", "--out", str(tmp_path), "--report-only",
+               "--json")
+    assert res.returncode == 0, res.stderr[-2000:]
+    report = json.loads(res.stdout)
+    assert report["progress"]["trials_finished"] == runs, report["progress"]
+    row = next(r for r in report["rows"] if r["method"].startswith("Prior alone"))
+    assert row["ours"] == pytest.approx(np.mean(times)), (row, times)
+    after = sorted(p.relative_to(tmp_path) for p in tmp_path.rglob("*"))
+    added = {str(p) for p in set(after) - set(before)}
+    assert {"table.csv", "table.json"} <= added and not any(a.startswith("runs") for a in added), (
+        f"--report-only must only write the table, wrote {sorted(added)}")
+
+
+@pytest.mark.parametrize("argv, message", [
+    (["s000", "--report-only"], "not built for s000 (built for: s002, s003, s004)"),
+    (["s004", "--report-only"], "holds no runs/ folder"),
+])
+def test_report_only_refuses_what_it_cannot_tabulate(tmp_path, argv, message):
+    res = _cli("experiment", *argv, "--out", str(tmp_path / "none"))
+    assert res.returncode != 0 and message in res.stderr, res.stderr
+    assert "Traceback" not in res.stderr and not (tmp_path / "none").exists(), res.stderr

@@ -215,7 +215,7 @@ def test_epsilon_steps_for_refuses_a_bad_budget(bad):
 
 @pytest.mark.parametrize("double_q", [True, False])
 def test_bootstrap_is_double_dqn_or_dqn_max_as_configured(double_q):
-    """y1 = r + γ(1 − d)·V(s'), V by its formula on a target net that disagrees with the online one."""
+    """y1 = r + γ(1 − d)·V(s'), V by its formula, on a target net unlike the online one."""
     torch.set_num_threads(1)
     seed_everything(3)
     cfg = DQfDConfig(torso="mlp", n_step=1, lambda_e=0.0, lambda_l2=0.0, gamma=0.7,
