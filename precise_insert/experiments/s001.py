@@ -50,6 +50,7 @@ for GMR alone (6 trials per seed) and NAF (one seed, :data:`TRIODE_TRIALS` trial
 
 from __future__ import annotations
 
+import json
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -293,21 +294,21 @@ def _figures(out_dir: Path, seeds: list[int]) -> list[str]:
 
 @dataclass
 class S001Report(ExperimentReport):
-    """The report with the computed ``claims`` and the ``machine`` in its JSON."""
+    """The report with the computed ``claims`` and the ``machine`` in its JSON (and, for a
+    partial report, the sweep's ``progress``)."""
 
     claims: list[dict] = field(default_factory=list)
     machine: dict = field(default_factory=dict)
+    progress: dict = field(default_factory=dict)
 
     def to_json(self) -> dict:
-        return {**super().to_json(), "claims": list(self.claims), "machine": dict(self.machine)}
+        out = {**super().to_json(), "claims": list(self.claims), "machine": dict(self.machine)}
+        return {**out, "progress": dict(self.progress)} if self.progress else out
 
 
 def run(*, quick: bool, seeds: int | None, out_dir: Path, backend: str,
         ray_address: str | None, paper_scale: bool = False) -> ExperimentReport:
     """Run s001 into ``out_dir`` (resumable); see the module docstring."""
-    from precise_insert.experiments import s001_claims
-    from precise_insert.experiments.s000 import machine
-
     if quick and paper_scale:
         raise ValueError("quick and paper_scale exclude each other")
     b = BUDGET["paper" if paper_scale else bool(quick)]
@@ -323,12 +324,43 @@ def run(*, quick: bool, seeds: int | None, out_dir: Path, backend: str,
     trials = _trials(seed_list, b, demos)
     results = run_sweep(trials, out_dir=out_dir / "runs", backend=backend,
                         ray_address=ray_address)
+    return _report(out_dir, list(zip(trials, results, strict=True)), b, seed_list, quick)
+
+
+def _report(out_dir: Path, finished: list[tuple[Trial, dict]], b: dict, seed_list: list[int],
+            quick: bool) -> S001Report:
+    """Rows, claims and the Fig. 9 curves from the (trial, result) pairs in ``finished``."""
+    from precise_insert.experiments import s001_claims
+    from precise_insert.experiments.s000 import machine
+
     grouped: dict[tuple[str, str], list[dict]] = {}
-    for t, r in zip(trials, results, strict=True):
+    for t, r in finished:
         task, kind, _ = t.name.split("/")
         grouped.setdefault((task, kind), []).append(r)
     report = S001Report("s001", bool(quick), seed_list, rows=_rows(grouped, b))
     report.claims = s001_claims.claims(out_dir / "runs", grouped, b)
     report.machine = machine()
-    report.figures = _figures(out_dir, seed_list)
+    curves = [out_dir / "runs" / "pin_header" / kind / f"seed{seed_list[0]}" / "progress.csv"
+              for kind in METHODS]
+    report.figures = _figures(out_dir, seed_list) if all(p.exists() for p in curves) else []
+    return report
+
+
+def partial_report(out_dir: Path, *, paper_scale: bool = True, quick: bool = False,
+                   seeds: int | None = None) -> S001Report:
+    """The report of a sweep cut short: the trials with a ``result.json`` only (runs nothing).
+
+    ``progress`` in the JSON counts them against the sweep's trials; the Fig. 9
+    curves are drawn once the first seed of each header method has its log.
+    """
+    if quick and paper_scale:
+        raise ValueError("quick and paper_scale exclude each other")
+    b = BUDGET["paper" if paper_scale else bool(quick)]
+    seed_list = list(range(seeds if seeds is not None else b["seeds"]))
+    out_dir = Path(out_dir)
+    trials = _trials(seed_list, b, {task: "" for task in _tasks(b)})
+    finished = [(t, json.loads(path.read_text())) for t in trials
+                if (path := out_dir / "runs" / t.name / "result.json").exists()]
+    report = _report(out_dir, finished, b, seed_list, quick)
+    report.progress = {"trials_finished": len(finished), "trials": len(trials)}
     return report

@@ -221,7 +221,7 @@ def test_report_only_tabulates_the_finished_trials_and_runs_nothing(tmp_path):
 
 
 @pytest.mark.parametrize("argv, message", [
-    (["s000", "--report-only"], "not built for s000 (built for: s002, s003, s004)"),
+    (["s000", "--report-only"], "not built for s000 (built for: s001, s002, s003, s004)"),
     (["s004", "--report-only"], "holds no runs/ folder"),
 ])
 def test_report_only_refuses_what_it_cannot_tabulate(tmp_path, argv, message):
