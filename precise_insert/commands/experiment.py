@@ -16,8 +16,8 @@ finished leaves no ``--out`` folder behind (one it made itself).
 ``--report-only`` runs nothing: it tabulates the trials already finished under
 ``--out`` (a sweep still running or cut short; the same ``--quick`` /
 ``--paper-scale`` / ``--seeds`` as the run's) and writes the table there, with
-the claims computed on what is in (experiments with a ``partial_report``:
-s001, s002, s003, s004). ``wall_time_s`` is then the tabulation's.
+the claims computed on what is in (each experiment's ``partial_report``).
+``wall_time_s`` is then the tabulation's.
 """
 
 import argparse
@@ -47,7 +47,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument(
         "--report-only",
         action="store_true",
-        help="run nothing: tabulate the trials finished under --out so far (s001-s004)",
+        help="run nothing: tabulate the trials finished under --out so far",
     )
     parser.add_argument(
         "--ray",

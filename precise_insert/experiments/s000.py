@@ -34,6 +34,7 @@ actions that got a positive reward (``actions.csv`` of each DQfD run, see
 from __future__ import annotations
 
 import dataclasses
+import json
 import os
 import platform
 from dataclasses import dataclass
@@ -85,6 +86,7 @@ BUDGET = {
                   checkpoint_every=500),
 }
 FN = "precise_insert.experiments.trials:"
+TRIALS_PER_SEED = 3  # DQfD pretrained, DQfD without pretraining, the classic strategy
 
 
 def learner_settings(b: dict) -> dict:
@@ -129,12 +131,14 @@ def _rows(results: dict[str, list[dict]], b: dict) -> list[Row]:
              f"{PAPER_DEMOS}), {b['pretrain']} pretraining updates (paper {PAPER_PRETRAIN}, "
              f"1/{PAPER_PRETRAIN / b['pretrain']:g}), {b['steps']} training steps, {n} "
              f"evaluation trials per seed (paper {PAPER_TRIALS})")
-    pre, cls = results["dqfd_pretrained"], results["classic"]
+    pre, cls = results.get("dqfd_pretrained", []), results.get("classic", [])
     settings = [("DQfD, K = e^r", "modulated", pre, "eval_modulated"),
                 ("DQfD, fixed step (no K)", "fixed_step", pre, "eval_fixed_step"),
                 ("classic force-guided [17]", "classic", cls, "base")]
     rows = []
     for method, key, res, field in settings:
+        if not res:  # a partial report: no finished trial of this kind yet
+            continue
         ev = [r[field] for r in res]
         note = (f"paper: Table II setting A (150 um, 0.5 deg, 10 um clearance); ours: pose "
                 f"error <= 50 um, <= 1 deg, 10 um; {scale}")
@@ -149,6 +153,8 @@ def _rows(results: dict[str, list[dict]], b: dict) -> list[Row]:
         for method, key, res, field in (
                 ("DQfD, K = e^r", "modulated", pre, f"eval_modulated_{var}"),
                 ("classic force-guided [17]", "classic", cls, var)):
+            if not res:
+                continue
             ev = [r[field] for r in res]
             paper = PAPER_STEPS_B[key] if var == "clearance_8um" else None
             note = ("Table II setting B (8 um but also 100 um, 1.0 deg pose error)"
@@ -157,7 +163,7 @@ def _rows(results: dict[str, list[dict]], b: dict) -> list[Row]:
                          _mean([e["steps_per_insertion"] for e in ev]), paper, note),
                      Row(method, f"{TASK} {var}", "success rate",
                          _mean([e["success_rate"] for e in ev]), None, "")]
-    if "eval_modulated_train_tier" in pre[0]:
+    if pre and "eval_modulated_train_tier" in pre[0]:
         ev = [r["eval_modulated_train_tier"] for r in pre]
         note = ("the same trained policy on the train tier it trained on (fidelity=train), "
                 "beside the faithful row 'DQfD, K = e^r': the transfer (issue 26)")
@@ -167,7 +173,9 @@ def _rows(results: dict[str, list[dict]], b: dict) -> list[Row]:
                      _mean([e["success_rate"] for e in ev]), None, note)]
     for name in ("dqfd_pretrained", "dqfd_no_pretraining"):
         label = f"DQfD {name.removeprefix('dqfd_').replace('_', ' ')}"
-        res = results[name]
+        res = results.get(name, [])
+        if not res:
+            continue
         rows.append(Row(label, TASK, "training episodes", _mean([r["episodes"] for r in res]),
                         None, f"{b['steps']} env steps per seed"))
         greedy = [r["greedy_actions"] for r in res]
@@ -213,13 +221,16 @@ def _figures(out_dir: Path, seeds: list[int]) -> list[str]:
 
 @dataclass
 class S000Report(ExperimentReport):
-    """The report with the computed ``claims`` and the ``machine`` (issue 29) in its JSON."""
+    """The report with the computed ``claims`` and the ``machine`` (issue 29) in its JSON
+    (and, for a partial report, the sweep's ``progress``)."""
 
     claims: list[dict] = dataclasses.field(default_factory=list)
     machine: dict = dataclasses.field(default_factory=dict)
+    progress: dict = dataclasses.field(default_factory=dict)
 
     def to_json(self) -> dict:
-        return {**super().to_json(), "claims": list(self.claims), "machine": dict(self.machine)}
+        out = {**super().to_json(), "claims": list(self.claims), "machine": dict(self.machine)}
+        return {**out, "progress": dict(self.progress)} if self.progress else out
 
 
 def machine() -> dict:
@@ -297,10 +308,40 @@ def run(*, quick: bool, seeds: int | None, out_dir: Path, backend: str,
     trials = _trials(seed_list, b, demo["path"])
     results = run_sweep(trials, out_dir=out_dir / "runs", backend=backend,
                         ray_address=ray_address)
+    return _report(out_dir, list(zip(trials, results, strict=True)), b, seed_list, quick)
+
+
+def _report(out_dir: Path, finished: list[tuple[Trial, dict]], b: dict, seed_list: list[int],
+            quick: bool) -> S000Report:
+    """Rows from every finished trial; claims and figures over the seeds with all three."""
     by_kind: dict[str, list[dict]] = {}
-    for t, r in zip(trials, results, strict=True):
+    done: dict[int, int] = {}
+    for t, r in finished:
         by_kind.setdefault(t.name.split("/")[0], []).append(r)
+        done[t.seed] = done.get(t.seed, 0) + 1
+    complete = [s for s in seed_list if done.get(s) == TRIALS_PER_SEED]
     report = S000Report("s000", bool(quick), seed_list, rows=_rows(by_kind, b),
-                        claims=claims(out_dir, seed_list, b), machine=machine())
-    report.figures = _figures(out_dir, seed_list)
+                        claims=claims(out_dir, complete, b) if complete else [],
+                        machine=machine())
+    report.figures = _figures(out_dir, complete) if complete else []
+    return report
+
+
+def partial_report(out_dir: Path, *, paper_scale: bool = True, quick: bool = False,
+                   seeds: int | None = None) -> S000Report:
+    """The report of a sweep cut short: the trials with a ``result.json`` only (runs nothing).
+
+    Rows pool every finished trial; the claims and figures take the seeds whose three
+    trials have all finished (none until one has); ``progress`` counts the trials.
+    """
+    if quick and paper_scale:
+        raise ValueError("quick and paper_scale exclude each other")
+    b = BUDGET["paper" if paper_scale else bool(quick)]
+    seed_list = list(range(seeds if seeds is not None else b["seeds"]))
+    out_dir = Path(out_dir)
+    trials = _trials(seed_list, b, "")
+    finished = [(t, json.loads(path.read_text())) for t in trials
+                if (path := out_dir / "runs" / t.name / "result.json").exists()]
+    report = _report(out_dir, finished, b, seed_list, quick)
+    report.progress = {"trials_finished": len(finished), "trials": len(trials)}
     return report

@@ -221,10 +221,13 @@ def test_report_only_tabulates_the_finished_trials_and_runs_nothing(tmp_path):
 
 
 @pytest.mark.parametrize("argv, message", [
-    (["s000", "--report-only"], "not built for s000 (built for: s001, s002, s003, s004)"),
-    (["s004", "--report-only"], "holds no runs/ folder"),
+    (["s000", "--report-only"], "holds no runs/ folder"),
+    (["s004", "--report-only", "--ray", "local"], "--ray does not apply"),
 ])
 def test_report_only_refuses_what_it_cannot_tabulate(tmp_path, argv, message):
+    if "--ray" in argv:
+        (tmp_path / "none" / "runs").mkdir(parents=True)
     res = _cli("experiment", *argv, "--out", str(tmp_path / "none"))
     assert res.returncode != 0 and message in res.stderr, res.stderr
-    assert "Traceback" not in res.stderr and not (tmp_path / "none").exists(), res.stderr
+    assert "Traceback" not in res.stderr, res.stderr
+    assert "--ray" in argv or not (tmp_path / "none").exists(), "a refused run made its folder"
