@@ -73,15 +73,16 @@ class ExperimentReport:
 
 @dataclass
 class ClaimsReport(ExperimentReport):
-    """A report with the computed ``claims``, the ``machine`` and the sweep's ``progress``."""
+    """A report with the computed ``claims``, the ``machine`` and the sweep's ``progress``
+    (left out of the JSON while empty: s000's and s001's full runs do not count trials)."""
 
     claims: list[dict] = field(default_factory=list)
     machine: dict = field(default_factory=dict)
     progress: dict = field(default_factory=dict)
 
     def to_json(self) -> dict[str, Any]:
-        return {**super().to_json(), "claims": list(self.claims), "machine": dict(self.machine),
-                "progress": dict(self.progress)}
+        out = {**super().to_json(), "claims": list(self.claims), "machine": dict(self.machine)}
+        return {**out, "progress": dict(self.progress)} if self.progress else out
 
 
 def end_reason_counts(episodes: list[dict]) -> dict[str, int]:

@@ -33,15 +33,13 @@ actions that got a positive reward (``actions.csv`` of each DQfD run, see
 
 from __future__ import annotations
 
-import dataclasses
-import json
 import os
 import platform
-from dataclasses import dataclass
+from collections import Counter
 from pathlib import Path
 
-from precise_insert.experiments.report import ExperimentReport, Row, save_figure
-from precise_insert.experiments.sweep import Trial, run_sweep
+from precise_insert.experiments.report import ClaimsReport, ExperimentReport, Row, save_figure
+from precise_insert.experiments.sweep import Trial, finished_trials, run_sweep
 
 TASK = "micro_peg"
 # The stage executes each action's step (issue 29; s001.STAGE): with the default spring
@@ -219,18 +217,7 @@ def _figures(out_dir: Path, seeds: list[int]) -> list[str]:
             save_figure(fig7, out_dir / "fig7_reward_force.png")]
 
 
-@dataclass
-class S000Report(ExperimentReport):
-    """The report with the computed ``claims`` and the ``machine`` (issue 29) in its JSON
-    (and, for a partial report, the sweep's ``progress``)."""
-
-    claims: list[dict] = dataclasses.field(default_factory=list)
-    machine: dict = dataclasses.field(default_factory=dict)
-    progress: dict = dataclasses.field(default_factory=dict)
-
-    def to_json(self) -> dict:
-        out = {**super().to_json(), "claims": list(self.claims), "machine": dict(self.machine)}
-        return {**out, "progress": dict(self.progress)} if self.progress else out
+S000Report = ClaimsReport  # claims, machine (issue 29); a partial report's progress
 
 
 def machine() -> dict:
@@ -315,11 +302,10 @@ def _report(out_dir: Path, finished: list[tuple[Trial, dict]], b: dict, seed_lis
             quick: bool) -> S000Report:
     """Rows from every finished trial; claims and figures over the seeds with all three."""
     by_kind: dict[str, list[dict]] = {}
-    done: dict[int, int] = {}
     for t, r in finished:
         by_kind.setdefault(t.name.split("/")[0], []).append(r)
-        done[t.seed] = done.get(t.seed, 0) + 1
-    complete = [s for s in seed_list if done.get(s) == TRIALS_PER_SEED]
+    done = Counter(t.seed for t, _ in finished)
+    complete = [s for s in seed_list if done[s] == TRIALS_PER_SEED]
     report = S000Report("s000", bool(quick), seed_list, rows=_rows(by_kind, b),
                         claims=claims(out_dir, complete, b) if complete else [],
                         machine=machine())
@@ -340,8 +326,7 @@ def partial_report(out_dir: Path, *, paper_scale: bool = True, quick: bool = Fal
     seed_list = list(range(seeds if seeds is not None else b["seeds"]))
     out_dir = Path(out_dir)
     trials = _trials(seed_list, b, "")
-    finished = [(t, json.loads(path.read_text())) for t in trials
-                if (path := out_dir / "runs" / t.name / "result.json").exists()]
+    finished = finished_trials(trials, out_dir / "runs")
     report = _report(out_dir, finished, b, seed_list, quick)
     report.progress = {"trials_finished": len(finished), "trials": len(trials)}
     return report

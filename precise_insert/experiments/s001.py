@@ -50,14 +50,12 @@ for GMR alone (6 trials per seed) and NAF (one seed, :data:`TRIODE_TRIALS` trial
 
 from __future__ import annotations
 
-import json
-from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
 
-from precise_insert.experiments.report import ExperimentReport, Row, save_figure
-from precise_insert.experiments.sweep import Trial, run_sweep
+from precise_insert.experiments.report import ClaimsReport, ExperimentReport, Row, save_figure
+from precise_insert.experiments.sweep import Trial, finished_trials, run_sweep
 
 # The stage executes each GMR step (seed 001's position-controlled stage): the admittance
 # feeds the target forward and only the contact offset yields (issue 29). With the default
@@ -269,9 +267,13 @@ def _stability_rows(label: str, task: str, kind: str, res: list[dict]) -> list[R
 def _figures(out_dir: Path, seeds: list[int]) -> list[str]:
     from precise_insert.experiments.plots import curves_figure, progress_columns
 
+    paths = {kind: out_dir / "runs" / "pin_header" / kind / f"seed{seeds[0]}" / "progress.csv"
+             for kind in METHODS}
+    if not all(p.exists() for p in paths.values()):
+        return []  # a partial report: a header method's first seed has no log yet
     runs = {}
     for kind, (label, _, _) in METHODS.items():
-        path = out_dir / "runs" / "pin_header" / kind / f"seed{seeds[0]}" / "progress.csv"
+        path = paths[kind]
         runs[label] = progress_columns(path, ("return", "episode_length", "max_radial_force",
                                               "success"))
         failed = (runs[label]["success"] == 0) & (runs[label]["episode_length"] < K_MAX)
@@ -292,18 +294,7 @@ def _figures(out_dir: Path, seeds: list[int]) -> list[str]:
     return [save_figure(fig, out_dir / "fig9_learning_curves.png")]
 
 
-@dataclass
-class S001Report(ExperimentReport):
-    """The report with the computed ``claims`` and the ``machine`` in its JSON (and, for a
-    partial report, the sweep's ``progress``)."""
-
-    claims: list[dict] = field(default_factory=list)
-    machine: dict = field(default_factory=dict)
-    progress: dict = field(default_factory=dict)
-
-    def to_json(self) -> dict:
-        out = {**super().to_json(), "claims": list(self.claims), "machine": dict(self.machine)}
-        return {**out, "progress": dict(self.progress)} if self.progress else out
+S001Report = ClaimsReport  # claims, machine; a partial report's progress
 
 
 def run(*, quick: bool, seeds: int | None, out_dir: Path, backend: str,
@@ -340,9 +331,7 @@ def _report(out_dir: Path, finished: list[tuple[Trial, dict]], b: dict, seed_lis
     report = S001Report("s001", bool(quick), seed_list, rows=_rows(grouped, b))
     report.claims = s001_claims.claims(out_dir / "runs", grouped, b)
     report.machine = machine()
-    curves = [out_dir / "runs" / "pin_header" / kind / f"seed{seed_list[0]}" / "progress.csv"
-              for kind in METHODS]
-    report.figures = _figures(out_dir, seed_list) if all(p.exists() for p in curves) else []
+    report.figures = _figures(out_dir, seed_list)
     return report
 
 
@@ -359,8 +348,7 @@ def partial_report(out_dir: Path, *, paper_scale: bool = True, quick: bool = Fal
     seed_list = list(range(seeds if seeds is not None else b["seeds"]))
     out_dir = Path(out_dir)
     trials = _trials(seed_list, b, {task: "" for task in _tasks(b)})
-    finished = [(t, json.loads(path.read_text())) for t in trials
-                if (path := out_dir / "runs" / t.name / "result.json").exists()]
+    finished = finished_trials(trials, out_dir / "runs")
     report = _report(out_dir, finished, b, seed_list, quick)
     report.progress = {"trials_finished": len(finished), "trials": len(trials)}
     return report

@@ -139,6 +139,16 @@ def run_trial(trial: Trial, out_dir: str | os.PathLike) -> dict[str, Any]:
     return result
 
 
+def finished_trials(trials: list[Trial], out_dir: str | os.PathLike) -> list[tuple[Trial, dict]]:
+    """(trial, stored result) of each of ``trials`` with a ``result.json`` under ``out_dir``.
+
+    Runs nothing: what a partial report of a running or cut sweep tabulates.
+    """
+    out = Path(out_dir)
+    return [(t, json.loads(path.read_text())) for t in trials
+            if (path := out / t.name / "result.json").exists()]
+
+
 def run_sweep(
     trials: Sequence[Trial],
     *,
